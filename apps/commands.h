@@ -1,0 +1,23 @@
+// The subcommands of the suspcal tool. Each Add*Command registers its options on `root`
+// and a callback that calls the library and prints the result.
+#ifndef SUSPCAL_APPS_COMMANDS_H_
+#define SUSPCAL_APPS_COMMANDS_H_
+
+#include <CLI/CLI.hpp>
+
+#include "suspcal/layout.h"
+#include "suspcal/vehicle.h"
+
+namespace suspcal::apps {
+
+void AddModesCommand(CLI::App& root);
+void AddSimulateCommand(CLI::App& root);
+
+// Help text for --vehicle, listing the shipped names.
+std::string VehicleOptionHelp();
+// The layout file if given, else one sensor above each wheel.
+SensorLayout LayoutOrCorners(const std::string& layout_path, const Vehicle& vehicle);
+
+}  // namespace suspcal::apps
+
+#endif  // SUSPCAL_APPS_COMMANDS_H_

@@ -1,0 +1,43 @@
+// suspcal: suspension calibration and condition monitoring from body vibration.
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include "apps/commands.h"
+#include "suspcal/error.h"
+
+namespace suspcal::apps {
+
+std::string VehicleOptionHelp() {
+  std::string names;
+  for (const std::string& name : ShippedVehicleNames()) names += (names.empty() ? "" : ", ") + name;
+  return "vehicle JSON file, or a shipped vehicle: " + names;
+}
+
+SensorLayout LayoutOrCorners(const std::string& layout_path, const Vehicle& vehicle) {
+  return layout_path.empty() ? CornerLayout(vehicle) : LoadLayout(layout_path);
+}
+
+}  // namespace suspcal::apps
+
+int main(int argc, char** argv) {
+  CLI::App app{"suspcal: vehicle-suspension calibration and condition monitoring from "
+               "body vibration"};
+  app.require_subcommand(1);
+  suspcal::apps::AddModesCommand(app);
+  suspcal::apps::AddSimulateCommand(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    // --help is a "parse error" with exit code 0; any real one is bad input.
+    return app.exit(e) == 0 ? 0 : 2;
+  } catch (const suspcal::Error& e) {
+    std::cerr << "suspcal: error: " << e.what() << "\n";
+    return e.exit_status();
+  } catch (const std::exception& e) {
+    std::cerr << "suspcal: internal error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}

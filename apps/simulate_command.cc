@@ -1,0 +1,100 @@
+// suspcal simulate: a ground-truth recording of the vehicle on a road, with faults.
+#include <iostream>
+#include <memory>
+#include <optional>
+
+#include <fmt/format.h>
+
+#include "apps/commands.h"
+#include "suspcal/error.h"
+#include "suspcal/fault.h"
+#include "suspcal/modal.h"
+#include "suspcal/recording.h"
+#include "suspcal/simulation.h"
+
+namespace suspcal::apps {
+namespace {
+
+struct SimulateArgs {
+  std::string vehicle = "reference";
+  std::string layout;
+  SimulationOptions options;
+  std::string road = "white";
+  std::optional<double> speed;
+  std::vector<std::string> faults;
+  std::string output;
+  std::string truth;
+};
+
+void PrintTrueModes(const Vehicle& faulty, const SensorLayout& layout) {
+  std::cout << "True modes of the simulated vehicle:";
+  for (const Mode& mode : ComputeModes(faulty, layout)) {
+    std::cout << fmt::format(" {} {:.3f} Hz/{:.3f}", ModeLabelName(mode.label),
+                             mode.frequency_hz, mode.damping_ratio);
+  }
+  std::cout << "\n";
+}
+
+void Run(SimulateArgs& args) {
+  const Vehicle vehicle = LoadVehicle(args.vehicle);
+  const SensorLayout layout = LayoutOrCorners(args.layout, vehicle);
+  SimulationOptions& options = args.options;
+  const double psd = options.road.white_velocity_psd;  // --road-psd
+  options.road = ParseRoad(args.road, args.speed);
+  options.road.white_velocity_psd = psd;
+  for (const std::string& text : args.faults) options.faults.push_back(ParseFault(text));
+  std::string error;
+  if (!options.IsValid(&error)) ThrowBadInput(error);
+  const SimulationSummary summary =
+      SimulateToCsv(vehicle, layout, options, args.output, args.truth);
+  std::cout << fmt::format("Simulated {} on {} road for {:g} s at {:g} Hz", vehicle.name,
+                           DescribeRoad(options.road), options.duration, options.sample_rate);
+  for (const Fault& fault : options.faults) std::cout << ", fault " << FaultToString(fault);
+  std::cout << "\n" << summary.Report(layout);
+  PrintTrueModes(ApplyFaults(vehicle, options.faults), layout);
+  std::cout << "wrote " << args.output << (args.truth.empty() ? "" : " and " + args.truth)
+            << "\n";
+}
+
+}  // namespace
+
+void AddSimulateCommand(CLI::App& root) {
+  auto args = std::make_shared<SimulateArgs>();
+  SimulationOptions& o = args->options;
+  CLI::App* cmd = root.add_subcommand(
+      "simulate", "Simulate body accelerations of the vehicle on a road, with faults");
+  cmd->add_option("--vehicle", args->vehicle, VehicleOptionHelp())->capture_default_str();
+  cmd->add_option("--layout", args->layout,
+                  "sensor layout JSON (see `suspcal modes --help`); default: one sensor "
+                  "above each wheel, channels FL, FR, RL, RR");
+  cmd->add_option("--duration", o.duration, "recording length, s")->capture_default_str();
+  cmd->add_option("--fs", o.sample_rate, "sampling rate, Hz")->capture_default_str();
+  cmd->add_option("--road", args->road,
+                  "white (road velocity, each wheel independent at zero speed), "
+                  "iso8608:A..H (random profile at speed, rear wheels delayed by "
+                  "wheelbase/speed), or bump (50 mm x 0.5 m raised cosine)")
+      ->capture_default_str();
+  cmd->add_option("--speed", args->speed,
+                  "vehicle speed, m/s (default: 0 for white, 15 for iso8608, 2.22 = 8 km/h "
+                  "for bump)");
+  cmd->add_option("--road-psd", o.road.white_velocity_psd,
+                  "one-sided PSD of the white road velocity, (m/s)^2/Hz (default = ISO 8608 "
+                  "class C at 15 m/s)")
+      ->capture_default_str();
+  cmd->add_option("--fault", args->faults,
+                  "CORNER:damper|spring:REDUCTION, e.g. FL:damper:0.5 = FL damper 50 % "
+                  "weaker; repeatable");
+  cmd->add_option("--noise-snr", o.noise_snr_db,
+                  "white sensor noise at this signal-to-noise ratio, dB (default: none)");
+  cmd->add_option("--seed", o.seed, "seed of the road and noise generators")
+      ->capture_default_str();
+  cmd->add_option("--settle", o.settle_time,
+                  "time simulated and discarded before recording, s")
+      ->capture_default_str();
+  cmd->add_option("-o,--output", args->output, "recording CSV to write")->required();
+  cmd->add_option("--truth", args->truth,
+                  "write the true parameters, modes and ride summary as JSON");
+  cmd->callback([args] { Run(*args); });
+}
+
+}  // namespace suspcal::apps

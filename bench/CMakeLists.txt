@@ -1,0 +1,3 @@
+find_package(benchmark REQUIRED)
+add_executable(simulation_benchmark simulation_benchmark.cc)
+target_link_libraries(simulation_benchmark PRIVATE suspcal benchmark::benchmark suspcal_warnings)

@@ -1,0 +1,15 @@
+# Writes a C++ source holding each shipped vehicle file as a string, keyed by its
+# file name without extension. Run with -DOUTPUT=file.cc -DINPUT_DIR=data/vehicles.
+file(GLOB INPUTS ${INPUT_DIR}/*.json)
+list(SORT INPUTS)
+set(body "// Generated from data/vehicles by cmake/embed_vehicles.cmake. Do not edit.\n")
+string(APPEND body "#include \"internal/shipped_vehicles.h\"\n\nnamespace suspcal::internal {\n\n")
+string(APPEND body "const std::vector<ShippedVehicle>& ShippedVehicles() {\n")
+string(APPEND body "  static const std::vector<ShippedVehicle> kVehicles = {\n")
+foreach(input IN LISTS INPUTS)
+  get_filename_component(name ${input} NAME_WE)
+  file(READ ${input} text)
+  string(APPEND body "      {\"${name}\", R\"suspcal_json(${text})suspcal_json\"},\n")
+endforeach()
+string(APPEND body "  };\n  return kVehicles;\n}\n\n}  // namespace suspcal::internal\n")
+file(WRITE ${OUTPUT} "${body}")

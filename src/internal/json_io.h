@@ -1,0 +1,47 @@
+// JSON and file helpers shared by the readers and writers of src/. nlohmann::json stays
+// out of the public headers.
+#ifndef SUSPCAL_INTERNAL_JSON_IO_H_
+#define SUSPCAL_INTERNAL_JSON_IO_H_
+
+#include <complex>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+namespace suspcal::internal {
+
+// The whole content of a file; throws Error (bad input) naming it when it cannot be read.
+std::string ReadTextFile(const std::string& path);
+
+// Parses JSON text; throws Error (bad input) with `source`, line and column on a syntax
+// error.
+nlohmann::json ParseJson(const std::string& text, const std::string& source);
+
+// Reads member `key` of `object` as a finite number > 0. `where` is the dotted field path
+// used in messages ("corners.FL"), `source` the file. Throws Error (bad input) if the
+// member is missing, not a number, not finite or not > 0.
+double RequirePositive(const nlohmann::json& object, const std::string& key,
+                       const std::string& where, const std::string& source);
+
+// Reads member `key` as a finite number (any sign).
+double RequireFinite(const nlohmann::json& object, const std::string& key,
+                     const std::string& where, const std::string& source);
+
+// Throws Error (bad input) if `object` is not a JSON object.
+void RequireObject(const nlohmann::json& object, const std::string& where,
+                   const std::string& source);
+
+// Throws Error (bad input) naming the first member of `object` not in `allowed`.
+void RejectUnknownKeys(const nlohmann::json& object,
+                       std::initializer_list<const char*> allowed,
+                       const std::string& where, const std::string& source);
+
+// [re, im] for a complex number.
+nlohmann::json ComplexToJson(std::complex<double> value);
+
+// Writes `text` to `path` whole or not at all (temporary file, then rename).
+void WriteTextFileAtomically(const std::string& path, const std::string& text);
+
+}  // namespace suspcal::internal
+
+#endif  // SUSPCAL_INTERNAL_JSON_IO_H_

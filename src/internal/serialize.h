@@ -1,0 +1,23 @@
+// JSON forms of suspcal's values, shared by the writers of src/.
+#ifndef SUSPCAL_INTERNAL_SERIALIZE_H_
+#define SUSPCAL_INTERNAL_SERIALIZE_H_
+
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "suspcal/layout.h"
+#include "suspcal/modal.h"
+#include "suspcal/vehicle.h"
+
+namespace suspcal::internal {
+
+nlohmann::ordered_json VehicleJson(const Vehicle& vehicle);
+// [{"label", "frequency_hz", "damping_ratio", "shape": {"FL": [re, im], ...}}, ...]
+nlohmann::ordered_json ModesJson(const SensorLayout& layout, const std::vector<Mode>& modes);
+// [{"name", "x", "y"}, ...]
+nlohmann::ordered_json LayoutJson(const SensorLayout& layout);
+
+}  // namespace suspcal::internal
+
+#endif  // SUSPCAL_INTERNAL_SERIALIZE_H_

@@ -1,0 +1,94 @@
+#include "suspcal/recording.h"
+
+#include <cassert>
+#include <charconv>
+
+#include <fmt/format.h>
+
+#include "internal/atomic_file.h"
+#include "suspcal/road.h"
+
+namespace suspcal {
+namespace {
+
+constexpr size_t kFlushBytes = 1 << 20;
+constexpr int kSignificantDigits = 9;
+
+void AppendNumber(double value, std::string* out) {
+  char buffer[32];
+  const auto result = std::to_chars(buffer, buffer + sizeof(buffer), value,
+                                    std::chars_format::general, kSignificantDigits);
+  assert(result.ec == std::errc());
+  out->append(buffer, result.ptr);
+}
+
+}  // namespace
+
+class CsvRecordingWriter::Impl {
+ public:
+  explicit Impl(const std::string& path) : file(path) {}
+  internal::AtomicFile file;
+  std::string buffer;
+  size_t channels = 0;
+};
+
+CsvRecordingWriter::CsvRecordingWriter(const std::string& path,
+                                       const std::vector<std::string>& channels,
+                                       const std::vector<std::string>& comments)
+    : impl_(std::make_unique<Impl>(path)) {
+  impl_->channels = channels.size();
+  for (const std::string& comment : comments) impl_->buffer += "# " + comment + "\n";
+  impl_->buffer += "time";
+  for (const std::string& channel : channels) impl_->buffer += "," + channel;
+  impl_->buffer += "\n";
+}
+
+CsvRecordingWriter::~CsvRecordingWriter() = default;
+
+void CsvRecordingWriter::Consume(double time,
+                                 const Eigen::Ref<const Eigen::VectorXd>& accelerations) {
+  assert(static_cast<size_t>(accelerations.size()) == impl_->channels);
+  std::string& out = impl_->buffer;
+  AppendNumber(time, &out);
+  for (Eigen::Index i = 0; i < accelerations.size(); ++i) {
+    out += ',';
+    AppendNumber(accelerations(i), &out);
+  }
+  out += '\n';
+  if (out.size() >= kFlushBytes) {
+    impl_->file.Write(out);
+    out.clear();
+  }
+}
+
+void CsvRecordingWriter::Commit() {
+  impl_->file.Write(impl_->buffer);
+  impl_->buffer.clear();
+  impl_->file.Commit();
+}
+
+SimulationSummary SimulateToCsv(const Vehicle& vehicle, const SensorLayout& layout,
+                                const SimulationOptions& options,
+                                const std::string& csv_path, const std::string& truth_path) {
+  std::vector<std::string> comments = {
+      "suspcal simulated recording; accelerations in m/s^2, time in s",
+      fmt::format("vehicle: {}", vehicle.name),
+      fmt::format("sampling_rate_hz: {:g}", options.sample_rate),
+      fmt::format("road: {}", DescribeRoad(options.road)),
+      fmt::format("noise_snr_db: {}",
+                  options.noise_snr_db ? fmt::format("{:g}", *options.noise_snr_db) : "none"),
+      fmt::format("seed: {}", options.seed)};
+  for (const Fault& fault : options.faults) {
+    comments.push_back("fault: " + FaultToString(fault));
+  }
+  std::unique_ptr<internal::AtomicFile> truth;
+  if (!truth_path.empty()) truth = std::make_unique<internal::AtomicFile>(truth_path);
+  CsvRecordingWriter writer(csv_path, layout.names(), comments);
+  const SimulationSummary summary = Simulate(vehicle, layout, options, &writer);
+  if (truth) truth->Write(TruthJson(vehicle, layout, options, summary));
+  writer.Commit();
+  if (truth) truth->Commit();
+  return summary;
+}
+
+}  // namespace suspcal
