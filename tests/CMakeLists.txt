@@ -11,15 +11,19 @@ set(SUSPCAL_TESTS
   vehicle_test)
 foreach(test IN LISTS SUSPCAL_TESTS)
   add_executable(${test} ${test}.cc)
-  target_link_libraries(${test} PRIVATE suspcal GTest::gtest_main suspcal_warnings)
+  target_link_libraries(${test} PRIVATE suspcal GTest::gtest_main nlohmann_json::nlohmann_json
+                        suspcal_warnings)
   target_include_directories(${test} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   gtest_discover_tests(${test} DISCOVERY_TIMEOUT 60)
 endforeach()
 
 if(SUSPCAL_BUILD_APPS)
-  # The command line, end to end: exit statuses, messages, and no half-written files.
-  add_test(NAME cli_test
-           COMMAND ${CMAKE_COMMAND} -DSUSPCAL=$<TARGET_FILE:suspcal_cli>
-                   -DDATA=${PROJECT_SOURCE_DIR}/data -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_work
-                   -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.cmake)
+  # The command line end to end: exit statuses, messages, and no half-written files.
+  add_executable(cli_test cli_test.cc)
+  target_link_libraries(cli_test PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json
+                        suspcal_warnings)
+  target_compile_definitions(cli_test PRIVATE SUSPCAL_CLI="$<TARGET_FILE:suspcal_cli>"
+                             SUSPCAL_DATA="${PROJECT_SOURCE_DIR}/data")
+  add_dependencies(cli_test suspcal_cli)
+  gtest_discover_tests(cli_test DISCOVERY_TIMEOUT 60)
 endif()

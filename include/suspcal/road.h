@@ -32,7 +32,7 @@ struct RoadOptions {
   double speed = 0;
   // One-sided PSD of the road velocity for kWhite, (m/s)²/Hz. The default equals an
   // ISO 8608 class C road at 15 m/s: (2 pi n0)² Gd(n0) v (eq. 6.2).
-  double white_velocity_psd = 1.5158e-3;
+  double white_velocity_psd = 1.5159712360073253e-3;
   double bump_height = 0.05;  // m, peak height of the bump (kBump)
   double bump_length = 0.5;   // m, length along the road (kBump)
   double bump_time = 1.0;     // s, when the front wheels reach the bump (kBump)

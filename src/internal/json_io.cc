@@ -35,6 +35,8 @@ nlohmann::json ParseJson(const std::string& text, const std::string& source) {
     const size_t end = std::min<size_t>(e.byte, text.size());
     const long line = 1 + std::count(text.begin(), text.begin() + end, '\n');
     ThrowBadInput(fmt::format("{}:{}: not valid JSON ({})", source, line, e.what()));
+  } catch (const nlohmann::json::exception& e) {  // for example a number overflow
+    ThrowBadInput(fmt::format("{}: not valid JSON ({})", source, e.what()));
   }
 }
 

@@ -1,0 +1,157 @@
+// The suspcal command line end to end: exit statuses, messages and outputs.
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+namespace {
+
+struct Result {
+  int status = -1;
+  std::string out;
+  std::string err;
+};
+
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+bool Exists(const std::string& path) { return std::ifstream(path).good(); }
+
+// A directory of this test's own: ctest runs the tests in parallel.
+std::string Dir() {
+  const std::string dir = ::testing::TempDir() + "/suspcal_cli_" +
+                          ::testing::UnitTest::GetInstance()->current_test_info()->name();
+  std::system(("mkdir -p " + dir).c_str());
+  return dir;
+}
+
+Result RunCli(const std::string& args) {
+  const std::string out = Dir() + "/cli_out.txt", err = Dir() + "/cli_err.txt";
+  const std::string command =
+      std::string(SUSPCAL_CLI) + " " + args + " >" + out + " 2>" + err;
+  const int raw = std::system(command.c_str());
+  Result r;
+  r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  r.out = Slurp(out);
+  r.err = Slurp(err);
+  return r;
+}
+
+std::string WriteFile(const std::string& name, const std::string& text) {
+  const std::string path = Dir() + "/" + name;
+  std::ofstream(path) << text;
+  return path;
+}
+
+TEST(Cli, HelpListsCommandsAndOptionsWithUnitsAndDefaults) {
+  Result r = RunCli("--help");
+  EXPECT_EQ(r.status, 0);
+  EXPECT_NE(r.out.find("simulate"), std::string::npos);
+  EXPECT_NE(r.out.find("modes"), std::string::npos);
+  r = RunCli("simulate --help");
+  EXPECT_EQ(r.status, 0);
+  for (const char* text : {"--duration", "600", "--fs", "Hz", "--fault", "--noise-snr", "dB",
+                           "--seed", "--truth", "iso8608"}) {
+    EXPECT_NE(r.out.find(text), std::string::npos) << text;
+  }
+}
+
+TEST(Cli, ModesPrintsTableAndWritesJson) {
+  const std::string json = Dir() + "/modes.json";
+  std::remove(json.c_str());
+  const Result r = RunCli("modes --vehicle reference -o " + json);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("bounce"), std::string::npos);
+  EXPECT_NE(r.out.find("hop_RR"), std::string::npos);
+  const nlohmann::json doc = nlohmann::json::parse(Slurp(json));
+  ASSERT_EQ(doc["modes"].size(), 7u);
+  EXPECT_EQ(doc["modes"][0]["label"], "bounce");
+  EXPECT_NEAR(doc["modes"][0]["frequency_hz"].get<double>(), 1.0, 0.02);
+  EXPECT_EQ(doc["modes"][0]["shape"]["FL"].size(), 2u);
+}
+
+TEST(Cli, SimulateWritesRecordingAndTruth) {
+  const std::string csv = Dir() + "/rec.csv", truth = Dir() + "/truth.json";
+  std::remove(csv.c_str());
+  std::remove(truth.c_str());
+  const Result r = RunCli("simulate --vehicle reference --duration 2 --fault FL:damper:0.5 "
+                       "--noise-snr 30 --seed 4 -o " + csv + " --truth " + truth);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("Wk-weighted"), std::string::npos);
+  std::istringstream lines(Slurp(csv));
+  std::string line;
+  int comments = 0, rows = 0;
+  std::string header;
+  while (std::getline(lines, line)) {
+    if (line.rfind("#", 0) == 0) {
+      ++comments;
+    } else if (header.empty()) {
+      header = line;
+    } else {
+      ++rows;
+    }
+  }
+  EXPECT_GT(comments, 0);
+  EXPECT_EQ(header, "time,FL,FR,RL,RR");
+  EXPECT_EQ(rows, 200);
+  const nlohmann::json doc = nlohmann::json::parse(Slurp(truth));
+  EXPECT_DOUBLE_EQ(doc["vehicle"]["corners"]["FL"]["damper_coefficient"].get<double>(), 645);
+  EXPECT_DOUBLE_EQ(doc["nominal_vehicle"]["corners"]["FL"]["damper_coefficient"].get<double>(),
+                   1290);
+  EXPECT_EQ(doc["modes"].size(), 7u);
+  EXPECT_EQ(doc["faults"][0]["part"], "damper");
+}
+
+TEST(Cli, InvalidVehicleFieldIsRefusedByNameAndNothingIsWritten) {
+  std::string text = Slurp(std::string(SUSPCAL_DATA) + "/vehicles/reference_sedan.json");
+  const std::string key = "\"sprung_mass\": 1460";
+  text.replace(text.find(key), key.size(), "\"sprung_mass\": -5");
+  const std::string vehicle = WriteFile("bad_vehicle.json", text);
+  const std::string csv = Dir() + "/never.csv";
+  std::remove(csv.c_str());
+  Result r = RunCli("simulate --vehicle " + vehicle + " --duration 1 -o " + csv);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("bad_vehicle.json"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("sprung_mass must be > 0, got -5"), std::string::npos) << r.err;
+  EXPECT_FALSE(Exists(csv));
+  r = RunCli("modes --vehicle " + vehicle + " -o " + Dir() + "/never.json");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_FALSE(Exists(Dir() + "/never.json"));
+}
+
+TEST(Cli, BadOptionsAreBadInput) {
+  const std::string csv = Dir() + "/never2.csv";
+  for (const char* args : {"simulate --fault FL:wheel:0.5 -o ", "simulate --road gravel -o ",
+                           "simulate --duration -3 -o ", "simulate --fs abc -o ",
+                           "simulate --road iso8608:C --speed 0 -o ",
+                           "simulate --vehicle nosuchcar -o "}) {
+    SCOPED_TRACE(args);
+    const Result r = RunCli(args + csv);
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_FALSE(r.err.empty());
+    EXPECT_FALSE(Exists(csv));
+  }
+  EXPECT_EQ(RunCli("simulate").status, 2);  // -o is required
+  EXPECT_EQ(RunCli("").status, 2);          // a subcommand is required
+}
+
+TEST(Cli, UnwritableTruthLeavesNoRecording) {
+  const std::string csv = Dir() + "/never3.csv";
+  std::remove(csv.c_str());
+  const Result r = RunCli("simulate --duration 1 -o " + csv + " --truth /nonexistent/t.json");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("/nonexistent/t.json"), std::string::npos);
+  EXPECT_FALSE(Exists(csv));
+}
+
+}  // namespace

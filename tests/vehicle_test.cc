@@ -1,0 +1,152 @@
+#include "suspcal/vehicle.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "suspcal/error.h"
+
+namespace suspcal {
+namespace {
+
+// Expects parsing `doc` to fail as bad input with a message containing `expected`.
+void ExpectRefused(const nlohmann::json& doc, const std::string& expected) {
+  try {
+    ParseVehicleJson(doc.dump(), "car.json");
+    ADD_FAILURE() << "accepted, expected refusal with: " << expected;
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::kBadInput);
+    EXPECT_EQ(e.exit_status(), 2);
+    EXPECT_NE(std::string(e.what()).find("car.json"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(expected), std::string::npos)
+        << "message: " << e.what() << "\nexpected to contain: " << expected;
+  }
+}
+
+nlohmann::json ReferenceDoc() { return nlohmann::json::parse(VehicleToJson(LoadVehicle("reference"))); }
+
+TEST(Vehicle, LoadsShippedReferenceSedan) {
+  const Vehicle v = LoadVehicle("reference");
+  EXPECT_EQ(v.name, "reference_sedan");
+  EXPECT_DOUBLE_EQ(v.sprung_mass, 1460);
+  EXPECT_DOUBLE_EQ(v.pitch_inertia, 2460);
+  EXPECT_DOUBLE_EQ(v.roll_inertia, 460);
+  EXPECT_DOUBLE_EQ(v.wheelbase(), 1.011 + 1.803);
+  EXPECT_DOUBLE_EQ(v.corner(Corner::kFL).spring_stiffness, 19960);
+  EXPECT_DOUBLE_EQ(v.corner(Corner::kRR).damper_coefficient, 1620);
+  EXPECT_DOUBLE_EQ(v.corner(Corner::kRL).unsprung_mass, 35.5);
+  EXPECT_EQ(LoadVehicle("reference_sedan").name, "reference_sedan");
+}
+
+TEST(Vehicle, ShipsASecondVehicleOfAnotherClass) {
+  const std::vector<std::string> names = ShippedVehicleNames();
+  EXPECT_NE(std::find(names.begin(), names.end(), "midsize_suv"), names.end());
+  const Vehicle suv = LoadVehicle("midsize_suv");
+  EXPECT_GT(suv.sprung_mass, LoadVehicle("reference").sprung_mass * 1.2);
+}
+
+TEST(Vehicle, CornerPositionsFollowTheConvention) {
+  const Vehicle v = LoadVehicle("reference");
+  EXPECT_DOUBLE_EQ(v.CornerPosition(Corner::kFL).x, 1.011);
+  EXPECT_DOUBLE_EQ(v.CornerPosition(Corner::kFL).y, 0.761);
+  EXPECT_DOUBLE_EQ(v.CornerPosition(Corner::kRR).x, -1.803);
+  EXPECT_DOUBLE_EQ(v.CornerPosition(Corner::kRR).y, -0.761);
+}
+
+TEST(Vehicle, JsonRoundTrip) {
+  const Vehicle v = LoadVehicle("midsize_suv");
+  const Vehicle back = ParseVehicleJson(VehicleToJson(v), "round trip");
+  EXPECT_EQ(back.name, v.name);
+  EXPECT_DOUBLE_EQ(back.rear_track, v.rear_track);
+  EXPECT_DOUBLE_EQ(back.corner(Corner::kRL).tyre_damping, v.corner(Corner::kRL).tyre_damping);
+}
+
+TEST(Vehicle, RefusesEveryInvalidBodyFieldByName) {
+  for (const char* field : {"sprung_mass", "pitch_inertia", "roll_inertia", "cg_to_front_axle",
+                            "cg_to_rear_axle", "front_track", "rear_track"}) {
+    SCOPED_TRACE(field);
+    nlohmann::json doc = ReferenceDoc();
+    doc[field] = -5;
+    ExpectRefused(doc, std::string(field) + " must be > 0, got -5");
+    doc[field] = 0;
+    ExpectRefused(doc, std::string(field) + " must be > 0, got 0");
+    doc[field] = "heavy";
+    ExpectRefused(doc, std::string(field) + " must be a number");
+    doc.erase(field);
+    ExpectRefused(doc, std::string(field) + " is missing");
+  }
+}
+
+TEST(Vehicle, RefusesEveryInvalidCornerFieldByName) {
+  for (const char* corner : {"FL", "FR", "RL", "RR"}) {
+    for (const char* field : {"unsprung_mass", "spring_stiffness", "damper_coefficient",
+                              "tyre_stiffness", "tyre_damping"}) {
+      const std::string path = std::string("corners.") + corner + "." + field;
+      SCOPED_TRACE(path);
+      nlohmann::json doc = ReferenceDoc();
+      doc["corners"][corner][field] = -5;
+      ExpectRefused(doc, path + " must be > 0, got -5");
+      doc["corners"][corner][field] = nullptr;
+      ExpectRefused(doc, path + " must be a number");
+      doc["corners"][corner].erase(field);
+      ExpectRefused(doc, path + " is missing");
+    }
+  }
+}
+
+TEST(Vehicle, RefusesNonFiniteNumbers) {
+  std::string text = ReferenceDoc().dump();
+  const std::string key = "\"sprung_mass\":1460.0";
+  const auto at = text.find(key);
+  ASSERT_NE(at, std::string::npos) << text;
+  text.replace(at, key.size(), "\"sprung_mass\":1e999");
+  try {
+    ParseVehicleJson(text, "car.json");
+    ADD_FAILURE() << "accepted an infinite sprung_mass";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("car.json"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("1e999"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Vehicle, RefusesMissingCornerUnknownFieldAndBadName) {
+  nlohmann::json doc = ReferenceDoc();
+  doc["corners"].erase("RL");
+  ExpectRefused(doc, "corners.RL is missing");
+  doc = ReferenceDoc();
+  doc["sprung_mas"] = 1;
+  ExpectRefused(doc, "unknown field sprung_mas");
+  doc = ReferenceDoc();
+  doc["corners"]["FL"]["spring_rate"] = 1;
+  ExpectRefused(doc, "unknown field corners.FL.spring_rate");
+  doc = ReferenceDoc();
+  doc["name"] = 3;
+  ExpectRefused(doc, "name must be a non-empty string");
+}
+
+TEST(Vehicle, RefusesMixedUnits) {
+  nlohmann::json doc = ReferenceDoc();
+  doc["sprung_mass"] = 1.46;  // tonnes
+  ExpectRefused(doc, "must be lighter than sprung_mass");
+}
+
+TEST(Vehicle, SyntaxErrorNamesTheLine) {
+  try {
+    ParseVehicleJson("{\n  \"name\": \"x\",\n  \"sprung_mass\": ,\n}", "car.json");
+    ADD_FAILURE();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("car.json:3"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Vehicle, MissingFileIsBadInput) {
+  try {
+    LoadVehicle("/nonexistent/car.json");
+    ADD_FAILURE();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::kBadInput);
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/car.json"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace suspcal
