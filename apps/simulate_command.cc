@@ -26,13 +26,20 @@ struct SimulateArgs {
   std::string truth;
 };
 
-void PrintTrueModes(const Vehicle& faulty, const SensorLayout& layout) {
-  std::cout << "True modes of the simulated vehicle:";
-  for (const Mode& mode : ComputeModes(faulty, layout)) {
-    std::cout << fmt::format(" {} {:.3f} Hz/{:.3f}", ModeLabelName(mode.label),
-                             mode.frequency_hz, mode.damping_ratio);
+// The model's modes of the nominal and of the simulated (faulty) vehicle side by side.
+void PrintTrueModes(const Vehicle& nominal, const Vehicle& simulated,
+                    const SensorLayout& layout) {
+  const std::vector<Mode> before = ComputeModes(nominal, layout);
+  const std::vector<Mode> after = ComputeModes(simulated, layout);
+  std::cout << fmt::format("True modes          nominal          simulated\n"
+                           "  {:<8} {:>8} {:>7}   {:>8} {:>7}\n",
+                           "mode", "f [Hz]", "zeta", "f [Hz]", "zeta");
+  for (int k = 0; k < kNumModes; ++k) {
+    std::cout << fmt::format("  {:<8} {:>8.3f} {:>7.3f}   {:>8.3f} {:>7.3f}\n",
+                             ModeLabelName(after[k].label), before[k].frequency_hz,
+                             before[k].damping_ratio, after[k].frequency_hz,
+                             after[k].damping_ratio);
   }
-  std::cout << "\n";
 }
 
 void Run(SimulateArgs& args) {
@@ -51,7 +58,7 @@ void Run(SimulateArgs& args) {
                            DescribeRoad(options.road), options.duration, options.sample_rate);
   for (const Fault& fault : options.faults) std::cout << ", fault " << FaultToString(fault);
   std::cout << "\n" << summary.Report(layout);
-  PrintTrueModes(ApplyFaults(vehicle, options.faults), layout);
+  PrintTrueModes(vehicle, ApplyFaults(vehicle, options.faults), layout);
   std::cout << "wrote " << args.output << (args.truth.empty() ? "" : " and " + args.truth)
             << "\n";
 }
