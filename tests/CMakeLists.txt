@@ -27,3 +27,13 @@ if(SUSPCAL_BUILD_APPS)
   add_dependencies(cli_test suspcal_cli)
   gtest_discover_tests(cli_test DISCOVERY_TIMEOUT 60)
 endif()
+
+# The installed package works with find_package(suspcal). (Not under the sanitizers: the
+# consumer does not link their run-time.)
+if(NOT SUSPCAL_SANITIZE)
+add_test(NAME install_consumer
+         COMMAND ${CMAKE_COMMAND} -DBUILD=${PROJECT_BINARY_DIR}
+                 -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/install_consumer
+                 -DWORK=${CMAKE_CURRENT_BINARY_DIR}/install_consumer_work
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer/run.cmake)
+endif()

@@ -1,0 +1,11 @@
+// Prints the bounce frequency of the shipped reference vehicle.
+#include <cstdio>
+
+#include "suspcal/modal.h"
+
+int main() {
+  const suspcal::Vehicle vehicle = suspcal::LoadVehicle("reference");
+  const auto modes = suspcal::ComputeModes(vehicle, suspcal::CornerLayout(vehicle));
+  std::printf("bounce %.3f Hz\n", modes.front().frequency_hz);
+  return modes.size() == 7 ? 0 : 1;
+}
