@@ -1,8 +1,8 @@
 // suspcal: suspension calibration and condition monitoring from body vibration.
-#include <iostream>
+#include <fmt/format.h>
 
 #include <CLI/CLI.hpp>
-#include <fmt/format.h>
+#include <iostream>
 
 #include "apps/commands.h"
 #include "suspcal/error.h"
@@ -11,7 +11,8 @@ namespace suspcal::apps {
 
 std::string VehicleOptionHelp() {
   std::string names;
-  for (const std::string& name : ShippedVehicleNames()) names += (names.empty() ? "" : ", ") + name;
+  for (const std::string& name : ShippedVehicleNames())
+    names += (names.empty() ? "" : ", ") + name;
   return "vehicle JSON file, or a shipped vehicle: " + names;
 }
 
@@ -22,8 +23,9 @@ SensorLayout LayoutOrCorners(const std::string& layout_path, const Vehicle& vehi
 }  // namespace suspcal::apps
 
 int main(int argc, char** argv) {
-  CLI::App app{"suspcal: vehicle-suspension calibration and condition monitoring from "
-               "body vibration"};
+  CLI::App app{
+      "suspcal: vehicle-suspension calibration and condition monitoring from "
+      "body vibration"};
   app.require_subcommand(1);
   suspcal::apps::AddModesCommand(app);
   suspcal::apps::AddSimulateCommand(app);

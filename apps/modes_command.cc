@@ -1,9 +1,9 @@
 // suspcal modes: the analytic modes of a vehicle model.
+#include <fmt/format.h>
+
 #include <complex>
 #include <iostream>
 #include <memory>
-
-#include <fmt/format.h>
 
 #include "apps/commands.h"
 #include "suspcal/modal.h"
@@ -19,9 +19,10 @@ struct ModesArgs {
 
 void PrintModes(const Vehicle& vehicle, const SensorLayout& layout,
                 const std::vector<Mode>& modes) {
-  std::cout << fmt::format("Modes of {} (7-DOF model; shape = displacement at the sensors, "
-                           "|amplitude| and phase in degrees)\n",
-                           vehicle.name);
+  std::cout << fmt::format(
+      "Modes of {} (7-DOF model; shape = displacement at the sensors, "
+      "|amplitude| and phase in degrees)\n",
+      vehicle.name);
   std::string header = fmt::format("  {:<8} {:>9} {:>8}", "mode", "f [Hz]", "zeta");
   for (const Sensor& s : layout.sensors) header += fmt::format(" {:>13}", s.name);
   std::cout << header << "\n";
@@ -41,11 +42,13 @@ void PrintModes(const Vehicle& vehicle, const SensorLayout& layout,
 void AddModesCommand(CLI::App& root) {
   auto args = std::make_shared<ModesArgs>();
   CLI::App* cmd = root.add_subcommand(
-      "modes", "Natural frequencies, damping ratios and mode shapes of the vehicle model");
+      "modes",
+      "Natural frequencies, damping ratios and mode shapes of the vehicle model");
   cmd->add_option("--vehicle", args->vehicle, VehicleOptionHelp())->capture_default_str();
-  cmd->add_option("--layout", args->layout,
-                  "sensor layout JSON {\"sensors\": [{\"name\", \"x\", \"y\"}]} (m, x forward "
-                  "of the CG, y left); default: one sensor above each wheel");
+  cmd->add_option(
+      "--layout", args->layout,
+      "sensor layout JSON {\"sensors\": [{\"name\", \"x\", \"y\"}]} (m, x forward "
+      "of the CG, y left); default: one sensor above each wheel");
   cmd->add_option("-o,--output", args->output, "write the modes as JSON to this file");
   cmd->callback([args] {
     const Vehicle vehicle = LoadVehicle(args->vehicle);

@@ -1,9 +1,9 @@
 // suspcal simulate: a ground-truth recording of the vehicle on a road, with faults.
+#include <fmt/format.h>
+
 #include <iostream>
 #include <memory>
 #include <optional>
-
-#include <fmt/format.h>
 
 #include "apps/commands.h"
 #include "suspcal/error.h"
@@ -31,9 +31,10 @@ void PrintTrueModes(const Vehicle& nominal, const Vehicle& simulated,
                     const SensorLayout& layout) {
   const std::vector<Mode> before = ComputeModes(nominal, layout);
   const std::vector<Mode> after = ComputeModes(simulated, layout);
-  std::cout << fmt::format("True modes          nominal          simulated\n"
-                           "  {:<8} {:>8} {:>7}   {:>8} {:>7}\n",
-                           "mode", "f [Hz]", "zeta", "f [Hz]", "zeta");
+  std::cout << fmt::format(
+      "True modes          nominal          simulated\n"
+      "  {:<8} {:>8} {:>7}   {:>8} {:>7}\n",
+      "mode", "f [Hz]", "zeta", "f [Hz]", "zeta");
   for (int k = 0; k < kNumModes; ++k) {
     std::cout << fmt::format("  {:<8} {:>8.3f} {:>7.3f}   {:>8.3f} {:>7.3f}\n",
                              ModeLabelName(after[k].label), before[k].frequency_hz,
@@ -55,8 +56,10 @@ void Run(SimulateArgs& args) {
   const SimulationSummary summary =
       SimulateToCsv(vehicle, layout, options, args.output, args.truth);
   std::cout << fmt::format("Simulated {} on {} road for {:g} s at {:g} Hz", vehicle.name,
-                           DescribeRoad(options.road), options.duration, options.sample_rate);
-  for (const Fault& fault : options.faults) std::cout << ", fault " << FaultToString(fault);
+                           DescribeRoad(options.road), options.duration,
+                           options.sample_rate);
+  for (const Fault& fault : options.faults)
+    std::cout << ", fault " << FaultToString(fault);
   std::cout << "\n" << summary.Report(layout);
   PrintTrueModes(vehicle, ApplyFaults(vehicle, options.faults), layout);
   std::cout << "wrote " << args.output << (args.truth.empty() ? "" : " and " + args.truth)
@@ -81,12 +84,14 @@ void AddSimulateCommand(CLI::App& root) {
                   "iso8608:A..H (random profile at speed, rear wheels delayed by "
                   "wheelbase/speed), or bump (50 mm x 0.5 m raised cosine)")
       ->capture_default_str();
-  cmd->add_option("--speed", args->speed,
-                  "vehicle speed, m/s (default: 0 for white, 15 for iso8608, 2.22 = 8 km/h "
-                  "for bump)");
-  cmd->add_option("--road-psd", o.road.white_velocity_psd,
-                  "one-sided PSD of the white road velocity, (m/s)^2/Hz (default = ISO 8608 "
-                  "class C at 15 m/s)")
+  cmd->add_option(
+      "--speed", args->speed,
+      "vehicle speed, m/s (default: 0 for white, 15 for iso8608, 2.22 = 8 km/h "
+      "for bump)");
+  cmd->add_option(
+         "--road-psd", o.road.white_velocity_psd,
+         "one-sided PSD of the white road velocity, (m/s)^2/Hz (default = ISO 8608 "
+         "class C at 15 m/s)")
       ->capture_default_str();
   cmd->add_option("--fault", args->faults,
                   "CORNER:damper|spring:REDUCTION, e.g. FL:damper:0.5 = FL damper 50 % "

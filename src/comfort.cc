@@ -24,10 +24,10 @@ std::vector<Biquad> WkSections() {
   const double w3 = kTwoPi * 12.5, w4 = kTwoPi * 12.5, q4 = 0.63;
   const double w5 = kTwoPi * 2.37, q5 = 0.91, w6 = kTwoPi * 3.35, q6 = 0.91;
   return {
-      {1.0, 0.0, 0.0, w1 / q1, w1 * w1},                       // Hh: high pass
-      {0.0, 0.0, w2 * w2, w2 / q1, w2 * w2},                   // Hl: low pass
-      {0.0, w4 * w4 / w3, w4 * w4, w4 / q4, w4 * w4},          // Ht: a-v transition
-      {1.0, w5 / q5, w5 * w5, w6 / q6, w6 * w6},               // Hs: upward step
+      {1.0, 0.0, 0.0, w1 / q1, w1 * w1},               // Hh: high pass
+      {0.0, 0.0, w2 * w2, w2 / q1, w2 * w2},           // Hl: low pass
+      {0.0, w4 * w4 / w3, w4 * w4, w4 / q4, w4 * w4},  // Ht: a-v transition
+      {1.0, w5 / q5, w5 * w5, w6 / q6, w6 * w6},       // Hs: upward step
   };
 }
 
@@ -78,9 +78,9 @@ std::string ComfortBand(double weighted_rms) {
     const char* name;
   };
   static constexpr Band kBands[] = {
-      {0.0, 0.315, "not uncomfortable"},     {0.315, 0.63, "a little uncomfortable"},
-      {0.5, 1.0, "fairly uncomfortable"},    {0.8, 1.6, "uncomfortable"},
-      {1.25, 2.5, "very uncomfortable"},     {2.0, INFINITY, "extremely uncomfortable"},
+      {0.0, 0.315, "not uncomfortable"},  {0.315, 0.63, "a little uncomfortable"},
+      {0.5, 1.0, "fairly uncomfortable"}, {0.8, 1.6, "uncomfortable"},
+      {1.25, 2.5, "very uncomfortable"},  {2.0, INFINITY, "extremely uncomfortable"},
   };
   std::string band;
   for (const Band& b : kBands) {

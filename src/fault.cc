@@ -1,9 +1,9 @@
 #include "suspcal/fault.h"
 
+#include <fmt/format.h>
+
 #include <cmath>
 #include <cstdlib>
-
-#include <fmt/format.h>
 
 #include "suspcal/error.h"
 
@@ -21,8 +21,8 @@ Fault ParseFault(const std::string& text) {
   Fault fault;
   const std::string corner = text.substr(0, first);
   if (!ParseCorner(corner, &fault.corner)) {
-    ThrowBadInput(fmt::format("fault '{}': corner must be FL, FR, RL or RR, got '{}'", text,
-                              corner));
+    ThrowBadInput(fmt::format("fault '{}': corner must be FL, FR, RL or RR, got '{}'",
+                              text, corner));
   }
   const std::string part = text.substr(first + 1, second - first - 1);
   if (part == "damper") {
@@ -54,7 +54,8 @@ Vehicle ApplyFaults(const Vehicle& vehicle, const std::vector<Fault>& faults) {
   Vehicle faulty = vehicle;
   for (const Fault& fault : faults) {
     CornerParameters& p = faulty.corner(fault.corner);
-    double& value = fault.part == Part::kDamper ? p.damper_coefficient : p.spring_stiffness;
+    double& value =
+        fault.part == Part::kDamper ? p.damper_coefficient : p.spring_stiffness;
     value *= 1.0 - fault.reduction;
   }
   return faulty;

@@ -1,9 +1,9 @@
 #include "suspcal/layout.h"
 
+#include <fmt/format.h>
+
 #include <cmath>
 #include <set>
-
-#include <fmt/format.h>
 
 #include "internal/json_io.h"
 #include "suspcal/error.h"

@@ -1,10 +1,10 @@
 #include "suspcal/modal.h"
 
-#include <algorithm>
-#include <cmath>
+#include <fmt/format.h>
 
 #include <Eigen/Eigenvalues>
-#include <fmt/format.h>
+#include <algorithm>
+#include <cmath>
 
 #include "internal/json_io.h"
 #include "internal/serialize.h"
@@ -40,7 +40,8 @@ std::vector<Pole> ComputePoles(const Vehicle& vehicle, const SensorLayout& layou
   }
   std::vector<Pole> poles;
   for (int k = 0; k < 2 * n; ++k) {
-    poles.push_back(ComplexPole(solver.eigenvalues()(k), solver.eigenvectors().col(k).head(n)));
+    poles.push_back(
+        ComplexPole(solver.eigenvalues()(k), solver.eigenvectors().col(k).head(n)));
   }
   return poles;
 }
@@ -99,8 +100,8 @@ Mode MakeMode(const Pole& pole, const FullCarMatrices& m, const SensorLayout& la
   mode.damping_ratio = pole.zeta;
   Eigen::VectorXcd shape(layout.size());
   for (int s = 0; s < layout.size(); ++s) {
-    shape(s) = BodyPointRow(layout.sensors[s].position).cast<std::complex<double>>() *
-               pole.psi;
+    shape(s) =
+        BodyPointRow(layout.sensors[s].position).cast<std::complex<double>>() * pole.psi;
   }
   Eigen::Index largest = 0;
   shape.cwiseAbs().maxCoeff(&largest);
@@ -132,8 +133,8 @@ double GroupEnergy(const Mode& mode, int group) {
 // Step 1 (eq. 5.3): modes to groups, three body modes and two of each axle, maximising
 // the summed group energy; 7! / (3! 2! 2!) = 210 distinct assignments.
 std::array<int, kNumModes> AssignGroups(const std::vector<Mode>& modes) {
-  std::array<int, kNumModes> groups = {kBody, kBody, kBody, kFrontWheels,
-                                       kFrontWheels, kRearWheels, kRearWheels};
+  std::array<int, kNumModes> groups = {
+      kBody, kBody, kBody, kFrontWheels, kFrontWheels, kRearWheels, kRearWheels};
   std::array<int, kNumModes> best = groups;
   double best_score = -1;
   do {
@@ -181,15 +182,16 @@ void LabelHopPair(Mode* lower, Mode* upper, Corner left, Corner right) {
 }
 
 void AssignLabels(std::vector<Mode>* modes) {
-  std::sort(modes->begin(), modes->end(), [](const Mode& a, const Mode& b) {
-    return a.frequency_hz < b.frequency_hz;
-  });
+  std::sort(modes->begin(), modes->end(),
+            [](const Mode& a, const Mode& b) { return a.frequency_hz < b.frequency_hz; });
   const std::array<int, kNumModes> groups = AssignGroups(*modes);
   std::vector<Mode*> members[3];
   for (int k = 0; k < kNumModes; ++k) members[groups[k]].push_back(&(*modes)[k]);
   LabelBodyModes(members[kBody]);
-  LabelHopPair(members[kFrontWheels][0], members[kFrontWheels][1], Corner::kFL, Corner::kFR);
-  LabelHopPair(members[kRearWheels][0], members[kRearWheels][1], Corner::kRL, Corner::kRR);
+  LabelHopPair(members[kFrontWheels][0], members[kFrontWheels][1], Corner::kFL,
+               Corner::kFR);
+  LabelHopPair(members[kRearWheels][0], members[kRearWheels][1], Corner::kRL,
+               Corner::kRR);
   std::sort(modes->begin(), modes->end(),
             [](const Mode& a, const Mode& b) { return a.label < b.label; });
 }
@@ -233,7 +235,8 @@ double Mac(const Eigen::Ref<const Eigen::VectorXcd>& a,
 
 namespace internal {
 
-nlohmann::ordered_json ModesJson(const SensorLayout& layout, const std::vector<Mode>& modes) {
+nlohmann::ordered_json ModesJson(const SensorLayout& layout,
+                                 const std::vector<Mode>& modes) {
   nlohmann::ordered_json array = nlohmann::ordered_json::array();
   for (const Mode& mode : modes) {
     nlohmann::ordered_json entry;

@@ -1,7 +1,6 @@
 #include "suspcal/model.h"
 
 #include <cassert>
-
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "suspcal/error.h"

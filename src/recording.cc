@@ -1,9 +1,9 @@
 #include "suspcal/recording.h"
 
+#include <fmt/format.h>
+
 #include <cassert>
 #include <charconv>
-
-#include <fmt/format.h>
 
 #include "internal/atomic_file.h"
 #include "suspcal/road.h"
@@ -69,14 +69,16 @@ void CsvRecordingWriter::Commit() {
 
 SimulationSummary SimulateToCsv(const Vehicle& vehicle, const SensorLayout& layout,
                                 const SimulationOptions& options,
-                                const std::string& csv_path, const std::string& truth_path) {
+                                const std::string& csv_path,
+                                const std::string& truth_path) {
   std::vector<std::string> comments = {
       "suspcal simulated recording; accelerations in m/s^2, time in s",
       fmt::format("vehicle: {}", vehicle.name),
       fmt::format("sampling_rate_hz: {:g}", options.sample_rate),
       fmt::format("road: {}", DescribeRoad(options.road)),
-      fmt::format("noise_snr_db: {}",
-                  options.noise_snr_db ? fmt::format("{:g}", *options.noise_snr_db) : "none"),
+      fmt::format("noise_snr_db: {}", options.noise_snr_db
+                                          ? fmt::format("{:g}", *options.noise_snr_db)
+                                          : "none"),
       fmt::format("seed: {}", options.seed)};
   for (const Fault& fault : options.faults) {
     comments.push_back("fault: " + FaultToString(fault));

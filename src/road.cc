@@ -1,9 +1,9 @@
 #include "suspcal/road.h"
 
+#include <fmt/format.h>
+
 #include <cassert>
 #include <cmath>
-
-#include <fmt/format.h>
 
 #include "suspcal/error.h"
 
@@ -11,8 +11,8 @@ namespace suspcal {
 namespace {
 
 constexpr double kPi = 3.141592653589793;
-constexpr double kIsoReferenceFrequency = 0.1;  // n0, cycles/m
-constexpr double kDefaultIsoSpeed = 15.0;       // m/s
+constexpr double kIsoReferenceFrequency = 0.1;   // n0, cycles/m
+constexpr double kDefaultIsoSpeed = 15.0;        // m/s
 constexpr double kDefaultBumpSpeed = 8.0 / 3.6;  // m/s, the study's 8 km/h
 constexpr int kHalfTaps = 16;  // J: the fractional-delay filter has 2 J taps
 
@@ -32,8 +32,8 @@ std::vector<double> FractionalDelayTaps(double fraction) {
   for (int idx = 0; idx < 2 * kHalfTaps; ++idx) {
     const double t = (kHalfTaps - idx) - fraction;  // in (-J, J]
     const double sinc = std::abs(t) < 1e-12 ? 1.0 : std::sin(kPi * t) / (kPi * t);
-    const double window =
-        0.42 + 0.5 * std::cos(kPi * t / kHalfTaps) + 0.08 * std::cos(2 * kPi * t / kHalfTaps);
+    const double window = 0.42 + 0.5 * std::cos(kPi * t / kHalfTaps) +
+                          0.08 * std::cos(2 * kPi * t / kHalfTaps);
     taps[idx] = sinc * window;
     sum += taps[idx];
   }
@@ -58,8 +58,8 @@ bool RoadOptions::IsValid(std::string* error) const {
     return fail(fmt::format("ISO 8608 class must be A..H, got '{}'", iso_class));
   }
   if (!(std::isfinite(white_velocity_psd) && white_velocity_psd > 0)) {
-    return fail(fmt::format("white road velocity PSD must be > 0, got {}",
-                            white_velocity_psd));
+    return fail(
+        fmt::format("white road velocity PSD must be > 0, got {}", white_velocity_psd));
   }
   if (!(std::isfinite(bump_height) && bump_height > 0) ||
       !(std::isfinite(bump_length) && bump_length > 0) || !std::isfinite(bump_time)) {
@@ -182,7 +182,8 @@ void RoadGenerator::Next(Eigen::Ref<Eigen::MatrixXd> velocities) {
     if (!IsRandom(options_)) {
       const double s = options_.speed * (time_ - options_.bump_time);
       u(Index(Corner::kFL)) = u(Index(Corner::kFR)) = DeterministicVelocity(s);
-      u(Index(Corner::kRL)) = u(Index(Corner::kRR)) = DeterministicVelocity(s - wheelbase_);
+      u(Index(Corner::kRL)) = u(Index(Corner::kRR)) =
+          DeterministicVelocity(s - wheelbase_);
     } else if (options_.speed == 0) {
       for (int i = 0; i < kNumCorners; ++i) u(i) = sigma_ * normal_(random_);
     } else {

@@ -1,14 +1,14 @@
 #include "suspcal/simulation.h"
 
+#include <fmt/format.h>
+
 #include <cmath>
 #include <random>
 
-#include <fmt/format.h>
-
 #include "internal/serialize.h"
 #include "suspcal/comfort.h"
-#include "suspcal/modal.h"
 #include "suspcal/error.h"
+#include "suspcal/modal.h"
 #include "suspcal/model.h"
 
 namespace suspcal {
@@ -59,8 +59,8 @@ LiftedModel BuildLiftedModel(const Vehicle& vehicle, const SensorLayout& layout,
   extended.b.topRows(nc) = car.b;
 
   LiftedModel lifted;
-  lifted.substeps =
-      std::max(1, static_cast<int>(std::ceil(options.min_input_rate / options.sample_rate)));
+  lifted.substeps = std::max(
+      1, static_cast<int>(std::ceil(options.min_input_rate / options.sample_rate)));
   const int m = lifted.substeps;
   const DiscreteModel step = Discretize(extended, 1.0 / (options.sample_rate * m));
   lifted.input.resize(nc + nw, kNumCorners * m);
@@ -79,10 +79,10 @@ LiftedModel BuildLiftedModel(const Vehicle& vehicle, const SensorLayout& layout,
   for (Corner c : kAllCorners) {
     const auto body = BodyPointRow(vehicle.CornerPosition(c));
     lifted.ride.block(CornerAccelerationRow(c), 0, 1, nc) = body * accelerations;
-    lifted.ride(WheelDeflectionRow(c), WheelDof(c)) = 1.0;           // zu
-    lifted.ride(WheelDeflectionRow(c), 2 * n + Index(c)) = -1.0;     // - zr
-    lifted.ride.block(SuspensionTravelRow(c), 0, 1, n) = body;       // zs_i
-    lifted.ride(SuspensionTravelRow(c), WheelDof(c)) -= 1.0;         // - zu
+    lifted.ride(WheelDeflectionRow(c), WheelDof(c)) = 1.0;        // zu
+    lifted.ride(WheelDeflectionRow(c), 2 * n + Index(c)) = -1.0;  // - zr
+    lifted.ride.block(SuspensionTravelRow(c), 0, 1, n) = body;    // zs_i
+    lifted.ride(SuspensionTravelRow(c), WheelDof(c)) -= 1.0;      // - zu
   }
   return lifted;
 }
@@ -126,8 +126,8 @@ class RideAccumulator {
 
 // One deterministic run. `noise_sigma` (per sensor, m/s²) may be empty: no noise.
 SimulationSummary Run(const LiftedModel& model, const Vehicle& vehicle,
-                      const SimulationOptions& options, const Eigen::VectorXd& noise_sigma,
-                      SampleSink* sink) {
+                      const SimulationOptions& options,
+                      const Eigen::VectorXd& noise_sigma, SampleSink* sink) {
   const double fs = options.sample_rate;
   const std::int64_t samples = std::llround(options.duration * fs);
   const std::int64_t settle =
@@ -148,7 +148,8 @@ SimulationSummary Run(const LiftedModel& model, const Vehicle& vehicle,
       ride.noalias() = model.ride * x;
       accumulator.Add(y, ride);
       if (noise_sigma.size() > 0) {
-        for (Eigen::Index s = 0; s < y.size(); ++s) y(s) += noise_sigma(s) * normal(noise_random);
+        for (Eigen::Index s = 0; s < y.size(); ++s)
+          y(s) += noise_sigma(s) * normal(noise_random);
       }
       if (sink != nullptr) sink->Consume(static_cast<double>(k) / fs, y);
     }
@@ -163,7 +164,8 @@ SimulationSummary Run(const LiftedModel& model, const Vehicle& vehicle,
   const Eigen::VectorXd rms = accumulator.SensorRms();
   summary.signal_rms.assign(rms.data(), rms.data() + rms.size());
   summary.noise_rms.assign(rms.size(), 0.0);
-  for (Eigen::Index s = 0; s < noise_sigma.size(); ++s) summary.noise_rms[s] = noise_sigma(s);
+  for (Eigen::Index s = 0; s < noise_sigma.size(); ++s)
+    summary.noise_rms[s] = noise_sigma(s);
   summary.ride = accumulator.Summary();
   return summary;
 }
@@ -182,24 +184,27 @@ bool SimulationOptions::IsValid(std::string* error) const {
     return fail(fmt::format("duration must be > 0 s, got {}", duration));
   }
   if (duration * sample_rate < 1) {
-    return fail(fmt::format("duration {} s at {} Hz gives no sample", duration, sample_rate));
+    return fail(
+        fmt::format("duration {} s at {} Hz gives no sample", duration, sample_rate));
   }
   if (duration * sample_rate > 1e10) {
-    return fail(fmt::format("duration {} s at {} Hz gives more than 1e10 samples", duration,
-                            sample_rate));
+    return fail(fmt::format("duration {} s at {} Hz gives more than 1e10 samples",
+                            duration, sample_rate));
   }
   if (noise_snr_db && !std::isfinite(*noise_snr_db)) {
     return fail(fmt::format("noise SNR must be finite dB, got {}", *noise_snr_db));
   }
   if (!(std::isfinite(min_input_rate) && min_input_rate > 0 && min_input_rate <= 1e5)) {
-    return fail(fmt::format("min input rate must be in (0, 1e5] Hz, got {}", min_input_rate));
+    return fail(
+        fmt::format("min input rate must be in (0, 1e5] Hz, got {}", min_input_rate));
   }
   if (!(std::isfinite(settle_time) && settle_time >= 0)) {
     return fail(fmt::format("settle time must be >= 0 s, got {}", settle_time));
   }
   for (const Fault& fault : faults) {
     if (!(fault.reduction >= 0 && fault.reduction < 1)) {
-      return fail(fmt::format("fault {} must have a reduction in [0, 1)", FaultToString(fault)));
+      return fail(
+          fmt::format("fault {} must have a reduction in [0, 1)", FaultToString(fault)));
     }
   }
   std::string road_error;
@@ -212,7 +217,8 @@ SimulationSummary Simulate(const Vehicle& vehicle, const SensorLayout& layout,
   std::string error;
   if (!options.IsValid(&error)) ThrowBadInput("simulation options: " + error);
   if (!layout.IsValid(&error)) ThrowBadInput("sensor layout: " + error);
-  if (!vehicle.IsValid(&error)) ThrowBadInput(fmt::format("vehicle {}: {}", vehicle.name, error));
+  if (!vehicle.IsValid(&error))
+    ThrowBadInput(fmt::format("vehicle {}: {}", vehicle.name, error));
   const Vehicle faulty = ApplyFaults(vehicle, options.faults);
   const LiftedModel model = BuildLiftedModel(faulty, layout, options);
   if (!options.noise_snr_db) return Run(model, faulty, options, Eigen::VectorXd(), sink);
@@ -235,24 +241,28 @@ std::string SimulationSummary::Report(const SensorLayout& layout) const {
                      "peak wheel defl.", "peak susp. travel");
   for (Corner c : kAllCorners) {
     const CornerRide& r = ride.corners[Index(c)];
-    out += fmt::format("  {:<6} {:>10.3f} m/s² {:>13.1f} mm{} {:>13.1f} mm{}\n", CornerName(c),
-                       r.body_acceleration_rms, 1e3 * r.peak_wheel_deflection,
-                       r.peak_wheel_deflection > kWheelDeflectionLimit ? "!" : " ",
-                       1e3 * r.peak_suspension_travel,
-                       r.peak_suspension_travel > kSuspensionTravelLimit ? "!" : " ");
+    out +=
+        fmt::format("  {:<6} {:>10.3f} m/s² {:>13.1f} mm{} {:>13.1f} mm{}\n",
+                    CornerName(c), r.body_acceleration_rms, 1e3 * r.peak_wheel_deflection,
+                    r.peak_wheel_deflection > kWheelDeflectionLimit ? "!" : " ",
+                    1e3 * r.peak_suspension_travel,
+                    r.peak_suspension_travel > kSuspensionTravelLimit ? "!" : " ");
   }
-  out += fmt::format("  limits: wheel deflection {:.1f} mm, suspension travel {:.1f} mm "
-                     "(! = exceeded)\n",
-                     1e3 * kWheelDeflectionLimit, 1e3 * kSuspensionTravelLimit);
+  out += fmt::format(
+      "  limits: wheel deflection {:.1f} mm, suspension travel {:.1f} mm "
+      "(! = exceeded)\n",
+      1e3 * kWheelDeflectionLimit, 1e3 * kSuspensionTravelLimit);
   out += "  sensor signal RMS / noise RMS (m/s²):";
   for (int s = 0; s < layout.size(); ++s) {
-    out += fmt::format(" {} {:.3f}/{:.3f}", layout.sensors[s].name, signal_rms[s], noise_rms[s]);
+    out += fmt::format(" {} {:.3f}/{:.3f}", layout.sensors[s].name, signal_rms[s],
+                       noise_rms[s]);
   }
   return out + "\n";
 }
 
 std::string TruthJson(const Vehicle& nominal, const SensorLayout& layout,
-                      const SimulationOptions& options, const SimulationSummary& summary) {
+                      const SimulationOptions& options,
+                      const SimulationSummary& summary) {
   const Vehicle faulty = ApplyFaults(nominal, options.faults);
   nlohmann::ordered_json doc;
   doc["vehicle"] = internal::VehicleJson(faulty);
@@ -268,8 +278,9 @@ std::string TruthJson(const Vehicle& nominal, const SensorLayout& layout,
   sim["sampling_rate_hz"] = options.sample_rate;
   sim["road"] = DescribeRoad(options.road);
   sim["speed_m_per_s"] = options.road.speed;
-  sim["noise_snr_db"] = options.noise_snr_db ? nlohmann::ordered_json(*options.noise_snr_db)
-                                             : nlohmann::ordered_json(nullptr);
+  sim["noise_snr_db"] = options.noise_snr_db
+                            ? nlohmann::ordered_json(*options.noise_snr_db)
+                            : nlohmann::ordered_json(nullptr);
   sim["seed"] = options.seed;
   sim["samples"] = summary.samples;
   doc["sensors"] = internal::LayoutJson(layout);
@@ -280,9 +291,10 @@ std::string TruthJson(const Vehicle& nominal, const SensorLayout& layout,
   ride["comfort_band"] = summary.ride.comfort_band;
   for (Corner c : kAllCorners) {
     const CornerRide& r = summary.ride.corners[Index(c)];
-    ride["corners"][CornerName(c)] = {{"body_acceleration_rms", r.body_acceleration_rms},
-                                      {"peak_wheel_deflection", r.peak_wheel_deflection},
-                                      {"peak_suspension_travel", r.peak_suspension_travel}};
+    ride["corners"][CornerName(c)] = {
+        {"body_acceleration_rms", r.body_acceleration_rms},
+        {"peak_wheel_deflection", r.peak_wheel_deflection},
+        {"peak_suspension_travel", r.peak_suspension_travel}};
   }
   return doc.dump(2) + "\n";
 }

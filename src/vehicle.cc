@@ -1,8 +1,8 @@
 #include "suspcal/vehicle.h"
 
-#include <cmath>
-
 #include <fmt/format.h>
+
+#include <cmath>
 
 #include "internal/json_io.h"
 #include "internal/serialize.h"
@@ -44,7 +44,8 @@ constexpr CornerField kCornerFields[] = {
 
 bool CheckPositive(double value, const std::string& field, std::string* error) {
   if (std::isfinite(value) && value > 0) return true;
-  if (error != nullptr) *error = fmt::format("{} must be > 0 and finite, got {}", field, value);
+  if (error != nullptr)
+    *error = fmt::format("{} must be > 0 and finite, got {}", field, value);
   return false;
 }
 
@@ -86,7 +87,8 @@ bool Vehicle::IsValid(std::string* error) const {
   double unsprung_total = 0;
   for (Corner c : kAllCorners) {
     for (const auto& field : kCornerFields) {
-      const std::string field_name = fmt::format("corners.{}.{}", CornerName(c), field.key);
+      const std::string field_name =
+          fmt::format("corners.{}.{}", CornerName(c), field.key);
       if (!CheckPositive(corner(c).*field.member, field_name, error)) return false;
     }
     unsprung_total += corner(c).unsprung_mass;
@@ -106,11 +108,11 @@ bool Vehicle::IsValid(std::string* error) const {
 Vehicle ParseVehicleJson(const std::string& text, const std::string& source) {
   const nlohmann::json doc = internal::ParseJson(text, source);
   internal::RequireObject(doc, "", source);
-  internal::RejectUnknownKeys(doc,
-                              {"name", "description", "source", "sprung_mass",
-                               "pitch_inertia", "roll_inertia", "cg_to_front_axle",
-                               "cg_to_rear_axle", "front_track", "rear_track", "corners"},
-                              "", source);
+  internal::RejectUnknownKeys(
+      doc,
+      {"name", "description", "source", "sprung_mass", "pitch_inertia", "roll_inertia",
+       "cg_to_front_axle", "cg_to_rear_axle", "front_track", "rear_track", "corners"},
+      "", source);
   Vehicle vehicle;
   const auto name = doc.find("name");
   if (name == doc.end() || !name->is_string() || name->get<std::string>().empty()) {
@@ -127,11 +129,12 @@ Vehicle ParseVehicleJson(const std::string& text, const std::string& source) {
   for (Corner c : kAllCorners) {
     const std::string where = fmt::format("corners.{}", CornerName(c));
     const auto entry = corners->find(CornerName(c));
-    if (entry == corners->end()) ThrowBadInput(fmt::format("{}: {} is missing", source, where));
+    if (entry == corners->end())
+      ThrowBadInput(fmt::format("{}: {} is missing", source, where));
     internal::RequireObject(*entry, where, source);
     internal::RejectUnknownKeys(*entry,
-                                {"unsprung_mass", "spring_stiffness", "damper_coefficient",
-                                 "tyre_stiffness", "tyre_damping"},
+                                {"unsprung_mass", "spring_stiffness",
+                                 "damper_coefficient", "tyre_stiffness", "tyre_damping"},
                                 where, source);
     for (const auto& field : kCornerFields) {
       vehicle.corner(c).*field.member =
@@ -145,7 +148,8 @@ Vehicle ParseVehicleJson(const std::string& text, const std::string& source) {
 
 Vehicle LoadVehicle(const std::string& name_or_path) {
   if (const auto* shipped = FindShipped(name_or_path)) {
-    return ParseVehicleJson(shipped->json, fmt::format("shipped vehicle {}", shipped->name));
+    return ParseVehicleJson(shipped->json,
+                            fmt::format("shipped vehicle {}", shipped->name));
   }
   return ParseVehicleJson(internal::ReadTextFile(name_or_path), name_or_path);
 }
@@ -158,7 +162,8 @@ nlohmann::ordered_json VehicleJson(const Vehicle& vehicle) {
   for (const auto& field : kBodyFields) doc[field.key] = vehicle.*field.member;
   for (Corner c : kAllCorners) {
     auto& entry = doc["corners"][CornerName(c)];
-    for (const auto& field : kCornerFields) entry[field.key] = vehicle.corner(c).*field.member;
+    for (const auto& field : kCornerFields)
+      entry[field.key] = vehicle.corner(c).*field.member;
   }
   return doc;
 }
@@ -171,7 +176,8 @@ std::string VehicleToJson(const Vehicle& vehicle) {
 
 std::vector<std::string> ShippedVehicleNames() {
   std::vector<std::string> names = {kReferenceAlias};
-  for (const auto& shipped : internal::ShippedVehicles()) names.emplace_back(shipped.name);
+  for (const auto& shipped : internal::ShippedVehicles())
+    names.emplace_back(shipped.name);
   return names;
 }
 

@@ -1,14 +1,13 @@
 // The suspcal command line end to end: exit statuses, messages and outputs.
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
-
-#include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 
 namespace {
 
@@ -60,8 +59,8 @@ TEST(Cli, HelpListsCommandsAndOptionsWithUnitsAndDefaults) {
   EXPECT_NE(r.out.find("modes"), std::string::npos);
   r = RunCli("simulate --help");
   EXPECT_EQ(r.status, 0);
-  for (const char* text : {"--duration", "600", "--fs", "Hz", "--fault", "--noise-snr", "dB",
-                           "--seed", "--truth", "iso8608"}) {
+  for (const char* text : {"--duration", "600", "--fs", "Hz", "--fault", "--noise-snr",
+                           "dB", "--seed", "--truth", "iso8608"}) {
     EXPECT_NE(r.out.find(text), std::string::npos) << text;
   }
 }
@@ -84,8 +83,10 @@ TEST(Cli, SimulateWritesRecordingAndTruth) {
   const std::string csv = Dir() + "/rec.csv", truth = Dir() + "/truth.json";
   std::remove(csv.c_str());
   std::remove(truth.c_str());
-  const Result r = RunCli("simulate --vehicle reference --duration 2 --fault FL:damper:0.5 "
-                       "--noise-snr 30 --seed 4 -o " + csv + " --truth " + truth);
+  const Result r = RunCli(
+      "simulate --vehicle reference --duration 2 --fault FL:damper:0.5 "
+      "--noise-snr 30 --seed 4 -o " +
+      csv + " --truth " + truth);
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.out.find("Wk-weighted"), std::string::npos);
   std::istringstream lines(Slurp(csv));
@@ -105,9 +106,10 @@ TEST(Cli, SimulateWritesRecordingAndTruth) {
   EXPECT_EQ(header, "time,FL,FR,RL,RR");
   EXPECT_EQ(rows, 200);
   const nlohmann::json doc = nlohmann::json::parse(Slurp(truth));
-  EXPECT_DOUBLE_EQ(doc["vehicle"]["corners"]["FL"]["damper_coefficient"].get<double>(), 645);
-  EXPECT_DOUBLE_EQ(doc["nominal_vehicle"]["corners"]["FL"]["damper_coefficient"].get<double>(),
-                   1290);
+  EXPECT_DOUBLE_EQ(doc["vehicle"]["corners"]["FL"]["damper_coefficient"].get<double>(),
+                   645);
+  EXPECT_DOUBLE_EQ(
+      doc["nominal_vehicle"]["corners"]["FL"]["damper_coefficient"].get<double>(), 1290);
   EXPECT_EQ(doc["modes"].size(), 7u);
   EXPECT_EQ(doc["faults"][0]["part"], "damper");
 }
@@ -131,10 +133,10 @@ TEST(Cli, InvalidVehicleFieldIsRefusedByNameAndNothingIsWritten) {
 
 TEST(Cli, BadOptionsAreBadInput) {
   const std::string csv = Dir() + "/never2.csv";
-  for (const char* args : {"simulate --fault FL:wheel:0.5 -o ", "simulate --road gravel -o ",
-                           "simulate --duration -3 -o ", "simulate --fs abc -o ",
-                           "simulate --road iso8608:C --speed 0 -o ",
-                           "simulate --vehicle nosuchcar -o "}) {
+  for (const char* args :
+       {"simulate --fault FL:wheel:0.5 -o ", "simulate --road gravel -o ",
+        "simulate --duration -3 -o ", "simulate --fs abc -o ",
+        "simulate --road iso8608:C --speed 0 -o ", "simulate --vehicle nosuchcar -o "}) {
     SCOPED_TRACE(args);
     const Result r = RunCli(args + csv);
     EXPECT_EQ(r.status, 2) << r.err;
@@ -148,7 +150,8 @@ TEST(Cli, BadOptionsAreBadInput) {
 TEST(Cli, UnwritableTruthLeavesNoRecording) {
   const std::string csv = Dir() + "/never3.csv";
   std::remove(csv.c_str());
-  const Result r = RunCli("simulate --duration 1 -o " + csv + " --truth /nonexistent/t.json");
+  const Result r =
+      RunCli("simulate --duration 1 -o " + csv + " --truth /nonexistent/t.json");
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("/nonexistent/t.json"), std::string::npos);
   EXPECT_FALSE(Exists(csv));

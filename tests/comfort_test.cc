@@ -1,14 +1,15 @@
 #include "suspcal/comfort.h"
 
-#include <Eigen/LU>
 #include <gtest/gtest.h>
+
+#include <Eigen/LU>
 
 namespace suspcal {
 namespace {
 
 TEST(Comfort, WkGainsAtTheCheckFrequencies) {
   // METHOD_NOTES §3 (ISO 2631-1 Annex A values).
-  const std::pair<double, double> checks[] = {{0.5, 0.418}, {1.0, 0.482}, {4.0, 0.967},
+  const std::pair<double, double> checks[] = {{0.5, 0.418}, {1.0, 0.482},  {4.0, 0.967},
                                               {6.3, 1.054}, {12.5, 0.902}, {80.0, 0.132}};
   for (const auto& [f, gain] : checks) {
     SCOPED_TRACE(f);
@@ -23,10 +24,11 @@ TEST(Comfort, StateSpaceFilterHasTheWkResponse) {
     SCOPED_TRACE(f);
     const std::complex<double> s(0, 2 * 3.141592653589793 * f);
     const Eigen::MatrixXcd resolvent =
-        (s * Eigen::MatrixXcd::Identity(8, 8) - w.a.cast<std::complex<double>>()).inverse();
-    const std::complex<double> h =
-        (w.c.cast<std::complex<double>>() * resolvent * w.b.cast<std::complex<double>>())(0) +
-        w.d;
+        (s * Eigen::MatrixXcd::Identity(8, 8) - w.a.cast<std::complex<double>>())
+            .inverse();
+    const std::complex<double> h = (w.c.cast<std::complex<double>>() * resolvent *
+                                    w.b.cast<std::complex<double>>())(0) +
+                                   w.d;
     EXPECT_NEAR(std::abs(h - WkWeighting(f)), 0.0, 1e-9 * std::abs(WkWeighting(f)));
   }
 }

@@ -16,8 +16,9 @@ TEST(Fault, ParsesCornerPartAndReduction) {
 }
 
 TEST(Fault, RefusesMalformedText) {
-  for (const char* text : {"FL", "FL:damper", "XX:damper:0.5", "FL:tyre:0.5", "FL:damper:1",
-                           "FL:damper:-0.1", "FL:damper:half", "FL:damper:", "FL:damper:nan"}) {
+  for (const char* text :
+       {"FL", "FL:damper", "XX:damper:0.5", "FL:tyre:0.5", "FL:damper:1",
+        "FL:damper:-0.1", "FL:damper:half", "FL:damper:", "FL:damper:nan"}) {
     SCOPED_TRACE(text);
     EXPECT_THROW(ParseFault(text), Error);
   }
@@ -25,7 +26,8 @@ TEST(Fault, RefusesMalformedText) {
 
 TEST(Fault, ApplyScalesTheRightPart) {
   const Vehicle v = LoadVehicle("reference");
-  const Vehicle f = ApplyFaults(v, {ParseFault("FL:damper:0.5"), ParseFault("RR:spring:0.2")});
+  const Vehicle f =
+      ApplyFaults(v, {ParseFault("FL:damper:0.5"), ParseFault("RR:spring:0.2")});
   EXPECT_DOUBLE_EQ(f.corner(Corner::kFL).damper_coefficient, 645);
   EXPECT_DOUBLE_EQ(f.corner(Corner::kFL).spring_stiffness, 19960);
   EXPECT_DOUBLE_EQ(f.corner(Corner::kRR).spring_stiffness, 14000);

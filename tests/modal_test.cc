@@ -1,8 +1,8 @@
 #include "suspcal/modal.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 #include "suspcal/fault.h"
 
@@ -35,7 +35,8 @@ TEST(ModalAnalysis, ReferenceSedanMatchesPublishedEigenAnalysis) {
   for (ModeLabel hop : {ModeLabel::kHopRL, ModeLabel::kHopRR}) {
     EXPECT_NEAR(Find(modes, hop).frequency_hz, 11.5, 0.1);
   }
-  for (int k = 0; k < kNumModes; ++k) EXPECT_EQ(modes[k].label, static_cast<ModeLabel>(k));
+  for (int k = 0; k < kNumModes; ++k)
+    EXPECT_EQ(modes[k].label, static_cast<ModeLabel>(k));
 }
 
 TEST(ModalAnalysis, SymmetricVehicleHasLeftRightSymmetricShapes) {
@@ -106,8 +107,8 @@ TEST(ModalAnalysis, FrontLeftDamperFaultLowersFrontLeftHopDamping) {
   const double reductions[] = {0.25, 0.5, 0.8};
   for (int i = 0; i < 3; ++i) {
     SCOPED_TRACE(reductions[i]);
-    const std::vector<Mode> faulty =
-        ComputeModes(ApplyFaults(v, {{Corner::kFL, Part::kDamper, reductions[i]}}), layout);
+    const std::vector<Mode> faulty = ComputeModes(
+        ApplyFaults(v, {{Corner::kFL, Part::kDamper, reductions[i]}}), layout);
     EXPECT_NEAR(Find(faulty, ModeLabel::kHopFL).damping_ratio, expected[i], 0.03);
     EXPECT_GT(Find(faulty, ModeLabel::kHopFR).damping_ratio, 0.23);
     for (ModeLabel body : {ModeLabel::kBounce, ModeLabel::kPitch, ModeLabel::kRoll}) {

@@ -1,11 +1,11 @@
 #include "suspcal/model.h"
 
+#include <gtest/gtest.h>
+
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <random>
-
-#include <Eigen/Cholesky>
-#include <gtest/gtest.h>
 #include <unsupported/Eigen/Polynomials>
 
 #include "suspcal/modal.h"
@@ -58,7 +58,8 @@ TEST(FullCarModel, QuarterCarReductionMatchesUndampedTwoDofFrequencies) {
   std::vector<double> actual;
   for (const Mode& m : ComputeModes(v, CornerLayout(v))) actual.push_back(m.frequency_hz);
   std::sort(actual.begin(), actual.end());
-  for (int i = 0; i < kNumModes; ++i) EXPECT_NEAR(actual[i], expected[i], 1e-7 * expected[i]);
+  for (int i = 0; i < kNumModes; ++i)
+    EXPECT_NEAR(actual[i], expected[i], 1e-7 * expected[i]);
 }
 
 TEST(FullCarModel, QuarterCarReductionMatchesDampedCharacteristicPolynomial) {
@@ -67,8 +68,8 @@ TEST(FullCarModel, QuarterCarReductionMatchesDampedCharacteristicPolynomial) {
   const double ms = v.sprung_mass / 4, mu = 40, k = 20000, kt = 180000;
   // det(lambda² M + lambda C + K) of the damped quarter car, lowest power first.
   Eigen::Matrix<double, 5, 1> poly;
-  poly << k * kt, c * kt + k * ct, ms * (k + kt) + mu * k + c * ct, ms * (c + ct) + mu * c,
-      ms * mu;
+  poly << k * kt, c * kt + k * ct, ms * (k + kt) + mu * k + c * ct,
+      ms * (c + ct) + mu * c, ms * mu;
   Eigen::PolynomialSolver<double, 4> solver(poly);
   std::vector<std::pair<double, double>> expected;  // (f, zeta) of the Im > 0 roots
   for (int i = 0; i < 4; ++i) {
@@ -107,8 +108,8 @@ TEST(FullCarModel, StaticDeflectionCarriesTheAxleLoads) {
     const CornerParameters& p = v.corner(c);
     EXPECT_NEAR(s.spring_force[i], load, 1e-6 * load);
     EXPECT_NEAR(s.spring_compression[i], load / p.spring_stiffness, 1e-9);
-    EXPECT_NEAR(s.tyre_compression[i], (load + p.unsprung_mass * kGravity) / p.tyre_stiffness,
-                1e-9);
+    EXPECT_NEAR(s.tyre_compression[i],
+                (load + p.unsprung_mass * kGravity) / p.tyre_stiffness, 1e-9);
   }
   EXPECT_NEAR(s.q(kRollDof), 0.0, 1e-12);  // left/right symmetric car: no static roll
 }
@@ -141,7 +142,8 @@ TEST(FullCarModel, ZeroOrderHoldDiscretisationMatchesFineIntegration) {
     for (int i = 0; i < kNumCorners; ++i) u(i) = 0.05 * normal(random);
     x_exact = d.ad * x_exact + d.bd * u;
     x_fine = Rk4(model, x_fine, u, h, 200);
-    max_error = std::max(max_error, (d.c * x_exact - model.c * x_fine).cwiseAbs().maxCoeff());
+    max_error =
+        std::max(max_error, (d.c * x_exact - model.c * x_fine).cwiseAbs().maxCoeff());
     max_output = std::max(max_output, (model.c * x_fine).cwiseAbs().maxCoeff());
   }
   EXPECT_GT(max_output, 0.1);

@@ -1,8 +1,8 @@
 #include "suspcal/road.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 #include "suspcal/error.h"
 #include "test_util.h"
@@ -46,9 +46,9 @@ TEST(Iso8608, GeneratedProfilePsdFollowsGdOfN) {
   const int segment = 1 << 14;
   const auto z = RoadHeights(road, 2.814, step, 400 * 1000, 3);
   const std::vector<double> psd = testing::WelchPsd(z[0], fs, segment);  // m²/Hz
-  // In octave bands of spatial frequency n in [0.05, 0.8] cycles/m (0.75-12 Hz at 15 m/s):
-  // Gd(n) = v G(f) with f = n v. The cut-off at n_c = 0.011 lowers the lowest band by
-  // at most 5 %; statistical scatter of a band is about 3 %.
+  // In octave bands of spatial frequency n in [0.05, 0.8] cycles/m (0.75-12 Hz at 15
+  // m/s): Gd(n) = v G(f) with f = n v. The cut-off at n_c = 0.011 lowers the lowest band
+  // by at most 5 %; statistical scatter of a band is about 3 %.
   for (double n = 0.05; n < 0.8; n *= 2) {
     SCOPED_TRACE(n);
     const double measured = v * testing::BandMean(psd, fs, segment, n * v, 2 * n * v);
@@ -92,7 +92,8 @@ TEST(Iso8608, RearWheelsFollowFrontWithTheWheelbaseDelay) {
   const int lag_min = 150, lag_max = 230;
   std::vector<double> r(lag_max - lag_min + 1);
   for (int lag = lag_min; lag <= lag_max; ++lag) {
-    r[lag - lag_min] = front.segment(1000, n - 2000).dot(rear.segment(1000 + lag, n - 2000));
+    r[lag - lag_min] =
+        front.segment(1000, n - 2000).dot(rear.segment(1000 + lag, n - 2000));
   }
   const int peak = static_cast<int>(std::max_element(r.begin(), r.end()) - r.begin());
   double weight = 0, moment = 0;
@@ -105,8 +106,8 @@ TEST(Iso8608, RearWheelsFollowFrontWithTheWheelbaseDelay) {
   const double lag = moment / weight;
   EXPECT_NEAR(lag * step, wheelbase / 15.0, 0.05 * step);
   // Left rear follows left front, not right front.
-  const double cross = smooth(u.row(1)).segment(1000, n - 2000).dot(
-      rear.segment(1000 + 188, n - 2000));
+  const double cross =
+      smooth(u.row(1)).segment(1000, n - 2000).dot(rear.segment(1000 + 188, n - 2000));
   EXPECT_LT(std::abs(cross), 0.05 * r[peak]);
 }
 

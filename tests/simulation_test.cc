@@ -1,12 +1,12 @@
 #include "suspcal/simulation.h"
 
+#include <gtest/gtest.h>
+
+#include <Eigen/LU>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <string>
-
-#include <Eigen/LU>
-#include <gtest/gtest.h>
 #include <unsupported/Eigen/KroneckerProduct>
 
 #include "suspcal/comfort.h"
@@ -123,7 +123,8 @@ TEST(Simulation, BumpStartsFromRestAndExcitesFrontThenRear) {
   // The rear wheels reach the bump (l1 + l2) / v = 1.27 s later.
   EXPECT_GT(s.ride.corners[Index(Corner::kRL)].peak_suspension_travel, 0.01);
   EXPECT_GT(s.ride.corners[Index(Corner::kFL)].peak_wheel_deflection, 0.001);
-  EXPECT_LT(s.ride.corners[Index(Corner::kFL)].peak_wheel_deflection, kWheelDeflectionLimit);
+  EXPECT_LT(s.ride.corners[Index(Corner::kFL)].peak_wheel_deflection,
+            kWheelDeflectionLimit);
 }
 
 TEST(Simulation, WeakerDampersWorsenRoadHolding) {
@@ -171,7 +172,8 @@ TEST(Recording, CsvIsWrittenWholeOrNotAtAll) {
     writer.Commit();
   }
   std::ifstream in(path);
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string text((std::istreambuf_iterator<char>(in)),
+                   std::istreambuf_iterator<char>());
   EXPECT_EQ(text, "# a comment\ntime,FL,FR\n0,1,2\n0.01,-0.5,0.25\n");
   std::remove(path.c_str());
 }

@@ -2,18 +2,18 @@
 #ifndef SUSPCAL_TESTS_TEST_UTIL_H_
 #define SUSPCAL_TESTS_TEST_UTIL_H_
 
+#include <Eigen/Core>
 #include <cmath>
 #include <complex>
-#include <vector>
-
-#include <Eigen/Core>
 #include <unsupported/Eigen/FFT>
+#include <vector>
 
 namespace suspcal::testing {
 
 // One-sided Welch PSD (Hann window, 50 % overlap, segment mean removed) of `x` sampled
 // at `fs`; bin k is at k fs / segment. Units: x² / Hz.
-inline std::vector<double> WelchPsd(const std::vector<double>& x, double fs, int segment) {
+inline std::vector<double> WelchPsd(const std::vector<double>& x, double fs,
+                                    int segment) {
   const double pi = 3.141592653589793;
   std::vector<double> window(segment);
   double window_power = 0;
@@ -41,8 +41,8 @@ inline std::vector<double> WelchPsd(const std::vector<double>& x, double fs, int
 }
 
 // Mean of the PSD over bins whose frequency lies in [f_low, f_high).
-inline double BandMean(const std::vector<double>& psd, double fs, int segment, double f_low,
-                       double f_high) {
+inline double BandMean(const std::vector<double>& psd, double fs, int segment,
+                       double f_low, double f_high) {
   double sum = 0;
   int n = 0;
   for (size_t k = 0; k < psd.size(); ++k) {

@@ -1,6 +1,7 @@
 #include "suspcal/vehicle.h"
 
 #include <gtest/gtest.h>
+
 #include <nlohmann/json.hpp>
 
 #include "suspcal/error.h"
@@ -22,7 +23,9 @@ void ExpectRefused(const nlohmann::json& doc, const std::string& expected) {
   }
 }
 
-nlohmann::json ReferenceDoc() { return nlohmann::json::parse(VehicleToJson(LoadVehicle("reference"))); }
+nlohmann::json ReferenceDoc() {
+  return nlohmann::json::parse(VehicleToJson(LoadVehicle("reference")));
+}
 
 TEST(Vehicle, LoadsShippedReferenceSedan) {
   const Vehicle v = LoadVehicle("reference");
@@ -57,12 +60,14 @@ TEST(Vehicle, JsonRoundTrip) {
   const Vehicle back = ParseVehicleJson(VehicleToJson(v), "round trip");
   EXPECT_EQ(back.name, v.name);
   EXPECT_DOUBLE_EQ(back.rear_track, v.rear_track);
-  EXPECT_DOUBLE_EQ(back.corner(Corner::kRL).tyre_damping, v.corner(Corner::kRL).tyre_damping);
+  EXPECT_DOUBLE_EQ(back.corner(Corner::kRL).tyre_damping,
+                   v.corner(Corner::kRL).tyre_damping);
 }
 
 TEST(Vehicle, RefusesEveryInvalidBodyFieldByName) {
-  for (const char* field : {"sprung_mass", "pitch_inertia", "roll_inertia", "cg_to_front_axle",
-                            "cg_to_rear_axle", "front_track", "rear_track"}) {
+  for (const char* field :
+       {"sprung_mass", "pitch_inertia", "roll_inertia", "cg_to_front_axle",
+        "cg_to_rear_axle", "front_track", "rear_track"}) {
     SCOPED_TRACE(field);
     nlohmann::json doc = ReferenceDoc();
     doc[field] = -5;

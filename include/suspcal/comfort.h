@@ -3,10 +3,9 @@
 #ifndef SUSPCAL_COMFORT_H_
 #define SUSPCAL_COMFORT_H_
 
+#include <Eigen/Core>
 #include <complex>
 #include <string>
-
-#include <Eigen/Core>
 
 namespace suspcal {
 
@@ -16,11 +15,11 @@ namespace suspcal {
 // 80 Hz.
 std::complex<double> WkWeighting(double f_hz);
 
-// The Wk weighting as a continuous state space (8 states): x' = A x + B a, a_w = C x + D a,
-// with a the unweighted acceleration. Used by the simulator to weight exactly.
+// The Wk weighting as a continuous state space (8 states): x' = A x + B a, a_w = C x + D
+// a, with a the unweighted acceleration. Used by the simulator to weight exactly.
 struct WeightingFilter {
-  Eigen::MatrixXd a;  // 8 x 8, 1/s
-  Eigen::VectorXd b;  // 8
+  Eigen::MatrixXd a;     // 8 x 8, 1/s
+  Eigen::VectorXd b;     // 8
   Eigen::RowVectorXd c;  // 8
   double d = 0;
 };
@@ -32,7 +31,7 @@ WeightingFilter WkWeightingFilter();
 std::string ComfortBand(double weighted_rms);
 
 // The study's limits (docs/model.md §7).
-inline constexpr double kComfortLimit = 0.315;          // m/s², weighted RMS
+inline constexpr double kComfortLimit = 0.315;           // m/s², weighted RMS
 inline constexpr double kWheelDeflectionLimit = 0.0508;  // m, road holding
 inline constexpr double kSuspensionTravelLimit = 0.127;  // m, rattle space
 

@@ -7,7 +7,8 @@
 
 namespace suspcal {
 
-// What kind of failure an Error reports; the command-line tool maps it to its exit status.
+// What kind of failure an Error reports; the command-line tool maps it to its exit
+// status.
 enum class ErrorKind {
   kBadInput,     // Malformed or impossible input: a file, a field, an option. Exit 2.
   kComputation,  // Valid input on which the computation could not be done. Exit 1.

@@ -3,12 +3,11 @@
 #ifndef SUSPCAL_MODAL_H_
 #define SUSPCAL_MODAL_H_
 
+#include <Eigen/Core>
 #include <array>
 #include <complex>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "suspcal/layout.h"
 #include "suspcal/model.h"

@@ -3,9 +3,8 @@
 #ifndef SUSPCAL_MODEL_H_
 #define SUSPCAL_MODEL_H_
 
-#include <array>
-
 #include <Eigen/Core>
+#include <array>
 
 #include "suspcal/layout.h"
 #include "suspcal/vehicle.h"
@@ -16,8 +15,8 @@ namespace suspcal {
 inline constexpr int kNumDofs = 7;
 // Index of each coordinate in q.
 inline constexpr int kBounceDof = 0;  // zs, m, body vertical displacement at the CG (up)
-inline constexpr int kPitchDof = 1;   // theta, rad, positive nose down (docs/model.md §2)
-inline constexpr int kRollDof = 2;    // phi, rad, positive left side up
+inline constexpr int kPitchDof = 1;  // theta, rad, positive nose down (docs/model.md §2)
+inline constexpr int kRollDof = 2;   // phi, rad, positive left side up
 inline int WheelDof(Corner c) { return 3 + Index(c); }  // zu_i, m (up)
 
 // Row vector r such that the body's vertical displacement at `point` is r * q
@@ -57,9 +56,9 @@ StateSpaceModel BuildStateSpace(const Vehicle& vehicle, const SensorLayout& layo
 // sample; x[k+1] = Ad x[k] + Bd u[k] is then exact. Ad = exp(A h) and Bd from the
 // exponential of the augmented matrix [[A, B], [0, 0]] h (Van Loan 1978).
 struct DiscreteModel {
-  Eigen::MatrixXd ad;  // 18 x 18
-  Eigen::MatrixXd bd;  // 18 x 4
-  Eigen::MatrixXd c;   // sensors x 18
+  Eigen::MatrixXd ad;      // 18 x 18
+  Eigen::MatrixXd bd;      // 18 x 4
+  Eigen::MatrixXd c;       // sensors x 18
   double sample_time = 0;  // h, s
 };
 
@@ -68,7 +67,7 @@ DiscreteModel Discretize(const StateSpaceModel& model, double sample_time);
 
 // Static equilibrium under gravity (eq. 2.5): K q = -g [ms, 0, 0, mu_1..mu_4].
 struct StaticDeflection {
-  Eigen::Matrix<double, kNumDofs, 1> q;             // displacements, m and rad
+  Eigen::Matrix<double, kNumDofs, 1> q;                // displacements, m and rad
   std::array<double, kNumCorners> spring_compression;  // m, > 0 when compressed
   std::array<double, kNumCorners> tyre_compression;    // m
   std::array<double, kNumCorners> spring_force;        // N, body weight on each spring

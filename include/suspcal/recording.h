@@ -3,11 +3,10 @@
 #ifndef SUSPCAL_RECORDING_H_
 #define SUSPCAL_RECORDING_H_
 
+#include <Eigen/Core>
 #include <memory>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "suspcal/simulation.h"
 
@@ -23,7 +22,8 @@ class CsvRecordingWriter : public SampleSink {
                      const std::vector<std::string>& comments);
   ~CsvRecordingWriter() override;
 
-  void Consume(double time, const Eigen::Ref<const Eigen::VectorXd>& accelerations) override;
+  void Consume(double time,
+               const Eigen::Ref<const Eigen::VectorXd>& accelerations) override;
   // Throws Error (computation) when the file cannot be completed.
   void Commit();
 
@@ -39,7 +39,8 @@ class CsvRecordingWriter : public SampleSink {
 // the vehicle, road, faults, noise and seed.
 SimulationSummary SimulateToCsv(const Vehicle& vehicle, const SensorLayout& layout,
                                 const SimulationOptions& options,
-                                const std::string& csv_path, const std::string& truth_path);
+                                const std::string& csv_path,
+                                const std::string& truth_path);
 
 }  // namespace suspcal
 

@@ -3,14 +3,13 @@
 #ifndef SUSPCAL_ROAD_H_
 #define SUSPCAL_ROAD_H_
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <deque>
 #include <optional>
 #include <random>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "suspcal/vehicle.h"
 
@@ -64,11 +63,11 @@ double Iso8608VelocityPsd(char iso_class, double speed);
 // 0 for the bump, whose profile is exact.
 double RoadCutoff(const RoadOptions& road);
 
-// Streams the road input u under each wheel (the road velocity above the cut-off), held constant over steps of `step`
-// seconds (the zero-order hold of the simulator: the road height is then exact at
-// every step boundary). Random roads draw from a generator seeded with `seed`; at speed
-// the rear wheels get the front track delayed by wheelbase / speed through a windowed-
-// sinc fractional-delay filter (eq. 6.3).
+// Streams the road input u under each wheel (the road velocity above the cut-off), held
+// constant over steps of `step` seconds (the zero-order hold of the simulator: the road
+// height is then exact at every step boundary). Random roads draw from a generator seeded
+// with `seed`; at speed the rear wheels get the front track delayed by wheelbase / speed
+// through a windowed- sinc fractional-delay filter (eq. 6.3).
 class RoadGenerator {
  public:
   // `start_time` is the time of the first step, s (negative during settling).

@@ -3,13 +3,12 @@
 #ifndef SUSPCAL_SIMULATION_H_
 #define SUSPCAL_SIMULATION_H_
 
+#include <Eigen/Core>
 #include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "suspcal/fault.h"
 #include "suspcal/layout.h"
@@ -57,9 +56,9 @@ struct RideSummary {
 
 struct SimulationSummary {
   std::int64_t samples = 0;
-  double sample_rate = 0;              // Hz
-  std::vector<double> signal_rms;      // m/s² per sensor, noise-free
-  std::vector<double> noise_rms;       // m/s² per sensor (0 without noise)
+  double sample_rate = 0;          // Hz
+  std::vector<double> signal_rms;  // m/s² per sensor, noise-free
+  std::vector<double> noise_rms;   // m/s² per sensor (0 without noise)
   RideSummary ride;
   // A readable multi-line report of the ride figures against the study's limits.
   std::string Report(const SensorLayout& layout) const;
@@ -70,7 +69,8 @@ class SampleSink {
  public:
   virtual ~SampleSink() = default;
   // `time` in s from the start of the recording; `accelerations` in m/s², one per sensor.
-  virtual void Consume(double time, const Eigen::Ref<const Eigen::VectorXd>& accelerations) = 0;
+  virtual void Consume(double time,
+                       const Eigen::Ref<const Eigen::VectorXd>& accelerations) = 0;
 };
 
 // Simulates `vehicle` (faults of `options` applied) with accelerometers at `layout` and

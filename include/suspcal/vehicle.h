@@ -13,7 +13,7 @@ namespace suspcal {
 enum class Corner { kFL = 0, kFR = 1, kRL = 2, kRR = 3 };
 inline constexpr int kNumCorners = 4;
 inline constexpr std::array<Corner, kNumCorners> kAllCorners = {Corner::kFL, Corner::kFR,
-                                                                 Corner::kRL, Corner::kRR};
+                                                                Corner::kRL, Corner::kRR};
 
 // "FL", "FR", "RL", "RR".
 const char* CornerName(Corner corner);

@@ -1,9 +1,10 @@
 #include "internal/atomic_file.h"
 
+#include <unistd.h>
+
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
-#include <unistd.h>
 
 #include "suspcal/error.h"
 

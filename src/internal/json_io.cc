@@ -1,10 +1,10 @@
 #include "internal/json_io.h"
 
+#include <fmt/format.h>
+
 #include <cmath>
 #include <fstream>
 #include <sstream>
-
-#include <fmt/format.h>
 
 #include "internal/atomic_file.h"
 #include "suspcal/error.h"
@@ -54,7 +54,8 @@ double RequireFinite(const nlohmann::json& object, const std::string& key,
   const auto it = object.find(key);
   if (it == object.end()) ThrowBadInput(fmt::format("{}: {} is missing", source, field));
   if (!it->is_number()) {
-    ThrowBadInput(fmt::format("{}: {} must be a number, got {}", source, field, it->dump()));
+    ThrowBadInput(
+        fmt::format("{}: {} must be a number, got {}", source, field, it->dump()));
   }
   const double value = it->get<double>();
   if (!std::isfinite(value)) {
@@ -80,7 +81,8 @@ void RejectUnknownKeys(const nlohmann::json& object,
     bool known = false;
     for (const char* name : allowed) known = known || item.key() == name;
     if (!known) {
-      ThrowBadInput(fmt::format("{}: unknown field {}", source, FieldName(where, item.key())));
+      ThrowBadInput(
+          fmt::format("{}: unknown field {}", source, FieldName(where, item.key())));
     }
   }
 }

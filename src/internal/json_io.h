@@ -4,9 +4,8 @@
 #define SUSPCAL_INTERNAL_JSON_IO_H_
 
 #include <complex>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 namespace suspcal::internal {
 

@@ -2,9 +2,8 @@
 #ifndef SUSPCAL_INTERNAL_SERIALIZE_H_
 #define SUSPCAL_INTERNAL_SERIALIZE_H_
 
-#include <vector>
-
 #include <nlohmann/json.hpp>
+#include <vector>
 
 #include "suspcal/layout.h"
 #include "suspcal/modal.h"
@@ -14,7 +13,8 @@ namespace suspcal::internal {
 
 nlohmann::ordered_json VehicleJson(const Vehicle& vehicle);
 // [{"label", "frequency_hz", "damping_ratio", "shape": {"FL": [re, im], ...}}, ...]
-nlohmann::ordered_json ModesJson(const SensorLayout& layout, const std::vector<Mode>& modes);
+nlohmann::ordered_json ModesJson(const SensorLayout& layout,
+                                 const std::vector<Mode>& modes);
 // [{"name", "x", "y"}, ...]
 nlohmann::ordered_json LayoutJson(const SensorLayout& layout);
 
