@@ -51,14 +51,19 @@ add_custom_command(
 
 add_library(suspcal
   src/comfort.cc
+  src/correlation.cc
   src/error.cc
   src/fault.cc
   src/layout.cc
   src/modal.cc
+  src/preprocessing.cc
   src/model.cc
   src/recording.cc
+  src/recording_reader.cc
   src/road.cc
   src/simulation.cc
+  src/ssi.cc
+  src/ssi_core.cc
   src/vehicle.cc
   src/internal/atomic_file.cc
   src/internal/json_io.cc

@@ -4,6 +4,8 @@
 #define SUSPCAL_RECORDING_H_
 
 #include <Eigen/Core>
+#include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -31,6 +33,50 @@ class CsvRecordingWriter : public SampleSink {
   class Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+// How to read a recording.
+struct RecordingOptions {
+  // Sampling rate, Hz, for a file without a time column; 0 = take it from the time
+  // column. With a time column it must agree with it (to `time_tolerance`) or be 0.
+  double sample_rate = 0;
+  // The channels to use, in order. Empty = FL, FR, RL, RR. Other columns are ignored.
+  std::vector<std::string> channels;
+  // Largest allowed deviation of a time step from the first step, as a fraction of it.
+  double time_tolerance = 0.01;
+  // A channel with at least this fraction of its samples at its maximum or minimum
+  // value is clipped (a healthy sensor reaches its extremes once).
+  double clip_fraction = 0.005;
+
+  bool IsValid(std::string* error) const;
+};
+
+// What a first pass over a recording found. Means and trends are per channel.
+struct RecordingInfo {
+  std::string path;
+  std::vector<std::string> channels;  // the channels used, in order
+  double sample_rate = 0;             // Hz
+  std::int64_t samples = 0;
+  Eigen::VectorXd mean;   // m/s², per channel
+  Eigen::VectorXd slope;  // m/s² per sample, least-squares linear trend per channel
+  Eigen::VectorXd rms;    // m/s², of the detrended channel
+};
+
+// First pass: checks the whole file and returns what the second pass needs. Throws
+// Error (bad input) naming the file, the line, the column or the channel for: a missing
+// file, no header, duplicate or missing channels, a ragged row, a non-numeric or
+// non-finite cell, a non-uniform or non-increasing time column, fewer than two samples,
+// a constant or clipped channel.
+RecordingInfo ScanRecording(const std::string& path, const RecordingOptions& options);
+
+// Second pass: calls `consume` with consecutive chunks of at most `chunk_samples`
+// samples (channels x m, m/s²), mean and linear trend removed. Memory is bounded by the
+// chunk size. `info` must come from ScanRecording of the same file.
+void StreamRecording(const RecordingInfo& info, int chunk_samples,
+                     const std::function<void(const Eigen::Ref<const Eigen::MatrixXd>&)>& consume);
+
+// Both passes into memory: channels x samples, detrended.
+Eigen::MatrixXd LoadRecording(const std::string& path, const RecordingOptions& options,
+                              RecordingInfo* info);
 
 // Simulates (see Simulate) into the CSV recording `csv_path` and, when `truth_path` is
 // not empty, writes TruthJson there. Both files are written whole or not at all: both

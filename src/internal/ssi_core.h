@@ -1,0 +1,72 @@
+// The numerical core of SSI, exposed to the tests: the subspace matrix, the system
+// matrices of one order, and the first-order gradient of a pole's f and zeta with
+// respect to the subspace matrix. docs/identification.md §3 and §6.
+#ifndef SUSPCAL_INTERNAL_SSI_CORE_H_
+#define SUSPCAL_INTERNAL_SSI_CORE_H_
+
+#include <complex>
+
+#include <Eigen/Core>
+#include <Eigen/SVD>
+
+#include "suspcal/correlation.h"
+#include "suspcal/ssi.h"
+
+namespace suspcal::internal {
+
+// H = T W (eq. 3.2 / 3.5): T the block Toeplitz matrix of lags 1..2i-1 (il x il), W the
+// identity for SSI-cov (`weight` left empty) or L11^-T of the past Gram for SSI-data.
+struct SubspaceMatrix {
+  Eigen::MatrixXd h;
+  Eigen::MatrixXd weight;  // empty = identity
+};
+
+// T(r, c) = R_{i + r - c} (eq. 3.1) from the whole-record correlations, or from block b.
+Eigen::MatrixXd BlockToeplitz(const Correlations& c, int block_rows, int block = -1);
+SubspaceMatrix BuildSubspaceMatrix(const Correlations& c, SsiMethod method, int block_rows);
+
+// The SVD of H with full U and V, shared by all orders.
+struct SubspaceSvd {
+  Eigen::MatrixXd u, v;
+  Eigen::VectorXd s;
+};
+SubspaceSvd DecomposeSubspace(const Eigen::MatrixXd& h);
+
+// A and C of order n from the shift invariance of O = U_n S_n^1/2 (eq. 3.3).
+struct SystemMatrices {
+  Eigen::MatrixXd a;  // n x n
+  Eigen::MatrixXd c;  // l x n
+};
+
+// All orders up to max_order from one QR (Doehler & Mevel 2012, eq. 3.3): with
+// O_up = Q R for the largest order, A_n = R_nn^-1 (Q' O_down)_nn.
+class MultiOrderSystems {
+ public:
+  MultiOrderSystems(const SubspaceSvd& svd, int channels, int max_order);
+  SystemMatrices At(int order) const;
+
+ private:
+  Eigen::MatrixXd r_;        // max x max, upper triangular
+  Eigen::MatrixXd q_down_;   // Q' O_down, max x max
+  Eigen::MatrixXd c_;        // l x max
+};
+
+// Continuous pole and (f, zeta) of a discrete eigenvalue mu at `sample_rate` (eq. 3.4).
+std::complex<double> ContinuousPole(std::complex<double> mu, double sample_rate);
+
+// The pole of order n nearest to `target` (continuous, 1/s): its (f, zeta) and the
+// gradients dF/dH, dZeta/dH (il x il) such that df = <grad_f, dH> to first order
+// (eq. 6.1-6.6).
+struct PoleSensitivity {
+  std::complex<double> lambda;
+  double frequency_hz = 0;
+  double damping_ratio = 0;
+  Eigen::MatrixXd grad_frequency;
+  Eigen::MatrixXd grad_damping;
+};
+PoleSensitivity PoleGradient(const SubspaceSvd& svd, int channels, int order,
+                             double sample_rate, std::complex<double> target);
+
+}  // namespace suspcal::internal
+
+#endif  // SUSPCAL_INTERNAL_SSI_CORE_H_

@@ -1,0 +1,433 @@
+// SSI over all orders, stabilisation, clustering, selection and uncertainty
+// (docs/identification.md §3-§6).
+#include "suspcal/ssi.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
+#include <fmt/format.h>
+
+#include "internal/parallel.h"
+#include "internal/ssi_core.h"
+#include "suspcal/error.h"
+
+namespace suspcal {
+namespace {
+
+constexpr double kTwoPi = 6.283185307179586;
+constexpr double kDegrees = 57.29577951308232;
+
+// One pole of one order, with what the later stages need.
+struct Pole {
+  int order = 0;
+  std::complex<double> lambda;  // continuous, 1/s
+  double frequency_hz = 0;
+  double damping_ratio = 0;
+  Eigen::VectorXcd shape;
+  double mpc = 0, mpd = 0;
+  double mac_to_previous = 0;
+  bool physical = false;
+  bool stable = false;
+  int cluster = -1;
+};
+
+double Mac(const Eigen::VectorXcd& a, const Eigen::VectorXcd& b) {
+  return std::norm(a.dot(b)) / (a.squaredNorm() * b.squaredNorm());
+}
+
+// Relative eigenvalue distance plus shape distance (eq. 5.1).
+double PoleDistance(const Pole& p, const Pole& q) {
+  return std::abs(p.lambda - q.lambda) / std::max(std::abs(p.lambda), std::abs(q.lambda)) +
+         1.0 - Mac(p.shape, q.shape);
+}
+
+Eigen::VectorXcd Normalize(const Eigen::VectorXcd& shape) {
+  Eigen::Index largest = 0;
+  shape.cwiseAbs().maxCoeff(&largest);
+  return shape / shape(largest);
+}
+
+// The poles of one order (eq. 3.4), with the hard criteria applied (eq. 4.1).
+std::vector<Pole> PolesOfOrder(const internal::MultiOrderSystems& systems, int order,
+                               double fs, const SsiOptions& options) {
+  const internal::SystemMatrices m = systems.At(order);
+  Eigen::EigenSolver<Eigen::MatrixXd> eig(m.a);
+  std::vector<Pole> poles;
+  // An order whose eigenvalues do not converge (a degenerate, noise-free subspace) just
+  // contributes no poles to the diagram.
+  if (eig.info() != Eigen::Success) return poles;
+  for (Eigen::Index k = 0; k < order; ++k) {
+    const std::complex<double> mu = eig.eigenvalues()(k);
+    if (!(mu.imag() > 0)) continue;  // one of each conjugate pair; real poles do not ring
+    Pole p;
+    p.order = order;
+    p.lambda = internal::ContinuousPole(mu, fs);
+    p.frequency_hz = std::abs(p.lambda) / kTwoPi;
+    p.damping_ratio = -p.lambda.real() / std::abs(p.lambda);
+    p.shape = Normalize(m.c * eig.eigenvectors().col(k));
+    p.mpc = ModalPhaseCollinearity(p.shape);
+    p.mpd = MeanPhaseDeviation(p.shape);
+    p.physical = p.frequency_hz >= options.band_low_hz &&
+                 p.frequency_hz <= options.band_high_hz &&
+                 p.damping_ratio >= options.min_damping &&
+                 p.damping_ratio <= options.max_damping && p.mpc >= options.min_mpc &&
+                 p.mpd <= options.max_mpd;
+    poles.push_back(std::move(p));
+  }
+  return poles;
+}
+
+// Stability of each physical pole against the nearest physical pole of the previous
+// order (eq. 4.2).
+void MarkStable(std::vector<std::vector<Pole>>* orders, const SsiOptions& options) {
+  for (size_t o = 1; o < orders->size(); ++o) {
+    for (Pole& p : (*orders)[o]) {
+      const Pole* nearest = nullptr;
+      double nearest_distance = INFINITY;
+      for (const Pole& q : (*orders)[o - 1]) {
+        const double d = std::abs(p.lambda - q.lambda);
+        if (q.physical && d < nearest_distance) {
+          nearest = &q;
+          nearest_distance = d;
+        }
+      }
+      if (nearest == nullptr) continue;
+      p.mac_to_previous = Mac(p.shape, nearest->shape);
+      // A heavily damped pole scatters more between orders: its frequency tolerance
+      // grows with its half-power bandwidth 2 zeta f.
+      const double f_tolerance =
+          options.stable_frequency + options.stable_bandwidth * 2 * p.damping_ratio;
+      p.stable = p.physical &&
+                 std::abs(p.frequency_hz - nearest->frequency_hz) <=
+                     f_tolerance * p.frequency_hz &&
+                 std::abs(p.damping_ratio - nearest->damping_ratio) <=
+                     options.stable_damping * p.damping_ratio &&
+                 p.mac_to_previous >= options.stable_mac;
+    }
+  }
+}
+
+// Average-linkage hierarchical clustering (Magalhaes, Cunha, Caetano 2009; Reynders,
+// Houbrechts, De Roeck 2012) of the stable poles with distance eq. 5.1, never joining
+// two poles of one order, cut at `threshold` (eq. 5.2). Single-linkage components under
+// the threshold are clustered separately: an average-linkage merge below the threshold
+// never joins two of them.
+std::vector<std::vector<int>> ClusterPoles(const std::vector<const Pole*>& poles,
+                                           double threshold) {
+  const int n = static_cast<int>(poles.size());
+  // Components: sort by |lambda|, since |dlambda| >= ||lambda_p| - |lambda_q||.
+  std::vector<int> by_modulus(n);
+  std::iota(by_modulus.begin(), by_modulus.end(), 0);
+  std::sort(by_modulus.begin(), by_modulus.end(), [&](int a, int b) {
+    return std::abs(poles[a]->lambda) < std::abs(poles[b]->lambda);
+  });
+  std::vector<int> parent(n);
+  std::iota(parent.begin(), parent.end(), 0);
+  auto root = [&](int x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  for (int a = 0; a < n; ++a) {
+    const Pole& p = *poles[by_modulus[a]];
+    for (int b = a + 1; b < n; ++b) {
+      const Pole& q = *poles[by_modulus[b]];
+      if ((std::abs(q.lambda) - std::abs(p.lambda)) > threshold * std::abs(q.lambda)) break;
+      if (p.order != q.order && PoleDistance(p, q) < threshold) {
+        parent[root(by_modulus[a])] = root(by_modulus[b]);
+      }
+    }
+  }
+  std::vector<std::vector<int>> components(n);
+  for (int k = 0; k < n; ++k) components[root(k)].push_back(k);
+
+  std::vector<std::vector<int>> clusters;
+  for (const auto& component : components) {
+    if (component.empty()) continue;
+    const int m = static_cast<int>(component.size());
+    std::vector<std::vector<int>> members(m);
+    Eigen::MatrixXd d(m, m);
+    for (int a = 0; a < m; ++a) {
+      members[a] = {component[a]};
+      for (int b = 0; b < m; ++b) {
+        const Pole& p = *poles[component[a]];
+        const Pole& q = *poles[component[b]];
+        d(a, b) = (a == b || p.order == q.order) ? INFINITY : PoleDistance(p, q);
+      }
+    }
+    std::vector<bool> active(m, true);
+    while (true) {
+      int best_a = -1, best_b = -1;
+      double best = threshold;
+      for (int a = 0; a < m; ++a) {
+        if (!active[a]) continue;
+        for (int b = a + 1; b < m; ++b) {
+          if (active[b] && d(a, b) < best) {
+            best = d(a, b);
+            best_a = a;
+            best_b = b;
+          }
+        }
+      }
+      if (best_a < 0) break;
+      const double na = members[best_a].size(), nb = members[best_b].size();
+      for (int k = 0; k < m; ++k) {  // Lance-Williams update of average linkage
+        d(best_a, k) = d(k, best_a) = (na * d(best_a, k) + nb * d(best_b, k)) / (na + nb);
+      }
+      d(best_a, best_a) = INFINITY;
+      members[best_a].insert(members[best_a].end(), members[best_b].begin(),
+                             members[best_b].end());
+      active[best_b] = false;
+    }
+    for (int a = 0; a < m; ++a) {
+      if (active[a]) clusters.push_back(members[a]);
+    }
+  }
+  return clusters;
+}
+
+IdentifiedMode ModeFromCluster(const std::vector<const Pole*>& poles,
+                               const std::vector<int>& cluster) {
+  // Medoid: the pole with the least summed distance to the others.
+  int medoid = cluster.front();
+  double least = INFINITY;
+  for (int a : cluster) {
+    double sum = 0;
+    for (int b : cluster) sum += a == b ? 0.0 : PoleDistance(*poles[a], *poles[b]);
+    if (sum < least) {
+      least = sum;
+      medoid = a;
+    }
+  }
+  const Pole& p = *poles[medoid];
+  IdentifiedMode mode;
+  mode.frequency_hz = p.frequency_hz;
+  mode.damping_ratio = p.damping_ratio;
+  mode.eigenvalue = p.lambda;
+  mode.shape = p.shape;
+  mode.mpc = p.mpc;
+  mode.mpd = p.mpd;
+  mode.order = p.order;
+  mode.poles_in_cluster = static_cast<int>(cluster.size());
+  double f_sum = 0, f_sq = 0, z_sum = 0, z_sq = 0;
+  for (int a : cluster) {
+    f_sum += poles[a]->frequency_hz;
+    f_sq += poles[a]->frequency_hz * poles[a]->frequency_hz;
+    z_sum += poles[a]->damping_ratio;
+    z_sq += poles[a]->damping_ratio * poles[a]->damping_ratio;
+  }
+  const double n = static_cast<double>(cluster.size());
+  mode.frequency_spread = std::sqrt(std::max(0.0, f_sq / n - (f_sum / n) * (f_sum / n)));
+  mode.damping_spread = std::sqrt(std::max(0.0, z_sq / n - (z_sum / n) * (z_sum / n)));
+  mode.frequency_std = mode.damping_ratio_std = std::nan("");
+  return mode;
+}
+
+// <G_H, dH> folded into one l x l gradient per lag: H(r, c) = R_{i+r-c} (eq. 6.7).
+std::vector<Eigen::MatrixXd> FoldToLags(const Eigen::MatrixXd& grad, int i, int l) {
+  std::vector<Eigen::MatrixXd> lags(2 * i, Eigen::MatrixXd::Zero(l, l));
+  for (int r = 0; r < i; ++r) {
+    for (int c = 0; c < i; ++c) lags[i + r - c] += grad.block(r * l, c * l, l, l);
+  }
+  return lags;
+}
+
+// Standard deviation of <G, dT> over the blocks (eq. 6.8): sigma² = sum_b d_b² /
+// (nb (nb - 1)) with d_b = sum_k <g_k, R_k^(b) - mean_b R_k^(b)>.
+double BlockStd(const std::vector<Eigen::MatrixXd>& lag_grad,
+                const std::vector<std::vector<Eigen::MatrixXd>>& block_lags) {
+  const int nb = static_cast<int>(block_lags.size());
+  std::vector<double> d(nb, 0.0);
+  for (int b = 0; b < nb; ++b) {
+    for (size_t k = 1; k < lag_grad.size(); ++k) {
+      d[b] += (lag_grad[k].array() * block_lags[b][k].array()).sum();
+    }
+  }
+  const double mean = std::accumulate(d.begin(), d.end(), 0.0) / nb;
+  double sum = 0;
+  for (double x : d) sum += (x - mean) * (x - mean);
+  return std::sqrt(sum / (nb * (nb - 1.0)));
+}
+
+void AddUncertainty(const Correlations& c, const internal::SubspaceSvd& svd,
+                    const internal::SubspaceMatrix& subspace, int i,
+                    std::vector<IdentifiedMode>* modes) {
+  const int l = c.channels, nb = c.num_blocks();
+  std::vector<std::vector<Eigen::MatrixXd>> block_lags(nb);
+  for (int b = 0; b < nb; ++b) {
+    block_lags[b].resize(2 * i);
+    for (int k = 1; k < 2 * i; ++k) block_lags[b][k] = c.BlockLag(b, k);
+  }
+  internal::ParallelFor(static_cast<int>(modes->size()), [&](int m) {
+    IdentifiedMode& mode = (*modes)[m];
+    const internal::PoleSensitivity s =
+        internal::PoleGradient(svd, l, mode.order, c.sample_rate, mode.eigenvalue);
+    // SSI-data: H = T W, so dq/dT = dq/dH W' (the weight held fixed, eq. 6.9).
+    auto through_weight = [&](const Eigen::MatrixXd& g) -> Eigen::MatrixXd {
+      return subspace.weight.size() == 0 ? g : g * subspace.weight.transpose();
+    };
+    mode.frequency_std = BlockStd(FoldToLags(through_weight(s.grad_frequency), i, l), block_lags);
+    mode.damping_ratio_std = BlockStd(FoldToLags(through_weight(s.grad_damping), i, l), block_lags);
+  });
+}
+
+StabilizationPole DiagramPole(const Pole& p) {
+  StabilizationPole s;
+  s.order = p.order;
+  s.frequency_hz = p.frequency_hz;
+  s.damping_ratio = p.damping_ratio;
+  s.mpc = p.mpc;
+  s.mac_to_previous = p.mac_to_previous;
+  s.physical = p.physical;
+  s.stable = p.stable;
+  s.cluster = p.cluster;
+  return s;
+}
+
+}  // namespace
+
+const char* SsiMethodName(SsiMethod method) {
+  return method == SsiMethod::kCovariance ? "cov" : "data";
+}
+
+bool ParseSsiMethod(const std::string& text, SsiMethod* method) {
+  if (text == "cov") {
+    *method = SsiMethod::kCovariance;
+  } else if (text == "data") {
+    *method = SsiMethod::kData;
+  } else {
+    return false;
+  }
+  return true;
+}
+
+bool SsiOptions::IsValid(std::string* error) const {
+  auto fail = [error](const std::string& reason) {
+    if (error != nullptr) *error = reason;
+    return false;
+  };
+  if (block_rows < 2) return fail(fmt::format("block rows must be >= 2, got {}", block_rows));
+  if (min_order < 2 || order_step < 1 || (max_order != 0 && max_order < min_order)) {
+    return fail(fmt::format("orders must satisfy 2 <= min ({}) <= max ({}), step ({}) >= 1",
+                            min_order, max_order, order_step));
+  }
+  if (!(band_low_hz > 0 && band_high_hz > band_low_hz)) {
+    return fail(fmt::format("band must be 0 < low < high Hz, got {}:{}", band_low_hz,
+                            band_high_hz));
+  }
+  if (!(min_damping >= 0 && max_damping > min_damping && max_damping < 1)) {
+    return fail(fmt::format("damping limits must be 0 <= min < max < 1, got {}..{}",
+                            min_damping, max_damping));
+  }
+  if (!(min_mpc >= 0 && min_mpc <= 1 && max_mpd > 0 && max_mpd <= 90)) {
+    return fail("MPC limit must be in [0, 1] and MPD limit in (0, 90] degrees");
+  }
+  if (!(stable_frequency > 0 && stable_damping > 0 && stable_mac > 0 && stable_mac <= 1 &&
+        cluster_distance > 0 && min_cluster_fraction > 0 && min_cluster_fraction <= 1)) {
+    return fail("stability and clustering thresholds must be > 0 (MAC and fraction <= 1)");
+  }
+  return true;
+}
+
+double ModalPhaseCollinearity(const Eigen::Ref<const Eigen::VectorXcd>& shape) {
+  const Eigen::VectorXd x = shape.real(), y = shape.imag();
+  const double sxx = x.squaredNorm(), syy = y.squaredNorm(), sxy = x.dot(y);
+  const double total = sxx + syy;
+  if (!(total > 0)) return 0.0;
+  return ((sxx - syy) * (sxx - syy) + 4 * sxy * sxy) / (total * total);
+}
+
+double MeanPhaseDeviation(const Eigen::Ref<const Eigen::VectorXcd>& shape) {
+  Eigen::MatrixXd xy(shape.size(), 2);
+  xy.col(0) = shape.real();
+  xy.col(1) = shape.imag();
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(xy, Eigen::ComputeFullV);
+  const Eigen::Vector2d direction = svd.matrixV().col(0);
+  double weighted = 0, weight = 0;
+  for (Eigen::Index j = 0; j < shape.size(); ++j) {
+    const double magnitude = std::abs(shape(j));
+    if (magnitude == 0) continue;
+    const double cosine = std::min(1.0, std::abs(xy.row(j).dot(direction)) / magnitude);
+    weighted += magnitude * std::acos(cosine);
+    weight += magnitude;
+  }
+  return weight > 0 ? kDegrees * weighted / weight : 0.0;
+}
+
+SsiResult IdentifyModes(const Correlations& correlations, const SsiOptions& options) {
+  std::string error;
+  if (!options.IsValid(&error)) ThrowBadInput("identification options: " + error);
+  const int i = options.block_rows, l = correlations.channels;
+  if (correlations.max_lag < 2 * i - 1) {
+    ThrowBadInput(fmt::format("{} block rows need correlations to lag {}, have {}", i,
+                              2 * i - 1, correlations.max_lag));
+  }
+  const int largest = (i - 1) * l;
+  const int max_order = options.max_order == 0 ? std::min(120, largest) : options.max_order;
+  if (max_order > largest) {
+    ThrowBadInput(fmt::format("max order {} exceeds (block rows - 1) x channels = {}",
+                              max_order, largest));
+  }
+  const double fs = correlations.sample_rate;
+  const internal::SubspaceMatrix subspace =
+      internal::BuildSubspaceMatrix(correlations, options.method, i);
+  const internal::SubspaceSvd svd = internal::DecomposeSubspace(subspace.h);
+  const internal::MultiOrderSystems systems(svd, l, max_order);
+
+  std::vector<int> orders;
+  for (int n = options.min_order; n <= max_order; n += options.order_step) orders.push_back(n);
+  std::vector<std::vector<Pole>> by_order(orders.size());
+  internal::ParallelFor(static_cast<int>(orders.size()), [&](int k) {
+    by_order[k] = PolesOfOrder(systems, orders[k], fs, options);
+  });
+  MarkStable(&by_order, options);
+
+  std::vector<const Pole*> stable;
+  std::vector<Pole*> stable_mutable;  // the same poles, to mark their cluster
+  for (auto& poles : by_order) {
+    for (Pole& p : poles) {
+      if (!p.stable) continue;
+      stable.push_back(&p);
+      stable_mutable.push_back(&p);
+    }
+  }
+  SsiResult result;
+  result.method = options.method;
+  result.block_rows = i;
+  result.min_order = options.min_order;
+  result.max_order = max_order;
+  result.order_step = options.order_step;
+  result.sample_rate = fs;
+  const double min_size = options.min_cluster_fraction * orders.size();
+  std::vector<std::vector<int>> selected;
+  for (const auto& cluster : ClusterPoles(stable, options.cluster_distance)) {
+    if (cluster.size() >= min_size) selected.push_back(cluster);
+  }
+  for (const auto& cluster : selected) result.modes.push_back(ModeFromCluster(stable, cluster));
+  // Order by frequency, and mark the diagram's poles with their mode.
+  std::vector<int> rank(selected.size());
+  std::iota(rank.begin(), rank.end(), 0);
+  std::sort(rank.begin(), rank.end(), [&](int a, int b) {
+    return result.modes[a].frequency_hz < result.modes[b].frequency_hz;
+  });
+  std::vector<IdentifiedMode> sorted;
+  for (size_t r = 0; r < rank.size(); ++r) {
+    sorted.push_back(result.modes[rank[r]]);
+    for (int member : selected[rank[r]]) {
+      stable_mutable[member]->cluster = static_cast<int>(r);
+    }
+  }
+  result.modes = std::move(sorted);
+  if (options.uncertainty && correlations.num_blocks() >= 10) {
+    AddUncertainty(correlations, svd, subspace, i, &result.modes);
+    result.uncertainty_blocks = correlations.num_blocks();
+  }
+  for (const auto& poles : by_order) {
+    for (const Pole& p : poles) result.poles.push_back(DiagramPole(p));
+  }
+  return result;
+}
+
+}  // namespace suspcal

@@ -1,0 +1,192 @@
+// The numerical core of SSI (docs/identification.md §3, §6).
+#include <cmath>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <Eigen/QR>
+
+#include "internal/ssi_core.h"
+#include "suspcal/error.h"
+
+namespace suspcal::internal {
+namespace {
+
+constexpr double kTwoPi = 6.283185307179586;
+
+// Sum of y_{s+d} y_s' over s in [from, to] (inclusive, possibly empty) using the stored
+// first or last samples of the record (eq. 3.6).
+Eigen::MatrixXd EdgeSum(const Correlations& c, int d, std::int64_t from, std::int64_t to) {
+  Eigen::MatrixXd sum = Eigen::MatrixXd::Zero(c.channels, c.channels);
+  const std::int64_t tail_start = c.samples - (c.max_lag + 1);
+  for (std::int64_t s = from; s <= to; ++s) {
+    auto sample = [&](std::int64_t t) -> Eigen::VectorXd {
+      return t <= c.max_lag ? Eigen::VectorXd(c.head.col(t))
+                            : Eigen::VectorXd(c.tail.col(t - tail_start));
+    };
+    sum += sample(s + d) * sample(s).transpose();
+  }
+  return sum;
+}
+
+// G(a, b) = sum_{t=0}^{N'-1} y_{t+a} y_{t+b}' / N' for a >= b (eq. 3.6), N' = N - 2i + 1.
+Eigen::MatrixXd HankelGramBlock(const Correlations& c, int a, int b, int block_rows) {
+  const std::int64_t columns = c.samples - 2 * block_rows + 1;
+  const int d = a - b;
+  Eigen::MatrixXd g = c.Sum(d) - EdgeSum(c, d, 0, b - 1) -
+                      EdgeSum(c, d, b + columns, c.samples - 1 - d);
+  return g / static_cast<double>(columns);
+}
+
+}  // namespace
+
+Eigen::MatrixXd BlockToeplitz(const Correlations& c, int block_rows, int block) {
+  const int i = block_rows, l = c.channels;
+  std::vector<Eigen::MatrixXd> lags(2 * i);
+  for (int k = 1; k < 2 * i; ++k) lags[k] = block < 0 ? c.Lag(k) : c.BlockLag(block, k);
+  Eigen::MatrixXd t(i * l, i * l);
+  for (int r = 0; r < i; ++r) {
+    for (int col = 0; col < i; ++col) t.block(r * l, col * l, l, l) = lags[i + r - col];
+  }
+  return t;
+}
+
+SubspaceMatrix BuildSubspaceMatrix(const Correlations& c, SsiMethod method, int block_rows) {
+  SubspaceMatrix m;
+  if (method == SsiMethod::kCovariance) {
+    m.h = BlockToeplitz(c, block_rows);
+    return m;
+  }
+  // SSI-data: the L factor of the LQ decomposition of the data Hankel [Y_p; Y_f] is the
+  // Cholesky factor of its Gram; the projection Y_f / Y_p has the column space and
+  // singular values of L21 = G_fp L11^-T (eq. 3.5).
+  const int i = block_rows, l = c.channels;
+  Eigen::MatrixXd past(i * l, i * l), future_past(i * l, i * l);
+  for (int a = 0; a < i; ++a) {
+    for (int b = 0; b <= a; ++b) {
+      past.block(a * l, b * l, l, l) = HankelGramBlock(c, a, b, i);
+      past.block(b * l, a * l, l, l) = past.block(a * l, b * l, l, l).transpose();
+    }
+    for (int b = 0; b < i; ++b) {
+      future_past.block(a * l, b * l, l, l) = HankelGramBlock(c, i + a, b, i);
+    }
+  }
+  Eigen::LLT<Eigen::MatrixXd> llt(past);
+  if (llt.info() != Eigen::Success) {
+    ThrowComputation("SSI-data: the past data Hankel is rank deficient (channels linearly "
+                     "dependent?)");
+  }
+  const Eigen::MatrixXd l11 = llt.matrixL();
+  // W = L11^-T: solve L11 W' = I.
+  m.weight = l11.triangularView<Eigen::Lower>()
+                 .solve(Eigen::MatrixXd::Identity(i * l, i * l))
+                 .transpose();
+  m.h = future_past * m.weight;
+  return m;
+}
+
+SubspaceSvd DecomposeSubspace(const Eigen::MatrixXd& h) {
+  Eigen::BDCSVD<Eigen::MatrixXd> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  if (svd.info() != Eigen::Success) ThrowComputation("the SVD of the subspace matrix failed");
+  return {svd.matrixU(), svd.matrixV(), svd.singularValues()};
+}
+
+MultiOrderSystems::MultiOrderSystems(const SubspaceSvd& svd, int channels, int max_order) {
+  const Eigen::Index shifted = svd.u.rows() - channels;
+  const Eigen::MatrixXd o =
+      svd.u.leftCols(max_order) * svd.s.head(max_order).cwiseSqrt().asDiagonal();
+  Eigen::HouseholderQR<Eigen::MatrixXd> qr(o.topRows(shifted));
+  r_ = qr.matrixQR().topRows(max_order).triangularView<Eigen::Upper>();
+  // Q' O_down without forming Q.
+  q_down_ = (qr.householderQ().transpose() * o.bottomRows(shifted)).topRows(max_order);
+  c_ = o.topRows(channels);
+}
+
+SystemMatrices MultiOrderSystems::At(int order) const {
+  SystemMatrices m;
+  m.a = r_.topLeftCorner(order, order)
+            .triangularView<Eigen::Upper>()
+            .solve(q_down_.topLeftCorner(order, order));
+  m.c = c_.leftCols(order);
+  return m;
+}
+
+std::complex<double> ContinuousPole(std::complex<double> mu, double sample_rate) {
+  return std::log(mu) * sample_rate;
+}
+
+PoleSensitivity PoleGradient(const SubspaceSvd& svd, int channels, int order,
+                             double sample_rate, std::complex<double> target) {
+  using Complex = std::complex<double>;
+  const int n = order, l = channels;
+  const Eigen::Index rows = svd.u.rows(), shifted = rows - l;
+  const Eigen::VectorXd sqrt_s = svd.s.head(n).cwiseSqrt();
+  const Eigen::MatrixXd o = svd.u.leftCols(n) * sqrt_s.asDiagonal();
+  const Eigen::MatrixXd o_up = o.topRows(shifted), o_down = o.bottomRows(shifted);
+  // Least squares A = P O_down, P = (O_up' O_up)^-1 O_up', residual E (eq. 6.2).
+  const Eigen::MatrixXd gram_inverse = (o_up.transpose() * o_up).inverse();
+  const Eigen::MatrixXd p = gram_inverse * o_up.transpose();
+  const Eigen::MatrixXd a = p * o_down;
+  const Eigen::MatrixXd e = o_down - o_up * a;
+
+  Eigen::EigenSolver<Eigen::MatrixXd> eig(a);
+  if (eig.info() != Eigen::Success) ThrowComputation("eigenvalues of A did not converge");
+  const Eigen::MatrixXcd right = eig.eigenvectors();
+  const Eigen::MatrixXcd left = right.inverse();  // rows: left eigenvectors, w' psi = 1
+  Eigen::Index best = 0;
+  double best_distance = INFINITY;
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const double d = std::abs(ContinuousPole(eig.eigenvalues()(k), sample_rate) - target);
+    if (d < best_distance) {
+      best_distance = d;
+      best = k;
+    }
+  }
+  const Complex mu = eig.eigenvalues()(best);
+  const Complex lambda = ContinuousPole(mu, sample_rate);
+  const double w = std::abs(lambda);
+  PoleSensitivity result;
+  result.lambda = lambda;
+  result.frequency_hz = w / kTwoPi;
+  result.damping_ratio = -lambda.real() / w;
+  // d mu = b' dA a; d lambda = fs d mu / mu; df = Re(alpha_f d mu), dzeta = Re(alpha_z d mu)
+  // (eq. 6.1).
+  const Eigen::MatrixXcd outer = left.row(best).transpose() * right.col(best).transpose();
+  const Complex to_lambda = sample_rate / mu;
+  const Complex alpha_f = std::conj(lambda) / (kTwoPi * w) * to_lambda;
+  const Complex alpha_z = (-1.0 / w + lambda.real() * std::conj(lambda) / (w * w * w)) * to_lambda;
+
+  auto gradient = [&](Complex alpha) -> Eigen::MatrixXd {
+    const Eigen::MatrixXd g_a = (alpha * outer).real();  // d q / d A (n x n)
+    // Through the least squares (eq. 6.3).
+    const Eigen::MatrixXd g_up =
+        -p.transpose() * g_a * a.transpose() + e * g_a.transpose() * gram_inverse;
+    const Eigen::MatrixXd g_down = p.transpose() * g_a;
+    Eigen::MatrixXd g_o = Eigen::MatrixXd::Zero(rows, n);
+    g_o.topRows(shifted) += g_up;
+    g_o.bottomRows(shifted) += g_down;
+    // Through the singular vectors: only the part of dU_n outside span(U_n) moves the
+    // poles (eq. 6.4-6.5).
+    const Eigen::MatrixXd g_c =
+        svd.u.rightCols(rows - n).transpose() * g_o * sqrt_s.asDiagonal();
+    Eigen::MatrixXd lower(rows - n, n);  // dq / dM[k, j], k > n, j <= n
+    Eigen::MatrixXd upper(n, rows - n);  // dq / dM[j, k]
+    for (Eigen::Index k = 0; k < rows - n; ++k) {
+      const double sk = svd.s(n + k);
+      for (int j = 0; j < n; ++j) {
+        const double sj = svd.s(j);
+        const double d = g_c(k, j) / (sj * sj - sk * sk);
+        lower(k, j) = d * sj;
+        upper(j, k) = d * sk;
+      }
+    }
+    // dq/dH = U G_M V' (eq. 6.6).
+    return svd.u.rightCols(rows - n) * lower * svd.v.leftCols(n).transpose() +
+           svd.u.leftCols(n) * upper * svd.v.rightCols(rows - n).transpose();
+  };
+  result.grad_frequency = gradient(alpha_f);
+  result.grad_damping = gradient(alpha_z);
+  return result;
+}
+
+}  // namespace suspcal::internal
