@@ -54,6 +54,7 @@ add_library(suspcal
   src/correlation.cc
   src/error.cc
   src/fault.cc
+  src/identification.cc
   src/layout.cc
   src/modal.cc
   src/preprocessing.cc
@@ -65,6 +66,7 @@ add_library(suspcal
   src/ssi.cc
   src/ssi_core.cc
   src/vehicle.cc
+  src/internal/assignment.cc
   src/internal/atomic_file.cc
   src/internal/json_io.cc
   ${SUSPCAL_GENERATED_VEHICLES})
@@ -80,6 +82,7 @@ set_target_properties(suspcal PROPERTIES POSITION_INDEPENDENT_CODE ON)
 if(SUSPCAL_BUILD_APPS)
   find_package(CLI11 2.1 REQUIRED)
   add_executable(suspcal_cli
+    apps/identify_command.cc
     apps/main.cc
     apps/modes_command.cc
     apps/simulate_command.cc)

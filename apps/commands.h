@@ -12,6 +12,7 @@ namespace suspcal::apps {
 
 void AddModesCommand(CLI::App& root);
 void AddSimulateCommand(CLI::App& root);
+void AddIdentifyCommand(CLI::App& root);
 
 // Help text for --vehicle, listing the shipped names.
 std::string VehicleOptionHelp();

@@ -29,6 +29,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   suspcal::apps::AddModesCommand(app);
   suspcal::apps::AddSimulateCommand(app);
+  suspcal::apps::AddIdentifyCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,114 @@
+// suspcal identify: the modes of a recording by output-only SSI.
+#include <iostream>
+#include <memory>
+
+#include <fmt/format.h>
+
+#include "apps/commands.h"
+#include "suspcal/error.h"
+#include "suspcal/identification.h"
+
+namespace suspcal::apps {
+namespace {
+
+struct IdentifyArgs {
+  std::string recording;
+  std::string vehicle;
+  std::string layout;
+  std::string method = "cov";
+  std::string band = "0.5:20";
+  IdentificationOptions options;
+  std::string output;
+  std::string stabilization;
+};
+
+void ParseBand(const std::string& text, IdentificationOptions* options) {
+  const auto colon = text.find(':');
+  try {
+    if (colon == std::string::npos) throw std::invalid_argument(text);
+    options->band_low_hz = std::stod(text.substr(0, colon));
+    options->band_high_hz = std::stod(text.substr(colon + 1));
+  } catch (const std::exception&) {
+    ThrowBadInput(fmt::format("--band must be LOW:HIGH in Hz, for example 0.5:20, got '{}'", text));
+  }
+}
+
+void Run(IdentifyArgs& args) {
+  IdentificationOptions& options = args.options;
+  if (!ParseSsiMethod(args.method, &options.ssi.method)) {
+    ThrowBadInput(fmt::format("--method must be cov or data, got '{}'", args.method));
+  }
+  ParseBand(args.band, &options);
+  SensorLayout layout;
+  if (!args.layout.empty()) {
+    layout = LoadLayout(args.layout);
+    options.recording.channels = layout.names();
+  }
+  // Load the vehicle before the long work so that a bad file fails at once.
+  Vehicle vehicle;
+  if (!args.vehicle.empty()) {
+    vehicle = LoadVehicle(args.vehicle);
+    if (args.layout.empty()) layout = CornerLayout(vehicle);
+  }
+  IdentificationResult result = IdentifyRecording(args.recording, options);
+  if (!args.vehicle.empty()) LabelModes(vehicle, layout, &result);
+  std::cout << result.Report();
+  if (!args.output.empty()) {
+    WriteIdentificationJson(args.output, result);
+    std::cout << "wrote " << args.output << "\n";
+  }
+  if (!args.stabilization.empty()) {
+    WriteStabilizationCsv(args.stabilization, result);
+    std::cout << "wrote " << args.stabilization << "\n";
+  }
+}
+
+}  // namespace
+
+void AddIdentifyCommand(CLI::App& root) {
+  auto args = std::make_shared<IdentifyArgs>();
+  IdentificationOptions& o = args->options;
+  CLI::App* cmd = root.add_subcommand(
+      "identify", "Identify the modes of a recording by output-only stochastic subspace "
+                  "identification");
+  cmd->add_option("recording", args->recording, "recording CSV (time,FL,FR,RL,RR; m/s^2)")
+      ->required();
+  cmd->add_option("--vehicle", args->vehicle,
+                  "label the modes by pairing them with this vehicle model's modes: " +
+                      VehicleOptionHelp());
+  cmd->add_option("--layout", args->layout,
+                  "sensor layout JSON naming the channels and their body positions (m); "
+                  "default: channels FL, FR, RL, RR above the wheels");
+  cmd->add_option("--fs", o.recording.sample_rate,
+                  "sampling rate, Hz, for a recording without a time column");
+  cmd->add_option("--method", args->method, "cov (covariance-driven) or data (data-driven)")
+      ->capture_default_str();
+  cmd->add_option("--band", args->band, "analysis band LOW:HIGH, Hz")->capture_default_str();
+  cmd->add_option("--split", o.split_hz,
+                  "analyse the band in two parts split here, Hz (body modes below, wheel hops "
+                  "above); 0 = one band")
+      ->capture_default_str();
+  cmd->add_option("--block-rows", o.block_rows,
+                  "block rows i of the Toeplitz matrix; 0 = per band max(fs/(2 f_low), 12)")
+      ->capture_default_str();
+  cmd->add_option("--decimate", o.decimation,
+                  "decimation factor; 0 = per band the largest keeping fs >= 2.5 f_high")
+      ->capture_default_str();
+  cmd->add_option("--max-order", o.ssi.max_order,
+                  "largest model order; 0 = min(120, (i - 1) x channels)")
+      ->capture_default_str();
+  cmd->add_option("--min-damping", o.ssi.min_damping,
+                  "smallest damping ratio of a physical pole")
+      ->capture_default_str();
+  cmd->add_option("--max-damping", o.ssi.max_damping, "largest damping ratio of a physical pole")
+      ->capture_default_str();
+  cmd->add_option("--uncertainty-blocks", o.uncertainty_blocks,
+                  "data blocks for the uncertainty of f and zeta; 0 = none")
+      ->capture_default_str();
+  cmd->add_option("-o,--output", args->output, "write the modes as JSON");
+  cmd->add_option("--stabilization", args->stabilization,
+                  "write every pole (band, order, f, zeta, MAC to previous, stable) as CSV");
+  cmd->callback([args] { Run(*args); });
+}
+
+}  // namespace suspcal::apps

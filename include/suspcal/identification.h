@@ -1,0 +1,90 @@
+// Output-only modal identification of a recording: reading, conditioning per analysis
+// band, streamed correlations, SSI, and labels from a vehicle model.
+// docs/identification.md.
+#ifndef SUSPCAL_IDENTIFICATION_H_
+#define SUSPCAL_IDENTIFICATION_H_
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "suspcal/layout.h"
+#include "suspcal/recording.h"
+#include "suspcal/ssi.h"
+#include "suspcal/vehicle.h"
+
+namespace suspcal {
+
+struct IdentificationOptions {
+  RecordingOptions recording;
+  // SSI settings shared by the bands; block_rows and the band limits are set per band.
+  SsiOptions ssi;
+  // The analysis band, Hz (ride modes of cars: 0.5-20).
+  double band_low_hz = 0.5;
+  double band_high_hz = 20;
+  // The band is analysed in two parts split here, Hz, each with its own decimation and
+  // block rows: body modes (about 1-2 Hz, correlations lasting seconds) and wheel hops
+  // (about 10-15 Hz, correlations lasting a fraction of a second) need very different
+  // time spans. 0 = one band.
+  double split_hz = 5;
+  // Block rows i; 0 = per band max(ceil(fs_b / (2 f_low_b)), 12), the rule
+  // i >= fs / (2 f0) (METHOD_NOTES §4) with a floor for the short hop correlations.
+  int block_rows = 0;
+  // Decimation factor; 0 = per band the largest keeping fs_b >= 2.5 f_high_b.
+  int decimation = 0;
+  // Blocks for the uncertainty (cov(vec H) from block correlations); 0 = none. Fewer
+  // are used when a block would hold fewer than 20 i samples; under 10, none.
+  int uncertainty_blocks = 50;
+
+  bool IsValid(std::string* error) const;
+};
+
+// One analysis band.
+struct BandResult {
+  double low_hz = 0, high_hz = 0;
+  int decimation = 1;
+  SsiResult ssi;
+};
+
+struct IdentificationResult {
+  RecordingInfo recording;
+  std::vector<BandResult> bands;
+  // The modes of all bands by frequency, and their labels ("" without a vehicle, or
+  // for a mode no model mode pairs with).
+  std::vector<IdentifiedMode> modes;
+  std::vector<std::string> labels;
+
+  // A readable table of the modes.
+  std::string Report() const;
+};
+
+// Identifies the modes of the recording at `path`, streaming it twice (scan, then
+// correlations) in bounded memory. Throws Error (bad input) for bad files or options
+// or a record too short for the analysis.
+IdentificationResult IdentifyRecording(const std::string& path,
+                                       const IdentificationOptions& options);
+
+// The same for a record already in memory (channels x samples, detrended).
+IdentificationResult IdentifyData(const Eigen::Ref<const Eigen::MatrixXd>& data,
+                                  const RecordingInfo& info,
+                                  const IdentificationOptions& options);
+
+// Labels the modes by pairing them one-to-one with the vehicle model's modes at the
+// layout (cost |f - f_model| / f_model + 1 - MAC, eq. 7.1); a pair costing more than
+// `max_cost` stays unlabelled. The layout must name the recording's channels.
+void LabelModes(const Vehicle& vehicle, const SensorLayout& layout,
+                IdentificationResult* result, double max_cost = 0.6);
+
+// {"sampling_rate_hz", "channels", "block_rows", "bands", "modes": [{"label",
+// "frequency_hz", "frequency_std", "damping_ratio", "damping_ratio_std", "shape",
+// "mpc", "mpd", "poles_in_cluster", ...}]}, whole or not at all.
+void WriteIdentificationJson(const std::string& path, const IdentificationResult& result);
+
+// Every pole of every band: band,order,frequency_hz,damping_ratio,mpc,mac_to_previous,
+// physical,stable,mode (index into modes, -1 if none); whole or not at all.
+void WriteStabilizationCsv(const std::string& path, const IdentificationResult& result);
+
+}  // namespace suspcal
+
+#endif  // SUSPCAL_IDENTIFICATION_H_

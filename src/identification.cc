@@ -1,0 +1,366 @@
+#include "suspcal/identification.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "internal/assignment.h"
+#include "internal/atomic_file.h"
+#include "internal/json_io.h"
+#include "suspcal/correlation.h"
+#include "suspcal/error.h"
+#include "suspcal/modal.h"
+#include "suspcal/preprocessing.h"
+
+namespace suspcal {
+namespace {
+
+constexpr int kMinBlockRows = 12;
+constexpr int kSamplesPerBlockRow = 40;   // a band needs at least 40 i samples
+constexpr int kBlockSamplesPerRow = 20;   // an uncertainty block at least 20 i
+constexpr int kMinUncertaintyBlocks = 10;
+constexpr int kFilterOrder = 8;
+constexpr int kChunk = 8192;
+
+struct BandPlan {
+  double low = 0, high = 0;
+  int factor = 1;
+  double cutoff = 0;  // Hz, 0 = no filter
+  double rate = 0;    // Hz after decimation
+  std::int64_t samples = 0;
+  int block_rows = 0;
+  int blocks = 1;
+};
+
+std::vector<BandPlan> PlanBands(const IdentificationOptions& options, const RecordingInfo& info) {
+  std::vector<std::pair<double, double>> limits = {{options.band_low_hz, options.band_high_hz}};
+  if (options.split_hz > 0) {
+    limits = {{options.band_low_hz, options.split_hz}, {options.split_hz, options.band_high_hz}};
+  }
+  const double fs = info.sample_rate;
+  std::vector<BandPlan> plans;
+  for (const auto& [low, high] : limits) {
+    BandPlan p;
+    p.low = low;
+    p.high = high;
+    if (high >= 0.5 * fs) {
+      ThrowBadInput(fmt::format("{}: band {:g}-{:g} Hz reaches the Nyquist frequency {:g} Hz "
+                                "of the recording ({:g} Hz sampling)",
+                                info.path, low, high, 0.5 * fs, fs));
+    }
+    p.factor = options.decimation > 0 ? options.decimation : DecimationFactor(fs, high);
+    p.rate = fs / p.factor;
+    if (high >= 0.45 * p.rate) {
+      ThrowBadInput(fmt::format("decimation by {} leaves {:g} Hz, too low for a band up to "
+                                "{:g} Hz",
+                                p.factor, p.rate, high));
+    }
+    p.cutoff = p.factor > 1 ? AntiAliasCutoff(fs, high, p.factor) : 0.0;
+    p.samples = (info.samples - 1) / p.factor + 1;
+    p.block_rows = options.block_rows > 0
+                       ? options.block_rows
+                       : std::max(kMinBlockRows, static_cast<int>(std::ceil(p.rate / (2 * low))));
+    const std::int64_t needed = static_cast<std::int64_t>(kSamplesPerBlockRow) * p.block_rows;
+    if (p.samples < needed) {
+      ThrowBadInput(fmt::format("{}: too short for the analysis: {} samples ({:.1f} s) at "
+                                "{:g} Hz for {} block rows in the {:g}-{:g} Hz band need at "
+                                "least {} ({:.1f} s)",
+                                info.path, p.samples, p.samples / p.rate, p.rate,
+                                p.block_rows, low, high, needed, needed / p.rate));
+    }
+    const std::int64_t fit =
+        p.samples / (static_cast<std::int64_t>(kBlockSamplesPerRow) * p.block_rows);
+    p.blocks = static_cast<int>(std::min<std::int64_t>(options.uncertainty_blocks, fit));
+    if (p.blocks < kMinUncertaintyBlocks) p.blocks = 1;
+    plans.push_back(p);
+  }
+  return plans;
+}
+
+// Feeds one band: filter, decimate, accumulate.
+struct BandPipeline {
+  BandPipeline(const BandPlan& plan, int channels, double fs)
+      : decimator(channels, fs, plan.cutoff, kFilterOrder, plan.factor),
+        correlations(channels, 2 * plan.block_rows - 1, plan.samples, plan.blocks) {}
+
+  void Add(const Eigen::Ref<const Eigen::MatrixXd>& chunk) {
+    decimator.Process(chunk, &decimated);
+    correlations.Add(decimated);
+  }
+
+  Decimator decimator;
+  CorrelationAccumulator correlations;
+  Eigen::MatrixXd decimated;
+};
+
+IdentificationResult Identify(
+    const RecordingInfo& info, const IdentificationOptions& options,
+    const std::function<void(const std::function<void(const Eigen::Ref<const Eigen::MatrixXd>&)>&)>&
+        stream) {
+  std::string error;
+  if (!options.IsValid(&error)) ThrowBadInput("identification options: " + error);
+  const std::vector<BandPlan> plans = PlanBands(options, info);
+  const int channels = static_cast<int>(info.channels.size());
+  std::vector<BandPipeline> pipelines;
+  pipelines.reserve(plans.size());
+  for (const BandPlan& plan : plans) pipelines.emplace_back(plan, channels, info.sample_rate);
+  stream([&](const Eigen::Ref<const Eigen::MatrixXd>& chunk) {
+    for (BandPipeline& p : pipelines) p.Add(chunk);
+  });
+  IdentificationResult result;
+  result.recording = info;
+  for (size_t b = 0; b < plans.size(); ++b) {
+    SsiOptions ssi = options.ssi;
+    ssi.block_rows = plans[b].block_rows;
+    ssi.band_low_hz = plans[b].low;
+    ssi.band_high_hz = plans[b].high;
+    ssi.uncertainty = ssi.uncertainty && plans[b].blocks >= kMinUncertaintyBlocks;
+    if (ssi.max_order > 0) ssi.max_order = std::min(ssi.max_order, (plans[b].block_rows - 1) * channels);
+    BandResult band;
+    band.low_hz = plans[b].low;
+    band.high_hz = plans[b].high;
+    band.decimation = plans[b].factor;
+    band.ssi = IdentifyModes(pipelines[b].correlations.Finish(plans[b].rate), ssi);
+    result.modes.insert(result.modes.end(), band.ssi.modes.begin(), band.ssi.modes.end());
+    result.bands.push_back(std::move(band));
+  }
+  std::sort(result.modes.begin(), result.modes.end(),
+            [](const IdentifiedMode& a, const IdentifiedMode& b) {
+              return a.frequency_hz < b.frequency_hz;
+            });
+  result.labels.assign(result.modes.size(), "");
+  return result;
+}
+
+std::string ShapeText(const Eigen::VectorXcd& shape) {
+  std::string text;
+  for (Eigen::Index s = 0; s < shape.size(); ++s) {
+    text += fmt::format(" {:5.2f}/{:4.0f}", std::abs(shape(s)),
+                        std::arg(shape(s)) * 57.29577951308232);
+  }
+  return text;
+}
+
+// Ratio of the mode's body amplitude at the sensor nearest the left wheel of an axle to
+// that nearest the right wheel.
+double LeftRightRatio(const Vehicle& vehicle, const SensorLayout& layout,
+                      const Eigen::VectorXcd& shape, Corner left, Corner right) {
+  auto nearest = [&](Corner c) {
+    const BodyPoint w = vehicle.CornerPosition(c);
+    int best = 0;
+    double best_d = INFINITY;
+    for (int s = 0; s < layout.size(); ++s) {
+      const double d = std::hypot(layout.sensors[s].position.x - w.x,
+                                  layout.sensors[s].position.y - w.y);
+      if (d < best_d) {
+        best_d = d;
+        best = s;
+      }
+    }
+    return best;
+  };
+  return std::abs(shape(nearest(left))) / std::abs(shape(nearest(right)));
+}
+
+// Which wheel of an axle a hop mode belongs to (eq. 7.2). The model's hop pair of a
+// left/right symmetric axle is an in-phase and an anti-phase mode, labelled by
+// frequency; a worn part localises one hop on its wheel, which then moves the body most
+// above that wheel. A hop mode whose body amplitude above one wheel exceeds that above
+// the other by more than 20 % takes that wheel's label (the pair's other mode the other).
+void AssignHopSides(const Vehicle& vehicle, const SensorLayout& layout,
+                    IdentificationResult* result) {
+  constexpr double kDecisive = 1.2;
+  for (const auto& [left, right] : {std::pair{Corner::kFL, Corner::kFR},
+                                    std::pair{Corner::kRL, Corner::kRR}}) {
+    const std::string left_label = ModeLabelName(HopLabel(left));
+    const std::string right_label = ModeLabelName(HopLabel(right));
+    std::vector<size_t> members;
+    for (size_t k = 0; k < result->labels.size(); ++k) {
+      if (result->labels[k] == left_label || result->labels[k] == right_label) {
+        members.push_back(k);
+      }
+    }
+    if (members.empty() || members.size() > 2) continue;
+    std::vector<double> ratio;
+    for (size_t k : members) {
+      ratio.push_back(LeftRightRatio(vehicle, layout, result->modes[k].shape, left, right));
+    }
+    if (members.size() == 1) {
+      if (ratio[0] > kDecisive) result->labels[members[0]] = left_label;
+      if (ratio[0] < 1 / kDecisive) result->labels[members[0]] = right_label;
+    } else if (std::max(ratio[0], ratio[1]) / std::min(ratio[0], ratio[1]) > kDecisive) {
+      const bool first_left = ratio[0] > ratio[1];
+      result->labels[members[0]] = first_left ? left_label : right_label;
+      result->labels[members[1]] = first_left ? right_label : left_label;
+    }
+  }
+}
+
+}  // namespace
+
+bool IdentificationOptions::IsValid(std::string* error) const {
+  auto fail = [error](const std::string& reason) {
+    if (error != nullptr) *error = reason;
+    return false;
+  };
+  if (!(band_low_hz > 0 && band_high_hz > band_low_hz)) {
+    return fail(fmt::format("band must be 0 < low < high Hz, got {:g}:{:g}", band_low_hz,
+                            band_high_hz));
+  }
+  if (split_hz != 0 && !(split_hz > band_low_hz && split_hz < band_high_hz)) {
+    return fail(fmt::format("split {:g} Hz must lie inside the band {:g}:{:g} Hz (or be 0)",
+                            split_hz, band_low_hz, band_high_hz));
+  }
+  if (block_rows < 0 || (block_rows > 0 && block_rows < 2) || decimation < 0 ||
+      uncertainty_blocks < 0) {
+    return fail("block rows (>= 2 or 0 = auto), decimation (>= 1 or 0 = auto) and "
+                "uncertainty blocks (>= 0) out of range");
+  }
+  return true;
+}
+
+IdentificationResult IdentifyRecording(const std::string& path,
+                                       const IdentificationOptions& options) {
+  const RecordingInfo info = ScanRecording(path, options.recording);
+  return Identify(info, options, [&](const auto& consume) {
+    StreamRecording(info, kChunk, consume);
+  });
+}
+
+IdentificationResult IdentifyData(const Eigen::Ref<const Eigen::MatrixXd>& data,
+                                  const RecordingInfo& info,
+                                  const IdentificationOptions& options) {
+  return Identify(info, options, [&](const auto& consume) {
+    for (Eigen::Index at = 0; at < data.cols(); at += kChunk) {
+      consume(data.middleCols(at, std::min<Eigen::Index>(kChunk, data.cols() - at)));
+    }
+  });
+}
+
+void LabelModes(const Vehicle& vehicle, const SensorLayout& layout,
+                IdentificationResult* result, double max_cost) {
+  // The layout's sensors in the recording's channel order.
+  SensorLayout ordered;
+  for (const std::string& channel : result->recording.channels) {
+    const auto at = std::find_if(layout.sensors.begin(), layout.sensors.end(),
+                                 [&](const Sensor& s) { return s.name == channel; });
+    if (at == layout.sensors.end()) {
+      ThrowBadInput(fmt::format("channel {} of {} has no position in the sensor layout", channel,
+                                result->recording.path));
+    }
+    ordered.sensors.push_back(*at);
+  }
+  const std::vector<Mode> model = ComputeModes(vehicle, ordered);
+  const int n = static_cast<int>(result->modes.size());
+  Eigen::MatrixXd cost(n, kNumModes);
+  for (int a = 0; a < n; ++a) {
+    for (int b = 0; b < kNumModes; ++b) {
+      const IdentifiedMode& id = result->modes[a];
+      cost(a, b) = std::abs(id.frequency_hz - model[b].frequency_hz) / model[b].frequency_hz +
+                   1.0 - Mac(id.shape, model[b].shape);
+    }
+  }
+  const std::vector<int> pairs = internal::MinimumCostAssignment(cost);
+  for (int a = 0; a < n; ++a) {
+    const int b = pairs[a];
+    result->labels[a] = (b >= 0 && cost(a, b) <= max_cost) ? ModeLabelName(model[b].label) : "";
+  }
+  AssignHopSides(vehicle, ordered, result);
+}
+
+std::string IdentificationResult::Report() const {
+  std::string out = fmt::format("Identified modes of {} ({} channels, {} samples at {:g} Hz)\n",
+                                recording.path, recording.channels.size(), recording.samples,
+                                recording.sample_rate);
+  std::string header = fmt::format("  {:<8} {:>8} {:>7} {:>7} {:>7} {:>5} {:>5}  shape |a|/deg:",
+                                   "mode", "f [Hz]", "sigma_f", "zeta", "sigma_z", "MPC",
+                                   "poles");
+  for (const std::string& c : recording.channels) header += fmt::format(" {:>10}", c);
+  out += header + "\n";
+  for (size_t k = 0; k < modes.size(); ++k) {
+    const IdentifiedMode& m = modes[k];
+    out += fmt::format("  {:<8} {:>8.3f} {:>7.3f} {:>7.3f} {:>7.3f} {:>5.2f} {:>5} {}\n",
+                       labels[k].empty() ? "-" : labels[k], m.frequency_hz, m.frequency_std,
+                       m.damping_ratio, m.damping_ratio_std, m.mpc, m.poles_in_cluster,
+                       ShapeText(m.shape));
+  }
+  for (const BandResult& b : bands) {
+    out += fmt::format("  band {:g}-{:g} Hz: decimated by {} to {:g} Hz, {} block rows, orders "
+                       "{}-{}, {} modes, uncertainty from {} blocks\n",
+                       b.low_hz, b.high_hz, b.decimation, b.ssi.sample_rate, b.ssi.block_rows,
+                       b.ssi.min_order, b.ssi.max_order, b.ssi.modes.size(),
+                       b.ssi.uncertainty_blocks);
+  }
+  return out;
+}
+
+void WriteIdentificationJson(const std::string& path, const IdentificationResult& result) {
+  nlohmann::ordered_json doc;
+  doc["recording"] = result.recording.path;
+  doc["sampling_rate_hz"] = result.recording.sample_rate;
+  doc["channels"] = result.recording.channels;
+  doc["samples"] = result.recording.samples;
+  doc["block_rows"] = result.bands.front().ssi.block_rows;
+  doc["method"] = SsiMethodName(result.bands.front().ssi.method);
+  doc["bands"] = nlohmann::ordered_json::array();
+  for (const BandResult& b : result.bands) {
+    doc["bands"].push_back({{"low_hz", b.low_hz},
+                            {"high_hz", b.high_hz},
+                            {"decimation", b.decimation},
+                            {"sampling_rate_hz", b.ssi.sample_rate},
+                            {"block_rows", b.ssi.block_rows},
+                            {"min_order", b.ssi.min_order},
+                            {"max_order", b.ssi.max_order},
+                            {"uncertainty_blocks", b.ssi.uncertainty_blocks}});
+  }
+  auto number = [](double x) {
+    return std::isfinite(x) ? nlohmann::ordered_json(x) : nlohmann::ordered_json(nullptr);
+  };
+  doc["modes"] = nlohmann::ordered_json::array();
+  for (size_t k = 0; k < result.modes.size(); ++k) {
+    const IdentifiedMode& m = result.modes[k];
+    nlohmann::ordered_json entry;
+    entry["label"] = result.labels[k].empty() ? nlohmann::ordered_json(nullptr)
+                                              : nlohmann::ordered_json(result.labels[k]);
+    entry["frequency_hz"] = m.frequency_hz;
+    entry["frequency_std"] = number(m.frequency_std);
+    entry["damping_ratio"] = m.damping_ratio;
+    entry["damping_ratio_std"] = number(m.damping_ratio_std);
+    for (size_t s = 0; s < result.recording.channels.size(); ++s) {
+      entry["shape"][result.recording.channels[s]] = internal::ComplexToJson(m.shape(s));
+    }
+    entry["mpc"] = m.mpc;
+    entry["mpd_deg"] = m.mpd;
+    entry["poles_in_cluster"] = m.poles_in_cluster;
+    entry["model_order"] = m.order;
+    entry["frequency_spread"] = m.frequency_spread;
+    entry["damping_spread"] = m.damping_spread;
+    doc["modes"].push_back(entry);
+  }
+  internal::WriteTextFileAtomically(path, doc.dump(2) + "\n");
+}
+
+void WriteStabilizationCsv(const std::string& path, const IdentificationResult& result) {
+  // Diagram mode indices are per band; map them to the merged list by frequency.
+  std::string text =
+      "band,order,frequency_hz,damping_ratio,mpc,mac_to_previous,physical,stable,mode\n";
+  for (size_t b = 0; b < result.bands.size(); ++b) {
+    const SsiResult& ssi = result.bands[b].ssi;
+    for (const StabilizationPole& p : ssi.poles) {
+      int mode = -1;
+      if (p.cluster >= 0) {
+        const double f = ssi.modes[p.cluster].frequency_hz;
+        for (size_t k = 0; k < result.modes.size(); ++k) {
+          if (result.modes[k].frequency_hz == f) mode = static_cast<int>(k);
+        }
+      }
+      text += fmt::format("{},{},{:.6g},{:.6g},{:.4f},{:.4f},{},{},{}\n", b, p.order,
+                          p.frequency_hz, p.damping_ratio, p.mpc, p.mac_to_previous,
+                          p.physical ? 1 : 0, p.stable ? 1 : 0, mode);
+    }
+  }
+  internal::WriteTextFileAtomically(path, text);
+}
+
+}  // namespace suspcal
