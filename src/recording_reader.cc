@@ -72,12 +72,13 @@ class CsvRows {
  private:
   void ReadHeader(const std::vector<std::string>& wanted) {
     std::string_view text;
-    while (std::getline(in_, line_)) {
+    bool found = false;
+    while (!found && std::getline(in_, line_)) {
       ++line_number_;
       text = Trim(line_);
-      if (!text.empty() && text.front() != '#') break;
+      found = !text.empty() && text.front() != '#';
     }
-    if (text.empty() || text.front() == '#') {
+    if (!found) {
       ThrowBadInput(fmt::format("{}: empty recording: no header line", path_));
     }
     const std::vector<std::string_view> names = SplitFields(text);

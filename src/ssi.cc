@@ -39,9 +39,20 @@ double Mac(const Eigen::VectorXcd& a, const Eigen::VectorXcd& b) {
 }
 
 // Relative eigenvalue distance plus shape distance (eq. 5.1).
-double PoleDistance(const Pole& p, const Pole& q) {
-  return std::abs(p.lambda - q.lambda) / std::max(std::abs(p.lambda), std::abs(q.lambda)) +
-         1.0 - Mac(p.shape, q.shape);
+// Relative eigenvalue distance, shrunk for heavily damped poles whose estimates scatter
+// in proportion to their bandwidth, plus shape distance (eq. 5.1).
+double Distance(std::complex<double> lambda_p, const Eigen::VectorXcd& shape_p,
+                std::complex<double> lambda_q, const Eigen::VectorXcd& shape_q,
+                double damping_scale) {
+  const double zeta = -0.5 * (lambda_p.real() / std::abs(lambda_p) +
+                              lambda_q.real() / std::abs(lambda_q));
+  return std::abs(lambda_p - lambda_q) /
+             std::max(std::abs(lambda_p), std::abs(lambda_q)) / (1.0 + damping_scale * zeta) +
+         1.0 - Mac(shape_p, shape_q);
+}
+
+double PoleDistance(const Pole& p, const Pole& q, double damping_scale) {
+  return Distance(p.lambda, p.shape, q.lambda, q.shape, damping_scale);
 }
 
 Eigen::VectorXcd Normalize(const Eigen::VectorXcd& shape) {
@@ -116,7 +127,7 @@ void MarkStable(std::vector<std::vector<Pole>>* orders, const SsiOptions& option
 // the threshold are clustered separately: an average-linkage merge below the threshold
 // never joins two of them.
 std::vector<std::vector<int>> ClusterPoles(const std::vector<const Pole*>& poles,
-                                           double threshold) {
+                                           double threshold, double damping_scale) {
   const int n = static_cast<int>(poles.size());
   // Components: sort by |lambda|, since |dlambda| >= ||lambda_p| - |lambda_q||.
   std::vector<int> by_modulus(n);
@@ -135,7 +146,7 @@ std::vector<std::vector<int>> ClusterPoles(const std::vector<const Pole*>& poles
     for (int b = a + 1; b < n; ++b) {
       const Pole& q = *poles[by_modulus[b]];
       if ((std::abs(q.lambda) - std::abs(p.lambda)) > threshold * std::abs(q.lambda)) break;
-      if (p.order != q.order && PoleDistance(p, q) < threshold) {
+      if (p.order != q.order && PoleDistance(p, q, damping_scale) < threshold) {
         parent[root(by_modulus[a])] = root(by_modulus[b]);
       }
     }
@@ -154,7 +165,7 @@ std::vector<std::vector<int>> ClusterPoles(const std::vector<const Pole*>& poles
       for (int b = 0; b < m; ++b) {
         const Pole& p = *poles[component[a]];
         const Pole& q = *poles[component[b]];
-        d(a, b) = (a == b || p.order == q.order) ? INFINITY : PoleDistance(p, q);
+        d(a, b) = (a == b || p.order == q.order) ? INFINITY : PoleDistance(p, q, damping_scale);
       }
     }
     std::vector<bool> active(m, true);
@@ -189,13 +200,15 @@ std::vector<std::vector<int>> ClusterPoles(const std::vector<const Pole*>& poles
 }
 
 IdentifiedMode ModeFromCluster(const std::vector<const Pole*>& poles,
-                               const std::vector<int>& cluster) {
+                               const std::vector<int>& cluster, double damping_scale) {
   // Medoid: the pole with the least summed distance to the others.
   int medoid = cluster.front();
   double least = INFINITY;
   for (int a : cluster) {
     double sum = 0;
-    for (int b : cluster) sum += a == b ? 0.0 : PoleDistance(*poles[a], *poles[b]);
+    for (int b : cluster) {
+      sum += a == b ? 0.0 : PoleDistance(*poles[a], *poles[b], damping_scale);
+    }
     if (sum < least) {
       least = sum;
       medoid = a;
@@ -325,7 +338,7 @@ bool SsiOptions::IsValid(std::string* error) const {
     return fail("MPC limit must be in [0, 1] and MPD limit in (0, 90] degrees");
   }
   if (!(stable_frequency > 0 && stable_damping > 0 && stable_mac > 0 && stable_mac <= 1 &&
-        cluster_distance > 0 && min_cluster_fraction > 0 && min_cluster_fraction <= 1)) {
+        cluster_distance > 0 && cluster_damping_scale >= 0 && min_cluster_fraction > 0 && min_cluster_fraction <= 1)) {
     return fail("stability and clustering thresholds must be > 0 (MAC and fraction <= 1)");
   }
   return true;
@@ -400,12 +413,30 @@ SsiResult IdentifyModes(const Correlations& correlations, const SsiOptions& opti
   result.max_order = max_order;
   result.order_step = options.order_step;
   result.sample_rate = fs;
-  const double min_size = options.min_cluster_fraction * orders.size();
+  const double min_size = std::max<double>(options.min_cluster_size,
+                                           options.min_cluster_fraction * orders.size());
   std::vector<std::vector<int>> selected;
-  for (const auto& cluster : ClusterPoles(stable, options.cluster_distance)) {
+  for (const auto& cluster :
+       ClusterPoles(stable, options.cluster_distance, options.cluster_damping_scale)) {
     if (cluster.size() >= min_size) selected.push_back(cluster);
   }
-  for (const auto& cluster : selected) result.modes.push_back(ModeFromCluster(stable, cluster));
+  // Largest clusters first; a cluster whose medoid lies within the clustering distance
+  // of a larger one's is the same mode split by the one-pole-per-order rule (eq. 5.3).
+  std::sort(selected.begin(), selected.end(),
+            [](const auto& a, const auto& b) { return a.size() > b.size(); });
+  std::vector<std::vector<int>> kept;
+  for (const auto& cluster : selected) {
+    IdentifiedMode mode = ModeFromCluster(stable, cluster, options.cluster_damping_scale);
+    const bool duplicate = std::any_of(
+        result.modes.begin(), result.modes.end(), [&](const IdentifiedMode& other) {
+          return Distance(mode.eigenvalue, mode.shape, other.eigenvalue, other.shape,
+                          options.cluster_damping_scale) < options.cluster_distance;
+        });
+    if (duplicate) continue;
+    result.modes.push_back(std::move(mode));
+    kept.push_back(cluster);
+  }
+  selected = std::move(kept);
   // Order by frequency, and mark the diagram's poles with their mode.
   std::vector<int> rank(selected.size());
   std::iota(rank.begin(), rank.end(), 0);

@@ -4,16 +4,19 @@ include(GoogleTest)
 set(SUSPCAL_TESTS
   comfort_test
   fault_test
+  identification_test
   modal_test
   model_test
+  recording_test
   road_test
   simulation_test
+  ssi_test
   vehicle_test)
 foreach(test IN LISTS SUSPCAL_TESTS)
   add_executable(${test} ${test}.cc)
   target_link_libraries(${test} PRIVATE suspcal GTest::gtest_main nlohmann_json::nlohmann_json
                         suspcal_warnings)
-  target_include_directories(${test} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+  target_include_directories(${test} PRIVATE ${PROJECT_SOURCE_DIR}/tests ${PROJECT_SOURCE_DIR}/src)
   gtest_discover_tests(${test} DISCOVERY_TIMEOUT 60)
 endforeach()
 

@@ -44,14 +44,19 @@ struct SsiOptions {
   // frequency change <= stable_frequency + stable_bandwidth x 2 zeta (a heavily damped
   // pole scatters more), relative damping change <= stable_damping, MAC >= stable_mac.
   double stable_frequency = 0.01;
-  double stable_bandwidth = 0.05;
-  double stable_damping = 0.15;
-  double stable_mac = 0.9;
-  // Clustering: poles closer than this in |dlambda| / |lambda| + (1 - MAC) may join
-  // one cluster (average linkage; never two poles of one order).
+  double stable_bandwidth = 0.15;
+  double stable_damping = 0.3;
+  double stable_mac = 0.8;
+  // Clustering (eq. 5.1-5.2): poles closer than cluster_distance in
+  // |dlambda| / (|lambda| (1 + cluster_damping_scale zeta)) + (1 - MAC) may join one
+  // cluster (average linkage; never two poles of one order). The damping scale lets the
+  // estimates of a heavily damped mode, which scatter with its bandwidth, stay together.
   double cluster_distance = 0.1;
-  // A cluster is a mode when it holds at least this fraction of the analysed orders.
-  double min_cluster_fraction = 0.3;
+  double cluster_damping_scale = 20;
+  // A cluster is a mode when it holds at least this fraction of the analysed orders and
+  // at least min_cluster_size poles.
+  double min_cluster_fraction = 0.2;
+  int min_cluster_size = 5;
   // Compute sigma_f and sigma_zeta from the block correlations (needs >= 10 blocks).
   bool uncertainty = true;
 

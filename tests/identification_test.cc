@@ -1,0 +1,143 @@
+#include "suspcal/identification.h"
+
+#include <cmath>
+#include <fstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "suspcal/error.h"
+#include "suspcal/fault.h"
+#include "suspcal/modal.h"
+#include "suspcal/recording.h"
+
+namespace suspcal {
+namespace {
+
+// A 10-minute, 100 Hz, 30 dB recording of the reference sedan with its FL damper 50 %
+// worn, written once for the whole suite.
+class SimulatedRecording : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    path_ = ::testing::TempDir() + "/suspcal_identification_test.csv";
+    SimulationOptions options;
+    options.noise_snr_db = 30;
+    options.seed = 11;
+    options.faults = {ParseFault("FL:damper:0.5")};
+    const Vehicle v = LoadVehicle("reference");
+    SimulateToCsv(v, CornerLayout(v), options, path_, "");
+    truth_ = ComputeModes(ApplyFaults(v, options.faults), CornerLayout(v));
+  }
+  static const Mode& Truth(ModeLabel label) { return truth_[static_cast<int>(label)]; }
+
+  static std::string path_;
+  static std::vector<Mode> truth_;
+};
+std::string SimulatedRecording::path_;
+std::vector<Mode> SimulatedRecording::truth_;
+
+int Find(const IdentificationResult& r, const std::string& label) {
+  for (size_t k = 0; k < r.labels.size(); ++k) {
+    if (r.labels[k] == label) return static_cast<int>(k);
+  }
+  return -1;
+}
+
+TEST_F(SimulatedRecording, FindsTheBounceAndRollModes) {
+  const Vehicle v = LoadVehicle("reference");
+  IdentificationResult r = IdentifyRecording(path_, {});
+  LabelModes(v, CornerLayout(v), &r);
+  // About three times the mean absolute errors over seeds (docs/identification.md).
+  // Pitch and the wheel hops are not found in every run, so not asserted here.
+  const struct {
+    ModeLabel label;
+    double f_tolerance, zeta_tolerance;  // relative
+  } expected[] = {{ModeLabel::kBounce, 0.03, 0.25}, {ModeLabel::kRoll, 0.06, 0.25}};
+  for (const auto& e : expected) {
+    SCOPED_TRACE(ModeLabelName(e.label));
+    const int k = Find(r, ModeLabelName(e.label));
+    ASSERT_GE(k, 0) << r.Report();
+    const IdentifiedMode& m = r.modes[k];
+    EXPECT_NEAR(m.frequency_hz, Truth(e.label).frequency_hz,
+                e.f_tolerance * Truth(e.label).frequency_hz);
+    EXPECT_NEAR(m.damping_ratio, Truth(e.label).damping_ratio,
+                e.zeta_tolerance * Truth(e.label).damping_ratio);
+    EXPECT_GT(m.frequency_std, 0);
+    EXPECT_GT(m.damping_ratio_std, 0);
+  }
+  for (const IdentifiedMode& m : r.modes) EXPECT_GE(m.damping_ratio, 0.02);
+  ASSERT_EQ(r.bands.size(), 2u);
+  EXPECT_EQ(r.bands[0].decimation, 8);
+  EXPECT_EQ(r.bands[1].decimation, 2);
+}
+
+TEST_F(SimulatedRecording, StreamingGivesTheSameModesAsInMemory) {
+  const IdentificationResult streamed = IdentifyRecording(path_, {});
+  RecordingInfo info;
+  const Eigen::MatrixXd data = LoadRecording(path_, {}, &info);
+  const IdentificationResult in_memory = IdentifyData(data, info, {});
+  ASSERT_EQ(streamed.modes.size(), in_memory.modes.size());
+  for (size_t k = 0; k < streamed.modes.size(); ++k) {
+    EXPECT_NEAR(streamed.modes[k].frequency_hz, in_memory.modes[k].frequency_hz, 1e-9);
+    EXPECT_NEAR(streamed.modes[k].damping_ratio, in_memory.modes[k].damping_ratio, 1e-9);
+  }
+}
+
+TEST_F(SimulatedRecording, WritesModesJsonAndStabilizationCsv) {
+  IdentificationResult r = IdentifyRecording(path_, {});
+  const Vehicle v = LoadVehicle("reference");
+  LabelModes(v, CornerLayout(v), &r);
+  const std::string json = ::testing::TempDir() + "/suspcal_id.json";
+  const std::string csv = ::testing::TempDir() + "/suspcal_stab.csv";
+  WriteIdentificationJson(json, r);
+  WriteStabilizationCsv(csv, r);
+  std::ifstream in(json);
+  const nlohmann::json doc = nlohmann::json::parse(in);
+  EXPECT_NEAR(doc["sampling_rate_hz"].get<double>(), 100, 1e-6);
+  EXPECT_EQ(doc["channels"].size(), 4u);
+  ASSERT_EQ(doc["modes"].size(), r.modes.size());
+  for (const char* key : {"label", "frequency_hz", "frequency_std", "damping_ratio",
+                          "damping_ratio_std", "shape", "mpc", "poles_in_cluster"}) {
+    EXPECT_TRUE(doc["modes"][0].contains(key)) << key;
+  }
+  EXPECT_EQ(doc["modes"][0]["shape"]["FL"].size(), 2u);
+  std::ifstream stab(csv);
+  std::string header;
+  std::getline(stab, header);
+  EXPECT_EQ(header, "band,order,frequency_hz,damping_ratio,mpc,mac_to_previous,physical,stable,mode");
+  int rows = 0;
+  for (std::string line; std::getline(stab, line);) ++rows;
+  EXPECT_GT(rows, 100);
+}
+
+TEST(Identification, RecordTooShortForTheBlockRowsIsBadInput) {
+  const std::string path = ::testing::TempDir() + "/suspcal_short.csv";
+  SimulationOptions options;
+  options.duration = 20;  // the body band needs 40 x 13 samples at 12.5 Hz = 41.6 s
+  const Vehicle v = LoadVehicle("reference");
+  SimulateToCsv(v, CornerLayout(v), options, path, "");
+  try {
+    IdentifyRecording(path, {});
+    ADD_FAILURE();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::kBadInput);
+    EXPECT_NE(std::string(e.what()).find("too short"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+  }
+}
+
+TEST(Identification, RefusesBandsBeyondNyquistAndBadSplits) {
+  const std::string path = ::testing::TempDir() + "/suspcal_band.csv";
+  SimulationOptions options;
+  options.duration = 60;
+  options.sample_rate = 30;
+  const Vehicle v = LoadVehicle("reference");
+  SimulateToCsv(v, CornerLayout(v), options, path, "");
+  EXPECT_THROW(IdentifyRecording(path, {}), Error);  // 20 Hz > 15 Hz Nyquist
+  IdentificationOptions bad;
+  bad.split_hz = 30;
+  EXPECT_THROW(IdentifyRecording(path, bad), Error);
+}
+
+}  // namespace
+}  // namespace suspcal

@@ -1,0 +1,227 @@
+#include "suspcal/ssi.h"
+
+#include <cmath>
+#include <random>
+
+#include <gtest/gtest.h>
+#include <unsupported/Eigen/MatrixFunctions>
+
+#include "internal/assignment.h"
+#include "internal/ssi_core.h"
+#include "suspcal/correlation.h"
+#include "suspcal/error.h"
+#include "suspcal/preprocessing.h"
+
+namespace suspcal {
+namespace {
+
+constexpr double kTwoPi = 6.283185307179586;
+
+struct TrueMode {
+  double f, zeta;
+  std::vector<double> shape;
+};
+
+// Outputs (channels x n) of a modal system driven by white noise: each mode a 2-state
+// block with poles -zeta w +- j w sqrt(1 - zeta²), exactly discretised at `fs`, seen
+// through `shape` (its displacement); plus white sensor noise of RMS `noise`.
+Eigen::MatrixXd ModalProcess(const std::vector<TrueMode>& modes, double fs, int n,
+                             unsigned seed, double noise) {
+  const int m = static_cast<int>(modes.size());
+  const int l = static_cast<int>(modes[0].shape.size());
+  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(2 * m, 2 * m), c = Eigen::MatrixXd::Zero(l, 2 * m);
+  for (int k = 0; k < m; ++k) {
+    const double w = kTwoPi * modes[k].f;
+    a(2 * k, 2 * k + 1) = 1;
+    a(2 * k + 1, 2 * k) = -w * w;
+    a(2 * k + 1, 2 * k + 1) = -2 * modes[k].zeta * w;
+    for (int s = 0; s < l; ++s) c(s, 2 * k) = modes[k].shape[s] * w * w;  // accelerations
+  }
+  const Eigen::MatrixXd ad = (a / fs).exp();
+  std::mt19937_64 random(seed);
+  std::normal_distribution<double> normal;
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(2 * m);
+  Eigen::MatrixXd y(l, n);
+  for (int t = -2000; t < n; ++t) {
+    if (t >= 0) {
+      y.col(t) = c * x;
+      for (int s = 0; s < l; ++s) y(s, t) += noise * normal(random);
+    }
+    x = ad * x;
+    for (int k = 0; k < m; ++k) x(2 * k + 1) += normal(random) / std::sqrt(fs);
+  }
+  return y;
+}
+
+SsiOptions Options(int block_rows) {
+  SsiOptions o;
+  o.block_rows = block_rows;
+  o.max_order = 30;
+  return o;
+}
+
+std::string Describe(const SsiResult& r) {
+  std::string text;
+  for (const IdentifiedMode& m : r.modes) {
+    text += "f " + std::to_string(m.frequency_hz) + " zeta " + std::to_string(m.damping_ratio) +
+            " poles " + std::to_string(m.poles_in_cluster) + "\n";
+  }
+  return text;
+}
+
+const IdentifiedMode* Near(const SsiResult& r, double f, double tolerance) {
+  for (const IdentifiedMode& m : r.modes) {
+    if (std::abs(m.frequency_hz - f) <= tolerance * f) return &m;
+  }
+  return nullptr;
+}
+
+TEST(StochasticSubspace, RecoversTwoDofModes) {
+  const std::vector<TrueMode> truth = {{2.0, 0.05, {1.0, 0.6}}, {5.0, 0.20, {-0.5, 1.0}}};
+  const Eigen::MatrixXd y = ModalProcess(truth, 50, 60000, 1, 0.05);
+  for (SsiMethod method : {SsiMethod::kCovariance, SsiMethod::kData}) {
+    SCOPED_TRACE(SsiMethodName(method));
+    SsiOptions options = Options(20);
+    options.method = method;
+    const SsiResult r = IdentifyModes(ComputeCorrelations(y, 50, 39, 50), options);
+    ASSERT_EQ(r.modes.size(), 2u) << Describe(r);
+    for (int k = 0; k < 2; ++k) {
+      EXPECT_NEAR(r.modes[k].frequency_hz, truth[k].f, 0.01 * truth[k].f);
+      EXPECT_NEAR(r.modes[k].damping_ratio, truth[k].zeta, 0.15 * truth[k].zeta);
+      EXPECT_TRUE(std::isfinite(r.modes[k].frequency_std));
+      EXPECT_GT(r.modes[k].damping_ratio_std, 0);
+      Eigen::VectorXcd shape(2);
+      shape << truth[k].shape[0], truth[k].shape[1];
+      const double mac = std::norm(shape.dot(r.modes[k].shape)) /
+                         (shape.squaredNorm() * r.modes[k].shape.squaredNorm());
+      EXPECT_GT(mac, 0.99);
+      EXPECT_GT(r.modes[k].mpc, 0.95);
+    }
+  }
+}
+
+TEST(StochasticSubspace, HarmonicIsNotReportedAsAMode) {
+  const std::vector<TrueMode> truth = {{2.0, 0.05, {1.0, 0.6}}, {5.0, 0.20, {-0.5, 1.0}}};
+  Eigen::MatrixXd y = ModalProcess(truth, 50, 60000, 2, 0.05);
+  const double rms = std::sqrt(y.row(0).squaredNorm() / y.cols());
+  for (Eigen::Index t = 0; t < y.cols(); ++t) {  // an engine order at 7 Hz
+    const double h = 2 * rms * std::sin(kTwoPi * 7.0 * t / 50.0);
+    y(0, t) += h;
+    y(1, t) += 0.5 * h;
+  }
+  const SsiResult r = IdentifyModes(ComputeCorrelations(y, 50, 39, 50), Options(20));
+  EXPECT_EQ(Near(r, 7.0, 0.02), nullptr);
+  EXPECT_NE(Near(r, 2.0, 0.01), nullptr);
+  EXPECT_NE(Near(r, 5.0, 0.02), nullptr);
+  for (const IdentifiedMode& m : r.modes) EXPECT_GE(m.damping_ratio, 0.02);
+}
+
+TEST(StochasticSubspace, NearlyRepeatedPairStaysTwoModes) {
+  // 1.5 % apart, overlapping (half-power bandwidths 6 %), distinct shapes.
+  const std::vector<TrueMode> truth = {{10.0, 0.03, {1.0, 1.0, 0.2}},
+                                       {10.15, 0.03, {1.0, -1.0, 0.5}}};
+  const Eigen::MatrixXd y = ModalProcess(truth, 50, 60000, 3, 0.05);
+  const SsiResult r = IdentifyModes(ComputeCorrelations(y, 50, 39, 50), Options(20));
+  ASSERT_EQ(r.modes.size(), 2u) << Describe(r);
+  EXPECT_NEAR(r.modes[0].frequency_hz, 10.0, 0.03);
+  EXPECT_NEAR(r.modes[1].frequency_hz, 10.15, 0.03);
+  EXPECT_LT(std::norm(r.modes[0].shape.dot(r.modes[1].shape)) /
+                (r.modes[0].shape.squaredNorm() * r.modes[1].shape.squaredNorm()),
+            0.5);
+}
+
+TEST(StochasticSubspace, PoleGradientMatchesFiniteDifferences) {
+  const std::vector<TrueMode> truth = {{2.0, 0.05, {1.0, 0.6}}, {5.0, 0.20, {-0.5, 1.0}}};
+  const Eigen::MatrixXd y = ModalProcess(truth, 50, 20000, 4, 0.05);
+  const Correlations c = ComputeCorrelations(y, 50, 19, 1);
+  const Eigen::MatrixXd h = internal::BlockToeplitz(c, 10);
+  const internal::SubspaceSvd svd = internal::DecomposeSubspace(h);
+  const int order = 6;
+  const std::complex<double> target(-0.2 * kTwoPi * 5.0, kTwoPi * 5.0 * std::sqrt(0.96));
+  const internal::PoleSensitivity s = internal::PoleGradient(svd, 2, order, 50, target);
+  std::mt19937_64 random(5);
+  std::normal_distribution<double> normal;
+  Eigen::MatrixXd dh(h.rows(), h.cols());
+  for (Eigen::Index k = 0; k < dh.size(); ++k) dh(k) = normal(random);
+  const double eps = 1e-6 * h.norm() / dh.norm();
+  auto pole = [&](double sign) {
+    return internal::PoleGradient(internal::DecomposeSubspace(h + sign * eps * dh), 2, order,
+                                  50, s.lambda);
+  };
+  const internal::PoleSensitivity plus = pole(1), minus = pole(-1);
+  const double df = (plus.frequency_hz - minus.frequency_hz) / (2 * eps);
+  const double dz = (plus.damping_ratio - minus.damping_ratio) / (2 * eps);
+  EXPECT_NEAR((s.grad_frequency.array() * dh.array()).sum(), df, 1e-4 * std::abs(df) + 1e-9);
+  EXPECT_NEAR((s.grad_damping.array() * dh.array()).sum(), dz, 1e-4 * std::abs(dz) + 1e-9);
+}
+
+TEST(StochasticSubspace, RefusesImpossibleOptions) {
+  const std::vector<TrueMode> truth = {{2.0, 0.05, {1.0, 0.6}}};
+  const Correlations c = ComputeCorrelations(ModalProcess(truth, 50, 5000, 6, 0.05), 50, 19, 1);
+  SsiOptions o = Options(20);  // needs lag 39
+  EXPECT_THROW(IdentifyModes(c, o), Error);
+  o = Options(10);
+  o.max_order = 100;  // > (i - 1) l = 18
+  EXPECT_THROW(IdentifyModes(c, o), Error);
+  o = Options(10);
+  o.band_high_hz = 0.1;
+  EXPECT_THROW(IdentifyModes(c, o), Error);
+}
+
+TEST(Correlations, ChunkedAccumulationEqualsDirectSums) {
+  std::mt19937_64 random(8);
+  std::normal_distribution<double> normal;
+  Eigen::MatrixXd y(3, 1000);
+  for (Eigen::Index k = 0; k < y.size(); ++k) y(k) = normal(random);
+  CorrelationAccumulator acc(3, 5, 1000, 3);
+  for (int at = 0; at < 1000; at += 37) acc.Add(y.middleCols(at, std::min(37, 1000 - at)));
+  const Correlations c = acc.Finish(10);
+  for (int k = 0; k <= 5; ++k) {
+    Eigen::MatrixXd direct = Eigen::MatrixXd::Zero(3, 3);
+    for (int t = k; t < 1000; ++t) direct += y.col(t) * y.col(t - k).transpose();
+    EXPECT_LT((c.Sum(k) - direct).norm(), 1e-9 * direct.norm()) << k;
+  }
+  // Block 1 holds the products whose later sample is in [334, 667).
+  Eigen::MatrixXd block = Eigen::MatrixXd::Zero(3, 3);
+  for (int t = 334; t < 667; ++t) block += y.col(t) * y.col(t - 2).transpose();
+  EXPECT_LT((c.block_sums[1][2] - block).norm(), 1e-9 * block.norm());
+  EXPECT_EQ(c.head.col(4), y.col(4));
+  EXPECT_EQ(c.tail.col(5), y.col(999));
+}
+
+TEST(Preprocessing, DecimatorIsChunkInvariantAndLowPass) {
+  const double fs = 100;
+  Decimator whole(1, fs, 10, 8, 4), chunked(1, fs, 10, 8, 4);
+  Eigen::MatrixXd x(1, 4000);
+  for (int t = 0; t < 4000; ++t) {
+    x(0, t) = std::sin(kTwoPi * 2 * t / fs) + std::sin(kTwoPi * 30 * t / fs);
+  }
+  Eigen::MatrixXd a, b, piece;
+  whole.Process(x, &a);
+  for (int at = 0; at < 4000; at += 333) {
+    chunked.Process(x.middleCols(at, std::min(333, 4000 - at)), &piece);
+    b.conservativeResize(1, b.cols() + piece.cols());
+    b.rightCols(piece.cols()) = piece;
+  }
+  ASSERT_EQ(a.cols(), 1000);
+  EXPECT_EQ(a, b);
+  // The 2 Hz sine passes with unit gain; 30 Hz (aliasing to 5 Hz at 25 Hz) is gone.
+  const double rms = std::sqrt(a.rightCols(800).squaredNorm() / 800);
+  EXPECT_NEAR(rms, 1 / std::sqrt(2.0), 0.01);
+}
+
+TEST(Assignment, FindsTheMinimumCostPairing) {
+  Eigen::MatrixXd cost(3, 4);
+  cost << 4, 1, 3, 9,  //
+      2, 0, 5, 9,      //
+      3, 2, 2, 9;
+  const std::vector<int> a = internal::MinimumCostAssignment(cost);
+  EXPECT_EQ(a, (std::vector<int>{1, 0, 2}));
+  Eigen::MatrixXd tall(3, 2);
+  tall << 1, 9, 9, 1, 0.5, 0.6;
+  // Rows 2 -> 0 and 1 -> 1 (cost 1.5) beat rows 0 -> 0 and 1 -> 1 (cost 2).
+  EXPECT_EQ(internal::MinimumCostAssignment(tall), (std::vector<int>{-1, 1, 0}));
+}
+
+}  // namespace
+}  // namespace suspcal
