@@ -1,3 +1,9 @@
 find_package(benchmark REQUIRED)
-add_executable(simulation_benchmark simulation_benchmark.cc)
-target_link_libraries(simulation_benchmark PRIVATE suspcal benchmark::benchmark suspcal_warnings)
+foreach(bench simulation_benchmark identification_benchmark)
+  add_executable(${bench} ${bench}.cc)
+  target_link_libraries(${bench} PRIVATE suspcal benchmark::benchmark suspcal_warnings)
+endforeach()
+
+# Accuracy study (a plain program: many seeds, prints Markdown tables).
+add_executable(identification_accuracy identification_accuracy.cc)
+target_link_libraries(identification_accuracy PRIVATE suspcal fmt::fmt suspcal_warnings)

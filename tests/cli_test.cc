@@ -158,3 +158,38 @@ TEST(Cli, UnwritableTruthLeavesNoRecording) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(Cli, IdentifyPrintsModesAndWritesJson) {
+  const std::string csv = Dir() + "/rec.csv", json = Dir() + "/modes.json";
+  ASSERT_EQ(RunCli("simulate --duration 120 --noise-snr 30 -o " + csv).status, 0);
+  const Result r = RunCli("identify " + csv + " --vehicle reference -o " + json +
+                          " --stabilization " + Dir() + "/stab.csv");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("bounce"), std::string::npos) << r.out;
+  const nlohmann::json doc = nlohmann::json::parse(Slurp(json));
+  EXPECT_GE(doc["modes"].size(), 1u);
+  EXPECT_EQ(doc["block_rows"], 13);
+  EXPECT_TRUE(Exists(Dir() + "/stab.csv"));
+}
+
+TEST(Cli, IdentifyRefusesBadRecordingsByName) {
+  const std::string ragged = WriteFile("ragged.csv", "time,FL,FR,RL,RR\n0,1,2,3,4\n0.01,1,2\n");
+  Result r = RunCli("identify " + ragged + " -o " + Dir() + "/never.json");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("ragged.csv:3"), std::string::npos) << r.err;
+  EXPECT_FALSE(Exists(Dir() + "/never.json"));
+  r = RunCli("identify " + Dir() + "/missing.csv");
+  EXPECT_EQ(r.status, 2);
+  r = RunCli("identify " + ragged + " --method magic");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("--method"), std::string::npos);
+  const std::string csv = Dir() + "/short.csv";
+  ASSERT_EQ(RunCli("simulate --duration 10 -o " + csv).status, 0);
+  r = RunCli("identify " + csv);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("too short"), std::string::npos) << r.err;
+}
+
+}  // namespace

@@ -1,0 +1,167 @@
+// Accuracy of `identify` over seeds: simulated recordings of the shipped vehicles,
+// healthy and with the FL damper worn, on a white road standing and an ISO 8608 class C
+// road at 15 m/s; errors against the model's true modes. Prints Markdown tables.
+// Usage: identification_accuracy [seeds=20]
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "suspcal/fault.h"
+#include "suspcal/identification.h"
+#include "suspcal/modal.h"
+#include "suspcal/simulation.h"
+
+namespace {
+
+using namespace suspcal;
+
+constexpr double kTwoPi = 6.283185307179586;
+
+class Collector : public SampleSink {
+ public:
+  explicit Collector(Eigen::MatrixXd* data) : data_(data) {}
+  void Consume(double, const Eigen::Ref<const Eigen::VectorXd>& a) override {
+    data_->col(next_++) = a;
+  }
+
+ private:
+  Eigen::MatrixXd* data_;
+  Eigen::Index next_ = 0;
+};
+
+struct Sample {
+  double f, zeta, f_true, zeta_true, sigma_f, sigma_zeta;
+};
+
+// One run: the identified, labelled modes keyed by label.
+std::map<std::string, Sample> RunOnce(const Vehicle& vehicle, const SimulationOptions& options) {
+  const SensorLayout layout = CornerLayout(vehicle);
+  Eigen::MatrixXd y(4, std::llround(options.duration * options.sample_rate));
+  Collector sink(&y);
+  Simulate(vehicle, layout, options, &sink);
+  RecordingInfo info;
+  info.path = "simulated";
+  info.channels = layout.names();
+  info.sample_rate = options.sample_rate;
+  info.samples = y.cols();
+  IdentificationResult r = IdentifyData(y, info, {});
+  LabelModes(vehicle, layout, &r);
+  const std::vector<Mode> truth = ComputeModes(ApplyFaults(vehicle, options.faults), layout);
+  std::map<std::string, Sample> found;
+  for (size_t k = 0; k < r.modes.size(); ++k) {
+    ModeLabel label;
+    if (!ParseModeLabel(r.labels[k], &label)) continue;
+    const Mode& t = truth[static_cast<int>(label)];
+    found[r.labels[k]] = {r.modes[k].frequency_hz, r.modes[k].damping_ratio, t.frequency_hz,
+                          t.damping_ratio,         r.modes[k].frequency_std,
+                          r.modes[k].damping_ratio_std};
+  }
+  return found;
+}
+
+struct Stats {
+  int runs = 0;
+  std::vector<Sample> samples;
+  void Print(const std::string& prefix, const std::string& label) const {
+    const size_t n = samples.size();
+    double df = 0, dz = 0, mean_z = 0, mean_f = 0, sig_z = 0, sig_f = 0;
+    for (const Sample& s : samples) {
+      df += std::abs(s.f / s.f_true - 1) / n;
+      dz += std::abs(s.zeta / s.zeta_true - 1) / n;
+      mean_z += s.zeta / n;
+      mean_f += s.f / n;
+      sig_z += (std::isfinite(s.sigma_zeta) ? s.sigma_zeta : 0) / n;
+      sig_f += (std::isfinite(s.sigma_f) ? s.sigma_f : 0) / n;
+    }
+    double std_z = 0, std_f = 0;
+    for (const Sample& s : samples) {
+      std_z += (s.zeta - mean_z) * (s.zeta - mean_z) / std::max<size_t>(1, n - 1);
+      std_f += (s.f - mean_f) * (s.f - mean_f) / std::max<size_t>(1, n - 1);
+    }
+    std_z = std::sqrt(std_z);
+    std_f = std::sqrt(std_f);
+    if (n == 0) {
+      std::printf("| %s | %s | 0/%d | | | | | | |\n", prefix.c_str(), label.c_str(), runs);
+      return;
+    }
+    std::printf("| %s | %s | %zu/%d | %.2f | %.1f | %.4f | %.4f | %.4f | %.4f |\n",
+                prefix.c_str(), label.c_str(), n, runs, 100 * df, 100 * dz, std_f, sig_f,
+                std_z, sig_z);
+  }
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const int seeds = argc > 1 ? std::atoi(argv[1]) : 20;
+  const char* labels[] = {"bounce", "pitch", "roll", "hop_FL", "hop_FR", "hop_RL", "hop_RR"};
+  std::printf("### Accuracy over %d seeds per case (10 min, 100 Hz, 30 dB)\n\n", seeds);
+  std::printf("| vehicle / road / FL damper | mode | found | mean abs f error %% | mean abs "
+              "zeta error %% | empirical std f [Hz] | mean predicted sigma f | empirical std "
+              "zeta | mean predicted sigma zeta |\n|---|---|---|---|---|---|---|---|---|\n");
+  for (const char* name : {"reference", "midsize_suv"}) {
+    const Vehicle vehicle = LoadVehicle(name);
+    for (const char* road : {"white", "iso8608:C"}) {
+      for (double reduction : {0.0, 0.25, 0.5, 0.8}) {
+        std::map<std::string, Stats> stats;
+        for (int seed = 1; seed <= seeds; ++seed) {
+          SimulationOptions options;
+          options.noise_snr_db = 30;
+          options.seed = seed;
+          options.road = ParseRoad(road, std::nullopt);
+          if (reduction > 0) options.faults = {{Corner::kFL, Part::kDamper, reduction}};
+          const auto found = RunOnce(vehicle, options);
+          for (const char* label : labels) {
+            ++stats[label].runs;
+            const auto it = found.find(label);
+            if (it != found.end()) stats[label].samples.push_back(it->second);
+          }
+        }
+        const std::string prefix =
+            fmt::format("{} / {} / -{:.0f} %", name, road, 100 * reduction);
+        for (const char* label : labels) stats[label].Print(prefix, label);
+      }
+    }
+  }
+  // Record length: reference sedan, healthy, white road; Cramer-Rao CoV(zeta) of the
+  // bounce mode (METHOD_NOTES §4) beside the empirical spread.
+  std::printf("\n### Record length (reference sedan, healthy, white road, %d seeds)\n\n", seeds);
+  std::printf("| duration [s] | bounce found | bounce mean abs zeta error %% | bounce std "
+              "zeta / zeta %% | Cramer-Rao CoV(zeta) %% | roll found | roll mean abs zeta "
+              "error %% |\n|---|---|---|---|---|---|---|\n");
+  const Vehicle reference = LoadVehicle("reference");
+  const Mode bounce = ComputeModes(reference, CornerLayout(reference))[0];
+  for (double duration : {60.0, 120.0, 300.0, 600.0, 1200.0}) {
+    Stats b, r;
+    for (int seed = 1; seed <= seeds; ++seed) {
+      SimulationOptions options;
+      options.noise_snr_db = 30;
+      options.seed = 1000 + seed;
+      options.duration = duration;
+      const auto found = RunOnce(reference, options);
+      ++b.runs;
+      ++r.runs;
+      if (found.count("bounce")) b.samples.push_back(found.at("bounce"));
+      if (found.count("roll")) r.samples.push_back(found.at("roll"));
+    }
+    auto mean_abs = [](const Stats& s) {
+      double e = 0;
+      for (const Sample& x : s.samples) e += std::abs(x.zeta / x.zeta_true - 1);
+      return s.samples.empty() ? NAN : 100 * e / s.samples.size();
+    };
+    double mean = 0, var = 0;
+    for (const Sample& x : b.samples) mean += x.zeta / b.samples.size();
+    for (const Sample& x : b.samples) var += (x.zeta - mean) * (x.zeta - mean) / (b.samples.size() - 1);
+    const double z = bounce.damping_ratio, f = bounce.frequency_hz;
+    const double cramer_rao = std::sqrt((1 + z * z) / (kTwoPi * f * z * duration));
+    std::printf("| %.0f | %zu/%d | %.1f | %.1f | %.1f | %zu/%d | %.1f |\n", duration,
+                b.samples.size(), b.runs, mean_abs(b), 100 * std::sqrt(var) / z,
+                100 * cramer_rao, r.samples.size(), r.runs, mean_abs(r));
+  }
+  return 0;
+}

@@ -1,0 +1,73 @@
+// Speed of identification on 4 channels x 60 000 samples (10 minutes at 100 Hz) of the
+// reference sedan: SSI-cov at i = 60 with all orders to 120, stabilisation and selection,
+// with and without uncertainty; and the default two-band `identify` pipeline.
+#include <benchmark/benchmark.h>
+
+#include "suspcal/correlation.h"
+#include "suspcal/identification.h"
+#include "suspcal/simulation.h"
+#include "suspcal/ssi.h"
+
+namespace {
+
+class Collector : public suspcal::SampleSink {
+ public:
+  explicit Collector(Eigen::MatrixXd* data) : data_(data) {}
+  void Consume(double, const Eigen::Ref<const Eigen::VectorXd>& a) override {
+    data_->col(next_++) = a;
+  }
+
+ private:
+  Eigen::MatrixXd* data_;
+  Eigen::Index next_ = 0;
+};
+
+const Eigen::MatrixXd& Record() {
+  static const Eigen::MatrixXd data = [] {
+    const suspcal::Vehicle v = suspcal::LoadVehicle("reference");
+    suspcal::SimulationOptions options;
+    options.noise_snr_db = 30;
+    Eigen::MatrixXd y(4, 60000);
+    Collector sink(&y);
+    suspcal::Simulate(v, suspcal::CornerLayout(v), options, &sink);
+    return y;
+  }();
+  return data;
+}
+
+void SsiCov(benchmark::State& state, bool uncertainty) {
+  const Eigen::MatrixXd& y = Record();
+  suspcal::SsiOptions options;
+  options.block_rows = 60;
+  options.max_order = 120;
+  options.min_order = 2;
+  options.uncertainty = uncertainty;
+  for (auto _ : state) {
+    const suspcal::Correlations c =
+        suspcal::ComputeCorrelations(y, 100, 119, uncertainty ? 50 : 1);
+    benchmark::DoNotOptimize(suspcal::IdentifyModes(c, options));
+  }
+}
+
+void BM_SsiCovOrdersTo120(benchmark::State& state) { SsiCov(state, false); }
+void BM_SsiCovOrdersTo120WithUncertainty(benchmark::State& state) { SsiCov(state, true); }
+
+void BM_IdentifyDefaultTwoBands(benchmark::State& state) {
+  const Eigen::MatrixXd& y = Record();
+  suspcal::RecordingInfo info;
+  info.path = "benchmark";
+  info.channels = {"FL", "FR", "RL", "RR"};
+  info.sample_rate = 100;
+  info.samples = y.cols();
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(suspcal::IdentifyData(y, info, {}));
+  }
+}
+
+BENCHMARK(BM_SsiCovOrdersTo120)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_SsiCovOrdersTo120WithUncertainty)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_IdentifyDefaultTwoBands)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+}  // namespace
+
+BENCHMARK_MAIN();
