@@ -11,6 +11,7 @@
 
 #include <fmt/format.h>
 
+#include "simulated_record.h"
 #include "suspcal/fault.h"
 #include "suspcal/identification.h"
 #include "suspcal/modal.h"
@@ -22,18 +23,6 @@ using namespace suspcal;
 
 constexpr double kTwoPi = 6.283185307179586;
 
-class Collector : public SampleSink {
- public:
-  explicit Collector(Eigen::MatrixXd* data) : data_(data) {}
-  void Consume(double, const Eigen::Ref<const Eigen::VectorXd>& a) override {
-    data_->col(next_++) = a;
-  }
-
- private:
-  Eigen::MatrixXd* data_;
-  Eigen::Index next_ = 0;
-};
-
 struct Sample {
   double f, zeta, f_true, zeta_true, sigma_f, sigma_zeta;
 };
@@ -41,9 +30,7 @@ struct Sample {
 // One run: the identified, labelled modes keyed by label.
 std::map<std::string, Sample> RunOnce(const Vehicle& vehicle, const SimulationOptions& options) {
   const SensorLayout layout = CornerLayout(vehicle);
-  Eigen::MatrixXd y(4, std::llround(options.duration * options.sample_rate));
-  Collector sink(&y);
-  Simulate(vehicle, layout, options, &sink);
+  const Eigen::MatrixXd y = bench::SimulatedRecord(vehicle, layout, options);
   RecordingInfo info;
   info.path = "simulated";
   info.channels = layout.names();

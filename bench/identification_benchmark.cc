@@ -3,6 +3,7 @@
 // with and without uncertainty; and the default two-band `identify` pipeline.
 #include <benchmark/benchmark.h>
 
+#include "simulated_record.h"
 #include "suspcal/correlation.h"
 #include "suspcal/identification.h"
 #include "suspcal/simulation.h"
@@ -10,27 +11,12 @@
 
 namespace {
 
-class Collector : public suspcal::SampleSink {
- public:
-  explicit Collector(Eigen::MatrixXd* data) : data_(data) {}
-  void Consume(double, const Eigen::Ref<const Eigen::VectorXd>& a) override {
-    data_->col(next_++) = a;
-  }
-
- private:
-  Eigen::MatrixXd* data_;
-  Eigen::Index next_ = 0;
-};
-
 const Eigen::MatrixXd& Record() {
   static const Eigen::MatrixXd data = [] {
     const suspcal::Vehicle v = suspcal::LoadVehicle("reference");
     suspcal::SimulationOptions options;
     options.noise_snr_db = 30;
-    Eigen::MatrixXd y(4, 60000);
-    Collector sink(&y);
-    suspcal::Simulate(v, suspcal::CornerLayout(v), options, &sink);
-    return y;
+    return suspcal::bench::SimulatedRecord(v, suspcal::CornerLayout(v), options);
   }();
   return data;
 }

@@ -6,6 +6,7 @@ cd "$(dirname "$0")/.."
 jobs=$(nproc)
 scripts/setup.sh build
 (cd build && ctest -j"$jobs" --output-on-failure)
+# -O1 without NDEBUG: assertions stay on, and the build stays short.
 scripts/setup.sh build-sanitize -DSUSPCAL_SANITIZE=ON -DSUSPCAL_BUILD_BENCHMARKS=OFF \
-  -DCMAKE_BUILD_TYPE=RelWithDebInfo
+  -DCMAKE_CXX_FLAGS_RELEASE=-O1
 (cd build-sanitize && ctest -j"$jobs" --output-on-failure)
