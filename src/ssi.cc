@@ -199,6 +199,13 @@ std::vector<std::vector<int>> ClusterPoles(const std::vector<const Pole*>& poles
   return clusters;
 }
 
+double Median(std::vector<double> values) {
+  const size_t half = values.size() / 2;
+  std::nth_element(values.begin(), values.begin() + half, values.end());
+  if (values.size() % 2 == 1) return values[half];
+  return 0.5 * (values[half] + *std::max_element(values.begin(), values.begin() + half));
+}
+
 IdentifiedMode ModeFromCluster(const std::vector<const Pole*>& poles,
                                const std::vector<int>& cluster, double damping_scale) {
   // Medoid: the pole with the least summed distance to the others.
@@ -231,6 +238,15 @@ IdentifiedMode ModeFromCluster(const std::vector<const Pole*>& poles,
     z_sum += poles[a]->damping_ratio;
     z_sq += poles[a]->damping_ratio * poles[a]->damping_ratio;
   }
+  // f and zeta: the cluster medians, which average out part of the scatter between
+  // orders (eq. 5.4); shape, order and uncertainty: the medoid pole's.
+  std::vector<double> frequencies, dampings;
+  for (int a : cluster) {
+    frequencies.push_back(poles[a]->frequency_hz);
+    dampings.push_back(poles[a]->damping_ratio);
+  }
+  mode.frequency_hz = Median(frequencies);
+  mode.damping_ratio = Median(dampings);
   const double n = static_cast<double>(cluster.size());
   mode.frequency_spread = std::sqrt(std::max(0.0, f_sq / n - (f_sum / n) * (f_sum / n)));
   mode.damping_spread = std::sqrt(std::max(0.0, z_sq / n - (z_sum / n) * (z_sum / n)));

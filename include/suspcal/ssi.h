@@ -75,7 +75,8 @@ struct StabilizationPole {
   int cluster = -1;            // index into SsiResult::modes, -1 if in no selected mode
 };
 
-// One identified mode: the medoid pole of its cluster.
+// One identified mode: the median frequency and damping of its cluster, with the shape
+// and the uncertainty of the cluster's medoid pole.
 struct IdentifiedMode {
   double frequency_hz = 0;
   double frequency_std = 0;     // Hz, first-order uncertainty (NaN if not computed)
