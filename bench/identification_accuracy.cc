@@ -2,6 +2,7 @@
 // healthy and with the FL damper worn, on a white road standing and an ISO 8608 class C
 // road at 15 m/s; errors against the model's true modes. Prints Markdown tables.
 // Usage: identification_accuracy [seeds=20]
+//        identification_accuracy long   (bias check: 6000 s, 100 dB, seeds 1-3)
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -84,7 +85,35 @@ struct Stats {
 
 }  // namespace
 
+// Signed mean errors on long, nearly noise-free records: what remains is bias.
+int LongRecordBias() {
+  const Vehicle vehicle = LoadVehicle("reference");
+  std::map<std::string, Stats> stats;
+  for (int seed = 1; seed <= 3; ++seed) {
+    SimulationOptions options;
+    options.duration = 6000;
+    options.noise_snr_db = 100;
+    options.seed = seed;
+    for (const auto& [label, sample] : RunOnce(vehicle, options)) {
+      stats[label].samples.push_back(sample);
+    }
+  }
+  std::printf("| mode | found of 3 | mean signed f error %% | mean signed zeta error %% |\n"
+              "|---|---|---|---|\n");
+  for (const auto& [label, s] : stats) {
+    double df = 0, dz = 0;
+    for (const Sample& x : s.samples) {
+      df += (x.f / x.f_true - 1) / s.samples.size();
+      dz += (x.zeta / x.zeta_true - 1) / s.samples.size();
+    }
+    std::printf("| %s | %zu | %.2f | %.1f |\n", label.c_str(), s.samples.size(), 100 * df,
+                100 * dz);
+  }
+  return 0;
+}
+
 int main(int argc, char** argv) {
+  if (argc > 1 && std::string(argv[1]) == "long") return LongRecordBias();
   const int seeds = argc > 1 ? std::atoi(argv[1]) : 20;
   const char* labels[] = {"bounce", "pitch", "roll", "hop_FL", "hop_FR", "hop_RL", "hop_RR"};
   std::printf("### Accuracy over %d seeds per case (10 min, 100 Hz, 30 dB)\n\n", seeds);
