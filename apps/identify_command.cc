@@ -86,7 +86,7 @@ void AddIdentifyCommand(CLI::App& root) {
   cmd->add_option("--band", args->band, "analysis band LOW:HIGH, Hz")->capture_default_str();
   cmd->add_option("--split", o.split_hz,
                   "analyse the band in two parts split here, Hz (body modes below, wheel hops "
-                  "above); 0 = one band")
+                  "above): faster, body modes biased by about 1 %; 0 = one band")
       ->capture_default_str();
   cmd->add_option("--block-rows", o.block_rows,
                   "block rows i of the Toeplitz matrix; 0 = per band max(fs/(2 f_low), 12)")

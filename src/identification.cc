@@ -239,7 +239,8 @@ IdentificationResult IdentifyData(const Eigen::Ref<const Eigen::MatrixXd>& data,
 }
 
 void LabelModes(const Vehicle& vehicle, const SensorLayout& layout,
-                IdentificationResult* result, double max_cost) {
+                IdentificationResult* result, double max_cost,
+                double max_frequency_offset) {
   // The layout's sensors in the recording's channel order.
   SensorLayout ordered;
   for (const std::string& channel : result->recording.channels) {
@@ -257,8 +258,10 @@ void LabelModes(const Vehicle& vehicle, const SensorLayout& layout,
   for (int a = 0; a < n; ++a) {
     for (int b = 0; b < kNumModes; ++b) {
       const IdentifiedMode& id = result->modes[a];
-      cost(a, b) = std::abs(id.frequency_hz - model[b].frequency_hz) / model[b].frequency_hz +
-                   1.0 - Mac(id.shape, model[b].shape);
+      const double offset =
+          std::abs(id.frequency_hz - model[b].frequency_hz) / model[b].frequency_hz;
+      // A pair too far apart in frequency gets a cost no threshold accepts.
+      cost(a, b) = offset > max_frequency_offset ? 10.0 : offset + 1.0 - Mac(id.shape, model[b].shape);
     }
   }
   const std::vector<int> pairs = internal::MinimumCostAssignment(cost);

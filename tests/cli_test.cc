@@ -170,7 +170,7 @@ TEST(Cli, IdentifyPrintsModesAndWritesJson) {
   EXPECT_NE(r.out.find("bounce"), std::string::npos) << r.out;
   const nlohmann::json doc = nlohmann::json::parse(Slurp(json));
   EXPECT_GE(doc["modes"].size(), 1u);
-  EXPECT_EQ(doc["block_rows"], 13);
+  EXPECT_EQ(doc["block_rows"], 50);
   EXPECT_TRUE(Exists(Dir() + "/stab.csv"));
 }
 
@@ -186,7 +186,7 @@ TEST(Cli, IdentifyRefusesBadRecordingsByName) {
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("--method"), std::string::npos);
   const std::string csv = Dir() + "/short.csv";
-  ASSERT_EQ(RunCli("simulate --duration 10 -o " + csv).status, 0);
+  ASSERT_EQ(RunCli("simulate --duration 30 -o " + csv).status, 0);
   r = RunCli("identify " + csv);
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("too short"), std::string::npos) << r.err;

@@ -66,9 +66,21 @@ TEST_F(SimulatedRecording, FindsTheBounceAndRollModes) {
     EXPECT_GT(m.damping_ratio_std, 0);
   }
   for (const IdentifiedMode& m : r.modes) EXPECT_GE(m.damping_ratio, 0.02);
+  ASSERT_EQ(r.bands.size(), 1u);
+  EXPECT_EQ(r.bands[0].decimation, 2);
+  EXPECT_EQ(r.bands[0].ssi.block_rows, 50);
+}
+
+TEST_F(SimulatedRecording, TwoBandAnalysisDecimatesEachBand) {
+  IdentificationOptions options;
+  options.split_hz = 5;
+  const IdentificationResult r = IdentifyRecording(path_, options);
   ASSERT_EQ(r.bands.size(), 2u);
   EXPECT_EQ(r.bands[0].decimation, 8);
+  EXPECT_EQ(r.bands[0].ssi.block_rows, 13);
   EXPECT_EQ(r.bands[1].decimation, 2);
+  ASSERT_FALSE(r.modes.empty());
+  EXPECT_NEAR(r.modes[0].frequency_hz, Truth(ModeLabel::kBounce).frequency_hz, 0.03);
 }
 
 TEST_F(SimulatedRecording, StreamingGivesTheSameModesAsInMemory) {
@@ -113,7 +125,7 @@ TEST_F(SimulatedRecording, WritesModesJsonAndStabilizationCsv) {
 TEST(Identification, RecordTooShortForTheBlockRowsIsBadInput) {
   const std::string path = ::testing::TempDir() + "/suspcal_short.csv";
   SimulationOptions options;
-  options.duration = 20;  // the body band needs 40 x 13 samples at 12.5 Hz = 41.6 s
+  options.duration = 20;  // 50 block rows at 50 Hz need 40 x 50 samples = 40 s
   const Vehicle v = LoadVehicle("reference");
   SimulateToCsv(v, CornerLayout(v), options, path, "");
   try {
@@ -135,7 +147,7 @@ TEST(Identification, RefusesBandsBeyondNyquistAndBadSplits) {
   SimulateToCsv(v, CornerLayout(v), options, path, "");
   EXPECT_THROW(IdentifyRecording(path, {}), Error);  // 20 Hz > 15 Hz Nyquist
   IdentificationOptions bad;
-  bad.split_hz = 30;
+  bad.split_hz = 30;  // outside the band
   EXPECT_THROW(IdentifyRecording(path, bad), Error);
 }
 

@@ -23,11 +23,11 @@ struct IdentificationOptions {
   // The analysis band, Hz (ride modes of cars: 0.5-20).
   double band_low_hz = 0.5;
   double band_high_hz = 20;
-  // The band is analysed in two parts split here, Hz, each with its own decimation and
-  // block rows: body modes (about 1-2 Hz, correlations lasting seconds) and wheel hops
-  // (about 10-15 Hz, correlations lasting a fraction of a second) need very different
-  // time spans. 0 = one band.
-  double split_hz = 5;
+  // Optionally analyse the band in two parts split here, Hz, each with its own
+  // decimation and block rows (body modes below, wheel hops above). Faster, but the
+  // hop modes' low-frequency response then biases the body modes by about 1 %
+  // (docs/identification.md §7). 0 = one band (default).
+  double split_hz = 0;
   // Block rows i; 0 = per band max(ceil(fs_b / (2 f_low_b)), 12), the rule
   // i >= fs / (2 f0) (METHOD_NOTES §4) with a floor for the short hop correlations.
   int block_rows = 0;
@@ -72,9 +72,11 @@ IdentificationResult IdentifyData(const Eigen::Ref<const Eigen::MatrixXd>& data,
 
 // Labels the modes by pairing them one-to-one with the vehicle model's modes at the
 // layout (cost |f - f_model| / f_model + 1 - MAC, eq. 7.1); a pair costing more than
-// `max_cost` stays unlabelled. The layout must name the recording's channels.
+// `max_cost`, or whose frequencies differ by more than `max_frequency_offset`
+// (relative), stays unlabelled. The layout must name the recording's channels.
 void LabelModes(const Vehicle& vehicle, const SensorLayout& layout,
-                IdentificationResult* result, double max_cost = 0.6);
+                IdentificationResult* result, double max_cost = 0.6,
+                double max_frequency_offset = 0.15);
 
 // {"sampling_rate_hz", "channels", "block_rows", "bands", "modes": [{"label",
 // "frequency_hz", "frequency_std", "damping_ratio", "damping_ratio_std", "shape",
