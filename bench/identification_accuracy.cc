@@ -29,7 +29,8 @@ struct Sample {
 };
 
 // One run: the identified, labelled modes keyed by label.
-std::map<std::string, Sample> RunOnce(const Vehicle& vehicle, const SimulationOptions& options) {
+std::map<std::string, Sample> RunOnce(const Vehicle& vehicle, const SimulationOptions& options,
+                                      const IdentificationOptions& identification = {}) {
   const SensorLayout layout = CornerLayout(vehicle);
   const Eigen::MatrixXd y = bench::SimulatedRecord(vehicle, layout, options);
   RecordingInfo info;
@@ -37,7 +38,7 @@ std::map<std::string, Sample> RunOnce(const Vehicle& vehicle, const SimulationOp
   info.channels = layout.names();
   info.sample_rate = options.sample_rate;
   info.samples = y.cols();
-  IdentificationResult r = IdentifyData(y, info, {});
+  IdentificationResult r = IdentifyData(y, info, identification);
   LabelModes(vehicle, layout, &r);
   const std::vector<Mode> truth = ComputeModes(ApplyFaults(vehicle, options.faults), layout);
   std::map<std::string, Sample> found;
@@ -85,29 +86,34 @@ struct Stats {
 
 }  // namespace
 
-// Signed mean errors on long, nearly noise-free records: what remains is bias.
+// Signed mean errors on long, nearly noise-free records: what remains is bias. One band
+// (the default) and two bands split at 5 Hz.
 int LongRecordBias() {
   const Vehicle vehicle = LoadVehicle("reference");
-  std::map<std::string, Stats> stats;
-  for (int seed = 1; seed <= 3; ++seed) {
-    SimulationOptions options;
-    options.duration = 6000;
-    options.noise_snr_db = 100;
-    options.seed = seed;
-    for (const auto& [label, sample] : RunOnce(vehicle, options)) {
-      stats[label].samples.push_back(sample);
+  std::printf("| analysis | mode | found of 3 | mean signed f error %% | mean signed zeta "
+              "error %% |\n|---|---|---|---|---|\n");
+  for (double split : {0.0, 5.0}) {
+    IdentificationOptions identification;
+    identification.split_hz = split;
+    std::map<std::string, Stats> stats;
+    for (int seed = 1; seed <= 3; ++seed) {
+      SimulationOptions options;
+      options.duration = 6000;
+      options.noise_snr_db = 100;
+      options.seed = seed;
+      for (const auto& [label, sample] : RunOnce(vehicle, options, identification)) {
+        stats[label].samples.push_back(sample);
+      }
     }
-  }
-  std::printf("| mode | found of 3 | mean signed f error %% | mean signed zeta error %% |\n"
-              "|---|---|---|---|\n");
-  for (const auto& [label, s] : stats) {
-    double df = 0, dz = 0;
-    for (const Sample& x : s.samples) {
-      df += (x.f / x.f_true - 1) / s.samples.size();
-      dz += (x.zeta / x.zeta_true - 1) / s.samples.size();
+    for (const auto& [label, s] : stats) {
+      double df = 0, dz = 0;
+      for (const Sample& x : s.samples) {
+        df += (x.f / x.f_true - 1) / s.samples.size();
+        dz += (x.zeta / x.zeta_true - 1) / s.samples.size();
+      }
+      std::printf("| %s | %s | %zu | %.2f | %.1f |\n", split > 0 ? "split at 5 Hz" : "one band",
+                  label.c_str(), s.samples.size(), 100 * df, 100 * dz);
     }
-    std::printf("| %s | %zu | %.2f | %.1f |\n", label.c_str(), s.samples.size(), 100 * df,
-                100 * dz);
   }
   return 0;
 }

@@ -64,8 +64,9 @@ SubspaceMatrix BuildSubspaceMatrix(const Correlations& c, SsiMethod method, int 
   Eigen::MatrixXd past(i * l, i * l), future_past(i * l, i * l);
   for (int a = 0; a < i; ++a) {
     for (int b = 0; b <= a; ++b) {
-      past.block(a * l, b * l, l, l) = HankelGramBlock(c, a, b, i);
-      past.block(b * l, a * l, l, l) = past.block(a * l, b * l, l, l).transpose();
+      const Eigen::MatrixXd block = HankelGramBlock(c, a, b, i);
+      past.block(a * l, b * l, l, l) = block;
+      past.block(b * l, a * l, l, l) = block.transpose();
     }
     for (int b = 0; b < i; ++b) {
       future_past.block(a * l, b * l, l, l) = HankelGramBlock(c, i + a, b, i);
