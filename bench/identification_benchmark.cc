@@ -1,6 +1,7 @@
 // Speed of identification on 4 channels x 60 000 samples (10 minutes at 100 Hz) of the
 // reference sedan: SSI-cov at i = 60 with all orders to 120, stabilisation and selection,
-// with and without uncertainty; and the default two-band `identify` pipeline.
+// with and without uncertainty; and the `identify` pipeline, one band (the default) and
+// split in two at 5 Hz.
 #include <benchmark/benchmark.h>
 
 #include "simulated_record.h"
@@ -38,21 +39,27 @@ void SsiCov(benchmark::State& state, bool uncertainty) {
 void BM_SsiCovOrdersTo120(benchmark::State& state) { SsiCov(state, false); }
 void BM_SsiCovOrdersTo120WithUncertainty(benchmark::State& state) { SsiCov(state, true); }
 
-void BM_IdentifyDefaultTwoBands(benchmark::State& state) {
+void Identify(benchmark::State& state, double split_hz) {
   const Eigen::MatrixXd& y = Record();
   suspcal::RecordingInfo info;
   info.path = "benchmark";
   info.channels = {"FL", "FR", "RL", "RR"};
   info.sample_rate = 100;
   info.samples = y.cols();
+  suspcal::IdentificationOptions options;
+  options.split_hz = split_hz;
   for (auto _ : state) {
-    benchmark::DoNotOptimize(suspcal::IdentifyData(y, info, {}));
+    benchmark::DoNotOptimize(suspcal::IdentifyData(y, info, options));
   }
 }
 
+void BM_IdentifyDefault(benchmark::State& state) { Identify(state, 0.0); }
+void BM_IdentifySplitAt5Hz(benchmark::State& state) { Identify(state, 5.0); }
+
 BENCHMARK(BM_SsiCovOrdersTo120)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_SsiCovOrdersTo120WithUncertainty)->Unit(benchmark::kMillisecond)->MinTime(2.0);
-BENCHMARK(BM_IdentifyDefaultTwoBands)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_IdentifyDefault)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_IdentifySplitAt5Hz)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 }  // namespace
 
