@@ -43,16 +43,18 @@ int Find(const IdentificationResult& r, const std::string& label) {
   return -1;
 }
 
-TEST_F(SimulatedRecording, FindsTheBounceAndRollModes) {
+TEST_F(SimulatedRecording, FindsTheBodyModes) {
   const Vehicle v = LoadVehicle("reference");
   IdentificationResult r = IdentifyRecording(path_, {});
   LabelModes(v, CornerLayout(v), &r);
   // About three times the mean absolute errors over seeds (docs/identification.md).
-  // Pitch and the wheel hops are not found in every run, so not asserted here.
+  // The wheel hops are not found in every run, so not asserted here.
   const struct {
     ModeLabel label;
     double f_tolerance, zeta_tolerance;  // relative
-  } expected[] = {{ModeLabel::kBounce, 0.03, 0.25}, {ModeLabel::kRoll, 0.06, 0.25}};
+  } expected[] = {{ModeLabel::kBounce, 0.03, 0.25},
+                  {ModeLabel::kPitch, 0.08, 0.25},
+                  {ModeLabel::kRoll, 0.06, 0.25}};
   for (const auto& e : expected) {
     SCOPED_TRACE(ModeLabelName(e.label));
     const int k = Find(r, ModeLabelName(e.label));
