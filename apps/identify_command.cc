@@ -1,8 +1,8 @@
 // suspcal identify: the modes of a recording by output-only SSI.
+#include <fmt/format.h>
+
 #include <iostream>
 #include <memory>
-
-#include <fmt/format.h>
 
 #include "apps/commands.h"
 #include "suspcal/error.h"
@@ -29,7 +29,8 @@ void ParseBand(const std::string& text, IdentificationOptions* options) {
     options->band_low_hz = std::stod(text.substr(0, colon));
     options->band_high_hz = std::stod(text.substr(colon + 1));
   } catch (const std::exception&) {
-    ThrowBadInput(fmt::format("--band must be LOW:HIGH in Hz, for example 0.5:20, got '{}'", text));
+    ThrowBadInput(
+        fmt::format("--band must be LOW:HIGH in Hz, for example 0.5:20, got '{}'", text));
   }
 }
 
@@ -69,8 +70,9 @@ void AddIdentifyCommand(CLI::App& root) {
   auto args = std::make_shared<IdentifyArgs>();
   IdentificationOptions& o = args->options;
   CLI::App* cmd = root.add_subcommand(
-      "identify", "Identify the modes of a recording by output-only stochastic subspace "
-                  "identification");
+      "identify",
+      "Identify the modes of a recording by output-only stochastic subspace "
+      "identification");
   cmd->add_option("recording", args->recording, "recording CSV (time,FL,FR,RL,RR; m/s^2)")
       ->required();
   cmd->add_option("--vehicle", args->vehicle,
@@ -81,15 +83,19 @@ void AddIdentifyCommand(CLI::App& root) {
                   "default: channels FL, FR, RL, RR above the wheels");
   cmd->add_option("--fs", o.recording.sample_rate,
                   "sampling rate, Hz, for a recording without a time column");
-  cmd->add_option("--method", args->method, "cov (covariance-driven) or data (data-driven)")
+  cmd->add_option("--method", args->method,
+                  "cov (covariance-driven) or data (data-driven)")
       ->capture_default_str();
-  cmd->add_option("--band", args->band, "analysis band LOW:HIGH, Hz")->capture_default_str();
-  cmd->add_option("--split", o.split_hz,
-                  "analyse the band in two parts split here, Hz (body modes below, wheel hops "
-                  "above): faster, body modes biased by about 1 %; 0 = one band")
+  cmd->add_option("--band", args->band, "analysis band LOW:HIGH, Hz")
       ->capture_default_str();
-  cmd->add_option("--block-rows", o.block_rows,
-                  "block rows i of the Toeplitz matrix; 0 = per band max(fs/(2 f_low), 12)")
+  cmd->add_option(
+         "--split", o.split_hz,
+         "analyse the band in two parts split here, Hz (body modes below, wheel hops "
+         "above): faster, body modes biased by about 1 %; 0 = one band")
+      ->capture_default_str();
+  cmd->add_option(
+         "--block-rows", o.block_rows,
+         "block rows i of the Toeplitz matrix; 0 = per band max(fs/(2 f_low), 12)")
       ->capture_default_str();
   cmd->add_option("--decimate", o.decimation,
                   "decimation factor; 0 = per band the largest keeping fs >= 2.5 f_high")
@@ -100,14 +106,16 @@ void AddIdentifyCommand(CLI::App& root) {
   cmd->add_option("--min-damping", o.ssi.min_damping,
                   "smallest damping ratio of a physical pole")
       ->capture_default_str();
-  cmd->add_option("--max-damping", o.ssi.max_damping, "largest damping ratio of a physical pole")
+  cmd->add_option("--max-damping", o.ssi.max_damping,
+                  "largest damping ratio of a physical pole")
       ->capture_default_str();
   cmd->add_option("--uncertainty-blocks", o.uncertainty_blocks,
                   "data blocks for the uncertainty of f and zeta; 0 = none")
       ->capture_default_str();
   cmd->add_option("-o,--output", args->output, "write the modes as JSON");
-  cmd->add_option("--stabilization", args->stabilization,
-                  "write every pole (band, order, f, zeta, MAC to previous, stable) as CSV");
+  cmd->add_option(
+      "--stabilization", args->stabilization,
+      "write every pole (band, order, f, zeta, MAC to previous, stable) as CSV");
   cmd->callback([args] { Run(*args); });
 }
 

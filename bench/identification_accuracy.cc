@@ -3,14 +3,14 @@
 // road at 15 m/s; errors against the model's true modes. Prints Markdown tables.
 // Usage: identification_accuracy [seeds=20]
 //        identification_accuracy long   (bias check: 6000 s, 100 dB, seeds 1-3)
+#include <fmt/format.h>
+
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <map>
 #include <string>
 #include <vector>
-
-#include <fmt/format.h>
 
 #include "simulated_record.h"
 #include "suspcal/fault.h"
@@ -29,7 +29,8 @@ struct Sample {
 };
 
 // One run: the identified, labelled modes keyed by label.
-std::map<std::string, Sample> RunOnce(const Vehicle& vehicle, const SimulationOptions& options,
+std::map<std::string, Sample> RunOnce(const Vehicle& vehicle,
+                                      const SimulationOptions& options,
                                       const IdentificationOptions& identification = {}) {
   const SensorLayout layout = CornerLayout(vehicle);
   const Eigen::MatrixXd y = bench::SimulatedRecord(vehicle, layout, options);
@@ -40,15 +41,16 @@ std::map<std::string, Sample> RunOnce(const Vehicle& vehicle, const SimulationOp
   info.samples = y.cols();
   IdentificationResult r = IdentifyData(y, info, identification);
   LabelModes(vehicle, layout, &r);
-  const std::vector<Mode> truth = ComputeModes(ApplyFaults(vehicle, options.faults), layout);
+  const std::vector<Mode> truth =
+      ComputeModes(ApplyFaults(vehicle, options.faults), layout);
   std::map<std::string, Sample> found;
   for (size_t k = 0; k < r.modes.size(); ++k) {
     ModeLabel label;
     if (!ParseModeLabel(r.labels[k], &label)) continue;
     const Mode& t = truth[static_cast<int>(label)];
-    found[r.labels[k]] = {r.modes[k].frequency_hz, r.modes[k].damping_ratio, t.frequency_hz,
-                          t.damping_ratio,         r.modes[k].frequency_std,
-                          r.modes[k].damping_ratio_std};
+    found[r.labels[k]] = {r.modes[k].frequency_hz,  r.modes[k].damping_ratio,
+                          t.frequency_hz,           t.damping_ratio,
+                          r.modes[k].frequency_std, r.modes[k].damping_ratio_std};
   }
   return found;
 }
@@ -75,7 +77,8 @@ struct Stats {
     std_z = std::sqrt(std_z);
     std_f = std::sqrt(std_f);
     if (n == 0) {
-      std::printf("| %s | %s | 0/%d | | | | | | |\n", prefix.c_str(), label.c_str(), runs);
+      std::printf("| %s | %s | 0/%d | | | | | | |\n", prefix.c_str(), label.c_str(),
+                  runs);
       return;
     }
     std::printf("| %s | %s | %zu/%d | %.2f | %.1f | %.4f | %.4f | %.4f | %.4f |\n",
@@ -90,8 +93,9 @@ struct Stats {
 // (the default) and two bands split at 5 Hz.
 int LongRecordBias() {
   const Vehicle vehicle = LoadVehicle("reference");
-  std::printf("| analysis | mode | found of 3 | mean signed f error %% | mean signed zeta "
-              "error %% |\n|---|---|---|---|---|\n");
+  std::printf(
+      "| analysis | mode | found of 3 | mean signed f error %% | mean signed zeta "
+      "error %% |\n|---|---|---|---|---|\n");
   for (double split : {0.0, 5.0}) {
     IdentificationOptions identification;
     identification.split_hz = split;
@@ -111,8 +115,9 @@ int LongRecordBias() {
         df += (x.f / x.f_true - 1) / s.samples.size();
         dz += (x.zeta / x.zeta_true - 1) / s.samples.size();
       }
-      std::printf("| %s | %s | %zu | %.2f | %.1f |\n", split > 0 ? "split at 5 Hz" : "one band",
-                  label.c_str(), s.samples.size(), 100 * df, 100 * dz);
+      std::printf("| %s | %s | %zu | %.2f | %.1f |\n",
+                  split > 0 ? "split at 5 Hz" : "one band", label.c_str(),
+                  s.samples.size(), 100 * df, 100 * dz);
     }
   }
   return 0;
@@ -121,11 +126,13 @@ int LongRecordBias() {
 int main(int argc, char** argv) {
   if (argc > 1 && std::string(argv[1]) == "long") return LongRecordBias();
   const int seeds = argc > 1 ? std::atoi(argv[1]) : 20;
-  const char* labels[] = {"bounce", "pitch", "roll", "hop_FL", "hop_FR", "hop_RL", "hop_RR"};
+  const char* labels[] = {"bounce", "pitch",  "roll",  "hop_FL",
+                          "hop_FR", "hop_RL", "hop_RR"};
   std::printf("### Accuracy over %d seeds per case (10 min, 100 Hz, 30 dB)\n\n", seeds);
-  std::printf("| vehicle / road / FL damper | mode | found | mean abs f error %% | mean abs "
-              "zeta error %% | empirical std f [Hz] | mean predicted sigma f | empirical std "
-              "zeta | mean predicted sigma zeta |\n|---|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "| vehicle / road / FL damper | mode | found | mean abs f error %% | mean abs "
+      "zeta error %% | empirical std f [Hz] | mean predicted sigma f | empirical std "
+      "zeta | mean predicted sigma zeta |\n|---|---|---|---|---|---|---|---|---|\n");
   for (const char* name : {"reference", "midsize_suv"}) {
     const Vehicle vehicle = LoadVehicle(name);
     for (const char* road : {"white", "iso8608:C"}) {
@@ -152,10 +159,12 @@ int main(int argc, char** argv) {
   }
   // Record length: reference sedan, healthy, white road; Cramer-Rao CoV(zeta) of the
   // bounce mode (METHOD_NOTES §4) beside the empirical spread.
-  std::printf("\n### Record length (reference sedan, healthy, white road, %d seeds)\n\n", seeds);
-  std::printf("| duration [s] | bounce found | bounce mean abs zeta error %% | bounce std "
-              "zeta / zeta %% | Cramer-Rao CoV(zeta) %% | roll found | roll mean abs zeta "
-              "error %% |\n|---|---|---|---|---|---|---|\n");
+  std::printf("\n### Record length (reference sedan, healthy, white road, %d seeds)\n\n",
+              seeds);
+  std::printf(
+      "| duration [s] | bounce found | bounce mean abs zeta error %% | bounce std "
+      "zeta / zeta %% | Cramer-Rao CoV(zeta) %% | roll found | roll mean abs zeta "
+      "error %% |\n|---|---|---|---|---|---|---|\n");
   const Vehicle reference = LoadVehicle("reference");
   const Mode bounce = ComputeModes(reference, CornerLayout(reference))[0];
   for (double duration : {60.0, 120.0, 300.0, 600.0, 1200.0}) {
@@ -178,7 +187,8 @@ int main(int argc, char** argv) {
     };
     double mean = 0, var = 0;
     for (const Sample& x : b.samples) mean += x.zeta / b.samples.size();
-    for (const Sample& x : b.samples) var += (x.zeta - mean) * (x.zeta - mean) / (b.samples.size() - 1);
+    for (const Sample& x : b.samples)
+      var += (x.zeta - mean) * (x.zeta - mean) / (b.samples.size() - 1);
     const double z = bounce.damping_ratio, f = bounce.frequency_hz;
     const double cramer_rao = std::sqrt((1 + z * z) / (kTwoPi * f * z * duration));
     std::printf("| %.0f | %zu/%d | %.1f | %.1f | %.1f | %zu/%d | %.1f |\n", duration,

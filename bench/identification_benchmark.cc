@@ -57,7 +57,9 @@ void BM_IdentifyDefault(benchmark::State& state) { Identify(state, 0.0); }
 void BM_IdentifySplitAt5Hz(benchmark::State& state) { Identify(state, 5.0); }
 
 BENCHMARK(BM_SsiCovOrdersTo120)->Unit(benchmark::kMillisecond)->MinTime(2.0);
-BENCHMARK(BM_SsiCovOrdersTo120WithUncertainty)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_SsiCovOrdersTo120WithUncertainty)
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(2.0);
 BENCHMARK(BM_IdentifyDefault)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_IdentifySplitAt5Hz)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 

@@ -2,9 +2,8 @@
 #ifndef SUSPCAL_BENCH_SIMULATED_RECORD_H_
 #define SUSPCAL_BENCH_SIMULATED_RECORD_H_
 
-#include <cmath>
-
 #include <Eigen/Core>
+#include <cmath>
 
 #include "suspcal/simulation.h"
 

@@ -22,17 +22,20 @@ Eigen::MatrixXd Correlations::BlockLag(int block, int lag) const {
 }
 
 CorrelationAccumulator::CorrelationAccumulator(int channels, int max_lag,
-                                               std::int64_t total_samples, int num_blocks) {
+                                               std::int64_t total_samples,
+                                               int num_blocks) {
   if (channels < 1 || max_lag < 1 || num_blocks < 1 ||
       total_samples < static_cast<std::int64_t>(num_blocks) * (max_lag + 1)) {
-    ThrowBadInput("correlations need at least one channel, a lag >= 1 and more than "
-                  "max_lag samples in each block");
+    ThrowBadInput(
+        "correlations need at least one channel, a lag >= 1 and more than "
+        "max_lag samples in each block");
   }
   c_.channels = channels;
   c_.max_lag = max_lag;
   c_.samples = total_samples;
-  c_.block_sums.assign(num_blocks, std::vector<Eigen::MatrixXd>(
-                                       max_lag + 1, Eigen::MatrixXd::Zero(channels, channels)));
+  c_.block_sums.assign(num_blocks,
+                       std::vector<Eigen::MatrixXd>(
+                           max_lag + 1, Eigen::MatrixXd::Zero(channels, channels)));
   c_.block_counts.assign(num_blocks, std::vector<std::int64_t>(max_lag + 1, 0));
   c_.head.setZero(channels, max_lag + 1);
   c_.tail.setZero(channels, max_lag + 1);

@@ -1,9 +1,9 @@
 #include "suspcal/identification.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
-
-#include <fmt/format.h>
 
 #include "internal/assignment.h"
 #include "internal/atomic_file.h"
@@ -17,8 +17,8 @@ namespace suspcal {
 namespace {
 
 constexpr int kMinBlockRows = 12;
-constexpr int kSamplesPerBlockRow = 40;   // a band needs at least 40 i samples
-constexpr int kBlockSamplesPerRow = 20;   // an uncertainty block at least 20 i
+constexpr int kSamplesPerBlockRow = 40;  // a band needs at least 40 i samples
+constexpr int kBlockSamplesPerRow = 20;  // an uncertainty block at least 20 i
 constexpr int kMinUncertaintyBlocks = 10;
 constexpr int kFilterOrder = 8;
 constexpr int kChunk = 8192;
@@ -33,10 +33,13 @@ struct BandPlan {
   int blocks = 1;
 };
 
-std::vector<BandPlan> PlanBands(const IdentificationOptions& options, const RecordingInfo& info) {
-  std::vector<std::pair<double, double>> limits = {{options.band_low_hz, options.band_high_hz}};
+std::vector<BandPlan> PlanBands(const IdentificationOptions& options,
+                                const RecordingInfo& info) {
+  std::vector<std::pair<double, double>> limits = {
+      {options.band_low_hz, options.band_high_hz}};
   if (options.split_hz > 0) {
-    limits = {{options.band_low_hz, options.split_hz}, {options.split_hz, options.band_high_hz}};
+    limits = {{options.band_low_hz, options.split_hz},
+              {options.split_hz, options.band_high_hz}};
   }
   const double fs = info.sample_rate;
   std::vector<BandPlan> plans;
@@ -45,29 +48,34 @@ std::vector<BandPlan> PlanBands(const IdentificationOptions& options, const Reco
     p.low = low;
     p.high = high;
     if (high >= 0.5 * fs) {
-      ThrowBadInput(fmt::format("{}: band {:g}-{:g} Hz reaches the Nyquist frequency {:g} Hz "
-                                "of the recording ({:g} Hz sampling)",
-                                info.path, low, high, 0.5 * fs, fs));
+      ThrowBadInput(
+          fmt::format("{}: band {:g}-{:g} Hz reaches the Nyquist frequency {:g} Hz "
+                      "of the recording ({:g} Hz sampling)",
+                      info.path, low, high, 0.5 * fs, fs));
     }
     p.factor = options.decimation > 0 ? options.decimation : DecimationFactor(fs, high);
     p.rate = fs / p.factor;
     if (high >= 0.45 * p.rate) {
-      ThrowBadInput(fmt::format("decimation by {} leaves {:g} Hz, too low for a band up to "
-                                "{:g} Hz",
-                                p.factor, p.rate, high));
+      ThrowBadInput(
+          fmt::format("decimation by {} leaves {:g} Hz, too low for a band up to "
+                      "{:g} Hz",
+                      p.factor, p.rate, high));
     }
     p.cutoff = p.factor > 1 ? AntiAliasCutoff(fs, high, p.factor) : 0.0;
     p.samples = (info.samples - 1) / p.factor + 1;
-    p.block_rows = options.block_rows > 0
-                       ? options.block_rows
-                       : std::max(kMinBlockRows, static_cast<int>(std::ceil(p.rate / (2 * low))));
-    const std::int64_t needed = static_cast<std::int64_t>(kSamplesPerBlockRow) * p.block_rows;
+    p.block_rows =
+        options.block_rows > 0
+            ? options.block_rows
+            : std::max(kMinBlockRows, static_cast<int>(std::ceil(p.rate / (2 * low))));
+    const std::int64_t needed =
+        static_cast<std::int64_t>(kSamplesPerBlockRow) * p.block_rows;
     if (p.samples < needed) {
-      ThrowBadInput(fmt::format("{}: too short for the analysis: {} samples ({:.1f} s) at "
-                                "{:g} Hz for {} block rows in the {:g}-{:g} Hz band need at "
-                                "least {} ({:.1f} s)",
-                                info.path, p.samples, p.samples / p.rate, p.rate,
-                                p.block_rows, low, high, needed, needed / p.rate));
+      ThrowBadInput(
+          fmt::format("{}: too short for the analysis: {} samples ({:.1f} s) at "
+                      "{:g} Hz for {} block rows in the {:g}-{:g} Hz band need at "
+                      "least {} ({:.1f} s)",
+                      info.path, p.samples, p.samples / p.rate, p.rate, p.block_rows, low,
+                      high, needed, needed / p.rate));
     }
     const std::int64_t fit =
         p.samples / (static_cast<std::int64_t>(kBlockSamplesPerRow) * p.block_rows);
@@ -96,15 +104,16 @@ struct BandPipeline {
 
 IdentificationResult Identify(
     const RecordingInfo& info, const IdentificationOptions& options,
-    const std::function<void(const std::function<void(const Eigen::Ref<const Eigen::MatrixXd>&)>&)>&
-        stream) {
+    const std::function<void(
+        const std::function<void(const Eigen::Ref<const Eigen::MatrixXd>&)>&)>& stream) {
   std::string error;
   if (!options.IsValid(&error)) ThrowBadInput("identification options: " + error);
   const std::vector<BandPlan> plans = PlanBands(options, info);
   const int channels = static_cast<int>(info.channels.size());
   std::vector<BandPipeline> pipelines;
   pipelines.reserve(plans.size());
-  for (const BandPlan& plan : plans) pipelines.emplace_back(plan, channels, info.sample_rate);
+  for (const BandPlan& plan : plans)
+    pipelines.emplace_back(plan, channels, info.sample_rate);
   stream([&](const Eigen::Ref<const Eigen::MatrixXd>& chunk) {
     for (BandPipeline& p : pipelines) p.Add(chunk);
   });
@@ -116,7 +125,8 @@ IdentificationResult Identify(
     ssi.band_low_hz = plans[b].low;
     ssi.band_high_hz = plans[b].high;
     ssi.uncertainty = ssi.uncertainty && plans[b].blocks >= kMinUncertaintyBlocks;
-    if (ssi.max_order > 0) ssi.max_order = std::min(ssi.max_order, (plans[b].block_rows - 1) * channels);
+    if (ssi.max_order > 0)
+      ssi.max_order = std::min(ssi.max_order, (plans[b].block_rows - 1) * channels);
     BandResult band;
     band.low_hz = plans[b].low;
     band.high_hz = plans[b].high;
@@ -171,8 +181,8 @@ double LeftRightRatio(const Vehicle& vehicle, const SensorLayout& layout,
 void AssignHopSides(const Vehicle& vehicle, const SensorLayout& layout,
                     IdentificationResult* result) {
   constexpr double kDecisive = 1.2;
-  for (const auto& [left, right] : {std::pair{Corner::kFL, Corner::kFR},
-                                    std::pair{Corner::kRL, Corner::kRR}}) {
+  for (const auto& [left, right] :
+       {std::pair{Corner::kFL, Corner::kFR}, std::pair{Corner::kRL, Corner::kRR}}) {
     const std::string left_label = ModeLabelName(HopLabel(left));
     const std::string right_label = ModeLabelName(HopLabel(right));
     std::vector<size_t> members;
@@ -184,7 +194,8 @@ void AssignHopSides(const Vehicle& vehicle, const SensorLayout& layout,
     if (members.empty() || members.size() > 2) continue;
     std::vector<double> ratio;
     for (size_t k : members) {
-      ratio.push_back(LeftRightRatio(vehicle, layout, result->modes[k].shape, left, right));
+      ratio.push_back(
+          LeftRightRatio(vehicle, layout, result->modes[k].shape, left, right));
     }
     if (members.size() == 1) {
       if (ratio[0] > kDecisive) result->labels[members[0]] = left_label;
@@ -209,13 +220,15 @@ bool IdentificationOptions::IsValid(std::string* error) const {
                             band_high_hz));
   }
   if (split_hz != 0 && !(split_hz > band_low_hz && split_hz < band_high_hz)) {
-    return fail(fmt::format("split {:g} Hz must lie inside the band {:g}:{:g} Hz (or be 0)",
-                            split_hz, band_low_hz, band_high_hz));
+    return fail(
+        fmt::format("split {:g} Hz must lie inside the band {:g}:{:g} Hz (or be 0)",
+                    split_hz, band_low_hz, band_high_hz));
   }
   if (block_rows < 0 || (block_rows > 0 && block_rows < 2) || decimation < 0 ||
       uncertainty_blocks < 0) {
-    return fail("block rows (>= 2 or 0 = auto), decimation (>= 1 or 0 = auto) and "
-                "uncertainty blocks (>= 0) out of range");
+    return fail(
+        "block rows (>= 2 or 0 = auto), decimation (>= 1 or 0 = auto) and "
+        "uncertainty blocks (>= 0) out of range");
   }
   return true;
 }
@@ -223,9 +236,8 @@ bool IdentificationOptions::IsValid(std::string* error) const {
 IdentificationResult IdentifyRecording(const std::string& path,
                                        const IdentificationOptions& options) {
   const RecordingInfo info = ScanRecording(path, options.recording);
-  return Identify(info, options, [&](const auto& consume) {
-    StreamRecording(info, kChunk, consume);
-  });
+  return Identify(info, options,
+                  [&](const auto& consume) { StreamRecording(info, kChunk, consume); });
 }
 
 IdentificationResult IdentifyData(const Eigen::Ref<const Eigen::MatrixXd>& data,
@@ -247,8 +259,8 @@ void LabelModes(const Vehicle& vehicle, const SensorLayout& layout,
     const auto at = std::find_if(layout.sensors.begin(), layout.sensors.end(),
                                  [&](const Sensor& s) { return s.name == channel; });
     if (at == layout.sensors.end()) {
-      ThrowBadInput(fmt::format("channel {} of {} has no position in the sensor layout", channel,
-                                result->recording.path));
+      ThrowBadInput(fmt::format("channel {} of {} has no position in the sensor layout",
+                                channel, result->recording.path));
     }
     ordered.sensors.push_back(*at);
   }
@@ -261,44 +273,48 @@ void LabelModes(const Vehicle& vehicle, const SensorLayout& layout,
       const double offset =
           std::abs(id.frequency_hz - model[b].frequency_hz) / model[b].frequency_hz;
       // A pair too far apart in frequency gets a cost no threshold accepts.
-      cost(a, b) = offset > max_frequency_offset ? 10.0 : offset + 1.0 - Mac(id.shape, model[b].shape);
+      cost(a, b) = offset > max_frequency_offset
+                       ? 10.0
+                       : offset + 1.0 - Mac(id.shape, model[b].shape);
     }
   }
   const std::vector<int> pairs = internal::MinimumCostAssignment(cost);
   for (int a = 0; a < n; ++a) {
     const int b = pairs[a];
-    result->labels[a] = (b >= 0 && cost(a, b) <= max_cost) ? ModeLabelName(model[b].label) : "";
+    result->labels[a] =
+        (b >= 0 && cost(a, b) <= max_cost) ? ModeLabelName(model[b].label) : "";
   }
   AssignHopSides(vehicle, ordered, result);
 }
 
 std::string IdentificationResult::Report() const {
-  std::string out = fmt::format("Identified modes of {} ({} channels, {} samples at {:g} Hz)\n",
-                                recording.path, recording.channels.size(), recording.samples,
-                                recording.sample_rate);
-  std::string header = fmt::format("  {:<8} {:>8} {:>7} {:>7} {:>7} {:>5} {:>5}  shape |a|/deg:",
-                                   "mode", "f [Hz]", "sigma_f", "zeta", "sigma_z", "MPC",
-                                   "poles");
+  std::string out = fmt::format(
+      "Identified modes of {} ({} channels, {} samples at {:g} Hz)\n", recording.path,
+      recording.channels.size(), recording.samples, recording.sample_rate);
+  std::string header =
+      fmt::format("  {:<8} {:>8} {:>7} {:>7} {:>7} {:>5} {:>5}  shape |a|/deg:", "mode",
+                  "f [Hz]", "sigma_f", "zeta", "sigma_z", "MPC", "poles");
   for (const std::string& c : recording.channels) header += fmt::format(" {:>10}", c);
   out += header + "\n";
   for (size_t k = 0; k < modes.size(); ++k) {
     const IdentifiedMode& m = modes[k];
     out += fmt::format("  {:<8} {:>8.3f} {:>7.3f} {:>7.3f} {:>7.3f} {:>5.2f} {:>5} {}\n",
-                       labels[k].empty() ? "-" : labels[k], m.frequency_hz, m.frequency_std,
-                       m.damping_ratio, m.damping_ratio_std, m.mpc, m.poles_in_cluster,
-                       ShapeText(m.shape));
+                       labels[k].empty() ? "-" : labels[k], m.frequency_hz,
+                       m.frequency_std, m.damping_ratio, m.damping_ratio_std, m.mpc,
+                       m.poles_in_cluster, ShapeText(m.shape));
   }
   for (const BandResult& b : bands) {
-    out += fmt::format("  band {:g}-{:g} Hz: decimated by {} to {:g} Hz, {} block rows, orders "
-                       "{}-{}, {} modes, uncertainty from {} blocks\n",
-                       b.low_hz, b.high_hz, b.decimation, b.ssi.sample_rate, b.ssi.block_rows,
-                       b.ssi.min_order, b.ssi.max_order, b.ssi.modes.size(),
-                       b.ssi.uncertainty_blocks);
+    out += fmt::format(
+        "  band {:g}-{:g} Hz: decimated by {} to {:g} Hz, {} block rows, orders "
+        "{}-{}, {} modes, uncertainty from {} blocks\n",
+        b.low_hz, b.high_hz, b.decimation, b.ssi.sample_rate, b.ssi.block_rows,
+        b.ssi.min_order, b.ssi.max_order, b.ssi.modes.size(), b.ssi.uncertainty_blocks);
   }
   return out;
 }
 
-void WriteIdentificationJson(const std::string& path, const IdentificationResult& result) {
+void WriteIdentificationJson(const std::string& path,
+                             const IdentificationResult& result) {
   nlohmann::ordered_json doc;
   doc["recording"] = result.recording.path;
   doc["sampling_rate_hz"] = result.recording.sample_rate;

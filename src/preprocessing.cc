@@ -42,7 +42,8 @@ Decimator::Decimator(int channels, double sample_rate, double cutoff_hz, int ord
   state2_.setZero(sections_.size(), channels);
 }
 
-void Decimator::Process(const Eigen::Ref<const Eigen::MatrixXd>& in, Eigen::MatrixXd* out) {
+void Decimator::Process(const Eigen::Ref<const Eigen::MatrixXd>& in,
+                        Eigen::MatrixXd* out) {
   const Eigen::Index m = in.cols();
   const Eigen::Index first = (factor_ - phase_) % factor_;  // first kept t of this chunk
   const Eigen::Index kept = first < m ? (m - 1 - first) / factor_ + 1 : 0;
@@ -60,7 +61,8 @@ void Decimator::Process(const Eigen::Ref<const Eigen::MatrixXd>& in, Eigen::Matr
         x[ch] = y;
       }
     }
-    if (phase_ == 0) out->col(next++) = Eigen::Map<const Eigen::VectorXd>(x.data(), in.rows());
+    if (phase_ == 0)
+      out->col(next++) = Eigen::Map<const Eigen::VectorXd>(x.data(), in.rows());
     phase_ = (phase_ + 1) % factor_;
   }
 }

@@ -1,11 +1,11 @@
 // Reading CSV recordings (docs/identification.md §1): two passes, bounded memory.
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <fstream>
 #include <set>
-
-#include <fmt/format.h>
 
 #include "suspcal/error.h"
 #include "suspcal/recording.h"
@@ -56,9 +56,10 @@ class CsvRows {
       if (text.empty() || text.front() == '#') continue;
       fields_ = SplitFields(text);
       if (fields_.size() != columns_) {
-        ThrowBadInput(fmt::format("{}:{}: expected {} comma-separated fields as in the "
-                                  "header, got {}",
-                                  path_, line_number_, columns_, fields_.size()));
+        ThrowBadInput(
+            fmt::format("{}:{}: expected {} comma-separated fields as in the "
+                        "header, got {}",
+                        path_, line_number_, columns_, fields_.size()));
       }
       if (has_time()) *time = Cell(time_column_, "time");
       for (size_t c = 0; c < channel_columns_.size(); ++c) {
@@ -90,11 +91,12 @@ class CsvRows {
                                   line_number_, c + 1));
       }
       double number;
-      if (std::from_chars(names[c].data(), names[c].data() + names[c].size(), number).ec ==
-          std::errc()) {
-        ThrowBadInput(fmt::format("{}:{}: expected a header (time,FL,FR,RL,RR), got a "
-                                  "number in column {}",
-                                  path_, line_number_, c + 1));
+      if (std::from_chars(names[c].data(), names[c].data() + names[c].size(), number)
+              .ec == std::errc()) {
+        ThrowBadInput(
+            fmt::format("{}:{}: expected a header (time,FL,FR,RL,RR), got a "
+                        "number in column {}",
+                        path_, line_number_, c + 1));
       }
       if (!seen.insert(names[c]).second) {
         ThrowBadInput(fmt::format("{}:{}: channel name {} appears twice in the header",
@@ -105,9 +107,10 @@ class CsvRows {
     for (const std::string& channel : wanted) {
       const auto at = std::find(names.begin(), names.end(), channel);
       if (at == names.end()) {
-        ThrowBadInput(fmt::format("{}:{}: no channel {} in the header (have: {}); use "
-                                  "--layout to name other channels",
-                                  path_, line_number_, channel, text));
+        ThrowBadInput(
+            fmt::format("{}:{}: no channel {} in the header (have: {}); use "
+                        "--layout to name other channels",
+                        path_, line_number_, channel, text));
       }
       channel_columns_.push_back(static_cast<int>(at - names.begin()));
       channels_.push_back(channel);
@@ -183,25 +186,28 @@ void CheckChannels(const std::string& path, const RecordingOptions& options,
   const double k_spread = n * (n * n - 1) / 12.0;
   info->mean = stats.sum / n;
   info->slope = (stats.index_sum - k_bar * stats.sum) / k_spread;
-  const Eigen::VectorXd variance =
-      (stats.square_sum / n - info->mean.cwiseAbs2() - info->slope.cwiseAbs2() * k_spread / n)
-          .cwiseMax(0.0);
+  const Eigen::VectorXd variance = (stats.square_sum / n - info->mean.cwiseAbs2() -
+                                    info->slope.cwiseAbs2() * k_spread / n)
+                                       .cwiseMax(0.0);
   info->rms = variance.cwiseSqrt();
   for (size_t c = 0; c < info->channels.size(); ++c) {
     const std::string& name = info->channels[c];
-    if (stats.max(c) == stats.min(c) || !(info->rms(c) > 1e-12 * std::abs(info->mean(c)))) {
-      ThrowBadInput(fmt::format("{}: channel {} is constant ({} m/s²): a dead or "
-                                "disconnected sensor",
-                                path, name, stats.max(c)));
+    if (stats.max(c) == stats.min(c) ||
+        !(info->rms(c) > 1e-12 * std::abs(info->mean(c)))) {
+      ThrowBadInput(
+          fmt::format("{}: channel {} is constant ({} m/s²): a dead or "
+                      "disconnected sensor",
+                      path, name, stats.max(c)));
     }
     const int limit = std::max(3, static_cast<int>(std::ceil(options.clip_fraction * n)));
     for (const auto& [count, value, which] :
          {std::tuple{stats.at_max(c), stats.max(c), "maximum"},
           std::tuple{stats.at_min(c), stats.min(c), "minimum"}}) {
       if (count >= limit) {
-        ThrowBadInput(fmt::format("{}: channel {} is clipped: {} samples ({:.2f} %) sit at "
-                                  "its {} {} m/s²",
-                                  path, name, count, 100.0 * count / n, which, value));
+        ThrowBadInput(
+            fmt::format("{}: channel {} is clipped: {} samples ({:.2f} %) sit at "
+                        "its {} {} m/s²",
+                        path, name, count, 100.0 * count / n, which, value));
       }
     }
   }
@@ -215,12 +221,14 @@ bool RecordingOptions::IsValid(std::string* error) const {
     return false;
   };
   if (!std::isfinite(sample_rate) || sample_rate < 0) {
-    return fail(fmt::format("sampling rate must be > 0 Hz (or 0 = from the time column), "
-                            "got {}",
-                            sample_rate));
+    return fail(
+        fmt::format("sampling rate must be > 0 Hz (or 0 = from the time column), "
+                    "got {}",
+                    sample_rate));
   }
   if (!(time_tolerance > 0 && time_tolerance < 0.5)) {
-    return fail(fmt::format("time tolerance must be in (0, 0.5), got {}", time_tolerance));
+    return fail(
+        fmt::format("time tolerance must be in (0, 0.5), got {}", time_tolerance));
   }
   if (!(clip_fraction > 0 && clip_fraction < 1)) {
     return fail(fmt::format("clip fraction must be in (0, 1), got {}", clip_fraction));
@@ -254,10 +262,10 @@ RecordingInfo ScanRecording(const std::string& path, const RecordingOptions& opt
         if (!(step > 0) ||
             (info.samples >= 2 &&
              std::abs(step - first_step) > options.time_tolerance * first_step)) {
-          ThrowBadInput(fmt::format("{}:{}: time step {:g} s (from {:g} to {:g}) differs "
-                                    "from the first step {:g} s: sampling must be uniform",
-                                    path, rows.line(), step, previous_time, time,
-                                    first_step));
+          ThrowBadInput(
+              fmt::format("{}:{}: time step {:g} s (from {:g} to {:g}) differs "
+                          "from the first step {:g} s: sampling must be uniform",
+                          path, rows.line(), step, previous_time, time, first_step));
         }
       }
       previous_time = time;
@@ -266,28 +274,31 @@ RecordingInfo ScanRecording(const std::string& path, const RecordingOptions& opt
     ++info.samples;
   }
   if (info.samples < 2) {
-    ThrowBadInput(fmt::format("{}: {} samples: a recording needs many more", path,
-                              info.samples));
+    ThrowBadInput(
+        fmt::format("{}: {} samples: a recording needs many more", path, info.samples));
   }
   if (rows.has_time()) {
     const double from_time = (info.samples - 1) / (previous_time - first_time);
     if (options.sample_rate > 0 &&
         std::abs(options.sample_rate - from_time) > options.time_tolerance * from_time) {
-      ThrowBadInput(fmt::format("{}: --fs {:g} Hz disagrees with the time column ({:g} Hz)",
-                                path, options.sample_rate, from_time));
+      ThrowBadInput(
+          fmt::format("{}: --fs {:g} Hz disagrees with the time column ({:g} Hz)", path,
+                      options.sample_rate, from_time));
     }
     info.sample_rate = from_time;
   } else if (options.sample_rate > 0) {
     info.sample_rate = options.sample_rate;
   } else {
-    ThrowBadInput(fmt::format("{}: no time column: give the sampling rate with --fs", path));
+    ThrowBadInput(
+        fmt::format("{}: no time column: give the sampling rate with --fs", path));
   }
   CheckChannels(path, options, stats, &info);
   return info;
 }
 
-void StreamRecording(const RecordingInfo& info, int chunk_samples,
-                     const std::function<void(const Eigen::Ref<const Eigen::MatrixXd>&)>& consume) {
+void StreamRecording(
+    const RecordingInfo& info, int chunk_samples,
+    const std::function<void(const Eigen::Ref<const Eigen::MatrixXd>&)>& consume) {
   CsvRows rows(info.path, info.channels);
   const int n = static_cast<int>(info.channels.size());
   const double k_bar = 0.5 * (info.samples - 1);

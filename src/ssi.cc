@@ -2,13 +2,13 @@
 // (docs/identification.md §3-§6).
 #include "suspcal/ssi.h"
 
-#include <algorithm>
-#include <cmath>
-#include <numeric>
+#include <fmt/format.h>
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
-#include <fmt/format.h>
+#include <algorithm>
+#include <cmath>
+#include <numeric>
 
 #include "internal/parallel.h"
 #include "internal/ssi_core.h"
@@ -47,7 +47,8 @@ double Distance(std::complex<double> lambda_p, const Eigen::VectorXcd& shape_p,
   const double zeta = -0.5 * (lambda_p.real() / std::abs(lambda_p) +
                               lambda_q.real() / std::abs(lambda_q));
   return std::abs(lambda_p - lambda_q) /
-             std::max(std::abs(lambda_p), std::abs(lambda_q)) / (1.0 + damping_scale * zeta) +
+             std::max(std::abs(lambda_p), std::abs(lambda_q)) /
+             (1.0 + damping_scale * zeta) +
          1.0 - Mac(shape_p, shape_q);
 }
 
@@ -145,7 +146,8 @@ std::vector<std::vector<int>> ClusterPoles(const std::vector<const Pole*>& poles
     const Pole& p = *poles[by_modulus[a]];
     for (int b = a + 1; b < n; ++b) {
       const Pole& q = *poles[by_modulus[b]];
-      if ((std::abs(q.lambda) - std::abs(p.lambda)) > threshold * std::abs(q.lambda)) break;
+      if ((std::abs(q.lambda) - std::abs(p.lambda)) > threshold * std::abs(q.lambda))
+        break;
       if (p.order != q.order && PoleDistance(p, q, damping_scale) < threshold) {
         parent[root(by_modulus[a])] = root(by_modulus[b]);
       }
@@ -165,7 +167,8 @@ std::vector<std::vector<int>> ClusterPoles(const std::vector<const Pole*>& poles
       for (int b = 0; b < m; ++b) {
         const Pole& p = *poles[component[a]];
         const Pole& q = *poles[component[b]];
-        d(a, b) = (a == b || p.order == q.order) ? INFINITY : PoleDistance(p, q, damping_scale);
+        d(a, b) =
+            (a == b || p.order == q.order) ? INFINITY : PoleDistance(p, q, damping_scale);
       }
     }
     std::vector<bool> active(m, true);
@@ -297,8 +300,10 @@ void AddUncertainty(const Correlations& c, const internal::SubspaceSvd& svd,
     auto through_weight = [&](const Eigen::MatrixXd& g) -> Eigen::MatrixXd {
       return subspace.weight.size() == 0 ? g : g * subspace.weight.transpose();
     };
-    mode.frequency_std = BlockStd(FoldToLags(through_weight(s.grad_frequency), i, l), block_lags);
-    mode.damping_ratio_std = BlockStd(FoldToLags(through_weight(s.grad_damping), i, l), block_lags);
+    mode.frequency_std =
+        BlockStd(FoldToLags(through_weight(s.grad_frequency), i, l), block_lags);
+    mode.damping_ratio_std =
+        BlockStd(FoldToLags(through_weight(s.grad_damping), i, l), block_lags);
   });
 }
 
@@ -337,10 +342,12 @@ bool SsiOptions::IsValid(std::string* error) const {
     if (error != nullptr) *error = reason;
     return false;
   };
-  if (block_rows < 2) return fail(fmt::format("block rows must be >= 2, got {}", block_rows));
+  if (block_rows < 2)
+    return fail(fmt::format("block rows must be >= 2, got {}", block_rows));
   if (min_order < 2 || order_step < 1 || (max_order != 0 && max_order < min_order)) {
-    return fail(fmt::format("orders must satisfy 2 <= min ({}) <= max ({}), step ({}) >= 1",
-                            min_order, max_order, order_step));
+    return fail(
+        fmt::format("orders must satisfy 2 <= min ({}) <= max ({}), step ({}) >= 1",
+                    min_order, max_order, order_step));
   }
   if (!(band_low_hz > 0 && band_high_hz > band_low_hz)) {
     return fail(fmt::format("band must be 0 < low < high Hz, got {}:{}", band_low_hz,
@@ -354,8 +361,10 @@ bool SsiOptions::IsValid(std::string* error) const {
     return fail("MPC limit must be in [0, 1] and MPD limit in (0, 90] degrees");
   }
   if (!(stable_frequency > 0 && stable_damping > 0 && stable_mac > 0 && stable_mac <= 1 &&
-        cluster_distance > 0 && cluster_damping_scale >= 0 && min_cluster_fraction > 0 && min_cluster_fraction <= 1)) {
-    return fail("stability and clustering thresholds must be > 0 (MAC and fraction <= 1)");
+        cluster_distance > 0 && cluster_damping_scale >= 0 && min_cluster_fraction > 0 &&
+        min_cluster_fraction <= 1)) {
+    return fail(
+        "stability and clustering thresholds must be > 0 (MAC and fraction <= 1)");
   }
   return true;
 }
@@ -394,7 +403,8 @@ SsiResult IdentifyModes(const Correlations& correlations, const SsiOptions& opti
                               2 * i - 1, correlations.max_lag));
   }
   const int largest = (i - 1) * l;
-  const int max_order = options.max_order == 0 ? std::min(120, largest) : options.max_order;
+  const int max_order =
+      options.max_order == 0 ? std::min(120, largest) : options.max_order;
   if (max_order > largest) {
     ThrowBadInput(fmt::format("max order {} exceeds (block rows - 1) x channels = {}",
                               max_order, largest));
@@ -406,7 +416,8 @@ SsiResult IdentifyModes(const Correlations& correlations, const SsiOptions& opti
   const internal::MultiOrderSystems systems(svd, l, max_order);
 
   std::vector<int> orders;
-  for (int n = options.min_order; n <= max_order; n += options.order_step) orders.push_back(n);
+  for (int n = options.min_order; n <= max_order; n += options.order_step)
+    orders.push_back(n);
   std::vector<std::vector<Pole>> by_order(orders.size());
   internal::ParallelFor(static_cast<int>(orders.size()), [&](int k) {
     by_order[k] = PolesOfOrder(systems, orders[k], fs, options);

@@ -1,12 +1,12 @@
 // The numerical core of SSI (docs/identification.md §3, §6).
-#include <cmath>
+#include "internal/ssi_core.h"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <Eigen/QR>
+#include <cmath>
 
-#include "internal/ssi_core.h"
 #include "suspcal/error.h"
 
 namespace suspcal::internal {
@@ -16,7 +16,8 @@ constexpr double kTwoPi = 6.283185307179586;
 
 // Sum of y_{s+d} y_s' over s in [from, to] (inclusive, possibly empty) using the stored
 // first or last samples of the record (eq. 3.6).
-Eigen::MatrixXd EdgeSum(const Correlations& c, int d, std::int64_t from, std::int64_t to) {
+Eigen::MatrixXd EdgeSum(const Correlations& c, int d, std::int64_t from,
+                        std::int64_t to) {
   Eigen::MatrixXd sum = Eigen::MatrixXd::Zero(c.channels, c.channels);
   const std::int64_t tail_start = c.samples - (c.max_lag + 1);
   for (std::int64_t s = from; s <= to; ++s) {
@@ -33,8 +34,8 @@ Eigen::MatrixXd EdgeSum(const Correlations& c, int d, std::int64_t from, std::in
 Eigen::MatrixXd HankelGramBlock(const Correlations& c, int a, int b, int block_rows) {
   const std::int64_t columns = c.samples - 2 * block_rows + 1;
   const int d = a - b;
-  Eigen::MatrixXd g = c.Sum(d) - EdgeSum(c, d, 0, b - 1) -
-                      EdgeSum(c, d, b + columns, c.samples - 1 - d);
+  Eigen::MatrixXd g =
+      c.Sum(d) - EdgeSum(c, d, 0, b - 1) - EdgeSum(c, d, b + columns, c.samples - 1 - d);
   return g / static_cast<double>(columns);
 }
 
@@ -51,7 +52,8 @@ Eigen::MatrixXd BlockToeplitz(const Correlations& c, int block_rows, int block) 
   return t;
 }
 
-SubspaceMatrix BuildSubspaceMatrix(const Correlations& c, SsiMethod method, int block_rows) {
+SubspaceMatrix BuildSubspaceMatrix(const Correlations& c, SsiMethod method,
+                                   int block_rows) {
   SubspaceMatrix m;
   if (method == SsiMethod::kCovariance) {
     m.h = BlockToeplitz(c, block_rows);
@@ -74,8 +76,9 @@ SubspaceMatrix BuildSubspaceMatrix(const Correlations& c, SsiMethod method, int 
   }
   Eigen::LLT<Eigen::MatrixXd> llt(past);
   if (llt.info() != Eigen::Success) {
-    ThrowComputation("SSI-data: the past data Hankel is rank deficient (channels linearly "
-                     "dependent?)");
+    ThrowComputation(
+        "SSI-data: the past data Hankel is rank deficient (channels linearly "
+        "dependent?)");
   }
   const Eigen::MatrixXd l11 = llt.matrixL();
   // W = L11^-T: solve L11 W' = I.
@@ -88,11 +91,13 @@ SubspaceMatrix BuildSubspaceMatrix(const Correlations& c, SsiMethod method, int 
 
 SubspaceSvd DecomposeSubspace(const Eigen::MatrixXd& h) {
   Eigen::BDCSVD<Eigen::MatrixXd> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  if (svd.info() != Eigen::Success) ThrowComputation("the SVD of the subspace matrix failed");
+  if (svd.info() != Eigen::Success)
+    ThrowComputation("the SVD of the subspace matrix failed");
   return {svd.matrixU(), svd.matrixV(), svd.singularValues()};
 }
 
-MultiOrderSystems::MultiOrderSystems(const SubspaceSvd& svd, int channels, int max_order) {
+MultiOrderSystems::MultiOrderSystems(const SubspaceSvd& svd, int channels,
+                                     int max_order) {
   const Eigen::Index shifted = svd.u.rows() - channels;
   const Eigen::MatrixXd o =
       svd.u.leftCols(max_order) * svd.s.head(max_order).cwiseSqrt().asDiagonal();
@@ -150,12 +155,13 @@ PoleSensitivity PoleGradient(const SubspaceSvd& svd, int channels, int order,
   result.lambda = lambda;
   result.frequency_hz = w / kTwoPi;
   result.damping_ratio = -lambda.real() / w;
-  // d mu = b' dA a; d lambda = fs d mu / mu; df = Re(alpha_f d mu), dzeta = Re(alpha_z d mu)
-  // (eq. 6.1).
+  // d mu = b' dA a; d lambda = fs d mu / mu; df = Re(alpha_f d mu), dzeta = Re(alpha_z d
+  // mu) (eq. 6.1).
   const Eigen::MatrixXcd outer = left.row(best).transpose() * right.col(best).transpose();
   const Complex to_lambda = sample_rate / mu;
   const Complex alpha_f = std::conj(lambda) / (kTwoPi * w) * to_lambda;
-  const Complex alpha_z = (-1.0 / w + lambda.real() * std::conj(lambda) / (w * w * w)) * to_lambda;
+  const Complex alpha_z =
+      (-1.0 / w + lambda.real() * std::conj(lambda) / (w * w * w)) * to_lambda;
 
   auto gradient = [&](Complex alpha) -> Eigen::MatrixXd {
     const Eigen::MatrixXd g_a = (alpha * outer).real();  // d q / d A (n x n)

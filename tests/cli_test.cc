@@ -175,7 +175,8 @@ TEST(Cli, IdentifyPrintsModesAndWritesJson) {
 }
 
 TEST(Cli, IdentifyRefusesBadRecordingsByName) {
-  const std::string ragged = WriteFile("ragged.csv", "time,FL,FR,RL,RR\n0,1,2,3,4\n0.01,1,2\n");
+  const std::string ragged =
+      WriteFile("ragged.csv", "time,FL,FR,RL,RR\n0,1,2,3,4\n0.01,1,2\n");
   Result r = RunCli("identify " + ragged + " -o " + Dir() + "/never.json");
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("ragged.csv:3"), std::string::npos) << r.err;

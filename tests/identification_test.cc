@@ -1,9 +1,9 @@
 #include "suspcal/identification.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <fstream>
-
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "suspcal/error.h"
@@ -118,7 +118,9 @@ TEST_F(SimulatedRecording, WritesModesJsonAndStabilizationCsv) {
   std::ifstream stab(csv);
   std::string header;
   std::getline(stab, header);
-  EXPECT_EQ(header, "band,order,frequency_hz,damping_ratio,mpc,mac_to_previous,physical,stable,mode");
+  EXPECT_EQ(
+      header,
+      "band,order,frequency_hz,damping_ratio,mpc,mac_to_previous,physical,stable,mode");
   int rows = 0;
   for (std::string line; std::getline(stab, line);) ++rows;
   EXPECT_GT(rows, 100);

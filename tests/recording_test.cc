@@ -1,10 +1,10 @@
 #include "suspcal/recording.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdio>
 #include <fstream>
-
-#include <gtest/gtest.h>
 
 #include "suspcal/error.h"
 
@@ -23,8 +23,8 @@ std::string Valid(int n, double fs = 100) {
   for (int k = 0; k < n; ++k) {
     const double t = k / fs;
     text += std::to_string(t) + "," + std::to_string(std::sin(7 * t)) + "," +
-            std::to_string(std::cos(3 * t)) + "," + std::to_string(std::sin(2 * t + 1)) + "," +
-            std::to_string(std::sin(11 * t) + 0.1 * std::cos(5 * t)) + "\n";
+            std::to_string(std::cos(3 * t)) + "," + std::to_string(std::sin(2 * t + 1)) +
+            "," + std::to_string(std::sin(11 * t) + 0.1 * std::cos(5 * t)) + "\n";
   }
   return text;
 }
@@ -57,8 +57,8 @@ TEST(Recording, ReadsTimeColumnAndChannels) {
 }
 
 TEST(Recording, ChannelsByNameInAnyOrderAndExtraColumnsIgnored) {
-  const std::string path =
-      Write("order.csv", "RR,extra,FL,RL,FR\n1,5,2,3,4\n2,5,1,4,3\n0,5,3,2,1\n4,5,2,1,0\n");
+  const std::string path = Write(
+      "order.csv", "RR,extra,FL,RL,FR\n1,5,2,3,4\n2,5,1,4,3\n0,5,3,2,1\n4,5,2,1,0\n");
   RecordingOptions options;
   options.sample_rate = 50;
   RecordingInfo info;
@@ -78,13 +78,16 @@ TEST(Recording, RefusesEachBadInputByName) {
   std::string bad = Valid(20);
   bad.insert(bad.find("\n0.050000,") + 1, "0.045,1,x,3,4\n");
   ExpectRefused("nonnumeric.csv", bad, "column 3 (FR): 'x' is not a number");
-  ExpectRefused("nan.csv", Valid(5) + "0.05,1,2,nan,4\n", "column 4 (RL): nan is not a finite");
-  ExpectRefused("inf.csv", Valid(5) + "0.05,1,2,3,inf\n", "column 5 (RR): inf is not a finite");
+  ExpectRefused("nan.csv", Valid(5) + "0.05,1,2,nan,4\n",
+                "column 4 (RL): nan is not a finite");
+  ExpectRefused("inf.csv", Valid(5) + "0.05,1,2,3,inf\n",
+                "column 5 (RR): inf is not a finite");
   ExpectRefused("duplicate.csv", "time,FL,FR,FL,RR\n0,1,2,3,4\n", "FL appears twice");
   ExpectRefused("missing.csv", "time,FL,FR,RL\n0,1,2,3\n", "no channel RR");
   ExpectRefused("jitter.csv", Valid(5) + "0.0700,1,2,3,4\n", ":8: time step");
   ExpectRefused("backwards.csv", Valid(5) + "0.01,1,2,3,4\n", "time step");
-  ExpectRefused("notime.csv", "FL,FR,RL,RR\n1,2,3,4\n2,3,4,5\n", "give the sampling rate");
+  ExpectRefused("notime.csv", "FL,FR,RL,RR\n1,2,3,4\n2,3,4,5\n",
+                "give the sampling rate");
   RecordingOptions fs;
   fs.sample_rate = 200;
   ExpectRefused("disagree.csv", Valid(50), "disagrees with the time column", fs);
@@ -93,8 +96,9 @@ TEST(Recording, RefusesEachBadInputByName) {
 TEST(Recording, RefusesConstantAndClippedChannels) {
   std::string constant = "time,FL,FR,RL,RR\n";
   for (int k = 0; k < 200; ++k) {
-    constant += std::to_string(k * 0.01) + "," + std::to_string(std::sin(k * 0.3)) + ",0.5," +
-                std::to_string(std::cos(k * 0.2)) + "," + std::to_string(std::sin(k * 0.7)) + "\n";
+    constant += std::to_string(k * 0.01) + "," + std::to_string(std::sin(k * 0.3)) +
+                ",0.5," + std::to_string(std::cos(k * 0.2)) + "," +
+                std::to_string(std::sin(k * 0.7)) + "\n";
   }
   ExpectRefused("constant.csv", constant, "channel FR is constant");
   std::string clipped = "time,FL,FR,RL,RR\n";

@@ -1,9 +1,9 @@
 #include "suspcal/ssi.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <random>
-
-#include <gtest/gtest.h>
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "internal/assignment.h"
@@ -29,7 +29,8 @@ Eigen::MatrixXd ModalProcess(const std::vector<TrueMode>& modes, double fs, int 
                              unsigned seed, double noise) {
   const int m = static_cast<int>(modes.size());
   const int l = static_cast<int>(modes[0].shape.size());
-  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(2 * m, 2 * m), c = Eigen::MatrixXd::Zero(l, 2 * m);
+  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(2 * m, 2 * m),
+                  c = Eigen::MatrixXd::Zero(l, 2 * m);
   for (int k = 0; k < m; ++k) {
     const double w = kTwoPi * modes[k].f;
     a(2 * k, 2 * k + 1) = 1;
@@ -63,8 +64,9 @@ SsiOptions Options(int block_rows) {
 std::string Describe(const SsiResult& r) {
   std::string text;
   for (const IdentifiedMode& m : r.modes) {
-    text += "f " + std::to_string(m.frequency_hz) + " zeta " + std::to_string(m.damping_ratio) +
-            " poles " + std::to_string(m.poles_in_cluster) + "\n";
+    text += "f " + std::to_string(m.frequency_hz) + " zeta " +
+            std::to_string(m.damping_ratio) + " poles " +
+            std::to_string(m.poles_in_cluster) + "\n";
   }
   return text;
 }
@@ -145,19 +147,22 @@ TEST(StochasticSubspace, PoleGradientMatchesFiniteDifferences) {
   for (Eigen::Index k = 0; k < dh.size(); ++k) dh(k) = normal(random);
   const double eps = 1e-6 * h.norm() / dh.norm();
   auto pole = [&](double sign) {
-    return internal::PoleGradient(internal::DecomposeSubspace(h + sign * eps * dh), 2, order,
-                                  50, s.lambda);
+    return internal::PoleGradient(internal::DecomposeSubspace(h + sign * eps * dh), 2,
+                                  order, 50, s.lambda);
   };
   const internal::PoleSensitivity plus = pole(1), minus = pole(-1);
   const double df = (plus.frequency_hz - minus.frequency_hz) / (2 * eps);
   const double dz = (plus.damping_ratio - minus.damping_ratio) / (2 * eps);
-  EXPECT_NEAR((s.grad_frequency.array() * dh.array()).sum(), df, 1e-4 * std::abs(df) + 1e-9);
-  EXPECT_NEAR((s.grad_damping.array() * dh.array()).sum(), dz, 1e-4 * std::abs(dz) + 1e-9);
+  EXPECT_NEAR((s.grad_frequency.array() * dh.array()).sum(), df,
+              1e-4 * std::abs(df) + 1e-9);
+  EXPECT_NEAR((s.grad_damping.array() * dh.array()).sum(), dz,
+              1e-4 * std::abs(dz) + 1e-9);
 }
 
 TEST(StochasticSubspace, RefusesImpossibleOptions) {
   const std::vector<TrueMode> truth = {{2.0, 0.05, {1.0, 0.6}}};
-  const Correlations c = ComputeCorrelations(ModalProcess(truth, 50, 5000, 6, 0.05), 50, 19, 1);
+  const Correlations c =
+      ComputeCorrelations(ModalProcess(truth, 50, 5000, 6, 0.05), 50, 19, 1);
   SsiOptions o = Options(20);  // needs lag 39
   EXPECT_THROW(IdentifyModes(c, o), Error);
   o = Options(10);
@@ -174,7 +179,8 @@ TEST(Correlations, ChunkedAccumulationEqualsDirectSums) {
   Eigen::MatrixXd y(3, 1000);
   for (Eigen::Index k = 0; k < y.size(); ++k) y(k) = normal(random);
   CorrelationAccumulator acc(3, 5, 1000, 3);
-  for (int at = 0; at < 1000; at += 37) acc.Add(y.middleCols(at, std::min(37, 1000 - at)));
+  for (int at = 0; at < 1000; at += 37)
+    acc.Add(y.middleCols(at, std::min(37, 1000 - at)));
   const Correlations c = acc.Finish(10);
   for (int k = 0; k <= 5; ++k) {
     Eigen::MatrixXd direct = Eigen::MatrixXd::Zero(3, 3);

@@ -3,10 +3,9 @@
 #ifndef SUSPCAL_CORRELATION_H_
 #define SUSPCAL_CORRELATION_H_
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace suspcal {
 

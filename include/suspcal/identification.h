@@ -4,10 +4,9 @@
 #ifndef SUSPCAL_IDENTIFICATION_H_
 #define SUSPCAL_IDENTIFICATION_H_
 
+#include <Eigen/Core>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "suspcal/layout.h"
 #include "suspcal/recording.h"

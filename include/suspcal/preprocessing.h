@@ -3,9 +3,8 @@
 #ifndef SUSPCAL_PREPROCESSING_H_
 #define SUSPCAL_PREPROCESSING_H_
 
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 namespace suspcal {
 

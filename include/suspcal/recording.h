@@ -71,8 +71,9 @@ RecordingInfo ScanRecording(const std::string& path, const RecordingOptions& opt
 // Second pass: calls `consume` with consecutive chunks of at most `chunk_samples`
 // samples (channels x m, m/s²), mean and linear trend removed. Memory is bounded by the
 // chunk size. `info` must come from ScanRecording of the same file.
-void StreamRecording(const RecordingInfo& info, int chunk_samples,
-                     const std::function<void(const Eigen::Ref<const Eigen::MatrixXd>&)>& consume);
+void StreamRecording(
+    const RecordingInfo& info, int chunk_samples,
+    const std::function<void(const Eigen::Ref<const Eigen::MatrixXd>&)>& consume);
 
 // Both passes into memory: channels x samples, detrended.
 Eigen::MatrixXd LoadRecording(const std::string& path, const RecordingOptions& options,

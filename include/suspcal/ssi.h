@@ -5,11 +5,10 @@
 #ifndef SUSPCAL_SSI_H_
 #define SUSPCAL_SSI_H_
 
+#include <Eigen/Core>
 #include <complex>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "suspcal/correlation.h"
 
@@ -79,9 +78,9 @@ struct StabilizationPole {
 // and the uncertainty of the cluster's medoid pole.
 struct IdentifiedMode {
   double frequency_hz = 0;
-  double frequency_std = 0;     // Hz, first-order uncertainty (NaN if not computed)
+  double frequency_std = 0;  // Hz, first-order uncertainty (NaN if not computed)
   double damping_ratio = 0;
-  double damping_ratio_std = 0;  // NaN if not computed
+  double damping_ratio_std = 0;     // NaN if not computed
   std::complex<double> eigenvalue;  // continuous-time pole, 1/s
   Eigen::VectorXcd shape;           // at the channels, largest entry 1 + 0i
   double mpc = 0;
@@ -97,7 +96,7 @@ struct SsiResult {
   int block_rows = 0;
   int min_order = 0, max_order = 0, order_step = 0;
   double sample_rate = 0;
-  int uncertainty_blocks = 0;  // 0 when no uncertainty was computed
+  int uncertainty_blocks = 0;         // 0 when no uncertainty was computed
   std::vector<IdentifiedMode> modes;  // by frequency
   std::vector<StabilizationPole> poles;
 };

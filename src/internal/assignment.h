@@ -3,9 +3,8 @@
 #ifndef SUSPCAL_INTERNAL_ASSIGNMENT_H_
 #define SUSPCAL_INTERNAL_ASSIGNMENT_H_
 
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 namespace suspcal::internal {
 

@@ -15,8 +15,8 @@ namespace suspcal::internal {
 // thrown by a body is rethrown here after all threads have stopped.
 template <typename Body>
 void ParallelFor(int n, const Body& body) {
-  const int workers =
-      std::max(1, std::min<int>(n, static_cast<int>(std::thread::hardware_concurrency())));
+  const int workers = std::max(
+      1, std::min<int>(n, static_cast<int>(std::thread::hardware_concurrency())));
   std::atomic<int> next{0};
   std::exception_ptr failure;
   std::mutex failure_mutex;

@@ -4,10 +4,9 @@
 #ifndef SUSPCAL_INTERNAL_SSI_CORE_H_
 #define SUSPCAL_INTERNAL_SSI_CORE_H_
 
-#include <complex>
-
 #include <Eigen/Core>
 #include <Eigen/SVD>
+#include <complex>
 
 #include "suspcal/correlation.h"
 #include "suspcal/ssi.h"
@@ -23,7 +22,8 @@ struct SubspaceMatrix {
 
 // T(r, c) = R_{i + r - c} (eq. 3.1) from the whole-record correlations, or from block b.
 Eigen::MatrixXd BlockToeplitz(const Correlations& c, int block_rows, int block = -1);
-SubspaceMatrix BuildSubspaceMatrix(const Correlations& c, SsiMethod method, int block_rows);
+SubspaceMatrix BuildSubspaceMatrix(const Correlations& c, SsiMethod method,
+                                   int block_rows);
 
 // The SVD of H with full U and V, shared by all orders.
 struct SubspaceSvd {
@@ -46,9 +46,9 @@ class MultiOrderSystems {
   SystemMatrices At(int order) const;
 
  private:
-  Eigen::MatrixXd r_;        // max x max, upper triangular
-  Eigen::MatrixXd q_down_;   // Q' O_down, max x max
-  Eigen::MatrixXd c_;        // l x max
+  Eigen::MatrixXd r_;       // max x max, upper triangular
+  Eigen::MatrixXd q_down_;  // Q' O_down, max x max
+  Eigen::MatrixXd c_;       // l x max
 };
 
 // Continuous pole and (f, zeta) of a discrete eigenvalue mu at `sample_rate` (eq. 3.4).
