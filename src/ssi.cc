@@ -361,7 +361,8 @@ bool SsiOptions::IsValid(std::string* error) const {
     return fail("MPC limit must be in [0, 1] and MPD limit in (0, 90] degrees");
   }
   if (!(stable_frequency > 0 && stable_damping > 0 && stable_mac > 0 && stable_mac <= 1 &&
-        cluster_distance > 0 && cluster_damping_scale >= 0 && min_cluster_fraction > 0 &&
+        cluster_distance > 0 && cluster_damping_scale >= 0 && min_cluster_size >= 1 &&
+        min_cluster_fraction > 0 &&
         min_cluster_fraction <= 1)) {
     return fail(
         "stability and clustering thresholds must be > 0 (MAC and fraction <= 1)");

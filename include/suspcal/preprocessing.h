@@ -26,7 +26,6 @@ class Decimator {
   void Process(const Eigen::Ref<const Eigen::MatrixXd>& in, Eigen::MatrixXd* out);
 
   double output_rate() const { return sample_rate_ / factor_; }
-  int factor() const { return factor_; }
 
  private:
   struct Section {
