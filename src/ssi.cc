@@ -242,7 +242,7 @@ IdentifiedMode ModeFromCluster(const std::vector<const Pole*>& poles,
     z_sq += poles[a]->damping_ratio * poles[a]->damping_ratio;
   }
   // f and zeta: the cluster medians, which average out part of the scatter between
-  // orders (eq. 5.4); shape, order and uncertainty: the medoid pole's.
+  // orders (eq. 5.4); shape and order: the medoid pole's.
   std::vector<double> frequencies, dampings;
   for (int a : cluster) {
     frequencies.push_back(poles[a]->frequency_hz);
@@ -283,8 +283,24 @@ double BlockStd(const std::vector<Eigen::MatrixXd>& lag_grad,
   return std::sqrt(sum / (nb * (nb - 1.0)));
 }
 
+// The pole of a cluster at its lowest order: (order, lambda). The first-order variance
+// of a pole grows with the model order (the spurious poles of high orders couple to it),
+// and the lowest order at which a mode is stable gives the variance closest to the
+// scatter of the reported values (docs/identification.md §6).
+using UncertaintyPole = std::pair<int, std::complex<double>>;
+
+UncertaintyPole LowestOrderPole(const std::vector<const Pole*>& poles,
+                                const std::vector<int>& cluster) {
+  const Pole* lowest = poles[cluster.front()];
+  for (int a : cluster) {
+    if (poles[a]->order < lowest->order) lowest = poles[a];
+  }
+  return {lowest->order, lowest->lambda};
+}
+
 void AddUncertainty(const Correlations& c, const internal::SubspaceSvd& svd,
                     const internal::SubspaceMatrix& subspace, int i,
+                    const std::vector<UncertaintyPole>& at,
                     std::vector<IdentifiedMode>* modes) {
   const int l = c.channels, nb = c.num_blocks();
   std::vector<std::vector<Eigen::MatrixXd>> block_lags(nb);
@@ -295,7 +311,7 @@ void AddUncertainty(const Correlations& c, const internal::SubspaceSvd& svd,
   internal::ParallelFor(static_cast<int>(modes->size()), [&](int m) {
     IdentifiedMode& mode = (*modes)[m];
     const internal::PoleSensitivity s =
-        internal::PoleGradient(svd, l, mode.order, c.sample_rate, mode.eigenvalue);
+        internal::PoleGradient(svd, l, at[m].first, c.sample_rate, at[m].second);
     // SSI-data: H = T W, so dq/dT = dq/dH W' (the weight held fixed, eq. 6.9).
     auto through_weight = [&](const Eigen::MatrixXd& g) -> Eigen::MatrixXd {
       return subspace.weight.size() == 0 ? g : g * subspace.weight.transpose();
@@ -453,6 +469,7 @@ SsiResult IdentifyModes(const Correlations& correlations, const SsiOptions& opti
   std::sort(selected.begin(), selected.end(),
             [](const auto& a, const auto& b) { return a.size() > b.size(); });
   std::vector<std::vector<int>> kept;
+  std::vector<UncertaintyPole> uncertainty_poles;
   for (const auto& cluster : selected) {
     IdentifiedMode mode = ModeFromCluster(stable, cluster, options.cluster_damping_scale);
     const bool duplicate = std::any_of(
@@ -463,6 +480,7 @@ SsiResult IdentifyModes(const Correlations& correlations, const SsiOptions& opti
     if (duplicate) continue;
     result.modes.push_back(std::move(mode));
     kept.push_back(cluster);
+    uncertainty_poles.push_back(LowestOrderPole(stable, cluster));
   }
   selected = std::move(kept);
   // Order by frequency, and mark the diagram's poles with their mode.
@@ -472,15 +490,17 @@ SsiResult IdentifyModes(const Correlations& correlations, const SsiOptions& opti
     return result.modes[a].frequency_hz < result.modes[b].frequency_hz;
   });
   std::vector<IdentifiedMode> sorted;
+  std::vector<UncertaintyPole> sorted_poles;
   for (size_t r = 0; r < rank.size(); ++r) {
     sorted.push_back(result.modes[rank[r]]);
+    sorted_poles.push_back(uncertainty_poles[rank[r]]);
     for (int member : selected[rank[r]]) {
       stable_mutable[member]->cluster = static_cast<int>(r);
     }
   }
   result.modes = std::move(sorted);
   if (options.uncertainty && correlations.num_blocks() >= 10) {
-    AddUncertainty(correlations, svd, subspace, i, &result.modes);
+    AddUncertainty(correlations, svd, subspace, i, sorted_poles, &result.modes);
     result.uncertainty_blocks = correlations.num_blocks();
   }
   for (const auto& poles : by_order) {

@@ -75,7 +75,7 @@ struct StabilizationPole {
 };
 
 // One identified mode: the median frequency and damping of its cluster, with the shape
-// and the uncertainty of the cluster's medoid pole.
+// of the cluster's medoid pole and the uncertainty of its lowest-order pole.
 struct IdentifiedMode {
   double frequency_hz = 0;
   double frequency_std = 0;  // Hz, first-order uncertainty (NaN if not computed)
