@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 
 #include "internal/assignment.h"
@@ -135,10 +136,12 @@ IdentificationResult Identify(
     result.modes.insert(result.modes.end(), band.ssi.modes.begin(), band.ssi.modes.end());
     result.bands.push_back(std::move(band));
   }
-  std::sort(result.modes.begin(), result.modes.end(),
-            [](const IdentifiedMode& a, const IdentifiedMode& b) {
-              return a.frequency_hz < b.frequency_hz;
-            });
+  // Each band's modes lie inside it and come by frequency, and the bands follow each
+  // other: the concatenation is ordered by frequency.
+  assert(std::is_sorted(result.modes.begin(), result.modes.end(),
+                        [](const IdentifiedMode& a, const IdentifiedMode& b) {
+                          return a.frequency_hz < b.frequency_hz;
+                        }));
   result.labels.assign(result.modes.size(), "");
   return result;
 }
@@ -361,23 +364,19 @@ void WriteIdentificationJson(const std::string& path,
 }
 
 void WriteStabilizationCsv(const std::string& path, const IdentificationResult& result) {
-  // Diagram mode indices are per band; map them to the merged list by frequency.
+  // Diagram mode indices are per band; the merged list is the bands' modes in turn.
   std::string text =
       "band,order,frequency_hz,damping_ratio,mpc,mac_to_previous,physical,stable,mode\n";
+  int offset = 0;
   for (size_t b = 0; b < result.bands.size(); ++b) {
     const SsiResult& ssi = result.bands[b].ssi;
     for (const StabilizationPole& p : ssi.poles) {
-      int mode = -1;
-      if (p.cluster >= 0) {
-        const double f = ssi.modes[p.cluster].frequency_hz;
-        for (size_t k = 0; k < result.modes.size(); ++k) {
-          if (result.modes[k].frequency_hz == f) mode = static_cast<int>(k);
-        }
-      }
+      const int mode = p.cluster >= 0 ? offset + p.cluster : -1;
       text += fmt::format("{},{},{:.6g},{:.6g},{:.4f},{:.4f},{},{},{}\n", b, p.order,
                           p.frequency_hz, p.damping_ratio, p.mpc, p.mac_to_previous,
                           p.physical ? 1 : 0, p.stable ? 1 : 0, mode);
     }
+    offset += static_cast<int>(ssi.modes.size());
   }
   internal::WriteTextFileAtomically(path, text);
 }

@@ -209,6 +209,15 @@ double Median(std::vector<double> values) {
   return 0.5 * (values[half] + *std::max_element(values.begin(), values.begin() + half));
 }
 
+// Population standard deviation.
+double StandardDeviation(const std::vector<double>& values) {
+  const double n = static_cast<double>(values.size());
+  const double mean = std::accumulate(values.begin(), values.end(), 0.0) / n;
+  double sum = 0;
+  for (double x : values) sum += (x - mean) * (x - mean);
+  return std::sqrt(sum / n);
+}
+
 IdentifiedMode ModeFromCluster(const std::vector<const Pole*>& poles,
                                const std::vector<int>& cluster, double damping_scale) {
   // Medoid: the pole with the least summed distance to the others.
@@ -226,21 +235,12 @@ IdentifiedMode ModeFromCluster(const std::vector<const Pole*>& poles,
   }
   const Pole& p = *poles[medoid];
   IdentifiedMode mode;
-  mode.frequency_hz = p.frequency_hz;
-  mode.damping_ratio = p.damping_ratio;
   mode.eigenvalue = p.lambda;
   mode.shape = p.shape;
   mode.mpc = p.mpc;
   mode.mpd = p.mpd;
   mode.order = p.order;
   mode.poles_in_cluster = static_cast<int>(cluster.size());
-  double f_sum = 0, f_sq = 0, z_sum = 0, z_sq = 0;
-  for (int a : cluster) {
-    f_sum += poles[a]->frequency_hz;
-    f_sq += poles[a]->frequency_hz * poles[a]->frequency_hz;
-    z_sum += poles[a]->damping_ratio;
-    z_sq += poles[a]->damping_ratio * poles[a]->damping_ratio;
-  }
   // f and zeta: the cluster medians, which average out part of the scatter between
   // orders (eq. 5.4); shape and order: the medoid pole's.
   std::vector<double> frequencies, dampings;
@@ -250,9 +250,8 @@ IdentifiedMode ModeFromCluster(const std::vector<const Pole*>& poles,
   }
   mode.frequency_hz = Median(frequencies);
   mode.damping_ratio = Median(dampings);
-  const double n = static_cast<double>(cluster.size());
-  mode.frequency_spread = std::sqrt(std::max(0.0, f_sq / n - (f_sum / n) * (f_sum / n)));
-  mode.damping_spread = std::sqrt(std::max(0.0, z_sq / n - (z_sum / n) * (z_sum / n)));
+  mode.frequency_spread = StandardDeviation(frequencies);
+  mode.damping_spread = StandardDeviation(dampings);
   mode.frequency_std = mode.damping_ratio_std = std::nan("");
   return mode;
 }
