@@ -20,18 +20,12 @@ namespace {
 constexpr double kTwoPi = 6.283185307179586;
 constexpr double kDegrees = 57.29577951308232;
 
-// One pole of one order, with what the later stages need.
-struct Pole {
-  int order = 0;
+// One pole of one order: its stabilisation-diagram entry plus what the later stages
+// need.
+struct Pole : StabilizationPole {
   std::complex<double> lambda;  // continuous, 1/s
-  double frequency_hz = 0;
-  double damping_ratio = 0;
   Eigen::VectorXcd shape;
-  double mpc = 0, mpd = 0;
-  double mac_to_previous = 0;
-  bool physical = false;
-  bool stable = false;
-  int cluster = -1;
+  double mpd = 0;  // degrees
 };
 
 double Mac(const Eigen::VectorXcd& a, const Eigen::VectorXcd& b) {
@@ -322,19 +316,6 @@ void AddUncertainty(const Correlations& c, const internal::SubspaceSvd& svd,
   });
 }
 
-StabilizationPole DiagramPole(const Pole& p) {
-  StabilizationPole s;
-  s.order = p.order;
-  s.frequency_hz = p.frequency_hz;
-  s.damping_ratio = p.damping_ratio;
-  s.mpc = p.mpc;
-  s.mac_to_previous = p.mac_to_previous;
-  s.physical = p.physical;
-  s.stable = p.stable;
-  s.cluster = p.cluster;
-  return s;
-}
-
 }  // namespace
 
 const char* SsiMethodName(SsiMethod method) {
@@ -503,7 +484,7 @@ SsiResult IdentifyModes(const Correlations& correlations, const SsiOptions& opti
     result.uncertainty_blocks = correlations.num_blocks();
   }
   for (const auto& poles : by_order) {
-    for (const Pole& p : poles) result.poles.push_back(DiagramPole(p));
+    for (const Pole& p : poles) result.poles.push_back(p);  // the diagram part
   }
   return result;
 }
