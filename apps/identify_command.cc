@@ -22,12 +22,20 @@ struct IdentifyArgs {
   std::string stabilization;
 };
 
+// The whole of `text` as a number; throws std::invalid_argument otherwise.
+double WholeNumber(const std::string& text) {
+  size_t used = 0;
+  const double value = std::stod(text, &used);
+  if (used != text.size()) throw std::invalid_argument(text);
+  return value;
+}
+
 void ParseBand(const std::string& text, IdentificationOptions* options) {
   const auto colon = text.find(':');
   try {
     if (colon == std::string::npos) throw std::invalid_argument(text);
-    options->band_low_hz = std::stod(text.substr(0, colon));
-    options->band_high_hz = std::stod(text.substr(colon + 1));
+    options->band_low_hz = WholeNumber(text.substr(0, colon));
+    options->band_high_hz = WholeNumber(text.substr(colon + 1));
   } catch (const std::exception&) {
     ThrowBadInput(
         fmt::format("--band must be LOW:HIGH in Hz, for example 0.5:20, got '{}'", text));

@@ -183,6 +183,9 @@ TEST(Cli, IdentifyRefusesBadRecordingsByName) {
   EXPECT_FALSE(Exists(Dir() + "/never.json"));
   r = RunCli("identify " + Dir() + "/missing.csv");
   EXPECT_EQ(r.status, 2);
+  r = RunCli("identify " + ragged + " --band 0.5x:20");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("--band"), std::string::npos) << r.err;
   r = RunCli("identify " + ragged + " --method magic");
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("--method"), std::string::npos);
