@@ -5,8 +5,10 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "internal/json_io.h"
+#include "internal/modal_decomposition.h"
 #include "internal/serialize.h"
 #include "suspcal/error.h"
 
@@ -22,44 +24,47 @@ struct Pole {
   ComplexVector7 psi;           // displacement part of the state eigenvector
   double omega = 0;             // undamped natural frequency, rad/s
   double zeta = 0;              // damping ratio
+  int index = 0;                // in the eigen-decomposition
+  int partner = 0;              // the mode's other pole (conjugate, or second real)
 };
 
-Pole ComplexPole(std::complex<double> lambda, const ComplexVector7& psi) {
-  return {lambda, psi, std::abs(lambda), -lambda.real() / std::abs(lambda)};
-}
-
-// Eigen-decomposition of the first-order form [[0, I], [-M^-1 K, -M^-1 C]] (eq. 5.1),
-// the upper-left block of the state-space matrix A.
-std::vector<Pole> ComputePoles(const Vehicle& vehicle, const SensorLayout& layout) {
-  constexpr int n = kNumDofs;
-  const Eigen::Matrix<double, 2 * n, 2 * n> a =
-      BuildStateSpace(vehicle, layout).a.topLeftCorner(2 * n, 2 * n);
-  Eigen::EigenSolver<Eigen::Matrix<double, 2 * n, 2 * n>> solver(a);
-  if (solver.info() != Eigen::Success) {
-    ThrowComputation("the eigenvalue problem of the vehicle model did not converge");
-  }
-  std::vector<Pole> poles;
-  for (int k = 0; k < 2 * n; ++k) {
-    poles.push_back(
-        ComplexPole(solver.eigenvalues()(k), solver.eigenvectors().col(k).head(n)));
-  }
-  return poles;
+Pole MakePole(const internal::ModalDecomposition& d, int k) {
+  const std::complex<double> lambda = d.eigenvalues(k);
+  return {lambda, d.eigenvectors.col(k).head(kNumDofs), std::abs(lambda),
+          -lambda.real() / std::abs(lambda), k, k};
 }
 
 double Norm2(const ComplexVector7& v) { return v.squaredNorm(); }
 
+// The conjugate of a complex pole: the other pole closest to conj(lambda).
+int ConjugateIndex(const internal::ModalDecomposition& d, int k) {
+  int best = k;
+  double best_distance = std::numeric_limits<double>::infinity();
+  for (int j = 0; j < internal::kNumStates; ++j) {
+    const double distance = std::abs(d.eigenvalues(j) - std::conj(d.eigenvalues(k)));
+    if (j != k && distance < best_distance) {
+      best = j;
+      best_distance = distance;
+    }
+  }
+  return best;
+}
+
 // Complex poles give one mode per conjugate pair (the one with Im > 0). Real poles
 // come from overdamped modes, two per mode: pair each with the real pole whose
 // eigenvector is most alike, and keep the slower one.
-std::vector<Pole> ModePoles(const std::vector<Pole>& poles) {
+std::vector<Pole> ModePoles(const internal::ModalDecomposition& d) {
   constexpr double kRealTolerance = 1e-9;
   std::vector<Pole> modes;
   std::vector<Pole> real;
-  for (const Pole& p : poles) {
+  for (int k = 0; k < internal::kNumStates; ++k) {
+    Pole p = MakePole(d, k);
     const double scale = std::max(1.0, std::abs(p.lambda));
     if (std::abs(p.lambda.imag()) <= kRealTolerance * scale) {
-      real.push_back(ComplexPole(p.lambda.real(), p.psi));
+      p.lambda = p.lambda.real();
+      real.push_back(p);
     } else if (p.lambda.imag() > 0) {
+      p.partner = ConjugateIndex(d, k);
       modes.push_back(p);
     }
   }
@@ -82,6 +87,7 @@ std::vector<Pole> ModePoles(const std::vector<Pole>& poles) {
     used[i] = used[best] = true;
     // Undamped frequency and ratio of the pair: lambda1 lambda2 = w², sum = -2 zeta w.
     Pole mode = real[i];
+    mode.partner = real[best].index;
     mode.omega = std::sqrt(real[i].lambda.real() * real[best].lambda.real());
     mode.zeta = -(real[i].lambda.real() + real[best].lambda.real()) / (2 * mode.omega);
     modes.push_back(mode);
@@ -93,25 +99,24 @@ std::vector<Pole> ModePoles(const std::vector<Pole>& poles) {
   return modes;
 }
 
-Mode MakeMode(const Pole& pole, const FullCarMatrices& m, const SensorLayout& layout) {
+// A mode and where its poles sit in the decomposition, labelled together.
+struct LabelledPole {
   Mode mode;
+  std::array<int, 2> poles;
+};
+
+LabelledPole MakeMode(const Pole& pole, const FullCarMatrices& m) {
+  LabelledPole out;
+  Mode& mode = out.mode;
   mode.eigenvalue = pole.lambda;
   mode.frequency_hz = pole.omega / kTwoPi;
   mode.damping_ratio = pole.zeta;
-  Eigen::VectorXcd shape(layout.size());
-  for (int s = 0; s < layout.size(); ++s) {
-    shape(s) =
-        BodyPointRow(layout.sensors[s].position).cast<std::complex<double>>() * pole.psi;
-  }
-  Eigen::Index largest = 0;
-  shape.cwiseAbs().maxCoeff(&largest);
-  const std::complex<double> scale = 1.0 / shape(largest);
-  mode.shape = shape * scale;
-  mode.dof_shape = pole.psi * scale;
+  mode.dof_shape = pole.psi;
   const Eigen::Matrix<double, kNumDofs, 1> energy =
       m.mass.diagonal().cwiseProduct(pole.psi.cwiseAbs2());
   mode.energy_fraction = energy / energy.sum();
-  return mode;
+  out.poles = {pole.index, pole.partner};
+  return out;
 }
 
 // Which group a label belongs to: the body (bounce, pitch, roll), the front wheels or
@@ -132,14 +137,14 @@ double GroupEnergy(const Mode& mode, int group) {
 
 // Step 1 (eq. 5.3): modes to groups, three body modes and two of each axle, maximising
 // the summed group energy; 7! / (3! 2! 2!) = 210 distinct assignments.
-std::array<int, kNumModes> AssignGroups(const std::vector<Mode>& modes) {
+std::array<int, kNumModes> AssignGroups(const std::vector<LabelledPole>& modes) {
   std::array<int, kNumModes> groups = {
       kBody, kBody, kBody, kFrontWheels, kFrontWheels, kRearWheels, kRearWheels};
   std::array<int, kNumModes> best = groups;
   double best_score = -1;
   do {
     double score = 0;
-    for (int k = 0; k < kNumModes; ++k) score += GroupEnergy(modes[k], groups[k]);
+    for (int k = 0; k < kNumModes; ++k) score += GroupEnergy(modes[k].mode, groups[k]);
     if (score > best_score) {
       best_score = score;
       best = groups;
@@ -181,19 +186,22 @@ void LabelHopPair(Mode* lower, Mode* upper, Corner left, Corner right) {
   upper->label = HopLabel(swap ? left : right);
 }
 
-void AssignLabels(std::vector<Mode>* modes) {
-  std::sort(modes->begin(), modes->end(),
-            [](const Mode& a, const Mode& b) { return a.frequency_hz < b.frequency_hz; });
+// Labels the modes and returns them in label order.
+void AssignLabels(std::vector<LabelledPole>* modes) {
+  std::sort(modes->begin(), modes->end(), [](const LabelledPole& a, const LabelledPole& b) {
+    return a.mode.frequency_hz < b.mode.frequency_hz;
+  });
   const std::array<int, kNumModes> groups = AssignGroups(*modes);
   std::vector<Mode*> members[3];
-  for (int k = 0; k < kNumModes; ++k) members[groups[k]].push_back(&(*modes)[k]);
+  for (int k = 0; k < kNumModes; ++k) members[groups[k]].push_back(&(*modes)[k].mode);
   LabelBodyModes(members[kBody]);
   LabelHopPair(members[kFrontWheels][0], members[kFrontWheels][1], Corner::kFL,
                Corner::kFR);
   LabelHopPair(members[kRearWheels][0], members[kRearWheels][1], Corner::kRL,
                Corner::kRR);
-  std::sort(modes->begin(), modes->end(),
-            [](const Mode& a, const Mode& b) { return a.label < b.label; });
+  std::sort(modes->begin(), modes->end(), [](const LabelledPole& a, const LabelledPole& b) {
+    return a.mode.label < b.mode.label;
+  });
 }
 
 }  // namespace
@@ -218,12 +226,20 @@ std::vector<Mode> ComputeModes(const Vehicle& vehicle, const SensorLayout& layou
   std::string error;
   if (!vehicle.IsValid(&error)) ThrowBadInput("invalid vehicle: " + error);
   if (!layout.IsValid(&error)) ThrowBadInput("invalid sensor layout: " + error);
-  const FullCarMatrices m = AssembleMatrices(vehicle);
-  std::vector<Mode> modes;
-  for (const Pole& pole : ModePoles(ComputePoles(vehicle, layout))) {
-    modes.push_back(MakeMode(pole, m, layout));
+  const internal::ModalDecomposition d = internal::DecomposeModes(AssembleMatrices(vehicle));
+  std::vector<Mode> modes(d.modes.begin(), d.modes.end());
+  for (Mode& mode : modes) {
+    Eigen::VectorXcd shape(layout.size());
+    for (int s = 0; s < layout.size(); ++s) {
+      shape(s) = BodyPointRow(layout.sensors[s].position).cast<std::complex<double>>() *
+                 mode.dof_shape;
+    }
+    Eigen::Index largest = 0;
+    shape.cwiseAbs().maxCoeff(&largest);
+    const std::complex<double> scale = 1.0 / shape(largest);
+    mode.shape = shape * scale;
+    mode.dof_shape *= scale;
   }
-  AssignLabels(&modes);
   return modes;
 }
 
@@ -234,6 +250,35 @@ double Mac(const Eigen::Ref<const Eigen::VectorXcd>& a,
 }
 
 namespace internal {
+
+StateMatrix FirstOrderMatrix(const FullCarMatrices& m) {
+  constexpr int n = kNumDofs;
+  // M is diagonal and positive for a valid vehicle.
+  const Eigen::Matrix<double, n, 1> inverse_mass = m.mass.diagonal().cwiseInverse();
+  StateMatrix a = StateMatrix::Zero();
+  a.topRightCorner(n, n).setIdentity();
+  a.bottomLeftCorner(n, n) = -(inverse_mass.asDiagonal() * m.stiffness);
+  a.bottomRightCorner(n, n) = -(inverse_mass.asDiagonal() * m.damping);
+  return a;
+}
+
+ModalDecomposition DecomposeModes(const FullCarMatrices& m) {
+  Eigen::EigenSolver<StateMatrix> solver(FirstOrderMatrix(m));
+  if (solver.info() != Eigen::Success) {
+    ThrowComputation("the eigenvalue problem of the vehicle model did not converge");
+  }
+  ModalDecomposition d;
+  d.eigenvalues = solver.eigenvalues();
+  d.eigenvectors = solver.eigenvectors();
+  std::vector<LabelledPole> modes;
+  for (const Pole& pole : ModePoles(d)) modes.push_back(MakeMode(pole, m));
+  AssignLabels(&modes);
+  for (int k = 0; k < kNumModes; ++k) {
+    d.modes[k] = modes[k].mode;
+    d.poles[k] = modes[k].poles;
+  }
+  return d;
+}
 
 nlohmann::ordered_json ModesJson(const SensorLayout& layout,
                                  const std::vector<Mode>& modes) {
