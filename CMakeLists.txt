@@ -69,6 +69,7 @@ add_library(suspcal
   src/internal/assignment.cc
   src/internal/atomic_file.cc
   src/internal/json_io.cc
+  problems/modal_residual.cc
   ${SUSPCAL_GENERATED_VEHICLES})
 add_library(suspcal::suspcal ALIAS suspcal)
 target_include_directories(suspcal
@@ -76,7 +77,8 @@ target_include_directories(suspcal
   PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR})
 target_link_libraries(suspcal
   PUBLIC Eigen3::Eigen
-  PRIVATE nlohmann_json::nlohmann_json fmt::fmt $<BUILD_INTERFACE:suspcal_warnings>)
+  PRIVATE Ceres::ceres ${NLOPT_LIBRARIES} nlohmann_json::nlohmann_json fmt::fmt
+          $<BUILD_INTERFACE:suspcal_warnings>)
 set_target_properties(suspcal PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 if(SUSPCAL_BUILD_APPS)

@@ -20,6 +20,14 @@ foreach(test IN LISTS SUSPCAL_TESTS)
   gtest_discover_tests(${test} DISCOVERY_TIMEOUT 60)
 endforeach()
 
+# The calibration residuals of problems/ (private headers that include Ceres).
+add_executable(modal_residual_test modal_residual_test.cc)
+target_link_libraries(modal_residual_test PRIVATE suspcal Ceres::ceres GTest::gtest_main
+                      suspcal_warnings)
+target_include_directories(modal_residual_test PRIVATE ${PROJECT_SOURCE_DIR}
+                           ${PROJECT_SOURCE_DIR}/src)
+gtest_discover_tests(modal_residual_test DISCOVERY_TIMEOUT 60)
+
 if(SUSPCAL_BUILD_APPS)
   # The command line end to end: exit statuses, messages, and no half-written files.
   add_executable(cli_test cli_test.cc)
