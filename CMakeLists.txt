@@ -50,6 +50,7 @@ add_custom_command(
   COMMENT "Embedding shipped vehicle files" VERBATIM)
 
 add_library(suspcal
+  src/calibration.cc
   src/comfort.cc
   src/correlation.cc
   src/error.cc
