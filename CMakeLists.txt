@@ -37,17 +37,25 @@ if(SUSPCAL_SANITIZE)
   target_link_options(suspcal_warnings INTERFACE -fsanitize=address,undefined)
 endif()
 
-# The shipped vehicles are compiled into the library so that `--vehicle reference`
-# works from any directory and after installation.
-file(GLOB SUSPCAL_VEHICLE_FILES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/data/vehicles/*.json)
-set(SUSPCAL_GENERATED_VEHICLES ${PROJECT_BINARY_DIR}/generated/shipped_vehicles.cc)
-add_custom_command(
-  OUTPUT ${SUSPCAL_GENERATED_VEHICLES}
-  COMMAND ${CMAKE_COMMAND} -DOUTPUT=${SUSPCAL_GENERATED_VEHICLES}
-          -DINPUT_DIR=${PROJECT_SOURCE_DIR}/data/vehicles
-          -P ${PROJECT_SOURCE_DIR}/cmake/embed_vehicles.cmake
-  DEPENDS ${SUSPCAL_VEHICLE_FILES} ${PROJECT_SOURCE_DIR}/cmake/embed_vehicles.cmake
-  COMMENT "Embedding shipped vehicle files" VERBATIM)
+# The shipped vehicles and the calibration problem instances are compiled into the
+# library so that `--vehicle reference` and instance names work from any directory and
+# after installation.
+set(SUSPCAL_GENERATED_SOURCES)
+foreach(embedded IN ITEMS "data/vehicles;ShippedVehicles;shipped_vehicles"
+                          "problems/instances;ProblemInstanceFiles;problem_instances")
+  list(GET embedded 0 folder)
+  list(GET embedded 1 function)
+  list(GET embedded 2 stem)
+  file(GLOB files CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/${folder}/*.json)
+  set(output ${PROJECT_BINARY_DIR}/generated/${stem}.cc)
+  add_custom_command(
+    OUTPUT ${output}
+    COMMAND ${CMAKE_COMMAND} -DOUTPUT=${output} -DINPUT_DIR=${PROJECT_SOURCE_DIR}/${folder}
+            -DFUNCTION=${function} -P ${PROJECT_SOURCE_DIR}/cmake/embed_json.cmake
+    DEPENDS ${files} ${PROJECT_SOURCE_DIR}/cmake/embed_json.cmake
+    COMMENT "Embedding ${folder}" VERBATIM)
+  list(APPEND SUSPCAL_GENERATED_SOURCES ${output})
+endforeach()
 
 add_library(suspcal
   src/calibration.cc
@@ -55,6 +63,7 @@ add_library(suspcal
   src/correlation.cc
   src/error.cc
   src/fault.cc
+  src/health.cc
   src/identification.cc
   src/layout.cc
   src/modal.cc
@@ -71,7 +80,8 @@ add_library(suspcal
   src/internal/atomic_file.cc
   src/internal/json_io.cc
   problems/modal_residual.cc
-  ${SUSPCAL_GENERATED_VEHICLES})
+  problems/problem_instance.cc
+  ${SUSPCAL_GENERATED_SOURCES})
 add_library(suspcal::suspcal ALIAS suspcal)
 target_include_directories(suspcal
   PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>

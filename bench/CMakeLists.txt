@@ -2,8 +2,10 @@ find_package(benchmark REQUIRED)
 foreach(bench simulation_benchmark identification_benchmark)
   add_executable(${bench} ${bench}.cc)
   target_link_libraries(${bench} PRIVATE suspcal benchmark::benchmark suspcal_warnings)
+  target_include_directories(${bench} PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
 endforeach()
 
 # Accuracy study (a plain program: many seeds, prints Markdown tables).
 add_executable(identification_accuracy identification_accuracy.cc)
 target_link_libraries(identification_accuracy PRIVATE suspcal fmt::fmt suspcal_warnings)
+target_include_directories(identification_accuracy PRIVATE ${PROJECT_SOURCE_DIR})

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "simulated_record.h"
+#include "problems/simulated_record.h"
 #include "suspcal/fault.h"
 #include "suspcal/identification.h"
 #include "suspcal/modal.h"
@@ -33,7 +33,7 @@ std::map<std::string, Sample> RunOnce(const Vehicle& vehicle,
                                       const SimulationOptions& options,
                                       const IdentificationOptions& identification = {}) {
   const SensorLayout layout = CornerLayout(vehicle);
-  const Eigen::MatrixXd y = bench::SimulatedRecord(vehicle, layout, options);
+  const Eigen::MatrixXd y = problems::SimulatedRecord(vehicle, layout, options);
   RecordingInfo info;
   info.path = "simulated";
   info.channels = layout.names();

@@ -4,7 +4,7 @@
 // split in two at 5 Hz.
 #include <benchmark/benchmark.h>
 
-#include "simulated_record.h"
+#include "problems/simulated_record.h"
 #include "suspcal/correlation.h"
 #include "suspcal/identification.h"
 #include "suspcal/simulation.h"
@@ -17,7 +17,7 @@ const Eigen::MatrixXd& Record() {
     const suspcal::Vehicle v = suspcal::LoadVehicle("reference");
     suspcal::SimulationOptions options;
     options.noise_snr_db = 30;
-    return suspcal::bench::SimulatedRecord(v, suspcal::CornerLayout(v), options);
+    return suspcal::problems::SimulatedRecord(v, suspcal::CornerLayout(v), options);
   }();
   return data;
 }

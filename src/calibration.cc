@@ -136,7 +136,7 @@ std::vector<Candidate> GlobalStarts(const ModalResidual& residual,
                             std::vector<double>(residual.num_residuals())};
   std::vector<Candidate> starts;
   Candidate nominal;
-  nominal.theta.assign(n, 0.0);
+  nominal.theta.assign(n, std::log(options.start_factor));
   nominal.cost = EvaluateGlobalObjective(n, nominal.theta.data(), nullptr, &objective);
   starts.push_back(nominal);
   const std::vector<double> lower(n, std::log(options.lower_factor));
@@ -150,7 +150,7 @@ std::vector<Candidate> GlobalStarts(const ModalResidual& residual,
     nlopt_set_upper_bounds(opt, upper.data());
     nlopt_set_min_objective(opt, EvaluateGlobalObjective, &objective);
     nlopt_set_maxeval(opt, options.global_evaluations);
-    std::vector<double> x(n, 0.0);
+    std::vector<double> x = starts.front().theta;
     double cost = 0;
     const nlopt_result status = nlopt_optimize(opt, x.data(), &cost);
     nlopt_destroy(opt);
@@ -209,31 +209,14 @@ Candidate Refine(ModalResidual* residual, ceres::LossFunction* loss,
 }
 
 // Covariance of theta at the solution (eq. 4.1): ceres::Covariance with sparse QR
-// (SuiteSparse); when the Jacobian is rank deficient, its pseudo-inverse by SVD, and the
-// parameters with weight in the null space are reported as not determined.
+// (SuiteSparse) when the Jacobian has full rank; otherwise its pseudo-inverse by SVD,
+// and the parameters with weight in the null space are reported as not determined.
 struct ThetaCovariance {
   Eigen::MatrixXd covariance;
   std::vector<bool> in_null_space;
 };
 
-ThetaCovariance CovarianceAt(ModalResidual* residual, ceres::LossFunction* loss,
-                             const CalibrationOptions& options, std::vector<double> theta) {
-  const int n = residual->num_parameters();
-  auto problem = MakeProblem(residual, loss, options, theta.data());
-  ThetaCovariance out{Eigen::MatrixXd::Zero(n, n), std::vector<bool>(n, false)};
-  ceres::Covariance::Options co;
-  co.algorithm_type = ceres::SPARSE_QR;
-  co.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
-  {
-    ceres::Covariance covariance(co);
-    const std::vector<std::pair<const double*, const double*>> blocks = {
-        {theta.data(), theta.data()}};
-    if (covariance.Compute(blocks, problem.get())) {
-      covariance.GetCovarianceBlock(theta.data(), theta.data(), out.covariance.data());
-      return out;
-    }
-  }
-  // Rank deficient: find the null space from the Jacobian's SVD.
+Eigen::MatrixXd DenseJacobian(ceres::Problem* problem) {
   ceres::CRSMatrix crs;
   double cost = 0;
   problem->Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr, &crs);
@@ -243,11 +226,34 @@ ThetaCovariance CovarianceAt(ModalResidual* residual, ceres::LossFunction* loss,
       jacobian(row, crs.cols[k]) = crs.values[k];
     }
   }
-  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(jacobian,
+  return jacobian;
+}
+
+ThetaCovariance CovarianceAt(ModalResidual* residual, ceres::LossFunction* loss,
+                             const CalibrationOptions& options, std::vector<double> theta) {
+  const int n = residual->num_parameters();
+  auto problem = MakeProblem(residual, loss, options, theta.data());
+  ThetaCovariance out{Eigen::MatrixXd::Zero(n, n), std::vector<bool>(n, false)};
+  // The rank decides the method; checking it here also keeps Ceres from logging its own
+  // rank-deficiency warning.
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(DenseJacobian(problem.get()),
                                               Eigen::ComputeThinU | Eigen::ComputeThinV);
   const Eigen::VectorXd& s = svd.singularValues();
   constexpr double kRankTolerance = 1e-8;
+  if (s(n - 1) > kRankTolerance * s(0)) {
+    ceres::Covariance::Options co;
+    co.algorithm_type = ceres::SPARSE_QR;
+    co.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+    ceres::Covariance covariance(co);
+    const std::vector<std::pair<const double*, const double*>> blocks = {
+        {theta.data(), theta.data()}};
+    if (covariance.Compute(blocks, problem.get()) &&
+        covariance.GetCovarianceBlock(theta.data(), theta.data(), out.covariance.data())) {
+      return out;
+    }
+  }
   Eigen::VectorXd null_weight = Eigen::VectorXd::Zero(n);
+  out.covariance.setZero();
   for (int k = 0; k < n; ++k) {
     if (s(k) > kRankTolerance * s(0)) {
       out.covariance += svd.matrixV().col(k) * svd.matrixV().col(k).transpose() / (s(k) * s(k));
@@ -309,6 +315,10 @@ bool CalibrationOptions::IsValid(std::string* error) const {
     return fail(fmt::format("bounds must be 0 < lower < 1 < upper, got {:g} and {:g}",
                             lower_factor, upper_factor));
   }
+  if (!(start_factor >= lower_factor && start_factor <= upper_factor)) {
+    return fail(fmt::format("start_factor must lie within the bounds [{:g}, {:g}], got {:g}",
+                            lower_factor, upper_factor, start_factor));
+  }
   if (!(shape_std > 0 && min_relative_frequency_std > 0 && min_damping_std > 0)) {
     return fail("shape_std, min_relative_frequency_std and min_damping_std must be > 0");
   }
@@ -366,7 +376,7 @@ CalibrationSummary Calibrate(const Vehicle& nominal, const SensorLayout& layout,
       starts = GlobalStarts(*residual, options);
       summary.global_starts = static_cast<int>(starts.size());
     } else {
-      starts = {best};
+      starts = minima;  // every minimum of the previous round, so none is lost
     }
     minima.clear();
     for (const Candidate& start : starts) {

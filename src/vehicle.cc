@@ -6,7 +6,7 @@
 
 #include "internal/json_io.h"
 #include "internal/serialize.h"
-#include "internal/shipped_vehicles.h"
+#include "internal/embedded_files.h"
 #include "suspcal/error.h"
 
 namespace suspcal {
@@ -49,7 +49,7 @@ bool CheckPositive(double value, const std::string& field, std::string* error) {
   return false;
 }
 
-const internal::ShippedVehicle* FindShipped(const std::string& name) {
+const internal::EmbeddedFile* FindShipped(const std::string& name) {
   const std::string wanted = name == kReferenceAlias ? kReferenceName : name;
   for (const auto& shipped : internal::ShippedVehicles()) {
     if (wanted == shipped.name) return &shipped;
@@ -148,7 +148,7 @@ Vehicle ParseVehicleJson(const std::string& text, const std::string& source) {
 
 Vehicle LoadVehicle(const std::string& name_or_path) {
   if (const auto* shipped = FindShipped(name_or_path)) {
-    return ParseVehicleJson(shipped->json,
+    return ParseVehicleJson(shipped->text,
                             fmt::format("shipped vehicle {}", shipped->name));
   }
   return ParseVehicleJson(internal::ReadTextFile(name_or_path), name_or_path);

@@ -2,6 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 set(SUSPCAL_TESTS
+  calibration_test
   comfort_test
   fault_test
   identification_test
@@ -16,7 +17,8 @@ foreach(test IN LISTS SUSPCAL_TESTS)
   add_executable(${test} ${test}.cc)
   target_link_libraries(${test} PRIVATE suspcal GTest::gtest_main nlohmann_json::nlohmann_json
                         suspcal_warnings)
-  target_include_directories(${test} PRIVATE ${PROJECT_SOURCE_DIR}/tests ${PROJECT_SOURCE_DIR}/src)
+  target_include_directories(${test} PRIVATE ${PROJECT_SOURCE_DIR}/tests ${PROJECT_SOURCE_DIR}/src
+                             ${PROJECT_SOURCE_DIR})
   gtest_discover_tests(${test} DISCOVERY_TIMEOUT 60)
 endforeach()
 

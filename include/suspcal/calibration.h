@@ -42,6 +42,9 @@ struct CalibrationOptions {
   // objective evaluations, seeded from `seed`. 0 runs = start from the nominal values
   // only.
   int global_runs = 3;
+  // The first start of the local stage: every freed value at this factor times its
+  // nominal value (within the bounds).
+  double start_factor = 1.0;
   int global_evaluations = 1200;
   std::uint64_t seed = 1;
   // Local stage: Levenberg-Marquardt iterations of each refinement (Ceres).

@@ -1,13 +1,13 @@
-// A simulated recording held in memory, for the benchmark programs.
-#ifndef SUSPCAL_BENCH_SIMULATED_RECORD_H_
-#define SUSPCAL_BENCH_SIMULATED_RECORD_H_
+// A simulated recording held in memory, for the tests and benchmark programs.
+#ifndef SUSPCAL_PROBLEMS_SIMULATED_RECORD_H_
+#define SUSPCAL_PROBLEMS_SIMULATED_RECORD_H_
 
 #include <Eigen/Core>
 #include <cmath>
 
 #include "suspcal/simulation.h"
 
-namespace suspcal::bench {
+namespace suspcal::problems {
 
 // The accelerations (sensors x samples) of Simulate(vehicle, layout, options).
 inline Eigen::MatrixXd SimulatedRecord(const Vehicle& vehicle, const SensorLayout& layout,
@@ -29,6 +29,6 @@ inline Eigen::MatrixXd SimulatedRecord(const Vehicle& vehicle, const SensorLayou
   return y;
 }
 
-}  // namespace suspcal::bench
+}  // namespace suspcal::problems
 
-#endif  // SUSPCAL_BENCH_SIMULATED_RECORD_H_
+#endif  // SUSPCAL_PROBLEMS_SIMULATED_RECORD_H_

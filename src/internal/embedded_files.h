@@ -1,0 +1,21 @@
+// JSON files compiled into the library (generated sources): the shipped vehicles of
+// data/vehicles and the calibration problem instances of problems/instances.
+#ifndef SUSPCAL_INTERNAL_EMBEDDED_FILES_H_
+#define SUSPCAL_INTERNAL_EMBEDDED_FILES_H_
+
+#include <string>
+#include <vector>
+
+namespace suspcal::internal {
+
+struct EmbeddedFile {
+  const char* name;  // file name without extension
+  const char* text;  // file contents
+};
+
+const std::vector<EmbeddedFile>& ShippedVehicles();
+const std::vector<EmbeddedFile>& ProblemInstanceFiles();
+
+}  // namespace suspcal::internal
+
+#endif  // SUSPCAL_INTERNAL_EMBEDDED_FILES_H_
