@@ -95,6 +95,7 @@ set_target_properties(suspcal PROPERTIES POSITION_INDEPENDENT_CODE ON)
 if(SUSPCAL_BUILD_APPS)
   find_package(CLI11 2.1 REQUIRED)
   add_executable(suspcal_cli
+    apps/calibrate_command.cc
     apps/identify_command.cc
     apps/main.cc
     apps/modes_command.cc

@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "suspcal/identification.h"
 #include "suspcal/layout.h"
 #include "suspcal/vehicle.h"
 
@@ -13,6 +14,10 @@ namespace suspcal::apps {
 void AddModesCommand(CLI::App& root);
 void AddSimulateCommand(CLI::App& root);
 void AddIdentifyCommand(CLI::App& root);
+void AddCalibrateCommand(CLI::App& root);
+
+// Parses --band LOW:HIGH (Hz) into the options; throws Error (bad input) otherwise.
+void ParseBand(const std::string& text, IdentificationOptions* options);
 
 // Help text for --vehicle, listing the shipped names.
 std::string VehicleOptionHelp();

@@ -22,26 +22,6 @@ struct IdentifyArgs {
   std::string stabilization;
 };
 
-// The whole of `text` as a number; throws std::invalid_argument otherwise.
-double WholeNumber(const std::string& text) {
-  size_t used = 0;
-  const double value = std::stod(text, &used);
-  if (used != text.size()) throw std::invalid_argument(text);
-  return value;
-}
-
-void ParseBand(const std::string& text, IdentificationOptions* options) {
-  const auto colon = text.find(':');
-  try {
-    if (colon == std::string::npos) throw std::invalid_argument(text);
-    options->band_low_hz = WholeNumber(text.substr(0, colon));
-    options->band_high_hz = WholeNumber(text.substr(colon + 1));
-  } catch (const std::exception&) {
-    ThrowBadInput(
-        fmt::format("--band must be LOW:HIGH in Hz, for example 0.5:20, got '{}'", text));
-  }
-}
-
 void Run(IdentifyArgs& args) {
   IdentificationOptions& options = args.options;
   if (!ParseSsiMethod(args.method, &options.ssi.method)) {
@@ -73,6 +53,25 @@ void Run(IdentifyArgs& args) {
 }
 
 }  // namespace
+
+void ParseBand(const std::string& text, IdentificationOptions* options) {
+  // The whole of each part as a number: "0.5x:20" is refused, not read as 0.5.
+  auto whole_number = [](const std::string& part) {
+    size_t used = 0;
+    const double value = std::stod(part, &used);
+    if (used != part.size()) throw std::invalid_argument(part);
+    return value;
+  };
+  const auto colon = text.find(':');
+  try {
+    if (colon == std::string::npos) throw std::invalid_argument(text);
+    options->band_low_hz = whole_number(text.substr(0, colon));
+    options->band_high_hz = whole_number(text.substr(colon + 1));
+  } catch (const std::exception&) {
+    ThrowBadInput(
+        fmt::format("--band must be LOW:HIGH in Hz, for example 0.5:20, got '{}'", text));
+  }
+}
 
 void AddIdentifyCommand(CLI::App& root) {
   auto args = std::make_shared<IdentifyArgs>();

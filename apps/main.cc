@@ -30,6 +30,7 @@ int main(int argc, char** argv) {
   suspcal::apps::AddModesCommand(app);
   suspcal::apps::AddSimulateCommand(app);
   suspcal::apps::AddIdentifyCommand(app);
+  suspcal::apps::AddCalibrateCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

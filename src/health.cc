@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "internal/json_io.h"
 #include "suspcal/error.h"
 
 namespace suspcal {
@@ -41,7 +42,93 @@ std::string ChangeText(const PartHealth& h) {
   return text;
 }
 
+// A number, or null when it is not finite (an undetermined value's sigma).
+nlohmann::ordered_json Number(double value) {
+  return std::isfinite(value) ? nlohmann::ordered_json(value) : nlohmann::ordered_json();
+}
+
+nlohmann::ordered_json PartJson(const PartHealth& h) {
+  return {{"change", Number(h.change)},
+          {"change_std", Number(h.change_std)},
+          {"determined", h.determined},
+          {"flagged", h.flagged},
+          {"severity", h.flagged ? nlohmann::ordered_json(h.severity_percent)
+                                 : nlohmann::ordered_json()}};
+}
+
+nlohmann::ordered_json ModeFitJson(const ModeFit& m) {
+  nlohmann::ordered_json j;
+  j["label"] = m.label.empty() ? nlohmann::ordered_json() : nlohmann::ordered_json(m.label);
+  j["frequency_hz"] = m.identified.frequency_hz;
+  j["frequency_std"] = Number(m.identified.frequency_std);
+  j["damping_ratio"] = m.identified.damping_ratio;
+  j["damping_ratio_std"] = Number(m.identified.damping_ratio_std);
+  j["used"] = m.used;
+  if (!m.label.empty()) {
+    j["model_frequency_hz"] = m.model_frequency_hz;
+    j["model_damping_ratio"] = m.model_damping_ratio;
+    j["mac"] = m.mac;
+  }
+  return j;
+}
+
 }  // namespace
+
+void WriteCalibrationJson(const std::string& path, const std::string& recording,
+                          const CalibrationSummary& calibration,
+                          const HealthAssessment& health) {
+  nlohmann::ordered_json doc;
+  doc["vehicle"] = calibration.fitted.name;
+  doc["recording"] = recording;
+  for (Corner c : kAllCorners) {
+    const ParameterEstimate* k = calibration.Find(PartName(c, false));
+    const ParameterEstimate* d = calibration.Find(PartName(c, true));
+    doc["corners"][CornerName(c)] = {{"spring_stiffness", k->value},
+                                     {"spring_stiffness_std", Number(k->std_dev)},
+                                     {"damper_coefficient", d->value},
+                                     {"damper_coefficient_std", Number(d->std_dev)}};
+  }
+  for (Corner c : kAllCorners) {
+    doc["health"][CornerName(c)] = {{"damper", PartJson(health.corner(c).damper)},
+                                    {"spring", PartJson(health.corner(c).spring)}};
+  }
+  doc["modes"] = nlohmann::ordered_json::array();
+  for (const ModeFit& m : calibration.modes) doc["modes"].push_back(ModeFitJson(m));
+  nlohmann::ordered_json ambiguities = nlohmann::ordered_json::array();
+  for (const Ambiguity& a : calibration.ambiguities) {
+    nlohmann::ordered_json values;
+    for (size_t k = 0; k < a.values.size(); ++k) {
+      values[calibration.parameters[k].name] = a.values[k];
+    }
+    ambiguities.push_back({{"cost", a.cost}, {"values", values}});
+  }
+  doc["fit"] = {{"cost", calibration.cost},
+                {"residuals", calibration.residuals},
+                {"iterations", calibration.iterations},
+                {"termination", calibration.termination},
+                {"global_starts", calibration.global_starts},
+                {"pairing_rounds", calibration.pairing_rounds},
+                {"ambiguities", ambiguities}};
+  doc["parameters"] = nlohmann::ordered_json::array();
+  for (const ParameterEstimate& p : calibration.parameters) {
+    doc["parameters"].push_back({{"name", p.name},
+                                 {"nominal", p.nominal},
+                                 {"value", p.value},
+                                 {"std", Number(p.std_dev)},
+                                 {"determined", p.determined},
+                                 {"at_bound", p.at_bound}});
+  }
+  nlohmann::ordered_json correlation = nlohmann::ordered_json::array();
+  for (Eigen::Index i = 0; i < calibration.correlation.rows(); ++i) {
+    nlohmann::ordered_json row = nlohmann::ordered_json::array();
+    for (Eigen::Index j = 0; j < calibration.correlation.cols(); ++j) {
+      row.push_back(Number(calibration.correlation(i, j)));
+    }
+    correlation.push_back(row);
+  }
+  doc["correlation"] = correlation;
+  internal::WriteTextFileAtomically(path, doc.dump(2) + "\n");
+}
 
 bool HealthOptions::IsValid(std::string* error) const {
   if (significance >= 0 && min_loss > 0 && min_loss < 1) return true;

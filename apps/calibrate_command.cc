@@ -1,0 +1,129 @@
+// suspcal calibrate: each corner's spring and damper from a recording, and fault flags.
+#include <fmt/format.h>
+
+#include <iostream>
+#include <memory>
+
+#include "apps/commands.h"
+#include "suspcal/calibration.h"
+#include "suspcal/error.h"
+#include "suspcal/health.h"
+#include "suspcal/identification.h"
+
+namespace suspcal::apps {
+namespace {
+
+struct CalibrateArgs {
+  std::string recording;
+  std::string vehicle;
+  std::string layout;
+  std::string method = "cov";
+  std::string band = "0.5:20";
+  IdentificationOptions identification;
+  CalibrationOptions calibration;
+  HealthOptions health;
+  std::string output;
+  bool report = false;
+};
+
+// The layout's sensors in the recording's channel order (the identified shapes' order).
+SensorLayout InChannelOrder(const SensorLayout& layout, const RecordingInfo& recording) {
+  SensorLayout ordered;
+  for (const std::string& channel : recording.channels) {
+    for (const Sensor& s : layout.sensors) {
+      if (s.name == channel) ordered.sensors.push_back(s);
+    }
+  }
+  return ordered;
+}
+
+std::string CorrelationText(const CalibrationSummary& s) {
+  std::string out = "Correlation of the estimates:\n";
+  for (size_t i = 0; i < s.parameters.size(); ++i) {
+    out += fmt::format("  {:<22}", s.parameters[i].name);
+    for (size_t j = 0; j < s.parameters.size(); ++j) {
+      out += fmt::format(" {:>5.2f}", s.correlation(i, j));
+    }
+    out += "\n";
+  }
+  return out;
+}
+
+void Run(CalibrateArgs& args) {
+  if (!ParseSsiMethod(args.method, &args.identification.ssi.method)) {
+    ThrowBadInput(fmt::format("--method must be cov or data, got '{}'", args.method));
+  }
+  ParseBand(args.band, &args.identification);
+  std::string error;
+  if (!args.calibration.IsValid(&error)) ThrowBadInput(error);
+  if (!args.health.IsValid(&error)) ThrowBadInput(error);
+  const Vehicle vehicle = LoadVehicle(args.vehicle);
+  const SensorLayout layout = LayoutOrCorners(args.layout, vehicle);
+  args.identification.recording.channels = layout.names();
+  IdentificationResult identified = IdentifyRecording(args.recording, args.identification);
+  LabelModes(vehicle, layout, &identified);
+  if (args.report) std::cout << identified.Report() << "\n";
+  const CalibrationSummary calibration =
+      Calibrate(vehicle, InChannelOrder(layout, identified.recording), identified.modes,
+                args.calibration);
+  const HealthAssessment health = AssessHealth(calibration, vehicle, args.health);
+  std::cout << fmt::format("Calibration of {} from {}\n", vehicle.name, args.recording);
+  std::cout << health.Report(calibration) << "\n" << calibration.Report();
+  if (args.report) std::cout << "\n" << CorrelationText(calibration);
+  std::cout << (health.AnyFlagged() ? "Fault flags raised (see the table above).\n"
+                                    : "No fault flagged.\n");
+  if (!args.output.empty()) {
+    WriteCalibrationJson(args.output, args.recording, calibration, health);
+    std::cout << "wrote " << args.output << "\n";
+  }
+}
+
+}  // namespace
+
+void AddCalibrateCommand(CLI::App& root) {
+  auto args = std::make_shared<CalibrateArgs>();
+  CalibrationOptions& c = args->calibration;
+  CLI::App* cmd = root.add_subcommand(
+      "calibrate",
+      "Estimate each corner's spring stiffness and damper coefficient from a recording "
+      "of the body accelerations, and flag worn parts");
+  cmd->add_option("recording", args->recording, "recording CSV (time,FL,FR,RL,RR; m/s^2)")
+      ->required();
+  cmd->add_option("--vehicle", args->vehicle,
+                  "the vehicle's masses, geometry, tyres and nominal suspension: " +
+                      VehicleOptionHelp())
+      ->required();
+  cmd->add_option("--layout", args->layout,
+                  "sensor layout JSON naming the channels and their body positions (m); "
+                  "default: channels FL, FR, RL, RR above the wheels");
+  cmd->add_option("--fs", args->identification.recording.sample_rate,
+                  "sampling rate, Hz, for a recording without a time column");
+  cmd->add_option("--method", args->method, "SSI method: cov or data")->capture_default_str();
+  cmd->add_option("--band", args->band, "analysis band LOW:HIGH, Hz")->capture_default_str();
+  cmd->add_flag("--free-tyres", c.free_tyre_stiffness,
+                "also fit the tyre stiffness of each axle");
+  cmd->add_flag("--free-inertias", c.free_inertias, "also fit the pitch and roll inertias");
+  cmd->add_option("--lower", c.lower_factor, "lower bound, as a factor of each nominal value")
+      ->capture_default_str();
+  cmd->add_option("--upper", c.upper_factor, "upper bound, as a factor of each nominal value")
+      ->capture_default_str();
+  cmd->add_option("--shape-std", c.shape_std,
+                  "uncertainty of one component of a unit-norm identified mode shape")
+      ->capture_default_str();
+  cmd->add_option("--global-runs", c.global_runs,
+                  "global search runs (NLopt CRS2) before the local fit; 0 = nominal start")
+      ->capture_default_str();
+  cmd->add_option("--seed", c.seed, "seed of the global search")->capture_default_str();
+  cmd->add_option("--significance", args->health.significance,
+                  "flag a part when its loss exceeds this many standard deviations")
+      ->capture_default_str();
+  cmd->add_option("--min-loss", args->health.min_loss,
+                  "and exceeds this relative loss")
+      ->capture_default_str();
+  cmd->add_option("-o,--output", args->output, "write the calibration as JSON");
+  cmd->add_flag("--report", args->report,
+                "also print the identified modes and the correlation of the estimates");
+  cmd->callback([args] { Run(*args); });
+}
+
+}  // namespace suspcal::apps
