@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -197,3 +198,76 @@ TEST(Cli, IdentifyRefusesBadRecordingsByName) {
 }
 
 }  // namespace
+
+TEST(Cli, CalibratePrintsTheCornerTableAndWritesJson) {
+  const std::string csv = Dir() + "/fl50.csv", json = Dir() + "/calib.json";
+  ASSERT_EQ(RunCli("simulate --duration 600 --noise-snr 30 --fault FL:damper:0.5 -o " + csv)
+                .status,
+            0);
+  const Result r = RunCli("calibrate " + csv + " --vehicle reference -o " + json);
+  ASSERT_EQ(r.status, 0) << r.err;
+  for (const char* text : {"spring k [N/m]", "damper c [N s/m]", "FL", "RR", "bounce", "Fit:"}) {
+    EXPECT_NE(r.out.find(text), std::string::npos) << text << "\n" << r.out;
+  }
+  const nlohmann::json doc = nlohmann::json::parse(Slurp(json));
+  for (const char* corner : {"FL", "FR", "RL", "RR"}) {
+    for (const char* field : {"spring_stiffness", "spring_stiffness_std", "damper_coefficient",
+                              "damper_coefficient_std"}) {
+      EXPECT_TRUE(doc["corners"][corner][field].is_number()) << corner << "." << field;
+    }
+    for (const char* part : {"damper", "spring"}) {
+      EXPECT_TRUE(doc["health"][corner][part]["change"].is_number());
+      EXPECT_TRUE(doc["health"][corner][part]["flagged"].is_boolean());
+    }
+  }
+  EXPECT_GE(doc["modes"].size(), 3u);
+  for (const char* field : {"cost", "iterations", "termination", "global_starts"}) {
+    EXPECT_TRUE(doc["fit"].contains(field)) << field;
+  }
+  EXPECT_TRUE(doc["fit"]["ambiguities"].is_array());
+  // The worn damper is the lowest of the four.
+  const double fl = doc["corners"]["FL"]["damper_coefficient"];
+  for (const char* corner : {"FR", "RL", "RR"}) {
+    EXPECT_LT(fl, doc["corners"][corner]["damper_coefficient"].get<double>()) << corner;
+  }
+}
+
+TEST(Cli, CalibrateWithoutBodyModesIsAComputationFailure) {
+  // Two pure tones in a little noise: SSI finds no physical mode, so no fit can be made.
+  std::string text = "time,FL,FR,RL,RR\n";
+  unsigned state = 1;
+  auto noise = [&] {
+    state = state * 1103515245u + 12345u;
+    return 1e-3 * (static_cast<double>(state >> 8) / (1u << 24) - 0.5);
+  };
+  for (int k = 0; k < 12000; ++k) {
+    const double t = k / 100.0;
+    text += std::to_string(t);
+    for (int c = 0; c < 4; ++c) {
+      text += "," + std::to_string(std::sin(2 * M_PI * 3.1 * t + c) +
+                                   0.5 * std::sin(2 * M_PI * 7.3 * t) + noise());
+    }
+    text += "\n";
+  }
+  const std::string csv = WriteFile("tones.csv", text), json = Dir() + "/never.json";
+  const Result r = RunCli("calibrate " + csv + " --vehicle reference -o " + json);
+  EXPECT_EQ(r.status, 1) << r.out << r.err;
+  EXPECT_NE(r.err.find("body mode"), std::string::npos) << r.err;
+  EXPECT_FALSE(Exists(json));
+}
+
+TEST(Cli, CalibrateRefusesBadInputByName) {
+  const std::string csv = Dir() + "/short.csv", json = Dir() + "/never.json";
+  ASSERT_EQ(RunCli("simulate --duration 60 -o " + csv).status, 0);
+  EXPECT_EQ(RunCli("calibrate " + csv).status, 2);  // --vehicle is required
+  Result r = RunCli("calibrate " + csv + " --vehicle reference --lower 2 -o " + json);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("bounds"), std::string::npos) << r.err;
+  r = RunCli("calibrate " + Dir() + "/missing.csv --vehicle reference -o " + json);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("missing.csv"), std::string::npos) << r.err;
+  r = RunCli("calibrate " + csv + " --vehicle reference --min-loss 1.5 -o " + json);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("min_loss"), std::string::npos) << r.err;
+  EXPECT_FALSE(Exists(json));
+}
