@@ -10,6 +10,7 @@
 #include "suspcal/fault.h"
 #include "suspcal/modal.h"
 #include "suspcal/recording.h"
+#include "problems/problem_instance.h"
 #include "suspcal/simulation.h"
 
 namespace suspcal::apps {
@@ -24,6 +25,7 @@ struct SimulateArgs {
   std::vector<std::string> faults;
   std::string output;
   std::string truth;
+  std::string problem;
 };
 
 // The model's modes of the nominal and of the simulated (faulty) vehicle side by side.
@@ -44,13 +46,20 @@ void PrintTrueModes(const Vehicle& nominal, const Vehicle& simulated,
 }
 
 void Run(SimulateArgs& args) {
-  const Vehicle vehicle = LoadVehicle(args.vehicle);
-  const SensorLayout layout = LayoutOrCorners(args.layout, vehicle);
   SimulationOptions& options = args.options;
-  const double psd = options.road.white_velocity_psd;  // --road-psd
-  options.road = ParseRoad(args.road, args.speed);
-  options.road.white_velocity_psd = psd;
-  for (const std::string& text : args.faults) options.faults.push_back(ParseFault(text));
+  Vehicle vehicle;
+  if (!args.problem.empty()) {
+    const problems::ProblemInstance problem = problems::LoadProblemInstance(args.problem);
+    vehicle = problem.nominal;
+    options = problem.simulation;
+  } else {
+    vehicle = LoadVehicle(args.vehicle);
+    const double psd = options.road.white_velocity_psd;  // --road-psd
+    options.road = ParseRoad(args.road, args.speed);
+    options.road.white_velocity_psd = psd;
+    for (const std::string& text : args.faults) options.faults.push_back(ParseFault(text));
+  }
+  const SensorLayout layout = LayoutOrCorners(args.layout, vehicle);
   std::string error;
   if (!options.IsValid(&error)) ThrowBadInput(error);
   const SimulationSummary summary =
@@ -66,6 +75,14 @@ void Run(SimulateArgs& args) {
             << "\n";
 }
 
+std::string ProblemNames() {
+  std::string names;
+  for (const std::string& name : problems::ProblemInstanceNames()) {
+    names += (names.empty() ? "" : ", ") + name;
+  }
+  return names;
+}
+
 }  // namespace
 
 void AddSimulateCommand(CLI::App& root) {
@@ -73,7 +90,13 @@ void AddSimulateCommand(CLI::App& root) {
   SimulationOptions& o = args->options;
   CLI::App* cmd = root.add_subcommand(
       "simulate", "Simulate body accelerations of the vehicle on a road, with faults");
-  cmd->add_option("--vehicle", args->vehicle, VehicleOptionHelp())->capture_default_str();
+  CLI::Option* problem = cmd->add_option(
+      "--problem", args->problem,
+      "simulate a named calibration problem instance (vehicle, road, length, rate, noise, "
+      "faults and seed from problems/instances): " + ProblemNames());
+  cmd->add_option("--vehicle", args->vehicle, VehicleOptionHelp())
+      ->capture_default_str()
+      ->excludes(problem);
   cmd->add_option("--layout", args->layout,
                   "sensor layout JSON (see `suspcal modes --help`); default: one sensor "
                   "above each wheel, channels FL, FR, RL, RR");
@@ -106,6 +129,11 @@ void AddSimulateCommand(CLI::App& root) {
   cmd->add_option("-o,--output", args->output, "recording CSV to write")->required();
   cmd->add_option("--truth", args->truth,
                   "write the true parameters, modes and ride summary as JSON");
+  // An instance fixes everything but the layout, the settle time and the outputs.
+  for (const char* name : {"--duration", "--fs", "--road", "--speed", "--road-psd",
+                           "--fault", "--noise-snr", "--seed"}) {
+    cmd->get_option(name)->excludes(problem);
+  }
   cmd->callback([args] { Run(*args); });
 }
 

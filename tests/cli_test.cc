@@ -271,3 +271,13 @@ TEST(Cli, CalibrateRefusesBadInputByName) {
   EXPECT_NE(r.err.find("min_loss"), std::string::npos) << r.err;
   EXPECT_FALSE(Exists(json));
 }
+
+TEST(Cli, SimulateProblemReproducesTheShippedRecording) {
+  const std::string csv = Dir() + "/again.csv";
+  ASSERT_EQ(RunCli("simulate --problem reference_sedan_FL_damper_50 -o " + csv).status, 0);
+  EXPECT_TRUE(Slurp(csv) ==
+              Slurp(std::string(SUSPCAL_DATA) + "/recordings/reference_sedan_FL_damper_50.csv"));
+  const Result r = RunCli("simulate --problem reference_sedan_FL_damper_50 --seed 2 -o " + csv);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_EQ(RunCli("simulate --problem no_such_problem -o " + csv).status, 2);
+}
