@@ -9,3 +9,9 @@ endforeach()
 add_executable(identification_accuracy identification_accuracy.cc)
 target_link_libraries(identification_accuracy PRIVATE suspcal fmt::fmt suspcal_warnings)
 target_include_directories(identification_accuracy PRIVATE ${PROJECT_SOURCE_DIR})
+
+add_executable(calibration_accuracy calibration_accuracy.cc)
+target_link_libraries(calibration_accuracy PRIVATE suspcal fmt::fmt Threads::Threads
+                      suspcal_warnings)
+target_include_directories(calibration_accuracy PRIVATE ${PROJECT_SOURCE_DIR}
+                           ${PROJECT_SOURCE_DIR}/src)

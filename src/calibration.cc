@@ -57,6 +57,7 @@ std::vector<ModeTarget> TargetsOf(const std::vector<IdentifiedMode>& modes,
   for (size_t k = 0; k < modes.size(); ++k) {
     ModeLabel label;
     if (!ParseModeLabel(labels[k], &label)) continue;
+    if (!options.use_hop_modes && static_cast<int>(label) >= 3) continue;
     const IdentifiedMode& m = modes[k];
     const double f_floor = options.min_relative_frequency_std * m.frequency_hz;
     // NaN (no uncertainty computed) fails the comparison and takes the floor.
@@ -400,7 +401,10 @@ CalibrationSummary Calibrate(const Vehicle& nominal, const SensorLayout& layout,
   summary.residuals = residual->num_residuals();
   summary.iterations = best.iterations;
   summary.termination = best.termination;
-  const Eigen::VectorXd log_std = cov.covariance.diagonal().cwiseMax(0).cwiseSqrt();
+  const int dof = summary.residuals - n;
+  summary.covariance_scale = dof > 0 ? std::max(1.0, 2 * best.cost / dof) : 1.0;
+  const Eigen::VectorXd log_std =
+      (summary.covariance_scale * cov.covariance.diagonal()).cwiseMax(0).cwiseSqrt();
   for (int k = 0; k < n; ++k) {
     ParameterEstimate p;
     p.name = free[k].Name();
@@ -410,8 +414,8 @@ CalibrationSummary Calibrate(const Vehicle& nominal, const SensorLayout& layout,
     p.std_dev = p.value * p.log_std;
     p.determined = !cov.in_null_space[k] && p.log_std <= options.max_determined_log_std;
     constexpr double kAtBound = 1e-6;
-    p.at_bound = best.theta[k] <= std::log(options.lower_factor) + kAtBound ||
-                 best.theta[k] >= std::log(options.upper_factor) - kAtBound;
+    p.at_lower_bound = best.theta[k] <= std::log(options.lower_factor) + kAtBound;
+    p.at_bound = p.at_lower_bound || best.theta[k] >= std::log(options.upper_factor) - kAtBound;
     summary.parameters.push_back(p);
   }
   summary.correlation = Eigen::MatrixXd::Identity(n, n);
@@ -436,9 +440,10 @@ CalibrationSummary Calibrate(const Vehicle& nominal, const SensorLayout& layout,
 
 std::string CalibrationSummary::Report() const {
   std::string out = fmt::format(
-      "Fit: cost {:.4g} from {} residuals, {} iterations, {} starts, {} pairing rounds "
-      "({})\n",
-      cost, residuals, iterations, global_starts, pairing_rounds, termination);
+      "Fit: cost {:.4g} from {} residuals, {} iterations, {} starts, {} pairing rounds, "
+      "sigmas scaled by {:.2f} ({})\n",
+      cost, residuals, iterations, global_starts, pairing_rounds,
+      std::sqrt(covariance_scale), termination);
   out += fmt::format("  {:<8} {:>8} {:>8} {:>7} {:>7} {:>6} {}\n", "mode", "f [Hz]",
                      "f model", "zeta", "model", "MAC", "used");
   for (const ModeFit& m : modes) {
@@ -448,7 +453,8 @@ std::string CalibrationSummary::Report() const {
                        m.identified.damping_ratio,
                        m.label.empty() ? "" : fmt::format("{:.3f}", m.model_damping_ratio),
                        m.label.empty() ? "" : fmt::format("{:.3f}", m.mac),
-                       m.used ? "yes" : "no (no model mode pairs with it)");
+                       m.used ? "yes" : m.label.empty() ? "no (no model mode pairs with it)"
+                                                        : "no (hop modes not fitted)");
   }
   for (const ParameterEstimate& p : parameters) {
     if (!p.determined) {

@@ -28,16 +28,24 @@ PartHealth Assess(const ParameterEstimate& estimate, double reference,
   h.change = estimate.value / reference - 1;
   h.change_std = estimate.std_dev / reference;
   h.determined = estimate.determined;
+  h.at_lower_bound = estimate.at_lower_bound;
   const double loss = -h.change;
-  h.flagged = h.determined && loss >= options.min_loss &&
-              loss >= options.significance * h.change_std;
+  // At the lower bound sigma means nothing (the bound, not the data, stops the fit).
+  h.flagged = loss >= options.min_loss &&
+              (h.at_lower_bound || (h.determined && loss >= options.significance * h.change_std));
   if (h.flagged) h.severity_percent = NearestSeverity(loss);
   return h;
 }
 
 std::string ChangeText(const PartHealth& h) {
-  if (!h.determined) return "not determined";
-  std::string text = fmt::format("{:+.1f} % ± {:.1f}", 100 * h.change, 100 * h.change_std);
+  std::string text;
+  if (h.at_lower_bound) {
+    text = fmt::format("{:+.1f} % (lower bound)", 100 * h.change);
+  } else if (!h.determined) {
+    text = "not determined";
+  } else {
+    text = fmt::format("{:+.1f} % ± {:.1f}", 100 * h.change, 100 * h.change_std);
+  }
   if (h.flagged) text += fmt::format("  FLAGGED (~{} % loss)", h.severity_percent);
   return text;
 }
@@ -51,6 +59,7 @@ nlohmann::ordered_json PartJson(const PartHealth& h) {
   return {{"change", Number(h.change)},
           {"change_std", Number(h.change_std)},
           {"determined", h.determined},
+          {"at_lower_bound", h.at_lower_bound},
           {"flagged", h.flagged},
           {"severity", h.flagged ? nlohmann::ordered_json(h.severity_percent)
                                  : nlohmann::ordered_json()}};
@@ -104,6 +113,7 @@ void WriteCalibrationJson(const std::string& path, const std::string& recording,
   }
   doc["fit"] = {{"cost", calibration.cost},
                 {"residuals", calibration.residuals},
+                {"covariance_scale", calibration.covariance_scale},
                 {"iterations", calibration.iterations},
                 {"termination", calibration.termination},
                 {"global_starts", calibration.global_starts},

@@ -25,10 +25,14 @@ struct CalibrationOptions {
   // Also free the body's pitch and roll inertias.
   bool free_inertias = false;
 
+  // Fit the wheel-hop modes too. With sensors on the body only they are identified far
+  // less reliably than the body modes (docs/identification.md §7).
+  bool use_hop_modes = false;
+
   // Uncertainty of one component of an identified mode's unit-norm shape at the
   // sensors (eq. 2.7). SSI gives none for shapes; this default is the scatter measured
   // over seeds on 10-minute records (docs/calibration.md §5).
-  double shape_std = 0.02;
+  double shape_std = 0.05;
   // Floors on the identified sigma of f (relative) and zeta (absolute): a mode whose
   // first-order sigma is missing or implausibly small gets these.
   double min_relative_frequency_std = 0.002;
@@ -72,7 +76,8 @@ struct ParameterEstimate {
   double std_dev = 0;   // standard deviation, same unit (first order: value x sigma(ln))
   double log_std = 0;   // standard deviation of ln(value)
   bool determined = true;
-  bool at_bound = false;
+  bool at_bound = false;        // at its lower or upper bound
+  bool at_lower_bound = false;  // the data push it below the lower bound
 };
 
 // An identified mode and the fitted model's mode it was paired with.
@@ -98,6 +103,9 @@ struct CalibrationSummary {
   std::vector<ModeFit> modes;   // every identified mode, by frequency
   double cost = 0;              // 1/2 sum of squared weighted residuals at the solution
   int residuals = 0;
+  // The covariance is (J'J)^-1 times this: max(1, chi² / (residuals - unknowns)), so that
+  // a fit worse than its weights claim widens the sigmas (eq. 4.2).
+  double covariance_scale = 1;
   int iterations = 0;            // Levenberg-Marquardt iterations of the winning refinement
   std::string termination;       // Ceres' termination type and message
   int global_starts = 0;         // distinct starts refined

@@ -13,7 +13,8 @@ namespace suspcal {
 
 struct HealthOptions {
   // A part is flagged when its loss exceeds both `significance` standard deviations of
-  // its change and `min_loss` (eq. 6.2).
+  // its change and `min_loss` (eq. 6.2), or when the fit put it on its lower bound with
+  // a loss of at least `min_loss` there: the data want it lower still (eq. 6.3).
   double significance = 3.0;
   double min_loss = 0.15;  // relative, in (0, 1)
 
@@ -27,6 +28,7 @@ struct PartHealth {
   double change = 0;       // estimate / reference - 1 (eq. 6.1)
   double change_std = 0;   // its standard deviation, sigma(estimate) / reference
   bool determined = true;  // false when the data did not determine the estimate
+  bool at_lower_bound = false;  // the estimate sits on the fit's lower bound
   bool flagged = false;
   int severity_percent = 0;  // 25, 50 or 80 when flagged, else 0
 };

@@ -1,0 +1,314 @@
+// Accuracy of `calibrate` over seeds: simulated recordings of the shipped vehicles,
+// healthy, each corner's damper at -25/-50/-80 % and each spring at -20 %, on a white
+// road standing and an ISO 8608 class C road at 15 m/s; 10 min at 100 Hz, 30 dB. Errors
+// of each corner's k and c against the truth, reported sigma against the scatter,
+// detection and false flags. Prints Markdown tables.
+// Usage: calibration_accuracy [seeds=10 [VEHICLE [ROAD]]]   (optionally one vehicle, road)
+//        calibration_accuracy length [seeds=10]   (FL damper -50 %, 60-1200 s)
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "internal/parallel.h"
+#include "problems/simulated_record.h"
+#include "suspcal/calibration.h"
+#include "suspcal/error.h"
+#include "suspcal/fault.h"
+#include "suspcal/health.h"
+#include "suspcal/identification.h"
+#include "suspcal/road.h"
+
+namespace {
+
+using namespace suspcal;
+
+struct Case {
+  std::string vehicle;
+  std::string road;  // "white" (standing) or "iso8608:C" (15 m/s)
+  std::vector<Fault> faults;
+  double duration = 600;
+
+  std::string FaultText() const {
+    return faults.empty() ? "healthy" : FaultToString(faults[0]);
+  }
+};
+
+struct Outcome {
+  bool fitted = false;
+  std::string error;
+  // Per corner: relative errors of k and c, and their reported relative sigmas.
+  std::array<double, kNumCorners> k_error{}, c_error{}, k_sigma{}, c_sigma{};
+  std::array<bool, kNumCorners> k_flag{}, c_flag{};
+  // Per body mode (bounce, pitch, roll): the per-component scatter of the identified
+  // unit-norm shape outside the true mode's shape, NaN when not identified.
+  std::array<double, 3> shape_scatter{NAN, NAN, NAN};
+};
+
+double ShapeScatter(const Eigen::VectorXcd& identified, const Eigen::VectorXcd& truth) {
+  const Eigen::VectorXcd q = identified.normalized();
+  const Eigen::VectorXcd t = truth.normalized();
+  const Eigen::VectorXcd r = q - t * t.dot(q);
+  return std::sqrt(r.squaredNorm() / (2.0 * (q.size() - 1)));
+}
+
+Outcome RunOnce(const Case& c, std::uint64_t seed) {
+  const Vehicle nominal = LoadVehicle(c.vehicle);
+  const Vehicle truth = ApplyFaults(nominal, c.faults);
+  const SensorLayout layout = CornerLayout(nominal);
+  SimulationOptions options;
+  options.duration = c.duration;
+  options.noise_snr_db = 30;
+  options.seed = seed;
+  options.faults = c.faults;
+  options.road = ParseRoad(c.road, c.road == "white" ? 0.0 : 15.0);
+  const Eigen::MatrixXd y = problems::SimulatedRecord(nominal, layout, options);
+  RecordingInfo info;
+  info.path = "simulated";
+  info.channels = layout.names();
+  info.sample_rate = options.sample_rate;
+  info.samples = y.cols();
+  Outcome out;
+  try {
+    IdentificationResult id = IdentifyData(y, info, IdentificationOptions());
+    LabelModes(nominal, layout, &id);
+    const std::vector<Mode> true_modes = ComputeModes(truth, layout);
+    for (size_t k = 0; k < id.modes.size(); ++k) {
+      ModeLabel label;
+      if (ParseModeLabel(id.labels[k], &label) && static_cast<int>(label) < 3) {
+        out.shape_scatter[static_cast<int>(label)] =
+            ShapeScatter(id.modes[k].shape, true_modes[static_cast<int>(label)].shape);
+      }
+    }
+    const CalibrationSummary s = Calibrate(nominal, layout, id.modes, CalibrationOptions());
+    const HealthAssessment h = AssessHealth(s, nominal, HealthOptions());
+    for (Corner corner : kAllCorners) {
+      const int i = Index(corner);
+      const ParameterEstimate* k =
+          s.Find(std::string(CornerName(corner)) + ".spring_stiffness");
+      const ParameterEstimate* d =
+          s.Find(std::string(CornerName(corner)) + ".damper_coefficient");
+      out.k_error[i] = k->value / truth.corner(corner).spring_stiffness - 1;
+      out.c_error[i] = d->value / truth.corner(corner).damper_coefficient - 1;
+      out.k_sigma[i] = k->std_dev / truth.corner(corner).spring_stiffness;
+      out.c_sigma[i] = d->std_dev / truth.corner(corner).damper_coefficient;
+      out.k_flag[i] = h.corner(corner).spring.flagged;
+      out.c_flag[i] = h.corner(corner).damper.flagged;
+    }
+    out.fitted = true;
+  } catch (const Error& e) {
+    out.error = e.what();
+  }
+  return out;
+}
+
+struct Moments {
+  std::vector<double> values;
+  double MeanAbs() const {
+    double s = 0;
+    for (double v : values) s += std::abs(v);
+    return values.empty() ? NAN : s / values.size();
+  }
+  double Mean() const {
+    double s = 0;
+    for (double v : values) s += v;
+    return values.empty() ? NAN : s / values.size();
+  }
+  double Std() const {
+    if (values.size() < 2) return NAN;
+    const double m = Mean();
+    double s = 0;
+    for (double v : values) s += (v - m) * (v - m);
+    return std::sqrt(s / (values.size() - 1));
+  }
+  double Median() const {
+    if (values.empty()) return NAN;
+    std::vector<double> v = values;
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  }
+};
+
+std::vector<Case> StudyCases(const std::string& only_vehicle, const std::string& only_road) {
+  std::vector<Case> cases;
+  for (const char* vehicle : {"reference_sedan", "midsize_suv"}) {
+    for (const char* road : {"white", "iso8608:C"}) {
+      if (!only_vehicle.empty() && only_vehicle != vehicle) continue;
+      if (!only_road.empty() && only_road != road) continue;
+      cases.push_back({vehicle, road, {}});
+      for (Corner c : kAllCorners) {
+        for (double loss : {0.25, 0.5, 0.8}) {
+          cases.push_back({vehicle, road, {{c, Part::kDamper, loss}}});
+        }
+      }
+      for (Corner c : kAllCorners) cases.push_back({vehicle, road, {{c, Part::kSpring, 0.2}}});
+    }
+  }
+  return cases;
+}
+
+std::vector<Outcome> RunAll(const std::vector<Case>& cases, int seeds) {
+  std::vector<Outcome> outcomes(cases.size() * seeds);
+  internal::ParallelFor(static_cast<int>(outcomes.size()), [&](int k) {
+    outcomes[k] = RunOnce(cases[k / seeds], 1 + k % seeds);
+  });
+  return outcomes;
+}
+
+// Per vehicle and road: each corner's k and c errors pooled over the cases.
+void PrintErrorTable(const std::vector<Case>& cases, const std::vector<Outcome>& outcomes,
+                     int seeds) {
+  std::printf("#### Per-corner errors over all cases (%d seeds each)\n\n", seeds);
+  std::printf("| vehicle / road | corner | fits | k mean abs error %% | k std %% | mean sigma_k %% "
+              "| c mean abs error %% | c std %% | mean sigma_c %% |\n|---|---|---|---|---|---|---|---|---|\n");
+  for (size_t first = 0; first < cases.size();) {
+    size_t last = first;
+    while (last < cases.size() && cases[last].vehicle == cases[first].vehicle &&
+           cases[last].road == cases[first].road) {
+      ++last;
+    }
+    for (Corner corner : kAllCorners) {
+      const int i = Index(corner);
+      Moments k, c, ks, cs;
+      int fits = 0, runs = 0;
+      for (size_t n = first * seeds; n < last * seeds; ++n) {
+        ++runs;
+        if (!outcomes[n].fitted) continue;
+        ++fits;
+        k.values.push_back(outcomes[n].k_error[i]);
+        c.values.push_back(outcomes[n].c_error[i]);
+        ks.values.push_back(outcomes[n].k_sigma[i]);
+        cs.values.push_back(outcomes[n].c_sigma[i]);
+      }
+      std::printf("| %s / %s | %s | %d/%d | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f |\n",
+                  cases[first].vehicle.c_str(), cases[first].road.c_str(), CornerName(corner),
+                  fits, runs, 100 * k.MeanAbs(), 100 * k.Std(), 100 * ks.Median(),
+                  100 * c.MeanAbs(), 100 * c.Std(), 100 * cs.Median());
+    }
+    first = last;
+  }
+  std::printf("\n(mean sigma columns: the median over runs of the reported sigma, relative to "
+              "the true value)\n\n");
+}
+
+void PrintDetectionTable(const std::vector<Case>& cases, const std::vector<Outcome>& outcomes,
+                         int seeds) {
+  std::printf("#### Detection (%d seeds per case)\n\n", seeds);
+  std::printf("| vehicle / road | fault | fits | right part flagged | false flags (runs with "
+              "another part flagged) | correct (right flag, no other) |\n|---|---|---|---|---|---|\n");
+  for (size_t ci = 0; ci < cases.size(); ++ci) {
+    const Case& c = cases[ci];
+    int fits = 0, right = 0, false_flags = 0, correct = 0;
+    for (int s = 0; s < seeds; ++s) {
+      const Outcome& o = outcomes[ci * seeds + s];
+      if (!o.fitted) continue;
+      ++fits;
+      bool hit = false, other = false;
+      for (Corner corner : kAllCorners) {
+        const int i = Index(corner);
+        for (Part part : {Part::kDamper, Part::kSpring}) {
+          const bool flagged = part == Part::kDamper ? o.c_flag[i] : o.k_flag[i];
+          const bool faulty = !c.faults.empty() && c.faults[0].corner == corner &&
+                              c.faults[0].part == part;
+          if (flagged && faulty) hit = true;
+          if (flagged && !faulty) other = true;
+        }
+      }
+      right += hit;
+      false_flags += other;
+      correct += (c.faults.empty() || hit) && !other;
+    }
+    std::printf("| %s / %s | %s | %d/%d | %s | %d/%d | %d/%d |\n", c.vehicle.c_str(),
+                c.road.c_str(), c.FaultText().c_str(), fits, seeds,
+                c.faults.empty() ? "" : fmt::format("{}/{}", right, seeds).c_str(),
+                false_flags, seeds, correct, seeds);
+  }
+  std::printf("\n");
+}
+
+void PrintShapeScatter(const std::vector<Case>& cases, const std::vector<Outcome>& outcomes,
+                       int seeds) {
+  std::printf("#### Scatter of identified body-mode shapes (per component of the unit-norm "
+              "shape, outside the true shape)\n\n| vehicle / road | bounce | pitch | roll |\n"
+              "|---|---|---|---|\n");
+  for (size_t first = 0; first < cases.size();) {
+    size_t last = first;
+    while (last < cases.size() && cases[last].vehicle == cases[first].vehicle &&
+           cases[last].road == cases[first].road) {
+      ++last;
+    }
+    std::array<Moments, 3> m;
+    for (size_t n = first * seeds; n < last * seeds; ++n) {
+      for (int b = 0; b < 3; ++b) {
+        if (std::isfinite(outcomes[n].shape_scatter[b])) {
+          m[b].values.push_back(outcomes[n].shape_scatter[b]);
+        }
+      }
+    }
+    std::printf("| %s / %s | %.3f | %.3f | %.3f |\n", cases[first].vehicle.c_str(),
+                cases[first].road.c_str(), m[0].Median(), m[1].Median(), m[2].Median());
+    first = last;
+  }
+  std::printf("\n(medians over runs)\n\n");
+}
+
+void PrintLengthStudy(int seeds) {
+  std::vector<Case> cases;
+  for (double duration : {60.0, 120.0, 300.0, 600.0, 1200.0}) {
+    cases.push_back({"reference_sedan", "white", {{Corner::kFL, Part::kDamper, 0.5}}, duration});
+  }
+  const std::vector<Outcome> outcomes = RunAll(cases, seeds);
+  std::printf("#### Record length (reference sedan, white road, FL damper -50 %%, %d seeds)\n\n",
+              seeds);
+  std::printf("| duration [s] | fits | FL c mean abs error %% | FL c std %% | median sigma_c %% "
+              "| FL k mean abs error %% | FL k std %% | FL damper flagged |\n"
+              "|---|---|---|---|---|---|---|---|\n");
+  for (size_t ci = 0; ci < cases.size(); ++ci) {
+    Moments c, cs, k;
+    int fits = 0, flagged = 0;
+    for (int s = 0; s < seeds; ++s) {
+      const Outcome& o = outcomes[ci * seeds + s];
+      if (!o.fitted) continue;
+      ++fits;
+      c.values.push_back(o.c_error[0]);
+      cs.values.push_back(o.c_sigma[0]);
+      k.values.push_back(o.k_error[0]);
+      flagged += o.c_flag[0];
+    }
+    std::printf("| %.0f | %d/%d | %.1f | %.1f | %.1f | %.1f | %.1f | %d/%d |\n",
+                cases[ci].duration, fits, seeds, 100 * c.MeanAbs(), 100 * c.Std(),
+                100 * cs.Median(), 100 * k.MeanAbs(), 100 * k.Std(), flagged, seeds);
+  }
+  std::printf("\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const bool length = argc > 1 && std::string(argv[1]) == "length";
+  const int seeds = std::max(2, std::atoi(argc > 1 + length ? argv[1 + length] : "10"));
+  if (length) {
+    PrintLengthStudy(seeds);
+    return 0;
+  }
+  const std::vector<Case> cases =
+      StudyCases(argc > 2 ? argv[2] : "", argc > 3 ? argv[3] : "");
+  const std::vector<Outcome> outcomes = RunAll(cases, seeds);
+  PrintErrorTable(cases, outcomes, seeds);
+  PrintDetectionTable(cases, outcomes, seeds);
+  PrintShapeScatter(cases, outcomes, seeds);
+  int failures = 0;
+  std::string reasons;
+  for (const Outcome& o : outcomes) {
+    failures += !o.fitted;
+    if (!o.fitted && reasons.find(o.error) == std::string::npos) reasons += "  " + o.error + "\n";
+  }
+  std::printf("Fits that could not be made: %d of %zu runs\n%s", failures, outcomes.size(),
+              reasons.c_str());
+  return 0;
+}
