@@ -1,9 +1,11 @@
 find_package(benchmark REQUIRED)
-foreach(bench simulation_benchmark identification_benchmark)
+foreach(bench simulation_benchmark identification_benchmark calibration_benchmark)
   add_executable(${bench} ${bench}.cc)
   target_link_libraries(${bench} PRIVATE suspcal benchmark::benchmark suspcal_warnings)
   target_include_directories(${bench} PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
 endforeach()
+# Its residual header includes Ceres.
+target_link_libraries(calibration_benchmark PRIVATE Ceres::ceres)
 
 # Accuracy study (a plain program: many seeds, prints Markdown tables).
 add_executable(identification_accuracy identification_accuracy.cc)

@@ -192,8 +192,9 @@ void PrintErrorTable(const std::vector<Case>& cases, const std::vector<Outcome>&
     }
     first = last;
   }
-  std::printf("\n(mean sigma columns: the median over runs of the reported sigma, relative to "
-              "the true value)\n\n");
+  std::printf("\n(sigma columns: the median over runs of the reported sigma, relative to the "
+              "true value; std columns: over all runs of the vehicle and road, so they include "
+              "the differences of bias between cases)\n\n");
 }
 
 void PrintDetectionTable(const std::vector<Case>& cases, const std::vector<Outcome>& outcomes,

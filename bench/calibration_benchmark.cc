@@ -1,0 +1,96 @@
+// Speed of calibration on the shipped example (problem instance
+// reference_sedan_FL_damper_50: 4 channels x 60 000 samples): the fit alone on its
+// identified modes, with the default global starts and from the nominal start only; the
+// residual with and without its Jacobian; and identification plus fit from memory.
+#include <benchmark/benchmark.h>
+
+#include <vector>
+
+#include "problems/modal_residual.h"
+#include "problems/problem_instance.h"
+#include "problems/simulated_record.h"
+#include "suspcal/calibration.h"
+#include "suspcal/identification.h"
+
+namespace {
+
+using namespace suspcal;
+
+struct Example {
+  problems::ProblemInstance instance;
+  SensorLayout layout;
+  Eigen::MatrixXd record;
+  RecordingInfo info;
+  IdentificationResult identified;
+};
+
+const Example& TheExample() {
+  static const Example example = [] {
+    Example e;
+    e.instance = problems::LoadProblemInstance("reference_sedan_FL_damper_50");
+    e.layout = CornerLayout(e.instance.nominal);
+    e.record = problems::SimulatedRecord(e.instance.nominal, e.layout, e.instance.simulation);
+    e.info.path = "benchmark";
+    e.info.channels = e.layout.names();
+    e.info.sample_rate = e.instance.simulation.sample_rate;
+    e.info.samples = e.record.cols();
+    e.identified = IdentifyData(e.record, e.info, IdentificationOptions());
+    return e;
+  }();
+  return example;
+}
+
+void Fit(benchmark::State& state, int global_runs) {
+  const Example& e = TheExample();
+  CalibrationOptions options;
+  options.global_runs = global_runs;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(Calibrate(e.instance.nominal, e.layout, e.identified.modes, options));
+  }
+}
+
+void BM_CalibrateFitDefault(benchmark::State& state) { Fit(state, CalibrationOptions().global_runs); }
+void BM_CalibrateFitNominalStartOnly(benchmark::State& state) { Fit(state, 0); }
+
+void Residual(benchmark::State& state, bool jacobian) {
+  const Example& e = TheExample();
+  std::vector<problems::FreeParameter> free;
+  for (Corner c : kAllCorners) free.push_back({problems::ParameterKind::kSpringStiffness, c});
+  for (Corner c : kAllCorners) free.push_back({problems::ParameterKind::kDamperCoefficient, c});
+  std::vector<problems::ModeTarget> targets;
+  for (const Mode& m : ComputeModes(e.instance.truth, e.layout)) {
+    if (static_cast<int>(m.label) < 3) {
+      targets.push_back({m.label, m.frequency_hz, 0.01, m.damping_ratio, 0.01, m.shape, 0.05});
+    }
+  }
+  const problems::ModalResidual residual(e.instance.nominal, e.layout, free, targets);
+  std::vector<double> theta(free.size(), 0.0), r(residual.num_residuals()),
+      j(residual.num_residuals() * free.size());
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(
+        residual.Compute(theta.data(), r.data(), jacobian ? j.data() : nullptr));
+  }
+}
+
+void BM_ModalResidual(benchmark::State& state) { Residual(state, false); }
+void BM_ModalResidualWithJacobian(benchmark::State& state) { Residual(state, true); }
+
+void BM_IdentifyAndCalibrate(benchmark::State& state) {
+  const Example& e = TheExample();
+  for (auto _ : state) {
+    IdentificationResult id = IdentifyData(e.record, e.info, IdentificationOptions());
+    LabelModes(e.instance.nominal, e.layout, &id);
+    benchmark::DoNotOptimize(
+        Calibrate(e.instance.nominal, e.layout, id.modes, CalibrationOptions()));
+  }
+}
+
+BENCHMARK(BM_CalibrateFitDefault)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_CalibrateFitNominalStartOnly)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_ModalResidual)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ModalResidualWithJacobian)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_IdentifyAndCalibrate)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+}  // namespace
+
+BENCHMARK_MAIN();
