@@ -58,11 +58,13 @@ foreach(embedded IN ITEMS "data/vehicles;ShippedVehicles;shipped_vehicles"
 endforeach()
 
 add_library(suspcal
+  src/baseline.cc
   src/calibration.cc
   src/comfort.cc
   src/correlation.cc
   src/error.cc
   src/fault.cc
+  src/fleet.cc
   src/health.cc
   src/identification.cc
   src/layout.cc
@@ -96,6 +98,7 @@ if(SUSPCAL_BUILD_APPS)
   find_package(CLI11 2.1 REQUIRED)
   add_executable(suspcal_cli
     apps/calibrate_command.cc
+    apps/fleet_commands.cc
     apps/identify_command.cc
     apps/main.cc
     apps/modes_command.cc

@@ -3,8 +3,10 @@
 
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "apps/commands.h"
+#include "suspcal/baseline.h"
 #include "suspcal/calibration.h"
 #include "suspcal/error.h"
 #include "suspcal/health.h"
@@ -23,6 +25,7 @@ struct CalibrateArgs {
   CalibrationOptions calibration;
   HealthOptions health;
   std::string output;
+  std::string baseline;
   bool report = false;
 };
 
@@ -58,6 +61,15 @@ void Run(CalibrateArgs& args) {
   if (!args.calibration.IsValid(&error)) ThrowBadInput(error);
   if (!args.health.IsValid(&error)) ThrowBadInput(error);
   const Vehicle vehicle = LoadVehicle(args.vehicle);
+  // Read the baseline before the long work so that a bad file fails at once.
+  std::optional<Baseline> baseline;
+  if (!args.baseline.empty()) {
+    baseline = LoadBaseline(args.baseline);
+    if (baseline->vehicle != vehicle.name) {
+      ThrowBadInput(fmt::format("{} is a baseline of {}, not of {}", args.baseline,
+                                baseline->vehicle, vehicle.name));
+    }
+  }
   const SensorLayout layout = LayoutOrCorners(args.layout, vehicle);
   args.identification.recording.channels = layout.names();
   IdentificationResult identified = IdentifyRecording(args.recording, args.identification);
@@ -66,8 +78,16 @@ void Run(CalibrateArgs& args) {
   const CalibrationSummary calibration =
       Calibrate(vehicle, InChannelOrder(layout, identified.recording), identified.modes,
                 args.calibration);
-  const HealthAssessment health = AssessHealth(calibration, vehicle, args.health);
-  std::cout << fmt::format("Calibration of {} from {}\n", vehicle.name, args.recording);
+  const HealthAssessment health =
+      baseline ? AssessHealthAgainstBaseline(calibration, *baseline, args.health)
+               : AssessHealth(calibration, vehicle, args.health);
+  std::cout << fmt::format("Calibration of {} from {}; changes against {}\n", vehicle.name,
+                           args.recording,
+                           baseline ? fmt::format("the fleet baseline {} ({} vehicles, "
+                                                  "threshold z = {:.2f})",
+                                                  args.baseline, baseline->vehicles,
+                                                  baseline->z_threshold)
+                                    : std::string("the vehicle file's nominal values"));
   std::cout << health.Report(calibration) << "\n" << calibration.Report();
   if (args.report) std::cout << "\n" << CorrelationText(calibration);
   std::cout << (health.AnyFlagged() ? "Fault flags raised (see the table above).\n"
@@ -120,6 +140,9 @@ void AddCalibrateCommand(CLI::App& root) {
   cmd->add_option("--min-loss", args->health.min_loss,
                   "and exceeds this relative loss")
       ->capture_default_str();
+  cmd->add_option("--baseline", args->baseline,
+                  "compare with this fleet baseline (suspcal baseline/fleet) instead of the "
+                  "nominal values: change against its medians, flags at its thresholds");
   cmd->add_option("-o,--output", args->output, "write the calibration as JSON");
   cmd->add_flag("--report", args->report,
                 "also print the identified modes and the correlation of the estimates");

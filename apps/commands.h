@@ -15,6 +15,8 @@ void AddModesCommand(CLI::App& root);
 void AddSimulateCommand(CLI::App& root);
 void AddIdentifyCommand(CLI::App& root);
 void AddCalibrateCommand(CLI::App& root);
+void AddBaselineCommand(CLI::App& root);
+void AddFleetCommand(CLI::App& root);
 
 // Parses --band LOW:HIGH (Hz) into the options; throws Error (bad input) otherwise.
 void ParseBand(const std::string& text, IdentificationOptions* options);

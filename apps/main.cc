@@ -31,6 +31,8 @@ int main(int argc, char** argv) {
   suspcal::apps::AddSimulateCommand(app);
   suspcal::apps::AddIdentifyCommand(app);
   suspcal::apps::AddCalibrateCommand(app);
+  suspcal::apps::AddBaselineCommand(app);
+  suspcal::apps::AddFleetCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -14,14 +14,6 @@ std::string PartName(Corner c, bool damper) {
   return std::string(CornerName(c)) + (damper ? ".damper_coefficient" : ".spring_stiffness");
 }
 
-int NearestSeverity(double loss) {
-  double best = kSeverityLevels[0];
-  for (double level : kSeverityLevels) {
-    if (std::abs(loss - level) < std::abs(loss - best)) best = level;
-  }
-  return static_cast<int>(std::lround(100 * best));
-}
-
 PartHealth Assess(const ParameterEstimate& estimate, double reference,
                   const HealthOptions& options) {
   PartHealth h;
@@ -33,7 +25,7 @@ PartHealth Assess(const ParameterEstimate& estimate, double reference,
   // At the lower bound sigma means nothing (the bound, not the data, stops the fit).
   h.flagged = loss >= options.min_loss &&
               (h.at_lower_bound || (h.determined && loss >= options.significance * h.change_std));
-  if (h.flagged) h.severity_percent = NearestSeverity(loss);
+  if (h.flagged) h.severity_percent = NearestSeverityPercent(loss);
   return h;
 }
 
@@ -138,6 +130,14 @@ void WriteCalibrationJson(const std::string& path, const std::string& recording,
   }
   doc["correlation"] = correlation;
   internal::WriteTextFileAtomically(path, doc.dump(2) + "\n");
+}
+
+int NearestSeverityPercent(double loss) {
+  double best = kSeverityLevels[0];
+  for (double level : kSeverityLevels) {
+    if (std::abs(loss - level) < std::abs(loss - best)) best = level;
+  }
+  return static_cast<int>(std::lround(100 * best));
 }
 
 bool HealthOptions::IsValid(std::string* error) const {

@@ -23,6 +23,8 @@ struct HealthOptions {
 
 // The study's fault levels, as losses: the severity of a flagged part is the nearest.
 inline constexpr std::array<double, 3> kSeverityLevels = {0.25, 0.50, 0.80};
+// The level nearest to a relative loss, in percent (25, 50 or 80).
+int NearestSeverityPercent(double loss);
 
 struct PartHealth {
   double change = 0;       // estimate / reference - 1 (eq. 6.1)

@@ -1,0 +1,332 @@
+#include "suspcal/baseline.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "internal/json_io.h"
+#include "suspcal/error.h"
+
+namespace suspcal {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr int kNumParts = 2 * kNumCorners;  // damper and spring of each corner
+
+// Part p: the damper (p < 4) or the spring (p >= 4) of corner p % 4.
+Corner PartCorner(int p) { return kAllCorners[p % kNumCorners]; }
+bool IsDamper(int p) { return p < kNumCorners; }
+std::string PartLabel(int p) {
+  return fmt::format("{} {}", CornerName(PartCorner(p)), IsDamper(p) ? "damper" : "spring");
+}
+double ValueOf(const CalibrationRecord& r, int p) {
+  const int c = Index(PartCorner(p));
+  return IsDamper(p) ? r.damper_coefficient[c] : r.spring_stiffness[c];
+}
+double StdOf(const CalibrationRecord& r, int p) {
+  const int c = Index(PartCorner(p));
+  return IsDamper(p) ? r.damper_coefficient_std[c] : r.spring_stiffness_std[c];
+}
+PartBaseline& PartOf(Baseline& b, int p) {
+  return IsDamper(p) ? b.dampers[Index(PartCorner(p))] : b.springs[Index(PartCorner(p))];
+}
+const PartBaseline& PartOf(const Baseline& b, int p) {
+  return IsDamper(p) ? b.dampers[Index(PartCorner(p))] : b.springs[Index(PartCorner(p))];
+}
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// Robust standard deviation: 1.4826 x the median absolute deviation (eq. 8.1), which
+// equals the standard deviation for normal data (Rousseeuw & Croux, JASA 88(424), 1993).
+double RobustStd(const std::vector<double>& v, double centre) {
+  std::vector<double> deviation;
+  for (double x : v) deviation.push_back(std::abs(x - centre));
+  return 1.4826 * Median(deviation);
+}
+
+// z with P(Z > z) = p for a standard normal Z, by bisection on erfc (exact to 1e-12).
+double UpperNormalQuantile(double p) {
+  double lo = -40, hi = 40;
+  for (int k = 0; k < 200; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (0.5 * std::erfc(mid / std::sqrt(2.0)) > p ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+// The part statistics of the included calibrations (eqs. 8.1-8.3).
+void ComputeParts(const std::vector<const CalibrationRecord*>& used, Baseline* b) {
+  for (int p = 0; p < kNumParts; ++p) {
+    std::vector<double> values, sigmas;
+    for (const CalibrationRecord* r : used) values.push_back(ValueOf(*r, p));
+    PartBaseline& part = PartOf(*b, p);
+    part.median = Median(values);
+    std::vector<double> relative;
+    for (const CalibrationRecord* r : used) {
+      relative.push_back(ValueOf(*r, p) / part.median - 1);
+      sigmas.push_back(StdOf(*r, p) / part.median);
+    }
+    part.observed_spread = RobustStd(relative, 0.0);
+    part.calibration_std = Median(sigmas);
+    part.part_spread = std::sqrt(std::max(
+        0.0, part.observed_spread * part.observed_spread -
+                 part.calibration_std * part.calibration_std));
+  }
+}
+
+// The reason a calibration is an outlier of the fleet statistics `b` (eq. 8.2), or "".
+std::string OutlierReason(const CalibrationRecord& r, const Baseline& b, double outlier_z) {
+  for (int p = 0; p < kNumParts; ++p) {
+    if (!std::isfinite(StdOf(r, p))) return PartLabel(p) + " was not determined";
+  }
+  for (int p = 0; p < kNumParts; ++p) {
+    const PartBaseline& part = PartOf(b, p);
+    if (part.observed_spread <= 0) continue;
+    const double change = ValueOf(r, p) / part.median - 1;
+    const double z = change / part.observed_spread;
+    if (std::abs(z) > outlier_z) {
+      return fmt::format("{} {:+.1f} % from the fleet median (robust z = {:.1f})", PartLabel(p),
+                         100 * change, z);
+    }
+  }
+  return "";
+}
+
+void ReadPart(const nlohmann::json& corner, const char* key, const std::string& where,
+              const std::string& source, double* value, double* std_dev) {
+  *value = internal::RequirePositive(corner, key, where, source);
+  const std::string std_key = std::string(key) + "_std";
+  if (corner.contains(std_key) && corner[std_key].is_null()) {
+    *std_dev = kInf;  // the calibration did not determine it
+  } else {
+    *std_dev = internal::RequirePositive(corner, std_key, where, source);
+  }
+}
+
+std::string RequireString(const nlohmann::json& doc, const char* key, const std::string& source) {
+  if (!doc.contains(key) || !doc[key].is_string()) {
+    ThrowBadInput(fmt::format("{}: {} must be a string", source, key));
+  }
+  return doc[key].get<std::string>();
+}
+
+PartHealth AssessPart(double estimate, double sigma, bool determined, bool at_lower_bound,
+                      const PartBaseline& part, double z_threshold,
+                      const HealthOptions& options) {
+  PartHealth h;
+  h.change = estimate / part.median - 1;
+  const double relative_sigma = sigma / part.median;
+  h.change_std = std::sqrt(part.part_spread * part.part_spread + relative_sigma * relative_sigma);
+  h.determined = determined;
+  h.at_lower_bound = at_lower_bound;
+  const double loss = -h.change;
+  h.flagged = loss >= options.min_loss &&
+              (at_lower_bound || (determined && loss >= z_threshold * h.change_std));
+  if (h.flagged) h.severity_percent = NearestSeverityPercent(loss);
+  return h;
+}
+
+}  // namespace
+
+bool BaselineOptions::IsValid(std::string* error) const {
+  if (false_alarm > 0 && false_alarm < 0.5 && outlier_z > 0 && min_vehicles >= 3) return true;
+  if (error != nullptr) {
+    *error = fmt::format(
+        "false_alarm must be in (0, 0.5), outlier_z > 0 and min_vehicles >= 3, got {:g}, {:g} "
+        "and {}", false_alarm, outlier_z, min_vehicles);
+  }
+  return false;
+}
+
+CalibrationRecord ReadCalibrationJson(const std::string& path) {
+  const nlohmann::json doc = internal::ParseJson(internal::ReadTextFile(path), path);
+  internal::RequireObject(doc, "", path);
+  CalibrationRecord r;
+  r.source = path;
+  r.vehicle = RequireString(doc, "vehicle", path);
+  if (!doc.contains("corners")) ThrowBadInput(path + ": corners is missing");
+  const nlohmann::json& corners = doc["corners"];
+  internal::RequireObject(corners, "corners", path);
+  for (Corner c : kAllCorners) {
+    const std::string where = std::string("corners.") + CornerName(c);
+    if (!corners.contains(CornerName(c))) ThrowBadInput(fmt::format("{}: {} is missing", path, where));
+    const nlohmann::json& corner = corners[CornerName(c)];
+    internal::RequireObject(corner, where, path);
+    const int i = Index(c);
+    ReadPart(corner, "spring_stiffness", where, path, &r.spring_stiffness[i],
+             &r.spring_stiffness_std[i]);
+    ReadPart(corner, "damper_coefficient", where, path, &r.damper_coefficient[i],
+             &r.damper_coefficient_std[i]);
+  }
+  return r;
+}
+
+CalibrationRecord RecordOf(const CalibrationSummary& calibration, const std::string& source) {
+  CalibrationRecord r;
+  r.source = source;
+  r.vehicle = calibration.fitted.name;
+  for (Corner c : kAllCorners) {
+    const ParameterEstimate* k = calibration.Find(std::string(CornerName(c)) + ".spring_stiffness");
+    const ParameterEstimate* d =
+        calibration.Find(std::string(CornerName(c)) + ".damper_coefficient");
+    if (k == nullptr || d == nullptr) ThrowBadInput(source + ": a corner's estimate is missing");
+    r.spring_stiffness[Index(c)] = k->value;
+    r.spring_stiffness_std[Index(c)] = k->determined ? k->std_dev : kInf;
+    r.damper_coefficient[Index(c)] = d->value;
+    r.damper_coefficient_std[Index(c)] = d->determined ? d->std_dev : kInf;
+  }
+  return r;
+}
+
+Baseline BuildBaseline(const std::vector<CalibrationRecord>& calibrations,
+                       const BaselineOptions& options) {
+  std::string error;
+  if (!options.IsValid(&error)) ThrowBadInput("invalid baseline options: " + error);
+  if (calibrations.empty()) ThrowBadInput("a baseline needs calibrations, got none");
+  Baseline b;
+  b.vehicle = calibrations.front().vehicle;
+  for (const CalibrationRecord& r : calibrations) {
+    if (r.vehicle != b.vehicle) {
+      ThrowBadInput(fmt::format("{} is a calibration of {}, {} one of {}: a baseline is for one "
+                                "vehicle model", r.source, r.vehicle, calibrations.front().source,
+                                b.vehicle));
+    }
+  }
+  // Leave out the outliers until none is left (eq. 8.2); those not determined at once.
+  std::vector<bool> excluded(calibrations.size(), false);
+  std::vector<std::string> reasons(calibrations.size());
+  for (int round = 0; round < 10; ++round) {
+    std::vector<const CalibrationRecord*> used;
+    for (size_t k = 0; k < calibrations.size(); ++k) {
+      if (!excluded[k]) used.push_back(&calibrations[k]);
+    }
+    if (used.empty()) break;
+    ComputeParts(used, &b);
+    bool changed = false;
+    for (size_t k = 0; k < calibrations.size(); ++k) {
+      if (excluded[k]) continue;
+      reasons[k] = OutlierReason(calibrations[k], b, options.outlier_z);
+      if (!reasons[k].empty()) excluded[k] = changed = true;
+    }
+    if (!changed) break;
+  }
+  for (size_t k = 0; k < calibrations.size(); ++k) {
+    if (excluded[k]) {
+      b.excluded.push_back({calibrations[k].source, reasons[k]});
+    } else {
+      b.sources.push_back(calibrations[k].source);
+    }
+  }
+  b.vehicles = static_cast<int>(b.sources.size());
+  const int needed = std::max(options.min_vehicles,
+                              static_cast<int>(std::ceil(1 / options.false_alarm - 1e-9)));
+  if (b.vehicles < needed) {
+    ThrowBadInput(fmt::format("{} healthy vehicles remain ({} given, {} left out as outliers); a "
+                              "false-alarm rate of {:g} needs at least {}",
+                              b.vehicles, calibrations.size(), b.excluded.size(),
+                              options.false_alarm, needed));
+  }
+  b.false_alarm = options.false_alarm;
+  b.part_false_alarm = 1 - std::pow(1 - options.false_alarm, 1.0 / kNumParts);
+  b.z_threshold = UpperNormalQuantile(b.part_false_alarm);
+  return b;
+}
+
+std::string Baseline::Report() const {
+  std::string out = fmt::format(
+      "Baseline of {} from {} vehicles: false-alarm rate {:g} per vehicle, {:.4g} per part, "
+      "threshold z = {:.2f}\n  {:<10} {:>12} {:>10} {:>10} {:>10}\n",
+      vehicle, vehicles, false_alarm, part_false_alarm, z_threshold, "part", "median",
+      "observed", "calib.", "parts");
+  for (int p = 0; p < kNumParts; ++p) {
+    const PartBaseline& part = PartOf(*this, p);
+    out += fmt::format("  {:<10} {:>12.1f} {:>9.1f}% {:>9.1f}% {:>9.1f}%\n", PartLabel(p),
+                       part.median, 100 * part.observed_spread, 100 * part.calibration_std,
+                       100 * part.part_spread);
+  }
+  for (const Excluded& e : excluded) out += "  left out " + e.source + ": " + e.reason + "\n";
+  return out;
+}
+
+void WriteBaselineJson(const std::string& path, const Baseline& b) {
+  nlohmann::ordered_json doc;
+  doc["vehicle"] = b.vehicle;
+  doc["vehicles"] = b.vehicles;
+  doc["false_alarm"] = b.false_alarm;
+  doc["part_false_alarm"] = b.part_false_alarm;
+  doc["z_threshold"] = b.z_threshold;
+  for (int p = 0; p < kNumParts; ++p) {
+    const PartBaseline& part = PartOf(b, p);
+    doc["corners"][CornerName(PartCorner(p))][IsDamper(p) ? "damper" : "spring"] = {
+        {"median", part.median},
+        {"observed_spread", part.observed_spread},
+        {"calibration_std", part.calibration_std},
+        {"part_spread", part.part_spread}};
+  }
+  doc["sources"] = b.sources;
+  doc["excluded"] = nlohmann::ordered_json::array();
+  for (const Baseline::Excluded& e : b.excluded) {
+    doc["excluded"].push_back({{"source", e.source}, {"reason", e.reason}});
+  }
+  internal::WriteTextFileAtomically(path, doc.dump(2) + "\n");
+}
+
+Baseline LoadBaseline(const std::string& path) {
+  const nlohmann::json doc = internal::ParseJson(internal::ReadTextFile(path), path);
+  internal::RequireObject(doc, "", path);
+  Baseline b;
+  b.vehicle = RequireString(doc, "vehicle", path);
+  b.vehicles = static_cast<int>(internal::RequirePositive(doc, "vehicles", "", path));
+  b.false_alarm = internal::RequirePositive(doc, "false_alarm", "", path);
+  b.part_false_alarm = internal::RequirePositive(doc, "part_false_alarm", "", path);
+  b.z_threshold = internal::RequirePositive(doc, "z_threshold", "", path);
+  if (!doc.contains("corners")) ThrowBadInput(path + ": corners is missing");
+  for (int p = 0; p < kNumParts; ++p) {
+    const std::string corner = CornerName(PartCorner(p));
+    const char* kind = IsDamper(p) ? "damper" : "spring";
+    const std::string where = fmt::format("corners.{}.{}", corner, kind);
+    if (!doc["corners"].contains(corner) || !doc["corners"][corner].contains(kind)) {
+      ThrowBadInput(fmt::format("{}: {} is missing", path, where));
+    }
+    const nlohmann::json& j = doc["corners"][corner][kind];
+    PartBaseline& part = PartOf(b, p);
+    part.median = internal::RequirePositive(j, "median", where, path);
+    part.observed_spread = internal::RequireFinite(j, "observed_spread", where, path);
+    part.calibration_std = internal::RequireFinite(j, "calibration_std", where, path);
+    part.part_spread = internal::RequireFinite(j, "part_spread", where, path);
+    if (part.observed_spread < 0 || part.calibration_std < 0 || part.part_spread < 0) {
+      ThrowBadInput(fmt::format("{}: {} spreads must be >= 0", path, where));
+    }
+  }
+  return b;
+}
+
+HealthAssessment AssessHealthAgainstBaseline(const CalibrationSummary& calibration,
+                                             const Baseline& baseline,
+                                             const HealthOptions& options) {
+  std::string error;
+  if (!options.IsValid(&error)) ThrowBadInput("invalid health options: " + error);
+  if (calibration.fitted.name != baseline.vehicle) {
+    ThrowBadInput(fmt::format("the baseline is of {}, the calibration of {}", baseline.vehicle,
+                              calibration.fitted.name));
+  }
+  HealthAssessment out;
+  for (int p = 0; p < kNumParts; ++p) {
+    const Corner c = PartCorner(p);
+    const ParameterEstimate* e = calibration.Find(
+        std::string(CornerName(c)) + (IsDamper(p) ? ".damper_coefficient" : ".spring_stiffness"));
+    if (e == nullptr) ThrowBadInput("the calibration has no " + PartLabel(p));
+    PartHealth& h = IsDamper(p) ? out.corners[Index(c)].damper : out.corners[Index(c)].spring;
+    h = AssessPart(e->value, e->std_dev, e->determined, e->at_lower_bound, PartOf(baseline, p),
+                   baseline.z_threshold, options);
+  }
+  return out;
+}
+
+}  // namespace suspcal
