@@ -198,24 +198,21 @@ Baseline BuildBaseline(const std::vector<CalibrationRecord>& calibrations,
                                 b.vehicle));
     }
   }
-  // Leave out the outliers until none is left (eq. 8.2); those not determined at once.
+  // One pass (eq. 8.2): the median and MAD of all calibrations are robust to the
+  // outliers themselves; repeating the pass on the remainder would shrink the spread and
+  // cut into healthy vehicles.
+  std::vector<const CalibrationRecord*> all;
+  for (const CalibrationRecord& r : calibrations) all.push_back(&r);
+  ComputeParts(all, &b);
   std::vector<bool> excluded(calibrations.size(), false);
   std::vector<std::string> reasons(calibrations.size());
-  for (int round = 0; round < 10; ++round) {
-    std::vector<const CalibrationRecord*> used;
-    for (size_t k = 0; k < calibrations.size(); ++k) {
-      if (!excluded[k]) used.push_back(&calibrations[k]);
-    }
-    if (used.empty()) break;
-    ComputeParts(used, &b);
-    bool changed = false;
-    for (size_t k = 0; k < calibrations.size(); ++k) {
-      if (excluded[k]) continue;
-      reasons[k] = OutlierReason(calibrations[k], b, options.outlier_z);
-      if (!reasons[k].empty()) excluded[k] = changed = true;
-    }
-    if (!changed) break;
+  std::vector<const CalibrationRecord*> used;
+  for (size_t k = 0; k < calibrations.size(); ++k) {
+    reasons[k] = OutlierReason(calibrations[k], b, options.outlier_z);
+    excluded[k] = !reasons[k].empty();
+    if (!excluded[k]) used.push_back(&calibrations[k]);
   }
+  if (!used.empty()) ComputeParts(used, &b);
   for (size_t k = 0; k < calibrations.size(); ++k) {
     if (excluded[k]) {
       b.excluded.push_back({calibrations[k].source, reasons[k]});

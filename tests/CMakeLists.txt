@@ -2,6 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 set(SUSPCAL_TESTS
+  baseline_test
   calibration_test
   comfort_test
   fault_test

@@ -37,7 +37,7 @@ struct BaselineOptions {
   double false_alarm = 0.01;
   // A vehicle with a part whose robust z-score (eq. 8.2) exceeds this in magnitude is an
   // outlier of the fleet (already faulty, or a bad calibration) and is left out.
-  double outlier_z = 4.0;
+  double outlier_z = 5.0;
   // At least max(min_vehicles, ceil(1 / false_alarm)) vehicles must remain.
   int min_vehicles = 10;
 

@@ -1,0 +1,182 @@
+#include "suspcal/baseline.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "suspcal/error.h"
+#include "suspcal/fleet.h"
+
+namespace suspcal {
+namespace {
+
+// A fleet of calibrations: every part's value spread by `part_spread` (normal) and
+// measured with relative sigma `sigma`, so the observed spread is sqrt(part² + sigma²).
+std::vector<CalibrationRecord> Fleet(int n, double part_spread, double sigma, unsigned seed) {
+  std::mt19937 engine(seed);
+  std::normal_distribution<double> z;
+  std::vector<CalibrationRecord> out;
+  for (int k = 0; k < n; ++k) {
+    CalibrationRecord r;
+    r.source = "vehicle_" + std::to_string(k);
+    r.vehicle = "reference_sedan";
+    for (int c = 0; c < kNumCorners; ++c) {
+      const double noise = std::sqrt(part_spread * part_spread + sigma * sigma);
+      r.spring_stiffness[c] = 20000 * (1 + noise * z(engine));
+      r.spring_stiffness_std[c] = 20000 * sigma;
+      r.damper_coefficient[c] = 1300 * (1 + noise * z(engine));
+      r.damper_coefficient_std[c] = 1300 * sigma;
+    }
+    out.push_back(r);
+  }
+  return out;
+}
+
+TEST(Baseline, RecoversMediansAndSeparatesPartSpreadFromCalibrationSigma) {
+  const Baseline b = BuildBaseline(Fleet(400, 0.05, 0.04, 1), BaselineOptions());
+  EXPECT_EQ(b.vehicles, 400);
+  for (int c = 0; c < kNumCorners; ++c) {
+    // 400 vehicles: the median to about 0.4 %, the MAD spread to about 6 % of itself.
+    EXPECT_NEAR(b.dampers[c].median / 1300, 1.0, 0.015);
+    EXPECT_NEAR(b.springs[c].median / 20000, 1.0, 0.015);
+    EXPECT_NEAR(b.dampers[c].observed_spread, std::hypot(0.05, 0.04), 0.01);
+    EXPECT_NEAR(b.dampers[c].calibration_std, 0.04, 0.001);
+    EXPECT_NEAR(b.dampers[c].part_spread, 0.05, 0.015);
+  }
+  // 1 % per vehicle over 8 parts: 0.001256 per part, z = 3.022.
+  EXPECT_NEAR(b.part_false_alarm, 1 - std::pow(0.99, 1.0 / 8), 1e-12);
+  EXPECT_NEAR(b.z_threshold, 3.022, 1e-3);
+}
+
+TEST(Baseline, LeavesOutAFaultyVehicleAndSaysWhy) {
+  std::vector<CalibrationRecord> fleet = Fleet(120, 0.05, 0.03, 2);
+  fleet[7].damper_coefficient[2] *= 0.4;  // RL damper 60 % down
+  const Baseline b = BuildBaseline(fleet, BaselineOptions());
+  ASSERT_EQ(b.excluded.size(), 1u);
+  EXPECT_EQ(b.excluded[0].source, "vehicle_7");
+  EXPECT_NE(b.excluded[0].reason.find("RL damper"), std::string::npos) << b.excluded[0].reason;
+  EXPECT_EQ(b.vehicles, 119);
+}
+
+TEST(Baseline, RefusesMixedModelsAndTooFewVehicles) {
+  std::vector<CalibrationRecord> fleet = Fleet(120, 0.05, 0.03, 3);
+  fleet[5].vehicle = "midsize_suv";
+  try {
+    BuildBaseline(fleet, BaselineOptions());
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::kBadInput);
+    EXPECT_NE(std::string(e.what()).find("vehicle_5"), std::string::npos) << e.what();
+  }
+  try {
+    BuildBaseline(Fleet(40, 0.05, 0.03, 4), BaselineOptions());  // 0.01 needs 100
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::kBadInput);
+    EXPECT_NE(std::string(e.what()).find("at least 100"), std::string::npos) << e.what();
+  }
+  BaselineOptions loose;
+  loose.false_alarm = 0.05;
+  EXPECT_EQ(BuildBaseline(Fleet(40, 0.05, 0.03, 4), loose).vehicles, 40);
+}
+
+TEST(Baseline, FlagsAgainstTheFleetThreshold) {
+  const Baseline b = BuildBaseline(Fleet(400, 0.05, 0.04, 5), BaselineOptions());
+  CalibrationSummary s;
+  s.fitted.name = "reference_sedan";
+  for (Corner c : kAllCorners) {
+    for (const char* part : {".damper_coefficient", ".spring_stiffness"}) {
+      ParameterEstimate p;
+      p.name = std::string(CornerName(c)) + part;
+      const bool damper = part[1] == 'd';
+      p.value = damper ? 1300 : 20000;
+      p.std_dev = 0.04 * p.value;
+      s.parameters.push_back(p);
+    }
+  }
+  s.parameters[0].value = 1300 * 0.7;  // FL damper -30 %: z about -4.7, flagged
+  s.parameters[2].value = 1300 * 0.85;  // FR damper -15 %: z about -2.3, not flagged
+  const HealthAssessment h = AssessHealthAgainstBaseline(s, b, HealthOptions());
+  EXPECT_TRUE(h.corner(Corner::kFL).damper.flagged);
+  EXPECT_EQ(h.corner(Corner::kFL).damper.severity_percent, 25);
+  EXPECT_FALSE(h.corner(Corner::kFR).damper.flagged);
+  EXPECT_FALSE(h.corner(Corner::kRL).damper.flagged);
+  s.fitted.name = "midsize_suv";
+  EXPECT_THROW(AssessHealthAgainstBaseline(s, b, HealthOptions()), Error);
+}
+
+TEST(Baseline, JsonRoundTripsAndBadFilesAreRefusedByName) {
+  const std::string dir = ::testing::TempDir() + "/suspcal_baseline_test";
+  std::filesystem::create_directories(dir);
+  const Baseline b = BuildBaseline(Fleet(100, 0.05, 0.04, 6), BaselineOptions());
+  WriteBaselineJson(dir + "/b.json", b);
+  const Baseline back = LoadBaseline(dir + "/b.json");
+  EXPECT_EQ(back.vehicle, b.vehicle);
+  EXPECT_DOUBLE_EQ(back.z_threshold, b.z_threshold);
+  EXPECT_DOUBLE_EQ(back.springs[3].part_spread, b.springs[3].part_spread);
+  std::ofstream(dir + "/calib.json") << R"({"vehicle": "reference_sedan", "corners": {"FL": {}}})";
+  try {
+    ReadCalibrationJson(dir + "/calib.json");
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("calib.json"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("corners.FL.spring_stiffness"), std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(Fleet, SampledVehiclesStayWithinTheSpreadAndAreDeterministic) {
+  const Vehicle nominal = LoadVehicle("reference");
+  const ManufacturingSpread spread;
+  for (int index = 1; index <= 50; ++index) {
+    const Vehicle v = SampleVehicle(nominal, spread, 7, index);
+    EXPECT_TRUE(v.IsValid(nullptr));
+    for (Corner c : kAllCorners) {
+      EXPECT_LE(std::abs(v.corner(c).spring_stiffness / nominal.corner(c).spring_stiffness - 1),
+                0.05 + 1e-12);
+      EXPECT_LE(
+          std::abs(v.corner(c).damper_coefficient / nominal.corner(c).damper_coefficient - 1),
+          0.10 + 1e-12);
+    }
+    EXPECT_LE(std::abs(v.sprung_mass / nominal.sprung_mass - 1), 0.03 + 1e-12);
+    EXPECT_EQ(VehicleToJson(v), VehicleToJson(SampleVehicle(nominal, spread, 7, index)));
+  }
+  EXPECT_NE(VehicleToJson(SampleVehicle(nominal, spread, 7, 1)),
+            VehicleToJson(SampleVehicle(nominal, spread, 7, 2)));
+}
+
+TEST(Fleet, GeneratesCalibrationsAndABaselineAndResumes) {
+  const std::string dir = ::testing::TempDir() + "/suspcal_fleet_test";
+  std::filesystem::remove_all(dir);
+  const Vehicle nominal = LoadVehicle("reference");
+  FleetOptions options;
+  options.count = 14;
+  options.simulation.duration = 300;
+  options.simulation.noise_snr_db = 30;
+  options.baseline.false_alarm = 0.1;
+  int calls = 0;
+  const FleetSummary first = GenerateFleet(nominal, options, dir, [&](int, int) { ++calls; });
+  EXPECT_EQ(calls, 14);
+  EXPECT_EQ(first.baseline.vehicles + static_cast<int>(first.baseline.excluded.size()), 14);
+  EXPECT_TRUE(std::filesystem::exists(dir + "/baseline.json"));
+  EXPECT_TRUE(std::filesystem::exists(dir + "/vehicle_0014.truth.json"));
+  // Interrupted after vehicle 3: the rest are kept, vehicle 3 is redone identically.
+  const std::string third = dir + "/vehicle_0003.calibration.json";
+  std::ifstream in(third);
+  const std::string before((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::filesystem::remove(third);
+  const FleetSummary second = GenerateFleet(nominal, options, dir);
+  int reused = 0;
+  for (const FleetVehicle& v : second.vehicles) reused += v.reused;
+  EXPECT_EQ(reused, 13);
+  std::ifstream again(third);
+  const std::string after((std::istreambuf_iterator<char>(again)),
+                          std::istreambuf_iterator<char>());
+  EXPECT_EQ(before, after);
+}
+
+}  // namespace
+}  // namespace suspcal
