@@ -281,3 +281,52 @@ TEST(Cli, SimulateProblemReproducesTheShippedRecording) {
   EXPECT_EQ(r.status, 2);
   EXPECT_EQ(RunCli("simulate --problem no_such_problem -o " + csv).status, 2);
 }
+
+TEST(Cli, FleetBaselineAndCalibrateAgainstIt) {
+  const std::string fleet = Dir() + "/fleet";
+  Result r = RunCli("fleet --vehicle reference --count 12 --duration 300 --noise-snr 30 "
+                    "--false-alarm 0.1 -o " + fleet);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("Baseline of reference_sedan"), std::string::npos) << r.out;
+  EXPECT_EQ(r.err.find('#'), std::string::npos);  // no progress bar when not on a terminal
+  const nlohmann::json baseline = nlohmann::json::parse(Slurp(fleet + "/baseline.json"));
+  EXPECT_EQ(baseline["vehicle"], "reference_sedan");
+  EXPECT_TRUE(baseline["corners"]["RL"]["damper"]["median"].is_number());
+
+  // The same baseline again from the calibration files.
+  std::string files;
+  for (int k = 1; k <= 12; ++k) files += " " + fleet + "/vehicle_" + (k < 10 ? "000" : "00") +
+                                         std::to_string(k) + ".calibration.json";
+  const std::string again = Dir() + "/again.json";
+  r = RunCli("baseline" + files + " --false-alarm 0.1 -o " + again);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(Slurp(again))["corners"],
+            baseline["corners"]);
+
+  r = RunCli("calibrate " + std::string(SUSPCAL_DATA) +
+             "/recordings/reference_sedan_FL_damper_50.csv --vehicle reference --baseline " +
+             fleet + "/baseline.json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("fleet baseline"), std::string::npos) << r.out;
+  // A baseline of another model is refused before any work.
+  r = RunCli("calibrate " + std::string(SUSPCAL_DATA) +
+             "/recordings/reference_sedan_FL_damper_50.csv --vehicle midsize_suv --baseline " +
+             fleet + "/baseline.json");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("baseline of reference_sedan"), std::string::npos) << r.err;
+}
+
+TEST(Cli, BaselineRefusesBadCalibrationsByName) {
+  const std::string bad = WriteFile("bad.json", R"({"vehicle": "reference_sedan"})");
+  Result r = RunCli("baseline " + bad + " -o " + Dir() + "/never.json");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("bad.json"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("corners"), std::string::npos) << r.err;
+  EXPECT_FALSE(Exists(Dir() + "/never.json"));
+  r = RunCli("fleet --vehicle reference --count 0 -o " + Dir() + "/f");
+  EXPECT_EQ(r.status, 2);
+  const std::string spread = WriteFile("spread.json", R"({"spring": 0.05, "dampers": 0.1})");
+  r = RunCli("fleet --vehicle reference --spread " + spread + " -o " + Dir() + "/f");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("dampers"), std::string::npos) << r.err;
+}
