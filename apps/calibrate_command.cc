@@ -19,9 +19,9 @@ struct CalibrateArgs {
   std::string recording;
   std::string vehicle;
   std::string layout;
-  std::string method = "cov";
+  std::string method = "data";
   std::string band = "0.5:20";
-  IdentificationOptions identification;
+  IdentificationOptions identification = CalibrationIdentificationOptions();
   CalibrationOptions calibration;
   HealthOptions health;
   std::string output;
@@ -118,7 +118,9 @@ void AddCalibrateCommand(CLI::App& root) {
                   "default: channels FL, FR, RL, RR above the wheels");
   cmd->add_option("--fs", args->identification.recording.sample_rate,
                   "sampling rate, Hz, for a recording without a time column");
-  cmd->add_option("--method", args->method, "SSI method: cov or data")->capture_default_str();
+  cmd->add_option("--method", args->method,
+                  "SSI method: data (data-driven) or cov (covariance-driven)")
+      ->capture_default_str();
   cmd->add_option("--band", args->band, "analysis band LOW:HIGH, Hz")->capture_default_str();
   cmd->add_flag("--free-tyres", c.free_tyre_stiffness,
                 "also fit the tyre stiffness of each axle");

@@ -75,7 +75,7 @@ Outcome RunOnce(const Case& c, std::uint64_t seed) {
   info.samples = y.cols();
   Outcome out;
   try {
-    IdentificationResult id = IdentifyData(y, info, IdentificationOptions());
+    IdentificationResult id = IdentifyData(y, info, CalibrationIdentificationOptions());
     LabelModes(nominal, layout, &id);
     const std::vector<Mode> true_modes = ComputeModes(truth, layout);
     for (size_t k = 0; k < id.modes.size(); ++k) {

@@ -34,7 +34,7 @@ const Example& TheExample() {
     e.info.channels = e.layout.names();
     e.info.sample_rate = e.instance.simulation.sample_rate;
     e.info.samples = e.record.cols();
-    e.identified = IdentifyData(e.record, e.info, IdentificationOptions());
+    e.identified = IdentifyData(e.record, e.info, CalibrationIdentificationOptions());
     return e;
   }();
   return example;
@@ -78,7 +78,7 @@ void BM_ModalResidualWithJacobian(benchmark::State& state) { Residual(state, tru
 void BM_IdentifyAndCalibrate(benchmark::State& state) {
   const Example& e = TheExample();
   for (auto _ : state) {
-    IdentificationResult id = IdentifyData(e.record, e.info, IdentificationOptions());
+    IdentificationResult id = IdentifyData(e.record, e.info, CalibrationIdentificationOptions());
     LabelModes(e.instance.nominal, e.layout, &id);
     benchmark::DoNotOptimize(
         Calibrate(e.instance.nominal, e.layout, id.modes, CalibrationOptions()));

@@ -213,6 +213,12 @@ void AssignHopSides(const Vehicle& vehicle, const SensorLayout& layout,
 
 }  // namespace
 
+IdentificationOptions CalibrationIdentificationOptions() {
+  IdentificationOptions options;
+  options.ssi.method = SsiMethod::kData;
+  return options;
+}
+
 bool IdentificationOptions::IsValid(std::string* error) const {
   auto fail = [error](const std::string& reason) {
     if (error != nullptr) *error = reason;

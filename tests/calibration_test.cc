@@ -204,7 +204,7 @@ TEST(Calibration, FindsTheWornDamperOnSimulatedRecords) {
     info.channels = layout.names();
     info.sample_rate = p.simulation.sample_rate;
     info.samples = y.cols();
-    const IdentificationResult id = IdentifyData(y, info, IdentificationOptions());
+    const IdentificationResult id = IdentifyData(y, info, CalibrationIdentificationOptions());
     const CalibrationSummary s = Calibrate(p.nominal, layout, id.modes, CalibrationOptions());
     SCOPED_TRACE(name);
     const Corner faulty = p.simulation.faults[0].corner;

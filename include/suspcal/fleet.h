@@ -53,7 +53,7 @@ struct FleetOptions {
   // one drawn from (seed, index). Faults here are ignored.
   SimulationOptions simulation;
   std::uint64_t seed = 1;
-  IdentificationOptions identification;
+  IdentificationOptions identification = CalibrationIdentificationOptions();
   CalibrationOptions calibration;
   BaselineOptions baseline;
 

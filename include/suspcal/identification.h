@@ -39,6 +39,11 @@ struct IdentificationOptions {
   bool IsValid(std::string* error) const;
 };
 
+// The identification settings of `calibrate`: the defaults with SSI-data, which gave the
+// calibration smaller errors and better detection than SSI-cov over the same 680 runs
+// (docs/calibration.md §5).
+IdentificationOptions CalibrationIdentificationOptions();
+
 // One analysis band.
 struct BandResult {
   double low_hz = 0, high_hz = 0;
