@@ -72,7 +72,8 @@ void Run(CalibrateArgs& args) {
   }
   const SensorLayout layout = LayoutOrCorners(args.layout, vehicle);
   args.identification.recording.channels = layout.names();
-  IdentificationResult identified = IdentifyRecording(args.recording, args.identification);
+  IdentificationResult identified =
+      IdentifyRecording(args.recording, args.identification);
   LabelModes(vehicle, layout, &identified);
   if (args.report) std::cout << identified.Report() << "\n";
   const CalibrationSummary calibration =
@@ -81,13 +82,12 @@ void Run(CalibrateArgs& args) {
   const HealthAssessment health =
       baseline ? AssessHealthAgainstBaseline(calibration, *baseline, args.health)
                : AssessHealth(calibration, vehicle, args.health);
-  std::cout << fmt::format("Calibration of {} from {}; changes against {}\n", vehicle.name,
-                           args.recording,
-                           baseline ? fmt::format("the fleet baseline {} ({} vehicles, "
-                                                  "threshold z = {:.2f})",
-                                                  args.baseline, baseline->vehicles,
-                                                  baseline->z_threshold)
-                                    : std::string("the vehicle file's nominal values"));
+  std::cout << fmt::format(
+      "Calibration of {} from {}; changes against {}\n", vehicle.name, args.recording,
+      baseline ? fmt::format("the fleet baseline {} ({} vehicles, "
+                             "threshold z = {:.2f})",
+                             args.baseline, baseline->vehicles, baseline->z_threshold)
+               : std::string("the vehicle file's nominal values"));
   std::cout << health.Report(calibration) << "\n" << calibration.Report();
   if (args.report) std::cout << "\n" << CorrelationText(calibration);
   std::cout << (health.AnyFlagged() ? "Fault flags raised (see the table above).\n"
@@ -121,30 +121,35 @@ void AddCalibrateCommand(CLI::App& root) {
   cmd->add_option("--method", args->method,
                   "SSI method: data (data-driven) or cov (covariance-driven)")
       ->capture_default_str();
-  cmd->add_option("--band", args->band, "analysis band LOW:HIGH, Hz")->capture_default_str();
+  cmd->add_option("--band", args->band, "analysis band LOW:HIGH, Hz")
+      ->capture_default_str();
   cmd->add_flag("--free-tyres", c.free_tyre_stiffness,
                 "also fit the tyre stiffness of each axle");
-  cmd->add_flag("--free-inertias", c.free_inertias, "also fit the pitch and roll inertias");
-  cmd->add_option("--lower", c.lower_factor, "lower bound, as a factor of each nominal value")
+  cmd->add_flag("--free-inertias", c.free_inertias,
+                "also fit the pitch and roll inertias");
+  cmd->add_option("--lower", c.lower_factor,
+                  "lower bound, as a factor of each nominal value")
       ->capture_default_str();
-  cmd->add_option("--upper", c.upper_factor, "upper bound, as a factor of each nominal value")
+  cmd->add_option("--upper", c.upper_factor,
+                  "upper bound, as a factor of each nominal value")
       ->capture_default_str();
   cmd->add_option("--shape-std", c.shape_std,
                   "uncertainty of one component of a unit-norm identified mode shape")
       ->capture_default_str();
-  cmd->add_option("--global-runs", c.global_runs,
-                  "global search runs (NLopt CRS2) before the local fit; 0 = nominal start")
+  cmd->add_option(
+         "--global-runs", c.global_runs,
+         "global search runs (NLopt CRS2) before the local fit; 0 = nominal start")
       ->capture_default_str();
   cmd->add_option("--seed", c.seed, "seed of the global search")->capture_default_str();
   cmd->add_option("--significance", args->health.significance,
                   "flag a part when its loss exceeds this many standard deviations")
       ->capture_default_str();
-  cmd->add_option("--min-loss", args->health.min_loss,
-                  "and exceeds this relative loss")
+  cmd->add_option("--min-loss", args->health.min_loss, "and exceeds this relative loss")
       ->capture_default_str();
-  cmd->add_option("--baseline", args->baseline,
-                  "compare with this fleet baseline (suspcal baseline/fleet) instead of the "
-                  "nominal values: change against its medians, flags at its thresholds");
+  cmd->add_option(
+      "--baseline", args->baseline,
+      "compare with this fleet baseline (suspcal baseline/fleet) instead of the "
+      "nominal values: change against its medians, flags at its thresholds");
   cmd->add_option("-o,--output", args->output, "write the calibration as JSON");
   cmd->add_flag("--report", args->report,
                 "also print the identified modes and the correlation of the estimates");

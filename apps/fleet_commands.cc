@@ -23,7 +23,8 @@ struct BaselineArgs {
 
 void RunBaseline(const BaselineArgs& args) {
   std::vector<CalibrationRecord> records;
-  for (const std::string& path : args.calibrations) records.push_back(ReadCalibrationJson(path));
+  for (const std::string& path : args.calibrations)
+    records.push_back(ReadCalibrationJson(path));
   const Baseline baseline = BuildBaseline(records, args.options);
   std::cout << baseline.Report();
   WriteBaselineJson(args.output, baseline);
@@ -48,8 +49,9 @@ class ProgressBar {
     constexpr int kWidth = 40;
     const int filled = kWidth * done / total;
     const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
-    std::cerr << fmt::format("\r[{}{}] {}/{} vehicles, {:.0f} s", std::string(filled, '#'),
-                             std::string(kWidth - filled, ' '), done, total, elapsed)
+    std::cerr << fmt::format("\r[{}{}] {}/{} vehicles, {:.0f} s",
+                             std::string(filled, '#'), std::string(kWidth - filled, ' '),
+                             done, total, elapsed)
               << (done == total ? "\n" : "") << std::flush;
   }
 
@@ -64,8 +66,9 @@ void RunFleet(FleetArgs& args) {
   if (!args.spread.empty()) args.options.spread = LoadSpread(args.spread);
   args.options.simulation.road = ParseRoad(args.road, std::nullopt);
   const ProgressBar bar;
-  const FleetSummary summary = GenerateFleet(
-      vehicle, args.options, args.output, [&bar](int done, int total) { bar.Show(done, total); });
+  const FleetSummary summary =
+      GenerateFleet(vehicle, args.options, args.output,
+                    [&bar](int done, int total) { bar.Show(done, total); });
   std::cout << summary.Report();
 }
 
@@ -73,17 +76,19 @@ void RunFleet(FleetArgs& args) {
 
 void AddBaselineCommand(CLI::App& root) {
   auto args = std::make_shared<BaselineArgs>();
-  CLI::App* cmd = root.add_subcommand(
-      "baseline",
-      "Build a fleet baseline (robust per-part statistics and thresholds) from calibrations "
-      "of healthy vehicles of one model");
-  cmd->add_option("calibrations", args->calibrations, "calibration JSON files (calibrate -o)")
+  CLI::App* cmd = root.add_subcommand("baseline",
+                                      "Build a fleet baseline (robust per-part "
+                                      "statistics and thresholds) from calibrations "
+                                      "of healthy vehicles of one model");
+  cmd->add_option("calibrations", args->calibrations,
+                  "calibration JSON files (calibrate -o)")
       ->required();
   cmd->add_option("--false-alarm", args->options.false_alarm,
                   "probability that a healthy vehicle gets at least one flag")
       ->capture_default_str();
-  cmd->add_option("--outlier-z", args->options.outlier_z,
-                  "leave out a vehicle with a part this many robust sigmas from the median")
+  cmd->add_option(
+         "--outlier-z", args->options.outlier_z,
+         "leave out a vehicle with a part this many robust sigmas from the median")
       ->capture_default_str();
   cmd->add_option("-o,--output", args->output, "baseline JSON to write")->required();
   cmd->callback([args] { RunBaseline(*args); });
@@ -92,10 +97,10 @@ void AddBaselineCommand(CLI::App& root) {
 void AddFleetCommand(CLI::App& root) {
   auto args = std::make_shared<FleetArgs>();
   FleetOptions& o = args->options;
-  CLI::App* cmd = root.add_subcommand(
-      "fleet",
-      "Simulate and calibrate a fleet of one vehicle model with manufacturing spread, on all "
-      "cores, and build its baseline");
+  CLI::App* cmd = root.add_subcommand("fleet",
+                                      "Simulate and calibrate a fleet of one vehicle "
+                                      "model with manufacturing spread, on all "
+                                      "cores, and build its baseline");
   cmd->add_option("--vehicle", args->vehicle, VehicleOptionHelp())->required();
   cmd->add_option("--count", o.count, "number of vehicles")->capture_default_str();
   cmd->add_option("--spread", args->spread,
@@ -103,10 +108,12 @@ void AddFleetCommand(CLI::App& root) {
                   "\"distribution\": \"uniform\"|\"normal\"} (these are the defaults)");
   cmd->add_option("--duration", o.simulation.duration, "recording length per vehicle, s")
       ->capture_default_str();
-  cmd->add_option("--road", args->road, "white or iso8608:A..H (15 m/s)")->capture_default_str();
+  cmd->add_option("--road", args->road, "white or iso8608:A..H (15 m/s)")
+      ->capture_default_str();
   cmd->add_option("--noise-snr", o.simulation.noise_snr_db,
                   "white sensor noise at this signal-to-noise ratio, dB (default: none)");
-  cmd->add_option("--seed", o.seed, "seed of the spread, faults and roads")->capture_default_str();
+  cmd->add_option("--seed", o.seed, "seed of the spread, faults and roads")
+      ->capture_default_str();
   cmd->add_option("--faulty", o.faulty_fraction,
                   "fraction of vehicles given a random fault (the baseline should leave "
                   "them out)")

@@ -6,11 +6,11 @@
 #include <optional>
 
 #include "apps/commands.h"
+#include "problems/problem_instance.h"
 #include "suspcal/error.h"
 #include "suspcal/fault.h"
 #include "suspcal/modal.h"
 #include "suspcal/recording.h"
-#include "problems/problem_instance.h"
 #include "suspcal/simulation.h"
 
 namespace suspcal::apps {
@@ -57,7 +57,8 @@ void Run(SimulateArgs& args) {
     const double psd = options.road.white_velocity_psd;  // --road-psd
     options.road = ParseRoad(args.road, args.speed);
     options.road.white_velocity_psd = psd;
-    for (const std::string& text : args.faults) options.faults.push_back(ParseFault(text));
+    for (const std::string& text : args.faults)
+      options.faults.push_back(ParseFault(text));
   }
   const SensorLayout layout = LayoutOrCorners(args.layout, vehicle);
   std::string error;
@@ -90,10 +91,11 @@ void AddSimulateCommand(CLI::App& root) {
   SimulationOptions& o = args->options;
   CLI::App* cmd = root.add_subcommand(
       "simulate", "Simulate body accelerations of the vehicle on a road, with faults");
-  CLI::Option* problem = cmd->add_option(
-      "--problem", args->problem,
-      "simulate a named calibration problem instance (vehicle, road, length, rate, noise, "
-      "faults and seed from problems/instances): " + ProblemNames());
+  CLI::Option* problem = cmd->add_option("--problem", args->problem,
+                                         "simulate a named calibration problem instance "
+                                         "(vehicle, road, length, rate, noise, "
+                                         "faults and seed from problems/instances): " +
+                                             ProblemNames());
   cmd->add_option("--vehicle", args->vehicle, VehicleOptionHelp())
       ->capture_default_str()
       ->excludes(problem);

@@ -3,7 +3,8 @@
 // road standing and an ISO 8608 class C road at 15 m/s; 10 min at 100 Hz, 30 dB. Errors
 // of each corner's k and c against the truth, reported sigma against the scatter,
 // detection and false flags. Prints Markdown tables.
-// Usage: calibration_accuracy [seeds=10 [VEHICLE [ROAD]]]   (optionally one vehicle, road)
+// Usage: calibration_accuracy [seeds=10 [VEHICLE [ROAD]]]   (optionally one vehicle,
+// road)
 //        calibration_accuracy length [seeds=10]   (FL damper -50 %, 60-1200 s)
 #include <fmt/format.h>
 
@@ -68,11 +69,8 @@ Outcome RunOnce(const Case& c, std::uint64_t seed) {
   options.faults = c.faults;
   options.road = ParseRoad(c.road, c.road == "white" ? 0.0 : 15.0);
   const Eigen::MatrixXd y = problems::SimulatedRecord(nominal, layout, options);
-  RecordingInfo info;
-  info.path = "simulated";
-  info.channels = layout.names();
-  info.sample_rate = options.sample_rate;
-  info.samples = y.cols();
+  const RecordingInfo info =
+      problems::SimulatedRecordInfo(layout, options, y, "simulated");
   Outcome out;
   try {
     IdentificationResult id = IdentifyData(y, info, CalibrationIdentificationOptions());
@@ -85,7 +83,8 @@ Outcome RunOnce(const Case& c, std::uint64_t seed) {
             ShapeScatter(id.modes[k].shape, true_modes[static_cast<int>(label)].shape);
       }
     }
-    const CalibrationSummary s = Calibrate(nominal, layout, id.modes, CalibrationOptions());
+    const CalibrationSummary s =
+        Calibrate(nominal, layout, id.modes, CalibrationOptions());
     const HealthAssessment h = AssessHealth(s, nominal, HealthOptions());
     for (Corner corner : kAllCorners) {
       const int i = Index(corner);
@@ -134,7 +133,8 @@ struct Moments {
   }
 };
 
-std::vector<Case> StudyCases(const std::string& only_vehicle, const std::string& only_road) {
+std::vector<Case> StudyCases(const std::string& only_vehicle,
+                             const std::string& only_road) {
   std::vector<Case> cases;
   for (const char* vehicle : {"reference_sedan", "midsize_suv"}) {
     for (const char* road : {"white", "iso8608:C"}) {
@@ -146,7 +146,8 @@ std::vector<Case> StudyCases(const std::string& only_vehicle, const std::string&
           cases.push_back({vehicle, road, {{c, Part::kDamper, loss}}});
         }
       }
-      for (Corner c : kAllCorners) cases.push_back({vehicle, road, {{c, Part::kSpring, 0.2}}});
+      for (Corner c : kAllCorners)
+        cases.push_back({vehicle, road, {{c, Part::kSpring, 0.2}}});
     }
   }
   return cases;
@@ -164,8 +165,11 @@ std::vector<Outcome> RunAll(const std::vector<Case>& cases, int seeds) {
 void PrintErrorTable(const std::vector<Case>& cases, const std::vector<Outcome>& outcomes,
                      int seeds) {
   std::printf("#### Per-corner errors over all cases (%d seeds each)\n\n", seeds);
-  std::printf("| vehicle / road | corner | fits | k mean abs error %% | k std %% | mean sigma_k %% "
-              "| c mean abs error %% | c std %% | mean sigma_c %% |\n|---|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "| vehicle / road | corner | fits | k mean abs error %% | k std %% | mean sigma_k "
+      "%% "
+      "| c mean abs error %% | c std %% | mean sigma_c %% "
+      "|\n|---|---|---|---|---|---|---|---|---|\n");
   for (size_t first = 0; first < cases.size();) {
     size_t last = first;
     while (last < cases.size() && cases[last].vehicle == cases[first].vehicle &&
@@ -186,22 +190,25 @@ void PrintErrorTable(const std::vector<Case>& cases, const std::vector<Outcome>&
         cs.values.push_back(outcomes[n].c_sigma[i]);
       }
       std::printf("| %s / %s | %s | %d/%d | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f |\n",
-                  cases[first].vehicle.c_str(), cases[first].road.c_str(), CornerName(corner),
-                  fits, runs, 100 * k.MeanAbs(), 100 * k.Std(), 100 * ks.Median(),
-                  100 * c.MeanAbs(), 100 * c.Std(), 100 * cs.Median());
+                  cases[first].vehicle.c_str(), cases[first].road.c_str(),
+                  CornerName(corner), fits, runs, 100 * k.MeanAbs(), 100 * k.Std(),
+                  100 * ks.Median(), 100 * c.MeanAbs(), 100 * c.Std(), 100 * cs.Median());
     }
     first = last;
   }
-  std::printf("\n(sigma columns: the median over runs of the reported sigma, relative to the "
-              "true value; std columns: over all runs of the vehicle and road, so they include "
-              "the differences of bias between cases)\n\n");
+  std::printf(
+      "\n(sigma columns: the median over runs of the reported sigma, relative to the "
+      "true value; std columns: over all runs of the vehicle and road, so they include "
+      "the differences of bias between cases)\n\n");
 }
 
-void PrintDetectionTable(const std::vector<Case>& cases, const std::vector<Outcome>& outcomes,
-                         int seeds) {
+void PrintDetectionTable(const std::vector<Case>& cases,
+                         const std::vector<Outcome>& outcomes, int seeds) {
   std::printf("#### Detection (%d seeds per case)\n\n", seeds);
-  std::printf("| vehicle / road | fault | fits | right part flagged | false flags (runs with "
-              "another part flagged) | correct (right flag, no other) |\n|---|---|---|---|---|---|\n");
+  std::printf(
+      "| vehicle / road | fault | fits | right part flagged | false flags (runs with "
+      "another part flagged) | correct (right flag, no other) "
+      "|\n|---|---|---|---|---|---|\n");
   for (size_t ci = 0; ci < cases.size(); ++ci) {
     const Case& c = cases[ci];
     int fits = 0, right = 0, false_flags = 0, correct = 0;
@@ -232,11 +239,12 @@ void PrintDetectionTable(const std::vector<Case>& cases, const std::vector<Outco
   std::printf("\n");
 }
 
-void PrintShapeScatter(const std::vector<Case>& cases, const std::vector<Outcome>& outcomes,
-                       int seeds) {
-  std::printf("#### Scatter of identified body-mode shapes (per component of the unit-norm "
-              "shape, outside the true shape)\n\n| vehicle / road | bounce | pitch | roll |\n"
-              "|---|---|---|---|\n");
+void PrintShapeScatter(const std::vector<Case>& cases,
+                       const std::vector<Outcome>& outcomes, int seeds) {
+  std::printf(
+      "#### Scatter of identified body-mode shapes (per component of the unit-norm "
+      "shape, outside the true shape)\n\n| vehicle / road | bounce | pitch | roll |\n"
+      "|---|---|---|---|\n");
   for (size_t first = 0; first < cases.size();) {
     size_t last = first;
     while (last < cases.size() && cases[last].vehicle == cases[first].vehicle &&
@@ -261,14 +269,17 @@ void PrintShapeScatter(const std::vector<Case>& cases, const std::vector<Outcome
 void PrintLengthStudy(int seeds) {
   std::vector<Case> cases;
   for (double duration : {60.0, 120.0, 300.0, 600.0, 1200.0}) {
-    cases.push_back({"reference_sedan", "white", {{Corner::kFL, Part::kDamper, 0.5}}, duration});
+    cases.push_back(
+        {"reference_sedan", "white", {{Corner::kFL, Part::kDamper, 0.5}}, duration});
   }
   const std::vector<Outcome> outcomes = RunAll(cases, seeds);
-  std::printf("#### Record length (reference sedan, white road, FL damper -50 %%, %d seeds)\n\n",
-              seeds);
-  std::printf("| duration [s] | fits | FL c mean abs error %% | FL c std %% | median sigma_c %% "
-              "| FL k mean abs error %% | FL k std %% | FL damper flagged |\n"
-              "|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "#### Record length (reference sedan, white road, FL damper -50 %%, %d seeds)\n\n",
+      seeds);
+  std::printf(
+      "| duration [s] | fits | FL c mean abs error %% | FL c std %% | median sigma_c %% "
+      "| FL k mean abs error %% | FL k std %% | FL damper flagged |\n"
+      "|---|---|---|---|---|---|---|---|\n");
   for (size_t ci = 0; ci < cases.size(); ++ci) {
     Moments c, cs, k;
     int fits = 0, flagged = 0;
@@ -307,9 +318,10 @@ int main(int argc, char** argv) {
   std::string reasons;
   for (const Outcome& o : outcomes) {
     failures += !o.fitted;
-    if (!o.fitted && reasons.find(o.error) == std::string::npos) reasons += "  " + o.error + "\n";
+    if (!o.fitted && reasons.find(o.error) == std::string::npos)
+      reasons += "  " + o.error + "\n";
   }
-  std::printf("Fits that could not be made: %d of %zu runs\n%s", failures, outcomes.size(),
-              reasons.c_str());
+  std::printf("Fits that could not be made: %d of %zu runs\n%s", failures,
+              outcomes.size(), reasons.c_str());
   return 0;
 }

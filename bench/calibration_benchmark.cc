@@ -29,7 +29,8 @@ const Example& TheExample() {
     Example e;
     e.instance = problems::LoadProblemInstance("reference_sedan_FL_damper_50");
     e.layout = CornerLayout(e.instance.nominal);
-    e.record = problems::SimulatedRecord(e.instance.nominal, e.layout, e.instance.simulation);
+    e.record =
+        problems::SimulatedRecord(e.instance.nominal, e.layout, e.instance.simulation);
     e.info.path = "benchmark";
     e.info.channels = e.layout.names();
     e.info.sample_rate = e.instance.simulation.sample_rate;
@@ -45,22 +46,28 @@ void Fit(benchmark::State& state, int global_runs) {
   CalibrationOptions options;
   options.global_runs = global_runs;
   for (auto _ : state) {
-    benchmark::DoNotOptimize(Calibrate(e.instance.nominal, e.layout, e.identified.modes, options));
+    benchmark::DoNotOptimize(
+        Calibrate(e.instance.nominal, e.layout, e.identified.modes, options));
   }
 }
 
-void BM_CalibrateFitDefault(benchmark::State& state) { Fit(state, CalibrationOptions().global_runs); }
+void BM_CalibrateFitDefault(benchmark::State& state) {
+  Fit(state, CalibrationOptions().global_runs);
+}
 void BM_CalibrateFitNominalStartOnly(benchmark::State& state) { Fit(state, 0); }
 
 void Residual(benchmark::State& state, bool jacobian) {
   const Example& e = TheExample();
   std::vector<problems::FreeParameter> free;
-  for (Corner c : kAllCorners) free.push_back({problems::ParameterKind::kSpringStiffness, c});
-  for (Corner c : kAllCorners) free.push_back({problems::ParameterKind::kDamperCoefficient, c});
+  for (Corner c : kAllCorners)
+    free.push_back({problems::ParameterKind::kSpringStiffness, c});
+  for (Corner c : kAllCorners)
+    free.push_back({problems::ParameterKind::kDamperCoefficient, c});
   std::vector<problems::ModeTarget> targets;
   for (const Mode& m : ComputeModes(e.instance.truth, e.layout)) {
     if (static_cast<int>(m.label) < 3) {
-      targets.push_back({m.label, m.frequency_hz, 0.01, m.damping_ratio, 0.01, m.shape, 0.05});
+      targets.push_back(
+          {m.label, m.frequency_hz, 0.01, m.damping_ratio, 0.01, m.shape, 0.05});
     }
   }
   const problems::ModalResidual residual(e.instance.nominal, e.layout, free, targets);
@@ -78,7 +85,8 @@ void BM_ModalResidualWithJacobian(benchmark::State& state) { Residual(state, tru
 void BM_IdentifyAndCalibrate(benchmark::State& state) {
   const Example& e = TheExample();
   for (auto _ : state) {
-    IdentificationResult id = IdentifyData(e.record, e.info, CalibrationIdentificationOptions());
+    IdentificationResult id =
+        IdentifyData(e.record, e.info, CalibrationIdentificationOptions());
     LabelModes(e.instance.nominal, e.layout, &id);
     benchmark::DoNotOptimize(
         Calibrate(e.instance.nominal, e.layout, id.modes, CalibrationOptions()));

@@ -42,11 +42,8 @@ Run Calibrated(const Vehicle& nominal, std::uint64_t seed, int index,
   simulation.faults = faults;
   simulation.seed = seed * 100003 + index;
   const Eigen::MatrixXd y = problems::SimulatedRecord(built, layout, simulation);
-  RecordingInfo info;
-  info.path = "simulated";
-  info.channels = layout.names();
-  info.sample_rate = simulation.sample_rate;
-  info.samples = y.cols();
+  const RecordingInfo info =
+      problems::SimulatedRecordInfo(layout, simulation, y, "simulated");
   try {
     IdentificationResult id = IdentifyData(y, info, CalibrationIdentificationOptions());
     LabelModes(nominal, layout, &id);
@@ -70,9 +67,10 @@ std::vector<Run> CalibrateAll(const Vehicle& nominal, std::uint64_t seed,
 bool Correct(const HealthAssessment& h, const std::vector<Fault>& faults) {
   for (Corner c : kAllCorners) {
     for (Part part : {Part::kDamper, Part::kSpring}) {
-      const bool flagged = part == Part::kDamper ? h.corner(c).damper.flagged
-                                                 : h.corner(c).spring.flagged;
-      const bool faulty = !faults.empty() && faults[0].corner == c && faults[0].part == part;
+      const bool flagged =
+          part == Part::kDamper ? h.corner(c).damper.flagged : h.corner(c).spring.flagged;
+      const bool faulty =
+          !faults.empty() && faults[0].corner == c && faults[0].part == part;
       if (flagged != faulty) return false;
     }
   }
@@ -95,7 +93,8 @@ int main(int argc, char** argv) {
       CalibrateAll(nominal, 1, std::vector<std::vector<Fault>>(baseline_count));
   std::vector<CalibrationRecord> records;
   for (size_t k = 0; k < fleet.size(); ++k) {
-    if (fleet[k].fitted) records.push_back(RecordOf(fleet[k].calibration, fmt::format("{}", k)));
+    if (fleet[k].fitted)
+      records.push_back(RecordOf(fleet[k].calibration, fmt::format("{}", k)));
   }
   const Baseline baseline = BuildBaseline(records, BaselineOptions());
 
@@ -108,17 +107,21 @@ int main(int argc, char** argv) {
   }
   const std::vector<Run> tests = CalibrateAll(nominal, 2, cases);
 
-  std::printf("Baseline of %s: %d of %d vehicles used, %zu left out; z threshold %.2f\n\n",
-              vehicle_name.c_str(), baseline.vehicles, baseline_count, baseline.excluded.size(),
-              baseline.z_threshold);
-  std::printf("| fault | vehicles | correct with the baseline | correct against nominal values |\n"
-              "|---|---|---|---|\n");
+  std::printf(
+      "Baseline of %s: %d of %d vehicles used, %zu left out; z threshold %.2f\n\n",
+      vehicle_name.c_str(), baseline.vehicles, baseline_count, baseline.excluded.size(),
+      baseline.z_threshold);
+  std::printf(
+      "| fault | vehicles | correct with the baseline | correct against nominal values "
+      "|\n"
+      "|---|---|---|---|\n");
   for (size_t first = 0; first < tests.size();) {
     size_t last = first;
     while (last < tests.size() && cases[last].size() == cases[first].size() &&
-           (cases[first].empty() || (cases[last][0].corner == cases[first][0].corner &&
-                                     cases[last][0].part == cases[first][0].part &&
-                                     cases[last][0].reduction == cases[first][0].reduction))) {
+           (cases[first].empty() ||
+            (cases[last][0].corner == cases[first][0].corner &&
+             cases[last][0].part == cases[first][0].part &&
+             cases[last][0].reduction == cases[first][0].reduction))) {
       ++last;
     }
     int with_baseline = 0, with_nominal = 0;
@@ -127,19 +130,21 @@ int main(int argc, char** argv) {
       with_baseline += Correct(
           AssessHealthAgainstBaseline(tests[k].calibration, baseline, HealthOptions()),
           tests[k].faults);
-      with_nominal +=
-          Correct(AssessHealth(tests[k].calibration, nominal, HealthOptions()), tests[k].faults);
+      with_nominal += Correct(
+          AssessHealth(tests[k].calibration, nominal, HealthOptions()), tests[k].faults);
     }
     std::printf("| %s | %zu | %d | %d |\n",
-                cases[first].empty() ? "healthy (no flag)" : FaultToString(cases[first][0]).c_str(),
+                cases[first].empty() ? "healthy (no flag)"
+                                     : FaultToString(cases[first][0]).c_str(),
                 last - first, with_baseline, with_nominal);
     first = last;
   }
 
   // ROC of the baseline test: threshold z swept; true positives = 25 % damper losses
   // flagged at the right part, false positives = healthy vehicles with any flag.
-  std::printf("\n#### ROC of the baseline test (25 %% damper losses against healthy vehicles)\n\n"
-              "| z threshold | false-alarm rate | detection rate |\n|---|---|---|\n");
+  std::printf(
+      "\n#### ROC of the baseline test (25 %% damper losses against healthy vehicles)\n\n"
+      "| z threshold | false-alarm rate | detection rate |\n|---|---|---|\n");
   for (double z : {0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0}) {
     Baseline swept = baseline;
     swept.z_threshold = z;

@@ -34,11 +34,8 @@ std::map<std::string, Sample> RunOnce(const Vehicle& vehicle,
                                       const IdentificationOptions& identification = {}) {
   const SensorLayout layout = CornerLayout(vehicle);
   const Eigen::MatrixXd y = problems::SimulatedRecord(vehicle, layout, options);
-  RecordingInfo info;
-  info.path = "simulated";
-  info.channels = layout.names();
-  info.sample_rate = options.sample_rate;
-  info.samples = y.cols();
+  const RecordingInfo info =
+      problems::SimulatedRecordInfo(layout, options, y, "simulated");
   IdentificationResult r = IdentifyData(y, info, identification);
   LabelModes(vehicle, layout, &r);
   const std::vector<Mode> truth =

@@ -45,7 +45,8 @@ ModeFeatures FeatureChange(Complex la, Complex lb, Complex dla, Complex dlb) {
   const ModeFeatures x = Features(la, lb);
   const double omega = kTwoPi * x.frequency_hz;
   const double domega = (dla * lb + la * dlb).real() / (2 * omega);
-  return {domega / kTwoPi, (-(dla + dlb).real() - 2 * x.damping_ratio * domega) / (2 * omega)};
+  return {domega / kTwoPi,
+          (-(dla + dlb).real() - 2 * x.damping_ratio * domega) / (2 * omega)};
 }
 
 // The continuous-time pole of an identified mode, Im >= 0.
@@ -68,11 +69,13 @@ std::vector<int> MatchModes(const std::vector<ModeTarget>& targets,
     const std::array<int, 2> modes = AxleModes(axle);
     std::vector<size_t> on_axle;
     for (size_t t = 0; t < targets.size(); ++t) {
-      if (IsHop(targets[t].label) && AxleOf(targets[t].label) == axle) on_axle.push_back(t);
+      if (IsHop(targets[t].label) && AxleOf(targets[t].label) == axle)
+        on_axle.push_back(t);
     }
     if (on_axle.size() == 2) {
-      const bool straight = distance(on_axle[0], modes[0]) + distance(on_axle[1], modes[1]) <=
-                            distance(on_axle[0], modes[1]) + distance(on_axle[1], modes[0]);
+      const bool straight =
+          distance(on_axle[0], modes[0]) + distance(on_axle[1], modes[1]) <=
+          distance(on_axle[0], modes[1]) + distance(on_axle[1], modes[0]);
       member[on_axle[0]] = straight ? modes[0] : modes[1];
       member[on_axle[1]] = straight ? modes[1] : modes[0];
     } else {
@@ -105,10 +108,12 @@ std::vector<ComplexStateMatrix> ModalDerivatives(const Vehicle& vehicle,
     const FullCarMatrices m2 = AssembleMatrices(doubled);
     const Eigen::Matrix<double, n, n> dm = m2.mass - m.mass;
     Eigen::Matrix<double, n, 2 * n> rows;
-    rows.leftCols(n) = -(inverse_mass.asDiagonal() *
-                         (m2.stiffness - m.stiffness - dm * inverse_mass.asDiagonal() * m.stiffness));
-    rows.rightCols(n) = -(inverse_mass.asDiagonal() *
-                          (m2.damping - m.damping - dm * inverse_mass.asDiagonal() * m.damping));
+    rows.leftCols(n) =
+        -(inverse_mass.asDiagonal() *
+          (m2.stiffness - m.stiffness - dm * inverse_mass.asDiagonal() * m.stiffness));
+    rows.rightCols(n) =
+        -(inverse_mass.asDiagonal() *
+          (m2.damping - m.damping - dm * inverse_mass.asDiagonal() * m.damping));
     out.push_back(x_inverse.rightCols(n) * (rows.cast<Complex>() * x));
   }
   return out;
@@ -160,8 +165,8 @@ void FreeParameter::Set(double value, Vehicle* vehicle) const {
       // Both tyres of the axle keep their ratio.
       const Corner left = IsFront(corner) ? Corner::kFL : Corner::kRL;
       const Corner right = IsFront(corner) ? Corner::kFR : Corner::kRR;
-      const double ratio = vehicle->corner(right).tyre_stiffness /
-                           vehicle->corner(left).tyre_stiffness;
+      const double ratio =
+          vehicle->corner(right).tyre_stiffness / vehicle->corner(left).tyre_stiffness;
       vehicle->corner(left).tyre_stiffness = value;
       vehicle->corner(right).tyre_stiffness = value * ratio;
       break;
@@ -194,14 +199,14 @@ ModalResidual::ModalResidual(const Vehicle& nominal, const SensorLayout& layout,
   for (int s = 0; s < layout.size(); ++s) {
     sensor_rows_.row(s) = BodyPointRow(layout.sensors[s].position);
   }
-  set_num_residuals(static_cast<int>(targets_.size()) * ResidualsPerTarget(layout.size()));
+  set_num_residuals(static_cast<int>(targets_.size()) *
+                    ResidualsPerTarget(layout.size()));
   mutable_parameter_block_sizes()->push_back(num_parameters());
 }
 
 bool ModalResidual::Evaluate(double const* const* parameters, double* residuals,
                              double** jacobians) const {
-  return Compute(parameters[0], residuals,
-                 jacobians != nullptr ? jacobians[0] : nullptr);
+  return Compute(parameters[0], residuals, jacobians != nullptr ? jacobians[0] : nullptr);
 }
 
 bool ModalResidual::Compute(const double* theta, double* residuals,
@@ -245,7 +250,8 @@ bool ModalResidual::Compute(const double* theta, double* residuals,
     // The model span (eq. 2.5): the mode's shape pole, or the axle's two.
     std::vector<int> span_poles;
     if (IsHop(target.label)) {
-      for (int mode : AxleModes(AxleOf(target.label))) span_poles.push_back(d.poles[mode][0]);
+      for (int mode : AxleModes(AxleOf(target.label)))
+        span_poles.push_back(d.poles[mode][0]);
     } else {
       span_poles.push_back(a);
     }
@@ -279,7 +285,8 @@ bool ModalResidual::Compute(const double* theta, double* residuals,
       for (int c = 0; c < gdim; ++c) {
         const int p = span_poles[c];
         for (int k = 0; k < kNumStates; ++k) {
-          if (std::find(span_poles.begin(), span_poles.end(), k) != span_poles.end()) continue;
+          if (std::find(span_poles.begin(), span_poles.end(), k) != span_poles.end())
+            continue;
           dphi.col(c) += phi_all.col(k) * (gj(k, p) / (lambda(p) - lambda(k)));
         }
       }

@@ -49,8 +49,8 @@ struct ModeTarget {
   double frequency_std = 0;      // Hz, > 0
   double damping_ratio = 0;      // 1
   double damping_ratio_std = 0;  // 1, > 0
-  Eigen::VectorXcd shape;        // at the sensors (any scale, displacement or acceleration)
-  double shape_std = 0;          // per component of the unit-norm shape, > 0
+  Eigen::VectorXcd shape;  // at the sensors (any scale, displacement or acceleration)
+  double shape_std = 0;    // per component of the unit-norm shape, > 0
 };
 
 // Residuals of one target, in this order (eq. 2.7):

@@ -1,6 +1,6 @@
 // Named calibration problem instances (problems/instances/*.json, compiled into the
-// library): a vehicle, its excitation, record length, faults, seed and the true per-corner
-// values, for the tests, the benchmarks and `suspcal simulate --problem`.
+// library): a vehicle, its excitation, record length, faults, seed and the true
+// per-corner values, for the tests, the benchmarks and `suspcal simulate --problem`.
 #ifndef SUSPCAL_PROBLEMS_PROBLEM_INSTANCE_H_
 #define SUSPCAL_PROBLEMS_PROBLEM_INSTANCE_H_
 

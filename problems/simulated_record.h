@@ -4,7 +4,9 @@
 
 #include <Eigen/Core>
 #include <cmath>
+#include <string>
 
+#include "suspcal/recording.h"
 #include "suspcal/simulation.h"
 
 namespace suspcal::problems {
@@ -27,6 +29,20 @@ inline Eigen::MatrixXd SimulatedRecord(const Vehicle& vehicle, const SensorLayou
   Collector sink(&y);
   Simulate(vehicle, layout, options, &sink);
   return y;
+}
+
+// What IdentifyData needs to know of such a record: its channels (the layout's names),
+// rate and length; `name` stands for the file in messages.
+inline RecordingInfo SimulatedRecordInfo(const SensorLayout& layout,
+                                         const SimulationOptions& options,
+                                         const Eigen::MatrixXd& record,
+                                         const std::string& name = "simulated") {
+  RecordingInfo info;
+  info.path = name;
+  info.channels = layout.names();
+  info.sample_rate = options.sample_rate;
+  info.samples = record.cols();
+  return info;
 }
 
 }  // namespace suspcal::problems

@@ -19,7 +19,8 @@ constexpr int kNumParts = 2 * kNumCorners;  // damper and spring of each corner
 Corner PartCorner(int p) { return kAllCorners[p % kNumCorners]; }
 bool IsDamper(int p) { return p < kNumCorners; }
 std::string PartLabel(int p) {
-  return fmt::format("{} {}", CornerName(PartCorner(p)), IsDamper(p) ? "damper" : "spring");
+  return fmt::format("{} {}", CornerName(PartCorner(p)),
+                     IsDamper(p) ? "damper" : "spring");
 }
 double ValueOf(const CalibrationRecord& r, int p) {
   const int c = Index(PartCorner(p));
@@ -74,14 +75,15 @@ void ComputeParts(const std::vector<const CalibrationRecord*>& used, Baseline* b
     }
     part.observed_spread = RobustStd(relative, 0.0);
     part.calibration_std = Median(sigmas);
-    part.part_spread = std::sqrt(std::max(
-        0.0, part.observed_spread * part.observed_spread -
-                 part.calibration_std * part.calibration_std));
+    part.part_spread =
+        std::sqrt(std::max(0.0, part.observed_spread * part.observed_spread -
+                                    part.calibration_std * part.calibration_std));
   }
 }
 
 // The reason a calibration is an outlier of the fleet statistics `b` (eq. 8.2), or "".
-std::string OutlierReason(const CalibrationRecord& r, const Baseline& b, double outlier_z) {
+std::string OutlierReason(const CalibrationRecord& r, const Baseline& b,
+                          double outlier_z) {
   for (int p = 0; p < kNumParts; ++p) {
     if (!std::isfinite(StdOf(r, p))) return PartLabel(p) + " was not determined";
   }
@@ -91,8 +93,8 @@ std::string OutlierReason(const CalibrationRecord& r, const Baseline& b, double 
     const double change = ValueOf(r, p) / part.median - 1;
     const double z = change / part.observed_spread;
     if (std::abs(z) > outlier_z) {
-      return fmt::format("{} {:+.1f} % from the fleet median (robust z = {:.1f})", PartLabel(p),
-                         100 * change, z);
+      return fmt::format("{} {:+.1f} % from the fleet median (robust z = {:.1f})",
+                         PartLabel(p), 100 * change, z);
     }
   }
   return "";
@@ -109,7 +111,8 @@ void ReadPart(const nlohmann::json& corner, const char* key, const std::string& 
   }
 }
 
-std::string RequireString(const nlohmann::json& doc, const char* key, const std::string& source) {
+std::string RequireString(const nlohmann::json& doc, const char* key,
+                          const std::string& source) {
   if (!doc.contains(key) || !doc[key].is_string()) {
     ThrowBadInput(fmt::format("{}: {} must be a string", source, key));
   }
@@ -122,7 +125,8 @@ PartHealth AssessPart(double estimate, double sigma, bool determined, bool at_lo
   PartHealth h;
   h.change = estimate / part.median - 1;
   const double relative_sigma = sigma / part.median;
-  h.change_std = std::sqrt(part.part_spread * part.part_spread + relative_sigma * relative_sigma);
+  h.change_std =
+      std::sqrt(part.part_spread * part.part_spread + relative_sigma * relative_sigma);
   h.determined = determined;
   h.at_lower_bound = at_lower_bound;
   const double loss = -h.change;
@@ -135,11 +139,14 @@ PartHealth AssessPart(double estimate, double sigma, bool determined, bool at_lo
 }  // namespace
 
 bool BaselineOptions::IsValid(std::string* error) const {
-  if (false_alarm > 0 && false_alarm < 0.5 && outlier_z > 0 && min_vehicles >= 3) return true;
+  if (false_alarm > 0 && false_alarm < 0.5 && outlier_z > 0 && min_vehicles >= 3)
+    return true;
   if (error != nullptr) {
     *error = fmt::format(
-        "false_alarm must be in (0, 0.5), outlier_z > 0 and min_vehicles >= 3, got {:g}, {:g} "
-        "and {}", false_alarm, outlier_z, min_vehicles);
+        "false_alarm must be in (0, 0.5), outlier_z > 0 and min_vehicles >= 3, got {:g}, "
+        "{:g} "
+        "and {}",
+        false_alarm, outlier_z, min_vehicles);
   }
   return false;
 }
@@ -155,7 +162,8 @@ CalibrationRecord ReadCalibrationJson(const std::string& path) {
   internal::RequireObject(corners, "corners", path);
   for (Corner c : kAllCorners) {
     const std::string where = std::string("corners.") + CornerName(c);
-    if (!corners.contains(CornerName(c))) ThrowBadInput(fmt::format("{}: {} is missing", path, where));
+    if (!corners.contains(CornerName(c)))
+      ThrowBadInput(fmt::format("{}: {} is missing", path, where));
     const nlohmann::json& corner = corners[CornerName(c)];
     internal::RequireObject(corner, where, path);
     const int i = Index(c);
@@ -167,15 +175,18 @@ CalibrationRecord ReadCalibrationJson(const std::string& path) {
   return r;
 }
 
-CalibrationRecord RecordOf(const CalibrationSummary& calibration, const std::string& source) {
+CalibrationRecord RecordOf(const CalibrationSummary& calibration,
+                           const std::string& source) {
   CalibrationRecord r;
   r.source = source;
   r.vehicle = calibration.fitted.name;
   for (Corner c : kAllCorners) {
-    const ParameterEstimate* k = calibration.Find(std::string(CornerName(c)) + ".spring_stiffness");
+    const ParameterEstimate* k =
+        calibration.Find(std::string(CornerName(c)) + ".spring_stiffness");
     const ParameterEstimate* d =
         calibration.Find(std::string(CornerName(c)) + ".damper_coefficient");
-    if (k == nullptr || d == nullptr) ThrowBadInput(source + ": a corner's estimate is missing");
+    if (k == nullptr || d == nullptr)
+      ThrowBadInput(source + ": a corner's estimate is missing");
     r.spring_stiffness[Index(c)] = k->value;
     r.spring_stiffness_std[Index(c)] = k->determined ? k->std_dev : kInf;
     r.damper_coefficient[Index(c)] = d->value;
@@ -193,9 +204,10 @@ Baseline BuildBaseline(const std::vector<CalibrationRecord>& calibrations,
   b.vehicle = calibrations.front().vehicle;
   for (const CalibrationRecord& r : calibrations) {
     if (r.vehicle != b.vehicle) {
-      ThrowBadInput(fmt::format("{} is a calibration of {}, {} one of {}: a baseline is for one "
-                                "vehicle model", r.source, r.vehicle, calibrations.front().source,
-                                b.vehicle));
+      ThrowBadInput(
+          fmt::format("{} is a calibration of {}, {} one of {}: a baseline is for one "
+                      "vehicle model",
+                      r.source, r.vehicle, calibrations.front().source, b.vehicle));
     }
   }
   // One pass (eq. 8.2): the median and MAD of all calibrations are robust to the
@@ -221,13 +233,13 @@ Baseline BuildBaseline(const std::vector<CalibrationRecord>& calibrations,
     }
   }
   b.vehicles = static_cast<int>(b.sources.size());
-  const int needed = std::max(options.min_vehicles,
-                              static_cast<int>(std::ceil(1 / options.false_alarm - 1e-9)));
+  const int needed = std::max(
+      options.min_vehicles, static_cast<int>(std::ceil(1 / options.false_alarm - 1e-9)));
   if (b.vehicles < needed) {
-    ThrowBadInput(fmt::format("{} healthy vehicles remain ({} given, {} left out as outliers); a "
-                              "false-alarm rate of {:g} needs at least {}",
-                              b.vehicles, calibrations.size(), b.excluded.size(),
-                              options.false_alarm, needed));
+    ThrowBadInput(fmt::format(
+        "{} healthy vehicles remain ({} given, {} left out as outliers); a "
+        "false-alarm rate of {:g} needs at least {}",
+        b.vehicles, calibrations.size(), b.excluded.size(), options.false_alarm, needed));
   }
   b.false_alarm = options.false_alarm;
   b.part_false_alarm = 1 - std::pow(1 - options.false_alarm, 1.0 / kNumParts);
@@ -237,17 +249,19 @@ Baseline BuildBaseline(const std::vector<CalibrationRecord>& calibrations,
 
 std::string Baseline::Report() const {
   std::string out = fmt::format(
-      "Baseline of {} from {} vehicles: false-alarm rate {:g} per vehicle, {:.4g} per part, "
+      "Baseline of {} from {} vehicles: false-alarm rate {:g} per vehicle, {:.4g} per "
+      "part, "
       "threshold z = {:.2f}\n  {:<10} {:>12} {:>10} {:>10} {:>10}\n",
       vehicle, vehicles, false_alarm, part_false_alarm, z_threshold, "part", "median",
       "observed", "calib.", "parts");
   for (int p = 0; p < kNumParts; ++p) {
     const PartBaseline& part = PartOf(*this, p);
     out += fmt::format("  {:<10} {:>12.1f} {:>9.1f}% {:>9.1f}% {:>9.1f}%\n", PartLabel(p),
-                       part.median, 100 * part.observed_spread, 100 * part.calibration_std,
-                       100 * part.part_spread);
+                       part.median, 100 * part.observed_spread,
+                       100 * part.calibration_std, 100 * part.part_spread);
   }
-  for (const Excluded& e : excluded) out += "  left out " + e.source + ": " + e.reason + "\n";
+  for (const Excluded& e : excluded)
+    out += "  left out " + e.source + ": " + e.reason + "\n";
   return out;
 }
 
@@ -310,18 +324,20 @@ HealthAssessment AssessHealthAgainstBaseline(const CalibrationSummary& calibrati
   std::string error;
   if (!options.IsValid(&error)) ThrowBadInput("invalid health options: " + error);
   if (calibration.fitted.name != baseline.vehicle) {
-    ThrowBadInput(fmt::format("the baseline is of {}, the calibration of {}", baseline.vehicle,
-                              calibration.fitted.name));
+    ThrowBadInput(fmt::format("the baseline is of {}, the calibration of {}",
+                              baseline.vehicle, calibration.fitted.name));
   }
   HealthAssessment out;
   for (int p = 0; p < kNumParts; ++p) {
     const Corner c = PartCorner(p);
-    const ParameterEstimate* e = calibration.Find(
-        std::string(CornerName(c)) + (IsDamper(p) ? ".damper_coefficient" : ".spring_stiffness"));
+    const ParameterEstimate* e =
+        calibration.Find(std::string(CornerName(c)) +
+                         (IsDamper(p) ? ".damper_coefficient" : ".spring_stiffness"));
     if (e == nullptr) ThrowBadInput("the calibration has no " + PartLabel(p));
-    PartHealth& h = IsDamper(p) ? out.corners[Index(c)].damper : out.corners[Index(c)].spring;
-    h = AssessPart(e->value, e->std_dev, e->determined, e->at_lower_bound, PartOf(baseline, p),
-                   baseline.z_threshold, options);
+    PartHealth& h =
+        IsDamper(p) ? out.corners[Index(c)].damper : out.corners[Index(c)].spring;
+    h = AssessPart(e->value, e->std_dev, e->determined, e->at_lower_bound,
+                   PartOf(baseline, p), baseline.z_threshold, options);
   }
   return out;
 }

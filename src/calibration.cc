@@ -72,9 +72,8 @@ std::vector<ModeTarget> TargetsOf(const std::vector<IdentifiedMode>& modes,
 }
 
 bool HasBodyMode(const std::vector<ModeTarget>& targets) {
-  return std::any_of(targets.begin(), targets.end(), [](const ModeTarget& t) {
-    return static_cast<int>(t.label) < 3;
-  });
+  return std::any_of(targets.begin(), targets.end(),
+                     [](const ModeTarget& t) { return static_cast<int>(t.label) < 3; });
 }
 
 // 1/2 sum rho(r²) with Ceres' Huber rho (eq. 3.1), the objective of both stages.
@@ -82,7 +81,8 @@ double RobustCost(const std::vector<double>& r, double scale) {
   double cost = 0;
   for (double v : r) {
     const double s = v * v;
-    cost += (scale <= 0 || s <= scale * scale) ? s : 2 * scale * std::sqrt(s) - scale * scale;
+    cost +=
+        (scale <= 0 || s <= scale * scale) ? s : 2 * scale * std::sqrt(s) - scale * scale;
   }
   return 0.5 * cost;
 }
@@ -97,7 +97,8 @@ double EvaluateGlobalObjective(unsigned, const double* x, double*, void* data) {
   auto* objective = static_cast<GlobalObjective*>(data);
   // A point where the model cannot be evaluated is merely a bad one for the search.
   constexpr double kUnusable = 1e20;
-  if (!objective->residual->Compute(x, objective->scratch.data(), nullptr)) return kUnusable;
+  if (!objective->residual->Compute(x, objective->scratch.data(), nullptr))
+    return kUnusable;
   return RobustCost(objective->scratch, objective->robust_scale);
 }
 
@@ -231,7 +232,8 @@ Eigen::MatrixXd DenseJacobian(ceres::Problem* problem) {
 }
 
 ThetaCovariance CovarianceAt(ModalResidual* residual, ceres::LossFunction* loss,
-                             const CalibrationOptions& options, std::vector<double> theta) {
+                             const CalibrationOptions& options,
+                             std::vector<double> theta) {
   const int n = residual->num_parameters();
   auto problem = MakeProblem(residual, loss, options, theta.data());
   ThetaCovariance out{Eigen::MatrixXd::Zero(n, n), std::vector<bool>(n, false)};
@@ -249,7 +251,8 @@ ThetaCovariance CovarianceAt(ModalResidual* residual, ceres::LossFunction* loss,
     const std::vector<std::pair<const double*, const double*>> blocks = {
         {theta.data(), theta.data()}};
     if (covariance.Compute(blocks, problem.get()) &&
-        covariance.GetCovarianceBlock(theta.data(), theta.data(), out.covariance.data())) {
+        covariance.GetCovarianceBlock(theta.data(), theta.data(),
+                                      out.covariance.data())) {
       return out;
     }
   }
@@ -257,7 +260,8 @@ ThetaCovariance CovarianceAt(ModalResidual* residual, ceres::LossFunction* loss,
   out.covariance.setZero();
   for (int k = 0; k < n; ++k) {
     if (s(k) > kRankTolerance * s(0)) {
-      out.covariance += svd.matrixV().col(k) * svd.matrixV().col(k).transpose() / (s(k) * s(k));
+      out.covariance +=
+          svd.matrixV().col(k) * svd.matrixV().col(k).transpose() / (s(k) * s(k));
     } else {
       null_weight += svd.matrixV().col(k).cwiseAbs2();
     }
@@ -291,15 +295,17 @@ std::vector<ModeFit> ModeFits(const Vehicle& fitted, const SensorLayout& layout,
 }
 
 void CheckInputs(const Vehicle& nominal, const SensorLayout& layout,
-                 const std::vector<IdentifiedMode>& modes, const CalibrationOptions& options) {
+                 const std::vector<IdentifiedMode>& modes,
+                 const CalibrationOptions& options) {
   std::string error;
   if (!options.IsValid(&error)) ThrowBadInput("invalid calibration options: " + error);
   if (!nominal.IsValid(&error)) ThrowBadInput("invalid vehicle: " + error);
   if (!layout.IsValid(&error)) ThrowBadInput("invalid sensor layout: " + error);
   for (const IdentifiedMode& m : modes) {
     if (m.shape.size() != layout.size()) {
-      ThrowBadInput(fmt::format("an identified mode has {} shape entries, the layout {} sensors",
-                                m.shape.size(), layout.size()));
+      ThrowBadInput(
+          fmt::format("an identified mode has {} shape entries, the layout {} sensors",
+                      m.shape.size(), layout.size()));
     }
   }
 }
@@ -317,23 +323,27 @@ bool CalibrationOptions::IsValid(std::string* error) const {
                             lower_factor, upper_factor));
   }
   if (!(start_factor >= lower_factor && start_factor <= upper_factor)) {
-    return fail(fmt::format("start_factor must lie within the bounds [{:g}, {:g}], got {:g}",
-                            lower_factor, upper_factor, start_factor));
+    return fail(
+        fmt::format("start_factor must lie within the bounds [{:g}, {:g}], got {:g}",
+                    lower_factor, upper_factor, start_factor));
   }
   if (!(shape_std > 0 && min_relative_frequency_std > 0 && min_damping_std > 0)) {
     return fail("shape_std, min_relative_frequency_std and min_damping_std must be > 0");
   }
   if (!(robust_scale >= 0)) return fail("robust_scale must be >= 0");
   if (global_runs < 0 || global_evaluations < 10) {
-    return fail(fmt::format("global_runs must be >= 0 and global_evaluations >= 10, got {} "
-                            "and {}", global_runs, global_evaluations));
+    return fail(
+        fmt::format("global_runs must be >= 0 and global_evaluations >= 10, got {} "
+                    "and {}",
+                    global_runs, global_evaluations));
   }
   if (max_iterations < 1 || max_pairing_rounds < 1) {
     return fail("max_iterations and max_pairing_rounds must be >= 1");
   }
   if (!(ambiguity_chi2 >= 0 && distinct_log_distance > 0 && max_determined_log_std > 0)) {
-    return fail("ambiguity_chi2 must be >= 0, distinct_log_distance and "
-                "max_determined_log_std > 0");
+    return fail(
+        "ambiguity_chi2 must be >= 0, distinct_log_distance and "
+        "max_determined_log_std > 0");
   }
   return true;
 }
@@ -362,14 +372,17 @@ CalibrationSummary Calibrate(const Vehicle& nominal, const SensorLayout& layout,
   for (int round = 0; round < options.max_pairing_rounds; ++round) {
     targets = TargetsOf(modes, labels, options);
     if (!HasBodyMode(targets)) {
-      ThrowComputation("no identified mode pairs with a body mode (bounce, pitch or roll) "
-                       "of the vehicle model: the fit cannot be made");
+      ThrowComputation(
+          "no identified mode pairs with a body mode (bounce, pitch or roll) "
+          "of the vehicle model: the fit cannot be made");
     }
     const int rows = static_cast<int>(targets.size()) *
                      ModalResidual::ResidualsPerTarget(layout.size());
     if (rows < n) {
-      ThrowComputation(fmt::format("{} paired modes give {} residuals for {} unknowns: the "
-                                   "fit cannot be made", targets.size(), rows, n));
+      ThrowComputation(
+          fmt::format("{} paired modes give {} residuals for {} unknowns: the "
+                      "fit cannot be made",
+                      targets.size(), rows, n));
     }
     residual = std::make_unique<ModalResidual>(nominal, layout, free, targets);
     std::vector<Candidate> starts;
@@ -395,7 +408,8 @@ CalibrationSummary Calibrate(const Vehicle& nominal, const SensorLayout& layout,
     labels = repaired;
   }
 
-  const ThetaCovariance cov = CovarianceAt(residual.get(), loss.get(), options, best.theta);
+  const ThetaCovariance cov =
+      CovarianceAt(residual.get(), loss.get(), options, best.theta);
   summary.fitted = ApplyParameters(nominal, free, best.theta.data());
   summary.cost = best.cost;
   summary.residuals = residual->num_residuals();
@@ -410,12 +424,14 @@ CalibrationSummary Calibrate(const Vehicle& nominal, const SensorLayout& layout,
     p.name = free[k].Name();
     p.nominal = free[k].Get(nominal);
     p.value = free[k].Get(summary.fitted);
-    p.log_std = cov.in_null_space[k] ? std::numeric_limits<double>::infinity() : log_std(k);
+    p.log_std =
+        cov.in_null_space[k] ? std::numeric_limits<double>::infinity() : log_std(k);
     p.std_dev = p.value * p.log_std;
     p.determined = !cov.in_null_space[k] && p.log_std <= options.max_determined_log_std;
     constexpr double kAtBound = 1e-6;
     p.at_lower_bound = best.theta[k] <= std::log(options.lower_factor) + kAtBound;
-    p.at_bound = p.at_lower_bound || best.theta[k] >= std::log(options.upper_factor) - kAtBound;
+    p.at_bound =
+        p.at_lower_bound || best.theta[k] >= std::log(options.upper_factor) - kAtBound;
     summary.parameters.push_back(p);
   }
   summary.correlation = Eigen::MatrixXd::Identity(n, n);
@@ -447,25 +463,28 @@ std::string CalibrationSummary::Report() const {
   out += fmt::format("  {:<8} {:>8} {:>8} {:>7} {:>7} {:>6} {}\n", "mode", "f [Hz]",
                      "f model", "zeta", "model", "MAC", "used");
   for (const ModeFit& m : modes) {
-    out += fmt::format("  {:<8} {:>8.3f} {:>8} {:>7.3f} {:>7} {:>6} {}\n",
-                       m.label.empty() ? "-" : m.label, m.identified.frequency_hz,
-                       m.label.empty() ? "" : fmt::format("{:.3f}", m.model_frequency_hz),
-                       m.identified.damping_ratio,
-                       m.label.empty() ? "" : fmt::format("{:.3f}", m.model_damping_ratio),
-                       m.label.empty() ? "" : fmt::format("{:.3f}", m.mac),
-                       m.used ? "yes" : m.label.empty() ? "no (no model mode pairs with it)"
-                                                        : "no (hop modes not fitted)");
+    out +=
+        fmt::format("  {:<8} {:>8.3f} {:>8} {:>7.3f} {:>7} {:>6} {}\n",
+                    m.label.empty() ? "-" : m.label, m.identified.frequency_hz,
+                    m.label.empty() ? "" : fmt::format("{:.3f}", m.model_frequency_hz),
+                    m.identified.damping_ratio,
+                    m.label.empty() ? "" : fmt::format("{:.3f}", m.model_damping_ratio),
+                    m.label.empty() ? "" : fmt::format("{:.3f}", m.mac),
+                    m.used            ? "yes"
+                    : m.label.empty() ? "no (no model mode pairs with it)"
+                                      : "no (hop modes not fitted)");
   }
   for (const ParameterEstimate& p : parameters) {
     if (!p.determined) {
-      out += fmt::format("  {} is not determined by the data (sigma of ln = {:.3g})\n", p.name,
-                         p.log_std);
+      out += fmt::format("  {} is not determined by the data (sigma of ln = {:.3g})\n",
+                         p.name, p.log_std);
     }
     if (p.at_bound) out += fmt::format("  {} is at its bound\n", p.name);
   }
   for (const Ambiguity& a : ambiguities) {
-    out += fmt::format("  ambiguity: a second minimum with cost {:.4g} (chi² {:.3g} above):",
-                       a.cost, 2 * (a.cost - cost));
+    out += fmt::format(
+        "  ambiguity: a second minimum with cost {:.4g} (chi² {:.3g} above):", a.cost,
+        2 * (a.cost - cost));
     for (size_t k = 0; k < a.values.size(); ++k) {
       out += fmt::format(" {}={:.4g}", parameters[k].name, a.values[k]);
     }

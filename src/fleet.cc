@@ -70,7 +70,8 @@ std::string VehiclePath(const std::string& dir, int index, const char* kind) {
   return fmt::format("{}/vehicle_{:04d}.{}.json", dir, index, kind);
 }
 
-void WriteTruth(const std::string& path, const Vehicle& truth, const std::vector<Fault>& faults) {
+void WriteTruth(const std::string& path, const Vehicle& truth,
+                const std::vector<Fault>& faults) {
   nlohmann::ordered_json doc;
   doc["vehicle"] = nlohmann::ordered_json::parse(VehicleToJson(truth));
   doc["faults"] = nlohmann::ordered_json::array();
@@ -79,24 +80,23 @@ void WriteTruth(const std::string& path, const Vehicle& truth, const std::vector
 }
 
 // Simulates, identifies and calibrates one vehicle; writes its two files.
-void CalibrateVehicle(const Vehicle& nominal, const FleetOptions& options, const std::string& dir,
-                      FleetVehicle* v) {
+void CalibrateVehicle(const Vehicle& nominal, const FleetOptions& options,
+                      const std::string& dir, FleetVehicle* v) {
   v->faults = DrawFaults(options.faulty_fraction, options.seed, v->index);
   const Vehicle built = SampleVehicle(nominal, options.spread, options.seed, v->index);
   const SensorLayout layout = CornerLayout(nominal);
   SimulationOptions simulation = options.simulation;
   simulation.faults = v->faults;
   simulation.seed = Mix(options.seed, v->index, kRoadStream);
-  WriteTruth(VehiclePath(dir, v->index, "truth"), ApplyFaults(built, v->faults), v->faults);
+  WriteTruth(VehiclePath(dir, v->index, "truth"), ApplyFaults(built, v->faults),
+             v->faults);
   const Eigen::MatrixXd y = problems::SimulatedRecord(built, layout, simulation);
-  RecordingInfo info;
-  info.path = fmt::format("vehicle {}", v->index);
-  info.channels = layout.names();
-  info.sample_rate = simulation.sample_rate;
-  info.samples = y.cols();
+  const RecordingInfo info = problems::SimulatedRecordInfo(
+      layout, simulation, y, fmt::format("vehicle {}", v->index));
   IdentificationResult id = IdentifyData(y, info, options.identification);
   LabelModes(nominal, layout, &id);
-  const CalibrationSummary calibration = Calibrate(nominal, layout, id.modes, options.calibration);
+  const CalibrationSummary calibration =
+      Calibrate(nominal, layout, id.modes, options.calibration);
   const HealthAssessment health = AssessHealth(calibration, nominal, HealthOptions());
   WriteCalibrationJson(v->calibration_path, info.path, calibration, health);
 }
@@ -122,8 +122,9 @@ bool ManufacturingSpread::IsValid(std::string* error) const {
   for (double s : {spring, damper, mass}) {
     if (!(s >= 0 && s <= 0.3)) {
       if (error != nullptr) {
-        *error = fmt::format("spreads must be in [0, 0.3], got spring {:g}, damper {:g}, mass {:g}",
-                             spring, damper, mass);
+        *error = fmt::format(
+            "spreads must be in [0, 0.3], got spring {:g}, damper {:g}, mass {:g}",
+            spring, damper, mass);
       }
       return false;
     }
@@ -134,7 +135,8 @@ bool ManufacturingSpread::IsValid(std::string* error) const {
 ManufacturingSpread LoadSpread(const std::string& path) {
   const nlohmann::json doc = internal::ParseJson(internal::ReadTextFile(path), path);
   internal::RequireObject(doc, "", path);
-  internal::RejectUnknownKeys(doc, {"spring", "damper", "mass", "distribution"}, "", path);
+  internal::RejectUnknownKeys(doc, {"spring", "damper", "mass", "distribution"}, "",
+                              path);
   ManufacturingSpread s;
   s.spring = SpreadField(doc, "spring", s.spring, path);
   s.damper = SpreadField(doc, "damper", s.damper, path);
@@ -146,8 +148,8 @@ ManufacturingSpread LoadSpread(const std::string& path) {
     } else if (d == "normal") {
       s.distribution = SpreadDistribution::kNormal;
     } else {
-      ThrowBadInput(fmt::format("{}: distribution must be \"uniform\" or \"normal\", got {}", path,
-                                d.dump()));
+      ThrowBadInput(fmt::format(
+          "{}: distribution must be \"uniform\" or \"normal\", got {}", path, d.dump()));
     }
   }
   std::string error;
@@ -177,7 +179,8 @@ bool FleetOptions::IsValid(std::string* error) const {
   };
   if (count < 1) return fail(fmt::format("count must be >= 1, got {}", count));
   if (!(faulty_fraction >= 0 && faulty_fraction <= 1)) {
-    return fail(fmt::format("faulty fraction must be in [0, 1], got {:g}", faulty_fraction));
+    return fail(
+        fmt::format("faulty fraction must be in [0, 1], got {:g}", faulty_fraction));
   }
   std::string reason;
   if (!spread.IsValid(&reason) || !simulation.IsValid(&reason) ||
@@ -189,13 +192,15 @@ bool FleetOptions::IsValid(std::string* error) const {
 }
 
 FleetSummary GenerateFleet(const Vehicle& nominal, const FleetOptions& options,
-                           const std::string& dir, const std::function<void(int, int)>& progress) {
+                           const std::string& dir,
+                           const std::function<void(int, int)>& progress) {
   std::string error;
   if (!options.IsValid(&error)) ThrowBadInput("invalid fleet options: " + error);
   if (!nominal.IsValid(&error)) ThrowBadInput("invalid vehicle: " + error);
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
-  if (ec) ThrowBadInput(fmt::format("cannot create the folder {}: {}", dir, ec.message()));
+  if (ec)
+    ThrowBadInput(fmt::format("cannot create the folder {}: {}", dir, ec.message()));
   const auto start = std::chrono::steady_clock::now();
   FleetSummary summary;
   summary.vehicles.resize(options.count);
@@ -241,9 +246,11 @@ std::string FleetSummary::Report() const {
     faulty += !v.faults.empty();
   }
   std::string out = fmt::format(
-      "Fleet of {} vehicles ({} with an injected fault) in {:.1f} s: {} calibrated now, {} "
+      "Fleet of {} vehicles ({} with an injected fault) in {:.1f} s: {} calibrated now, "
+      "{} "
       "already done, {} could not be calibrated\n",
-      vehicles.size(), faulty, seconds, vehicles.size() - reused - failed, reused, failed);
+      vehicles.size(), faulty, seconds, vehicles.size() - reused - failed, reused,
+      failed);
   for (const FleetVehicle& v : vehicles) {
     if (!v.error.empty()) out += fmt::format("  vehicle {}: {}\n", v.index, v.error);
   }

@@ -11,7 +11,8 @@ namespace suspcal {
 namespace {
 
 std::string PartName(Corner c, bool damper) {
-  return std::string(CornerName(c)) + (damper ? ".damper_coefficient" : ".spring_stiffness");
+  return std::string(CornerName(c)) +
+         (damper ? ".damper_coefficient" : ".spring_stiffness");
 }
 
 PartHealth Assess(const ParameterEstimate& estimate, double reference,
@@ -23,8 +24,9 @@ PartHealth Assess(const ParameterEstimate& estimate, double reference,
   h.at_lower_bound = estimate.at_lower_bound;
   const double loss = -h.change;
   // At the lower bound sigma means nothing (the bound, not the data, stops the fit).
-  h.flagged = loss >= options.min_loss &&
-              (h.at_lower_bound || (h.determined && loss >= options.significance * h.change_std));
+  h.flagged =
+      loss >= options.min_loss &&
+      (h.at_lower_bound || (h.determined && loss >= options.significance * h.change_std));
   if (h.flagged) h.severity_percent = NearestSeverityPercent(loss);
   return h;
 }
@@ -59,7 +61,8 @@ nlohmann::ordered_json PartJson(const PartHealth& h) {
 
 nlohmann::ordered_json ModeFitJson(const ModeFit& m) {
   nlohmann::ordered_json j;
-  j["label"] = m.label.empty() ? nlohmann::ordered_json() : nlohmann::ordered_json(m.label);
+  j["label"] =
+      m.label.empty() ? nlohmann::ordered_json() : nlohmann::ordered_json(m.label);
   j["frequency_hz"] = m.identified.frequency_hz;
   j["frequency_std"] = Number(m.identified.frequency_std);
   j["damping_ratio"] = m.identified.damping_ratio;
@@ -143,8 +146,9 @@ int NearestSeverityPercent(double loss) {
 bool HealthOptions::IsValid(std::string* error) const {
   if (significance >= 0 && min_loss > 0 && min_loss < 1) return true;
   if (error != nullptr) {
-    *error = fmt::format("significance must be >= 0 and 0 < min_loss < 1, got {:g} and {:g}",
-                         significance, min_loss);
+    *error =
+        fmt::format("significance must be >= 0 and 0 < min_loss < 1, got {:g} and {:g}",
+                    significance, min_loss);
   }
   return false;
 }
@@ -156,8 +160,8 @@ bool HealthAssessment::AnyFlagged() const {
   return false;
 }
 
-HealthAssessment AssessHealth(const CalibrationSummary& calibration, const Vehicle& reference,
-                              const HealthOptions& options) {
+HealthAssessment AssessHealth(const CalibrationSummary& calibration,
+                              const Vehicle& reference, const HealthOptions& options) {
   std::string error;
   if (!options.IsValid(&error)) ThrowBadInput("invalid health options: " + error);
   HealthAssessment out;
@@ -166,7 +170,8 @@ HealthAssessment AssessHealth(const CalibrationSummary& calibration, const Vehic
       const ParameterEstimate* p = calibration.Find(PartName(c, damper));
       if (p == nullptr) ThrowBadInput("the calibration has no " + PartName(c, damper));
       const CornerParameters& ref = reference.corner(c);
-      PartHealth& h = damper ? out.corners[Index(c)].damper : out.corners[Index(c)].spring;
+      PartHealth& h =
+          damper ? out.corners[Index(c)].damper : out.corners[Index(c)].spring;
       h = Assess(*p, damper ? ref.damper_coefficient : ref.spring_stiffness, options);
     }
   }
@@ -174,8 +179,9 @@ HealthAssessment AssessHealth(const CalibrationSummary& calibration, const Vehic
 }
 
 std::string HealthAssessment::Report(const CalibrationSummary& calibration) const {
-  std::string out = fmt::format("  {:<6} {:>18} {:<34} {:>16} {}\n", "corner",
-                                "spring k [N/m]", "  change", "damper c [N s/m]", "  change");
+  std::string out =
+      fmt::format("  {:<6} {:>18} {:<34} {:>16} {}\n", "corner", "spring k [N/m]",
+                  "  change", "damper c [N s/m]", "  change");
   for (Corner c : kAllCorners) {
     const ParameterEstimate* k = calibration.Find(PartName(c, false));
     const ParameterEstimate* d = calibration.Find(PartName(c, true));

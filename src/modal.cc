@@ -30,8 +30,12 @@ struct Pole {
 
 Pole MakePole(const internal::ModalDecomposition& d, int k) {
   const std::complex<double> lambda = d.eigenvalues(k);
-  return {lambda, d.eigenvectors.col(k).head(kNumDofs), std::abs(lambda),
-          -lambda.real() / std::abs(lambda), k, k};
+  return {lambda,
+          d.eigenvectors.col(k).head(kNumDofs),
+          std::abs(lambda),
+          -lambda.real() / std::abs(lambda),
+          k,
+          k};
 }
 
 double Norm2(const ComplexVector7& v) { return v.squaredNorm(); }
@@ -188,9 +192,10 @@ void LabelHopPair(Mode* lower, Mode* upper, Corner left, Corner right) {
 
 // Labels the modes and returns them in label order.
 void AssignLabels(std::vector<LabelledPole>* modes) {
-  std::sort(modes->begin(), modes->end(), [](const LabelledPole& a, const LabelledPole& b) {
-    return a.mode.frequency_hz < b.mode.frequency_hz;
-  });
+  std::sort(modes->begin(), modes->end(),
+            [](const LabelledPole& a, const LabelledPole& b) {
+              return a.mode.frequency_hz < b.mode.frequency_hz;
+            });
   const std::array<int, kNumModes> groups = AssignGroups(*modes);
   std::vector<Mode*> members[3];
   for (int k = 0; k < kNumModes; ++k) members[groups[k]].push_back(&(*modes)[k].mode);
@@ -199,9 +204,10 @@ void AssignLabels(std::vector<LabelledPole>* modes) {
                Corner::kFR);
   LabelHopPair(members[kRearWheels][0], members[kRearWheels][1], Corner::kRL,
                Corner::kRR);
-  std::sort(modes->begin(), modes->end(), [](const LabelledPole& a, const LabelledPole& b) {
-    return a.mode.label < b.mode.label;
-  });
+  std::sort(modes->begin(), modes->end(),
+            [](const LabelledPole& a, const LabelledPole& b) {
+              return a.mode.label < b.mode.label;
+            });
 }
 
 }  // namespace
@@ -226,7 +232,8 @@ std::vector<Mode> ComputeModes(const Vehicle& vehicle, const SensorLayout& layou
   std::string error;
   if (!vehicle.IsValid(&error)) ThrowBadInput("invalid vehicle: " + error);
   if (!layout.IsValid(&error)) ThrowBadInput("invalid sensor layout: " + error);
-  const internal::ModalDecomposition d = internal::DecomposeModes(AssembleMatrices(vehicle));
+  const internal::ModalDecomposition d =
+      internal::DecomposeModes(AssembleMatrices(vehicle));
   std::vector<Mode> modes(d.modes.begin(), d.modes.end());
   for (Mode& mode : modes) {
     Eigen::VectorXcd shape(layout.size());

@@ -4,9 +4,9 @@
 
 #include <cmath>
 
+#include "internal/embedded_files.h"
 #include "internal/json_io.h"
 #include "internal/serialize.h"
-#include "internal/embedded_files.h"
 #include "suspcal/error.h"
 
 namespace suspcal {

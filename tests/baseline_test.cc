@@ -15,7 +15,8 @@ namespace {
 
 // A fleet of calibrations: every part's value spread by `part_spread` (normal) and
 // measured with relative sigma `sigma`, so the observed spread is sqrt(part² + sigma²).
-std::vector<CalibrationRecord> Fleet(int n, double part_spread, double sigma, unsigned seed) {
+std::vector<CalibrationRecord> Fleet(int n, double part_spread, double sigma,
+                                     unsigned seed) {
   std::mt19937 engine(seed);
   std::normal_distribution<double> z;
   std::vector<CalibrationRecord> out;
@@ -57,7 +58,8 @@ TEST(Baseline, LeavesOutAFaultyVehicleAndSaysWhy) {
   const Baseline b = BuildBaseline(fleet, BaselineOptions());
   ASSERT_EQ(b.excluded.size(), 1u);
   EXPECT_EQ(b.excluded[0].source, "vehicle_7");
-  EXPECT_NE(b.excluded[0].reason.find("RL damper"), std::string::npos) << b.excluded[0].reason;
+  EXPECT_NE(b.excluded[0].reason.find("RL damper"), std::string::npos)
+      << b.excluded[0].reason;
   EXPECT_EQ(b.vehicles, 119);
 }
 
@@ -97,7 +99,7 @@ TEST(Baseline, FlagsAgainstTheFleetThreshold) {
       s.parameters.push_back(p);
     }
   }
-  s.parameters[0].value = 1300 * 0.7;  // FL damper -30 %: z about -4.7, flagged
+  s.parameters[0].value = 1300 * 0.7;   // FL damper -30 %: z about -4.7, flagged
   s.parameters[2].value = 1300 * 0.85;  // FR damper -15 %: z about -2.3, not flagged
   const HealthAssessment h = AssessHealthAgainstBaseline(s, b, HealthOptions());
   EXPECT_TRUE(h.corner(Corner::kFL).damper.flagged);
@@ -117,13 +119,15 @@ TEST(Baseline, JsonRoundTripsAndBadFilesAreRefusedByName) {
   EXPECT_EQ(back.vehicle, b.vehicle);
   EXPECT_DOUBLE_EQ(back.z_threshold, b.z_threshold);
   EXPECT_DOUBLE_EQ(back.springs[3].part_spread, b.springs[3].part_spread);
-  std::ofstream(dir + "/calib.json") << R"({"vehicle": "reference_sedan", "corners": {"FL": {}}})";
+  std::ofstream(dir + "/calib.json")
+      << R"({"vehicle": "reference_sedan", "corners": {"FL": {}}})";
   try {
     ReadCalibrationJson(dir + "/calib.json");
     FAIL() << "expected an error";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("calib.json"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("corners.FL.spring_stiffness"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("corners.FL.spring_stiffness"),
+              std::string::npos)
         << e.what();
   }
 }
@@ -135,10 +139,12 @@ TEST(Fleet, SampledVehiclesStayWithinTheSpreadAndAreDeterministic) {
     const Vehicle v = SampleVehicle(nominal, spread, 7, index);
     EXPECT_TRUE(v.IsValid(nullptr));
     for (Corner c : kAllCorners) {
-      EXPECT_LE(std::abs(v.corner(c).spring_stiffness / nominal.corner(c).spring_stiffness - 1),
-                0.05 + 1e-12);
       EXPECT_LE(
-          std::abs(v.corner(c).damper_coefficient / nominal.corner(c).damper_coefficient - 1),
+          std::abs(v.corner(c).spring_stiffness / nominal.corner(c).spring_stiffness - 1),
+          0.05 + 1e-12);
+      EXPECT_LE(
+          std::abs(v.corner(c).damper_coefficient / nominal.corner(c).damper_coefficient -
+                   1),
           0.10 + 1e-12);
     }
     EXPECT_LE(std::abs(v.sprung_mass / nominal.sprung_mass - 1), 0.03 + 1e-12);
@@ -158,15 +164,18 @@ TEST(Fleet, GeneratesCalibrationsAndABaselineAndResumes) {
   options.simulation.noise_snr_db = 30;
   options.baseline.false_alarm = 0.1;
   int calls = 0;
-  const FleetSummary first = GenerateFleet(nominal, options, dir, [&](int, int) { ++calls; });
+  const FleetSummary first =
+      GenerateFleet(nominal, options, dir, [&](int, int) { ++calls; });
   EXPECT_EQ(calls, 14);
-  EXPECT_EQ(first.baseline.vehicles + static_cast<int>(first.baseline.excluded.size()), 14);
+  EXPECT_EQ(first.baseline.vehicles + static_cast<int>(first.baseline.excluded.size()),
+            14);
   EXPECT_TRUE(std::filesystem::exists(dir + "/baseline.json"));
   EXPECT_TRUE(std::filesystem::exists(dir + "/vehicle_0014.truth.json"));
   // Interrupted after vehicle 3: the rest are kept, vehicle 3 is redone identically.
   const std::string third = dir + "/vehicle_0003.calibration.json";
   std::ifstream in(third);
-  const std::string before((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string before((std::istreambuf_iterator<char>(in)),
+                           std::istreambuf_iterator<char>());
   std::filesystem::remove(third);
   const FleetSummary second = GenerateFleet(nominal, options, dir);
   int reused = 0;

@@ -5,17 +5,18 @@
 #include <cmath>
 
 #include "problems/problem_instance.h"
+#include "problems/simulated_record.h"
 #include "suspcal/error.h"
 #include "suspcal/fault.h"
 #include "suspcal/health.h"
 #include "suspcal/identification.h"
-#include "problems/simulated_record.h"
 
 namespace suspcal {
 namespace {
 
 // The model modes of `truth` as if identified without error, with the given sigmas.
-std::vector<IdentifiedMode> ExactModes(const Vehicle& truth, double relative_f_std = 0.005,
+std::vector<IdentifiedMode> ExactModes(const Vehicle& truth,
+                                       double relative_f_std = 0.005,
                                        double zeta_std = 0.01) {
   std::vector<IdentifiedMode> modes;
   for (const Mode& m : ComputeModes(truth, CornerLayout(truth))) {
@@ -32,12 +33,14 @@ std::vector<IdentifiedMode> ExactModes(const Vehicle& truth, double relative_f_s
 }
 
 double Value(const CalibrationSummary& s, Corner c, bool damper) {
-  return s.Find(std::string(CornerName(c)) +
-                (damper ? ".damper_coefficient" : ".spring_stiffness"))
+  return s
+      .Find(std::string(CornerName(c)) +
+            (damper ? ".damper_coefficient" : ".spring_stiffness"))
       ->value;
 }
 
-void ExpectCornersNear(const CalibrationSummary& s, const Vehicle& truth, double tolerance) {
+void ExpectCornersNear(const CalibrationSummary& s, const Vehicle& truth,
+                       double tolerance) {
   for (Corner c : kAllCorners) {
     EXPECT_NEAR(Value(s, c, false) / truth.corner(c).spring_stiffness, 1.0, tolerance)
         << CornerName(c) << " spring";
@@ -76,8 +79,8 @@ TEST(Calibration, DoesNotConfuseAMirroredFaultPair) {
   const Vehicle nominal = LoadVehicle("reference");
   for (Corner faulty : {Corner::kFL, Corner::kFR}) {
     const Vehicle truth = ApplyFaults(nominal, {{faulty, Part::kDamper, 0.5}});
-    const CalibrationSummary s =
-        Calibrate(nominal, CornerLayout(nominal), ExactModes(truth), CalibrationOptions());
+    const CalibrationSummary s = Calibrate(nominal, CornerLayout(nominal),
+                                           ExactModes(truth), CalibrationOptions());
     const Corner other = faulty == Corner::kFL ? Corner::kFR : Corner::kFL;
     EXPECT_NEAR(Value(s, faulty, true), 645.0, 1.0) << CornerName(faulty);
     EXPECT_NEAR(Value(s, other, true), 1290.0, 1.0) << CornerName(faulty);
@@ -179,11 +182,11 @@ TEST(Health, NeedsBothSignificanceAndTheMinimumLoss) {
     reference.corner(c).damper_coefficient = 1000;
     reference.corner(c).spring_stiffness = 1000;
   }
-  s.parameters[0].value = 900;   // FL damper: 10 % loss, 10 sigma: below the minimum loss
-  s.parameters[2].value = 700;   // FR damper: 30 %, 30 sigma: flagged, nearest level 25 %
-  s.parameters[4].value = 700;   // RL damper: 30 % but sigma 150: not significant
+  s.parameters[0].value = 900;  // FL damper: 10 % loss, 10 sigma: below the minimum loss
+  s.parameters[2].value = 700;  // FR damper: 30 %, 30 sigma: flagged, nearest level 25 %
+  s.parameters[4].value = 700;  // RL damper: 30 % but sigma 150: not significant
   s.parameters[4].std_dev = 150;
-  s.parameters[6].value = 150;   // RR damper: 85 %: level 80 %
+  s.parameters[6].value = 150;  // RR damper: 85 %: level 80 %
   const HealthAssessment h = AssessHealth(s, reference, HealthOptions());
   EXPECT_FALSE(h.corner(Corner::kFL).damper.flagged);
   EXPECT_TRUE(h.corner(Corner::kFR).damper.flagged);
@@ -195,17 +198,17 @@ TEST(Health, NeedsBothSignificanceAndTheMinimumLoss) {
 // End to end on simulated records of the shipped problem instances: the faulty corner's
 // damper comes out as the lowest, and the mirrored pair is not confused.
 TEST(Calibration, FindsTheWornDamperOnSimulatedRecords) {
-  for (const char* name : {"reference_sedan_FL_damper_50", "reference_sedan_FR_damper_50"}) {
+  for (const char* name :
+       {"reference_sedan_FL_damper_50", "reference_sedan_FR_damper_50"}) {
     const problems::ProblemInstance p = problems::LoadProblemInstance(name);
     const SensorLayout layout = CornerLayout(p.nominal);
     const Eigen::MatrixXd y = problems::SimulatedRecord(p.nominal, layout, p.simulation);
-    RecordingInfo info;
-    info.path = name;
-    info.channels = layout.names();
-    info.sample_rate = p.simulation.sample_rate;
-    info.samples = y.cols();
-    const IdentificationResult id = IdentifyData(y, info, CalibrationIdentificationOptions());
-    const CalibrationSummary s = Calibrate(p.nominal, layout, id.modes, CalibrationOptions());
+    const RecordingInfo info =
+        problems::SimulatedRecordInfo(layout, p.simulation, y, name);
+    const IdentificationResult id =
+        IdentifyData(y, info, CalibrationIdentificationOptions());
+    const CalibrationSummary s =
+        Calibrate(p.nominal, layout, id.modes, CalibrationOptions());
     SCOPED_TRACE(name);
     const Corner faulty = p.simulation.faults[0].corner;
     for (Corner c : kAllCorners) {
@@ -213,7 +216,8 @@ TEST(Calibration, FindsTheWornDamperOnSimulatedRecords) {
         EXPECT_LT(Value(s, faulty, true), Value(s, c, true)) << CornerName(c);
       }
     }
-    EXPECT_NEAR(Value(s, faulty, true) / p.truth.corner(faulty).damper_coefficient, 1.0, 0.4);
+    EXPECT_NEAR(Value(s, faulty, true) / p.truth.corner(faulty).damper_coefficient, 1.0,
+                0.4);
   }
 }
 

@@ -201,18 +201,20 @@ TEST(Cli, IdentifyRefusesBadRecordingsByName) {
 
 TEST(Cli, CalibratePrintsTheCornerTableAndWritesJson) {
   const std::string csv = Dir() + "/fl50.csv", json = Dir() + "/calib.json";
-  ASSERT_EQ(RunCli("simulate --duration 600 --noise-snr 30 --fault FL:damper:0.5 -o " + csv)
-                .status,
-            0);
+  ASSERT_EQ(
+      RunCli("simulate --duration 600 --noise-snr 30 --fault FL:damper:0.5 -o " + csv)
+          .status,
+      0);
   const Result r = RunCli("calibrate " + csv + " --vehicle reference -o " + json);
   ASSERT_EQ(r.status, 0) << r.err;
-  for (const char* text : {"spring k [N/m]", "damper c [N s/m]", "FL", "RR", "bounce", "Fit:"}) {
+  for (const char* text :
+       {"spring k [N/m]", "damper c [N s/m]", "FL", "RR", "bounce", "Fit:"}) {
     EXPECT_NE(r.out.find(text), std::string::npos) << text << "\n" << r.out;
   }
   const nlohmann::json doc = nlohmann::json::parse(Slurp(json));
   for (const char* corner : {"FL", "FR", "RL", "RR"}) {
-    for (const char* field : {"spring_stiffness", "spring_stiffness_std", "damper_coefficient",
-                              "damper_coefficient_std"}) {
+    for (const char* field : {"spring_stiffness", "spring_stiffness_std",
+                              "damper_coefficient", "damper_coefficient_std"}) {
       EXPECT_TRUE(doc["corners"][corner][field].is_number()) << corner << "." << field;
     }
     for (const char* part : {"damper", "spring"}) {
@@ -274,44 +276,51 @@ TEST(Cli, CalibrateRefusesBadInputByName) {
 
 TEST(Cli, SimulateProblemReproducesTheShippedRecording) {
   const std::string csv = Dir() + "/again.csv";
-  ASSERT_EQ(RunCli("simulate --problem reference_sedan_FL_damper_50 -o " + csv).status, 0);
-  EXPECT_TRUE(Slurp(csv) ==
-              Slurp(std::string(SUSPCAL_DATA) + "/recordings/reference_sedan_FL_damper_50.csv"));
-  const Result r = RunCli("simulate --problem reference_sedan_FL_damper_50 --seed 2 -o " + csv);
+  ASSERT_EQ(RunCli("simulate --problem reference_sedan_FL_damper_50 -o " + csv).status,
+            0);
+  EXPECT_TRUE(Slurp(csv) == Slurp(std::string(SUSPCAL_DATA) +
+                                  "/recordings/reference_sedan_FL_damper_50.csv"));
+  const Result r =
+      RunCli("simulate --problem reference_sedan_FL_damper_50 --seed 2 -o " + csv);
   EXPECT_EQ(r.status, 2);
   EXPECT_EQ(RunCli("simulate --problem no_such_problem -o " + csv).status, 2);
 }
 
 TEST(Cli, FleetBaselineAndCalibrateAgainstIt) {
   const std::string fleet = Dir() + "/fleet";
-  Result r = RunCli("fleet --vehicle reference --count 12 --duration 300 --noise-snr 30 "
-                    "--false-alarm 0.1 -o " + fleet);
+  Result r = RunCli(
+      "fleet --vehicle reference --count 12 --duration 300 --noise-snr 30 "
+      "--false-alarm 0.1 -o " +
+      fleet);
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.out.find("Baseline of reference_sedan"), std::string::npos) << r.out;
-  EXPECT_EQ(r.err.find('#'), std::string::npos);  // no progress bar when not on a terminal
+  EXPECT_EQ(r.err.find('#'),
+            std::string::npos);  // no progress bar when not on a terminal
   const nlohmann::json baseline = nlohmann::json::parse(Slurp(fleet + "/baseline.json"));
   EXPECT_EQ(baseline["vehicle"], "reference_sedan");
   EXPECT_TRUE(baseline["corners"]["RL"]["damper"]["median"].is_number());
 
   // The same baseline again from the calibration files.
   std::string files;
-  for (int k = 1; k <= 12; ++k) files += " " + fleet + "/vehicle_" + (k < 10 ? "000" : "00") +
-                                         std::to_string(k) + ".calibration.json";
+  for (int k = 1; k <= 12; ++k)
+    files += " " + fleet + "/vehicle_" + (k < 10 ? "000" : "00") + std::to_string(k) +
+             ".calibration.json";
   const std::string again = Dir() + "/again.json";
   r = RunCli("baseline" + files + " --false-alarm 0.1 -o " + again);
   ASSERT_EQ(r.status, 0) << r.err;
-  EXPECT_EQ(nlohmann::json::parse(Slurp(again))["corners"],
-            baseline["corners"]);
+  EXPECT_EQ(nlohmann::json::parse(Slurp(again))["corners"], baseline["corners"]);
 
-  r = RunCli("calibrate " + std::string(SUSPCAL_DATA) +
-             "/recordings/reference_sedan_FL_damper_50.csv --vehicle reference --baseline " +
-             fleet + "/baseline.json");
+  r = RunCli(
+      "calibrate " + std::string(SUSPCAL_DATA) +
+      "/recordings/reference_sedan_FL_damper_50.csv --vehicle reference --baseline " +
+      fleet + "/baseline.json");
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.out.find("fleet baseline"), std::string::npos) << r.out;
   // A baseline of another model is refused before any work.
-  r = RunCli("calibrate " + std::string(SUSPCAL_DATA) +
-             "/recordings/reference_sedan_FL_damper_50.csv --vehicle midsize_suv --baseline " +
-             fleet + "/baseline.json");
+  r = RunCli(
+      "calibrate " + std::string(SUSPCAL_DATA) +
+      "/recordings/reference_sedan_FL_damper_50.csv --vehicle midsize_suv --baseline " +
+      fleet + "/baseline.json");
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("baseline of reference_sedan"), std::string::npos) << r.err;
 }
@@ -325,7 +334,8 @@ TEST(Cli, BaselineRefusesBadCalibrationsByName) {
   EXPECT_FALSE(Exists(Dir() + "/never.json"));
   r = RunCli("fleet --vehicle reference --count 0 -o " + Dir() + "/f");
   EXPECT_EQ(r.status, 2);
-  const std::string spread = WriteFile("spread.json", R"({"spring": 0.05, "dampers": 0.1})");
+  const std::string spread =
+      WriteFile("spread.json", R"({"spring": 0.05, "dampers": 0.1})");
   r = RunCli("fleet --vehicle reference --spread " + spread + " -o " + Dir() + "/f");
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("dampers"), std::string::npos) << r.err;

@@ -78,8 +78,8 @@ TEST(ModalResidual, JacobianMatchesCentralDifferencesOnAnAsymmetricVehicle) {
   const ModalResidual residual(nominal, CornerLayout(nominal), AllParameters(),
                                TargetsOf(truth));
   // A point away from both, left/right asymmetric, hops well separated.
-  const std::vector<double> theta = {0.1, -0.2, 0.05, 0.15, -0.5, 0.3,
-                                     0.2, -0.1, 0.1,  -0.05, 0.1, -0.1};
+  const std::vector<double> theta = {0.1, -0.2, 0.05, 0.15,  -0.5, 0.3,
+                                     0.2, -0.1, 0.1,  -0.05, 0.1,  -0.1};
   EXPECT_LT(WorstColumnError(residual, theta, 1e-6), 2e-5);
 }
 

@@ -29,7 +29,8 @@ struct CalibrationRecord {
 CalibrationRecord ReadCalibrationJson(const std::string& path);
 
 // The record of a calibration in memory.
-CalibrationRecord RecordOf(const CalibrationSummary& calibration, const std::string& source);
+CalibrationRecord RecordOf(const CalibrationSummary& calibration,
+                           const std::string& source);
 
 struct BaselineOptions {
   // Probability that a healthy vehicle gets at least one flag (eq. 8.4): each of its

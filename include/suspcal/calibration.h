@@ -70,11 +70,11 @@ struct CalibrationOptions {
 
 // One fitted value.
 struct ParameterEstimate {
-  std::string name;     // "FL.spring_stiffness", "front.tyre_stiffness", ...
-  double nominal = 0;   // the vehicle file's value (SI)
-  double value = 0;     // fitted (SI)
-  double std_dev = 0;   // standard deviation, same unit (first order: value x sigma(ln))
-  double log_std = 0;   // standard deviation of ln(value)
+  std::string name;    // "FL.spring_stiffness", "front.tyre_stiffness", ...
+  double nominal = 0;  // the vehicle file's value (SI)
+  double value = 0;    // fitted (SI)
+  double std_dev = 0;  // standard deviation, same unit (first order: value x sigma(ln))
+  double log_std = 0;  // standard deviation of ln(value)
   bool determined = true;
   bool at_bound = false;        // at its lower or upper bound
   bool at_lower_bound = false;  // the data push it below the lower bound
@@ -106,9 +106,9 @@ struct CalibrationSummary {
   // The covariance is (J'J)^-1 times this: max(1, chi² / (residuals - unknowns)), so that
   // a fit worse than its weights claim widens the sigmas (eq. 4.2).
   double covariance_scale = 1;
-  int iterations = 0;            // Levenberg-Marquardt iterations of the winning refinement
-  std::string termination;       // Ceres' termination type and message
-  int global_starts = 0;         // distinct starts refined
+  int iterations = 0;       // Levenberg-Marquardt iterations of the winning refinement
+  std::string termination;  // Ceres' termination type and message
+  int global_starts = 0;    // distinct starts refined
   int pairing_rounds = 0;
   std::vector<Ambiguity> ambiguities;
 

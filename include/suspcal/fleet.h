@@ -33,8 +33,9 @@ struct ManufacturingSpread {
   bool IsValid(std::string* error) const;  // each spread in [0, 0.3]
 };
 
-// Reads {"spring": 0.05, "damper": 0.10, "mass": 0.03, "distribution": "uniform"|"normal"}
-// (every field optional). Throws Error (bad input) naming the file and field.
+// Reads {"spring": 0.05, "damper": 0.10, "mass": 0.03, "distribution":
+// "uniform"|"normal"} (every field optional). Throws Error (bad input) naming the file
+// and field.
 ManufacturingSpread LoadSpread(const std::string& path);
 
 // Vehicle `index` of a fleet: `nominal` with every spread value drawn independently, a

@@ -27,9 +27,9 @@ inline constexpr std::array<double, 3> kSeverityLevels = {0.25, 0.50, 0.80};
 int NearestSeverityPercent(double loss);
 
 struct PartHealth {
-  double change = 0;       // estimate / reference - 1 (eq. 6.1)
-  double change_std = 0;   // its standard deviation, sigma(estimate) / reference
-  bool determined = true;  // false when the data did not determine the estimate
+  double change = 0;            // estimate / reference - 1 (eq. 6.1)
+  double change_std = 0;        // its standard deviation, sigma(estimate) / reference
+  bool determined = true;       // false when the data did not determine the estimate
   bool at_lower_bound = false;  // the estimate sits on the fit's lower bound
   bool flagged = false;
   int severity_percent = 0;  // 25, 50 or 80 when flagged, else 0
@@ -51,14 +51,14 @@ struct HealthAssessment {
 
 // Compares `calibration`'s per-corner springs and dampers with `reference`'s. Throws
 // Error (bad input) for invalid options or a calibration without those estimates.
-HealthAssessment AssessHealth(const CalibrationSummary& calibration, const Vehicle& reference,
-                              const HealthOptions& options);
+HealthAssessment AssessHealth(const CalibrationSummary& calibration,
+                              const Vehicle& reference, const HealthOptions& options);
 
 // Writes the calibration and its health assessment as JSON, whole or not at all:
 // {"vehicle", "recording", "corners": {"FL": {"spring_stiffness", "spring_stiffness_std",
 // "damper_coefficient", "damper_coefficient_std"}, ...}, "health": {"FL": {"damper":
-// {"change", "change_std", "flagged", "severity"}, "spring": {...}}, ...}, "modes": [...],
-// "fit": {"cost", "residuals", "iterations", "termination", "global_starts",
+// {"change", "change_std", "flagged", "severity"}, "spring": {...}}, ...}, "modes":
+// [...], "fit": {"cost", "residuals", "iterations", "termination", "global_starts",
 // "pairing_rounds", "ambiguities"}, "parameters": [...], "correlation": [[...]]}.
 // A value the data did not determine has a null standard deviation.
 void WriteCalibrationJson(const std::string& path, const std::string& recording,
