@@ -130,8 +130,8 @@ PartHealth AssessPart(double estimate, double sigma, bool determined, bool at_lo
   h.determined = determined;
   h.at_lower_bound = at_lower_bound;
   const double loss = -h.change;
-  h.flagged = loss >= options.min_loss &&
-              (at_lower_bound || (determined && loss >= z_threshold * h.change_std));
+  h.flagged = determined && loss >= options.min_loss &&
+              (at_lower_bound || loss >= z_threshold * h.change_std);
   if (h.flagged) h.severity_percent = NearestSeverityPercent(loss);
   return h;
 }

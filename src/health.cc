@@ -23,10 +23,11 @@ PartHealth Assess(const ParameterEstimate& estimate, double reference,
   h.determined = estimate.determined;
   h.at_lower_bound = estimate.at_lower_bound;
   const double loss = -h.change;
-  // At the lower bound sigma means nothing (the bound, not the data, stops the fit).
-  h.flagged =
-      loss >= options.min_loss &&
-      (h.at_lower_bound || (h.determined && loss >= options.significance * h.change_std));
+  // Only a determined value is flagged: with the pitch mode missing, say, the rear values
+  // wander to a bound that the data do not ask for. On the lower bound sigma says little
+  // (the bound, not the data, stops the fit), so the loss there suffices (eq. 6.3).
+  h.flagged = h.determined && loss >= options.min_loss &&
+              (h.at_lower_bound || loss >= options.significance * h.change_std);
   if (h.flagged) h.severity_percent = NearestSeverityPercent(loss);
   return h;
 }

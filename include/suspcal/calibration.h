@@ -61,9 +61,10 @@ struct CalibrationOptions {
   // Pairing of identified and model modes is redone with the fitted model until it no
   // longer changes, at most this many times.
   int max_pairing_rounds = 4;
-  // A freed value whose standard deviation of ln(value) exceeds this (or that lies in
-  // the null space of the Jacobian) is reported as not determined by the data.
-  double max_determined_log_std = 0.5;
+  // A freed value whose standard deviation of ln(value) exceeds this (a factor of 2 by
+  // default), or that lies in the null space of the Jacobian, is reported as not
+  // determined by the data, and is never flagged.
+  double max_determined_log_std = 0.7;
 
   bool IsValid(std::string* error) const;
 };

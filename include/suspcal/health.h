@@ -14,7 +14,8 @@ namespace suspcal {
 struct HealthOptions {
   // A part is flagged when its loss exceeds both `significance` standard deviations of
   // its change and `min_loss` (eq. 6.2), or when the fit put it on its lower bound with
-  // a loss of at least `min_loss` there: the data want it lower still (eq. 6.3).
+  // a loss of at least `min_loss` there: the data want it lower still (eq. 6.3). A value
+  // the data did not determine is never flagged.
   double significance = 3.0;
   double min_loss = 0.15;  // relative, in (0, 1)
 
