@@ -29,17 +29,6 @@ struct CalibrateArgs {
   bool report = false;
 };
 
-// The layout's sensors in the recording's channel order (the identified shapes' order).
-SensorLayout InChannelOrder(const SensorLayout& layout, const RecordingInfo& recording) {
-  SensorLayout ordered;
-  for (const std::string& channel : recording.channels) {
-    for (const Sensor& s : layout.sensors) {
-      if (s.name == channel) ordered.sensors.push_back(s);
-    }
-  }
-  return ordered;
-}
-
 std::string CorrelationText(const CalibrationSummary& s) {
   std::string out = "Correlation of the estimates:\n";
   for (size_t i = 0; i < s.parameters.size(); ++i) {
@@ -77,8 +66,8 @@ void Run(CalibrateArgs& args) {
   LabelModes(vehicle, layout, &identified);
   if (args.report) std::cout << identified.Report() << "\n";
   const CalibrationSummary calibration =
-      Calibrate(vehicle, InChannelOrder(layout, identified.recording), identified.modes,
-                args.calibration);
+      Calibrate(vehicle, LayoutInChannelOrder(layout, identified.recording),
+                identified.modes, args.calibration);
   const HealthAssessment health =
       baseline ? AssessHealthAgainstBaseline(calibration, *baseline, args.health)
                : AssessHealth(calibration, vehicle, args.health);

@@ -259,20 +259,25 @@ IdentificationResult IdentifyData(const Eigen::Ref<const Eigen::MatrixXd>& data,
   });
 }
 
-void LabelModes(const Vehicle& vehicle, const SensorLayout& layout,
-                IdentificationResult* result, double max_cost,
-                double max_frequency_offset) {
-  // The layout's sensors in the recording's channel order.
+SensorLayout LayoutInChannelOrder(const SensorLayout& layout,
+                                  const RecordingInfo& recording) {
   SensorLayout ordered;
-  for (const std::string& channel : result->recording.channels) {
+  for (const std::string& channel : recording.channels) {
     const auto at = std::find_if(layout.sensors.begin(), layout.sensors.end(),
                                  [&](const Sensor& s) { return s.name == channel; });
     if (at == layout.sensors.end()) {
       ThrowBadInput(fmt::format("channel {} of {} has no position in the sensor layout",
-                                channel, result->recording.path));
+                                channel, recording.path));
     }
     ordered.sensors.push_back(*at);
   }
+  return ordered;
+}
+
+void LabelModes(const Vehicle& vehicle, const SensorLayout& layout,
+                IdentificationResult* result, double max_cost,
+                double max_frequency_offset) {
+  const SensorLayout ordered = LayoutInChannelOrder(layout, result->recording);
   const std::vector<Mode> model = ComputeModes(vehicle, ordered);
   const int n = static_cast<int>(result->modes.size());
   Eigen::MatrixXd cost(n, kNumModes);

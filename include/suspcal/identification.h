@@ -74,6 +74,11 @@ IdentificationResult IdentifyData(const Eigen::Ref<const Eigen::MatrixXd>& data,
                                   const RecordingInfo& info,
                                   const IdentificationOptions& options);
 
+// The layout's sensors in the recording's channel order, the order of the identified
+// shapes' entries. Throws Error (bad input) for a channel the layout does not place.
+SensorLayout LayoutInChannelOrder(const SensorLayout& layout,
+                                  const RecordingInfo& recording);
+
 // Labels the modes by pairing them one-to-one with the vehicle model's modes at the
 // layout (cost |f - f_model| / f_model + 1 - MAC, eq. 7.1); a pair costing more than
 // `max_cost`, or whose frequencies differ by more than `max_frequency_offset`
