@@ -69,6 +69,7 @@ add_library(suspcal
   src/identification.cc
   src/layout.cc
   src/modal.cc
+  src/monitor.cc
   src/preprocessing.cc
   src/model.cc
   src/recording.cc
@@ -99,6 +100,7 @@ if(SUSPCAL_BUILD_APPS)
   add_executable(suspcal_cli
     apps/calibrate_command.cc
     apps/fleet_commands.cc
+    apps/monitor_command.cc
     apps/identify_command.cc
     apps/main.cc
     apps/modes_command.cc

@@ -9,6 +9,7 @@ set(SUSPCAL_TESTS
   identification_test
   modal_test
   model_test
+  monitor_test
   recording_test
   road_test
   simulation_test

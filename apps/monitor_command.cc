@@ -1,0 +1,74 @@
+// suspcal monitor: the model-free subspace test of a recording against a healthy one.
+#include <fmt/format.h>
+
+#include <iostream>
+#include <memory>
+
+#include "apps/commands.h"
+#include "suspcal/error.h"
+#include "suspcal/monitor.h"
+
+namespace suspcal::apps {
+namespace {
+
+struct MonitorArgs {
+  std::string reference;
+  std::string recording;
+  std::string layout;
+  MonitorOptions options;
+  std::string output;
+};
+
+void Run(MonitorArgs& args) {
+  if (!args.layout.empty())
+    args.options.recording.channels = LoadLayout(args.layout).names();
+  std::string error;
+  if (!args.options.IsValid(&error)) ThrowBadInput(error);
+  const MonitorReference reference = BuildMonitorReference(args.reference, args.options);
+  const MonitorResult r = TestRecording(reference, args.recording, args.options);
+  std::cout << fmt::format(
+      "Subspace test of {} against {} ({:g} Hz, {} block rows, order {}):\n"
+      "  chi2 = {:.2f} with {} degrees of freedom, p = {:.3g}; threshold {:.2f} at a "
+      "false-alarm rate of {:g}: {}\n",
+      args.recording, args.reference, reference.sample_rate, reference.block_rows,
+      args.options.order, r.chi2, r.dof, r.p_value, r.threshold, args.options.false_alarm,
+      r.alarm ? "ALARM (the structure has changed)" : "no alarm");
+  if (!args.output.empty()) {
+    WriteMonitorJson(args.output, r);
+    std::cout << "wrote " << args.output << "\n";
+  }
+}
+
+}  // namespace
+
+void AddMonitorCommand(CLI::App& root) {
+  auto args = std::make_shared<MonitorArgs>();
+  MonitorOptions& o = args->options;
+  CLI::App* cmd = root.add_subcommand("monitor",
+                                      "Test a recording against a healthy reference "
+                                      "recording with the model-free subspace "
+                                      "chi2 test (robust to the excitation level)");
+  cmd->add_option("--reference", args->reference, "healthy reference recording CSV")
+      ->required();
+  cmd->add_option("recording", args->recording, "recording CSV to test")->required();
+  cmd->add_option("--layout", args->layout,
+                  "sensor layout JSON naming the channels; default FL, FR, RL, RR");
+  cmd->add_option("--fs", o.recording.sample_rate,
+                  "sampling rate, Hz, for recordings without a time column");
+  cmd->add_option("--band-high", o.band_high_hz, "upper end of the tested band, Hz")
+      ->capture_default_str();
+  cmd->add_option("--order", o.order, "model order of the reference subspace")
+      ->capture_default_str();
+  cmd->add_option("--null-vectors", o.null_vectors,
+                  "left singular vectors beyond the order used by the test")
+      ->capture_default_str();
+  cmd->add_option("--blocks", o.blocks, "data blocks per record for the covariance")
+      ->capture_default_str();
+  cmd->add_option("--false-alarm", o.false_alarm, "false-alarm rate of the threshold")
+      ->capture_default_str();
+  cmd->add_option("-o,--output", args->output,
+                  "write {chi2, dof, p_value, threshold, alarm} as JSON");
+  cmd->callback([args] { Run(*args); });
+}
+
+}  // namespace suspcal::apps

@@ -1,0 +1,78 @@
+// The model-free subspace fault-detection test (Basseville, Abdelghani & Benveniste,
+// Automatica 36, 2000; robust variant of Döhler & Mevel, Automatica 49(9), 2013): a
+// healthy reference recording against a new one. docs/monitor.md.
+#ifndef SUSPCAL_MONITOR_H_
+#define SUSPCAL_MONITOR_H_
+
+#include <Eigen/Core>
+#include <string>
+
+#include "suspcal/recording.h"
+
+namespace suspcal {
+
+struct MonitorOptions {
+  RecordingOptions recording;
+  // The band tested, Hz: the body modes by default (decimated to 2.5 x band_high_hz).
+  double band_low_hz = 0.5;
+  double band_high_hz = 5;
+  // Block rows i of the Hankel matrix; 0 = ceil(fs_b / (2 band_low_hz)).
+  int block_rows = 0;
+  // Model order n of the reference subspace (6: the three body modes).
+  int order = 6;
+  // Left singular vectors beyond the order that make the test (eq. 9.2).
+  int null_vectors = 2;
+  // Data blocks per record for the covariance of the test residual.
+  int blocks = 50;
+  // Probability of an alarm on a healthy record.
+  double false_alarm = 0.01;
+
+  bool IsValid(std::string* error) const;
+};
+
+// What a reference recording leaves for the test (eq. 9.1-9.2).
+struct MonitorReference {
+  std::string source;
+  std::vector<std::string> channels;
+  double sample_rate = 0;  // of the analysed (decimated) signal, Hz
+  int block_rows = 0;
+  Eigen::MatrixXd null_space;  // S: rows x null_vectors, S' U1 = 0
+  Eigen::MatrixXd subspace;    // U1: rows x order
+  Eigen::MatrixXd covariance;  // of the reference's part of the residual (eq. 9.4)
+};
+
+struct MonitorResult {
+  double chi2 = 0;       // test statistic (eq. 9.5)
+  int dof = 0;           // degrees of freedom
+  double p_value = 1;    // P(chi² >= chi2) for a healthy record
+  double threshold = 0;  // chi2 quantile at 1 - false_alarm
+  bool alarm = false;
+};
+
+// Reads a healthy reference recording. Throws Error (bad input) for bad files or options,
+// or a record too short for the blocks.
+MonitorReference BuildMonitorReference(const std::string& path,
+                                       const MonitorOptions& options);
+
+// Tests a recording against the reference. Throws Error (bad input) when its channels
+// or rate differ from the reference's, or it is too short.
+MonitorResult TestRecording(const MonitorReference& reference, const std::string& path,
+                            const MonitorOptions& options);
+
+// The same on records in memory (channels x samples, detrended).
+MonitorReference BuildMonitorReference(const Eigen::Ref<const Eigen::MatrixXd>& data,
+                                       const RecordingInfo& info,
+                                       const MonitorOptions& options);
+MonitorResult TestRecording(const MonitorReference& reference,
+                            const Eigen::Ref<const Eigen::MatrixXd>& data,
+                            const RecordingInfo& info, const MonitorOptions& options);
+
+// {"chi2", "dof", "p_value", "threshold", "alarm"}, whole or not at all.
+void WriteMonitorJson(const std::string& path, const MonitorResult& result);
+
+// Upper tail of the chi² distribution, P(X >= x) for dof degrees of freedom.
+double ChiSquareUpperTail(double x, int dof);
+
+}  // namespace suspcal
+
+#endif  // SUSPCAL_MONITOR_H_

@@ -1,0 +1,105 @@
+#include "suspcal/monitor.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "problems/simulated_record.h"
+#include "suspcal/error.h"
+#include "suspcal/fault.h"
+
+namespace suspcal {
+namespace {
+
+class Monitor : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    const Vehicle v = LoadVehicle("reference");
+    SimulationOptions options;
+    options.noise_snr_db = 30;
+    reference_ = new MonitorReference(Build(v, options));
+  }
+  static void TearDownTestSuite() { delete reference_; }
+
+  static Eigen::MatrixXd Record(const SimulationOptions& options) {
+    const Vehicle v = LoadVehicle("reference");
+    return problems::SimulatedRecord(v, CornerLayout(v), options);
+  }
+  static MonitorReference Build(const Vehicle& v, const SimulationOptions& options) {
+    const Eigen::MatrixXd y = problems::SimulatedRecord(v, CornerLayout(v), options);
+    return BuildMonitorReference(
+        y, problems::SimulatedRecordInfo(CornerLayout(v), options, y), MonitorOptions());
+  }
+  static MonitorResult Test(const SimulationOptions& options) {
+    const Eigen::MatrixXd y = Record(options);
+    const SensorLayout layout = CornerLayout(LoadVehicle("reference"));
+    return TestRecording(*reference_, y,
+                         problems::SimulatedRecordInfo(layout, options, y),
+                         MonitorOptions());
+  }
+  static SimulationOptions Healthy(std::uint64_t seed) {
+    SimulationOptions options;
+    options.noise_snr_db = 30;
+    options.seed = seed;
+    return options;
+  }
+
+  static MonitorReference* reference_;
+};
+
+MonitorReference* Monitor::reference_ = nullptr;
+
+TEST_F(Monitor, HealthyRecordsFollowTheirChiSquareDistribution) {
+  // Ten healthy records of other seeds: no alarm, and a mean chi2 near its dof (the
+  // mean of ten chi2(12) values has a standard deviation of 1.5).
+  double sum = 0;
+  for (std::uint64_t seed = 2; seed < 12; ++seed) {
+    const MonitorResult r = Test(Healthy(seed));
+    EXPECT_FALSE(r.alarm) << seed << ": chi2 " << r.chi2;
+    EXPECT_EQ(r.dof, 12);
+    sum += r.chi2;
+  }
+  EXPECT_NEAR(sum / 10, 12.0, 4.5);
+}
+
+TEST_F(Monitor, IgnoresTheExcitationLevel) {
+  SimulationOptions louder = Healthy(2);
+  louder.road.white_velocity_psd *= 16;  // four times the road amplitude
+  EXPECT_NEAR(Test(louder).chi2, Test(Healthy(2)).chi2, 1e-6);
+}
+
+TEST_F(Monitor, SeesAStronglyWornDamper) {
+  SimulationOptions faulty = Healthy(2);
+  faulty.faults = {ParseFault("FL:damper:0.8")};
+  EXPECT_LT(Test(faulty).p_value, Test(Healthy(2)).p_value);
+  EXPECT_TRUE(Test(faulty).alarm);
+}
+
+TEST(MonitorStatistics, ChiSquareTailMatchesKnownValues) {
+  EXPECT_NEAR(ChiSquareUpperTail(3.841458820694124, 1), 0.05, 1e-9);
+  EXPECT_NEAR(ChiSquareUpperTail(26.21696730553585, 12), 0.01, 1e-9);
+  EXPECT_NEAR(ChiSquareUpperTail(12.0, 12), 0.4457, 1e-4);
+  EXPECT_DOUBLE_EQ(ChiSquareUpperTail(0.0, 5), 1.0);
+}
+
+TEST(MonitorInput, RefusesShortRecordsAndBadOptions) {
+  const Vehicle v = LoadVehicle("reference");
+  SimulationOptions options;
+  options.duration = 120;
+  const Eigen::MatrixXd y = problems::SimulatedRecord(v, CornerLayout(v), options);
+  const RecordingInfo info = problems::SimulatedRecordInfo(CornerLayout(v), options, y);
+  try {
+    BuildMonitorReference(y, info, MonitorOptions());
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::kBadInput);
+    EXPECT_NE(std::string(e.what()).find("too short"), std::string::npos) << e.what();
+  }
+  MonitorOptions bad;
+  bad.order = 30;
+  bad.null_vectors = 2;
+  EXPECT_FALSE(bad.IsValid(nullptr));
+}
+
+}  // namespace
+}  // namespace suspcal
