@@ -22,3 +22,8 @@ target_include_directories(calibration_accuracy PRIVATE ${PROJECT_SOURCE_DIR}
 add_executable(fleet_detection fleet_detection.cc)
 target_link_libraries(fleet_detection PRIVATE suspcal fmt::fmt Threads::Threads suspcal_warnings)
 target_include_directories(fleet_detection PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
+
+# The subspace test over seeds (a plain program).
+add_executable(monitor_study monitor_study.cc)
+target_link_libraries(monitor_study PRIVATE suspcal Threads::Threads suspcal_warnings)
+target_include_directories(monitor_study PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)

@@ -1,0 +1,98 @@
+// The subspace test over seeds: the distribution of chi2 on healthy records (mean,
+// variance and the Kolmogorov-Smirnov distance to chi2(dof)), the alarm rate on healthy
+// records of another road, and the detection rate of each fault. Prints Markdown.
+// Usage: monitor_study [seeds=40]
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "internal/parallel.h"
+#include "problems/simulated_record.h"
+#include "suspcal/fault.h"
+#include "suspcal/monitor.h"
+#include "suspcal/road.h"
+
+namespace {
+
+using namespace suspcal;
+
+MonitorResult RunOnce(const MonitorReference& reference, const std::string& road,
+                      const std::vector<Fault>& faults, std::uint64_t seed) {
+  const Vehicle v = LoadVehicle("reference");
+  const SensorLayout layout = CornerLayout(v);
+  SimulationOptions options;
+  options.noise_snr_db = 30;
+  options.seed = seed;
+  options.faults = faults;
+  options.road = ParseRoad(road, road == "white" ? 0.0 : 15.0);
+  const Eigen::MatrixXd y = problems::SimulatedRecord(v, layout, options);
+  return TestRecording(reference, y, problems::SimulatedRecordInfo(layout, options, y),
+                       MonitorOptions());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const int seeds = std::max(5, std::atoi(argc > 1 ? argv[1] : "40"));
+  const Vehicle v = LoadVehicle("reference");
+  const SensorLayout layout = CornerLayout(v);
+  SimulationOptions ref_options;
+  ref_options.noise_snr_db = 30;
+  const Eigen::MatrixXd y = problems::SimulatedRecord(v, layout, ref_options);
+  const MonitorReference reference = BuildMonitorReference(
+      y, problems::SimulatedRecordInfo(layout, ref_options, y), MonitorOptions());
+
+  struct Case {
+    std::string road;
+    std::vector<Fault> faults;
+    std::string name;
+  };
+  std::vector<Case> cases = {{"white", {}, "healthy, white road"},
+                             {"iso8608:C", {}, "healthy, ISO 8608 C at 15 m/s"}};
+  for (const char* f :
+       {"FL:damper:0.25", "FL:damper:0.5", "FL:damper:0.8", "RR:damper:0.5",
+        "RR:damper:0.8", "FL:spring:0.2", "RR:spring:0.2"}) {
+    cases.push_back({"white", {ParseFault(f)}, f});
+  }
+  std::vector<MonitorResult> results(cases.size() * seeds);
+  internal::ParallelFor(static_cast<int>(results.size()), [&](int k) {
+    const Case& c = cases[k / seeds];
+    results[k] = RunOnce(reference, c.road, c.faults, 100 + k % seeds);
+  });
+
+  // Healthy, white road: the chi2 distribution.
+  std::vector<double> chi2;
+  for (int s = 0; s < seeds; ++s) chi2.push_back(results[s].chi2);
+  std::sort(chi2.begin(), chi2.end());
+  const int dof = results[0].dof;
+  double mean = 0, var = 0, ks = 0;
+  for (double x : chi2) mean += x / seeds;
+  for (double x : chi2) var += (x - mean) * (x - mean) / (seeds - 1);
+  for (int k = 0; k < seeds; ++k) {
+    const double f = 1 - ChiSquareUpperTail(chi2[k], dof);
+    ks = std::max({ks, std::abs(f - static_cast<double>(k) / seeds),
+                   std::abs(f - static_cast<double>(k + 1) / seeds)});
+  }
+  std::printf(
+      "Healthy records, white road, %d seeds: chi2 mean %.2f (dof %d), variance %.1f "
+      "(2 dof = %d), Kolmogorov-Smirnov distance to chi2(%d) %.3f (5 %% critical "
+      "value %.3f)\n\n",
+      seeds, mean, dof, var, 2 * dof, dof, ks, 1.36 / std::sqrt(seeds));
+  std::printf(
+      "| records | alarms (false-alarm rate 0.01) | median p-value |\n|---|---|---|\n");
+  for (size_t c = 0; c < cases.size(); ++c) {
+    int alarms = 0;
+    std::vector<double> p;
+    for (int s = 0; s < seeds; ++s) {
+      alarms += results[c * seeds + s].alarm;
+      p.push_back(results[c * seeds + s].p_value);
+    }
+    std::nth_element(p.begin(), p.begin() + p.size() / 2, p.end());
+    std::printf("| %s | %d/%d | %.3g |\n", cases[c].name.c_str(), alarms, seeds,
+                p[p.size() / 2]);
+  }
+  return 0;
+}
