@@ -340,3 +340,30 @@ TEST(Cli, BaselineRefusesBadCalibrationsByName) {
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("dampers"), std::string::npos) << r.err;
 }
+
+TEST(Cli, MonitorTestsARecordingAgainstAReference) {
+  const std::string ref = Dir() + "/ref.csv", same = Dir() + "/same.csv",
+                    worn = Dir() + "/worn.csv", json = Dir() + "/monitor.json";
+  ASSERT_EQ(RunCli("simulate --noise-snr 30 --seed 1 -o " + ref).status, 0);
+  ASSERT_EQ(RunCli("simulate --noise-snr 30 --seed 2 -o " + same).status, 0);
+  ASSERT_EQ(
+      RunCli("simulate --noise-snr 30 --seed 2 --fault FL:damper:0.8 -o " + worn).status,
+      0);
+  Result r = RunCli("monitor --reference " + ref + " " + same + " -o " + json);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("no alarm"), std::string::npos) << r.out;
+  const nlohmann::json doc = nlohmann::json::parse(Slurp(json));
+  for (const char* field : {"chi2", "dof", "p_value", "threshold", "alarm"}) {
+    EXPECT_TRUE(doc.contains(field)) << field;
+  }
+  EXPECT_FALSE(doc["alarm"].get<bool>());
+  r = RunCli("monitor --reference " + ref + " " + worn);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("ALARM"), std::string::npos) << r.out;
+  // A reference too short for the blocks is refused by name.
+  const std::string short_ref = Dir() + "/short.csv";
+  ASSERT_EQ(RunCli("simulate --duration 60 -o " + short_ref).status, 0);
+  r = RunCli("monitor --reference " + short_ref + " " + same);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("short.csv"), std::string::npos) << r.err;
+}
