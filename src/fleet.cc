@@ -230,7 +230,15 @@ FleetSummary GenerateFleet(const Vehicle& nominal, const FleetOptions& options,
     if (v.error.empty()) records.push_back(ReadCalibrationJson(v.calibration_path));
   }
   if (records.empty()) ThrowBadInput("no vehicle of the fleet could be calibrated");
-  summary.baseline = BuildBaseline(records, options.baseline);
+  try {
+    summary.baseline = BuildBaseline(records, options.baseline);
+  } catch (const Error& e) {
+    ThrowBadInput(
+        fmt::format("{}. The calibrations in {} are kept: rerun with a larger count "
+                    "(only the new vehicles are simulated) or a larger false-alarm "
+                    "rate",
+                    e.what(), dir));
+  }
   summary.baseline_path = dir + "/baseline.json";
   WriteBaselineJson(summary.baseline_path, summary.baseline);
   summary.seconds =
