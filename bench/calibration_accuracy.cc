@@ -78,7 +78,7 @@ Outcome RunOnce(const Case& c, std::uint64_t seed) {
     const std::vector<Mode> true_modes = ComputeModes(truth, layout);
     for (size_t k = 0; k < id.modes.size(); ++k) {
       ModeLabel label;
-      if (ParseModeLabel(id.labels[k], &label) && static_cast<int>(label) < 3) {
+      if (ParseModeLabel(id.labels[k], &label) && IsBodyMode(label)) {
         out.shape_scatter[static_cast<int>(label)] =
             ShapeScatter(id.modes[k].shape, true_modes[static_cast<int>(label)].shape);
       }

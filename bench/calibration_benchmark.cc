@@ -65,7 +65,7 @@ void Residual(benchmark::State& state, bool jacobian) {
     free.push_back({problems::ParameterKind::kDamperCoefficient, c});
   std::vector<problems::ModeTarget> targets;
   for (const Mode& m : ComputeModes(e.instance.truth, e.layout)) {
-    if (static_cast<int>(m.label) < 3) {
+    if (IsBodyMode(m.label)) {
       targets.push_back(
           {m.label, m.frequency_hz, 0.01, m.damping_ratio, 0.01, m.shape, 0.05});
     }

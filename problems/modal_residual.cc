@@ -21,7 +21,7 @@ using internal::kNumStates;
 
 constexpr double kTwoPi = 6.283185307179586;
 
-bool IsHop(ModeLabel label) { return static_cast<int>(label) >= 3; }
+bool IsHop(ModeLabel label) { return !IsBodyMode(label); }
 // 0 for the front axle's hop modes, 1 for the rear's.
 int AxleOf(ModeLabel label) { return (static_cast<int>(label) - 3) / 2; }
 // The mode indices (label order) of an axle's two hop modes.

@@ -57,7 +57,7 @@ std::vector<ModeTarget> TargetsOf(const std::vector<IdentifiedMode>& modes,
   for (size_t k = 0; k < modes.size(); ++k) {
     ModeLabel label;
     if (!ParseModeLabel(labels[k], &label)) continue;
-    if (!options.use_hop_modes && static_cast<int>(label) >= 3) continue;
+    if (!options.use_hop_modes && !IsBodyMode(label)) continue;
     const IdentifiedMode& m = modes[k];
     const double f_floor = options.min_relative_frequency_std * m.frequency_hz;
     // NaN (no uncertainty computed) fails the comparison and takes the floor.
@@ -73,7 +73,7 @@ std::vector<ModeTarget> TargetsOf(const std::vector<IdentifiedMode>& modes,
 
 bool HasBodyMode(const std::vector<ModeTarget>& targets) {
   return std::any_of(targets.begin(), targets.end(),
-                     [](const ModeTarget& t) { return static_cast<int>(t.label) < 3; });
+                     [](const ModeTarget& t) { return IsBodyMode(t.label); });
 }
 
 // 1/2 sum rho(r²) with Ceres' Huber rho (eq. 3.1), the objective of both stages.

@@ -23,6 +23,8 @@ inline constexpr int kNumModes = 7;
 const char* ModeLabelName(ModeLabel label);
 bool ParseModeLabel(const std::string& text, ModeLabel* label);
 inline ModeLabel HopLabel(Corner c) { return static_cast<ModeLabel>(3 + Index(c)); }
+// Bounce, pitch and roll are body modes; the other four are wheel hops.
+inline bool IsBodyMode(ModeLabel label) { return label <= ModeLabel::kRoll; }
 // The coordinate of q that carries a label's motion (bounce -> zs, hop_FL -> zu_FL, ...).
 inline int LabelDof(ModeLabel label) { return static_cast<int>(label); }
 
