@@ -50,10 +50,7 @@ ProblemInstance ParseInstance(const std::string& text, const std::string& source
        "sample_rate_hz", "snr_db", "faults", "seed", "truth"},
       "the instance", source);
   auto text_field = [&](const char* key) {
-    if (!doc.contains(key) || !doc[key].is_string()) {
-      ThrowBadInput(fmt::format("{}: {} must be a string", source, key));
-    }
-    return doc[key].get<std::string>();
+    return internal::RequireString(doc, key, "", source);
   };
   ProblemInstance p;
   p.name = text_field("name");

@@ -111,14 +111,6 @@ void ReadPart(const nlohmann::json& corner, const char* key, const std::string& 
   }
 }
 
-std::string RequireString(const nlohmann::json& doc, const char* key,
-                          const std::string& source) {
-  if (!doc.contains(key) || !doc[key].is_string()) {
-    ThrowBadInput(fmt::format("{}: {} must be a string", source, key));
-  }
-  return doc[key].get<std::string>();
-}
-
 PartHealth AssessPart(double estimate, double sigma, bool determined, bool at_lower_bound,
                       const PartBaseline& part, double z_threshold,
                       const HealthOptions& options) {
@@ -156,7 +148,7 @@ CalibrationRecord ReadCalibrationJson(const std::string& path) {
   internal::RequireObject(doc, "", path);
   CalibrationRecord r;
   r.source = path;
-  r.vehicle = RequireString(doc, "vehicle", path);
+  r.vehicle = internal::RequireString(doc, "vehicle", "", path);
   if (!doc.contains("corners")) ThrowBadInput(path + ": corners is missing");
   const nlohmann::json& corners = doc["corners"];
   internal::RequireObject(corners, "corners", path);
@@ -292,7 +284,7 @@ Baseline LoadBaseline(const std::string& path) {
   const nlohmann::json doc = internal::ParseJson(internal::ReadTextFile(path), path);
   internal::RequireObject(doc, "", path);
   Baseline b;
-  b.vehicle = RequireString(doc, "vehicle", path);
+  b.vehicle = internal::RequireString(doc, "vehicle", "", path);
   b.vehicles = static_cast<int>(internal::RequirePositive(doc, "vehicles", "", path));
   b.false_alarm = internal::RequirePositive(doc, "false_alarm", "", path);
   b.part_false_alarm = internal::RequirePositive(doc, "part_false_alarm", "", path);

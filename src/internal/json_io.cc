@@ -48,6 +48,18 @@ void RequireObject(const nlohmann::json& object, const std::string& where,
   }
 }
 
+std::string RequireString(const nlohmann::json& object, const std::string& key,
+                          const std::string& where, const std::string& source) {
+  const std::string field = FieldName(where, key);
+  const auto it = object.find(key);
+  if (it == object.end()) ThrowBadInput(fmt::format("{}: {} is missing", source, field));
+  if (!it->is_string()) {
+    ThrowBadInput(
+        fmt::format("{}: {} must be a string, got {}", source, field, it->dump()));
+  }
+  return it->get<std::string>();
+}
+
 double RequireFinite(const nlohmann::json& object, const std::string& key,
                      const std::string& where, const std::string& source) {
   const std::string field = FieldName(where, key);

@@ -26,6 +26,10 @@ double RequirePositive(const nlohmann::json& object, const std::string& key,
 double RequireFinite(const nlohmann::json& object, const std::string& key,
                      const std::string& where, const std::string& source);
 
+// Reads member `key` as a string; throws Error (bad input) if it is missing or not one.
+std::string RequireString(const nlohmann::json& object, const std::string& key,
+                          const std::string& where, const std::string& source);
+
 // Throws Error (bad input) if `object` is not a JSON object.
 void RequireObject(const nlohmann::json& object, const std::string& where,
                    const std::string& source);
