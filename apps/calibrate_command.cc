@@ -63,8 +63,11 @@ void Run(CalibrateArgs& args) {
   args.identification.recording.channels = layout.names();
   IdentificationResult identified =
       IdentifyRecording(args.recording, args.identification);
-  LabelModes(vehicle, layout, &identified);
-  if (args.report) std::cout << identified.Report() << "\n";
+  // Calibrate pairs the modes itself; the labels here are for the printed table only.
+  if (args.report) {
+    LabelModes(vehicle, layout, &identified);
+    std::cout << identified.Report() << "\n";
+  }
   const CalibrationSummary calibration =
       Calibrate(vehicle, LayoutInChannelOrder(layout, identified.recording),
                 identified.modes, args.calibration);

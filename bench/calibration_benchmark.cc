@@ -85,9 +85,8 @@ void BM_ModalResidualWithJacobian(benchmark::State& state) { Residual(state, tru
 void BM_IdentifyAndCalibrate(benchmark::State& state) {
   const Example& e = TheExample();
   for (auto _ : state) {
-    IdentificationResult id =
+    const IdentificationResult id =
         IdentifyData(e.record, e.info, CalibrationIdentificationOptions());
-    LabelModes(e.instance.nominal, e.layout, &id);
     benchmark::DoNotOptimize(
         Calibrate(e.instance.nominal, e.layout, id.modes, CalibrationOptions()));
   }

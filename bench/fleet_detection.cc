@@ -45,8 +45,8 @@ Run Calibrated(const Vehicle& nominal, std::uint64_t seed, int index,
   const RecordingInfo info =
       problems::SimulatedRecordInfo(layout, simulation, y, "simulated");
   try {
-    IdentificationResult id = IdentifyData(y, info, CalibrationIdentificationOptions());
-    LabelModes(nominal, layout, &id);
+    const IdentificationResult id =
+        IdentifyData(y, info, CalibrationIdentificationOptions());
     run.calibration = Calibrate(nominal, layout, id.modes, CalibrationOptions());
     run.fitted = true;
   } catch (const Error&) {

@@ -93,8 +93,7 @@ void CalibrateVehicle(const Vehicle& nominal, const FleetOptions& options,
   const Eigen::MatrixXd y = problems::SimulatedRecord(built, layout, simulation);
   const RecordingInfo info = problems::SimulatedRecordInfo(
       layout, simulation, y, fmt::format("vehicle {}", v->index));
-  IdentificationResult id = IdentifyData(y, info, options.identification);
-  LabelModes(nominal, layout, &id);
+  const IdentificationResult id = IdentifyData(y, info, options.identification);
   const CalibrationSummary calibration =
       Calibrate(nominal, layout, id.modes, options.calibration);
   const HealthAssessment health = AssessHealth(calibration, nominal, HealthOptions());
