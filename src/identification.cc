@@ -22,7 +22,6 @@ constexpr int kSamplesPerBlockRow = 40;  // a band needs at least 40 i samples
 constexpr int kBlockSamplesPerRow = 20;  // an uncertainty block at least 20 i
 constexpr int kMinUncertaintyBlocks = 10;
 constexpr int kFilterOrder = 8;
-constexpr int kChunk = 8192;
 
 struct BandPlan {
   double low = 0, high = 0;
@@ -224,10 +223,7 @@ bool IdentificationOptions::IsValid(std::string* error) const {
     if (error != nullptr) *error = reason;
     return false;
   };
-  if (!(band_low_hz > 0 && band_high_hz > band_low_hz)) {
-    return fail(fmt::format("band must be 0 < low < high Hz, got {:g}:{:g}", band_low_hz,
-                            band_high_hz));
-  }
+  if (!IsValidBand(band_low_hz, band_high_hz, error)) return false;
   if (split_hz != 0 && !(split_hz > band_low_hz && split_hz < band_high_hz)) {
     return fail(
         fmt::format("split {:g} Hz must lie inside the band {:g}:{:g} Hz (or be 0)",
@@ -245,17 +241,16 @@ bool IdentificationOptions::IsValid(std::string* error) const {
 IdentificationResult IdentifyRecording(const std::string& path,
                                        const IdentificationOptions& options) {
   const RecordingInfo info = ScanRecording(path, options.recording);
-  return Identify(info, options,
-                  [&](const auto& consume) { StreamRecording(info, kChunk, consume); });
+  return Identify(info, options, [&](const auto& consume) {
+    StreamRecording(info, kStreamChunkSamples, consume);
+  });
 }
 
 IdentificationResult IdentifyData(const Eigen::Ref<const Eigen::MatrixXd>& data,
                                   const RecordingInfo& info,
                                   const IdentificationOptions& options) {
   return Identify(info, options, [&](const auto& consume) {
-    for (Eigen::Index at = 0; at < data.cols(); at += kChunk) {
-      consume(data.middleCols(at, std::min<Eigen::Index>(kChunk, data.cols() - at)));
-    }
+    StreamMatrix(data, kStreamChunkSamples, consume);
   });
 }
 

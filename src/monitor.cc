@@ -16,7 +16,6 @@ namespace suspcal {
 namespace {
 
 constexpr int kFilterOrder = 8;
-constexpr int kChunk = 8192;
 // A data block must hold at least this many times the block rows of samples.
 constexpr int kSamplesPerBlockRow = 10;
 
@@ -180,15 +179,14 @@ using Stream = std::function<void(
     const std::function<void(const Eigen::Ref<const Eigen::MatrixXd>&)>&)>;
 
 Stream FileStream(const RecordingInfo& info) {
-  return [info](const auto& consume) { StreamRecording(info, kChunk, consume); };
+  return [info](const auto& consume) {
+    StreamRecording(info, kStreamChunkSamples, consume);
+  };
 }
 
 Stream MemoryStream(const Eigen::Ref<const Eigen::MatrixXd>& data) {
-  return [data](const auto& consume) {
-    for (Eigen::Index at = 0; at < data.cols(); at += kChunk) {
-      consume(data.middleCols(at, std::min<Eigen::Index>(kChunk, data.cols() - at)));
-    }
-  };
+  return
+      [data](const auto& consume) { StreamMatrix(data, kStreamChunkSamples, consume); };
 }
 
 MonitorReference Reference(const RecordingInfo& info, const MonitorOptions& options,
@@ -256,10 +254,7 @@ bool MonitorOptions::IsValid(std::string* error) const {
     if (error != nullptr) *error = reason;
     return false;
   };
-  if (!(band_low_hz > 0 && band_high_hz > band_low_hz)) {
-    return fail(fmt::format("band must be 0 < low < high Hz, got {:g}:{:g}", band_low_hz,
-                            band_high_hz));
-  }
+  if (!IsValidBand(band_low_hz, band_high_hz, error)) return false;
   if (block_rows < 0 || order < 1 || null_vectors < 1 || blocks < 10) {
     return fail(
         "block rows >= 0 (0 = auto), order >= 1, null vectors >= 1 and blocks >= 10");

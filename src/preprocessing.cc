@@ -1,5 +1,7 @@
 #include "suspcal/preprocessing.h"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 
@@ -9,6 +11,15 @@ namespace suspcal {
 namespace {
 constexpr double kPi = 3.141592653589793;
 }  // namespace
+
+bool IsValidBand(double low_hz, double high_hz, std::string* error) {
+  if (low_hz > 0 && high_hz > low_hz) return true;
+  if (error != nullptr) {
+    *error =
+        fmt::format("band must be 0 < low < high Hz, got {:g}:{:g}", low_hz, high_hz);
+  }
+  return false;
+}
 
 int DecimationFactor(double sample_rate, double band_high_hz) {
   return std::max(1, static_cast<int>(std::floor(sample_rate / (2.5 * band_high_hz))));

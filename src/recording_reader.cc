@@ -296,6 +296,14 @@ RecordingInfo ScanRecording(const std::string& path, const RecordingOptions& opt
   return info;
 }
 
+void StreamMatrix(
+    const Eigen::Ref<const Eigen::MatrixXd>& data, int chunk_samples,
+    const std::function<void(const Eigen::Ref<const Eigen::MatrixXd>&)>& consume) {
+  for (Eigen::Index at = 0; at < data.cols(); at += chunk_samples) {
+    consume(data.middleCols(at, std::min<Eigen::Index>(chunk_samples, data.cols() - at)));
+  }
+}
+
 void StreamRecording(
     const RecordingInfo& info, int chunk_samples,
     const std::function<void(const Eigen::Ref<const Eigen::MatrixXd>&)>& consume) {

@@ -4,9 +4,14 @@
 #define SUSPCAL_PREPROCESSING_H_
 
 #include <Eigen/Core>
+#include <string>
 #include <vector>
 
 namespace suspcal {
+
+// True when 0 < low < high (Hz); otherwise writes "band must be 0 < low < high Hz,
+// got L:H" to `error` (when not null).
+bool IsValidBand(double low_hz, double high_hz, std::string* error);
 
 // The largest decimation factor q that keeps fs / q >= 2.5 f_high (at least 1), and the
 // anti-alias cut-off for it: min(1.12 f_high, 0.45 fs / q), Hz.

@@ -75,6 +75,16 @@ void StreamRecording(
     const RecordingInfo& info, int chunk_samples,
     const std::function<void(const Eigen::Ref<const Eigen::MatrixXd>&)>& consume);
 
+// The same for a record already in memory (channels x samples): `consume` gets
+// consecutive column blocks of at most `chunk_samples`.
+void StreamMatrix(
+    const Eigen::Ref<const Eigen::MatrixXd>& data, int chunk_samples,
+    const std::function<void(const Eigen::Ref<const Eigen::MatrixXd>&)>& consume);
+
+// Samples per chunk of the streaming readers of suspcal: small next to any record,
+// large enough that the per-chunk work is amortised.
+inline constexpr int kStreamChunkSamples = 8192;
+
 // Both passes into memory: channels x samples, detrended.
 Eigen::MatrixXd LoadRecording(const std::string& path, const RecordingOptions& options,
                               RecordingInfo* info);
