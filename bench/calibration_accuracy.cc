@@ -40,6 +40,13 @@ struct Case {
   }
 };
 
+// calibrate's settings, the defaults unless changed on the command line.
+struct Settings {
+  IdentificationOptions identification = CalibrationIdentificationOptions();
+  CalibrationOptions calibration;
+};
+Settings settings;
+
 struct Outcome {
   bool fitted = false;
   std::string error;
@@ -73,7 +80,7 @@ Outcome RunOnce(const Case& c, std::uint64_t seed) {
       problems::SimulatedRecordInfo(layout, options, y, "simulated");
   Outcome out;
   try {
-    IdentificationResult id = IdentifyData(y, info, CalibrationIdentificationOptions());
+    IdentificationResult id = IdentifyData(y, info, settings.identification);
     LabelModes(nominal, layout, &id);
     const std::vector<Mode> true_modes = ComputeModes(truth, layout);
     for (size_t k = 0; k < id.modes.size(); ++k) {
@@ -84,7 +91,7 @@ Outcome RunOnce(const Case& c, std::uint64_t seed) {
       }
     }
     const CalibrationSummary s =
-        Calibrate(nominal, layout, id.modes, CalibrationOptions());
+        Calibrate(nominal, layout, id.modes, settings.calibration);
     const HealthAssessment h = AssessHealth(s, nominal, HealthOptions());
     for (Corner corner : kAllCorners) {
       const int i = Index(corner);
@@ -301,15 +308,43 @@ void PrintLengthStudy(int seeds) {
 
 }  // namespace
 
+// Applies a key=value setting; false for an unknown one.
+bool ApplySetting(const std::string& text) {
+  const std::string key = text.substr(0, text.find('='));
+  const std::string value = text.substr(text.find('=') + 1);
+  if (key == "method") return ParseSsiMethod(value, &settings.identification.ssi.method);
+  if (key == "shape_std") {
+    settings.calibration.shape_std = std::atof(value.c_str());
+    return settings.calibration.shape_std > 0;
+  }
+  if (key == "hops") {
+    settings.calibration.use_hop_modes = value == "1";
+    return true;
+  }
+  return false;
+}
+
 int main(int argc, char** argv) {
-  const bool length = argc > 1 && std::string(argv[1]) == "length";
-  const int seeds = std::max(2, std::atoi(argc > 1 + length ? argv[1 + length] : "10"));
+  std::vector<std::string> args;
+  for (int k = 1; k < argc; ++k) {
+    const std::string arg = argv[k];
+    if (arg.find('=') == std::string::npos) {
+      args.push_back(arg);
+    } else if (!ApplySetting(arg)) {
+      std::fprintf(stderr, "unknown setting %s\n", arg.c_str());
+      return 2;
+    }
+  }
+  const bool length = !args.empty() && args[0] == "length";
+  const size_t first = length ? 1 : 0;
+  const int seeds =
+      std::max(2, std::atoi(args.size() > first ? args[first].c_str() : "10"));
   if (length) {
     PrintLengthStudy(seeds);
     return 0;
   }
   const std::vector<Case> cases =
-      StudyCases(argc > 2 ? argv[2] : "", argc > 3 ? argv[3] : "");
+      StudyCases(args.size() > 1 ? args[1] : "", args.size() > 2 ? args[2] : "");
   const std::vector<Outcome> outcomes = RunAll(cases, seeds);
   PrintErrorTable(cases, outcomes, seeds);
   PrintDetectionTable(cases, outcomes, seeds);
