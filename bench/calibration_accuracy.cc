@@ -173,9 +173,9 @@ void PrintErrorTable(const std::vector<Case>& cases, const std::vector<Outcome>&
                      int seeds) {
   std::printf("#### Per-corner errors over all cases (%d seeds each)\n\n", seeds);
   std::printf(
-      "| vehicle / road | corner | fits | k mean abs error %% | k std %% | mean sigma_k "
+      "| vehicle / road | corner | fits | k mean abs error %% | k std %% | median sigma_k "
       "%% "
-      "| c mean abs error %% | c std %% | mean sigma_c %% "
+      "| c mean abs error %% | c std %% | median sigma_c %% "
       "|\n|---|---|---|---|---|---|---|---|---|\n");
   for (size_t first = 0; first < cases.size();) {
     size_t last = first;
