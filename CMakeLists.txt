@@ -79,11 +79,13 @@ add_library(suspcal
   src/ssi.cc
   src/ssi_core.cc
   src/vehicle.cc
+  src/joint_calibration.cc
   src/internal/assignment.cc
   src/internal/atomic_file.cc
   src/internal/json_io.cc
   problems/modal_residual.cc
   problems/problem_instance.cc
+  problems/random_effect_residual.cc
   ${SUSPCAL_GENERATED_SOURCES})
 add_library(suspcal::suspcal ALIAS suspcal)
 target_include_directories(suspcal

@@ -121,6 +121,9 @@ void AddFleetCommand(CLI::App& root) {
   cmd->add_option("--false-alarm", o.baseline.false_alarm,
                   "baseline false-alarm rate per vehicle")
       ->capture_default_str();
+  cmd->add_flag("--joint", o.joint,
+                "also fit all vehicles jointly, tied to fleet means by a random-effects "
+                "term (vehicle_NNNN.joint.json and joint.json)");
   cmd->add_option("-o,--output", args->output,
                   "folder for vehicle_NNNN.{truth,calibration}.json and baseline.json; "
                   "vehicles already calibrated there are kept")

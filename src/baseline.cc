@@ -111,6 +111,76 @@ void ReadPart(const nlohmann::json& corner, const char* key, const std::string& 
   }
 }
 
+// A sigma that may be null (not computed): NaN then.
+double OptionalStd(const nlohmann::json& object, const char* key,
+                   const std::string& where, const std::string& source) {
+  if (object.contains(key) && object[key].is_null()) return std::nan("");
+  return internal::RequirePositive(object, key, where, source);
+}
+
+SensorLayout ReadSensors(const nlohmann::json& sensors, const std::string& source) {
+  if (!sensors.is_array()) ThrowBadInput(source + ": sensors must be an array");
+  SensorLayout layout;
+  for (size_t k = 0; k < sensors.size(); ++k) {
+    const std::string where = fmt::format("sensors[{}]", k);
+    internal::RequireObject(sensors[k], where, source);
+    layout.sensors.push_back({internal::RequireString(sensors[k], "name", where, source),
+                              {internal::RequireFinite(sensors[k], "x", where, source),
+                               internal::RequireFinite(sensors[k], "y", where, source)}});
+  }
+  std::string error;
+  if (!layout.IsValid(&error)) ThrowBadInput(source + ": sensors: " + error);
+  return layout;
+}
+
+Eigen::VectorXcd ReadShape(const nlohmann::json& mode, const std::string& where,
+                           int sensors, const std::string& source) {
+  if (!mode.contains("shape") || !mode["shape"].is_array() ||
+      static_cast<int>(mode["shape"].size()) != sensors) {
+    ThrowBadInput(
+        fmt::format("{}: {}.shape must be an array of {} [re, im] pairs, one "
+                    "per sensor",
+                    source, where, sensors));
+  }
+  Eigen::VectorXcd shape(sensors);
+  for (int s = 0; s < sensors; ++s) {
+    const nlohmann::json& z = mode["shape"][s];
+    if (!z.is_array() || z.size() != 2 || !z[0].is_number() || !z[1].is_number() ||
+        !std::isfinite(z[0].get<double>()) || !std::isfinite(z[1].get<double>())) {
+      ThrowBadInput(fmt::format("{}: {}.shape[{}] must be a finite [re, im] pair", source,
+                                where, s));
+    }
+    shape(s) = {z[0].get<double>(), z[1].get<double>()};
+  }
+  return shape;
+}
+
+std::vector<ModeFit> ReadModes(const nlohmann::json& modes, int sensors,
+                               const std::string& source) {
+  if (!modes.is_array()) ThrowBadInput(source + ": modes must be an array");
+  std::vector<ModeFit> out;
+  for (size_t k = 0; k < modes.size(); ++k) {
+    const std::string where = fmt::format("modes[{}]", k);
+    const nlohmann::json& m = modes[k];
+    internal::RequireObject(m, where, source);
+    ModeFit fit;
+    if (m.contains("label") && !m["label"].is_null())
+      fit.label = internal::RequireString(m, "label", where, source);
+    fit.identified.frequency_hz =
+        internal::RequirePositive(m, "frequency_hz", where, source);
+    fit.identified.frequency_std = OptionalStd(m, "frequency_std", where, source);
+    fit.identified.damping_ratio =
+        internal::RequirePositive(m, "damping_ratio", where, source);
+    fit.identified.damping_ratio_std = OptionalStd(m, "damping_ratio_std", where, source);
+    fit.identified.shape = ReadShape(m, where, sensors, source);
+    if (!m.contains("used") || !m["used"].is_boolean())
+      ThrowBadInput(fmt::format("{}: {}.used must be true or false", source, where));
+    fit.used = m["used"].get<bool>();
+    out.push_back(std::move(fit));
+  }
+  return out;
+}
+
 PartHealth AssessPart(double estimate, double sigma, bool determined, bool at_lower_bound,
                       const PartBaseline& part, double z_threshold,
                       const HealthOptions& options) {
@@ -149,6 +219,8 @@ CalibrationRecord ReadCalibrationJson(const std::string& path) {
   CalibrationRecord r;
   r.source = path;
   r.vehicle = internal::RequireString(doc, "vehicle", "", path);
+  if (doc.contains("recording"))
+    r.recording = internal::RequireString(doc, "recording", "", path);
   if (!doc.contains("corners")) ThrowBadInput(path + ": corners is missing");
   const nlohmann::json& corners = doc["corners"];
   internal::RequireObject(corners, "corners", path);
@@ -163,6 +235,17 @@ CalibrationRecord ReadCalibrationJson(const std::string& path) {
              &r.spring_stiffness_std[i]);
     ReadPart(corner, "damper_coefficient", where, path, &r.damper_coefficient[i],
              &r.damper_coefficient_std[i]);
+  }
+  if (doc.contains("sensors")) r.layout = ReadSensors(doc["sensors"], path);
+  if (doc.contains("modes")) {
+    if (r.layout.size() == 0 && !doc["modes"].empty())
+      ThrowBadInput(path + ": modes are given without their sensors");
+    r.modes = ReadModes(doc["modes"], r.layout.size(), path);
+  }
+  if (doc.contains("fit")) {
+    internal::RequireObject(doc["fit"], "fit", path);
+    r.covariance_scale =
+        internal::RequirePositive(doc["fit"], "covariance_scale", "fit", path);
   }
   return r;
 }
@@ -184,6 +267,9 @@ CalibrationRecord RecordOf(const CalibrationSummary& calibration,
     r.damper_coefficient[Index(c)] = d->value;
     r.damper_coefficient_std[Index(c)] = d->determined ? d->std_dev : kInf;
   }
+  r.layout = calibration.layout;
+  r.modes = calibration.modes;
+  r.covariance_scale = calibration.covariance_scale;
   return r;
 }
 

@@ -10,6 +10,7 @@
 #include <limits>
 #include <memory>
 
+#include "internal/calibration_setup.h"
 #include "problems/modal_residual.h"
 #include "suspcal/error.h"
 #include "suspcal/identification.h"
@@ -17,25 +18,15 @@
 namespace suspcal {
 namespace {
 
+using internal::FreeParametersOf;
+using internal::MakeLoss;
+using internal::ModeFits;
+using internal::TargetsOf;
+
 using problems::FreeParameter;
 using problems::ModalResidual;
 using problems::ModeTarget;
 using problems::ParameterKind;
-
-std::vector<FreeParameter> FreeParametersOf(const CalibrationOptions& options) {
-  std::vector<FreeParameter> free;
-  for (Corner c : kAllCorners) free.push_back({ParameterKind::kSpringStiffness, c});
-  for (Corner c : kAllCorners) free.push_back({ParameterKind::kDamperCoefficient, c});
-  if (options.free_tyre_stiffness) {
-    free.push_back({ParameterKind::kTyreStiffness, Corner::kFL});
-    free.push_back({ParameterKind::kTyreStiffness, Corner::kRL});
-  }
-  if (options.free_inertias) {
-    free.push_back({ParameterKind::kPitchInertia, Corner::kFL});
-    free.push_back({ParameterKind::kRollInertia, Corner::kFL});
-  }
-  return free;
-}
 
 // Labels of `modes` by one-to-one pairing with `vehicle`'s modes (eq. 7.1 of
 // docs/identification.md), "" for a mode left unpaired.
@@ -48,27 +39,6 @@ std::vector<std::string> PairModes(const Vehicle& vehicle, const SensorLayout& l
   pairing.labels.assign(modes.size(), "");
   LabelModes(vehicle, layout, &pairing);
   return pairing.labels;
-}
-
-std::vector<ModeTarget> TargetsOf(const std::vector<IdentifiedMode>& modes,
-                                  const std::vector<std::string>& labels,
-                                  const CalibrationOptions& options) {
-  std::vector<ModeTarget> targets;
-  for (size_t k = 0; k < modes.size(); ++k) {
-    ModeLabel label;
-    if (!ParseModeLabel(labels[k], &label)) continue;
-    if (!options.use_hop_modes && !IsBodyMode(label)) continue;
-    const IdentifiedMode& m = modes[k];
-    const double f_floor = options.min_relative_frequency_std * m.frequency_hz;
-    // NaN (no uncertainty computed) fails the comparison and takes the floor.
-    const double f_std = m.frequency_std > f_floor ? m.frequency_std : f_floor;
-    const double z_std = m.damping_ratio_std > options.min_damping_std
-                             ? m.damping_ratio_std
-                             : options.min_damping_std;
-    targets.push_back({label, m.frequency_hz, f_std, m.damping_ratio, z_std, m.shape,
-                       options.shape_std});
-  }
-  return targets;
 }
 
 bool HasBodyMode(const std::vector<ModeTarget>& targets) {
@@ -164,11 +134,6 @@ std::vector<Candidate> GlobalStarts(const ModalResidual& residual,
     }
   }
   return Distinct(std::move(starts), options.distinct_log_distance);
-}
-
-std::unique_ptr<ceres::LossFunction> MakeLoss(const CalibrationOptions& options) {
-  if (options.robust_scale <= 0) return nullptr;
-  return std::make_unique<ceres::HuberLoss>(options.robust_scale);
 }
 
 // The problem of one refinement; the residual and loss stay owned by the caller.
@@ -270,6 +235,67 @@ ThetaCovariance CovarianceAt(ModalResidual* residual, ceres::LossFunction* loss,
   return out;
 }
 
+void CheckInputs(const Vehicle& nominal, const SensorLayout& layout,
+                 const std::vector<IdentifiedMode>& modes,
+                 const CalibrationOptions& options) {
+  std::string error;
+  if (!options.IsValid(&error)) ThrowBadInput("invalid calibration options: " + error);
+  if (!nominal.IsValid(&error)) ThrowBadInput("invalid vehicle: " + error);
+  if (!layout.IsValid(&error)) ThrowBadInput("invalid sensor layout: " + error);
+  for (const IdentifiedMode& m : modes) {
+    if (m.shape.size() != layout.size()) {
+      ThrowBadInput(
+          fmt::format("an identified mode has {} shape entries, the layout {} sensors",
+                      m.shape.size(), layout.size()));
+    }
+  }
+}
+
+}  // namespace
+
+namespace internal {
+
+std::vector<FreeParameter> FreeParametersOf(const CalibrationOptions& options) {
+  std::vector<FreeParameter> free;
+  for (Corner c : kAllCorners) free.push_back({ParameterKind::kSpringStiffness, c});
+  for (Corner c : kAllCorners) free.push_back({ParameterKind::kDamperCoefficient, c});
+  if (options.free_tyre_stiffness) {
+    free.push_back({ParameterKind::kTyreStiffness, Corner::kFL});
+    free.push_back({ParameterKind::kTyreStiffness, Corner::kRL});
+  }
+  if (options.free_inertias) {
+    free.push_back({ParameterKind::kPitchInertia, Corner::kFL});
+    free.push_back({ParameterKind::kRollInertia, Corner::kFL});
+  }
+  return free;
+}
+
+std::vector<ModeTarget> TargetsOf(const std::vector<IdentifiedMode>& modes,
+                                  const std::vector<std::string>& labels,
+                                  const CalibrationOptions& options) {
+  std::vector<ModeTarget> targets;
+  for (size_t k = 0; k < modes.size(); ++k) {
+    ModeLabel label;
+    if (!ParseModeLabel(labels[k], &label)) continue;
+    if (!options.use_hop_modes && !IsBodyMode(label)) continue;
+    const IdentifiedMode& m = modes[k];
+    const double f_floor = options.min_relative_frequency_std * m.frequency_hz;
+    // NaN (no uncertainty computed) fails the comparison and takes the floor.
+    const double f_std = m.frequency_std > f_floor ? m.frequency_std : f_floor;
+    const double z_std = m.damping_ratio_std > options.min_damping_std
+                             ? m.damping_ratio_std
+                             : options.min_damping_std;
+    targets.push_back({label, m.frequency_hz, f_std, m.damping_ratio, z_std, m.shape,
+                       options.shape_std});
+  }
+  return targets;
+}
+
+std::unique_ptr<ceres::LossFunction> MakeLoss(const CalibrationOptions& options) {
+  if (options.robust_scale <= 0) return nullptr;
+  return std::make_unique<ceres::HuberLoss>(options.robust_scale);
+}
+
 std::vector<ModeFit> ModeFits(const Vehicle& fitted, const SensorLayout& layout,
                               const std::vector<IdentifiedMode>& modes,
                               const std::vector<std::string>& labels,
@@ -294,23 +320,7 @@ std::vector<ModeFit> ModeFits(const Vehicle& fitted, const SensorLayout& layout,
   return fits;
 }
 
-void CheckInputs(const Vehicle& nominal, const SensorLayout& layout,
-                 const std::vector<IdentifiedMode>& modes,
-                 const CalibrationOptions& options) {
-  std::string error;
-  if (!options.IsValid(&error)) ThrowBadInput("invalid calibration options: " + error);
-  if (!nominal.IsValid(&error)) ThrowBadInput("invalid vehicle: " + error);
-  if (!layout.IsValid(&error)) ThrowBadInput("invalid sensor layout: " + error);
-  for (const IdentifiedMode& m : modes) {
-    if (m.shape.size() != layout.size()) {
-      ThrowBadInput(
-          fmt::format("an identified mode has {} shape entries, the layout {} sensors",
-                      m.shape.size(), layout.size()));
-    }
-  }
-}
-
-}  // namespace
+}  // namespace internal
 
 bool CalibrationOptions::IsValid(std::string* error) const {
   auto fail = [error](const std::string& reason) {
@@ -411,6 +421,7 @@ CalibrationSummary Calibrate(const Vehicle& nominal, const SensorLayout& layout,
   const ThetaCovariance cov =
       CovarianceAt(residual.get(), loss.get(), options, best.theta);
   summary.fitted = ApplyParameters(nominal, free, best.theta.data());
+  summary.layout = layout;
   summary.cost = best.cost;
   summary.residuals = residual->num_residuals();
   summary.iterations = best.iterations;

@@ -110,6 +110,26 @@ bool AlreadyCalibrated(const std::string& path) {
   }
 }
 
+// The joint fit of the calibrated vehicles and its files.
+void WriteJointFit(const Vehicle& nominal, const FleetOptions& options,
+                   const std::string& dir, const std::vector<CalibrationRecord>& records,
+                   FleetSummary* summary) {
+  summary->joint_fit =
+      CalibrateJointly(nominal, records, options.calibration, options.joint_fit);
+  summary->joint = true;
+  size_t k = 0;
+  for (const FleetVehicle& v : summary->vehicles) {
+    if (!v.error.empty()) continue;
+    const CalibrationSummary& fitted = summary->joint_fit.vehicles[k];
+    WriteCalibrationJson(VehiclePath(dir, v.index, "joint"),
+                         summary->joint_fit.recordings[k], fitted,
+                         AssessHealth(fitted, nominal, HealthOptions()));
+    ++k;
+  }
+  summary->joint_path = dir + "/joint.json";
+  WriteJointJson(summary->joint_path, summary->joint_fit);
+}
+
 double SpreadField(const nlohmann::json& doc, const char* key, double fallback,
                    const std::string& path) {
   return doc.contains(key) ? internal::RequireFinite(doc, key, "", path) : fallback;
@@ -184,7 +204,7 @@ bool FleetOptions::IsValid(std::string* error) const {
   std::string reason;
   if (!spread.IsValid(&reason) || !simulation.IsValid(&reason) ||
       !identification.IsValid(&reason) || !calibration.IsValid(&reason) ||
-      !baseline.IsValid(&reason)) {
+      !baseline.IsValid(&reason) || !joint_fit.IsValid(&reason)) {
     return fail(reason);
   }
   return true;
@@ -228,7 +248,10 @@ FleetSummary GenerateFleet(const Vehicle& nominal, const FleetOptions& options,
   for (const FleetVehicle& v : summary.vehicles) {
     if (v.error.empty()) records.push_back(ReadCalibrationJson(v.calibration_path));
   }
-  if (records.empty()) ThrowBadInput("no vehicle of the fleet could be calibrated");
+  if (records.empty()) {
+    ThrowComputation("no vehicle of the fleet could be calibrated; vehicle 1: " +
+                     summary.vehicles.front().error);
+  }
   try {
     summary.baseline = BuildBaseline(records, options.baseline);
   } catch (const Error& e) {
@@ -240,6 +263,7 @@ FleetSummary GenerateFleet(const Vehicle& nominal, const FleetOptions& options,
   }
   summary.baseline_path = dir + "/baseline.json";
   WriteBaselineJson(summary.baseline_path, summary.baseline);
+  if (options.joint) WriteJointFit(nominal, options, dir, records, &summary);
   summary.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return summary;
@@ -261,7 +285,9 @@ std::string FleetSummary::Report() const {
   for (const FleetVehicle& v : vehicles) {
     if (!v.error.empty()) out += fmt::format("  vehicle {}: {}\n", v.index, v.error);
   }
-  return out + baseline.Report() + "wrote " + baseline_path + "\n";
+  out += baseline.Report() + "wrote " + baseline_path + "\n";
+  if (joint) out += joint_fit.Report() + "wrote " + joint_path + "\n";
+  return out;
 }
 
 }  // namespace suspcal

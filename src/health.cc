@@ -61,6 +61,10 @@ nlohmann::ordered_json PartJson(const PartHealth& h) {
 }
 
 nlohmann::ordered_json ModeFitJson(const ModeFit& m) {
+  nlohmann::ordered_json shape = nlohmann::ordered_json::array();
+  for (Eigen::Index s = 0; s < m.identified.shape.size(); ++s) {
+    shape.push_back({m.identified.shape(s).real(), m.identified.shape(s).imag()});
+  }
   nlohmann::ordered_json j;
   j["label"] =
       m.label.empty() ? nlohmann::ordered_json() : nlohmann::ordered_json(m.label);
@@ -68,6 +72,7 @@ nlohmann::ordered_json ModeFitJson(const ModeFit& m) {
   j["frequency_std"] = Number(m.identified.frequency_std);
   j["damping_ratio"] = m.identified.damping_ratio;
   j["damping_ratio_std"] = Number(m.identified.damping_ratio_std);
+  j["shape"] = shape;
   j["used"] = m.used;
   if (!m.label.empty()) {
     j["model_frequency_hz"] = m.model_frequency_hz;
@@ -96,6 +101,11 @@ void WriteCalibrationJson(const std::string& path, const std::string& recording,
   for (Corner c : kAllCorners) {
     doc["health"][CornerName(c)] = {{"damper", PartJson(health.corner(c).damper)},
                                     {"spring", PartJson(health.corner(c).spring)}};
+  }
+  doc["sensors"] = nlohmann::ordered_json::array();
+  for (const Sensor& s : calibration.layout.sensors) {
+    doc["sensors"].push_back(
+        {{"name", s.name}, {"x", s.position.x}, {"y", s.position.y}});
   }
   doc["modes"] = nlohmann::ordered_json::array();
   for (const ModeFit& m : calibration.modes) doc["modes"].push_back(ModeFitJson(m));

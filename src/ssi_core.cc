@@ -74,6 +74,11 @@ SubspaceMatrix BuildSubspaceMatrix(const Correlations& c, SsiMethod method,
       future_past.block(a * l, b * l, l, l) = HankelGramBlock(c, i + a, b, i);
     }
   }
+  // A band-limited record without sensor noise (a simulation, after the anti-alias
+  // filter) makes the Gram singular to rounding: a diagonal load far below any sensor's
+  // noise floor keeps the factor defined and leaves noisy records unchanged.
+  constexpr double kRelativeLoad = 1e-10;
+  past.diagonal().array() += kRelativeLoad * past.diagonal().mean();
   Eigen::LLT<Eigen::MatrixXd> llt(past);
   if (llt.info() != Eigen::Success) {
     ThrowComputation(

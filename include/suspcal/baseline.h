@@ -16,16 +16,25 @@ namespace suspcal {
 
 // One calibration as read back from its JSON (WriteCalibrationJson).
 struct CalibrationRecord {
-  std::string source;   // the file
-  std::string vehicle;  // the vehicle model's name
+  std::string source;     // the file
+  std::string vehicle;    // the vehicle model's name
+  std::string recording;  // the recording it was fitted to ("" if not stated)
   // Per corner: k, sigma_k (N/m), c, sigma_c (N s/m). A sigma the calibration could not
   // determine is +inf.
   std::array<double, kNumCorners> spring_stiffness{}, spring_stiffness_std{};
   std::array<double, kNumCorners> damper_coefficient{}, damper_coefficient_std{};
+  // What a joint fleet fit needs (joint_calibration.h): the sensors, every identified
+  // mode with its label and shape (ModeFit::identified's frequency, damping, their
+  // sigmas and shape; the model fields are not read back), and the fit's covariance
+  // scale. Empty when the file predates them.
+  SensorLayout layout;
+  std::vector<ModeFit> modes;
+  double covariance_scale = 1;
 };
 
 // Reads a calibration JSON. Throws Error (bad input) naming the file and the missing or
-// malformed field.
+// malformed field ("sensors", "modes" and "fit" are optional, but checked when
+// present).
 CalibrationRecord ReadCalibrationJson(const std::string& path);
 
 // The record of a calibration in memory.

@@ -98,7 +98,8 @@ struct Ambiguity {
 };
 
 struct CalibrationSummary {
-  Vehicle fitted;  // the nominal vehicle with the fitted values
+  Vehicle fitted;        // the nominal vehicle with the fitted values
+  SensorLayout layout;   // where the modes' shapes were identified
   std::vector<ParameterEstimate> parameters;
   Eigen::MatrixXd correlation;  // of the estimates (parameters x parameters)
   std::vector<ModeFit> modes;   // every identified mode, by frequency

@@ -13,6 +13,7 @@
 #include "suspcal/calibration.h"
 #include "suspcal/fault.h"
 #include "suspcal/identification.h"
+#include "suspcal/joint_calibration.h"
 #include "suspcal/simulation.h"
 #include "suspcal/vehicle.h"
 
@@ -57,6 +58,9 @@ struct FleetOptions {
   IdentificationOptions identification = CalibrationIdentificationOptions();
   CalibrationOptions calibration;
   BaselineOptions baseline;
+  // Also fit all the calibrated vehicles jointly (joint_calibration.h).
+  bool joint = false;
+  JointCalibrationOptions joint_fit;
 
   bool IsValid(std::string* error) const;
 };
@@ -73,6 +77,9 @@ struct FleetSummary {
   std::vector<FleetVehicle> vehicles;
   Baseline baseline;
   std::string baseline_path;
+  bool joint = false;  // the joint fit was made
+  JointCalibrationSummary joint_fit;
+  std::string joint_path;
   double seconds = 0;  // wall time
 
   std::string Report() const;
@@ -82,9 +89,12 @@ struct FleetSummary {
 // all cores, writing DIR/vehicle_NNNN.truth.json (the vehicle's true values and faults)
 // and DIR/vehicle_NNNN.calibration.json for each, then DIR/baseline.json from all the
 // calibrations. A vehicle whose calibration file is already there is not redone, so an
-// interrupted run can be restarted. `progress(done, total)` is called after each
-// vehicle, from the worker threads one at a time. Throws Error (bad input) for invalid
-// options or an unwritable folder, and when too few vehicles calibrate for the baseline.
+// interrupted run can be restarted. With options.joint, the calibrated vehicles are then
+// fitted jointly: DIR/vehicle_NNNN.joint.json (calibrate's format, health against the
+// nominal values) for each and DIR/joint.json for the fleet. `progress(done, total)` is
+// called after each vehicle, from the worker threads one at a time. Throws Error (bad
+// input) for invalid options or an unwritable folder, and when too few vehicles calibrate
+// for the baseline.
 FleetSummary GenerateFleet(const Vehicle& nominal, const FleetOptions& options,
                            const std::string& dir,
                            const std::function<void(int, int)>& progress = {});

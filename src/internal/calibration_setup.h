@@ -1,0 +1,38 @@
+// What the single-vehicle and the joint fleet calibration share: the freed values, the
+// targets built from identified modes, the loss and the mode-fit table.
+#ifndef SUSPCAL_INTERNAL_CALIBRATION_SETUP_H_
+#define SUSPCAL_INTERNAL_CALIBRATION_SETUP_H_
+
+#include <ceres/loss_function.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "problems/modal_residual.h"
+#include "suspcal/calibration.h"
+
+namespace suspcal::internal {
+
+// The values `options` frees: the corner springs, the corner dampers, then the optional
+// tyre stiffnesses and inertias.
+std::vector<problems::FreeParameter> FreeParametersOf(const CalibrationOptions& options);
+
+// The targets of the modes whose label parses (and is a body mode unless
+// options.use_hop_modes), with the options' sigma floors and shape sigma.
+std::vector<problems::ModeTarget> TargetsOf(const std::vector<IdentifiedMode>& modes,
+                                            const std::vector<std::string>& labels,
+                                            const CalibrationOptions& options);
+
+// The Huber loss of eq. 3.1, or null for plain least squares.
+std::unique_ptr<ceres::LossFunction> MakeLoss(const CalibrationOptions& options);
+
+// Every identified mode with its label and the paired mode of `fitted`.
+std::vector<ModeFit> ModeFits(const Vehicle& fitted, const SensorLayout& layout,
+                              const std::vector<IdentifiedMode>& modes,
+                              const std::vector<std::string>& labels,
+                              const std::vector<problems::ModeTarget>& targets);
+
+}  // namespace suspcal::internal
+
+#endif  // SUSPCAL_INTERNAL_CALIBRATION_SETUP_H_
