@@ -17,6 +17,7 @@ void AddIdentifyCommand(CLI::App& root);
 void AddCalibrateCommand(CLI::App& root);
 void AddBaselineCommand(CLI::App& root);
 void AddFleetCommand(CLI::App& root);
+void AddJointCommand(CLI::App& root);
 void AddMonitorCommand(CLI::App& root);
 
 // Parses --band LOW:HIGH (Hz) into the options; throws Error (bad input) otherwise.

@@ -1,9 +1,11 @@
-// suspcal baseline and suspcal fleet: thresholds from a fleet of healthy vehicles.
+// suspcal baseline, suspcal fleet and suspcal joint: thresholds and joint estimates
+// from a fleet of vehicles of one model.
 #include <fmt/format.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 
@@ -11,6 +13,7 @@
 #include "suspcal/baseline.h"
 #include "suspcal/error.h"
 #include "suspcal/fleet.h"
+#include "suspcal/joint_calibration.h"
 
 namespace suspcal::apps {
 namespace {
@@ -29,6 +32,50 @@ void RunBaseline(const BaselineArgs& args) {
   std::cout << baseline.Report();
   WriteBaselineJson(args.output, baseline);
   std::cout << "wrote " << args.output << "\n";
+}
+
+struct JointArgs {
+  std::string vehicle;
+  std::vector<std::string> calibrations;
+  bool schur = false;
+  std::string output;
+};
+
+// vehicle_0001.calibration.json -> vehicle_0001; car7.json -> car7.
+std::string Stem(const std::string& path) {
+  std::string name = std::filesystem::path(path).filename().string();
+  for (const std::string suffix : {".calibration.json", ".json"}) {
+    if (name.size() > suffix.size() &&
+        name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0) {
+      return name.substr(0, name.size() - suffix.size());
+    }
+  }
+  return name;
+}
+
+void RunJoint(const JointArgs& args) {
+  const Vehicle vehicle = LoadVehicle(args.vehicle);
+  std::vector<CalibrationRecord> records;
+  std::vector<std::string> names;
+  for (const std::string& path : args.calibrations) {
+    records.push_back(ReadCalibrationJson(path));
+    names.push_back(Stem(path));
+    for (size_t k = 0; k + 1 < names.size(); ++k) {
+      if (names[k] == names.back()) {
+        throw Error(ErrorKind::kBadInput,
+                    fmt::format("{} and {} would both write {}.joint.json",
+                                args.calibrations[k], path, names.back()));
+      }
+    }
+  }
+  JointCalibrationOptions options;
+  if (args.schur) options.linear_solver = JointLinearSolver::kSparseSchur;
+  const JointCalibrationSummary summary =
+      CalibrateJointly(vehicle, records, CalibrationOptions(), options);
+  std::cout << summary.Report();
+  WriteJointFit(args.output, names, vehicle, summary);
+  std::cout << "wrote " << names.size() << " NAME.joint.json and joint.json to "
+            << args.output << "\n";
 }
 
 struct FleetArgs {
@@ -129,6 +176,27 @@ void AddFleetCommand(CLI::App& root) {
                   "vehicles already calibrated there are kept")
       ->required();
   cmd->callback([args] { RunFleet(*args); });
+}
+
+void AddJointCommand(CLI::App& root) {
+  auto args = std::make_shared<JointArgs>();
+  CLI::App* cmd = root.add_subcommand(
+      "joint",
+      "Fit the calibrations of many vehicles of one model jointly: each vehicle's "
+      "springs and dampers tied to fleet means by a random-effects term whose spread "
+      "is estimated too");
+  cmd->add_option("--vehicle", args->vehicle, VehicleOptionHelp())->required();
+  cmd->add_option("calibrations", args->calibrations,
+                  "calibration JSON files (calibrate -o), at least 3")
+      ->required();
+  cmd->add_flag("--schur", args->schur,
+                "solve with the Schur complement of the fleet means (SPARSE_SCHUR) "
+                "instead of the sparse Cholesky of the whole normal matrix");
+  cmd->add_option("-o,--output", args->output,
+                  "folder for NAME.joint.json per input (NAME: the input's name without "
+                  ".calibration.json) and joint.json")
+      ->required();
+  cmd->callback([args] { RunJoint(*args); });
 }
 
 }  // namespace suspcal::apps

@@ -33,6 +33,7 @@ int main(int argc, char** argv) {
   suspcal::apps::AddCalibrateCommand(app);
   suspcal::apps::AddBaselineCommand(app);
   suspcal::apps::AddFleetCommand(app);
+  suspcal::apps::AddJointCommand(app);
   suspcal::apps::AddMonitorCommand(app);
   try {
     app.parse(argc, argv);

@@ -27,3 +27,9 @@ target_include_directories(fleet_detection PRIVATE ${PROJECT_SOURCE_DIR} ${PROJE
 add_executable(monitor_study monitor_study.cc)
 target_link_libraries(monitor_study PRIVATE suspcal Threads::Threads suspcal_warnings)
 target_include_directories(monitor_study PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
+
+# The joint fleet fit against separate fits, and its scaling (a plain program).
+add_executable(joint_fleet joint_fleet.cc)
+target_link_libraries(joint_fleet PRIVATE suspcal fmt::fmt nlohmann_json::nlohmann_json
+                      suspcal_warnings)
+target_include_directories(joint_fleet PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)

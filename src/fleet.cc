@@ -111,23 +111,18 @@ bool AlreadyCalibrated(const std::string& path) {
 }
 
 // The joint fit of the calibrated vehicles and its files.
-void WriteJointFit(const Vehicle& nominal, const FleetOptions& options,
-                   const std::string& dir, const std::vector<CalibrationRecord>& records,
-                   FleetSummary* summary) {
+void FitJointly(const Vehicle& nominal, const FleetOptions& options,
+                const std::string& dir, const std::vector<CalibrationRecord>& records,
+                FleetSummary* summary) {
   summary->joint_fit =
       CalibrateJointly(nominal, records, options.calibration, options.joint_fit);
   summary->joint = true;
-  size_t k = 0;
+  std::vector<std::string> names;
   for (const FleetVehicle& v : summary->vehicles) {
-    if (!v.error.empty()) continue;
-    const CalibrationSummary& fitted = summary->joint_fit.vehicles[k];
-    WriteCalibrationJson(VehiclePath(dir, v.index, "joint"),
-                         summary->joint_fit.recordings[k], fitted,
-                         AssessHealth(fitted, nominal, HealthOptions()));
-    ++k;
+    if (v.error.empty()) names.push_back(fmt::format("vehicle_{:04d}", v.index));
   }
+  WriteJointFit(dir, names, nominal, summary->joint_fit);
   summary->joint_path = dir + "/joint.json";
-  WriteJointJson(summary->joint_path, summary->joint_fit);
 }
 
 double SpreadField(const nlohmann::json& doc, const char* key, double fallback,
@@ -263,7 +258,7 @@ FleetSummary GenerateFleet(const Vehicle& nominal, const FleetOptions& options,
   }
   summary.baseline_path = dir + "/baseline.json";
   WriteBaselineJson(summary.baseline_path, summary.baseline);
-  if (options.joint) WriteJointFit(nominal, options, dir, records, &summary);
+  if (options.joint) FitJointly(nominal, options, dir, records, &summary);
   summary.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return summary;

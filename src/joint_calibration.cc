@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <limits>
 #include <memory>
 #include <thread>
@@ -17,6 +18,7 @@
 #include "problems/modal_residual.h"
 #include "problems/random_effect_residual.h"
 #include "suspcal/error.h"
+#include "suspcal/health.h"
 
 namespace suspcal {
 namespace {
@@ -424,6 +426,22 @@ void WriteJointJson(const std::string& path, const JointCalibrationSummary& summ
     doc["untied"].push_back({{"source", u.source}, {"part", u.part}, {"z", u.z}});
   }
   internal::WriteTextFileAtomically(path, doc.dump(2) + "\n");
+}
+
+void WriteJointFit(const std::string& dir, const std::vector<std::string>& names,
+                   const Vehicle& nominal, const JointCalibrationSummary& summary) {
+  if (names.size() != summary.vehicles.size())
+    ThrowBadInput("WriteJointFit: one name per vehicle is needed");
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec)
+    ThrowBadInput(fmt::format("cannot create the folder {}: {}", dir, ec.message()));
+  for (size_t k = 0; k < names.size(); ++k) {
+    const CalibrationSummary& fitted = summary.vehicles[k];
+    WriteCalibrationJson(dir + "/" + names[k] + ".joint.json", summary.recordings[k],
+                         fitted, AssessHealth(fitted, nominal, HealthOptions()));
+  }
+  WriteJointJson(dir + "/joint.json", summary);
 }
 
 }  // namespace suspcal

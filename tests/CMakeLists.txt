@@ -6,6 +6,7 @@ set(SUSPCAL_TESTS
   calibration_test
   comfort_test
   fault_test
+  joint_calibration_test
   identification_test
   modal_test
   model_test

@@ -323,6 +323,41 @@ TEST(Cli, FleetBaselineAndCalibrateAgainstIt) {
       fleet + "/baseline.json");
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("baseline of reference_sedan"), std::string::npos) << r.err;
+
+  // Rerun with --joint: the calibrations are reused, the joint fit added.
+  r = RunCli(
+      "fleet --vehicle reference --count 12 --duration 300 --noise-snr 30 "
+      "--false-alarm 0.1 --joint -o " +
+      fleet);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("12 already done"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Joint fit of 12 vehicles"), std::string::npos) << r.out;
+  const nlohmann::json joint = nlohmann::json::parse(Slurp(fleet + "/joint.json"));
+  EXPECT_EQ(joint["vehicles"], 12);
+  EXPECT_EQ(joint["parameters"], 13 * 8);
+  EXPECT_GT(joint["fleet"]["FL.damper_coefficient"]["mean"].get<double>(), 0);
+  const nlohmann::json one =
+      nlohmann::json::parse(Slurp(fleet + "/vehicle_0001.joint.json"));
+  EXPECT_TRUE(one["corners"]["RR"]["damper_coefficient"].is_number());
+
+  // The same from the files with suspcal joint, into another folder.
+  r = RunCli("joint --vehicle reference" + files + " -o " + Dir() + "/joint");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(Slurp(Dir() + "/joint/joint.json"))["fleet"],
+            joint["fleet"]);
+  EXPECT_EQ(Slurp(Dir() + "/joint/vehicle_0001.joint.json"),
+            Slurp(fleet + "/vehicle_0001.joint.json"));
+  // Too few calibrations, or another model's, are refused by name.
+  r = RunCli("joint --vehicle reference " + fleet + "/vehicle_0001.calibration.json " +
+             fleet + "/vehicle_0002.calibration.json -o " + Dir() + "/never");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("at least 3 calibrations"), std::string::npos) << r.err;
+  r = RunCli("joint --vehicle midsize_suv" + files + " -o " + Dir() + "/never");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(
+      r.err.find("vehicle_0001.calibration.json is a calibration of reference_sedan"),
+      std::string::npos)
+      << r.err;
 }
 
 TEST(Cli, BaselineRefusesBadCalibrationsByName) {

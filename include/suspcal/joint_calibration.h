@@ -90,6 +90,13 @@ JointCalibrationSummary CalibrateJointly(const Vehicle& nominal,
 // "spread", "tied"}, ...}, "untied": [{"source", "part", "z"}]}, whole or not at all.
 void WriteJointJson(const std::string& path, const JointCalibrationSummary& summary);
 
+// Writes DIR/NAME.joint.json for each vehicle (names[k] for summary.vehicles[k]; the
+// format of calibrate's JSON, with its health against `nominal`'s values) and then
+// DIR/joint.json (WriteJointJson); each file whole or not at all. Creates DIR. Throws
+// Error (bad input) when it cannot be written.
+void WriteJointFit(const std::string& dir, const std::vector<std::string>& names,
+                   const Vehicle& nominal, const JointCalibrationSummary& summary);
+
 }  // namespace suspcal
 
 #endif  // SUSPCAL_JOINT_CALIBRATION_H_
