@@ -165,6 +165,11 @@ ceres::Solver::Options SolverOptions(const JointCalibrationOptions& options) {
                               : ceres::SPARSE_NORMAL_CHOLESKY;
   so.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
   so.max_num_iterations = options.max_iterations;
+  // The cost of a large fleet is large, and a change of the spreads moves it by little:
+  // with Ceres' default relative tolerances (1e-6) a round would stop before moving the
+  // vehicles, and the spreads would be updated from stale values.
+  so.function_tolerance = 1e-10;
+  so.parameter_tolerance = 1e-8;
   so.num_threads =
       options.num_threads > 0
           ? options.num_threads
@@ -210,10 +215,12 @@ Eigen::MatrixXd Posterior(const JointVehicle& v, const std::vector<double>& tau)
 // (1 - P_jj / tau²) the number of them the data determine beyond the prior (MacKay
 // 1992). Its fixed point is the EM one, tau² = mean(d² + P_jj), which it reaches in far
 // fewer rounds when the data determine the parts poorly; with gamma below one vehicle
-// it falls back to the EM step. Returns the largest change of a spread.
+// it falls back to the EM step. Where the update overshoots (it reverses the previous
+// round's direction, as it does for the well-determined parts), half the step is taken,
+// which damps the alternation. Returns the largest change of a spread.
 double UpdateSpreads(const std::vector<JointVehicle>& vehicles,
                      const std::vector<double>& mu, double min_spread,
-                     std::vector<double>* tau) {
+                     std::vector<double>* tau, std::vector<double>* last_step) {
   double change = 0;
   for (size_t j = 0; j < tau->size(); ++j) {
     const double prior = (*tau)[j] * (*tau)[j];
@@ -229,8 +236,11 @@ double UpdateSpreads(const std::vector<JointVehicle>& vehicles,
     if (count == 0) continue;
     const double gamma = count - posterior / prior;
     const double variance = gamma >= 1 ? squares / gamma : (squares + posterior) / count;
-    const double updated = std::max(min_spread, std::sqrt(variance));
-    change = std::max(change, std::abs(updated - (*tau)[j]));
+    double updated = std::max(min_spread, std::sqrt(variance));
+    if ((updated - (*tau)[j]) * (*last_step)[j] < 0)
+      updated = 0.5 * (updated + (*tau)[j]);
+    (*last_step)[j] = updated - (*tau)[j];
+    change = std::max(change, std::abs((*last_step)[j]));
     (*tau)[j] = updated;
   }
   return change;
@@ -349,6 +359,7 @@ JointCalibrationSummary CalibrateJointly(const Vehicle& nominal,
     if (tied[j] == 0) problem.SetParameterBlockConstant(mu.data());
   }
 
+  std::vector<double> last_step(n, 0.0);
   for (int round = 0; round < options.max_rounds; ++round) {
     ceres::Solver::Summary solve;
     ceres::Solve(so, &problem, &solve);
@@ -360,7 +371,7 @@ JointCalibrationSummary CalibrateJointly(const Vehicle& nominal,
     internal::ParallelFor(static_cast<int>(vehicles.size()), [&](int k) {
       vehicles[k].posterior = Posterior(vehicles[k], tau);
     });
-    if (UpdateSpreads(vehicles, mu, options.min_spread, &tau) <
+    if (UpdateSpreads(vehicles, mu, options.min_spread, &tau, &last_step) <
         options.spread_tolerance) {
       summary.converged = true;
       break;
@@ -399,9 +410,14 @@ std::string JointCalibrationSummary::Report() const {
     out += fmt::format("  {:<22} {:>12.6g} {:>12.6g} {:>9.2f} {:>6}\n", p.name, p.nominal,
                        p.mean, 100 * p.spread, p.tied);
   }
-  for (const Untied& u : untied) {
-    out += fmt::format("  untied (an outlier of the fleet, z = {:+.1f}): {} of {}\n", u.z,
-                       u.part, u.source);
+  constexpr size_t kListed = 10;  // joint.json lists them all
+  for (size_t k = 0; k < untied.size() && k < kListed; ++k) {
+    out += fmt::format("  untied (an outlier of the fleet, z = {:+.1f}): {} of {}\n",
+                       untied[k].z, untied[k].part, untied[k].source);
+  }
+  if (untied.size() > kListed) {
+    out += fmt::format("  and {} more untied parts (listed in joint.json)\n",
+                       untied.size() - kListed);
   }
   return out;
 }
