@@ -3,9 +3,11 @@
 
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "apps/commands.h"
 #include "suspcal/error.h"
+#include "suspcal/identification.h"
 #include "suspcal/monitor.h"
 
 namespace suspcal::apps {
@@ -15,17 +17,45 @@ struct MonitorArgs {
   std::string reference;
   std::string recording;
   std::string layout;
+  std::string vehicle;
   MonitorOptions options;
   std::string output;
 };
+
+// The sensitivity test's table (eq. 9.7).
+std::string LocationReport(const ChangeLocation& location) {
+  std::string out = fmt::format("  {:<22} {:>9} {:>9} {:>10}\n", "part (alone)",
+                                "chi2(1)", "p", "change %");
+  for (const PartSensitivity& p : location.parts) {
+    out += fmt::format("  {:<22} {:>9.2f} {:>9.2g} {:>+10.1f}\n", p.part, p.chi2,
+                       p.p_value, 100 * p.change);
+  }
+  out += location.points_to.empty()
+             ? "  No alarm: the change points nowhere in particular.\n"
+             : "  The change points to " + location.points_to + ".\n";
+  return out;
+}
 
 void Run(MonitorArgs& args) {
   if (!args.layout.empty())
     args.options.recording.channels = LoadLayout(args.layout).names();
   std::string error;
   if (!args.options.IsValid(&error)) ThrowBadInput(error);
+  // Read before any work, so a bad vehicle file is refused at once.
+  const std::optional<Vehicle> vehicle =
+      args.vehicle.empty() ? std::nullopt
+                           : std::optional<Vehicle>(LoadVehicle(args.vehicle));
   const MonitorReference reference = BuildMonitorReference(args.reference, args.options);
   const MonitorResult r = TestRecording(reference, args.recording, args.options);
+  std::optional<ChangeLocation> location;
+  if (vehicle) {
+    RecordingInfo channels;
+    channels.path = args.reference;
+    channels.channels = reference.channels;
+    location = LocateChange(
+        reference, r, *vehicle,
+        LayoutInChannelOrder(LayoutOrCorners(args.layout, *vehicle), channels));
+  }
   std::cout << fmt::format(
       "Subspace test of {} against {} ({:g} Hz, {} block rows, order {}):\n"
       "  chi2 = {:.2f} with {} degrees of freedom, p = {:.3g}; threshold {:.2f} at a "
@@ -33,8 +63,9 @@ void Run(MonitorArgs& args) {
       args.recording, args.reference, reference.sample_rate, reference.block_rows,
       args.options.order, r.chi2, r.dof, r.p_value, r.threshold, args.options.false_alarm,
       r.alarm ? "ALARM (the structure has changed)" : "no alarm");
+  if (location) std::cout << LocationReport(*location);
   if (!args.output.empty()) {
-    WriteMonitorJson(args.output, r);
+    WriteMonitorJson(args.output, r, location ? &*location : nullptr);
     std::cout << "wrote " << args.output << "\n";
   }
 }
@@ -53,6 +84,10 @@ void AddMonitorCommand(CLI::App& root) {
   cmd->add_option("recording", args->recording, "recording CSV to test")->required();
   cmd->add_option("--layout", args->layout,
                   "sensor layout JSON naming the channels; default FL, FR, RL, RR");
+  cmd->add_option("--vehicle", args->vehicle,
+                  "also run the sensitivity test: which corner's spring or damper the "
+                  "change points to (" +
+                      VehicleOptionHelp() + ")");
   cmd->add_option("--fs", o.recording.sample_rate,
                   "sampling rate, Hz, for recordings without a time column");
   cmd->add_option("--band-high", o.band_high_hz, "upper end of the tested band, Hz")
@@ -67,7 +102,8 @@ void AddMonitorCommand(CLI::App& root) {
   cmd->add_option("--false-alarm", o.false_alarm, "false-alarm rate of the threshold")
       ->capture_default_str();
   cmd->add_option("-o,--output", args->output,
-                  "write {chi2, dof, p_value, threshold, alarm} as JSON");
+                  "write {chi2, dof, p_value, threshold, alarm} (with --vehicle also "
+                  "points_to and sensitivity) as JSON");
   cmd->callback([args] { Run(*args); });
 }
 

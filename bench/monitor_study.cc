@@ -1,6 +1,7 @@
 // The subspace test over seeds: the distribution of chi2 on healthy records (mean,
 // variance and the Kolmogorov-Smirnov distance to chi2(dof)), the alarm rate on healthy
-// records of another road, and the detection rate of each fault. Prints Markdown.
+// records of another road, the detection rate of each fault and how often the
+// sensitivity test points to the faulty part. Prints Markdown.
 // Usage: monitor_study [seeds=40]
 #include <algorithm>
 #include <cmath>
@@ -19,8 +20,13 @@ namespace {
 
 using namespace suspcal;
 
-MonitorResult RunOnce(const MonitorReference& reference, const std::string& road,
-                      const std::vector<Fault>& faults, std::uint64_t seed) {
+struct Outcome {
+  MonitorResult test;
+  ChangeLocation location;
+};
+
+Outcome RunOnce(const MonitorReference& reference, const std::string& road,
+                const std::vector<Fault>& faults, std::uint64_t seed) {
   const Vehicle v = LoadVehicle("reference");
   const SensorLayout layout = CornerLayout(v);
   SimulationOptions options;
@@ -29,8 +35,16 @@ MonitorResult RunOnce(const MonitorReference& reference, const std::string& road
   options.faults = faults;
   options.road = ParseRoad(road, road == "white" ? 0.0 : 15.0);
   const Eigen::MatrixXd y = problems::SimulatedRecord(v, layout, options);
-  return TestRecording(reference, y, problems::SimulatedRecordInfo(layout, options, y),
-                       MonitorOptions());
+  Outcome out;
+  out.test = TestRecording(
+      reference, y, problems::SimulatedRecordInfo(layout, options, y), MonitorOptions());
+  out.location = LocateChange(reference, out.test, v, layout);
+  return out;
+}
+
+std::string PartOf(const Fault& f) {
+  return std::string(CornerName(f.corner)) +
+         (f.part == Part::kDamper ? ".damper_coefficient" : ".spring_stiffness");
 }
 
 }  // namespace
@@ -52,12 +66,12 @@ int main(int argc, char** argv) {
   };
   std::vector<Case> cases = {{"white", {}, "healthy, white road"},
                              {"iso8608:C", {}, "healthy, ISO 8608 C at 15 m/s"}};
-  for (const char* f :
-       {"FL:damper:0.25", "FL:damper:0.5", "FL:damper:0.8", "RR:damper:0.5",
-        "RR:damper:0.8", "FL:spring:0.2", "RR:spring:0.2"}) {
+  for (const char* f : {"FL:damper:0.25", "FL:damper:0.5", "FL:damper:0.8",
+                        "FR:damper:0.5", "RL:damper:0.5", "RR:damper:0.5",
+                        "RR:damper:0.8", "FL:spring:0.2", "RR:spring:0.2"}) {
     cases.push_back({"white", {ParseFault(f)}, f});
   }
-  std::vector<MonitorResult> results(cases.size() * seeds);
+  std::vector<Outcome> results(cases.size() * seeds);
   internal::ParallelFor(static_cast<int>(results.size()), [&](int k) {
     const Case& c = cases[k / seeds];
     results[k] = RunOnce(reference, c.road, c.faults, 100 + k % seeds);
@@ -65,9 +79,9 @@ int main(int argc, char** argv) {
 
   // Healthy, white road: the chi2 distribution.
   std::vector<double> chi2;
-  for (int s = 0; s < seeds; ++s) chi2.push_back(results[s].chi2);
+  for (int s = 0; s < seeds; ++s) chi2.push_back(results[s].test.chi2);
   std::sort(chi2.begin(), chi2.end());
-  const int dof = results[0].dof;
+  const int dof = results[0].test.dof;
   double mean = 0, var = 0, ks = 0;
   for (double x : chi2) mean += x / seeds;
   for (double x : chi2) var += (x - mean) * (x - mean) / (seeds - 1);
@@ -82,17 +96,33 @@ int main(int argc, char** argv) {
       "value %.3f)\n\n",
       seeds, mean, dof, var, 2 * dof, dof, ks, 1.36 / std::sqrt(seeds));
   std::printf(
-      "| records | alarms (false-alarm rate 0.01) | median p-value |\n|---|---|---|\n");
+      "| records | alarms (false-alarm rate 0.01) | median p-value | alarms pointing "
+      "to the faulty part | median estimated change of it |\n|---|---|---|---|---|\n");
   for (size_t c = 0; c < cases.size(); ++c) {
-    int alarms = 0;
-    std::vector<double> p;
+    int alarms = 0, located = 0;
+    std::vector<double> p, change;
     for (int s = 0; s < seeds; ++s) {
-      alarms += results[c * seeds + s].alarm;
-      p.push_back(results[c * seeds + s].p_value);
+      const Outcome& o = results[c * seeds + s];
+      alarms += o.test.alarm;
+      p.push_back(o.test.p_value);
+      if (cases[c].faults.empty()) continue;
+      const std::string part = PartOf(cases[c].faults[0]);
+      located += o.location.points_to == part;
+      for (const PartSensitivity& ps : o.location.parts) {
+        if (ps.part == part) change.push_back(ps.change);
+      }
     }
     std::nth_element(p.begin(), p.begin() + p.size() / 2, p.end());
-    std::printf("| %s | %d/%d | %.3g |\n", cases[c].name.c_str(), alarms, seeds,
-                p[p.size() / 2]);
+    std::string where = "-", how_much = "-";
+    if (!change.empty()) {
+      std::nth_element(change.begin(), change.begin() + change.size() / 2, change.end());
+      where = std::to_string(located) + "/" + std::to_string(alarms);
+      how_much =
+          std::to_string(static_cast<int>(std::lround(100 * change[change.size() / 2]))) +
+          " %";
+    }
+    std::printf("| %s | %d/%d | %.3g | %s | %s |\n", cases[c].name.c_str(), alarms, seeds,
+                p[p.size() / 2], where.c_str(), how_much.c_str());
   }
   return 0;
 }

@@ -1,5 +1,5 @@
 // The hierarchical (random-effects) term of the joint fleet fit: one vehicle's log
-// parameters tied to the fleet's means. docs/fleet.md §6 (eq. 9.2).
+// parameters tied to the fleet's means. docs/fleet.md §5 (eq. 8.7).
 #ifndef SUSPCAL_PROBLEMS_RANDOM_EFFECT_RESIDUAL_H_
 #define SUSPCAL_PROBLEMS_RANDOM_EFFECT_RESIDUAL_H_
 

@@ -40,7 +40,7 @@ struct JointVehicle {
   std::vector<double> theta;     // ln(value / nominal)
   std::vector<bool> determined;  // by the separate fit
   std::vector<bool> tied;
-  Eigen::MatrixXd posterior;  // covariance of theta given the fleet (eq. 9.5)
+  Eigen::MatrixXd posterior;  // covariance of theta given the fleet (eq. 8.10)
 };
 
 double Median(std::vector<double> v) {
@@ -169,6 +169,9 @@ ceres::Solver::Options SolverOptions(const JointCalibrationOptions& options) {
   // with Ceres' default relative tolerances (1e-6) a round would stop before moving the
   // vehicles, and the spreads would be updated from stale values.
   so.function_tolerance = 1e-10;
+  // No projected line search at the bounds: it cost two thirds of the time (a
+  // gradient evaluation of the whole fleet per trial step), for no better result.
+  so.max_num_line_search_step_size_iterations = 0;
   so.parameter_tolerance = 1e-8;
   so.num_threads =
       options.num_threads > 0
@@ -178,7 +181,7 @@ ceres::Solver::Options SolverOptions(const JointCalibrationOptions& options) {
   return so;
 }
 
-// The covariance of one vehicle's theta given the fleet (eq. 9.5): the inverse of its
+// The covariance of one vehicle's theta given the fleet (eq. 8.10): the inverse of its
 // Gauss-Newton information, data (weighted by 1 / covariance scale) plus prior.
 Eigen::MatrixXd Posterior(const JointVehicle& v, const std::vector<double>& tau) {
   const int n = static_cast<int>(v.theta.size());
@@ -210,7 +213,7 @@ Eigen::MatrixXd Posterior(const JointVehicle& v, const std::vector<double>& tau)
   return covariance;
 }
 
-// The update of the spreads towards the maximum of the marginal likelihood (eq. 9.4):
+// The update of the spreads towards the maximum of the marginal likelihood (eq. 8.9):
 // tau² = sum d² / gamma with d = theta - mu over the tied vehicles and gamma = sum
 // (1 - P_jj / tau²) the number of them the data determine beyond the prior (MacKay
 // 1992). Its fixed point is the EM one, tau² = mean(d² + P_jj), which it reaches in far

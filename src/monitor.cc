@@ -3,13 +3,16 @@
 #include <fmt/format.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/QR>
 #include <Eigen/SVD>
+#include <algorithm>
 #include <cmath>
 #include <functional>
 
 #include "internal/json_io.h"
 #include "suspcal/correlation.h"
 #include "suspcal/error.h"
+#include "suspcal/modal.h"
 #include "suspcal/preprocessing.h"
 
 namespace suspcal {
@@ -236,6 +239,8 @@ MonitorResult Test(const MonitorReference& reference, const RecordingInfo& info,
   MonitorResult result;
   result.dof = p;
   result.chi2 = zeta.dot(ldlt.solve(zeta)) * (nu - p + 1) / nu;
+  result.residual = zeta;
+  result.covariance = cov * nu / (nu - p + 1);
   result.p_value = ChiSquareUpperTail(result.chi2, p);
   double lo = 0, hi = 10.0 * p + 100;
   for (int k = 0; k < 200; ++k) {
@@ -247,7 +252,103 @@ MonitorResult Test(const MonitorReference& reference, const RecordingInfo& info,
   return result;
 }
 
+// The projector on the span of the model's body-mode observability matrix (eq. 9.6):
+// block row r of O is Phi Lambda^r, Phi the body modes' shapes at the sensors and
+// Lambda their poles at the analysed rate, split into real and imaginary columns.
+Eigen::MatrixXd ModelProjector(const Vehicle& vehicle, const SensorLayout& layout,
+                               int block_rows, double rate) {
+  const int l = layout.size();
+  std::vector<Eigen::VectorXd> columns;
+  for (const Mode& m : ComputeModes(vehicle, layout)) {
+    if (!IsBodyMode(m.label)) continue;
+    const std::complex<double> z = std::exp(m.eigenvalue / rate);
+    Eigen::VectorXcd o(block_rows * l);
+    std::complex<double> power = 1;
+    for (int r = 0; r < block_rows; ++r, power *= z)
+      o.segment(r * l, l) = m.shape * power;
+    columns.push_back(o.real());
+    // An overdamped mode's pole is real and gives one column.
+    if (o.imag().norm() > 1e-9 * o.real().norm()) columns.push_back(o.imag());
+  }
+  Eigen::MatrixXd basis(block_rows * l, static_cast<int>(columns.size()));
+  for (size_t k = 0; k < columns.size(); ++k) basis.col(k) = columns[k];
+  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(basis);
+  const Eigen::MatrixXd q =
+      qr.householderQ() * Eigen::MatrixXd::Identity(basis.rows(), basis.cols());
+  return q * q.transpose();
+}
+
+// The residual's sensitivity to ln(value) of each corner part (eq. 9.6), by central
+// differences of the model's subspace.
+Eigen::MatrixXd ResidualSensitivity(const MonitorReference& reference,
+                                    const Vehicle& nominal, const SensorLayout& layout,
+                                    std::vector<std::string>* names) {
+  constexpr double kStep = 1e-3;  // in ln(value)
+  const int p = static_cast<int>(reference.null_space.cols() * reference.subspace.cols());
+  Eigen::MatrixXd jacobian(p, 2 * kNumCorners);
+  int column = 0;
+  for (bool damper : {false, true}) {
+    for (Corner c : kAllCorners) {
+      Eigen::MatrixXd dz =
+          Eigen::MatrixXd::Zero(reference.null_space.cols(), reference.subspace.cols());
+      for (double sign : {1.0, -1.0}) {
+        Vehicle v = nominal;
+        CornerParameters& corner = v.corners[Index(c)];
+        (damper ? corner.damper_coefficient : corner.spring_stiffness) *=
+            std::exp(sign * kStep);
+        dz += sign / (2 * kStep) * reference.null_space.transpose() *
+              ModelProjector(v, layout, reference.block_rows, reference.sample_rate) *
+              reference.subspace;
+      }
+      jacobian.col(column++) = Eigen::Map<const Eigen::VectorXd>(dz.data(), dz.size());
+      names->push_back(std::string(CornerName(c)) +
+                       (damper ? ".damper_coefficient" : ".spring_stiffness"));
+    }
+  }
+  return jacobian;
+}
+
 }  // namespace
+
+ChangeLocation LocateChange(const MonitorReference& reference,
+                            const MonitorResult& result, const Vehicle& nominal,
+                            const SensorLayout& layout) {
+  std::string error;
+  if (!nominal.IsValid(&error)) ThrowBadInput("invalid vehicle: " + error);
+  if (layout.size() != static_cast<int>(reference.channels.size())) {
+    ThrowBadInput(fmt::format("the layout has {} sensors, the reference {} channels",
+                              layout.size(), reference.channels.size()));
+  }
+  constexpr int kBodyModeColumns = 6;
+  if (reference.subspace.cols() != kBodyModeColumns) {
+    ThrowBadInput(
+        fmt::format("the sensitivity test needs the order {} of the three body "
+                    "modes, the reference has {}",
+                    kBodyModeColumns, reference.subspace.cols()));
+  }
+  std::vector<std::string> names;
+  const Eigen::MatrixXd j = ResidualSensitivity(reference, nominal, layout, &names);
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(result.covariance);
+  const Eigen::VectorXd weighted = ldlt.solve(result.residual);  // Sigma^-1 zeta
+  const Eigen::MatrixXd weighted_j = ldlt.solve(j);              // Sigma^-1 J
+  ChangeLocation location;
+  for (int k = 0; k < j.cols(); ++k) {
+    // eq. 9.7: t = (J' S^-1 zeta)² / (J' S^-1 J), the change J' S^-1 zeta / J' S^-1 J.
+    const double information = j.col(k).dot(weighted_j.col(k));
+    const double score = j.col(k).dot(weighted);
+    PartSensitivity part;
+    part.part = names[k];
+    part.chi2 = information > 0 ? score * score / information : 0;
+    part.p_value = ChiSquareUpperTail(part.chi2, 1);
+    part.change = information > 0 ? std::expm1(score / information) : 0;
+    location.parts.push_back(part);
+  }
+  std::sort(
+      location.parts.begin(), location.parts.end(),
+      [](const PartSensitivity& a, const PartSensitivity& b) { return a.chi2 > b.chi2; });
+  if (result.alarm) location.points_to = location.parts.front().part;
+  return location;
+}
 
 bool MonitorOptions::IsValid(std::string* error) const {
   auto fail = [error](const std::string& reason) {
@@ -294,12 +395,25 @@ MonitorResult TestRecording(const MonitorReference& reference,
   return Test(reference, info, options, MemoryStream(data));
 }
 
-void WriteMonitorJson(const std::string& path, const MonitorResult& result) {
+void WriteMonitorJson(const std::string& path, const MonitorResult& result,
+                      const ChangeLocation* location) {
   nlohmann::ordered_json doc = {{"chi2", result.chi2},
                                 {"dof", result.dof},
                                 {"p_value", result.p_value},
                                 {"threshold", result.threshold},
                                 {"alarm", result.alarm}};
+  if (location != nullptr) {
+    doc["points_to"] = location->points_to.empty()
+                           ? nlohmann::ordered_json()
+                           : nlohmann::ordered_json(location->points_to);
+    doc["sensitivity"] = nlohmann::ordered_json::array();
+    for (const PartSensitivity& part : location->parts) {
+      doc["sensitivity"].push_back({{"part", part.part},
+                                    {"chi2", part.chi2},
+                                    {"p_value", part.p_value},
+                                    {"change", part.change}});
+    }
+  }
   internal::WriteTextFileAtomically(path, doc.dump(2) + "\n");
 }
 

@@ -1,6 +1,6 @@
 // Joint fleet calibration: every vehicle's corner springs and dampers in one sparse
 // least-squares problem, tied to the fleet's means by a hierarchical (random-effects)
-// term whose spread is estimated too. docs/fleet.md §6.
+// term whose spread is estimated too. docs/fleet.md §5.
 #ifndef SUSPCAL_JOINT_CALIBRATION_H_
 #define SUSPCAL_JOINT_CALIBRATION_H_
 
@@ -20,7 +20,7 @@ enum class JointLinearSolver {
 };
 
 struct JointCalibrationOptions {
-  // Rounds of the spreads' estimation (eq. 9.4), each a Ceres solve warm-started from
+  // Rounds of the spreads' estimation (eq. 8.9), each a Ceres solve warm-started from
   // the previous one, until no spread changes by more than `spread_tolerance` (in ln
   // value: 2e-4 is 0.02 percentage points) or `max_rounds` is reached.
   int max_rounds = 60;
@@ -52,7 +52,7 @@ struct JointCalibrationSummary {
   std::string vehicle;  // the model
   std::vector<FleetPartEstimate> fleet;
   // Per input calibration, in its order: the vehicle's values from the joint fit with
-  // their posterior covariance (eq. 9.5); its modes paired as in its separate fit.
+  // their posterior covariance (eq. 8.10); its modes paired as in its separate fit.
   std::vector<CalibrationSummary> vehicles;
   std::vector<std::string> sources, recordings;
   struct Untied {

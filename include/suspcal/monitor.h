@@ -7,7 +7,9 @@
 #include <Eigen/Core>
 #include <string>
 
+#include "suspcal/layout.h"
 #include "suspcal/recording.h"
+#include "suspcal/vehicle.h"
 
 namespace suspcal {
 
@@ -47,6 +49,24 @@ struct MonitorResult {
   double p_value = 1;    // P(chi² >= chi2) for a healthy record
   double threshold = 0;  // chi2 quantile at 1 - false_alarm
   bool alarm = false;
+  Eigen::VectorXd residual;    // zeta (eq. 9.2), dof
+  Eigen::MatrixXd covariance;  // of zeta (eq. 9.4), scaled as the statistic (eq. 9.5)
+};
+
+// The sensitivity test of one part (eq. 9.7): how well a change of this part alone
+// explains the residual.
+struct PartSensitivity {
+  std::string part;    // "FL.damper_coefficient", ...
+  double chi2 = 0;     // chi²(1) statistic of the part's change
+  double p_value = 1;  // P(chi²(1) >= chi2) with no change of the part
+  double change = 0;   // the change of the part that best explains it (relative)
+};
+
+struct ChangeLocation {
+  std::vector<PartSensitivity> parts;  // the eight corner parts, by decreasing chi2
+  // The part whose change explains the residual best ("" when the test raised no
+  // alarm: then the residual points nowhere in particular).
+  std::string points_to;
 };
 
 // Reads a healthy reference recording. Throws Error (bad input) for bad files or options,
@@ -67,8 +87,20 @@ MonitorResult TestRecording(const MonitorReference& reference,
                             const Eigen::Ref<const Eigen::MatrixXd>& data,
                             const RecordingInfo& info, const MonitorOptions& options);
 
-// {"chi2", "dof", "p_value", "threshold", "alarm"}, whole or not at all.
-void WriteMonitorJson(const std::string& path, const MonitorResult& result);
+// Which corner's spring or damper the change points to (eqs. 9.6-9.7): the sensitivity
+// of the residual to each part, from `nominal`'s body modes at `layout` (the sensors in
+// the recordings' channel order) and the reference's Hankel geometry. Throws Error (bad
+// input) when the reference's order is not twice the model's three body modes, or the
+// layout's size differs from the reference's channels.
+ChangeLocation LocateChange(const MonitorReference& reference,
+                            const MonitorResult& result, const Vehicle& nominal,
+                            const SensorLayout& layout);
+
+// {"chi2", "dof", "p_value", "threshold", "alarm"} and, when `location` is given,
+// "points_to" and "sensitivity": [{"part", "chi2", "p_value", "change"}]; whole or not
+// at all.
+void WriteMonitorJson(const std::string& path, const MonitorResult& result,
+                      const ChangeLocation* location = nullptr);
 
 // Upper tail of the chi² distribution, P(X >= x) for dof degrees of freedom.
 double ChiSquareUpperTail(double x, int dof);
