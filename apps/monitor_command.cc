@@ -57,11 +57,12 @@ void Run(MonitorArgs& args) {
         LayoutInChannelOrder(LayoutOrCorners(args.layout, *vehicle), channels));
   }
   std::cout << fmt::format(
-      "Subspace test of {} against {} ({:g} Hz, {} block rows, order {}):\n"
+      "Subspace test of {} against {} ({:g} Hz, {} block rows from lag {}, order {}):\n"
       "  chi2 = {:.2f} with {} degrees of freedom, p = {:.3g}; threshold {:.2f} at a "
       "false-alarm rate of {:g}: {}\n",
       args.recording, args.reference, reference.sample_rate, reference.block_rows,
-      args.options.order, r.chi2, r.dof, r.p_value, r.threshold, args.options.false_alarm,
+      args.options.first_lag, args.options.order, r.chi2, r.dof, r.p_value, r.threshold,
+      args.options.false_alarm,
       r.alarm ? "ALARM (the structure has changed)" : "no alarm");
   if (location) std::cout << LocationReport(*location);
   if (!args.output.empty()) {
@@ -91,6 +92,11 @@ void AddMonitorCommand(CLI::App& root) {
   cmd->add_option("--fs", o.recording.sample_rate,
                   "sampling rate, Hz, for recordings without a time column");
   cmd->add_option("--band-high", o.band_high_hz, "upper end of the tested band, Hz")
+      ->capture_default_str();
+  cmd->add_option("--first-lag", o.first_lag,
+                  "lag of the Hankel matrix's first block, in analysed samples; above "
+                  "the front-to-rear wheel delay it makes the test robust to another "
+                  "speed (docs/monitor.md)")
       ->capture_default_str();
   cmd->add_option("--order", o.order, "model order of the reference subspace")
       ->capture_default_str();

@@ -2,7 +2,7 @@
 // variance and the Kolmogorov-Smirnov distance to chi2(dof)), the alarm rate on healthy
 // records of another road, the detection rate of each fault and how often the
 // sensitivity test points to the faulty part. Prints Markdown.
-// Usage: monitor_study [seeds=40]
+// Usage: monitor_study [seeds=40 [first_lag=1]]
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -20,24 +20,31 @@ namespace {
 
 using namespace suspcal;
 
+MonitorOptions StudyOptions(int first_lag) {
+  MonitorOptions options;
+  options.first_lag = first_lag;
+  return options;
+}
+
 struct Outcome {
   MonitorResult test;
   ChangeLocation location;
 };
 
-Outcome RunOnce(const MonitorReference& reference, const std::string& road,
-                const std::vector<Fault>& faults, std::uint64_t seed) {
+Outcome RunOnce(const MonitorReference& reference, const MonitorOptions& monitor,
+                const std::string& road, double speed, const std::vector<Fault>& faults,
+                std::uint64_t seed) {
   const Vehicle v = LoadVehicle("reference");
   const SensorLayout layout = CornerLayout(v);
   SimulationOptions options;
   options.noise_snr_db = 30;
   options.seed = seed;
   options.faults = faults;
-  options.road = ParseRoad(road, road == "white" ? 0.0 : 15.0);
+  options.road = ParseRoad(road, speed);
   const Eigen::MatrixXd y = problems::SimulatedRecord(v, layout, options);
   Outcome out;
-  out.test = TestRecording(
-      reference, y, problems::SimulatedRecordInfo(layout, options, y), MonitorOptions());
+  out.test = TestRecording(reference, y,
+                           problems::SimulatedRecordInfo(layout, options, y), monitor);
   out.location = LocateChange(reference, out.test, v, layout);
   return out;
 }
@@ -51,30 +58,33 @@ std::string PartOf(const Fault& f) {
 
 int main(int argc, char** argv) {
   const int seeds = std::max(5, std::atoi(argc > 1 ? argv[1] : "40"));
+  const MonitorOptions monitor = StudyOptions(argc > 2 ? std::atoi(argv[2]) : 1);
   const Vehicle v = LoadVehicle("reference");
   const SensorLayout layout = CornerLayout(v);
   SimulationOptions ref_options;
   ref_options.noise_snr_db = 30;
   const Eigen::MatrixXd y = problems::SimulatedRecord(v, layout, ref_options);
   const MonitorReference reference = BuildMonitorReference(
-      y, problems::SimulatedRecordInfo(layout, ref_options, y), MonitorOptions());
+      y, problems::SimulatedRecordInfo(layout, ref_options, y), monitor);
 
   struct Case {
     std::string road;
+    double speed;  // m/s
     std::vector<Fault> faults;
     std::string name;
   };
-  std::vector<Case> cases = {{"white", {}, "healthy, white road"},
-                             {"iso8608:C", {}, "healthy, ISO 8608 C at 15 m/s"}};
+  std::vector<Case> cases = {{"white", 0.0, {}, "healthy, white road"},
+                             {"iso8608:C", 15.0, {}, "healthy, ISO 8608 C at 15 m/s"},
+                             {"iso8608:C", 8.0, {}, "healthy, ISO 8608 C at 8 m/s"}};
   for (const char* f : {"FL:damper:0.25", "FL:damper:0.5", "FL:damper:0.8",
                         "FR:damper:0.5", "RL:damper:0.5", "RR:damper:0.5",
                         "RR:damper:0.8", "FL:spring:0.2", "RR:spring:0.2"}) {
-    cases.push_back({"white", {ParseFault(f)}, f});
+    cases.push_back({"white", 0.0, {ParseFault(f)}, f});
   }
   std::vector<Outcome> results(cases.size() * seeds);
   internal::ParallelFor(static_cast<int>(results.size()), [&](int k) {
     const Case& c = cases[k / seeds];
-    results[k] = RunOnce(reference, c.road, c.faults, 100 + k % seeds);
+    results[k] = RunOnce(reference, monitor, c.road, c.speed, c.faults, 100 + k % seeds);
   });
 
   // Healthy, white road: the chi2 distribution.

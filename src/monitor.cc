@@ -32,11 +32,12 @@ struct Analysis {
 // H(r, c) = R_{r + c + 1}, r, c = 0 .. i-1 (eq. 9.1): lags 1 .. 2i - 1, lag 0 (which
 // carries the sensor noise) left out.
 Eigen::MatrixXd Hankel(const std::function<Eigen::MatrixXd(int)>& lag, int channels,
-                       int block_rows) {
+                       int block_rows, int first_lag) {
   const int l = channels;
   Eigen::MatrixXd h(block_rows * l, block_rows * l);
   for (int r = 0; r < block_rows; ++r) {
-    for (int c = 0; c < block_rows; ++c) h.block(r * l, c * l, l, l) = lag(r + c + 1);
+    for (int c = 0; c < block_rows; ++c)
+      h.block(r * l, c * l, l, l) = lag(r + c + first_lag);
   }
   return h;
 }
@@ -76,18 +77,19 @@ Analysis Analyse(
       channels, info.sample_rate,
       factor > 1 ? AntiAliasCutoff(info.sample_rate, options.band_high_hz, factor) : 0.0,
       kFilterOrder, factor);
-  CorrelationAccumulator accumulator(channels, 2 * a.block_rows - 1, samples,
-                                     options.blocks);
+  CorrelationAccumulator accumulator(channels, 2 * a.block_rows - 2 + options.first_lag,
+                                     samples, options.blocks);
   Eigen::MatrixXd decimated;
   stream([&](const Eigen::Ref<const Eigen::MatrixXd>& chunk) {
     decimator.Process(chunk, &decimated);
     accumulator.Add(decimated);
   });
   const Correlations c = accumulator.Finish(rate);
-  a.hankel = Hankel([&](int k) { return c.Lag(k); }, channels, a.block_rows);
+  a.hankel =
+      Hankel([&](int k) { return c.Lag(k); }, channels, a.block_rows, options.first_lag);
   for (int b = 0; b < c.num_blocks(); ++b) {
-    a.blocks.push_back(
-        Hankel([&](int k) { return c.BlockLag(b, k); }, channels, a.block_rows));
+    a.blocks.push_back(Hankel([&](int k) { return c.BlockLag(b, k); }, channels,
+                              a.block_rows, options.first_lag));
   }
   return a;
 }
@@ -202,6 +204,7 @@ MonitorReference Reference(const RecordingInfo& info, const MonitorOptions& opti
   r.channels = info.channels;
   r.sample_rate = a.rate;
   r.block_rows = a.block_rows;
+  r.first_lag = options.first_lag;
   r.subspace = svd.matrixU().leftCols(options.order);
   r.null_space = svd.matrixU().middleCols(options.order, options.null_vectors);
   r.covariance = ResidualCovariance(a, svd, options.order, r.null_space, r.subspace);
@@ -212,6 +215,7 @@ MonitorResult Test(const MonitorReference& reference, const RecordingInfo& info,
                    const MonitorOptions& options, const Stream& stream) {
   MonitorOptions same = options;
   same.block_rows = reference.block_rows;
+  same.first_lag = reference.first_lag;
   const Analysis a = Analyse(info, same, stream);
   CheckCompatible(reference, info, a.rate);
   const int n = static_cast<int>(reference.subspace.cols());
@@ -356,9 +360,10 @@ bool MonitorOptions::IsValid(std::string* error) const {
     return false;
   };
   if (!IsValidBand(band_low_hz, band_high_hz, error)) return false;
-  if (block_rows < 0 || order < 1 || null_vectors < 1 || blocks < 10) {
+  if (block_rows < 0 || first_lag < 1 || order < 1 || null_vectors < 1 || blocks < 10) {
     return fail(
-        "block rows >= 0 (0 = auto), order >= 1, null vectors >= 1 and blocks >= 10");
+        "block rows >= 0 (0 = auto), first lag >= 1, order >= 1, null vectors >= 1 and "
+        "blocks >= 10");
   }
   if (order * null_vectors >= blocks) {
     return fail(fmt::format("order x null vectors ({}) must be below the blocks ({})",

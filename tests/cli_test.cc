@@ -392,9 +392,20 @@ TEST(Cli, MonitorTestsARecordingAgainstAReference) {
     EXPECT_TRUE(doc.contains(field)) << field;
   }
   EXPECT_FALSE(doc["alarm"].get<bool>());
-  r = RunCli("monitor --reference " + ref + " " + worn);
+  r = RunCli("monitor --reference " + ref + " " + worn + " --vehicle reference -o " +
+             json);
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.out.find("ALARM"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("The change points to FL.damper_coefficient"), std::string::npos)
+      << r.out;
+  const nlohmann::json located = nlohmann::json::parse(Slurp(json));
+  EXPECT_EQ(located["points_to"], "FL.damper_coefficient");
+  ASSERT_EQ(located["sensitivity"].size(), 8u);
+  EXPECT_LT(located["sensitivity"][0]["change"].get<double>(), 0);
+  // A bad vehicle file is refused before any work.
+  r = RunCli("monitor --reference " + ref + " " + worn + " --vehicle no_such_car.json");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("no_such_car.json"), std::string::npos) << r.err;
   // A reference too short for the blocks is refused by name.
   const std::string short_ref = Dir() + "/short.csv";
   ASSERT_EQ(RunCli("simulate --duration 60 -o " + short_ref).status, 0);

@@ -75,6 +75,46 @@ TEST_F(Monitor, SeesAStronglyWornDamper) {
   EXPECT_TRUE(Test(faulty).alarm);
 }
 
+TEST_F(Monitor, PointsToTheWornCornerAndEstimatesTheLoss) {
+  const Vehicle v = LoadVehicle("reference");
+  for (const char* fault : {"FL:damper:0.8", "RR:damper:0.8"}) {
+    SimulationOptions faulty = Healthy(3);
+    faulty.faults = {ParseFault(fault)};
+    const MonitorResult r = Test(faulty);
+    ASSERT_TRUE(r.alarm) << fault;
+    const ChangeLocation location = LocateChange(*reference_, r, v, CornerLayout(v));
+    const std::string part = std::string(fault).substr(0, 2) + ".damper_coefficient";
+    EXPECT_EQ(location.points_to, part) << fault;
+    ASSERT_EQ(location.parts.size(), 8u);
+    EXPECT_EQ(location.parts.front().part, part);
+    // The loss is 80 %; the first-order estimate sees 55-70 % (bench/monitor_study).
+    EXPECT_LT(location.parts.front().change, -0.4) << fault;
+    EXPECT_GT(location.parts.front().change, -0.9) << fault;
+    EXPECT_LT(location.parts.front().p_value, 1e-3) << fault;
+  }
+  // No alarm, no location.
+  const MonitorResult healthy = Test(Healthy(3));
+  ASSERT_FALSE(healthy.alarm);
+  EXPECT_EQ(LocateChange(*reference_, healthy, v, CornerLayout(v)).points_to, "");
+}
+
+TEST_F(Monitor, LocatingNeedsTheBodyModeOrderAndTheSensors) {
+  const Vehicle v = LoadVehicle("reference");
+  const MonitorResult r = Test(Healthy(3));
+  SensorLayout three = CornerLayout(v);
+  three.sensors.pop_back();
+  EXPECT_THROW(LocateChange(*reference_, r, v, three), Error);
+  MonitorReference other = *reference_;
+  other.subspace = other.subspace.leftCols(4).eval();
+  try {
+    LocateChange(other, r, v, CornerLayout(v));
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::kBadInput);
+    EXPECT_NE(std::string(e.what()).find("order 6"), std::string::npos) << e.what();
+  }
+}
+
 TEST(MonitorStatistics, ChiSquareTailMatchesKnownValues) {
   EXPECT_NEAR(ChiSquareUpperTail(3.841458820694124, 1), 0.05, 1e-9);
   EXPECT_NEAR(ChiSquareUpperTail(26.21696730553585, 12), 0.01, 1e-9);

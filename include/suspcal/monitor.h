@@ -20,6 +20,8 @@ struct MonitorOptions {
   double band_high_hz = 5;
   // Block rows i of the Hankel matrix; 0 = ceil(fs_b / (2 band_low_hz)).
   int block_rows = 0;
+  // The lag of the Hankel matrix's first block, in analysed samples (eq. 9.1).
+  int first_lag = 1;
   // Model order n of the reference subspace (6: the three body modes).
   int order = 6;
   // Left singular vectors beyond the order that make the test (eq. 9.2).
@@ -38,6 +40,7 @@ struct MonitorReference {
   std::vector<std::string> channels;
   double sample_rate = 0;  // of the analysed (decimated) signal, Hz
   int block_rows = 0;
+  int first_lag = 1;
   Eigen::MatrixXd null_space;  // S: rows x null_vectors, S' U1 = 0
   Eigen::MatrixXd subspace;    // U1: rows x order
   Eigen::MatrixXd covariance;  // of the reference's part of the residual (eq. 9.4)
