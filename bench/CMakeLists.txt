@@ -18,10 +18,10 @@ target_link_libraries(calibration_accuracy PRIVATE suspcal fmt::fmt Threads::Thr
 target_include_directories(calibration_accuracy PRIVATE ${PROJECT_SOURCE_DIR}
                            ${PROJECT_SOURCE_DIR}/src)
 
-# Detection performance of calibrate + fleet baseline (a plain program).
-add_executable(fleet_detection fleet_detection.cc)
-target_link_libraries(fleet_detection PRIVATE suspcal fmt::fmt Threads::Threads suspcal_warnings)
-target_include_directories(fleet_detection PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
+# Detection performance of calibrate + baseline and of monitor over a fleet (a plain program).
+add_executable(fault_detection fault_detection.cc)
+target_link_libraries(fault_detection PRIVATE suspcal fmt::fmt Threads::Threads suspcal_warnings)
+target_include_directories(fault_detection PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
 
 # The subspace test over seeds (a plain program).
 add_executable(monitor_study monitor_study.cc)

@@ -1,0 +1,333 @@
+// Fault detection over a fleet with manufacturing spread, by the two detectors: calibrate
+// against a fleet baseline (and, for comparison, against the nominal values), and the
+// model-free subspace test (monitor) against one healthy car's reference recording, with
+// its sensitivity test for the corner. A baseline fleet of healthy vehicles (seed 1,
+// white road, standing), then, with seed 2 and the test road, healthy vehicles (false
+// alarms) and faulty ones (each corner's damper -25/-50/-80 %, each spring -20 %).
+// Prints Markdown tables and the ROC of both detectors for 25 % damper losses, and
+// writes the ROC as an SVG picture.
+// Usage: fault_detection [VEHICLE=reference_sedan [TEST_ROAD=white [BASELINE_COUNT=200
+//                         [PER_FAULT=10 [HEALTHY=100 [SVG=roc.svg]]]]]]
+// TEST_ROAD: white (standing) or iso8608:A..H (at 15 m/s).
+#include <fmt/format.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "internal/parallel.h"
+#include "problems/simulated_record.h"
+#include "suspcal/baseline.h"
+#include "suspcal/error.h"
+#include "suspcal/fleet.h"
+#include "suspcal/health.h"
+#include "suspcal/monitor.h"
+#include "suspcal/road.h"
+
+namespace {
+
+using namespace suspcal;
+
+struct Run {
+  std::vector<Fault> faults;
+  bool fitted = false;
+  CalibrationSummary calibration;
+  bool tested = false;  // by the monitor
+  MonitorResult monitor;
+  ChangeLocation location;
+};
+
+struct Recording {
+  Eigen::MatrixXd data;
+  RecordingInfo info;
+};
+
+// Vehicle `index` of the fleet of `seed`, with `faults`, on `road`.
+Recording Simulate(const Vehicle& nominal, std::uint64_t seed, int index,
+                   const std::vector<Fault>& faults, const std::string& road) {
+  const Vehicle built = SampleVehicle(nominal, ManufacturingSpread(), seed, index);
+  const SensorLayout layout = CornerLayout(nominal);
+  SimulationOptions simulation;
+  simulation.noise_snr_db = 30;
+  simulation.faults = faults;
+  simulation.seed = seed * 100003 + index;
+  simulation.road = ParseRoad(road, road == "white" ? 0.0 : 15.0);
+  Recording r;
+  r.data = problems::SimulatedRecord(built, layout, simulation);
+  r.info = problems::SimulatedRecordInfo(layout, simulation, r.data, "simulated");
+  return r;
+}
+
+Run Detect(const Vehicle& nominal, const MonitorReference* reference, std::uint64_t seed,
+           int index, const std::vector<Fault>& faults, const std::string& road) {
+  Run run;
+  run.faults = faults;
+  const Recording r = Simulate(nominal, seed, index, faults, road);
+  const SensorLayout layout = CornerLayout(nominal);
+  try {
+    const IdentificationResult id =
+        IdentifyData(r.data, r.info, CalibrationIdentificationOptions());
+    run.calibration = Calibrate(nominal, layout, id.modes, CalibrationOptions());
+    run.fitted = true;
+  } catch (const Error&) {
+  }
+  if (reference != nullptr) {
+    try {
+      run.monitor = TestRecording(*reference, r.data, r.info, MonitorOptions());
+      run.location = LocateChange(*reference, run.monitor, nominal, layout);
+      run.tested = true;
+    } catch (const Error&) {
+    }
+  }
+  return run;
+}
+
+std::vector<Run> DetectAll(const Vehicle& nominal, const MonitorReference* reference,
+                           std::uint64_t seed,
+                           const std::vector<std::vector<Fault>>& faults,
+                           const std::string& road) {
+  std::vector<Run> runs(faults.size());
+  internal::ParallelFor(static_cast<int>(faults.size()), [&](int k) {
+    runs[k] = Detect(nominal, reference, seed, k + 1, faults[k], road);
+  });
+  return runs;
+}
+
+std::string PartName(const Fault& f) {
+  return std::string(CornerName(f.corner)) +
+         (f.part == Part::kDamper ? ".damper_coefficient" : ".spring_stiffness");
+}
+
+// Right part flagged and no other (healthy: no flag at all).
+bool Correct(const HealthAssessment& h, const std::vector<Fault>& faults) {
+  for (Corner c : kAllCorners) {
+    for (Part part : {Part::kDamper, Part::kSpring}) {
+      const bool flagged =
+          part == Part::kDamper ? h.corner(c).damper.flagged : h.corner(c).spring.flagged;
+      const bool faulty =
+          !faults.empty() && faults[0].corner == c && faults[0].part == part;
+      if (flagged != faulty) return false;
+    }
+  }
+  return true;
+}
+
+bool IsQuarterDamperLoss(const std::vector<Fault>& f) {
+  return !f.empty() && f[0].part == Part::kDamper && f[0].reduction == 0.25;
+}
+
+struct RocPoint {
+  double threshold = 0;
+  double false_alarm = 0, detection = 0;
+};
+
+// Baseline test with its z threshold swept: a detection is the right damper flagged, a
+// false alarm any flag on a healthy vehicle.
+std::vector<RocPoint> BaselineRoc(const std::vector<Run>& tests,
+                                  const Baseline& baseline) {
+  std::vector<RocPoint> roc;
+  for (double z : {0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 8.0}) {
+    Baseline swept = baseline;
+    swept.z_threshold = z;
+    HealthOptions options;
+    options.min_loss = 0.01;
+    int healthy = 0, alarms = 0, faulty = 0, detected = 0;
+    for (const Run& t : tests) {
+      if (!t.fitted) continue;
+      const HealthAssessment h =
+          AssessHealthAgainstBaseline(t.calibration, swept, options);
+      if (t.faults.empty()) {
+        ++healthy;
+        alarms += h.AnyFlagged();
+      } else if (IsQuarterDamperLoss(t.faults)) {
+        ++faulty;
+        detected += h.corner(t.faults[0].corner).damper.flagged;
+      }
+    }
+    roc.push_back({z, static_cast<double>(alarms) / healthy,
+                   static_cast<double>(detected) / faulty});
+  }
+  return roc;
+}
+
+// The chi2 quantile at 1 - alpha.
+double Quantile(double alpha, int dof) {
+  double lo = 0, hi = 10.0 * dof + 200;
+  for (int k = 0; k < 200; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (ChiSquareUpperTail(mid, dof) > alpha ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+// Monitor with its false-alarm rate swept: a detection is an alarm whose sensitivity
+// test points to the faulty damper.
+std::vector<RocPoint> MonitorRoc(const std::vector<Run>& tests) {
+  std::vector<RocPoint> roc;
+  for (double alpha :
+       {0.999, 0.5, 0.2, 0.1, 0.05, 0.01, 1e-3, 1e-5, 1e-8, 1e-12, 1e-20}) {
+    int healthy = 0, alarms = 0, faulty = 0, detected = 0;
+    for (const Run& t : tests) {
+      if (!t.tested) continue;
+      const bool alarm = t.monitor.chi2 > Quantile(alpha, t.monitor.dof);
+      if (t.faults.empty()) {
+        ++healthy;
+        alarms += alarm;
+      } else if (IsQuarterDamperLoss(t.faults)) {
+        ++faulty;
+        detected += alarm && t.location.parts.front().part == PartName(t.faults[0]);
+      }
+    }
+    roc.push_back({alpha, static_cast<double>(alarms) / healthy,
+                   static_cast<double>(detected) / faulty});
+  }
+  return roc;
+}
+
+void PrintRoc(const char* title, const char* threshold,
+              const std::vector<RocPoint>& roc) {
+  std::printf("\n#### %s\n\n| %s | false-alarm rate | detection rate |\n|---|---|---|\n",
+              title, threshold);
+  for (const RocPoint& p : roc) {
+    std::printf("| %g | %.3f | %.3f |\n", p.threshold, p.false_alarm, p.detection);
+  }
+}
+
+// Both ROC curves in the unit square, with the chance diagonal.
+void WriteSvg(const std::string& path, const std::string& title,
+              const std::vector<RocPoint>& baseline,
+              const std::vector<RocPoint>& monitor) {
+  constexpr double kLeft = 60, kTop = 40, kSize = 320;
+  auto x = [&](double v) { return kLeft + kSize * v; };
+  auto y = [&](double v) { return kTop + kSize * (1 - v); };
+  auto polyline = [&](const std::vector<RocPoint>& roc, const char* colour) {
+    std::string points = fmt::format("{:.1f},{:.1f} ", x(0), y(0));
+    for (auto it = roc.rbegin(); it != roc.rend(); ++it)
+      points += fmt::format("{:.1f},{:.1f} ", x(it->false_alarm), y(it->detection));
+    points += fmt::format("{:.1f},{:.1f}", x(1), y(1));
+    return fmt::format(
+        "<polyline points=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"2\"/>\n",
+        points, colour);
+  };
+  std::string svg = fmt::format(
+      "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" "
+      "font-family=\"sans-serif\" font-size=\"12\">\n"
+      "<rect x=\"0\" y=\"0\" width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
+      "<text x=\"{}\" y=\"20\">{}</text>\n"
+      "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" "
+      "stroke=\"black\"/>\n"
+      "<line x1=\"{}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"grey\" "
+      "stroke-dasharray=\"4\"/>\n",
+      kLeft + kSize + 200, kTop + kSize + 60, kLeft, title, kLeft, kTop, kSize, kSize,
+      x(0), y(0), x(1), y(1));
+  for (double t : {0.0, 0.25, 0.5, 0.75, 1.0}) {
+    svg +=
+        fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\" text-anchor=\"middle\">{}</text>\n",
+                    x(t), y(0) + 16, t);
+    svg += fmt::format("<text x=\"{:.1f}\" y=\"{:.1f}\" text-anchor=\"end\">{}</text>\n",
+                       x(0) - 6, y(t) + 4, t);
+  }
+  svg += fmt::format(
+      "<text x=\"{:.1f}\" y=\"{:.1f}\" text-anchor=\"middle\">false-alarm rate "
+      "(healthy cars)</text>\n"
+      "<text x=\"16\" y=\"{:.1f}\" transform=\"rotate(-90 16 {:.1f})\" "
+      "text-anchor=\"middle\">detection rate (right corner)</text>\n",
+      x(0.5), y(0) + 36, y(0.5), y(0.5));
+  svg += polyline(baseline, "#1f77b4") + polyline(monitor, "#d62728");
+  svg += fmt::format(
+      "<text x=\"{0}\" y=\"{1}\" fill=\"#1f77b4\">calibrate + baseline</text>\n"
+      "<text x=\"{0}\" y=\"{2}\" fill=\"#d62728\">monitor + sensitivity</text>\n"
+      "</svg>\n",
+      kLeft + kSize + 15, kTop + 20, kTop + 40);
+  std::ofstream(path) << svg;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::string vehicle_name = argc > 1 ? argv[1] : "reference_sedan";
+  const std::string test_road = argc > 2 ? argv[2] : "white";
+  const int baseline_count = argc > 3 ? std::atoi(argv[3]) : 200;
+  const int per_fault = argc > 4 ? std::atoi(argv[4]) : 10;
+  const int healthy_count = argc > 5 ? std::atoi(argv[5]) : 100;
+  const std::string svg = argc > 6 ? argv[6] : "roc.svg";
+  const Vehicle nominal = LoadVehicle(vehicle_name);
+
+  // The baseline fleet (seed 1, white road standing), without the monitor.
+  const std::vector<Run> fleet = DetectAll(
+      nominal, nullptr, 1, std::vector<std::vector<Fault>>(baseline_count), "white");
+  std::vector<CalibrationRecord> records;
+  for (size_t k = 0; k < fleet.size(); ++k) {
+    if (fleet[k].fitted)
+      records.push_back(RecordOf(fleet[k].calibration, fmt::format("{}", k)));
+  }
+  const Baseline baseline = BuildBaseline(records, BaselineOptions());
+  // The monitor's reference: the baseline fleet's first car.
+  const Recording reference_record = Simulate(nominal, 1, 1, {}, "white");
+  const MonitorReference reference = BuildMonitorReference(
+      reference_record.data, reference_record.info, MonitorOptions());
+
+  std::vector<std::vector<Fault>> cases(healthy_count);
+  for (Corner c : kAllCorners) {
+    for (double loss : {0.25, 0.5, 0.8}) {
+      for (int k = 0; k < per_fault; ++k) cases.push_back({{c, Part::kDamper, loss}});
+    }
+    for (int k = 0; k < per_fault; ++k) cases.push_back({{c, Part::kSpring, 0.2}});
+  }
+  const std::vector<Run> tests = DetectAll(nominal, &reference, 2, cases, test_road);
+
+  std::printf(
+      "Baseline of %s: %d of %d vehicles used, %zu left out; z threshold %.2f. Test "
+      "vehicles on the road %s.\n\n",
+      vehicle_name.c_str(), baseline.vehicles, baseline_count, baseline.excluded.size(),
+      baseline.z_threshold, test_road.c_str());
+  std::printf(
+      "| fault | vehicles | calibrate: correct with the baseline | correct against "
+      "nominal values | monitor: alarms | alarms pointing to the right part |\n"
+      "|---|---|---|---|---|---|\n");
+  for (size_t first = 0; first < tests.size();) {
+    size_t last = first;
+    while (last < tests.size() && cases[last].size() == cases[first].size() &&
+           (cases[first].empty() ||
+            (cases[last][0].corner == cases[first][0].corner &&
+             cases[last][0].part == cases[first][0].part &&
+             cases[last][0].reduction == cases[first][0].reduction))) {
+      ++last;
+    }
+    int with_baseline = 0, with_nominal = 0, alarms = 0, located = 0;
+    for (size_t k = first; k < last; ++k) {
+      const Run& t = tests[k];
+      if (t.fitted) {
+        with_baseline +=
+            Correct(AssessHealthAgainstBaseline(t.calibration, baseline, HealthOptions()),
+                    t.faults);
+        with_nominal +=
+            Correct(AssessHealth(t.calibration, nominal, HealthOptions()), t.faults);
+      }
+      if (t.tested && t.monitor.alarm) {
+        ++alarms;
+        located += !t.faults.empty() && t.location.points_to == PartName(t.faults[0]);
+      }
+    }
+    std::printf("| %s | %zu | %d | %d | %d | %s |\n",
+                cases[first].empty() ? "healthy (no flag, no alarm)"
+                                     : FaultToString(cases[first][0]).c_str(),
+                last - first, with_baseline, with_nominal, alarms,
+                cases[first].empty() ? "-" : std::to_string(located).c_str());
+    first = last;
+  }
+  const std::vector<RocPoint> baseline_roc = BaselineRoc(tests, baseline);
+  const std::vector<RocPoint> monitor_roc = MonitorRoc(tests);
+  PrintRoc("ROC of calibrate + baseline (25 % damper losses against healthy vehicles)",
+           "z threshold", baseline_roc);
+  PrintRoc("ROC of monitor + sensitivity (25 % damper losses against healthy vehicles)",
+           "false-alarm rate asked", monitor_roc);
+  WriteSvg(svg,
+           fmt::format("{}, test road {}: 25 % damper losses", vehicle_name, test_road),
+           baseline_roc, monitor_roc);
+  std::printf("\nwrote %s\n", svg.c_str());
+  return 0;
+}
