@@ -1,7 +1,8 @@
 // Fault detection over a fleet with manufacturing spread, by the two detectors: calibrate
 // against a fleet baseline (and, for comparison, against the nominal values), and the
-// model-free subspace test (monitor) against one healthy car's reference recording, with
-// its sensitivity test for the corner. A baseline fleet of healthy vehicles (seed 1,
+// model-free subspace test (monitor) with its sensitivity test for the corner, against
+// one healthy car's reference recording (the fleet's) and against each car's own healthy
+// recording. A baseline fleet of healthy vehicles (seed 1,
 // white road, standing), then, with seed 2 and the test road, healthy vehicles (false
 // alarms) and faulty ones (each corner's damper -25/-50/-80 %, each spring -20 %).
 // Prints Markdown tables and the ROC of both detectors for 25 % damper losses, and
@@ -35,9 +36,12 @@ struct Run {
   std::vector<Fault> faults;
   bool fitted = false;
   CalibrationSummary calibration;
-  bool tested = false;  // by the monitor
+  bool tested = false;  // by the monitor against the fleet's reference car
   MonitorResult monitor;
   ChangeLocation location;
+  bool self_tested = false;  // by the monitor against its own healthy reference record
+  MonitorResult self_monitor;
+  ChangeLocation self_location;
 };
 
 struct Recording {
@@ -45,15 +49,17 @@ struct Recording {
   RecordingInfo info;
 };
 
-// Vehicle `index` of the fleet of `seed`, with `faults`, on `road`.
+// Vehicle `index` of the fleet of `seed`, with `faults`, on `road`; `take` numbers the
+// records of one car (its noise and road are drawn anew for each).
 Recording Simulate(const Vehicle& nominal, std::uint64_t seed, int index,
-                   const std::vector<Fault>& faults, const std::string& road) {
+                   const std::vector<Fault>& faults, const std::string& road,
+                   int take = 0) {
   const Vehicle built = SampleVehicle(nominal, ManufacturingSpread(), seed, index);
   const SensorLayout layout = CornerLayout(nominal);
   SimulationOptions simulation;
   simulation.noise_snr_db = 30;
   simulation.faults = faults;
-  simulation.seed = seed * 100003 + index;
+  simulation.seed = seed * 100003 + index + 7919 * take;
   simulation.road = ParseRoad(road, road == "white" ? 0.0 : 15.0);
   Recording r;
   r.data = problems::SimulatedRecord(built, layout, simulation);
@@ -79,6 +85,17 @@ Run Detect(const Vehicle& nominal, const MonitorReference* reference, std::uint6
       run.monitor = TestRecording(*reference, r.data, r.info, MonitorOptions());
       run.location = LocateChange(*reference, run.monitor, nominal, layout);
       run.tested = true;
+    } catch (const Error&) {
+    }
+    // The monitor's intended use: the same car's healthy record (standing, white road)
+    // as its reference.
+    try {
+      const Recording own = Simulate(nominal, seed, index, {}, "white", 1);
+      const MonitorReference self =
+          BuildMonitorReference(own.data, own.info, MonitorOptions());
+      run.self_monitor = TestRecording(self, r.data, r.info, MonitorOptions());
+      run.self_location = LocateChange(self, run.self_monitor, nominal, layout);
+      run.self_tested = true;
     } catch (const Error&) {
     }
   }
@@ -164,21 +181,23 @@ double Quantile(double alpha, int dof) {
 }
 
 // Monitor with its false-alarm rate swept: a detection is an alarm whose sensitivity
-// test points to the faulty damper.
-std::vector<RocPoint> MonitorRoc(const std::vector<Run>& tests) {
+// test points to the faulty damper. With the fleet's reference car or each car's own.
+std::vector<RocPoint> MonitorRoc(const std::vector<Run>& tests, bool own_reference) {
   std::vector<RocPoint> roc;
   for (double alpha :
        {0.999, 0.5, 0.2, 0.1, 0.05, 0.01, 1e-3, 1e-5, 1e-8, 1e-12, 1e-20}) {
     int healthy = 0, alarms = 0, faulty = 0, detected = 0;
     for (const Run& t : tests) {
-      if (!t.tested) continue;
-      const bool alarm = t.monitor.chi2 > Quantile(alpha, t.monitor.dof);
+      if (!(own_reference ? t.self_tested : t.tested)) continue;
+      const MonitorResult& m = own_reference ? t.self_monitor : t.monitor;
+      const ChangeLocation& l = own_reference ? t.self_location : t.location;
+      const bool alarm = m.chi2 > Quantile(alpha, m.dof);
       if (t.faults.empty()) {
         ++healthy;
         alarms += alarm;
       } else if (IsQuarterDamperLoss(t.faults)) {
         ++faulty;
-        detected += alarm && t.location.parts.front().part == PartName(t.faults[0]);
+        detected += alarm && l.parts.front().part == PartName(t.faults[0]);
       }
     }
     roc.push_back({alpha, static_cast<double>(alarms) / healthy,
@@ -198,8 +217,8 @@ void PrintRoc(const char* title, const char* threshold,
 
 // Both ROC curves in the unit square, with the chance diagonal.
 void WriteSvg(const std::string& path, const std::string& title,
-              const std::vector<RocPoint>& baseline,
-              const std::vector<RocPoint>& monitor) {
+              const std::vector<RocPoint>& baseline, const std::vector<RocPoint>& monitor,
+              const std::vector<RocPoint>& own) {
   constexpr double kLeft = 60, kTop = 40, kSize = 320;
   auto x = [&](double v) { return kLeft + kSize * v; };
   auto y = [&](double v) { return kTop + kSize * (1 - v); };
@@ -236,12 +255,14 @@ void WriteSvg(const std::string& path, const std::string& title,
       "<text x=\"16\" y=\"{:.1f}\" transform=\"rotate(-90 16 {:.1f})\" "
       "text-anchor=\"middle\">detection rate (right corner)</text>\n",
       x(0.5), y(0) + 36, y(0.5), y(0.5));
-  svg += polyline(baseline, "#1f77b4") + polyline(monitor, "#d62728");
+  svg += polyline(baseline, "#1f77b4") + polyline(monitor, "#d62728") +
+         polyline(own, "#2ca02c");
   svg += fmt::format(
       "<text x=\"{0}\" y=\"{1}\" fill=\"#1f77b4\">calibrate + baseline</text>\n"
-      "<text x=\"{0}\" y=\"{2}\" fill=\"#d62728\">monitor + sensitivity</text>\n"
+      "<text x=\"{0}\" y=\"{2}\" fill=\"#d62728\">monitor, fleet reference</text>\n"
+      "<text x=\"{0}\" y=\"{3}\" fill=\"#2ca02c\">monitor, own reference</text>\n"
       "</svg>\n",
-      kLeft + kSize + 15, kTop + 20, kTop + 40);
+      kLeft + kSize + 15, kTop + 20, kTop + 40, kTop + 60);
   std::ofstream(path) << svg;
 }
 
@@ -286,8 +307,9 @@ int main(int argc, char** argv) {
       baseline.z_threshold, test_road.c_str());
   std::printf(
       "| fault | vehicles | calibrate: correct with the baseline | correct against "
-      "nominal values | monitor: alarms | alarms pointing to the right part |\n"
-      "|---|---|---|---|---|---|\n");
+      "nominal values | monitor, fleet reference: alarms | pointing to the right part "
+      "| monitor, own reference: alarms | pointing to the right part |\n"
+      "|---|---|---|---|---|---|---|---|\n");
   for (size_t first = 0; first < tests.size();) {
     size_t last = first;
     while (last < tests.size() && cases[last].size() == cases[first].size() &&
@@ -297,7 +319,8 @@ int main(int argc, char** argv) {
              cases[last][0].reduction == cases[first][0].reduction))) {
       ++last;
     }
-    int with_baseline = 0, with_nominal = 0, alarms = 0, located = 0;
+    int with_baseline = 0, with_nominal = 0, alarms = 0, located = 0, self_alarms = 0,
+        self_located = 0;
     for (size_t k = first; k < last; ++k) {
       const Run& t = tests[k];
       if (t.fitted) {
@@ -311,23 +334,37 @@ int main(int argc, char** argv) {
         ++alarms;
         located += !t.faults.empty() && t.location.points_to == PartName(t.faults[0]);
       }
+      if (t.self_tested && t.self_monitor.alarm) {
+        ++self_alarms;
+        self_located +=
+            !t.faults.empty() && t.self_location.points_to == PartName(t.faults[0]);
+      }
     }
-    std::printf("| %s | %zu | %d | %d | %d | %s |\n",
-                cases[first].empty() ? "healthy (no flag, no alarm)"
-                                     : FaultToString(cases[first][0]).c_str(),
-                last - first, with_baseline, with_nominal, alarms,
-                cases[first].empty() ? "-" : std::to_string(located).c_str());
+    const bool healthy = cases[first].empty();
+    std::printf(
+        "| %s | %zu | %d | %d | %d | %s | %d | %s |\n",
+        healthy ? "healthy (no flag, no alarm)" : FaultToString(cases[first][0]).c_str(),
+        last - first, with_baseline, with_nominal, alarms,
+        healthy ? "-" : std::to_string(located).c_str(), self_alarms,
+        healthy ? "-" : std::to_string(self_located).c_str());
     first = last;
   }
   const std::vector<RocPoint> baseline_roc = BaselineRoc(tests, baseline);
-  const std::vector<RocPoint> monitor_roc = MonitorRoc(tests);
+  const std::vector<RocPoint> monitor_roc = MonitorRoc(tests, false);
+  const std::vector<RocPoint> own_roc = MonitorRoc(tests, true);
   PrintRoc("ROC of calibrate + baseline (25 % damper losses against healthy vehicles)",
            "z threshold", baseline_roc);
-  PrintRoc("ROC of monitor + sensitivity (25 % damper losses against healthy vehicles)",
-           "false-alarm rate asked", monitor_roc);
+  PrintRoc(
+      "ROC of monitor + sensitivity, fleet reference (25 % damper losses against healthy "
+      "vehicles)",
+      "false-alarm rate asked", monitor_roc);
+  PrintRoc(
+      "ROC of monitor + sensitivity, each car's own reference (25 % damper losses "
+      "against healthy vehicles)",
+      "false-alarm rate asked", own_roc);
   WriteSvg(svg,
            fmt::format("{}, test road {}: 25 % damper losses", vehicle_name, test_road),
-           baseline_roc, monitor_roc);
+           baseline_roc, monitor_roc, own_roc);
   std::printf("\nwrote %s\n", svg.c_str());
   return 0;
 }
