@@ -330,6 +330,14 @@ ChangeLocation LocateChange(const MonitorReference& reference,
                     "modes, the reference has {}",
                     kBodyModeColumns, reference.subspace.cols()));
   }
+  const Eigen::Index p = reference.null_space.cols() * reference.subspace.cols();
+  if (result.residual.size() != p || result.covariance.rows() != p ||
+      result.covariance.cols() != p) {
+    ThrowBadInput(
+        fmt::format("the test result has {} residuals, the reference {} gives "
+                    "{}: it is not a result of this reference",
+                    result.residual.size(), reference.source, p));
+  }
   std::vector<std::string> names;
   const Eigen::MatrixXd j = ResidualSensitivity(reference, nominal, layout, &names);
   const Eigen::LDLT<Eigen::MatrixXd> ldlt(result.covariance);

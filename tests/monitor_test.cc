@@ -104,6 +104,7 @@ TEST_F(Monitor, LocatingNeedsTheBodyModeOrderAndTheSensors) {
   SensorLayout three = CornerLayout(v);
   three.sensors.pop_back();
   EXPECT_THROW(LocateChange(*reference_, r, v, three), Error);
+  EXPECT_THROW(LocateChange(*reference_, MonitorResult(), v, CornerLayout(v)), Error);
   MonitorReference other = *reference_;
   other.subspace = other.subspace.leftCols(4).eval();
   try {
