@@ -34,7 +34,10 @@ struct JointCalibrationOptions {
   double outlier_z = 5.0;
   JointLinearSolver linear_solver = JointLinearSolver::kSparseNormalCholesky;
   int max_iterations = 50;  // Levenberg-Marquardt iterations of each round's solve
-  int num_threads = 0;      // 0 = all hardware threads
+  // Ceres threads (0 = all hardware threads). More than one lets the order of the
+  // floating-point sums, and so the last digits of the result, depend on the thread
+  // scheduling; and on the 2-core machine they made the fit no faster (docs/fleet.md §5).
+  int num_threads = 1;
 
   bool IsValid(std::string* error) const;
 };
