@@ -66,8 +66,11 @@ std::vector<Fault> DrawFaults(double fraction, std::uint64_t seed, int index) {
   }
 }
 
+// vehicle_NNNN: the stem of every file of vehicle `index`.
+std::string VehicleStem(int index) { return fmt::format("vehicle_{:04d}", index); }
+
 std::string VehiclePath(const std::string& dir, int index, const char* kind) {
-  return fmt::format("{}/vehicle_{:04d}.{}.json", dir, index, kind);
+  return fmt::format("{}/{}.{}.json", dir, VehicleStem(index), kind);
 }
 
 void WriteTruth(const std::string& path, const Vehicle& truth,
@@ -119,7 +122,7 @@ void FitJointly(const Vehicle& nominal, const FleetOptions& options,
   summary->joint = true;
   std::vector<std::string> names;
   for (const FleetVehicle& v : summary->vehicles) {
-    if (v.error.empty()) names.push_back(fmt::format("vehicle_{:04d}", v.index));
+    if (v.error.empty()) names.push_back(VehicleStem(v.index));
   }
   WriteJointFit(dir, names, nominal, summary->joint_fit);
   summary->joint_path = dir + "/joint.json";

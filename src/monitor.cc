@@ -10,6 +10,7 @@
 #include <functional>
 
 #include "internal/json_io.h"
+#include "problems/modal_residual.h"
 #include "suspcal/correlation.h"
 #include "suspcal/error.h"
 #include "suspcal/modal.h"
@@ -295,18 +296,19 @@ Eigen::MatrixXd ResidualSensitivity(const MonitorReference& reference,
     for (Corner c : kAllCorners) {
       Eigen::MatrixXd dz =
           Eigen::MatrixXd::Zero(reference.null_space.cols(), reference.subspace.cols());
+      const problems::FreeParameter part{damper
+                                             ? problems::ParameterKind::kDamperCoefficient
+                                             : problems::ParameterKind::kSpringStiffness,
+                                         c};
       for (double sign : {1.0, -1.0}) {
         Vehicle v = nominal;
-        CornerParameters& corner = v.corners[Index(c)];
-        (damper ? corner.damper_coefficient : corner.spring_stiffness) *=
-            std::exp(sign * kStep);
+        part.Set(part.Get(nominal) * std::exp(sign * kStep), &v);
         dz += sign / (2 * kStep) * reference.null_space.transpose() *
               ModelProjector(v, layout, reference.block_rows, reference.sample_rate) *
               reference.subspace;
       }
       jacobian.col(column++) = Eigen::Map<const Eigen::VectorXd>(dz.data(), dz.size());
-      names->push_back(std::string(CornerName(c)) +
-                       (damper ? ".damper_coefficient" : ".spring_stiffness"));
+      names->push_back(part.Name());
     }
   }
   return jacobian;
