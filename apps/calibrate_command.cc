@@ -22,6 +22,7 @@ struct CalibrateArgs {
   std::string method = "data";
   std::string band = "0.5:20";
   IdentificationOptions identification = CalibrationIdentificationOptions();
+  double speed = 0;
   CalibrationOptions calibration;
   HealthOptions health;
   std::string output;
@@ -59,6 +60,7 @@ void Run(CalibrateArgs& args) {
                                 baseline->vehicle, vehicle.name));
     }
   }
+  ApplySpeed(args.speed, &vehicle, &args.identification);
   const SensorLayout layout = LayoutOrCorners(args.layout, vehicle);
   args.identification.recording.channels = layout.names();
   IdentificationResult identified =
@@ -115,6 +117,7 @@ void AddCalibrateCommand(CLI::App& root) {
       ->capture_default_str();
   cmd->add_option("--band", args->band, "analysis band LOW:HIGH, Hz")
       ->capture_default_str();
+  AddInputDelayOptions(cmd, &args->speed, &args->identification);
   cmd->add_flag("--free-tyres", c.free_tyre_stiffness,
                 "also fit the tyre stiffness of each axle");
   cmd->add_flag("--free-inertias", c.free_inertias,

@@ -23,6 +23,13 @@ void AddMonitorCommand(CLI::App& root);
 // Parses --band LOW:HIGH (Hz) into the options; throws Error (bad input) otherwise.
 void ParseBand(const std::string& text, IdentificationOptions* options);
 
+// Registers --speed and --input-delay (mutually exclusive) on `cmd`: the road input's
+// front-to-rear delay that the identification skips.
+void AddInputDelayOptions(CLI::App* cmd, double* speed, IdentificationOptions* options);
+// Sets options->input_delay_s = wheelbase / speed for --speed > 0; throws Error (bad
+// input) for a negative speed or a speed without a vehicle (null).
+void ApplySpeed(double speed, const Vehicle* vehicle, IdentificationOptions* options);
+
 // Help text for --vehicle, listing the shipped names.
 std::string VehicleOptionHelp();
 // The layout file if given, else one sensor above each wheel.

@@ -18,6 +18,7 @@ struct IdentifyArgs {
   std::string method = "cov";
   std::string band = "0.5:20";
   IdentificationOptions options;
+  double speed = 0;
   std::string output;
   std::string stabilization;
 };
@@ -39,6 +40,7 @@ void Run(IdentifyArgs& args) {
     vehicle = LoadVehicle(args.vehicle);
     if (args.layout.empty()) layout = CornerLayout(vehicle);
   }
+  ApplySpeed(args.speed, args.vehicle.empty() ? nullptr : &vehicle, &options);
   IdentificationResult result = IdentifyRecording(args.recording, options);
   if (!args.vehicle.empty()) LabelModes(vehicle, layout, &result);
   std::cout << result.Report();
@@ -53,6 +55,28 @@ void Run(IdentifyArgs& args) {
 }
 
 }  // namespace
+
+void AddInputDelayOptions(CLI::App* cmd, double* speed, IdentificationOptions* options) {
+  CLI::Option* by_speed = cmd->add_option(
+      "--speed", *speed,
+      "vehicle speed on the road, m/s: the rear wheels' input follows the front ones' "
+      "by wheelbase / speed, and the SSI skips the lags that delay affects (needs the "
+      "vehicle); 0 = standing");
+  cmd->add_option("--input-delay", options->input_delay_s,
+                  "the same delay given directly, s; 0 = standing or independent wheel "
+                  "inputs")
+      ->excludes(by_speed);
+}
+
+void ApplySpeed(double speed, const Vehicle* vehicle, IdentificationOptions* options) {
+  if (!(speed >= 0))
+    ThrowBadInput(fmt::format("--speed must be >= 0 m/s, got {}", speed));
+  if (speed == 0) return;
+  if (vehicle == nullptr) {
+    ThrowBadInput("--speed needs --vehicle: its wheelbase gives the input delay");
+  }
+  options->input_delay_s = vehicle->wheelbase() / speed;
+}
 
 void ParseBand(const std::string& text, IdentificationOptions* options) {
   // The whole of each part as a number: "0.5x:20" is refused, not read as 0.5.
@@ -104,6 +128,7 @@ void AddIdentifyCommand(CLI::App& root) {
          "--block-rows", o.block_rows,
          "block rows i of the Toeplitz matrix; 0 = per band max(fs/(2 f_low), 12)")
       ->capture_default_str();
+  AddInputDelayOptions(cmd, &args->speed, &o);
   cmd->add_option("--decimate", o.decimation,
                   "decimation factor; 0 = per band the largest keeping fs >= 2.5 f_high")
       ->capture_default_str();

@@ -3,8 +3,9 @@
 // road standing and an ISO 8608 class C road at 15 m/s; 10 min at 100 Hz, 30 dB. Errors
 // of each corner's k and c against the truth, reported sigma against the scatter,
 // detection and false flags. Prints Markdown tables.
-// Usage: calibration_accuracy [seeds=10 [VEHICLE [ROAD]]]   (optionally one vehicle,
-// road)
+// Usage: calibration_accuracy [seeds=10 [VEHICLE [ROAD]]] [SETTING=VALUE...]
+//        (optionally one vehicle, road; settings method=cov|data, shape_std=X, hops=0|1,
+//        delay=road|0: whether the identification is told the road's input delay)
 //        calibration_accuracy length [seeds=10]   (FL damper -50 %, 60-1200 s)
 #include <fmt/format.h>
 
@@ -44,6 +45,9 @@ struct Case {
 struct Settings {
   IdentificationOptions identification = CalibrationIdentificationOptions();
   CalibrationOptions calibration;
+  // Tell the identification the road's front-to-rear delay (calibrate --speed); off by
+  // default, like calibrate.
+  bool skip_delay = false;
 };
 Settings settings;
 
@@ -80,7 +84,10 @@ Outcome RunOnce(const Case& c, std::uint64_t seed) {
       problems::SimulatedRecordInfo(layout, options, y, "simulated");
   Outcome out;
   try {
-    IdentificationResult id = IdentifyData(y, info, settings.identification);
+    IdentificationOptions identification = settings.identification;
+    if (settings.skip_delay)
+      identification.input_delay_s = InputDelay(options.road, nominal.wheelbase());
+    IdentificationResult id = IdentifyData(y, info, identification);
     LabelModes(nominal, layout, &id);
     const std::vector<Mode> true_modes = ComputeModes(truth, layout);
     for (size_t k = 0; k < id.modes.size(); ++k) {
@@ -173,7 +180,8 @@ void PrintErrorTable(const std::vector<Case>& cases, const std::vector<Outcome>&
                      int seeds) {
   std::printf("#### Per-corner errors over all cases (%d seeds each)\n\n", seeds);
   std::printf(
-      "| vehicle / road | corner | fits | k mean abs error %% | k std %% | median sigma_k "
+      "| vehicle / road | corner | fits | k mean abs error %% | k std %% | median "
+      "sigma_k "
       "%% "
       "| c mean abs error %% | c std %% | median sigma_c %% "
       "|\n|---|---|---|---|---|---|---|---|---|\n");
@@ -316,6 +324,10 @@ bool ApplySetting(const std::string& text) {
   if (key == "shape_std") {
     settings.calibration.shape_std = std::atof(value.c_str());
     return settings.calibration.shape_std > 0;
+  }
+  if (key == "delay") {  // "road" or "0" (default): skip the road's input delay or not
+    settings.skip_delay = value == "road";
+    return value == "road" || value == "0";
   }
   if (key == "hops") {
     settings.calibration.use_hop_modes = value == "1";

@@ -3,6 +3,7 @@
 // road at 15 m/s; errors against the model's true modes. Prints Markdown tables.
 // Usage: identification_accuracy [seeds=20]
 //        identification_accuracy long   (bias check: 6000 s, 100 dB, seeds 1-3)
+//        identification_accuracy delay [seeds=20]   (ISO road: input delay skipped?)
 #include <fmt/format.h>
 
 #include <cmath>
@@ -16,6 +17,7 @@
 #include "suspcal/fault.h"
 #include "suspcal/identification.h"
 #include "suspcal/modal.h"
+#include "suspcal/road.h"
 #include "suspcal/simulation.h"
 
 namespace {
@@ -120,8 +122,58 @@ int LongRecordBias() {
   return 0;
 }
 
+// ISO 8608 class C at 15 m/s, healthy: the body modes with and without the rear
+// wheels' input delay skipped (first lag past it, eq. 3.7), both SSI methods.
+int DelayStudy(int seeds) {
+  std::printf(
+      "| vehicle | method | delay skipped | mode | found | mean signed f error %% | "
+      "mean abs f error %% | mean signed zeta error %% | mean abs zeta error %% "
+      "|\n|---|---|---|---|---|---|---|---|---|\n");
+  for (const char* name : {"reference", "midsize_suv"}) {
+    const Vehicle vehicle = LoadVehicle(name);
+    for (SsiMethod method : {SsiMethod::kCovariance, SsiMethod::kData}) {
+      for (bool skip : {false, true}) {
+        std::map<std::string, Stats> stats;
+        for (int seed = 1; seed <= seeds; ++seed) {
+          SimulationOptions options;
+          options.noise_snr_db = 30;
+          options.seed = seed;
+          options.road = ParseRoad("iso8608:C", std::nullopt);
+          IdentificationOptions identification;
+          identification.ssi.method = method;
+          if (skip)
+            identification.input_delay_s = InputDelay(options.road, vehicle.wheelbase());
+          const auto found = RunOnce(vehicle, options, identification);
+          for (const char* label : {"bounce", "pitch", "roll"}) {
+            ++stats[label].runs;
+            const auto it = found.find(label);
+            if (it != found.end()) stats[label].samples.push_back(it->second);
+          }
+        }
+        for (const char* label : {"bounce", "pitch", "roll"}) {
+          const Stats& st = stats[label];
+          double sf = 0, af = 0, sz = 0, az = 0;
+          const double n = std::max<size_t>(1, st.samples.size());
+          for (const Sample& x : st.samples) {
+            sf += (x.f / x.f_true - 1) / n;
+            af += std::abs(x.f / x.f_true - 1) / n;
+            sz += (x.zeta / x.zeta_true - 1) / n;
+            az += std::abs(x.zeta / x.zeta_true - 1) / n;
+          }
+          std::printf("| %s | %s | %s | %s | %zu/%d | %+.2f | %.2f | %+.1f | %.1f |\n",
+                      name, SsiMethodName(method), skip ? "yes" : "no", label,
+                      st.samples.size(), st.runs, 100 * sf, 100 * af, 100 * sz, 100 * az);
+        }
+      }
+    }
+  }
+  return 0;
+}
+
 int main(int argc, char** argv) {
   if (argc > 1 && std::string(argv[1]) == "long") return LongRecordBias();
+  if (argc > 1 && std::string(argv[1]) == "delay")
+    return DelayStudy(argc > 2 ? std::atoi(argv[2]) : 20);
   const int seeds = argc > 1 ? std::atoi(argv[1]) : 20;
   const char* labels[] = {"bounce", "pitch",  "roll",  "hop_FL",
                           "hop_FR", "hop_RL", "hop_RR"};

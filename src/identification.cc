@@ -30,8 +30,17 @@ struct BandPlan {
   double rate = 0;    // Hz after decimation
   std::int64_t samples = 0;
   int block_rows = 0;
+  int first_lag = 1;
   int blocks = 1;
+
+  int MaxLag() const { return 2 * block_rows + first_lag - 2; }
 };
+
+// The first lag past an input delay (eq. 3.7): a delay of d samples adds to lags up to
+// ceil(d); lag floor(d) + 2 is clear of it.
+int FirstLag(double delay_s, double rate) {
+  return delay_s > 0 ? static_cast<int>(std::floor(delay_s * rate)) + 2 : 1;
+}
 
 std::vector<BandPlan> PlanBands(const IdentificationOptions& options,
                                 const RecordingInfo& info) {
@@ -67,8 +76,9 @@ std::vector<BandPlan> PlanBands(const IdentificationOptions& options,
         options.block_rows > 0
             ? options.block_rows
             : std::max(kMinBlockRows, static_cast<int>(std::ceil(p.rate / (2 * low))));
+    p.first_lag = FirstLag(options.input_delay_s, p.rate);
     const std::int64_t needed =
-        static_cast<std::int64_t>(kSamplesPerBlockRow) * p.block_rows;
+        static_cast<std::int64_t>(kSamplesPerBlockRow) * p.block_rows + p.first_lag;
     if (p.samples < needed) {
       ThrowBadInput(
           fmt::format("{}: too short for the analysis: {} samples ({:.1f} s) at "
@@ -78,7 +88,9 @@ std::vector<BandPlan> PlanBands(const IdentificationOptions& options,
                       high, needed, needed / p.rate));
     }
     const std::int64_t fit =
-        p.samples / (static_cast<std::int64_t>(kBlockSamplesPerRow) * p.block_rows);
+        p.samples / std::max<std::int64_t>(
+                        static_cast<std::int64_t>(kBlockSamplesPerRow) * p.block_rows,
+                        2 * (p.MaxLag() + 1));
     p.blocks = static_cast<int>(std::min<std::int64_t>(options.uncertainty_blocks, fit));
     if (p.blocks < kMinUncertaintyBlocks) p.blocks = 1;
     plans.push_back(p);
@@ -90,7 +102,7 @@ std::vector<BandPlan> PlanBands(const IdentificationOptions& options,
 struct BandPipeline {
   BandPipeline(const BandPlan& plan, int channels, double fs)
       : decimator(channels, fs, plan.cutoff, kFilterOrder, plan.factor),
-        correlations(channels, 2 * plan.block_rows - 1, plan.samples, plan.blocks) {}
+        correlations(channels, plan.MaxLag(), plan.samples, plan.blocks) {}
 
   void Add(const Eigen::Ref<const Eigen::MatrixXd>& chunk) {
     decimator.Process(chunk, &decimated);
@@ -102,12 +114,15 @@ struct BandPipeline {
   Eigen::MatrixXd decimated;
 };
 
+void CheckOptions(const IdentificationOptions& options) {
+  std::string error;
+  if (!options.IsValid(&error)) ThrowBadInput("identification options: " + error);
+}
+
 IdentificationResult Identify(
     const RecordingInfo& info, const IdentificationOptions& options,
     const std::function<void(
         const std::function<void(const Eigen::Ref<const Eigen::MatrixXd>&)>&)>& stream) {
-  std::string error;
-  if (!options.IsValid(&error)) ThrowBadInput("identification options: " + error);
   const std::vector<BandPlan> plans = PlanBands(options, info);
   const int channels = static_cast<int>(info.channels.size());
   std::vector<BandPipeline> pipelines;
@@ -122,6 +137,7 @@ IdentificationResult Identify(
   for (size_t b = 0; b < plans.size(); ++b) {
     SsiOptions ssi = options.ssi;
     ssi.block_rows = plans[b].block_rows;
+    ssi.first_lag = plans[b].first_lag;
     ssi.band_low_hz = plans[b].low;
     ssi.band_high_hz = plans[b].high;
     ssi.uncertainty = ssi.uncertainty && plans[b].blocks >= kMinUncertaintyBlocks;
@@ -229,6 +245,10 @@ bool IdentificationOptions::IsValid(std::string* error) const {
         fmt::format("split {:g} Hz must lie inside the band {:g}:{:g} Hz (or be 0)",
                     split_hz, band_low_hz, band_high_hz));
   }
+  if (!(input_delay_s >= 0 && input_delay_s < 10)) {
+    return fail(
+        fmt::format("input delay must be 0 <= delay < 10 s, got {:g}", input_delay_s));
+  }
   if (block_rows < 0 || (block_rows > 0 && block_rows < 2) || decimation < 0 ||
       uncertainty_blocks < 0) {
     return fail(
@@ -240,6 +260,7 @@ bool IdentificationOptions::IsValid(std::string* error) const {
 
 IdentificationResult IdentifyRecording(const std::string& path,
                                        const IdentificationOptions& options) {
+  CheckOptions(options);  // before the long read
   const RecordingInfo info = ScanRecording(path, options.recording);
   return Identify(info, options, [&](const auto& consume) {
     StreamRecording(info, kStreamChunkSamples, consume);
@@ -249,6 +270,7 @@ IdentificationResult IdentifyRecording(const std::string& path,
 IdentificationResult IdentifyData(const Eigen::Ref<const Eigen::MatrixXd>& data,
                                   const RecordingInfo& info,
                                   const IdentificationOptions& options) {
+  CheckOptions(options);
   return Identify(info, options, [&](const auto& consume) {
     StreamMatrix(data, kStreamChunkSamples, consume);
   });
@@ -314,10 +336,11 @@ std::string IdentificationResult::Report() const {
   }
   for (const BandResult& b : bands) {
     out += fmt::format(
-        "  band {:g}-{:g} Hz: decimated by {} to {:g} Hz, {} block rows, orders "
-        "{}-{}, {} modes, uncertainty from {} blocks\n",
+        "  band {:g}-{:g} Hz: decimated by {} to {:g} Hz, {} block rows from lag {}, "
+        "orders {}-{}, {} modes, uncertainty from {} blocks\n",
         b.low_hz, b.high_hz, b.decimation, b.ssi.sample_rate, b.ssi.block_rows,
-        b.ssi.min_order, b.ssi.max_order, b.ssi.modes.size(), b.ssi.uncertainty_blocks);
+        b.ssi.first_lag, b.ssi.min_order, b.ssi.max_order, b.ssi.modes.size(),
+        b.ssi.uncertainty_blocks);
   }
   return out;
 }
@@ -338,6 +361,7 @@ void WriteIdentificationJson(const std::string& path,
                             {"decimation", b.decimation},
                             {"sampling_rate_hz", b.ssi.sample_rate},
                             {"block_rows", b.ssi.block_rows},
+                            {"first_lag", b.ssi.first_lag},
                             {"min_order", b.ssi.min_order},
                             {"max_order", b.ssi.max_order},
                             {"uncertainty_blocks", b.ssi.uncertainty_blocks}});

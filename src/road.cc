@@ -120,6 +120,10 @@ double Iso8608VelocityPsd(char iso_class, double speed) {
   return w0 * w0 * Iso8608ReferencePsd(iso_class) * speed;
 }
 
+double InputDelay(const RoadOptions& road, double wheelbase) {
+  return road.speed > 0 ? wheelbase / road.speed : 0.0;
+}
+
 double RoadCutoff(const RoadOptions& road) {
   constexpr double kSpatialCutoff = 0.011;  // cycles/m
   constexpr double kStandingCutoff = 0.05;  // Hz

@@ -250,11 +250,13 @@ IdentifiedMode ModeFromCluster(const std::vector<const Pole*>& poles,
   return mode;
 }
 
-// <G_H, dH> folded into one l x l gradient per lag: H(r, c) = R_{i+r-c} (eq. 6.7).
-std::vector<Eigen::MatrixXd> FoldToLags(const Eigen::MatrixXd& grad, int i, int l) {
-  std::vector<Eigen::MatrixXd> lags(2 * i, Eigen::MatrixXd::Zero(l, l));
+// <G_H, dH> folded into one l x l gradient per lag: H(r, c) = R_{i+r-c+s-1} (eq. 6.7).
+std::vector<Eigen::MatrixXd> FoldToLags(const Eigen::MatrixXd& grad, int i, int l,
+                                        int first_lag) {
+  const int gap = first_lag - 1;
+  std::vector<Eigen::MatrixXd> lags(2 * i + gap, Eigen::MatrixXd::Zero(l, l));
   for (int r = 0; r < i; ++r) {
-    for (int c = 0; c < i; ++c) lags[i + r - c] += grad.block(r * l, c * l, l, l);
+    for (int c = 0; c < i; ++c) lags[i + r - c + gap] += grad.block(r * l, c * l, l, l);
   }
   return lags;
 }
@@ -292,14 +294,15 @@ UncertaintyPole LowestOrderPole(const std::vector<const Pole*>& poles,
 }
 
 void AddUncertainty(const Correlations& c, const internal::SubspaceSvd& svd,
-                    const internal::SubspaceMatrix& subspace, int i,
+                    const internal::SubspaceMatrix& subspace, int i, int first_lag,
                     const std::vector<UncertaintyPole>& at,
                     std::vector<IdentifiedMode>* modes) {
   const int l = c.channels, nb = c.num_blocks();
   std::vector<std::vector<Eigen::MatrixXd>> block_lags(nb);
   for (int b = 0; b < nb; ++b) {
-    block_lags[b].resize(2 * i);
-    for (int k = 1; k < 2 * i; ++k) block_lags[b][k] = c.BlockLag(b, k);
+    block_lags[b].assign(2 * i + first_lag - 1, Eigen::MatrixXd::Zero(l, l));
+    for (int k = first_lag; k < 2 * i + first_lag - 1; ++k)
+      block_lags[b][k] = c.BlockLag(b, k);
   }
   internal::ParallelFor(static_cast<int>(modes->size()), [&](int m) {
     IdentifiedMode& mode = (*modes)[m];
@@ -309,10 +312,10 @@ void AddUncertainty(const Correlations& c, const internal::SubspaceSvd& svd,
     auto through_weight = [&](const Eigen::MatrixXd& g) -> Eigen::MatrixXd {
       return subspace.weight.size() == 0 ? g : g * subspace.weight.transpose();
     };
-    mode.frequency_std =
-        BlockStd(FoldToLags(through_weight(s.grad_frequency), i, l), block_lags);
+    mode.frequency_std = BlockStd(
+        FoldToLags(through_weight(s.grad_frequency), i, l, first_lag), block_lags);
     mode.damping_ratio_std =
-        BlockStd(FoldToLags(through_weight(s.grad_damping), i, l), block_lags);
+        BlockStd(FoldToLags(through_weight(s.grad_damping), i, l, first_lag), block_lags);
   });
 }
 
@@ -340,6 +343,8 @@ bool SsiOptions::IsValid(std::string* error) const {
   };
   if (block_rows < 2)
     return fail(fmt::format("block rows must be >= 2, got {}", block_rows));
+  if (first_lag < 1)
+    return fail(fmt::format("first lag must be >= 1, got {}", first_lag));
   if (min_order < 2 || order_step < 1 || (max_order != 0 && max_order < min_order)) {
     return fail(
         fmt::format("orders must satisfy 2 <= min ({}) <= max ({}), step ({}) >= 1",
@@ -358,8 +363,7 @@ bool SsiOptions::IsValid(std::string* error) const {
   }
   if (!(stable_frequency > 0 && stable_damping > 0 && stable_mac > 0 && stable_mac <= 1 &&
         cluster_distance > 0 && cluster_damping_scale >= 0 && min_cluster_size >= 1 &&
-        min_cluster_fraction > 0 &&
-        min_cluster_fraction <= 1)) {
+        min_cluster_fraction > 0 && min_cluster_fraction <= 1)) {
     return fail(
         "stability and clustering thresholds must be > 0 (MAC and fraction <= 1)");
   }
@@ -395,9 +399,12 @@ SsiResult IdentifyModes(const Correlations& correlations, const SsiOptions& opti
   std::string error;
   if (!options.IsValid(&error)) ThrowBadInput("identification options: " + error);
   const int i = options.block_rows, l = correlations.channels;
-  if (correlations.max_lag < 2 * i - 1) {
-    ThrowBadInput(fmt::format("{} block rows need correlations to lag {}, have {}", i,
-                              2 * i - 1, correlations.max_lag));
+  const int last_lag = 2 * i + options.first_lag - 2;
+  if (correlations.max_lag < last_lag) {
+    ThrowBadInput(
+        fmt::format("{} block rows from lag {} need correlations to lag {}, "
+                    "have {}",
+                    i, options.first_lag, last_lag, correlations.max_lag));
   }
   const int largest = (i - 1) * l;
   const int max_order =
@@ -408,7 +415,7 @@ SsiResult IdentifyModes(const Correlations& correlations, const SsiOptions& opti
   }
   const double fs = correlations.sample_rate;
   const internal::SubspaceMatrix subspace =
-      internal::BuildSubspaceMatrix(correlations, options.method, i);
+      internal::BuildSubspaceMatrix(correlations, options.method, i, options.first_lag);
   const internal::SubspaceSvd svd = internal::DecomposeSubspace(subspace.h);
   const internal::MultiOrderSystems systems(svd, l, max_order);
 
@@ -433,6 +440,7 @@ SsiResult IdentifyModes(const Correlations& correlations, const SsiOptions& opti
   SsiResult result;
   result.method = options.method;
   result.block_rows = i;
+  result.first_lag = options.first_lag;
   result.min_order = options.min_order;
   result.max_order = max_order;
   result.order_step = options.order_step;
@@ -480,7 +488,8 @@ SsiResult IdentifyModes(const Correlations& correlations, const SsiOptions& opti
   }
   result.modes = std::move(sorted);
   if (options.uncertainty && correlations.num_blocks() >= 10) {
-    AddUncertainty(correlations, svd, subspace, i, sorted_poles, &result.modes);
+    AddUncertainty(correlations, svd, subspace, i, options.first_lag, sorted_poles,
+                   &result.modes);
     result.uncertainty_blocks = correlations.num_blocks();
   }
   for (const auto& poles : by_order) {

@@ -30,9 +30,10 @@ Eigen::MatrixXd EdgeSum(const Correlations& c, int d, std::int64_t from,
   return sum;
 }
 
-// G(a, b) = sum_{t=0}^{N'-1} y_{t+a} y_{t+b}' / N' for a >= b (eq. 3.6), N' = N - 2i + 1.
-Eigen::MatrixXd HankelGramBlock(const Correlations& c, int a, int b, int block_rows) {
-  const std::int64_t columns = c.samples - 2 * block_rows + 1;
+// G(a, b) = sum_{t=0}^{N'-1} y_{t+a} y_{t+b}' / N' for a >= b (eq. 3.6), N' = N - span +
+// 1 for a data Hankel spanning `span` samples per column.
+Eigen::MatrixXd HankelGramBlock(const Correlations& c, int a, int b, int span) {
+  const std::int64_t columns = c.samples - span + 1;
   const int d = a - b;
   Eigen::MatrixXd g =
       c.Sum(d) - EdgeSum(c, d, 0, b - 1) - EdgeSum(c, d, b + columns, c.samples - 1 - d);
@@ -41,37 +42,41 @@ Eigen::MatrixXd HankelGramBlock(const Correlations& c, int a, int b, int block_r
 
 }  // namespace
 
-Eigen::MatrixXd BlockToeplitz(const Correlations& c, int block_rows, int block) {
-  const int i = block_rows, l = c.channels;
-  std::vector<Eigen::MatrixXd> lags(2 * i);
-  for (int k = 1; k < 2 * i; ++k) lags[k] = block < 0 ? c.Lag(k) : c.BlockLag(block, k);
+Eigen::MatrixXd BlockToeplitz(const Correlations& c, int block_rows, int first_lag,
+                              int block) {
+  const int i = block_rows, l = c.channels, gap = first_lag - 1;
+  std::vector<Eigen::MatrixXd> lags(2 * i + gap);
+  for (int k = first_lag; k < 2 * i + gap; ++k)
+    lags[k] = block < 0 ? c.Lag(k) : c.BlockLag(block, k);
   Eigen::MatrixXd t(i * l, i * l);
   for (int r = 0; r < i; ++r) {
-    for (int col = 0; col < i; ++col) t.block(r * l, col * l, l, l) = lags[i + r - col];
+    for (int col = 0; col < i; ++col)
+      t.block(r * l, col * l, l, l) = lags[i + r - col + gap];
   }
   return t;
 }
 
 SubspaceMatrix BuildSubspaceMatrix(const Correlations& c, SsiMethod method,
-                                   int block_rows) {
+                                   int block_rows, int first_lag) {
   SubspaceMatrix m;
   if (method == SsiMethod::kCovariance) {
-    m.h = BlockToeplitz(c, block_rows);
+    m.h = BlockToeplitz(c, block_rows, first_lag);
     return m;
   }
   // SSI-data: the L factor of the LQ decomposition of the data Hankel [Y_p; Y_f] is the
   // Cholesky factor of its Gram; the projection Y_f / Y_p has the column space and
   // singular values of L21 = G_fp L11^-T (eq. 3.5).
-  const int i = block_rows, l = c.channels;
+  const int i = block_rows, l = c.channels, gap = first_lag - 1;
+  const int span = 2 * i + gap;
   Eigen::MatrixXd past(i * l, i * l), future_past(i * l, i * l);
   for (int a = 0; a < i; ++a) {
     for (int b = 0; b <= a; ++b) {
-      const Eigen::MatrixXd block = HankelGramBlock(c, a, b, i);
+      const Eigen::MatrixXd block = HankelGramBlock(c, a, b, span);
       past.block(a * l, b * l, l, l) = block;
       past.block(b * l, a * l, l, l) = block.transpose();
     }
     for (int b = 0; b < i; ++b) {
-      future_past.block(a * l, b * l, l, l) = HankelGramBlock(c, i + a, b, i);
+      future_past.block(a * l, b * l, l, l) = HankelGramBlock(c, i + gap + a, b, span);
     }
   }
   // A band-limited record without sensor noise (a simulation, after the anti-alias

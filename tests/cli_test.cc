@@ -172,7 +172,16 @@ TEST(Cli, IdentifyPrintsModesAndWritesJson) {
   const nlohmann::json doc = nlohmann::json::parse(Slurp(json));
   EXPECT_GE(doc["modes"].size(), 1u);
   EXPECT_EQ(doc["block_rows"], 50);
+  EXPECT_EQ(doc["bands"][0]["first_lag"], 1);
   EXPECT_TRUE(Exists(Dir() + "/stab.csv"));
+  // At 15 m/s the sedan's rear wheels follow after 2.814 / 15 = 0.188 s, 9.4 samples
+  // at 50 Hz: the SSI starts at lag 11.
+  const Result moving =
+      RunCli("identify " + csv + " --vehicle reference --speed 15 -o " + json);
+  ASSERT_EQ(moving.status, 0) << moving.err;
+  EXPECT_NE(moving.out.find("from lag 11"), std::string::npos) << moving.out;
+  EXPECT_EQ(nlohmann::json::parse(Slurp(json))["bands"][0]["first_lag"], 11);
+  EXPECT_EQ(RunCli("identify " + csv + " --input-delay 0.1876").status, 0);
 }
 
 TEST(Cli, IdentifyRefusesBadRecordingsByName) {
@@ -190,6 +199,15 @@ TEST(Cli, IdentifyRefusesBadRecordingsByName) {
   r = RunCli("identify " + ragged + " --method magic");
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("--method"), std::string::npos);
+  r = RunCli("identify " + ragged + " --speed 15");  // no vehicle: no wheelbase
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("--speed needs --vehicle"), std::string::npos) << r.err;
+  r = RunCli("identify " + ragged + " --vehicle reference --speed -3");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("--speed"), std::string::npos) << r.err;
+  r = RunCli("identify " + ragged + " --input-delay -1");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("input delay"), std::string::npos) << r.err;
   const std::string csv = Dir() + "/short.csv";
   ASSERT_EQ(RunCli("simulate --duration 30 -o " + csv).status, 0);
   r = RunCli("identify " + csv);

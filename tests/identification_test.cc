@@ -6,10 +6,12 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "problems/simulated_record.h"
 #include "suspcal/error.h"
 #include "suspcal/fault.h"
 #include "suspcal/modal.h"
 #include "suspcal/recording.h"
+#include "suspcal/road.h"
 
 namespace suspcal {
 namespace {
@@ -124,6 +126,39 @@ TEST_F(SimulatedRecording, WritesModesJsonAndStabilizationCsv) {
   int rows = 0;
   for (std::string line; std::getline(stab, line);) ++rows;
   EXPECT_GT(rows, 100);
+}
+
+// On an ISO 8608 road at speed the rear wheels repeat the front input after wheelbase /
+// speed; told that delay, the SSI starts past it (eq. 3.7) and finds the body modes
+// without the delay's bias (pitch +6 %, roll +1.6 % over seeds without it,
+// docs/identification.md §7).
+TEST(Identification, SkipsTheRoadInputDelay) {
+  const Vehicle v = LoadVehicle("reference");
+  const SensorLayout layout = CornerLayout(v);
+  SimulationOptions simulation;
+  simulation.noise_snr_db = 30;
+  simulation.seed = 3;
+  simulation.road = ParseRoad("iso8608:C", 15.0);
+  const Eigen::MatrixXd y = problems::SimulatedRecord(v, layout, simulation);
+  const RecordingInfo info = problems::SimulatedRecordInfo(layout, simulation, y, "iso");
+  IdentificationOptions options;
+  options.input_delay_s = InputDelay(simulation.road, v.wheelbase());
+  IdentificationResult r = IdentifyData(y, info, options);
+  LabelModes(v, layout, &r);
+  // 0.1876 s at 50 Hz = 9.4 samples: lags from 11.
+  EXPECT_EQ(r.bands[0].ssi.first_lag, 11);
+  const std::vector<Mode> truth = ComputeModes(v, layout);
+  for (ModeLabel label : {ModeLabel::kBounce, ModeLabel::kPitch, ModeLabel::kRoll}) {
+    SCOPED_TRACE(ModeLabelName(label));
+    const int k = Find(r, ModeLabelName(label));
+    ASSERT_GE(k, 0) << r.Report();
+    const Mode& t = truth[static_cast<int>(label)];
+    // About three times the mean absolute errors over 20 seeds.
+    EXPECT_NEAR(r.modes[k].frequency_hz, t.frequency_hz, 0.07 * t.frequency_hz);
+    EXPECT_NEAR(r.modes[k].damping_ratio, t.damping_ratio, 0.45 * t.damping_ratio);
+  }
+  options.input_delay_s = -0.1;
+  EXPECT_THROW(IdentifyData(y, info, options), Error);
 }
 
 TEST(Identification, RecordTooShortForTheBlockRowsIsBadInput) {

@@ -102,6 +102,39 @@ TEST(StochasticSubspace, RecoversTwoDofModes) {
   }
 }
 
+// With a first lag s the Toeplitz matrix is built from lags s .. s + 2i - 2 (eq. 3.7),
+// and both methods still recover the modes of a white-noise-driven system.
+TEST(StochasticSubspace, LaterFirstLagShiftsTheToeplitzAndKeepsTheModes) {
+  const std::vector<TrueMode> truth = {{2.0, 0.05, {1.0, 0.6}}, {5.0, 0.20, {-0.5, 1.0}}};
+  const Eigen::MatrixXd y = ModalProcess(truth, 50, 60000, 1, 0.05);
+  const int i = 20, s = 6;
+  const Correlations c = ComputeCorrelations(y, 50, 2 * i + s - 2, 50);
+  const Eigen::MatrixXd t = internal::BlockToeplitz(c, i, s);
+  EXPECT_EQ((t.block(0, 0, 2, 2) - c.Lag(i + s - 1)).norm(), 0);
+  EXPECT_EQ((t.block(2 * (i - 1), 0, 2, 2) - c.Lag(2 * i + s - 2)).norm(), 0);
+  EXPECT_EQ((t.block(0, 2 * (i - 1), 2, 2) - c.Lag(s)).norm(), 0);
+  for (SsiMethod method : {SsiMethod::kCovariance, SsiMethod::kData}) {
+    SCOPED_TRACE(SsiMethodName(method));
+    SsiOptions options = Options(i);
+    options.method = method;
+    options.first_lag = s;
+    const SsiResult r = IdentifyModes(c, options);
+    EXPECT_EQ(r.first_lag, s);
+    ASSERT_EQ(r.modes.size(), 2u) << Describe(r);
+    for (int k = 0; k < 2; ++k) {
+      EXPECT_NEAR(r.modes[k].frequency_hz, truth[k].f, 0.01 * truth[k].f);
+      EXPECT_NEAR(r.modes[k].damping_ratio, truth[k].zeta, 0.2 * truth[k].zeta);
+      EXPECT_GT(r.modes[k].frequency_std, 0);
+    }
+  }
+  // The correlations must reach lag 2i + s - 2.
+  SsiOptions beyond = Options(i);
+  beyond.first_lag = s + 1;
+  EXPECT_THROW(IdentifyModes(c, beyond), Error);
+  beyond.first_lag = 0;
+  EXPECT_THROW(IdentifyModes(c, beyond), Error);
+}
+
 TEST(StochasticSubspace, HarmonicIsNotReportedAsAMode) {
   const std::vector<TrueMode> truth = {{2.0, 0.05, {1.0, 0.6}}, {5.0, 0.20, {-0.5, 1.0}}};
   Eigen::MatrixXd y = ModalProcess(truth, 50, 60000, 2, 0.05);

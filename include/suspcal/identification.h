@@ -35,6 +35,10 @@ struct IdentificationOptions {
   // Blocks for the uncertainty (cov(vec H) from block correlations); 0 = none. Fewer
   // are used when a block would hold fewer than 20 i samples; under 10, none.
   int uncertainty_blocks = 50;
+  // The delay between front and rear wheel inputs, s (wheelbase / speed on a road; 0
+  // standing, or when the wheels are excited independently). Per band the SSI then
+  // starts at lag floor(delay fs_b) + 2 (eq. 3.7), past the correlations the delay adds.
+  double input_delay_s = 0;
 
   bool IsValid(std::string* error) const;
 };

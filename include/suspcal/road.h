@@ -47,6 +47,11 @@ RoadOptions ParseRoad(const std::string& spec, std::optional<double> speed);
 // "white", "iso8608:C @ 15 m/s", ...
 std::string DescribeRoad(const RoadOptions& road);
 
+// The delay of the rear wheels' input after the front ones, s: wheelbase / speed on a
+// road driven at speed, 0 standing (independent wheels). The identification's
+// `input_delay_s`.
+double InputDelay(const RoadOptions& road, double wheelbase);
+
 // ISO 8608 reference displacement PSD Gd(n0) of a class (geometric mean of the class),
 // m³ (m² per cycle/m), n0 = 0.1 cycles/m: 16e-6 (A) ... 262144e-6 (H). Eq. 6.1.
 double Iso8608ReferencePsd(char iso_class);

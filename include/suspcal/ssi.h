@@ -21,8 +21,13 @@ bool ParseSsiMethod(const std::string& text, SsiMethod* method);
 struct SsiOptions {
   SsiMethod method = SsiMethod::kCovariance;
   // i: block rows of the Toeplitz matrix (il x il). Must be >= 2 and the correlations
-  // must reach lag 2i - 1.
+  // must reach lag 2i + first_lag - 2.
   int block_rows = 60;
+  // The Toeplitz matrix holds lags first_lag .. first_lag + 2i - 2 (eq. 3.7). 1 = all
+  // but lag 0 (which carries the sensor noise). A larger first lag skips the lags that
+  // an input delayed by fewer than first_lag - 1 samples (rear wheels following the
+  // front ones) adds outside the system's own correlation structure.
+  int first_lag = 1;
   // Model orders analysed: min_order, min_order + order_step, ..., max_order (even,
   // <= (i - 1) l). 0 = min(120, (i - 1) l).
   int min_order = 4;
@@ -94,6 +99,7 @@ struct IdentifiedMode {
 struct SsiResult {
   SsiMethod method = SsiMethod::kCovariance;
   int block_rows = 0;
+  int first_lag = 1;
   int min_order = 0, max_order = 0, order_step = 0;
   double sample_rate = 0;
   int uncertainty_blocks = 0;         // 0 when no uncertainty was computed

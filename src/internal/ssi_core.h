@@ -20,10 +20,13 @@ struct SubspaceMatrix {
   Eigen::MatrixXd weight;  // empty = identity
 };
 
-// T(r, c) = R_{i + r - c} (eq. 3.1) from the whole-record correlations, or from block b.
-Eigen::MatrixXd BlockToeplitz(const Correlations& c, int block_rows, int block = -1);
+// T(r, c) = R_{i + r - c + s - 1} (eq. 3.1, 3.7) from the whole-record correlations, or
+// from block b: lags s .. s + 2i - 2 for first lag s >= 1.
+Eigen::MatrixXd BlockToeplitz(const Correlations& c, int block_rows, int first_lag = 1,
+                              int block = -1);
+// With first lag s, SSI-data's future rows start s - 1 samples after the past ones end.
 SubspaceMatrix BuildSubspaceMatrix(const Correlations& c, SsiMethod method,
-                                   int block_rows);
+                                   int block_rows, int first_lag = 1);
 
 // The SVD of H with full U and V, shared by all orders.
 struct SubspaceSvd {
