@@ -4,6 +4,9 @@
 // split in two at 5 Hz.
 #include <benchmark/benchmark.h>
 
+#include <Eigen/Eigenvalues>
+
+#include "internal/ssi_core.h"
 #include "problems/simulated_record.h"
 #include "suspcal/correlation.h"
 #include "suspcal/identification.h"
@@ -37,6 +40,42 @@ void SsiCov(benchmark::State& state, bool uncertainty) {
 }
 
 void BM_SsiCovOrdersTo120(benchmark::State& state) { SsiCov(state, false); }
+
+// The stages of BM_SsiCovOrdersTo120, each alone and on one core: the 120 lag
+// correlations; the Toeplitz matrix and its full SVD (240 x 240); the
+// eigen-decompositions (values and vectors) of the system matrices of orders 2-120 (the
+// SSI spreads these over the cores).
+void BM_StageCorrelations(benchmark::State& state) {
+  for (auto _ : state)
+    benchmark::DoNotOptimize(suspcal::ComputeCorrelations(Record(), 100, 119, 1));
+}
+
+const suspcal::Correlations& Lags() {
+  static const suspcal::Correlations c =
+      suspcal::ComputeCorrelations(Record(), 100, 119, 1);
+  return c;
+}
+
+void BM_StageToeplitzSvd(benchmark::State& state) {
+  for (auto _ : state) {
+    const auto m = suspcal::internal::BuildSubspaceMatrix(
+        Lags(), suspcal::SsiMethod::kCovariance, 60);
+    benchmark::DoNotOptimize(suspcal::internal::DecomposeSubspace(m.h));
+  }
+}
+
+void BM_StageEigenAllOrders(benchmark::State& state) {
+  const auto m =
+      suspcal::internal::BuildSubspaceMatrix(Lags(), suspcal::SsiMethod::kCovariance, 60);
+  const suspcal::internal::MultiOrderSystems systems(
+      suspcal::internal::DecomposeSubspace(m.h), 4, 120);
+  for (auto _ : state) {
+    for (int n = 2; n <= 120; n += 2) {
+      Eigen::EigenSolver<Eigen::MatrixXd> eig(systems.At(n).a);
+      benchmark::DoNotOptimize(eig.eigenvectors());
+    }
+  }
+}
 void BM_SsiCovOrdersTo120WithUncertainty(benchmark::State& state) { SsiCov(state, true); }
 
 void Identify(benchmark::State& state, double split_hz) {
@@ -60,6 +99,9 @@ BENCHMARK(BM_SsiCovOrdersTo120)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_SsiCovOrdersTo120WithUncertainty)
     ->Unit(benchmark::kMillisecond)
     ->MinTime(2.0);
+BENCHMARK(BM_StageCorrelations)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_StageToeplitzSvd)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_StageEigenAllOrders)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_IdentifyDefault)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_IdentifySplitAt5Hz)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
