@@ -1,6 +1,7 @@
 // suspcal identify: the modes of a recording by output-only SSI.
 #include <fmt/format.h>
 
+#include <cmath>
 #include <iostream>
 #include <memory>
 
@@ -69,8 +70,8 @@ void AddInputDelayOptions(CLI::App* cmd, double* speed, IdentificationOptions* o
 }
 
 void ApplySpeed(double speed, const Vehicle* vehicle, IdentificationOptions* options) {
-  if (!(speed >= 0))
-    ThrowBadInput(fmt::format("--speed must be >= 0 m/s, got {}", speed));
+  if (!(speed >= 0 && std::isfinite(speed)))
+    ThrowBadInput(fmt::format("--speed must be a finite speed >= 0 m/s, got {}", speed));
   if (speed == 0) return;
   if (vehicle == nullptr) {
     ThrowBadInput("--speed needs --vehicle: its wheelbase gives the input delay");

@@ -202,9 +202,11 @@ TEST(Cli, IdentifyRefusesBadRecordingsByName) {
   r = RunCli("identify " + ragged + " --speed 15");  // no vehicle: no wheelbase
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("--speed needs --vehicle"), std::string::npos) << r.err;
-  r = RunCli("identify " + ragged + " --vehicle reference --speed -3");
-  EXPECT_EQ(r.status, 2);
-  EXPECT_NE(r.err.find("--speed"), std::string::npos) << r.err;
+  for (const char* speed : {"-3", "inf", "nan"}) {
+    r = RunCli("identify " + ragged + " --vehicle reference --speed " + speed);
+    EXPECT_EQ(r.status, 2) << speed;
+    EXPECT_NE(r.err.find("--speed"), std::string::npos) << r.err;
+  }
   r = RunCli("identify " + ragged + " --input-delay -1");
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("input delay"), std::string::npos) << r.err;
