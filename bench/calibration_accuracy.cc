@@ -5,7 +5,8 @@
 // detection and false flags. Prints Markdown tables.
 // Usage: calibration_accuracy [seeds=10 [VEHICLE [ROAD]]] [SETTING=VALUE...]
 //        (optionally one vehicle, road; settings method=cov|data, shape_std=X, hops=0|1,
-//        delay=road|0: whether the identification is told the road's input delay)
+//        max_order=N, delay=road|0: whether the identification is told the road's input
+//        delay)
 //        calibration_accuracy length [seeds=10]   (FL damper -50 %, 60-1200 s)
 #include <fmt/format.h>
 
@@ -328,6 +329,10 @@ bool ApplySetting(const std::string& text) {
   if (key == "delay") {  // "road" or "0" (default): skip the road's input delay or not
     settings.skip_delay = value == "road";
     return value == "road" || value == "0";
+  }
+  if (key == "max_order") {  // the SSI's largest model order (0 = its default)
+    settings.identification.ssi.max_order = std::atoi(value.c_str());
+    return settings.identification.ssi.max_order >= 0;
   }
   if (key == "hops") {
     settings.calibration.use_hop_modes = value == "1";
