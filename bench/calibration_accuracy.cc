@@ -103,10 +103,8 @@ Outcome RunOnce(const Case& c, std::uint64_t seed) {
     const HealthAssessment h = AssessHealth(s, nominal, HealthOptions());
     for (Corner corner : kAllCorners) {
       const int i = Index(corner);
-      const ParameterEstimate* k =
-          s.Find(std::string(CornerName(corner)) + ".spring_stiffness");
-      const ParameterEstimate* d =
-          s.Find(std::string(CornerName(corner)) + ".damper_coefficient");
+      const ParameterEstimate* k = s.Find(ParameterName(corner, Part::kSpring));
+      const ParameterEstimate* d = s.Find(ParameterName(corner, Part::kDamper));
       out.k_error[i] = k->value / truth.corner(corner).spring_stiffness - 1;
       out.c_error[i] = d->value / truth.corner(corner).damper_coefficient - 1;
       out.k_sigma[i] = k->std_dev / truth.corner(corner).spring_stiffness;

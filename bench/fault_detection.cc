@@ -113,10 +113,7 @@ std::vector<Run> DetectAll(const Vehicle& nominal, const MonitorReference* refer
   return runs;
 }
 
-std::string PartName(const Fault& f) {
-  return std::string(CornerName(f.corner)) +
-         (f.part == Part::kDamper ? ".damper_coefficient" : ".spring_stiffness");
-}
+std::string PartName(const Fault& f) { return ParameterName(f.corner, f.part); }
 
 // Right part flagged and no other (healthy: no flag at all).
 bool Correct(const HealthAssessment& h, const std::vector<Fault>& faults) {

@@ -49,10 +49,7 @@ Outcome RunOnce(const MonitorReference& reference, const MonitorOptions& monitor
   return out;
 }
 
-std::string PartOf(const Fault& f) {
-  return std::string(CornerName(f.corner)) +
-         (f.part == Part::kDamper ? ".damper_coefficient" : ".spring_stiffness");
-}
+std::string PartOf(const Fault& f) { return ParameterName(f.corner, f.part); }
 
 }  // namespace
 

@@ -10,6 +10,7 @@
 
 #include "internal/modal_decomposition.h"
 #include "suspcal/error.h"
+#include "suspcal/fault.h"
 #include "suspcal/model.h"
 
 namespace suspcal::problems {
@@ -124,9 +125,9 @@ std::vector<ComplexStateMatrix> ModalDerivatives(const Vehicle& vehicle,
 std::string FreeParameter::Name() const {
   switch (kind) {
     case ParameterKind::kSpringStiffness:
-      return std::string(CornerName(corner)) + ".spring_stiffness";
+      return ParameterName(corner, Part::kSpring);
     case ParameterKind::kDamperCoefficient:
-      return std::string(CornerName(corner)) + ".damper_coefficient";
+      return ParameterName(corner, Part::kDamper);
     case ParameterKind::kTyreStiffness:
       return IsFront(corner) ? "front.tyre_stiffness" : "rear.tyre_stiffness";
     case ParameterKind::kPitchInertia:

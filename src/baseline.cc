@@ -8,6 +8,7 @@
 
 #include "internal/json_io.h"
 #include "suspcal/error.h"
+#include "suspcal/fault.h"
 
 namespace suspcal {
 namespace {
@@ -256,10 +257,8 @@ CalibrationRecord RecordOf(const CalibrationSummary& calibration,
   r.source = source;
   r.vehicle = calibration.fitted.name;
   for (Corner c : kAllCorners) {
-    const ParameterEstimate* k =
-        calibration.Find(std::string(CornerName(c)) + ".spring_stiffness");
-    const ParameterEstimate* d =
-        calibration.Find(std::string(CornerName(c)) + ".damper_coefficient");
+    const ParameterEstimate* k = calibration.Find(ParameterName(c, Part::kSpring));
+    const ParameterEstimate* d = calibration.Find(ParameterName(c, Part::kDamper));
     if (k == nullptr || d == nullptr)
       ThrowBadInput(source + ": a corner's estimate is missing");
     r.spring_stiffness[Index(c)] = k->value;
@@ -409,8 +408,7 @@ HealthAssessment AssessHealthAgainstBaseline(const CalibrationSummary& calibrati
   for (int p = 0; p < kNumParts; ++p) {
     const Corner c = PartCorner(p);
     const ParameterEstimate* e =
-        calibration.Find(std::string(CornerName(c)) +
-                         (IsDamper(p) ? ".damper_coefficient" : ".spring_stiffness"));
+        calibration.Find(ParameterName(c, IsDamper(p) ? Part::kDamper : Part::kSpring));
     if (e == nullptr) ThrowBadInput("the calibration has no " + PartLabel(p));
     PartHealth& h =
         IsDamper(p) ? out.corners[Index(c)].damper : out.corners[Index(c)].spring;

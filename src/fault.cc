@@ -11,6 +11,11 @@ namespace suspcal {
 
 const char* PartName(Part part) { return part == Part::kDamper ? "damper" : "spring"; }
 
+std::string ParameterName(Corner corner, Part part) {
+  return std::string(CornerName(corner)) +
+         (part == Part::kDamper ? ".damper_coefficient" : ".spring_stiffness");
+}
+
 Fault ParseFault(const std::string& text) {
   const auto first = text.find(':');
   const auto second = first == std::string::npos ? first : text.find(':', first + 1);

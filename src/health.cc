@@ -6,13 +6,13 @@
 
 #include "internal/json_io.h"
 #include "suspcal/error.h"
+#include "suspcal/fault.h"
 
 namespace suspcal {
 namespace {
 
 std::string PartName(Corner c, bool damper) {
-  return std::string(CornerName(c)) +
-         (damper ? ".damper_coefficient" : ".spring_stiffness");
+  return ParameterName(c, damper ? Part::kDamper : Part::kSpring);
 }
 
 PartHealth Assess(const ParameterEstimate& estimate, double reference,

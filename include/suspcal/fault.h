@@ -14,6 +14,10 @@ enum class Part { kDamper, kSpring };
 // "damper", "spring".
 const char* PartName(Part part);
 
+// The calibration's name of a corner part's value: "FL.damper_coefficient",
+// "RR.spring_stiffness", ...
+std::string ParameterName(Corner corner, Part part);
+
 // A part of one corner that has lost a fraction of its coefficient:
 // coefficient = nominal * (1 - reduction).
 struct Fault {
