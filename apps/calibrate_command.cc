@@ -132,6 +132,13 @@ void AddCalibrateCommand(CLI::App& root) {
                   "uncertainty of one component of a unit-norm identified mode shape")
       ->capture_default_str();
   cmd->add_option(
+         "--shape-std-from-data", c.shape_std_scale,
+         "weight each mode's shape by its own sigma from the identification's "
+         "jackknife times this factor (0.6 measured best) instead of --shape-std")
+      ->each([calibration = &c](const std::string&) {
+        calibration->identified_shape_std = true;
+      });
+  cmd->add_option(
          "--global-runs", c.global_runs,
          "global search runs (NLopt CRS2) before the local fit; 0 = nominal start")
       ->capture_default_str();

@@ -61,6 +61,8 @@ struct Outcome {
   // Per body mode (bounce, pitch, roll): the per-component scatter of the identified
   // unit-norm shape outside the true mode's shape, NaN when not identified.
   std::array<double, 3> shape_scatter{NAN, NAN, NAN};
+  // The identification's own jackknife sigma of those shapes.
+  std::array<double, 3> shape_sigma{NAN, NAN, NAN};
 };
 
 double ShapeScatter(const Eigen::VectorXcd& identified, const Eigen::VectorXcd& truth) {
@@ -94,6 +96,7 @@ Outcome RunOnce(const Case& c, std::uint64_t seed) {
     for (size_t k = 0; k < id.modes.size(); ++k) {
       ModeLabel label;
       if (ParseModeLabel(id.labels[k], &label) && IsBodyMode(label)) {
+        out.shape_sigma[static_cast<int>(label)] = id.modes[k].shape_std;
         out.shape_scatter[static_cast<int>(label)] =
             ShapeScatter(id.modes[k].shape, true_modes[static_cast<int>(label)].shape);
       }
@@ -257,24 +260,30 @@ void PrintShapeScatter(const std::vector<Case>& cases,
                        const std::vector<Outcome>& outcomes, int seeds) {
   std::printf(
       "#### Scatter of identified body-mode shapes (per component of the unit-norm "
-      "shape, outside the true shape)\n\n| vehicle / road | bounce | pitch | roll |\n"
-      "|---|---|---|---|\n");
+      "shape, outside the true shape) and the identification's jackknife sigma of them "
+      "(eq. 6.11 of docs/identification.md)\n\n| vehicle / road | bounce | pitch | roll "
+      "| bounce sigma | pitch sigma | roll sigma |\n|---|---|---|---|---|---|---|\n");
   for (size_t first = 0; first < cases.size();) {
     size_t last = first;
     while (last < cases.size() && cases[last].vehicle == cases[first].vehicle &&
            cases[last].road == cases[first].road) {
       ++last;
     }
-    std::array<Moments, 3> m;
+    std::array<Moments, 3> m, sigma;
     for (size_t n = first * seeds; n < last * seeds; ++n) {
       for (int b = 0; b < 3; ++b) {
         if (std::isfinite(outcomes[n].shape_scatter[b])) {
           m[b].values.push_back(outcomes[n].shape_scatter[b]);
         }
+        if (std::isfinite(outcomes[n].shape_sigma[b])) {
+          sigma[b].values.push_back(outcomes[n].shape_sigma[b]);
+        }
       }
     }
-    std::printf("| %s / %s | %.3f | %.3f | %.3f |\n", cases[first].vehicle.c_str(),
-                cases[first].road.c_str(), m[0].Median(), m[1].Median(), m[2].Median());
+    std::printf("| %s / %s | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f |\n",
+                cases[first].vehicle.c_str(), cases[first].road.c_str(), m[0].Median(),
+                m[1].Median(), m[2].Median(), sigma[0].Median(), sigma[1].Median(),
+                sigma[2].Median());
     first = last;
   }
   std::printf("\n(medians over runs)\n\n");
@@ -327,6 +336,11 @@ bool ApplySetting(const std::string& text) {
   if (key == "delay") {  // "road" or "0" (default): skip the road's input delay or not
     settings.skip_delay = value == "road";
     return value == "road" || value == "0";
+  }
+  if (key == "shape_std_scale") {  // use the identified shape sigmas times this
+    settings.calibration.identified_shape_std = true;
+    settings.calibration.shape_std_scale = std::atof(value.c_str());
+    return settings.calibration.shape_std_scale > 0;
   }
   if (key == "max_order") {  // the SSI's largest model order (0 = its default)
     settings.identification.ssi.max_order = std::atoi(value.c_str());

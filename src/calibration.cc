@@ -285,8 +285,11 @@ std::vector<ModeTarget> TargetsOf(const std::vector<IdentifiedMode>& modes,
     const double z_std = m.damping_ratio_std > options.min_damping_std
                              ? m.damping_ratio_std
                              : options.min_damping_std;
-    targets.push_back({label, m.frequency_hz, f_std, m.damping_ratio, z_std, m.shape,
-                       options.shape_std});
+    const double shape_std = options.identified_shape_std && m.shape_std > 0
+                                 ? options.shape_std_scale * m.shape_std
+                                 : options.shape_std;
+    targets.push_back(
+        {label, m.frequency_hz, f_std, m.damping_ratio, z_std, m.shape, shape_std});
   }
   return targets;
 }
@@ -337,8 +340,11 @@ bool CalibrationOptions::IsValid(std::string* error) const {
         fmt::format("start_factor must lie within the bounds [{:g}, {:g}], got {:g}",
                     lower_factor, upper_factor, start_factor));
   }
-  if (!(shape_std > 0 && min_relative_frequency_std > 0 && min_damping_std > 0)) {
-    return fail("shape_std, min_relative_frequency_std and min_damping_std must be > 0");
+  if (!(shape_std > 0 && shape_std_scale > 0 && min_relative_frequency_std > 0 &&
+        min_damping_std > 0)) {
+    return fail(
+        "shape_std, shape_std_scale, min_relative_frequency_std and min_damping_std "
+        "must be > 0");
   }
   if (!(robust_scale >= 0)) return fail("robust_scale must be >= 0");
   if (global_runs < 0 || global_evaluations < 10) {

@@ -379,6 +379,7 @@ void WriteIdentificationJson(const std::string& path,
     entry["frequency_std"] = number(m.frequency_std);
     entry["damping_ratio"] = m.damping_ratio;
     entry["damping_ratio_std"] = number(m.damping_ratio_std);
+    entry["shape_std"] = number(m.shape_std);
     for (size_t s = 0; s < result.recording.channels.size(); ++s) {
       entry["shape"][result.recording.channels[s]] = internal::ComplexToJson(m.shape(s));
     }

@@ -246,7 +246,7 @@ IdentifiedMode ModeFromCluster(const std::vector<const Pole*>& poles,
   mode.damping_ratio = Median(dampings);
   mode.frequency_spread = StandardDeviation(frequencies);
   mode.damping_spread = StandardDeviation(dampings);
-  mode.frequency_std = mode.damping_ratio_std = std::nan("");
+  mode.frequency_std = mode.damping_ratio_std = mode.shape_std = std::nan("");
   return mode;
 }
 
@@ -319,6 +319,90 @@ void AddUncertainty(const Correlations& c, const internal::SubspaceSvd& svd,
   });
 }
 
+// The correlations without the blocks of group g of `groups` (consecutive blocks).
+Correlations WithoutGroup(const Correlations& c, int g, int groups) {
+  Correlations out = c;
+  const int nb = c.num_blocks();
+  const int first = g * nb / groups, last = (g + 1) * nb / groups;
+  std::int64_t removed = 0;
+  for (int b = first; b < last; ++b) removed += c.block_counts[b][0];
+  out.block_sums.erase(out.block_sums.begin() + first, out.block_sums.begin() + last);
+  out.block_counts.erase(out.block_counts.begin() + first,
+                         out.block_counts.begin() + last);
+  out.samples -= removed;
+  return out;
+}
+
+// The part of a unit-norm shape estimate outside the unit-norm reference q0, its phase
+// aligned with q0's.
+Eigen::VectorXcd OutsidePart(const Eigen::VectorXcd& shape, const Eigen::VectorXcd& q0) {
+  Eigen::VectorXcd q = shape.normalized();
+  const std::complex<double> along = q0.dot(q);
+  if (std::abs(along) > 0) q *= std::conj(along) / std::abs(along);
+  return q - q0 * q0.dot(q);
+}
+
+// Shape uncertainty by a delete-a-group jackknife (eq. 6.11): the SSI of each mode's
+// order is repeated with one group of blocks left out, the pole nearest the mode's
+// taken, and sigma² = (G - 1)/G sum_g |r_g - r̄|² / (2 (l - 1)) for r_g its shape's part
+// outside the mode's shape.
+void AddShapeUncertainty(const Correlations& c, const SsiOptions& options,
+                         std::vector<IdentifiedMode>* modes) {
+  const int groups = std::min(options.shape_jackknife_groups, c.num_blocks());
+  const int l = c.channels;
+  if (groups < 3 || modes->empty()) return;
+  int top = 0;
+  for (const IdentifiedMode& m : *modes) top = std::max(top, m.order);
+  std::vector<std::vector<Eigen::VectorXcd>> outside(
+      modes->size(), std::vector<Eigen::VectorXcd>(groups));
+  std::vector<std::vector<bool>> found(modes->size(), std::vector<bool>(groups, false));
+  internal::ParallelFor(groups, [&](int g) {
+    const Correlations loo = WithoutGroup(c, g, groups);
+    const internal::SubspaceMatrix subspace = internal::BuildSubspaceMatrix(
+        loo, options.method, options.block_rows, options.first_lag);
+    // The system matrices need U and S only.
+    Eigen::BDCSVD<Eigen::MatrixXd> thin(subspace.h, Eigen::ComputeThinU);
+    if (thin.info() != Eigen::Success) return;
+    const internal::MultiOrderSystems systems({thin.matrixU(), {}, thin.singularValues()},
+                                              l, top);
+    for (size_t m = 0; m < modes->size(); ++m) {
+      const IdentifiedMode& mode = (*modes)[m];
+      const internal::SystemMatrices s = systems.At(mode.order);
+      Eigen::EigenSolver<Eigen::MatrixXd> eig(s.a);
+      if (eig.info() != Eigen::Success) continue;
+      Eigen::Index best = 0;
+      double best_distance = INFINITY;
+      for (Eigen::Index k = 0; k < mode.order; ++k) {
+        const double d =
+            std::abs(internal::ContinuousPole(eig.eigenvalues()(k), c.sample_rate) -
+                     mode.eigenvalue);
+        if (d < best_distance) {
+          best_distance = d;
+          best = k;
+        }
+      }
+      outside[m][g] =
+          OutsidePart(s.c * eig.eigenvectors().col(best), mode.shape.normalized());
+      found[m][g] = true;
+    }
+  });
+  for (size_t m = 0; m < modes->size(); ++m) {
+    if (std::count(found[m].begin(), found[m].end(), true) != groups) continue;
+    // Robust to a replicate whose nearest pole is another one: per real coordinate the
+    // replicates' spread is 1.4826 MAD, and sum_g (x_g - x̄)² = (G - 1) spread².
+    double sum = 0;
+    for (int k = 0; k < 2 * l; ++k) {
+      std::vector<double> x;
+      for (const auto& r : outside[m]) x.push_back(k < l ? r(k).real() : r(k - l).imag());
+      const double median = Median(x);
+      for (double& v : x) v = std::abs(v - median);
+      const double spread = 1.4826 * Median(x);
+      sum += (groups - 1.0) * spread * spread;
+    }
+    (*modes)[m].shape_std = std::sqrt((groups - 1.0) / groups * sum / (2.0 * (l - 1)));
+  }
+}
+
 }  // namespace
 
 const char* SsiMethodName(SsiMethod method) {
@@ -343,6 +427,10 @@ bool SsiOptions::IsValid(std::string* error) const {
   };
   if (block_rows < 2)
     return fail(fmt::format("block rows must be >= 2, got {}", block_rows));
+  if (shape_jackknife_groups < 0) {
+    return fail(fmt::format("shape jackknife groups must be >= 0, got {}",
+                            shape_jackknife_groups));
+  }
   if (first_lag < 1)
     return fail(fmt::format("first lag must be >= 1, got {}", first_lag));
   if (min_order < 2 || order_step < 1 || (max_order != 0 && max_order < min_order)) {
@@ -490,6 +578,7 @@ SsiResult IdentifyModes(const Correlations& correlations, const SsiOptions& opti
   if (options.uncertainty && correlations.num_blocks() >= 10) {
     AddUncertainty(correlations, svd, subspace, i, options.first_lag, sorted_poles,
                    &result.modes);
+    if (l > 1) AddShapeUncertainty(correlations, options, &result.modes);
     result.uncertainty_blocks = correlations.num_blocks();
   }
   for (const auto& poles : by_order) {

@@ -65,6 +65,39 @@ TEST(Calibration, ReachesTheTruthFromNominalAndFarStarts) {
   }
 }
 
+// With identified_shape_std each mode's shape counts with its own sigma: a shape that
+// the identification reports as poorly known no longer pulls the fit away.
+double WorstCornerError(const CalibrationSummary& s, const Vehicle& truth) {
+  double worst = 0;
+  for (Corner c : kAllCorners) {
+    worst = std::max(
+        {worst, std::abs(Value(s, c, false) / truth.corner(c).spring_stiffness - 1),
+         std::abs(Value(s, c, true) / truth.corner(c).damper_coefficient - 1)});
+  }
+  return worst;
+}
+
+TEST(Calibration, WeighsEachShapeByItsIdentifiedSigma) {
+  const Vehicle nominal = LoadVehicle("reference");
+  const Vehicle truth = ApplyFaults(nominal, {ParseFault("FL:damper:0.5")});
+  std::vector<IdentifiedMode> modes = ExactModes(truth);
+  for (IdentifiedMode& m : modes) m.shape_std = 0.01;
+  // The roll shape badly off, and reported so.
+  modes[static_cast<int>(ModeLabel::kRoll)].shape(0) *= 1.6;
+  modes[static_cast<int>(ModeLabel::kRoll)].shape_std = 2.0;
+  CalibrationOptions options;
+  options.global_runs = 0;
+  const double constant =
+      WorstCornerError(Calibrate(nominal, CornerLayout(nominal), modes, options), truth);
+  options.identified_shape_std = true;
+  const double own =
+      WorstCornerError(Calibrate(nominal, CornerLayout(nominal), modes, options), truth);
+  EXPECT_LT(own, 0.02);
+  EXPECT_GT(constant, 2 * own) << constant << " vs " << own;
+  options.shape_std_scale = 0;
+  EXPECT_THROW(Calibrate(nominal, CornerLayout(nominal), modes, options), Error);
+}
+
 TEST(Calibration, GlobalStartsFindTheTruthOfTheSuv) {
   const Vehicle nominal = LoadVehicle("midsize_suv");
   const Vehicle truth =

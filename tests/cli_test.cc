@@ -227,6 +227,12 @@ TEST(Cli, CalibratePrintsTheCornerTableAndWritesJson) {
       0);
   const Result r = RunCli("calibrate " + csv + " --vehicle reference -o " + json);
   ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(RunCli("calibrate " + csv + " --vehicle reference --shape-std-from-data 0.6")
+                .status,
+            0);
+  EXPECT_EQ(
+      RunCli("calibrate " + csv + " --vehicle reference --shape-std-from-data 0").status,
+      2);
   for (const char* text :
        {"spring k [N/m]", "damper c [N s/m]", "FL", "RR", "bounce", "Fit:"}) {
     EXPECT_NE(r.out.find(text), std::string::npos) << text << "\n" << r.out;

@@ -68,6 +68,8 @@ TEST_F(SimulatedRecording, FindsTheBodyModes) {
                 e.zeta_tolerance * Truth(e.label).damping_ratio);
     EXPECT_GT(m.frequency_std, 0);
     EXPECT_GT(m.damping_ratio_std, 0);
+    EXPECT_GT(m.shape_std, 0);
+    EXPECT_LT(m.shape_std, 0.5);
   }
   for (const IdentifiedMode& m : r.modes) EXPECT_GE(m.damping_ratio, 0.02);
   ASSERT_EQ(r.bands.size(), 1u);

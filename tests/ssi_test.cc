@@ -92,6 +92,9 @@ TEST(StochasticSubspace, RecoversTwoDofModes) {
       EXPECT_NEAR(r.modes[k].damping_ratio, truth[k].zeta, 0.15 * truth[k].zeta);
       EXPECT_TRUE(std::isfinite(r.modes[k].frequency_std));
       EXPECT_GT(r.modes[k].damping_ratio_std, 0);
+      // The shapes' jackknife sigma: positive, and small for this clean record.
+      EXPECT_GT(r.modes[k].shape_std, 0);
+      EXPECT_LT(r.modes[k].shape_std, 0.05);
       Eigen::VectorXcd shape(2);
       shape << truth[k].shape[0], truth[k].shape[1];
       const double mac = std::norm(shape.dot(r.modes[k].shape)) /

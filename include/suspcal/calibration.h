@@ -33,6 +33,11 @@ struct CalibrationOptions {
   // sensors (eq. 2.7). SSI gives none for shapes; this default is the scatter measured
   // over seeds on 10-minute records (docs/calibration.md §5).
   double shape_std = 0.05;
+  // Use each mode's own shape sigma from the identification (its jackknife, eq. 6.11 of
+  // docs/identification.md), times shape_std_scale, where it has one; shape_std where
+  // not.
+  bool identified_shape_std = false;
+  double shape_std_scale = 1.0;
   // Floors on the identified sigma of f (relative) and zeta (absolute): a mode whose
   // first-order sigma is missing or implausibly small gets these.
   double min_relative_frequency_std = 0.002;
@@ -98,8 +103,8 @@ struct Ambiguity {
 };
 
 struct CalibrationSummary {
-  Vehicle fitted;        // the nominal vehicle with the fitted values
-  SensorLayout layout;   // where the modes' shapes were identified
+  Vehicle fitted;       // the nominal vehicle with the fitted values
+  SensorLayout layout;  // where the modes' shapes were identified
   std::vector<ParameterEstimate> parameters;
   Eigen::MatrixXd correlation;  // of the estimates (parameters x parameters)
   std::vector<ModeFit> modes;   // every identified mode, by frequency

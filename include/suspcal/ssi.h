@@ -63,6 +63,9 @@ struct SsiOptions {
   int min_cluster_size = 5;
   // Compute sigma_f and sigma_zeta from the block correlations (needs >= 10 blocks).
   bool uncertainty = true;
+  // Groups of blocks left out in turn for the shapes' jackknife (eq. 6.11), with the
+  // uncertainty; 0 = no shape uncertainty.
+  int shape_jackknife_groups = 10;
 
   bool IsValid(std::string* error) const;
 };
@@ -85,7 +88,11 @@ struct IdentifiedMode {
   double frequency_hz = 0;
   double frequency_std = 0;  // Hz, first-order uncertainty (NaN if not computed)
   double damping_ratio = 0;
-  double damping_ratio_std = 0;     // NaN if not computed
+  double damping_ratio_std = 0;  // NaN if not computed
+  // Standard deviation of one real component of the unit-norm shape outside itself (the
+  // part a calibration compares, eq. 6.11), by a delete-a-group jackknife; NaN if not
+  // computed.
+  double shape_std = 0;
   std::complex<double> eigenvalue;  // continuous-time pole, 1/s
   Eigen::VectorXcd shape;           // at the channels, largest entry 1 + 0i
   double mpc = 0;
