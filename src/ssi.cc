@@ -358,8 +358,15 @@ void AddShapeUncertainty(const Correlations& c, const SsiOptions& options,
   std::vector<std::vector<bool>> found(modes->size(), std::vector<bool>(groups, false));
   internal::ParallelFor(groups, [&](int g) {
     const Correlations loo = WithoutGroup(c, g, groups);
-    const internal::SubspaceMatrix subspace = internal::BuildSubspaceMatrix(
-        loo, options.method, options.block_rows, options.first_lag);
+    // Without a group, SSI-data's Gram is no longer exactly one of data and may not
+    // factor: that replicate is then missing, and the mode gets no shape sigma.
+    internal::SubspaceMatrix subspace;
+    try {
+      subspace = internal::BuildSubspaceMatrix(loo, options.method, options.block_rows,
+                                               options.first_lag);
+    } catch (const Error&) {
+      return;
+    }
     // The system matrices need U and S only.
     Eigen::BDCSVD<Eigen::MatrixXd> thin(subspace.h, Eigen::ComputeThinU);
     if (thin.info() != Eigen::Success) return;

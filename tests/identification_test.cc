@@ -159,6 +159,17 @@ TEST(Identification, SkipsTheRoadInputDelay) {
     EXPECT_NEAR(r.modes[k].frequency_hz, t.frequency_hz, 0.07 * t.frequency_hz);
     EXPECT_NEAR(r.modes[k].damping_ratio, t.damping_ratio, 0.45 * t.damping_ratio);
   }
+  // SSI-data on another seed's record, without the delay: there the shape jackknife's
+  // Gram without a group of blocks does not factor, which must not fail the
+  // identification; the modes then have no shape sigma.
+  simulation.seed = 1;
+  const Eigen::MatrixXd y1 = problems::SimulatedRecord(v, layout, simulation);
+  IdentificationResult d;
+  ASSERT_NO_THROW(d = IdentifyData(y1, info, CalibrationIdentificationOptions()));
+  LabelModes(v, layout, &d);
+  const int bounce = Find(d, "bounce");
+  ASSERT_GE(bounce, 0) << d.Report();
+  EXPECT_TRUE(std::isnan(d.modes[bounce].shape_std));
   options.input_delay_s = -0.1;
   EXPECT_THROW(IdentifyData(y, info, options), Error);
 }
