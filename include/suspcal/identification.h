@@ -92,7 +92,8 @@ void LabelModes(const Vehicle& vehicle, const SensorLayout& layout,
                 double max_frequency_offset = 0.15);
 
 // {"sampling_rate_hz", "channels", "block_rows", "bands", "modes": [{"label",
-// "frequency_hz", "frequency_std", "damping_ratio", "damping_ratio_std", "shape",
+// "frequency_hz", "frequency_std", "damping_ratio", "damping_ratio_std", "shape_std",
+// "shape",
 // "mpc", "mpd", "poles_in_cluster", ...}]}, whole or not at all.
 void WriteIdentificationJson(const std::string& path, const IdentificationResult& result);
 
