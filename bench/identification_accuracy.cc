@@ -86,6 +86,24 @@ struct Stats {
   }
 };
 
+// Seeds 1..seeds of `options` at 30 dB: each label's samples over the runs.
+std::map<std::string, Stats> RunSeeds(const Vehicle& vehicle, SimulationOptions options,
+                                      const IdentificationOptions& identification,
+                                      int seeds, const std::vector<std::string>& labels) {
+  std::map<std::string, Stats> stats;
+  options.noise_snr_db = 30;
+  for (int seed = 1; seed <= seeds; ++seed) {
+    options.seed = seed;
+    const auto found = RunOnce(vehicle, options, identification);
+    for (const std::string& label : labels) {
+      ++stats[label].runs;
+      const auto it = found.find(label);
+      if (it != found.end()) stats[label].samples.push_back(it->second);
+    }
+  }
+  return stats;
+}
+
 }  // namespace
 
 // Signed mean errors on long, nearly noise-free records: what remains is bias. One band
@@ -133,23 +151,14 @@ int DelayStudy(int seeds) {
     const Vehicle vehicle = LoadVehicle(name);
     for (SsiMethod method : {SsiMethod::kCovariance, SsiMethod::kData}) {
       for (bool skip : {false, true}) {
-        std::map<std::string, Stats> stats;
-        for (int seed = 1; seed <= seeds; ++seed) {
-          SimulationOptions options;
-          options.noise_snr_db = 30;
-          options.seed = seed;
-          options.road = ParseRoad("iso8608:C", std::nullopt);
-          IdentificationOptions identification;
-          identification.ssi.method = method;
-          if (skip)
-            identification.input_delay_s = InputDelay(options.road, vehicle.wheelbase());
-          const auto found = RunOnce(vehicle, options, identification);
-          for (const char* label : {"bounce", "pitch", "roll"}) {
-            ++stats[label].runs;
-            const auto it = found.find(label);
-            if (it != found.end()) stats[label].samples.push_back(it->second);
-          }
-        }
+        SimulationOptions options;
+        options.road = ParseRoad("iso8608:C", std::nullopt);
+        IdentificationOptions identification;
+        identification.ssi.method = method;
+        if (skip)
+          identification.input_delay_s = InputDelay(options.road, vehicle.wheelbase());
+        std::map<std::string, Stats> stats = RunSeeds(vehicle, options, identification,
+                                                      seeds, {"bounce", "pitch", "roll"});
         for (const char* label : {"bounce", "pitch", "roll"}) {
           const Stats& st = stats[label];
           double sf = 0, af = 0, sz = 0, az = 0;
@@ -186,20 +195,11 @@ int main(int argc, char** argv) {
     const Vehicle vehicle = LoadVehicle(name);
     for (const char* road : {"white", "iso8608:C"}) {
       for (double reduction : {0.0, 0.25, 0.5, 0.8}) {
-        std::map<std::string, Stats> stats;
-        for (int seed = 1; seed <= seeds; ++seed) {
-          SimulationOptions options;
-          options.noise_snr_db = 30;
-          options.seed = seed;
-          options.road = ParseRoad(road, std::nullopt);
-          if (reduction > 0) options.faults = {{Corner::kFL, Part::kDamper, reduction}};
-          const auto found = RunOnce(vehicle, options);
-          for (const char* label : labels) {
-            ++stats[label].runs;
-            const auto it = found.find(label);
-            if (it != found.end()) stats[label].samples.push_back(it->second);
-          }
-        }
+        SimulationOptions options;
+        options.road = ParseRoad(road, std::nullopt);
+        if (reduction > 0) options.faults = {{Corner::kFL, Part::kDamper, reduction}};
+        std::map<std::string, Stats> stats =
+            RunSeeds(vehicle, options, {}, seeds, {std::begin(labels), std::end(labels)});
         const std::string prefix =
             fmt::format("{} / {} / -{:.0f} %", name, road, 100 * reduction);
         for (const char* label : labels) stats[label].Print(prefix, label);
