@@ -355,7 +355,8 @@ void AddShapeUncertainty(const Correlations& c, const SsiOptions& options,
   for (const IdentifiedMode& m : *modes) top = std::max(top, m.order);
   std::vector<std::vector<Eigen::VectorXcd>> outside(
       modes->size(), std::vector<Eigen::VectorXcd>(groups));
-  std::vector<std::vector<bool>> found(modes->size(), std::vector<bool>(groups, false));
+  // char, not bool: the groups' threads write neighbouring entries.
+  std::vector<std::vector<char>> found(modes->size(), std::vector<char>(groups, 0));
   internal::ParallelFor(groups, [&](int g) {
     const Correlations loo = WithoutGroup(c, g, groups);
     // Without a group, SSI-data's Gram is no longer exactly one of data and may not
@@ -390,11 +391,11 @@ void AddShapeUncertainty(const Correlations& c, const SsiOptions& options,
       }
       outside[m][g] =
           OutsidePart(s.c * eig.eigenvectors().col(best), mode.shape.normalized());
-      found[m][g] = true;
+      found[m][g] = 1;
     }
   });
   for (size_t m = 0; m < modes->size(); ++m) {
-    if (std::count(found[m].begin(), found[m].end(), true) != groups) continue;
+    if (std::count(found[m].begin(), found[m].end(), 1) != groups) continue;
     // Robust to a replicate whose nearest pole is another one: per real coordinate the
     // replicates' spread is 1.4826 MAD, and sum_g (x_g - x̄)² = (G - 1) spread².
     double sum = 0;
