@@ -61,6 +61,9 @@ void Run(CalibrateArgs& args) {
     }
   }
   ApplySpeed(args.speed, &vehicle, &args.identification);
+  if (args.calibration.identified_shape_std) {
+    args.identification.ssi.shape_jackknife_groups = SsiOptions().shape_jackknife_groups;
+  }
   const SensorLayout layout = LayoutOrCorners(args.layout, vehicle);
   args.identification.recording.channels = layout.names();
   IdentificationResult identified =

@@ -50,7 +50,12 @@ struct Settings {
   // default, like calibrate.
   bool skip_delay = false;
 };
-Settings settings;
+Settings settings = [] {
+  Settings s;
+  // The shapes' sigmas are printed beside their scatter, and shape_std_scale= uses them.
+  s.identification.ssi.shape_jackknife_groups = SsiOptions().shape_jackknife_groups;
+  return s;
+}();
 
 struct Outcome {
   bool fitted = false;

@@ -11,10 +11,6 @@
 namespace suspcal {
 namespace {
 
-std::string PartName(Corner c, bool damper) {
-  return ParameterName(c, damper ? Part::kDamper : Part::kSpring);
-}
-
 PartHealth Assess(const ParameterEstimate& estimate, double reference,
                   const HealthOptions& options) {
   PartHealth h;
@@ -91,8 +87,8 @@ void WriteCalibrationJson(const std::string& path, const std::string& recording,
   doc["vehicle"] = calibration.fitted.name;
   doc["recording"] = recording;
   for (Corner c : kAllCorners) {
-    const ParameterEstimate* k = calibration.Find(PartName(c, false));
-    const ParameterEstimate* d = calibration.Find(PartName(c, true));
+    const ParameterEstimate* k = calibration.Find(ParameterName(c, Part::kSpring));
+    const ParameterEstimate* d = calibration.Find(ParameterName(c, Part::kDamper));
     doc["corners"][CornerName(c)] = {{"spring_stiffness", k->value},
                                      {"spring_stiffness_std", Number(k->std_dev)},
                                      {"damper_coefficient", d->value},
@@ -178,8 +174,11 @@ HealthAssessment AssessHealth(const CalibrationSummary& calibration,
   HealthAssessment out;
   for (Corner c : kAllCorners) {
     for (bool damper : {true, false}) {
-      const ParameterEstimate* p = calibration.Find(PartName(c, damper));
-      if (p == nullptr) ThrowBadInput("the calibration has no " + PartName(c, damper));
+      const ParameterEstimate* p =
+          calibration.Find(ParameterName(c, damper ? Part::kDamper : Part::kSpring));
+      if (p == nullptr)
+        ThrowBadInput("the calibration has no " +
+                      ParameterName(c, damper ? Part::kDamper : Part::kSpring));
       const CornerParameters& ref = reference.corner(c);
       PartHealth& h =
           damper ? out.corners[Index(c)].damper : out.corners[Index(c)].spring;
@@ -194,8 +193,8 @@ std::string HealthAssessment::Report(const CalibrationSummary& calibration) cons
       fmt::format("  {:<6} {:>18} {:<34} {:>16} {}\n", "corner", "spring k [N/m]",
                   "  change", "damper c [N s/m]", "  change");
   for (Corner c : kAllCorners) {
-    const ParameterEstimate* k = calibration.Find(PartName(c, false));
-    const ParameterEstimate* d = calibration.Find(PartName(c, true));
+    const ParameterEstimate* k = calibration.Find(ParameterName(c, Part::kSpring));
+    const ParameterEstimate* d = calibration.Find(ParameterName(c, Part::kDamper));
     const CornerHealth& h = corner(c);
     out += fmt::format("  {:<6} {:>18} {:<34} {:>16} {}\n", CornerName(c),
                        fmt::format("{:.0f} ± {:.0f}", k->value, k->std_dev),

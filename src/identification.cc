@@ -231,6 +231,9 @@ void AssignHopSides(const Vehicle& vehicle, const SensorLayout& layout,
 IdentificationOptions CalibrationIdentificationOptions() {
   IdentificationOptions options;
   options.ssi.method = SsiMethod::kData;
+  // The calibration uses the shapes' sigmas only when asked
+  // (CalibrationOptions::identified_shape_std), and their jackknife doubles the time.
+  options.ssi.shape_jackknife_groups = 0;
   return options;
 }
 

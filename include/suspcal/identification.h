@@ -45,7 +45,8 @@ struct IdentificationOptions {
 
 // The identification settings of `calibrate`: the defaults with SSI-data, which gave the
 // calibration smaller errors and better detection than SSI-cov over the same 680 runs
-// (docs/calibration.md §5).
+// (docs/calibration.md §5), and without the shapes' jackknife, which the calibration
+// uses only when asked (set ssi.shape_jackknife_groups for it).
 IdentificationOptions CalibrationIdentificationOptions();
 
 // One analysis band.
