@@ -49,16 +49,15 @@ std::string CorrelationText(const CalibrationSummary& s) {
 // The record's cross-spectrum, streamed from the file in the channels' order of
 // `channels`.
 CrossSpectrum FileSpectrum(const CalibrateArgs& args,
-                             const std::vector<std::string>& channels) {
+                           const std::vector<std::string>& channels) {
   RecordingOptions reading = args.identification.recording;
   reading.channels = channels;
   const RecordingInfo info = ScanRecording(args.recording, reading);
   CrossSpectrumEstimator estimator = SpectrumEstimatorFor(
       static_cast<int>(info.channels.size()), info.sample_rate, args.spectral);
-  StreamRecording(info, kStreamChunkSamples,
-                  [&](const Eigen::Ref<const Eigen::MatrixXd>& chunk) {
-                    estimator.Consume(chunk);
-                  });
+  StreamRecording(
+      info, kStreamChunkSamples,
+      [&](const Eigen::Ref<const Eigen::MatrixXd>& chunk) { estimator.Consume(chunk); });
   if (estimator.segments() < 2) {
     ThrowBadInput(fmt::format(
         "{}: {} samples are too few for the spectral fit, which needs two "
@@ -196,6 +195,11 @@ void AddCalibrateCommand(CLI::App& root) {
   cmd->add_flag("--free-masses", args->spectral.free_masses,
                 "the spectral fit also fits the masses: body mass, pitch and roll "
                 "inertia, unsprung masses (for a car whose load is not known)");
+  cmd->add_flag("!--anti-aliased", args->spectral.aliasing,
+                "the record was low-pass filtered before sampling (a data logger's "
+                "anti-alias filter): the spectral fit does not model content folded "
+                "from above the Nyquist frequency, as it does by default for records "
+                "sampled at instants, like the simulator's");
   AddInputDelayOptions(cmd, &args->speed, &args->identification);
   cmd->add_flag("--free-tyres", c.free_tyre_stiffness,
                 "also fit the tyre stiffness of each axle");

@@ -7,7 +7,8 @@
 //        (optionally one vehicle, road; settings method=cov|data, shape_std=X, hops=0|1,
 //        max_order=N, delay=road|0: whether the identification is told the road's input
 //        delay; spectral=1|0: calibrate's default spectral refinement, or the modal fit
-//        alone)
+//        alone; of the spectral fit rear_inputs=1|0, free_masses=0|1, segment=S,
+//        covariance=sandwich|information)
 //        calibration_accuracy length [seeds=10]   (FL damper -50 %, 60-1200 s)
 //        calibration_accuracy bound [seeds=10]    (healthy: std against the Cramér-Rao
 //        bound)
@@ -77,6 +78,8 @@ struct Outcome {
   // Per corner: relative errors of k and c, and their reported relative sigmas.
   std::array<double, kNumCorners> k_error{}, c_error{}, k_sigma{}, c_sigma{};
   std::array<bool, kNumCorners> k_flag{}, c_flag{};
+  // The fit's covariance scale, max(1, chi² over its expected value).
+  double covariance_scale = NAN;
   // Per body mode (bounce, pitch, roll): the per-component scatter of the identified
   // unit-norm shape outside the true mode's shape, NaN when not identified.
   std::array<double, 3> shape_scatter{NAN, NAN, NAN};
@@ -143,6 +146,7 @@ Outcome RunOnce(const Case& c, std::uint64_t seed) {
       out.k_flag[i] = h.corner(corner).spring.flagged;
       out.c_flag[i] = h.corner(corner).damper.flagged;
     }
+    out.covariance_scale = s.covariance_scale;
     out.fitted = true;
   } catch (const Error& e) {
     out.error = e.what();
@@ -362,13 +366,25 @@ void PrintBoundStudy(int seeds) {
   std::printf("#### Scatter against the bound (healthy, %d independent records each)\n\n",
               seeds);
   std::printf(
-      "| vehicle / road | part | fits | FL | FR | RL | RR |\n|---|---|---|---|---|---|---|\n");
+      "| vehicle / road | part | fits | covariance scale (median, max) | FL | FR | RL | "
+      "RR "
+      "|\n|---|---|---|---|---|---|---|---|\n");
   for (size_t ci = 0; ci < cases.size(); ++ci) {
     const Vehicle v = LoadVehicle(cases[ci].vehicle);
     InformationBoundOptions bound_options;
     const InformationBound bound = ComputeInformationBound(
-        v, CornerLayout(v), ParseRoad(cases[ci].road, cases[ci].road == "white" ? 0.0 : 15.0),
-        bound_options);
+        v, CornerLayout(v),
+        ParseRoad(cases[ci].road, cases[ci].road == "white" ? 0.0 : 15.0), bound_options);
+    Moments scale;
+    for (int s = 0; s < seeds; ++s) {
+      const Outcome& o = outcomes[ci * seeds + s];
+      if (o.fitted) scale.values.push_back(o.covariance_scale);
+    }
+    const std::string scales =
+        scale.values.empty()
+            ? "-"
+            : fmt::format("{:.2f}, {:.2f}", scale.Median(),
+                          *std::max_element(scale.values.begin(), scale.values.end()));
     for (Part part : {Part::kSpring, Part::kDamper}) {
       std::string row;
       int fits = 0;
@@ -382,15 +398,19 @@ void PrintBoundStudy(int seeds) {
           error.values.push_back(part == Part::kSpring ? o.k_error[c] : o.c_error[c]);
           sigma.values.push_back(part == Part::kSpring ? o.k_sigma[c] : o.c_sigma[c]);
         }
-        const double b = part == Part::kSpring ? bound.spring_std[c] : bound.damper_std[c];
-        row += fmt::format(" std {:.1f}, sigma {:.1f}, bound {:.1f} ({:.2f}) |",
-                           100 * error.Std(), 100 * sigma.Median(), 100 * b, error.Std() / b);
+        const double b =
+            part == Part::kSpring ? bound.spring_std[c] : bound.damper_std[c];
+        row += fmt::format(" {:.2f} / {:.2f} / {:.2f} ({:.2f}, {:.2f}) |",
+                           100 * error.Std(), 100 * sigma.Median(), 100 * b,
+                           sigma.Median() / error.Std(), error.Std() / b);
       }
-      std::printf("| %s / %s | %s | %d/%d |%s\n", cases[ci].vehicle.c_str(),
-                  cases[ci].road.c_str(), PartName(part), fits, seeds, row.c_str());
+      std::printf("| %s / %s | %s | %d/%d | %s |%s\n", cases[ci].vehicle.c_str(),
+                  cases[ci].road.c_str(), PartName(part), fits, seeds, scales.c_str(),
+                  row.c_str());
     }
   }
-  std::printf("\n(%%; in brackets the std over the bound)\n");
+  std::printf(
+      "\n(%%: std / sigma / bound, in brackets sigma over std and std over the bound)\n");
 }
 
 }  // namespace
@@ -420,6 +440,24 @@ bool ApplySetting(const std::string& text) {
   if (key == "spectral") {  // 0: the modal fit alone
     settings.spectral = value == "1";
     return value == "1" || value == "0";
+  }
+  if (key == "rear_inputs") {  // 0: at speed the rear wheels follow the front ones only
+    settings.spectral_options.rear_inputs = value == "1";
+    return value == "1" || value == "0";
+  }
+  if (key == "free_masses") {
+    settings.spectral_options.free_masses = value == "1";
+    return value == "1" || value == "0";
+  }
+  if (key == "segment") {  // the Welch segment, s
+    settings.spectral_options.segment_duration = std::atof(value.c_str());
+    return settings.spectral_options.segment_duration > 0;
+  }
+  if (key == "covariance") {  // sandwich (default) or information
+    settings.spectral_options.covariance = value == "information"
+                                               ? SpectralCovariance::kInformation
+                                               : SpectralCovariance::kSandwich;
+    return value == "information" || value == "sandwich";
   }
   if (key == "hops") {
     settings.calibration.use_hop_modes = value == "1";
@@ -468,9 +506,10 @@ int main(int argc, char** argv) {
   std::printf("Fits that could not be made: %d of %zu runs\n%s", failures,
               outcomes.size(), reasons.c_str());
   if (settings.spectral) {
-    std::printf("Runs whose modal fit could not be made, fitted by the spectrum from the "
-                "nominal values: %d\n",
-                modal_fallbacks.load());
+    std::printf(
+        "Runs whose modal fit could not be made, fitted by the spectrum from the "
+        "nominal values: %d\n",
+        modal_fallbacks.load());
   }
   return 0;
 }

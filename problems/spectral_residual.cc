@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <algorithm>
+#include <array>
 #include <cassert>
 #include <cmath>
 #include <complex>
@@ -11,6 +12,13 @@
 
 namespace suspcal::problems {
 namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+// The folded spectrum (eq. 11.10) is evaluated every this many half-bins: between them
+// it turns by at most 2π · 4 bins · delay, under 0.3 rad on a 20 s segment and a 3 m
+// wheelbase at 10 m/s, and linear interpolation errs by under 1 % of a term that is
+// itself at the noise's level.
+constexpr int kAliasStride = 8;
 
 // The vehicle values in the spectrum's order (internal::MakeVehicleSpectrum): springs,
 // dampers, then with `masses` those of the bounce, pitch, roll and wheel DOFs.
@@ -52,8 +60,10 @@ SpectralResidual::SpectralResidual(const Vehicle& nominal, const SensorLayout& l
       measured_(std::move(measured)),
       input_model_{options.rear_inputs, false},
       masses_(options.masses),
+      aliasing_(options.aliasing),
       free_(VehicleParameters(options.masses)),
-      inputs_(internal::RoadInputs(road, input_model_)) {
+      inputs_(internal::RoadInputs(road, input_model_)),
+      cross_kernels_(HannCrossKernels(measured_.segment)) {
   const int m = layout.size();
   parameters_ = first_nuisance() + inputs_ + m;
   set_num_residuals(m * m * static_cast<int>(measured_.frequencies.size()));
@@ -88,7 +98,54 @@ bool SpectralResidual::GridSpectra(const double* theta, bool derivatives) const 
     spectrum.model(first + k * measured_.bin_width() / 2, &grid_[k],
                    derivatives ? &grid_derivatives_[k] : nullptr);
   });
+  if (aliasing_) AddAliases(spectrum, noise, first, derivatives);
   return true;
+}
+
+void SpectralResidual::AddAliases(const internal::VehicleSpectrum& spectrum,
+                                  const Eigen::VectorXd& noise, double first,
+                                  bool derivatives) const {
+  const int n = static_cast<int>(grid_.size());
+  const int nodes = (n - 1 + kAliasStride - 1) / kAliasStride + 1;
+  const double step = measured_.bin_width() / 2;
+  const double fs = measured_.sample_rate;
+  // The noise-free parameters: the vehicle values and the input levels.
+  const int signal_parameters = first_nuisance() + inputs_;
+  std::vector<Eigen::MatrixXcd> folded(nodes);
+  std::vector<std::vector<Eigen::MatrixXcd>> folded_derivatives(
+      derivatives ? nodes : 0, std::vector<Eigen::MatrixXcd>(parameters_));
+  internal::ParallelFor(nodes, [&](int node) {
+    const double f = first + std::min(node * kAliasStride, n - 1) * step;
+    Eigen::MatrixXcd s;
+    std::vector<Eigen::MatrixXcd> d(derivatives ? parameters_ : 0);
+    for (double alias : {f - fs, f + fs}) {
+      spectrum.model(alias, &s, derivatives ? &d : nullptr);
+      s.diagonal() -= noise.cast<std::complex<double>>();
+      if (alias < f) {
+        folded[node] = s;
+      } else {
+        folded[node] += s;
+      }
+      for (int a = 0; a < (derivatives ? signal_parameters : 0); ++a) {
+        if (alias < f) {
+          folded_derivatives[node][a] = d[a];
+        } else {
+          folded_derivatives[node][a] += d[a];
+        }
+      }
+    }
+  });
+  internal::ParallelFor(n, [&](int k) {
+    const int node = std::min(k / kAliasStride, nodes - 2);
+    const int left = node * kAliasStride;
+    const int right = std::min(left + kAliasStride, n - 1);
+    const double t = static_cast<double>(k - left) / (right - left);
+    grid_[k] += (1 - t) * folded[node] + t * folded[node + 1];
+    for (int a = 0; a < (derivatives ? signal_parameters : 0); ++a) {
+      grid_derivatives_[k][a] +=
+          (1 - t) * folded_derivatives[node][a] + t * folded_derivatives[node + 1][a];
+    }
+  });
 }
 
 void SpectralResidual::ExpectedAt(int k, int parameter, Eigen::MatrixXcd* out) const {
@@ -138,6 +195,80 @@ bool SpectralResidual::Evaluate(double const* const* parameters, double* residua
       PackHermitian(whitened, -scale, rows + a, parameters_);
     }
   });
+  return true;
+}
+
+bool SpectralResidual::InformationAt(const double* theta, Information* out) const {
+  if (!GridSpectra(theta, true)) return false;
+  const int m = layout_.size();
+  const int bins = static_cast<int>(whitening_.size());
+  // whitened[k][a] = A_a(k) = L⁻¹ ∂S̄(f_k)/∂theta_a L⁻ᴴ, the Jacobian's matrices.
+  std::vector<std::vector<Eigen::MatrixXcd>> whitened(
+      bins, std::vector<Eigen::MatrixXcd>(parameters_));
+  internal::ParallelFor(bins, [&](int k) {
+    Eigen::MatrixXcd derivative(m, m);
+    for (int a = 0; a < parameters_; ++a) {
+      ExpectedAt(k, a, &derivative);
+      whitened[k][a] = whitening_[k] * derivative * whitening_[k].adjoint();
+    }
+  });
+  // Per bin k and segment lag: Σ_j tr(A_a(k) G A_b(k + j) Gᴴ), G = L⁻¹(f_k) C
+  // L⁻ᴴ(f_k+j) the whitened covariance of the transforms (eq. 11.9), and |tr G|² of
+  // j = 0, the expected ||R_k||² (eq. 11.7).
+  std::vector<std::array<Eigen::MatrixXd, 2>> sums(bins);
+  std::vector<std::array<double, 2>> traces(bins);
+  const double hop_phase = -2 * kPi * (measured_.segment / 2) / measured_.segment;
+  internal::ParallelFor(bins, [&](int k) {
+    const long bin = std::lround(measured_.frequencies[k] / measured_.bin_width());
+    Eigen::MatrixXcd c(m, m), g(m, m), p(parameters_, m * m), q(parameters_, m * m);
+    for (int lag : {0, 1}) {
+      Eigen::MatrixXd& sum = sums[k][lag];
+      sum.setZero(parameters_, parameters_);
+      for (int j = -kCrossKernelBins; j <= kCrossKernelBins; ++j) {
+        if (k + j < 0 || k + j >= bins) continue;
+        const std::vector<std::complex<double>>& kernel =
+            cross_kernels_[lag][j + kCrossKernelBins];
+        // The kernel's first weight at f_k + (2 min(0, j) - half_width) Δ / 2.
+        const int first = 2 * k + 2 * std::min(0, j);
+        assert(kernel.size() == 2 * std::abs(j) + measured_.kernel.size());
+        c.setZero();
+        for (size_t i = 0; i < kernel.size(); ++i) c += kernel[i] * grid_[first + i];
+        c *= std::polar(1.0, hop_phase * bin * lag);
+        g = whitening_[k] * c * whitening_[k + j].adjoint();
+        if (j == 0) traces[k][lag] = std::norm(g.trace());
+        // Rows vec(A_a G) and vec((A_b(k+j) Gᴴ)ᵀ): their products' traces.
+        for (int a = 0; a < parameters_; ++a) {
+          const Eigen::MatrixXcd left = whitened[k][a] * g;
+          p.row(a) = Eigen::Map<const Eigen::RowVectorXcd>(left.data(), m * m);
+          const Eigen::MatrixXcd right = (whitened[k + j][a] * g.adjoint()).transpose();
+          q.row(a) = Eigen::Map<const Eigen::RowVectorXcd>(right.data(), m * m);
+        }
+        sum += (p * q.transpose()).real();
+      }
+    }
+  });
+  // Cov(g) = (w / K)² [K S0 + (K - 1)(S1 + S1ᵀ)], w = samples / segment (eq. 11.9).
+  Eigen::MatrixXd same = Eigen::MatrixXd::Zero(parameters_, parameters_);
+  Eigen::MatrixXd next = same;
+  Eigen::MatrixXd& information = out->information;
+  information.setZero(parameters_, parameters_);
+  const double w = static_cast<double>(measured_.samples) / measured_.segment;
+  const double segments = measured_.segments;
+  out->expected_chi2 = 0;
+  for (int k = 0; k < bins; ++k) {
+    same += sums[k][0];
+    next += sums[k][1];
+    out->expected_chi2 += w / (segments * segments) *
+                          (segments * traces[k][0] + 2 * (segments - 1) * traces[k][1]);
+    for (int a = 0; a < parameters_; ++a) {
+      for (int b = 0; b < parameters_; ++b) {
+        information(a, b) +=
+            w * whitened[k][a].cwiseProduct(whitened[k][b].conjugate()).sum().real();
+      }
+    }
+  }
+  out->score_covariance = (w / segments) * (w / segments) *
+                          (segments * same + (segments - 1) * (next + next.transpose()));
   return true;
 }
 

@@ -27,6 +27,9 @@ struct SpectralModelOptions {
   // The 7 masses (sprung mass, pitch and roll inertia, unsprung masses FL..RR) are
   // unknowns too (eq. 11.8).
   bool masses = false;
+  // The record was sampled at instants, with no anti-alias filter: the spectrum folded
+  // from f - fs and f + fs is added to the model's (eq. 11.10).
+  bool aliasing = true;
 };
 
 // Residuals (16 per frequency for 4 channels): the entries of
@@ -51,6 +54,18 @@ class SpectralResidual final : public ceres::CostFunction {
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
 
+  // At theta, with the current whitening, for a record whose spectrum is the model's
+  // there (eq. 11.9): Whittle's information JᵀJ, the covariance of the score Jᵀr that
+  // the Welch estimate's correlations between neighbouring bins and overlapping
+  // segments give it (both p x p, p = num_parameters()), and the expected Σ r².
+  struct Information {
+    Eigen::MatrixXd information;
+    Eigen::MatrixXd score_covariance;
+    double expected_chi2 = 0;
+  };
+  // False for an invalid vehicle.
+  bool InformationAt(const double* theta, Information* out) const;
+
   int num_parameters() const { return parameters_; }
   // The vehicle values at the head of theta, in order; the nuisance ones follow.
   const std::vector<FreeParameter>& vehicle_parameters() const { return free_; }
@@ -68,6 +83,10 @@ class SpectralResidual final : public ceres::CostFunction {
   // grid that the kernel smooths, into grid_ and grid_derivatives_. False for an invalid
   // vehicle.
   bool GridSpectra(const double* theta, bool derivatives) const;
+  // Adds the noise-free spectrum at f - fs and f + fs (and its derivatives) to grid_,
+  // evaluated every kAliasStride grid points and interpolated linearly between them.
+  void AddAliases(const internal::VehicleSpectrum& spectrum, const Eigen::VectorXd& noise,
+                  double first, bool derivatives) const;
   // The kernel-smoothed value of grid[.][parameter] (parameter -1: grid_) at bin k.
   void ExpectedAt(int k, int parameter, Eigen::MatrixXcd* out) const;
 
@@ -77,9 +96,11 @@ class SpectralResidual final : public ceres::CostFunction {
   CrossSpectrum measured_;
   internal::InputModel input_model_;
   bool masses_ = false;
+  bool aliasing_ = true;
   std::vector<FreeParameter> free_;
   int inputs_ = 0;
   int parameters_ = 0;
+  CrossKernels cross_kernels_;               // of measured_.segment
   std::vector<Eigen::MatrixXcd> whitening_;  // L⁻¹ per frequency
   // Workspace of the evaluations, kept to save allocations (so one residual object must
   // not be evaluated from two threads at once; Ceres evaluates one block serially).

@@ -3,7 +3,7 @@
 #include <ceres/ceres.h>
 #include <fmt/format.h>
 
-#include <Eigen/SVD>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 
@@ -26,6 +26,7 @@ problems::SpectralModelOptions ModelOptions(const SpectralCalibrationOptions& op
   problems::SpectralModelOptions model;
   model.rear_inputs = options.rear_inputs;
   model.masses = options.free_masses;
+  model.aliasing = options.aliasing;
   return model;
 }
 
@@ -87,6 +88,33 @@ std::vector<double> StartOf(const SpectralResidual& residual, const Vehicle& nom
   return theta;
 }
 
+// The covariance of theta (eq. 11.6): the sandwich H⁺ V H⁺ of Whittle's information H
+// and the score's covariance V (eq. 11.9), or H⁺ alone. By a pseudo-inverse: a channel's
+// noise far below the signal in the band is not determined (it drifts to its bound),
+// and must not spoil the rest.
+Eigen::MatrixXd Covariance(const SpectralResidual::Information& at,
+                           const SpectralCalibrationOptions& options) {
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(at.information);
+  const Eigen::VectorXd& values = eigen.eigenvalues();
+  // Eigenvalues below 1e-14 of the largest are left out, as ceres::Covariance would.
+  constexpr double kRankTolerance = 1e-14;
+  const Eigen::Index n = values.size();
+  Eigen::MatrixXd inverse = Eigen::MatrixXd::Zero(n, n);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    if (!(values(k) > kRankTolerance * values(n - 1))) continue;
+    inverse +=
+        eigen.eigenvectors().col(k) * eigen.eigenvectors().col(k).transpose() / values(k);
+  }
+  const Eigen::MatrixXd covariance =
+      options.covariance == SpectralCovariance::kSandwich
+          ? Eigen::MatrixXd(inverse * at.score_covariance * inverse)
+          : inverse;
+  if (!covariance.allFinite()) {
+    ThrowComputation("the spectral fit's covariance could not be computed");
+  }
+  return covariance;
+}
+
 struct Minimum {
   std::vector<double> theta;
   double cost = 0;
@@ -94,6 +122,7 @@ struct Minimum {
   int reweightings = 0;
   std::string termination;
   Eigen::MatrixXd covariance;  // of theta
+  double expected_chi2 = 0;    // E[Σ r²] (eq. 11.7)
 };
 
 // Reweighted least squares from `theta` (eq. 11.4): each round whitens by the model
@@ -143,25 +172,12 @@ Minimum FitFrom(SpectralResidual* residual, std::vector<double> theta,
   out.cost = solved.final_cost;
   out.termination = std::string(ceres::TerminationTypeToString(solved.termination_type)) +
                     ": " + solved.message;
-  // The covariance (eq. 11.6) by a pseudo-inverse: a channel's noise far below the signal
-  // in the band is not determined (it drifts to its bound), and must not spoil the rest.
-  // (By an SVD of our own rather than ceres::Covariance's dense SVD, whose Eigen
-  // instantiations inside Ceres do not mix with ours under the sanitizers.)
-  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(internal::DenseJacobian(&problem),
-                                              Eigen::ComputeThinV);
-  const Eigen::VectorXd& singular = svd.singularValues();
-  // Singular values below 1e-7 of the largest (eigenvalues of JᵀJ below 1e-14) are
-  // left out, as ceres::Covariance would.
-  constexpr double kRankTolerance = 1e-7;
-  out.covariance = Eigen::MatrixXd::Zero(theta.size(), theta.size());
-  for (Eigen::Index k = 0; k < singular.size(); ++k) {
-    if (!(singular(k) > kRankTolerance * singular(0))) continue;
-    out.covariance += svd.matrixV().col(k) * svd.matrixV().col(k).transpose() /
-                      (singular(k) * singular(k));
-  }
-  if (!out.covariance.allFinite()) {
+  SpectralResidual::Information information;
+  if (!residual->InformationAt(theta.data(), &information)) {
     ThrowComputation("the spectral fit's covariance could not be computed");
   }
+  out.covariance = Covariance(information, options);
+  out.expected_chi2 = information.expected_chi2;
   out.theta = theta;
   return out;
 }
@@ -206,22 +222,15 @@ void FillEstimates(const Vehicle& nominal, const Minimum& minimum,
   }
 }
 
-// chi² over its expectation (eq. 11.7): a Welch estimate of K Hann-windowed,
-// half-overlapping segments is complex Wishart with about K / 1.056 degrees of freedom
-// (Welch 1967), so each whitened residual, scaled by sqrt(samples / segment), has
-// variance (samples / segment) 1.056 / K.
-double Mismatch(const CrossSpectrum& spectrum, const Minimum& minimum, int residuals) {
-  constexpr double kHannOverlapFactor = 1.056;
-  const double expected = static_cast<double>(spectrum.samples) / spectrum.segment *
-                          kHannOverlapFactor / spectrum.segments;
-  return 2 * minimum.cost / residuals / expected;
+// chi² over its expectation (eq. 11.7).
+double Mismatch(const Minimum& minimum) {
+  return 2 * minimum.cost / minimum.expected_chi2;
 }
 
 CalibrationSummary SummaryOf(const Vehicle& nominal, const SensorLayout& layout,
-                             const CrossSpectrum& spectrum,
                              const SpectralResidual& residual, const Minimum& minimum,
                              const SpectralCalibrationOptions& options) {
-  const double mismatch = Mismatch(spectrum, minimum, residual.num_residuals());
+  const double mismatch = Mismatch(minimum);
   if (!(mismatch <= options.max_mismatch)) {
     ThrowComputation(fmt::format(
         "the vehicle model does not explain the record's spectrum: chi² is {:.1f} times "
@@ -318,7 +327,7 @@ CalibrationSummary CalibrateFromSpectrum(const Vehicle& nominal,
   SpectralResidual residual(nominal, layout, road, spectrum, ModelOptions(options));
   const Minimum minimum =
       FitFrom(&residual, StartOf(residual, nominal, start, options), options);
-  return SummaryOf(nominal, layout, spectrum, residual, minimum, options);
+  return SummaryOf(nominal, layout, residual, minimum, options);
 }
 
 CalibrationSummary RefineBySpectrum(const CalibrationSummary& modal,
@@ -348,7 +357,7 @@ CalibrationSummary RefineBySpectrum(const CalibrationSummary& modal,
   std::sort(minima.begin(), minima.end(),
             [](const Minimum& a, const Minimum& b) { return a.cost < b.cost; });
   CalibrationSummary summary =
-      SummaryOf(nominal, modal.layout, spectrum, residual, minima[0], options);
+      SummaryOf(nominal, modal.layout, residual, minima[0], options);
   constexpr double kSameMinimum = 0.05;  // in every ln(value)
   for (size_t k = 1; k < minima.size(); ++k) {
     double distance = 0;

@@ -1,8 +1,10 @@
 #include "suspcal/spectrum.h"
 
+#include <algorithm>
 #include <cassert>
 #include <cmath>
 #include <complex>
+#include <cstdlib>
 #include <unsupported/Eigen/FFT>
 
 namespace suspcal {
@@ -13,22 +15,64 @@ constexpr double kPi = 3.14159265358979323846;
 // its power beyond ±3 bins is below 1e-4 of the whole.
 constexpr int kKernelHalfWidth = 6;
 
+std::vector<double> HannWindow(int segment) {
+  std::vector<double> window(segment);
+  for (int i = 0; i < segment; ++i)
+    window[i] = 0.5 - 0.5 * std::cos(2 * kPi * i / segment);
+  return window;
+}
+
+// The window's transform W(nu) = Σ_n w_n e^{-2πi nu n / fs} at nu = x / 2 bins.
+std::complex<double> Transform(const std::vector<double>& window, int x) {
+  const int n = static_cast<int>(window.size());
+  std::complex<double> w = 0;
+  for (int i = 0; i < n; ++i) w += window[i] * std::polar(1.0, -kPi * x * i / n);
+  return w;
+}
+
+// Σ |W(j / 2 bins)|² over |j| <= kKernelHalfWidth: the kernels' normalisation.
+double KernelNorm(const std::vector<double>& window) {
+  double sum = 0;
+  for (int j = -kKernelHalfWidth; j <= kKernelHalfWidth; ++j)
+    sum += std::norm(Transform(window, j));
+  return sum;
+}
+
 // |W(nu)|² of the window at nu = j / 2 bins, normalised to sum 1.
 std::vector<double> WindowKernel(const std::vector<double>& window) {
-  const int n = static_cast<int>(window.size());
+  const double norm = KernelNorm(window);
   std::vector<double> kernel;
-  double sum = 0;
-  for (int j = -kKernelHalfWidth; j <= kKernelHalfWidth; ++j) {
-    std::complex<double> w = 0;
-    for (int i = 0; i < n; ++i) w += window[i] * std::polar(1.0, -kPi * j * i / n);
-    kernel.push_back(std::norm(w));
-    sum += kernel.back();
-  }
-  for (double& k : kernel) k /= sum;
+  for (int j = -kKernelHalfWidth; j <= kKernelHalfWidth; ++j)
+    kernel.push_back(std::norm(Transform(window, j)) / norm);
   return kernel;
 }
 
 }  // namespace
+
+CrossKernels HannCrossKernels(int segment) {
+  assert(segment >= 8);
+  const std::vector<double> window = HannWindow(segment);
+  const double norm = KernelNorm(window);
+  // W at x half-bins, x = -reach .. reach.
+  const int reach = 2 * kCrossKernelBins + kKernelHalfWidth;
+  std::vector<std::complex<double>> transform;
+  for (int x = -reach; x <= reach; ++x) transform.push_back(Transform(window, x));
+  const auto w = [&](int x) { return transform[x + reach]; };
+  const int hop = segment / 2;
+  CrossKernels kernels;
+  for (int lag : {0, 1}) {
+    for (int bins = -kCrossKernelBins; bins <= kCrossKernelBins; ++bins) {
+      std::vector<std::complex<double>>& kernel = kernels[lag][bins + kCrossKernelBins];
+      for (int i = 2 * std::min(0, bins) - kKernelHalfWidth;
+           i <= 2 * std::max(0, bins) + kKernelHalfWidth; ++i) {
+        // W(-i/2 bins) W*(bins - i/2 bins) e^{-πi i lag D / L}.
+        kernel.push_back(w(-i) * std::conj(w(2 * bins - i)) *
+                         std::polar(1.0, -kPi * i * lag * hop / segment) / norm);
+      }
+    }
+  }
+  return kernels;
+}
 
 CrossSpectrumEstimator::CrossSpectrumEstimator(int channels, double sample_rate,
                                                int segment, double low, double high) {
@@ -43,11 +87,8 @@ CrossSpectrumEstimator::CrossSpectrumEstimator(int channels, double sample_rate,
     }
   }
   spectrum_.matrices.assign(bins_.size(), Eigen::MatrixXcd::Zero(channels, channels));
-  window_.resize(segment);
-  for (int i = 0; i < segment; ++i) {
-    window_[i] = 0.5 - 0.5 * std::cos(2 * kPi * i / segment);
-    window_power_ += window_[i] * window_[i];
-  }
+  window_ = HannWindow(segment);
+  for (double w : window_) window_power_ += w * w;
   spectrum_.kernel = WindowKernel(window_);
   buffer_.setZero(channels, segment);
 }

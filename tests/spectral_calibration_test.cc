@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <complex>
 #include <random>
 
 #include "problems/simulated_record.h"
@@ -75,6 +76,42 @@ TEST(CrossSpectrum, WhiteNoiseHasItsDensityAndStreamingChangesNothing) {
   for (double k : a.kernel) sum += k;
   EXPECT_NEAR(sum, 1.0, 1e-12);
   EXPECT_NEAR(a.kernel.front(), a.kernel.back(), 1e-15);
+}
+
+// The cross kernels summed (white noise) against the windows' products in time:
+// Σ_n w_{n + lag D} w_n e^{2πi bins n / L} / Σ w², for even and odd segments.
+TEST(CrossSpectrum, CrossKernelsMatchTheWindowsInTime) {
+  constexpr double kPi = 3.14159265358979323846;
+  for (int segment : {64, 63}) {
+    std::vector<double> w(segment);
+    double power = 0;
+    for (int n = 0; n < segment; ++n) {
+      w[n] = 0.5 - 0.5 * std::cos(2 * kPi * n / segment);
+      power += w[n] * w[n];
+    }
+    const int hop = segment / 2;
+    const CrossKernels kernels = HannCrossKernels(segment);
+    for (int lag : {0, 1}) {
+      for (int bins = -kCrossKernelBins; bins <= kCrossKernelBins; ++bins) {
+        std::complex<double> time = 0;
+        for (int n = 0; n + lag * hop < segment; ++n) {
+          time += w[n + lag * hop] * w[n] * std::polar(1.0, 2 * kPi * bins * n / segment);
+        }
+        time /= power;
+        std::complex<double> sum = 0;
+        for (const auto& q : kernels[lag][bins + kCrossKernelBins]) sum += q;
+        EXPECT_LT(std::abs(sum - time), 1e-4)
+            << "segment " << segment << " lag " << lag << " bins " << bins;
+      }
+    }
+  }
+  const std::vector<std::complex<double>> same =
+      HannCrossKernels(512)[0][kCrossKernelBins];
+  const std::vector<double> kernel =
+      CrossSpectrumEstimator(1, 100, 512, 1, 40).Result().kernel;
+  ASSERT_EQ(same.size(), kernel.size());
+  for (size_t i = 0; i < kernel.size(); ++i)
+    EXPECT_NEAR(same[i].real(), kernel[i], 1e-15);
 }
 
 // The residual's Jacobian against central differences of its residuals.
@@ -171,6 +208,70 @@ TEST(SpectralCalibration, ModelsTheWheelbaseDelayAtSpeed) {
                     s.Find(ParameterName(c, Part::kDamper))->value,
                 1.0, 0.01);
   }
+}
+
+// At speed the information sits in the two channel combinations the road does not
+// drive, which the window's blur fills (eq. 11.3): there Whittle's information alone
+// overstates sigma, and the sandwich of eq. 11.9 gives the scatter over records.
+TEST(SpectralCalibration, SigmaAtSpeedIsTheScatterOverRecords) {
+  const Vehicle v = LoadVehicle("reference_sedan");
+  const RoadOptions road = ParseRoad("iso8608:C", 15.0);
+  SpectralCalibrationOptions sandwich;
+  sandwich.band_high_hz = 6;
+  sandwich.segment_duration = 10.24;
+  SpectralCalibrationOptions information = sandwich;
+  information.covariance = SpectralCovariance::kInformation;
+  constexpr int kRecords = 40;
+  // Per spring and damper (FL..RR springs, then dampers): ln errors and sigmas.
+  std::vector<std::vector<double>> errors(8), sigmas(8), information_sigmas(8);
+  for (int seed = 1; seed <= kRecords; ++seed) {
+    const CrossSpectrum spectrum =
+        SpectrumOf(Record(v, {}, "iso8608:C", 300, 100 + seed), 100, sandwich);
+    const CalibrationSummary s =
+        CalibrateFromSpectrum(v, CornerLayout(v), spectrum, road, v, sandwich);
+    const CalibrationSummary t =
+        CalibrateFromSpectrum(v, CornerLayout(v), spectrum, road, v, information);
+    for (int p = 0; p < 8; ++p) {
+      errors[p].push_back(std::log(s.parameters[p].value / s.parameters[p].nominal));
+      sigmas[p].push_back(s.parameters[p].log_std);
+      information_sigmas[p].push_back(t.parameters[p].log_std);
+      EXPECT_NEAR(t.parameters[p].value / s.parameters[p].value, 1.0, 1e-12);
+    }
+  }
+  const auto mean = [](const std::vector<double>& x) {
+    double sum = 0;
+    for (double e : x) sum += e;
+    return sum / x.size();
+  };
+  double most_overstated = 0;
+  for (int p = 0; p < 8; ++p) {
+    double var = 0;
+    for (double e : errors[p]) var += (e - mean(errors[p])) * (e - mean(errors[p]));
+    const double scatter = std::sqrt(var / (kRecords - 1));
+    SCOPED_TRACE(p);
+    // The std of 40 records is itself uncertain by about 11 %.
+    EXPECT_NEAR(mean(sigmas[p]) / scatter, 1.0, 0.3);
+    most_overstated = std::max(most_overstated, mean(information_sigmas[p]) / scatter);
+  }
+  EXPECT_GT(most_overstated, 1.6);
+}
+
+// The simulator samples at instants, with no anti-alias filter: at speed the content
+// folded from above the Nyquist frequency breaks the delay's pattern in the channel
+// combinations the road does not drive, and unless it is modelled (eq. 11.10) the SUV's
+// chi² on 10 minutes is a third above its expectation.
+TEST(SpectralCalibration, ModelsTheAliasingOfARecordSampledAtInstants) {
+  const Vehicle v = LoadVehicle("midsize_suv");
+  const RoadOptions road = ParseRoad("iso8608:C", 15.0);
+  const CrossSpectrum spectrum = SpectrumOf(Record(v, {}, "iso8608:C", 600, 5), 100);
+  const CalibrationSummary aliased =
+      CalibrateFromSpectrum(v, CornerLayout(v), spectrum, road, v, {});
+  SpectralCalibrationOptions filtered;
+  filtered.aliasing = false;
+  const CalibrationSummary unaliased =
+      CalibrateFromSpectrum(v, CornerLayout(v), spectrum, road, v, filtered);
+  EXPECT_LT(aliased.covariance_scale, 1.06) << unaliased.covariance_scale;
+  EXPECT_GT(unaliased.covariance_scale, 1.25) << aliased.covariance_scale;
 }
 
 // From far starts (every spring and damper at 0.4x or 2.5x nominal) the fit reaches the

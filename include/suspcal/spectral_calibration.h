@@ -18,6 +18,17 @@
 
 namespace suspcal {
 
+// How the spectral fit's covariance is computed (docs/spectral_fit.md eqs. 11.6, 11.9).
+enum class SpectralCovariance {
+  // H⁻¹ V H⁻¹, with V the score's covariance under the Welch estimate's correlations
+  // between neighbouring bins and overlapping segments: the estimator's variance.
+  kSandwich,
+  // H⁻¹, Whittle's information alone, as if each bin were worth samples / segment
+  // independent spectra: right for spectra smooth over a few bins, conservative at
+  // speed.
+  kInformation,
+};
+
 struct SpectralCalibrationOptions {
   // Welch segments (Hann window, 50 % overlap), s; the resolution is 1 / segment.
   double segment_duration = 20.48;
@@ -31,6 +42,10 @@ struct SpectralCalibrationOptions {
   // assemblies are not known exactly: reported as the parameters "sprung_mass",
   // "pitch_inertia", "roll_inertia" and "FL.unsprung_mass" .. "RR.unsprung_mass".
   bool free_masses = false;
+  // The record was sampled with no anti-alias filter (as the simulator samples): the
+  // model adds the spectrum folded from f - fs and f + fs (eq. 11.10). Off for a record
+  // low-pass filtered before sampling.
+  bool aliasing = true;
   // Bounds of each spring and damper, as factors of its nominal value.
   double lower_factor = 0.2;
   double upper_factor = 5.0;
@@ -46,6 +61,7 @@ struct SpectralCalibrationOptions {
   double max_determined_log_std = 0.7;
   // Two refined minima whose chi² (2 x cost) differ by less than this are an ambiguity.
   double ambiguity_chi2 = 4.0;
+  SpectralCovariance covariance = SpectralCovariance::kSandwich;
   // The fit's chi² over its expected value (eq. 11.7) scales the covariance when above 1;
   // above this the model does not explain the record, and the fit is refused.
   double max_mismatch = 10;

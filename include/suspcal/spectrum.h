@@ -4,6 +4,8 @@
 #define SUSPCAL_SPECTRUM_H_
 
 #include <Eigen/Core>
+#include <array>
+#include <complex>
 #include <cstdint>
 #include <vector>
 
@@ -23,6 +25,25 @@ struct CrossSpectrum {
   // to 1: the expected estimate is the true spectrum smoothed by it (eq. 11.3).
   std::vector<double> kernel;
 };
+
+// Bins apart within which the estimate at two bins is correlated (eq. 11.9): the Hann
+// window's correlation of white noise is -2/3 one bin apart, 1/6 two apart and zero
+// beyond; of half-overlapping segments 1/6 at the same bin, 0.14, 0.08 and 0.03 one,
+// two and three bins apart, and below 0.005 beyond.
+inline constexpr int kCrossKernelBins = 3;
+
+// The Hann window's cross kernels of `segment` samples (eq. 11.9): for segments
+// lag = 0, 1 hops apart and bins = -3..3 bins apart, weights q_i on the half-bin grid,
+// i = 2 min(0, bins) - 6 .. 2 max(0, bins) + 6, such that the windowed transforms X_s
+// of the segments have
+//   E[X_s(f_k) X_{s+lag}(f_k + bins Δ)ᴴ] / (fs Σw²)
+//     = e^{-2πi k lag D / L} Σ_i q_i S(f_k + i Δ / 2),   Δ = fs / L, D = ⌊L / 2⌋ the hop,
+// for a process of spectrum S. Indexed [lag][bins + kCrossKernelBins]; the one of
+// lag = bins = 0 is CrossSpectrum's kernel.
+using CrossKernels =
+    std::array<std::array<std::vector<std::complex<double>>, 2 * kCrossKernelBins + 1>,
+               2>;
+CrossKernels HannCrossKernels(int segment);
 
 // Accumulates Hann-windowed, mean-removed segments of `segment` samples with 50 %
 // overlap; keeps one segment of samples, whatever the record's length.
