@@ -124,6 +124,18 @@ void BM_SpectralResidualWithJacobian(benchmark::State& state) {
   SpectralResidualCost(state, true);
 }
 
+// Eq. 11.9: the information and the score's covariance at the start.
+void BM_SpectralInformation(benchmark::State& state) {
+  const Example& e = TheExample();
+  const problems::SpectralResidual residual(e.instance.nominal, e.layout, RoadOptions(),
+                                            SpectrumOf(e));
+  const std::vector<double> theta = residual.NominalStart();
+  problems::SpectralResidual::Information information;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(residual.InformationAt(theta.data(), &information));
+  }
+}
+
 void BM_RefineBySpectrum(benchmark::State& state) {
   const Example& e = TheExample();
   const CrossSpectrum spectrum = SpectrumOf(e);
@@ -131,7 +143,8 @@ void BM_RefineBySpectrum(benchmark::State& state) {
       Calibrate(e.instance.nominal, e.layout, e.identified.modes, CalibrationOptions());
   for (auto _ : state) {
     benchmark::DoNotOptimize(RefineBySpectrum(modal, e.instance.nominal, spectrum,
-                                              RoadOptions(), SpectralCalibrationOptions()));
+                                              RoadOptions(),
+                                              SpectralCalibrationOptions()));
   }
 }
 
@@ -154,6 +167,7 @@ BENCHMARK(BM_IdentifyAndCalibrate)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_CrossSpectrum)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SpectralResidual)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SpectralResidualWithJacobian)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SpectralInformation)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_RefineBySpectrum)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_IdentifyAndCalibrateSpectral)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 

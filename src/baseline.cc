@@ -215,15 +215,16 @@ double LargestLossZ(const CalibrationRecord& r, const Baseline& b) {
 }
 
 // eq. 8.4b: the (1 - false_alarm) quantile of the fleet's own largest loss z, the order
-// statistic of rank ceil((1 - false_alarm)(N + 1)) (at most N, given N >= 1 / false_alarm).
+// statistic of rank ceil((1 - false_alarm)(N + 1)) (at most N, given N >= 1 /
+// false_alarm).
 double FleetQuantileThreshold(const std::vector<const CalibrationRecord*>& used,
                               const Baseline& b, double false_alarm) {
   std::vector<double> largest;
   for (const CalibrationRecord* r : used) largest.push_back(LargestLossZ(*r, b));
   std::sort(largest.begin(), largest.end());
   const int n = static_cast<int>(largest.size());
-  const int rank = std::min(
-      n, static_cast<int>(std::ceil((1 - false_alarm) * (n + 1) - 1e-9)));
+  const int rank =
+      std::min(n, static_cast<int>(std::ceil((1 - false_alarm) * (n + 1) - 1e-9)));
   return largest[rank - 1];
 }
 
@@ -241,6 +242,66 @@ bool BaselineOptions::IsValid(std::string* error) const {
   }
   return false;
 }
+
+namespace {
+
+// The position of `name` among the 8 corner values (springs FL..RR, then dampers), -1
+// for another value.
+int CornerValueIndex(const std::string& name) {
+  for (Corner c : kAllCorners) {
+    if (name == ParameterName(c, Part::kSpring)) return Index(c);
+    if (name == ParameterName(c, Part::kDamper)) return kNumCorners + Index(c);
+  }
+  return -1;
+}
+
+// The correlation of the 8 corner values from the names of `parameters` and the rows of
+// `correlation` (an n x n matrix in their order); empty when they are not exactly the 8.
+Eigen::MatrixXd CornerCorrelation(const std::vector<std::string>& names,
+                                  const Eigen::MatrixXd& correlation) {
+  constexpr int kValues = 2 * kNumCorners;
+  if (static_cast<int>(names.size()) != kValues || correlation.rows() != kValues)
+    return {};
+  std::vector<int> at;
+  for (const std::string& name : names) at.push_back(CornerValueIndex(name));
+  if (std::find(at.begin(), at.end(), -1) != at.end()) return {};
+  Eigen::MatrixXd out(kValues, kValues);
+  for (int i = 0; i < kValues; ++i)
+    for (int j = 0; j < kValues; ++j) out(at[i], at[j]) = correlation(i, j);
+  return out;
+}
+
+Eigen::MatrixXd ReadCornerCorrelation(const nlohmann::json& doc,
+                                      const std::string& path) {
+  const nlohmann::json& parameters = doc["parameters"];
+  const nlohmann::json& rows = doc["correlation"];
+  if (!parameters.is_array() || !rows.is_array() || rows.size() != parameters.size()) {
+    ThrowBadInput(path + ": parameters and correlation must be arrays of one size");
+  }
+  std::vector<std::string> names;
+  for (size_t i = 0; i < parameters.size(); ++i) {
+    names.push_back(internal::RequireString(parameters[i], "name",
+                                            fmt::format("parameters[{}]", i), path));
+  }
+  const Eigen::Index n = static_cast<Eigen::Index>(names.size());
+  Eigen::MatrixXd correlation(n, n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const nlohmann::json& row = rows[i];
+    if (!row.is_array() || static_cast<Eigen::Index>(row.size()) != n) {
+      ThrowBadInput(fmt::format("{}: correlation[{}] must hold {} numbers", path, i, n));
+    }
+    for (Eigen::Index j = 0; j < n; ++j) {
+      if (!row[j].is_number() || !(std::abs(row[j].get<double>()) <= 1 + 1e-9)) {
+        ThrowBadInput(fmt::format("{}: correlation[{}][{}] must be a number in [-1, 1]",
+                                  path, i, j));
+      }
+      correlation(i, j) = row[j].get<double>();
+    }
+  }
+  return CornerCorrelation(names, correlation);
+}
+
+}  // namespace
 
 CalibrationRecord ReadCalibrationJson(const std::string& path) {
   const nlohmann::json doc = internal::ParseJson(internal::ReadTextFile(path), path);
@@ -275,7 +336,11 @@ CalibrationRecord ReadCalibrationJson(const std::string& path) {
     internal::RequireObject(doc["fit"], "fit", path);
     r.covariance_scale =
         internal::RequirePositive(doc["fit"], "covariance_scale", "fit", path);
+    if (doc["fit"].contains("method"))
+      r.method = internal::RequireString(doc["fit"], "method", "fit", path);
   }
+  if (doc.contains("parameters") && doc.contains("correlation"))
+    r.correlation = ReadCornerCorrelation(doc, path);
   return r;
 }
 
@@ -297,6 +362,10 @@ CalibrationRecord RecordOf(const CalibrationSummary& calibration,
   r.layout = calibration.layout;
   r.modes = calibration.modes;
   r.covariance_scale = calibration.covariance_scale;
+  r.method = calibration.method;
+  std::vector<std::string> names;
+  for (const ParameterEstimate& p : calibration.parameters) names.push_back(p.name);
+  r.correlation = CornerCorrelation(names, calibration.correlation);
   return r;
 }
 

@@ -1,6 +1,7 @@
 #include "suspcal/joint_calibration.h"
 
 #include <ceres/ceres.h>
+#include <ceres/normal_prior.h>
 #include <fmt/format.h>
 
 #include <Eigen/Eigenvalues>
@@ -34,9 +35,12 @@ struct JointVehicle {
   std::vector<IdentifiedMode> modes;
   std::vector<std::string> labels;  // the separate fit's, "" for a mode it did not use
   std::vector<ModeTarget> targets;
-  std::unique_ptr<ModalResidual> owned;  // until the Ceres problem takes it
-  ModalResidual* residual = nullptr;
-  double covariance_scale = 1;   // of the separate fit; weights its data by 1/it
+  // Its data: the modal residuals of its modes, or for a spectral calibration the
+  // Gaussian summary of its likelihood (eq. 8.11).
+  std::unique_ptr<ceres::CostFunction> owned;  // until the Ceres problem takes it
+  ceres::CostFunction* residual = nullptr;
+  bool spectral = false;
+  double covariance_scale = 1;   // of the separate fit; weights modal data by 1/it
   std::vector<double> theta;     // ln(value / nominal)
   std::vector<bool> determined;  // by the separate fit
   std::vector<bool> tied;
@@ -47,6 +51,57 @@ double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   const size_t n = v.size();
   return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// A spectral calibration with the correlation of its corner values: the joint fit takes
+// its likelihood as the Gaussian about its estimates (eq. 8.11).
+bool IsSpectral(const CalibrationRecord& r) {
+  return r.method == "spectral" && r.correlation.rows() == 2 * kNumCorners;
+}
+
+// Evaluates a vehicle's data term at theta (jacobian row-major, may be null).
+bool EvaluateData(const ceres::CostFunction& data, const double* theta, double* residuals,
+                  double* jacobian) {
+  const double* parameters[] = {theta};
+  double* jacobians[] = {jacobian};
+  return data.Evaluate(parameters, residuals, jacobian ? jacobians : nullptr);
+}
+
+// The Gaussian summary of a spectral calibration's likelihood (eq. 8.11): ½ ||A (theta -
+// theta_hat)||² with AᵀA = Σ⁺, Σ = D R D its covariance of ln values (sigmas D, the
+// correlation R); a value it did not determine (infinite sigma) gets no weight.
+std::unique_ptr<ceres::CostFunction> GaussianSummary(const CalibrationRecord& r,
+                                                     const std::vector<double>& theta) {
+  const int n = 2 * kNumCorners;
+  Eigen::VectorXd log_std(n);
+  for (int i = 0; i < kNumCorners; ++i) {
+    log_std(i) = r.spring_stiffness_std[i] / r.spring_stiffness[i];
+    log_std(kNumCorners + i) = r.damper_coefficient_std[i] / r.damper_coefficient[i];
+  }
+  Eigen::MatrixXd covariance = Eigen::MatrixXd::Zero(n, n);
+  std::vector<int> determined;
+  for (int i = 0; i < n; ++i)
+    if (std::isfinite(log_std(i)) && log_std(i) > 0) determined.push_back(i);
+  const int d = static_cast<int>(determined.size());
+  Eigen::MatrixXd sub(d, d);
+  for (int i = 0; i < d; ++i) {
+    for (int j = 0; j < d; ++j) {
+      const int a = determined[i], b = determined[j];
+      sub(i, j) = log_std(a) * log_std(b) * (a == b ? 1.0 : r.correlation(a, b));
+    }
+  }
+  // A = Λ^-1/2 Uᵀ of the determined block's eigen-decomposition, zero elsewhere.
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(sub);
+  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(n, n);
+  const double tolerance = 1e-12 * eigen.eigenvalues().cwiseAbs().maxCoeff();
+  for (int k = 0; k < d; ++k) {
+    const double lambda = eigen.eigenvalues()(k);
+    if (!(lambda > tolerance)) continue;
+    for (int i = 0; i < d; ++i)
+      a(k, determined[i]) = eigen.eigenvectors()(i, k) / std::sqrt(lambda);
+  }
+  return std::make_unique<ceres::NormalPrior>(
+      a, Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(theta.data(), n)));
 }
 
 void CheckInputs(const Vehicle& nominal, const std::vector<CalibrationRecord>& separate,
@@ -72,6 +127,7 @@ void CheckInputs(const Vehicle& nominal, const std::vector<CalibrationRecord>& s
       ThrowBadInput(fmt::format("{} is a calibration of {}, not of {}", r.source,
                                 r.vehicle, nominal.name));
     }
+    if (IsSpectral(r)) continue;
     if (r.layout.size() == 0 || r.modes.empty()) {
       ThrowBadInput(r.source +
                     ": has no sensors or identified modes; recalibrate it with this "
@@ -88,18 +144,7 @@ JointVehicle MakeVehicle(const Vehicle& nominal, const CalibrationRecord& r,
     v.modes.push_back(m.identified);
     v.labels.push_back(m.used ? m.label : "");
   }
-  v.targets = internal::TargetsOf(v.modes, v.labels, calibration);
   const int n = static_cast<int>(free.size());
-  if (static_cast<int>(v.targets.size()) *
-          ModalResidual::ResidualsPerTarget(r.layout.size()) <
-      n) {
-    ThrowBadInput(
-        fmt::format("{}: its {} used modes give fewer residuals than its {} "
-                    "unknowns",
-                    r.source, v.targets.size(), n));
-  }
-  v.owned = std::make_unique<ModalResidual>(nominal, r.layout, free, v.targets);
-  v.residual = v.owned.get();
   v.covariance_scale = r.covariance_scale;
   const double lower = std::log(calibration.lower_factor);
   const double upper = std::log(calibration.upper_factor);
@@ -116,6 +161,22 @@ JointVehicle MakeVehicle(const Vehicle& nominal, const CalibrationRecord& r,
     v.determined.push_back(std::isfinite(r.damper_coefficient_std[i]));
   }
   for (double& t : v.theta) t = std::clamp(t, lower, upper);
+  v.spectral = IsSpectral(r);
+  if (v.spectral) {
+    v.owned = GaussianSummary(r, v.theta);
+  } else {
+    v.targets = internal::TargetsOf(v.modes, v.labels, calibration);
+    if (static_cast<int>(v.targets.size()) *
+            ModalResidual::ResidualsPerTarget(r.layout.size()) <
+        n) {
+      ThrowBadInput(
+          fmt::format("{}: its {} used modes give fewer residuals than its {} "
+                      "unknowns",
+                      r.source, v.targets.size(), n));
+    }
+    v.owned = std::make_unique<ModalResidual>(nominal, r.layout, free, v.targets);
+  }
+  v.residual = v.owned.get();
   v.tied.assign(n, true);
   return v;
 }
@@ -181,6 +242,10 @@ ceres::Solver::Options SolverOptions(const JointCalibrationOptions& options) {
   return so;
 }
 
+// The modal data are weighted by 1 / the separate fit's covariance scale, as in its
+// sigmas; a spectral calibration's sigmas hold it already.
+double DataScale(const JointVehicle& v) { return v.spectral ? 1.0 : v.covariance_scale; }
+
 // The covariance of one vehicle's theta given the fleet (eq. 8.10): the inverse of its
 // Gauss-Newton information, data (weighted by 1 / covariance scale) plus prior.
 Eigen::MatrixXd Posterior(const JointVehicle& v, const std::vector<double>& tau) {
@@ -189,8 +254,8 @@ Eigen::MatrixXd Posterior(const JointVehicle& v, const std::vector<double>& tau)
   std::vector<double> r(m);
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> jacobian(m, n);
   Eigen::MatrixXd information = Eigen::MatrixXd::Zero(n, n);
-  if (v.residual->Compute(v.theta.data(), r.data(), jacobian.data())) {
-    information = jacobian.transpose() * jacobian / v.covariance_scale;
+  if (EvaluateData(*v.residual, v.theta.data(), r.data(), jacobian.data())) {
+    information = jacobian.transpose() * jacobian / DataScale(v);
   }
   for (int j = 0; j < n; ++j) {
     if (v.tied[j]) information(j, j) += 1 / (tau[j] * tau[j]);
@@ -281,12 +346,15 @@ CalibrationSummary VehicleSummary(const Vehicle& nominal, const CalibrationRecor
     }
   }
   std::vector<double> r(v.residual->num_residuals());
-  if (v.residual->Compute(v.theta.data(), r.data(), nullptr)) {
+  if (EvaluateData(*v.residual, v.theta.data(), r.data(), nullptr)) {
     for (double x : r) s.cost += 0.5 * x * x;
   }
   s.residuals = v.residual->num_residuals();
   s.covariance_scale = v.covariance_scale;
-  s.modes = internal::ModeFits(s.fitted, record.layout, v.modes, v.labels, v.targets);
+  s.method = v.spectral ? "joint spectral" : "joint modal";
+  if (!v.spectral) {
+    s.modes = internal::ModeFits(s.fitted, record.layout, v.modes, v.labels, v.targets);
+  }
   return s;
 }
 
@@ -330,13 +398,12 @@ JointCalibrationSummary CalibrateJointly(const Vehicle& nominal,
   const double upper = std::log(calibration.upper_factor);
   auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
   for (JointVehicle& v : vehicles) {
-    std::unique_ptr<ceres::LossFunction> huber = internal::MakeLoss(calibration);
-    // The data weighted by 1 / covariance scale, as in the separate fit's sigmas.
-    problem.AddResidualBlock(
-        v.owned.release(),
-        new ceres::ScaledLoss(huber.release(), 1 / v.covariance_scale,
-                              ceres::TAKE_OWNERSHIP),
-        v.theta.data());
+    // Modal data with the separate fit's loss, weighted by 1 / its covariance scale.
+    ceres::LossFunction* loss =
+        v.spectral ? nullptr
+                   : new ceres::ScaledLoss(internal::MakeLoss(calibration).release(),
+                                           1 / DataScale(v), ceres::TAKE_OWNERSHIP);
+    problem.AddResidualBlock(v.owned.release(), loss, v.theta.data());
     problem.AddResidualBlock(new problems::RandomEffectResidual(&tau, v.tied), nullptr,
                              v.theta.data(), mu.data());
     for (int j = 0; j < n; ++j) {

@@ -121,8 +121,6 @@ struct Minimum {
   int iterations = 0;
   int reweightings = 0;
   std::string termination;
-  Eigen::MatrixXd covariance;  // of theta
-  double expected_chi2 = 0;    // E[Σ r²] (eq. 11.7)
 };
 
 // Reweighted least squares from `theta` (eq. 11.4): each round whitens by the model
@@ -172,12 +170,6 @@ Minimum FitFrom(SpectralResidual* residual, std::vector<double> theta,
   out.cost = solved.final_cost;
   out.termination = std::string(ceres::TerminationTypeToString(solved.termination_type)) +
                     ": " + solved.message;
-  SpectralResidual::Information information;
-  if (!residual->InformationAt(theta.data(), &information)) {
-    ThrowComputation("the spectral fit's covariance could not be computed");
-  }
-  out.covariance = Covariance(information, options);
-  out.expected_chi2 = information.expected_chi2;
   out.theta = theta;
   return out;
 }
@@ -192,12 +184,13 @@ std::vector<double> ValuesOf(const std::vector<problems::FreeParameter>& free,
 
 // The estimates of the vehicle values `free` (the head of theta) and their correlation.
 void FillEstimates(const Vehicle& nominal, const Minimum& minimum,
+                   const Eigen::MatrixXd& theta_covariance,
                    const std::vector<problems::FreeParameter>& free,
                    const SpectralCalibrationOptions& options,
                    CalibrationSummary* summary) {
   const int n = static_cast<int>(free.size());
   const Eigen::MatrixXd covariance =
-      summary->covariance_scale * minimum.covariance.topLeftCorner(n, n);
+      summary->covariance_scale * theta_covariance.topLeftCorner(n, n);
   const Eigen::VectorXd log_std = covariance.diagonal().cwiseMax(0).cwiseSqrt();
   for (int k = 0; k < n; ++k) {
     ParameterEstimate p;
@@ -222,15 +215,17 @@ void FillEstimates(const Vehicle& nominal, const Minimum& minimum,
   }
 }
 
-// chi² over its expectation (eq. 11.7).
-double Mismatch(const Minimum& minimum) {
-  return 2 * minimum.cost / minimum.expected_chi2;
-}
-
+// The summary of `minimum`, with its covariance (eq. 11.6) and the chi² over its
+// expectation (eq. 11.7), both at its own weights.
 CalibrationSummary SummaryOf(const Vehicle& nominal, const SensorLayout& layout,
-                             const SpectralResidual& residual, const Minimum& minimum,
+                             SpectralResidual* residual, const Minimum& minimum,
                              const SpectralCalibrationOptions& options) {
-  const double mismatch = Mismatch(minimum);
+  SpectralResidual::Information information;
+  if (!residual->Reweight(minimum.theta.data()) ||
+      !residual->InformationAt(minimum.theta.data(), &information)) {
+    ThrowComputation("the spectral fit's covariance could not be computed");
+  }
+  const double mismatch = 2 * minimum.cost / information.expected_chi2;
   if (!(mismatch <= options.max_mismatch)) {
     ThrowComputation(fmt::format(
         "the vehicle model does not explain the record's spectrum: chi² is {:.1f} times "
@@ -241,13 +236,14 @@ CalibrationSummary SummaryOf(const Vehicle& nominal, const SensorLayout& layout,
   summary.method = "spectral";
   summary.covariance_scale = std::max(1.0, mismatch);
   summary.reweightings = minimum.reweightings;
-  summary.fitted = residual.VehicleAt(minimum.theta.data());
+  summary.fitted = residual->VehicleAt(minimum.theta.data());
   summary.layout = layout;
   summary.cost = minimum.cost;
-  summary.residuals = residual.num_residuals();
+  summary.residuals = residual->num_residuals();
   summary.iterations = minimum.iterations;
   summary.termination = minimum.termination;
-  FillEstimates(nominal, minimum, residual.vehicle_parameters(), options, &summary);
+  FillEstimates(nominal, minimum, Covariance(information, options),
+                residual->vehicle_parameters(), options, &summary);
   return summary;
 }
 
@@ -327,7 +323,7 @@ CalibrationSummary CalibrateFromSpectrum(const Vehicle& nominal,
   SpectralResidual residual(nominal, layout, road, spectrum, ModelOptions(options));
   const Minimum minimum =
       FitFrom(&residual, StartOf(residual, nominal, start, options), options);
-  return SummaryOf(nominal, layout, residual, minimum, options);
+  return SummaryOf(nominal, layout, &residual, minimum, options);
 }
 
 CalibrationSummary RefineBySpectrum(const CalibrationSummary& modal,
@@ -357,7 +353,7 @@ CalibrationSummary RefineBySpectrum(const CalibrationSummary& modal,
   std::sort(minima.begin(), minima.end(),
             [](const Minimum& a, const Minimum& b) { return a.cost < b.cost; });
   CalibrationSummary summary =
-      SummaryOf(nominal, modal.layout, residual, minima[0], options);
+      SummaryOf(nominal, modal.layout, &residual, minima[0], options);
   constexpr double kSameMinimum = 0.05;  // in every ln(value)
   for (size_t k = 1; k < minima.size(); ++k) {
     double distance = 0;

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
 #include <cmath>
 #include <filesystem>
 #include <random>
@@ -85,34 +86,6 @@ TEST(JointCalibration, IsMoreAccurateThanSeparateFitsAndEstimatesTheFleet) {
   const JointCalibrationSummary joint =
       CalibrateJointly(nominal, fleet.records, FastOptions(), JointCalibrationOptions());
   ASSERT_EQ(joint.vehicles.size(), fleet.records.size());
-  std::cerr << joint.Report();
-  for (int j = 0; j < 8; ++j) {
-    const Corner c = kAllCorners[j % 4];
-    const bool d = j >= 4;
-    double m = 0, s2 = 0, v2 = 0;
-    int n = fleet.records.size();
-    for (auto& r : fleet.records) m += std::log(Estimate(r, c, d)) / n;
-    for (auto& r : fleet.records) {
-      s2 += std::pow(std::log(Estimate(r, c, d)) - m, 2) / (n - 1);
-      const double sd =
-          d ? r.damper_coefficient_std[Index(c)] : r.spring_stiffness_std[Index(c)];
-      v2 += std::pow(sd / Estimate(r, c, d), 2) / n;
-    }
-    double e2 = 0;
-    for (size_t k = 0; k < fleet.records.size(); ++k)
-      e2 += std::pow(std::log(Estimate(fleet.records[k], c, d) /
-                              TrueValue(fleet.truths[k], c, d)),
-                     2) /
-            n;
-    std::cerr << j << " observed " << std::sqrt(s2) << " sigma " << std::sqrt(v2)
-              << " error " << std::sqrt(e2) << " scale "
-              << fleet.records[j].covariance_scale << "\n";
-  }
-  for (int k = 0; k < 0; ++k)
-    std::cerr << Estimate(fleet.records[k], Corner::kRL, true) << " "
-              << Estimate(joint.vehicles[k], Corner::kRL, true) << " "
-              << TrueValue(fleet.truths[k], Corner::kRL, true) << " sd "
-              << fleet.records[k].damper_coefficient_std[2] << "\n";
   EXPECT_TRUE(joint.converged);
   EXPECT_EQ(joint.parameters, 41 * 8);
   double ratio_sum = 0;
@@ -146,6 +119,94 @@ TEST(JointCalibration, IsMoreAccurateThanSeparateFitsAndEstimatesTheFleet) {
   }
   EXPECT_LT(ratio_sum, 0.85);
   EXPECT_TRUE(joint.untied.empty());
+}
+
+// A spectral calibration of `truth` as the spectral fit would give it (eq. 8.11's
+// input): each ln value off by its sigma (springs 2.5 %, dampers 2 %) times a normal
+// draw with the stated correlation (0.4 between a corner's spring and damper).
+CalibrationSummary SpectralCalibration(const Vehicle& nominal, const Vehicle& truth,
+                                       std::mt19937* engine) {
+  constexpr int n = 2 * kNumCorners;
+  Eigen::MatrixXd correlation = Eigen::MatrixXd::Identity(n, n);
+  for (int i = 0; i < kNumCorners; ++i) {
+    correlation(i, kNumCorners + i) = correlation(kNumCorners + i, i) = 0.4;
+  }
+  const Eigen::MatrixXd root = correlation.llt().matrixL();
+  std::normal_distribution<double> normal;
+  Eigen::VectorXd z(n);
+  for (int i = 0; i < n; ++i) z(i) = normal(*engine);
+  const Eigen::VectorXd draw = root * z;
+  CalibrationSummary s;
+  s.method = "spectral";
+  s.fitted = truth;
+  s.layout = CornerLayout(nominal);
+  s.correlation = correlation;
+  for (int i = 0; i < n; ++i) {
+    const Corner c = kAllCorners[i % kNumCorners];
+    const bool damper = i >= kNumCorners;
+    const double log_std = damper ? 0.02 : 0.025;
+    const double value = TrueValue(truth, c, damper) * std::exp(log_std * draw(i));
+    (damper ? s.fitted.corner(c).damper_coefficient
+            : s.fitted.corner(c).spring_stiffness) = value;
+    ParameterEstimate p;
+    p.name = ParameterName(c, damper ? Part::kDamper : Part::kSpring);
+    p.nominal = TrueValue(nominal, c, damper);
+    p.value = value;
+    p.log_std = log_std;
+    p.std_dev = value * log_std;
+    s.parameters.push_back(p);
+  }
+  return s;
+}
+
+// Spectral calibrations enter as the Gaussian summary of their likelihood (eq. 8.11):
+// the joint estimates are more accurate than the separate ones, from memory and from
+// the calibration files alike.
+TEST(JointCalibration, TiesSpectralCalibrationsByTheirCovariance) {
+  const Vehicle nominal = LoadVehicle("reference");
+  std::mt19937 engine(5);
+  std::vector<Vehicle> truths;
+  std::vector<CalibrationRecord> records, read;
+  const std::string dir = ::testing::TempDir() + "/joint_spectral";
+  std::filesystem::create_directories(dir);
+  for (int k = 0; k < 60; ++k) {
+    truths.push_back(SampleVehicle(nominal, ManufacturingSpread(), 9, k + 1));
+    const CalibrationSummary s = SpectralCalibration(nominal, truths.back(), &engine);
+    records.push_back(RecordOf(s, "vehicle " + std::to_string(k + 1)));
+    const std::string path = dir + "/v" + std::to_string(k) + ".json";
+    WriteCalibrationJson(path, "rec.csv", s, AssessHealth(s, nominal, HealthOptions()));
+    read.push_back(ReadCalibrationJson(path));
+  }
+  EXPECT_EQ(read[0].method, "spectral");
+  ASSERT_EQ(read[0].correlation.rows(), 8);
+  EXPECT_NEAR(read[0].correlation(0, 4), 0.4, 1e-12);
+  const JointCalibrationSummary joint =
+      CalibrateJointly(nominal, records, FastOptions(), JointCalibrationOptions());
+  const JointCalibrationSummary from_files =
+      CalibrateJointly(nominal, read, FastOptions(), JointCalibrationOptions());
+  EXPECT_TRUE(joint.converged);
+  EXPECT_EQ(joint.vehicles[0].method, "joint spectral");
+  for (bool damper : {false, true}) {
+    for (Corner c : kAllCorners) {
+      SCOPED_TRACE(std::string(CornerName(c)) + (damper ? " damper" : " spring"));
+      double separate = 0, together = 0;
+      for (size_t k = 0; k < truths.size(); ++k) {
+        const double truth = TrueValue(truths[k], c, damper);
+        separate += std::pow(std::log(Estimate(records[k], c, damper) / truth), 2);
+        together += std::pow(std::log(Estimate(joint.vehicles[k], c, damper) / truth), 2);
+        EXPECT_NEAR(Estimate(from_files.vehicles[k], c, damper) /
+                        Estimate(joint.vehicles[k], c, damper),
+                    1.0, 1e-6);
+      }
+      // What shrinkage to the fleet can gain at best, sqrt(tau² / (tau² + sigma²)):
+      // springs (spread std 2.9 %, sigma 2.5 %) 0.76, dampers (5.8 %, 2 %) 0.95.
+      const double spread = (damper ? 0.10 : 0.05) / std::sqrt(3.0);
+      const double sigma = damper ? 0.02 : 0.025;
+      const double best = spread / std::hypot(spread, sigma);
+      const double ratio = std::sqrt(together / separate);
+      EXPECT_NEAR(ratio, best, 0.08);
+    }
+  }
 }
 
 TEST(JointCalibration, LeavesAWornPartUntiedWithItsOwnEstimate) {

@@ -4,6 +4,7 @@
 #ifndef SUSPCAL_BASELINE_H_
 #define SUSPCAL_BASELINE_H_
 
+#include <Eigen/Core>
 #include <array>
 #include <string>
 #include <vector>
@@ -30,6 +31,12 @@ struct CalibrationRecord {
   SensorLayout layout;
   std::vector<ModeFit> modes;
   double covariance_scale = 1;
+  // The fit's method ("modal", "spectral"; "" when the file does not say) and the
+  // correlation of its 8 corner values (springs FL..RR, then dampers FL..RR), which the
+  // joint fit of spectral calibrations needs; empty when the file has none or its fit
+  // freed other values too.
+  std::string method;
+  Eigen::MatrixXd correlation;
 };
 
 // Reads a calibration JSON. Throws Error (bad input) naming the file and the missing or
