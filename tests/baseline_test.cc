@@ -175,6 +175,21 @@ TEST(Baseline, JsonRoundTripsAndBadFilesAreRefusedByName) {
               std::string::npos)
         << e.what();
   }
+  // A correlation (read for the joint fit of spectral calibrations) of the wrong shape.
+  const std::string part = R"({"spring_stiffness": 2e4, "spring_stiffness_std": 400, )"
+                           R"("damper_coefficient": 1300, "damper_coefficient_std": 30})";
+  std::ofstream(dir + "/corr.json")
+      << R"({"vehicle": "reference_sedan", "corners": {"FL": )" << part << R"(, "FR": )"
+      << part << R"(, "RL": )" << part << R"(, "RR": )" << part
+      << R"(}, "parameters": [{"name": "FL.spring_stiffness"}, )"
+      << R"({"name": "FL.damper_coefficient"}], "correlation": [[1, 0.2], [0.2]]})";
+  try {
+    ReadCalibrationJson(dir + "/corr.json");
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("corr.json: correlation[1]"), std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(Fleet, SampledVehiclesStayWithinTheSpreadAndAreDeterministic) {
