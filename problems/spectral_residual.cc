@@ -116,24 +116,17 @@ void SpectralResidual::AddAliases(const internal::VehicleSpectrum& spectrum,
       derivatives ? nodes : 0, std::vector<Eigen::MatrixXcd>(parameters_));
   internal::ParallelFor(nodes, [&](int node) {
     const double f = first + std::min(node * kAliasStride, n - 1) * step;
-    Eigen::MatrixXcd s;
-    std::vector<Eigen::MatrixXcd> d(derivatives ? parameters_ : 0);
-    for (double alias : {f - fs, f + fs}) {
-      spectrum.model(alias, &s, derivatives ? &d : nullptr);
-      s.diagonal() -= noise.cast<std::complex<double>>();
-      if (alias < f) {
-        folded[node] = s;
-      } else {
-        folded[node] += s;
-      }
-      for (int a = 0; a < (derivatives ? signal_parameters : 0); ++a) {
-        if (alias < f) {
-          folded_derivatives[node][a] = d[a];
-        } else {
-          folded_derivatives[node][a] += d[a];
-        }
-      }
-    }
+    Eigen::MatrixXcd above;
+    std::vector<Eigen::MatrixXcd> above_derivatives(derivatives ? parameters_ : 0);
+    spectrum.model(f - fs, &folded[node],
+                   derivatives ? &folded_derivatives[node] : nullptr);
+    spectrum.model(f + fs, &above, derivatives ? &above_derivatives : nullptr);
+    // The noise belongs to the record's own frequencies only (the noise derivatives
+    // are not read).
+    folded[node] += above;
+    folded[node].diagonal() -= 2 * noise.cast<std::complex<double>>();
+    for (int a = 0; a < (derivatives ? signal_parameters : 0); ++a)
+      folded_derivatives[node][a] += above_derivatives[a];
   });
   internal::ParallelFor(n, [&](int k) {
     const int node = std::min(k / kAliasStride, nodes - 2);
