@@ -7,7 +7,6 @@
 #include <algorithm>
 #include <cmath>
 
-#include "internal/calibration_setup.h"
 #include "problems/modal_residual.h"
 #include "problems/spectral_residual.h"
 #include "suspcal/error.h"
