@@ -7,8 +7,8 @@
 //        (optionally one vehicle, road; settings method=cov|data, shape_std=X, hops=0|1,
 //        max_order=N, delay=road|0: whether the identification is told the road's input
 //        delay; spectral=1|0: calibrate's default spectral refinement, or the modal fit
-//        alone; of the spectral fit rear_inputs=1|0, free_masses=0|1, segment=S,
-//        covariance=sandwich|information)
+//        alone; of the spectral fit rear_inputs=1|0, free_masses=0|1, aliasing=1|0,
+//        segment=S, covariance=sandwich|information)
 //        calibration_accuracy length [seeds=10]   (FL damper -50 %, 60-1200 s)
 //        calibration_accuracy bound [seeds=10]    (healthy: std against the Cramér-Rao
 //        bound)
@@ -443,6 +443,10 @@ bool ApplySetting(const std::string& text) {
   }
   if (key == "rear_inputs") {  // 0: at speed the rear wheels follow the front ones only
     settings.spectral_options.rear_inputs = value == "1";
+    return value == "1" || value == "0";
+  }
+  if (key == "aliasing") {  // 0: as for a record low-pass filtered before sampling
+    settings.spectral_options.aliasing = value == "1";
     return value == "1" || value == "0";
   }
   if (key == "free_masses") {
