@@ -15,9 +15,9 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 // The folded spectrum (eq. 11.10) is evaluated every this many half-bins: between them
-// it turns by at most 2π · 4 bins · delay, under 0.3 rad on a 20 s segment and a 3 m
-// wheelbase at 10 m/s, and linear interpolation errs by under 1 % of a term that is
-// itself at the noise's level.
+// it turns by 2π · 4 bins · delay, 0.23 rad on 20.48 s segments for a 2.8 m wheelbase at
+// 15 m/s (0.37 rad for 3 m at 10 m/s), so linear interpolation errs by about θ²/8, under
+// 2 % of a term that is itself at the noise's level.
 constexpr int kAliasStride = 8;
 
 // The vehicle values in the spectrum's order (internal::MakeVehicleSpectrum): springs,

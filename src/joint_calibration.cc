@@ -78,7 +78,6 @@ std::unique_ptr<ceres::CostFunction> GaussianSummary(const CalibrationRecord& r,
     log_std(i) = r.spring_stiffness_std[i] / r.spring_stiffness[i];
     log_std(kNumCorners + i) = r.damper_coefficient_std[i] / r.damper_coefficient[i];
   }
-  Eigen::MatrixXd covariance = Eigen::MatrixXd::Zero(n, n);
   std::vector<int> determined;
   for (int i = 0; i < n; ++i)
     if (std::isfinite(log_std(i)) && log_std(i) > 0) determined.push_back(i);
