@@ -70,6 +70,7 @@ add_library(suspcal
   src/information_bound.cc
   src/layout.cc
   src/modal.cc
+  src/modal_refinement.cc
   src/monitor.cc
   src/preprocessing.cc
   src/model.cc
@@ -89,6 +90,7 @@ add_library(suspcal
   src/internal/vehicle_spectrum.cc
   src/internal/whittle.cc
   problems/modal_residual.cc
+  problems/modal_spectrum_residual.cc
   problems/problem_instance.cc
   problems/random_effect_residual.cc
   problems/spectral_residual.cc

@@ -4,6 +4,8 @@
 // Usage: identification_accuracy [seeds=20]
 //        identification_accuracy long   (bias check: 6000 s, 100 dB, seeds 1-3)
 //        identification_accuracy delay [seeds=20]   (ISO road: input delay skipped?)
+//        identification_accuracy refine [seeds=20]  (SSI against its maximum-likelihood
+//                                                    refinement and the bounds)
 #include <fmt/format.h>
 
 #include <cmath>
@@ -17,6 +19,7 @@
 #include "suspcal/fault.h"
 #include "suspcal/identification.h"
 #include "suspcal/modal.h"
+#include "suspcal/modal_refinement.h"
 #include "suspcal/road.h"
 #include "suspcal/simulation.h"
 
@@ -179,7 +182,97 @@ int DelayStudy(int seeds) {
   return 0;
 }
 
+// The body modes of healthy vehicles standing on a white road: SSI-cov (the default)
+// against its maximum-likelihood refinement (docs/identification.md §6b). Beside them
+// the single-mode Cramér-Rao figure of METHOD_NOTES §4 and the refinement's mean
+// predicted sigma, Whittle's information of the multi-mode model: the bound for a
+// model-free estimate of these modes from these four channels.
+int RefinementStudy(int seeds) {
+  std::printf(
+      "| vehicle | mode | estimate | found | mean abs f error %% | mean abs zeta error "
+      "%% | "
+      "std f / f %% | mean sigma f / f %% | single-mode bound f %% | std zeta / zeta %% "
+      "| "
+      "mean sigma zeta / zeta %% | single-mode bound zeta %% |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const char* name : {"reference", "midsize_suv"}) {
+    const Vehicle vehicle = LoadVehicle(name);
+    const SensorLayout layout = CornerLayout(vehicle);
+    const std::vector<Mode> truth = ComputeModes(vehicle, layout);
+    std::map<std::string, Stats> ssi, ml;
+    for (int seed = 1; seed <= seeds; ++seed) {
+      SimulationOptions options;
+      options.noise_snr_db = 30;
+      options.seed = seed;
+      const Eigen::MatrixXd y = problems::SimulatedRecord(vehicle, layout, options);
+      const RecordingInfo info = problems::SimulatedRecordInfo(layout, options, y);
+      IdentificationResult r = IdentifyData(y, info, {});
+      IdentificationResult refined = r;
+      const ModalRefinementOptions refinement;
+      CrossSpectrumEstimator estimator =
+          RefinementSpectrumEstimator(layout.size(), options.sample_rate,
+                                      IdentificationOptions().band_low_hz, refinement);
+      estimator.Consume(y);
+      if (!RefineModes(estimator.Result(), refinement, &refined.modes).refined) {
+        refined.modes.clear();
+      }
+      refined.labels.assign(refined.modes.size(), "");
+      for (auto [result, stats] : {std::pair{&r, &ssi}, std::pair{&refined, &ml}}) {
+        LabelModes(vehicle, layout, result);
+        for (const char* label : {"bounce", "pitch", "roll"}) {
+          Stats& st = (*stats)[label];
+          ++st.runs;
+          for (size_t k = 0; k < result->modes.size(); ++k) {
+            if (result->labels[k] != label) continue;
+            ModeLabel l;
+            ParseModeLabel(label, &l);
+            const Mode& t = truth[static_cast<int>(l)];
+            const IdentifiedMode& m = result->modes[k];
+            st.samples.push_back({m.frequency_hz, m.damping_ratio, t.frequency_hz,
+                                  t.damping_ratio, m.frequency_std, m.damping_ratio_std});
+          }
+        }
+      }
+    }
+    for (const char* label : {"bounce", "pitch", "roll"}) {
+      ModeLabel l;
+      ParseModeLabel(label, &l);
+      const double f = truth[static_cast<int>(l)].frequency_hz;
+      const double z = truth[static_cast<int>(l)].damping_ratio;
+      const double bound_f = std::sqrt(z / (kTwoPi * f * 600));
+      const double bound_z = std::sqrt((1 + z * z) / (kTwoPi * f * z * 600));
+      for (auto [estimate, stats] : {std::pair{"SSI-cov", &ssi}, std::pair{"ML", &ml}}) {
+        const std::vector<Sample>& x = (*stats)[label].samples;
+        const double n = x.size();
+        if (n < 2) continue;
+        double af = 0, az = 0, mf = 0, mz = 0, sf = 0, sz = 0, vf = 0, vz = 0;
+        for (const Sample& s : x) {
+          af += std::abs(s.f / f - 1) / n;
+          az += std::abs(s.zeta / z - 1) / n;
+          mf += s.f / n;
+          mz += s.zeta / n;
+          sf += s.sigma_f / n;
+          sz += s.sigma_zeta / n;
+        }
+        for (const Sample& s : x) {
+          vf += (s.f - mf) * (s.f - mf) / (n - 1);
+          vz += (s.zeta - mz) * (s.zeta - mz) / (n - 1);
+        }
+        std::printf(
+            "| %s | %s | %s | %zu/%d | %.2f | %.1f | %.2f | %.2f | %.2f | %.1f | %.1f | "
+            "%.1f |\n",
+            name, label, estimate, x.size(), (*stats)[label].runs, 100 * af, 100 * az,
+            100 * std::sqrt(vf) / f, 100 * sf / f, 100 * bound_f, 100 * std::sqrt(vz) / z,
+            100 * sz / z, 100 * bound_z);
+      }
+    }
+  }
+  return 0;
+}
+
 int main(int argc, char** argv) {
+  if (argc > 1 && std::string(argv[1]) == "refine")
+    return RefinementStudy(argc > 2 ? std::atoi(argv[2]) : 20);
   if (argc > 1 && std::string(argv[1]) == "long") return LongRecordBias();
   if (argc > 1 && std::string(argv[1]) == "delay")
     return DelayStudy(argc > 2 ? std::atoi(argv[2]) : 20);

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <complex>
 
+#include "internal/hermitian.h"
 #include "internal/parallel.h"
 #include "internal/vehicle_spectrum.h"
 
@@ -32,21 +33,6 @@ std::vector<FreeParameter> VehicleParameters(bool masses) {
   free.push_back({ParameterKind::kRollInertia, Corner::kFL});
   for (Corner c : kAllCorners) free.push_back({ParameterKind::kUnsprungMass, c});
   return free;
-}
-
-// The entries of a Hermitian matrix as m² reals (eq. 11.2): the diagonal, then sqrt(2)
-// Re and sqrt(2) Im of each entry above it, so that their squared sum is ||E||_F².
-void PackHermitian(const Eigen::MatrixXcd& e, double scale, double* out, int stride) {
-  const int m = static_cast<int>(e.rows());
-  const double root2 = std::sqrt(2.0) * scale;
-  int r = 0;
-  for (int i = 0; i < m; ++i) out[stride * r++] = scale * e(i, i).real();
-  for (int i = 0; i < m; ++i) {
-    for (int j = i + 1; j < m; ++j) {
-      out[stride * r++] = root2 * e(i, j).real();
-      out[stride * r++] = root2 * e(i, j).imag();
-    }
-  }
 }
 
 }  // namespace
@@ -178,14 +164,14 @@ bool SpectralResidual::Evaluate(double const* const* parameters, double* residua
     expected = measured_.matrices[k] - expected;
     half.noalias() = l * expected;
     whitened.noalias() = half * l.adjoint();
-    PackHermitian(whitened, scale, residuals + k * per_frequency, 1);
+    internal::PackHermitian(whitened, scale, residuals + k * per_frequency, 1);
     if (!jacobian) return;
     double* rows = jacobians[0] + k * per_frequency * parameters_;
     for (int a = 0; a < parameters_; ++a) {
       ExpectedAt(k, a, &expected);
       half.noalias() = l * expected;
       whitened.noalias() = half * l.adjoint();
-      PackHermitian(whitened, -scale, rows + a, parameters_);
+      internal::PackHermitian(whitened, -scale, rows + a, parameters_);
     }
   });
   return true;

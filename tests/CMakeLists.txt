@@ -42,6 +42,14 @@ target_include_directories(spectral_calibration_test PRIVATE ${PROJECT_SOURCE_DI
                            ${PROJECT_SOURCE_DIR}/src)
 gtest_discover_tests(spectral_calibration_test DISCOVERY_TIMEOUT 60)
 
+# The maximum-likelihood refinement of modes and its residual (problems/ header).
+add_executable(modal_refinement_test modal_refinement_test.cc)
+target_link_libraries(modal_refinement_test PRIVATE suspcal Ceres::ceres
+                      GTest::gtest_main suspcal_warnings)
+target_include_directories(modal_refinement_test PRIVATE ${PROJECT_SOURCE_DIR}
+                           ${PROJECT_SOURCE_DIR}/src)
+gtest_discover_tests(modal_refinement_test DISCOVERY_TIMEOUT 60)
+
 if(SUSPCAL_BUILD_APPS)
   # The command line end to end: exit statuses, messages, and no half-written files.
   add_executable(cli_test cli_test.cc)

@@ -1,0 +1,70 @@
+// Refinement of identified modes by maximum likelihood: Whittle's likelihood of the
+// record's Welch cross-spectral matrices under a discrete-time modal model started from
+// the SSI modes, with the covariance of f, zeta and the shapes from its information.
+// Method and equations: docs/identification.md §6b.
+#ifndef SUSPCAL_MODAL_REFINEMENT_H_
+#define SUSPCAL_MODAL_REFINEMENT_H_
+
+#include <string>
+#include <vector>
+
+#include "suspcal/spectrum.h"
+#include "suspcal/ssi.h"
+
+namespace suspcal {
+
+struct ModalRefinementOptions {
+  // Welch segment, s (> 0): its bins are 1 / segment apart. 20.48 s gives 0.05 Hz, a
+  // seventh of a 1 Hz mode's half-power bandwidth at zeta 0.18.
+  double segment_s = 20.48;
+  // Upper end of the refined band, Hz (the lower is the analysis band's). Cars' body
+  // modes lie below 5 Hz, their wheel hops near 10-15 Hz; the modes above are left as
+  // SSI found them, their tails below it absorbed by the background.
+  double band_high_hz = 5;
+  // Terms Λ_m (f / f_high)^(2m) of the smooth background (eq. 6.12), >= 1.
+  int background_terms = 2;
+  // Times the whitening is refreshed from the model (eq. 6.14), >= 1.
+  int reweightings = 3;
+  // Ceres iterations per reweighting, >= 1.
+  int max_iterations = 50;
+
+  bool IsValid(std::string* error) const;
+};
+
+struct ModalRefinementSummary {
+  bool refined = false;  // false: the SSI values were kept, `message` says why
+  std::string message;
+  int bins = 0;        // frequencies fitted
+  int modes = 0;       // refined (those inside the band, after `dropped`)
+  int dropped = 0;     // SSI modes inside the band the likelihood found spurious
+  int parameters = 0;  // unknowns (4 per mode and channel, plus the background)
+  int iterations = 0;  // Ceres iterations, all reweightings
+  // Σ r² of eq. 6.13 at the estimate over its number of residuals; near 1 when the
+  // model holds (the window's correlations move it by a few percent).
+  double chi2_per_residual = 0;
+  double deviance = 0;  // -2 ln L of the final fit (eq. 6.15)
+};
+
+// The Welch estimator the refinement of a record of `channels` channels at
+// `sample_rate` Hz needs, over [low, options.band_high_hz] Hz. Throws Error (bad input)
+// for invalid options or a band beyond the Nyquist frequency.
+CrossSpectrumEstimator RefinementSpectrumEstimator(int channels, double sample_rate,
+                                                   double low,
+                                                   const ModalRefinementOptions& options);
+
+// Refines those of `modes` (from SSI) inside the spectrum's band jointly
+// by Whittle's maximum likelihood (eqs. 6.12-6.15): frequency, damping ratio, shape,
+// their standard deviations, MPC and MPD are replaced; the cluster statistics stay. A
+// mode whose removal the likelihood ratio test does not reject (eq. 6.16: a duplicate
+// of another, or a spurious pole) is removed from `modes`.
+// When the fit fails (a model spectrum not positive definite, a pole leaving the band
+// or the damping range, two poles merging) the modes are left as they were and the
+// summary says why. Throws Error (bad input) for invalid options or a spectrum of other
+// channels than the modes.
+ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
+                                   const ModalRefinementOptions& options,
+                                   std::vector<IdentifiedMode>* modes);
+
+}  // namespace suspcal
+
+#endif  // SUSPCAL_MODAL_REFINEMENT_H_

@@ -1,0 +1,209 @@
+#include "problems/modal_spectrum_residual.h"
+
+#include <Eigen/Cholesky>
+#include <cassert>
+#include <cmath>
+
+#include "internal/hermitian.h"
+#include "internal/parallel.h"
+
+namespace suspcal::problems {
+namespace {
+
+using Complex = std::complex<double>;
+constexpr double kTwoPi = 6.283185307179586;
+const Complex kI(0, 1);
+
+}  // namespace
+
+ModalSpectrumModel::ModalSpectrumModel(int channels, double sample_rate,
+                                       std::vector<int> references, int background_terms,
+                                       double reference_hz)
+    : channels_(channels),
+      sample_rate_(sample_rate),
+      references_(std::move(references)),
+      background_terms_(background_terms),
+      reference_hz_(reference_hz) {
+  assert(channels > 0 && sample_rate > 0 && background_terms >= 1 && reference_hz > 0);
+}
+
+Eigen::VectorXcd ModalSpectrumModel::Shape(const double* theta, int r) const {
+  const double* p = theta + ModeOffset(r) + 2;
+  Eigen::VectorXcd phi(channels_);
+  for (int c = 0, j = 0; c < channels_; ++c) {
+    if (c == references_[r]) {
+      phi(c) = 1;
+    } else {
+      phi(c) = Complex(p[2 * j], p[2 * j + 1]);
+      ++j;
+    }
+  }
+  return phi;
+}
+
+void ModalSpectrumModel::Evaluate(const double* theta, double f, Eigen::MatrixXcd* s,
+                                  std::vector<Eigen::MatrixXcd>* derivatives) const {
+  const int l = channels_;
+  const Complex z = std::polar(1.0, kTwoPi * f / sample_rate_);
+  Eigen::MatrixXcd half = Eigen::MatrixXcd::Zero(l, l);  // P(z)
+  if (derivatives != nullptr) {
+    derivatives->resize(num_parameters());
+    for (Eigen::MatrixXcd& d : *derivatives) d.setZero(l, l);
+  }
+  for (int r = 0; r < modes(); ++r) {
+    const double* p = theta + ModeOffset(r);
+    const double omega = kTwoPi * p[0], zeta = p[1];
+    const double root = std::sqrt(std::max(0.0, 1 - zeta * zeta));
+    const Complex direction(-zeta, root);  // λ / ω
+    const Complex mu = std::exp(omega * direction / sample_rate_);
+    const Complex a = 1.0 / (z - mu), b = 1.0 / (z - std::conj(mu));
+    const Eigen::VectorXcd phi = Shape(theta, r);
+    Eigen::VectorXcd gamma(l);
+    for (int c = 0; c < l; ++c)
+      gamma(c) = Complex(p[2 * l + 2 * c], p[2 * l + 2 * c + 1]);
+    const Eigen::MatrixXcd outer = phi * gamma.transpose();  // φ γᵀ
+    half += outer * a + outer.conjugate() * b;
+    if (derivatives == nullptr) continue;
+    std::vector<Eigen::MatrixXcd>& d = *derivatives;
+    const int o = ModeOffset(r);
+    // d μ = μ dλ / fs; dP = φγᵀ a² dμ + conj(φγᵀ) b² conj(dμ).
+    const Complex dmu_df = mu * kTwoPi * direction / sample_rate_;
+    const Complex dmu_dzeta =
+        mu * omega * Complex(-1, -zeta / std::max(root, 1e-12)) / sample_rate_;
+    d[o] = outer * (a * a * dmu_df) + outer.conjugate() * (b * b * std::conj(dmu_df));
+    d[o + 1] =
+        outer * (a * a * dmu_dzeta) + outer.conjugate() * (b * b * std::conj(dmu_dzeta));
+    for (int c = 0, j = 0; c < l; ++c) {
+      if (c == references_[r]) continue;
+      d[o + 2 + 2 * j].row(c) = gamma.transpose() * a + gamma.adjoint() * b;
+      d[o + 3 + 2 * j].row(c) = kI * (gamma.transpose() * a - gamma.adjoint() * b);
+      ++j;
+    }
+    for (int c = 0; c < l; ++c) {
+      d[o + 2 * l + 2 * c].col(c) = phi * a + phi.conjugate() * b;
+      d[o + 2 * l + 2 * c + 1].col(c) = kI * (phi * a - phi.conjugate() * b);
+    }
+  }
+  s->resize(l, l);
+  *s = half + half.adjoint();
+  if (derivatives != nullptr) {
+    for (int a = 0; a < BackgroundOffset(); ++a) {
+      Eigen::MatrixXcd& d = (*derivatives)[a];
+      d += d.adjoint().eval();
+    }
+  }
+  const double x = (f / reference_hz_) * (f / reference_hz_);
+  double power = 1;  // x^m
+  for (int m = 0, e = BackgroundOffset(); m < background_terms_; ++m, power *= x) {
+    for (int i = 0; i < l; ++i) {
+      for (int j = i; j < l; ++j, ++e) {
+        (*s)(i, j) += power * theta[e];
+        if (j != i) (*s)(j, i) += power * theta[e];
+        if (derivatives == nullptr) continue;
+        (*derivatives)[e](i, j) = power;
+        (*derivatives)[e](j, i) = power;
+      }
+    }
+  }
+}
+
+ModalSpectrumResidual::ModalSpectrumResidual(ModalSpectrumModel model,
+                                             CrossSpectrum measured)
+    : model_(std::move(model)), measured_(std::move(measured)) {
+  const int l = model_.channels();
+  assert(measured_.matrices.empty() || measured_.matrices[0].rows() == l);
+  set_num_residuals(bins() * l * l);
+  mutable_parameter_block_sizes()->push_back(model_.num_parameters());
+  whitening_.resize(bins());
+  for (int k = 0; k < bins(); ++k) {
+    const Eigen::LLT<Eigen::MatrixXcd> factor(measured_.matrices[k]);
+    whitening_[k] =
+        factor.info() == Eigen::Success
+            ? Eigen::MatrixXcd(factor.matrixL().solve(Eigen::MatrixXcd::Identity(l, l)))
+            : Eigen::MatrixXcd::Identity(l, l);
+  }
+}
+
+void ModalSpectrumResidual::Grid(const double* theta, bool with_derivatives,
+                                 GridValues* grid) const {
+  // Bin k's kernel points f_k + j Δ/2 are grid points 2k + j + half width.
+  const int half_width = static_cast<int>(measured_.kernel.size()) / 2;
+  const int points = 2 * (bins() - 1) + 2 * half_width + 1;
+  const double step = 0.5 * measured_.bin_width();
+  const double first = measured_.frequencies.front() - half_width * step;
+  grid->spectra.resize(points);
+  grid->derivatives.resize(with_derivatives ? points : 0);
+  internal::ParallelFor(points, [&](int g) {
+    model_.Evaluate(theta, first + g * step, &grid->spectra[g],
+                    with_derivatives ? &grid->derivatives[g] : nullptr);
+  });
+}
+
+void ModalSpectrumResidual::Expected(const GridValues& grid, int k, int a,
+                                     Eigen::MatrixXcd* out) const {
+  const int width = static_cast<int>(measured_.kernel.size());
+  const int l = model_.channels();
+  out->setZero(l, l);
+  for (int j = 0; j < width; ++j) {
+    const int g = 2 * k + j;
+    *out += measured_.kernel[j] * (a < 0 ? grid.spectra[g] : grid.derivatives[g][a]);
+  }
+}
+
+bool ModalSpectrumResidual::Reweight(const double* theta) {
+  const int l = model_.channels();
+  GridValues grid;
+  Grid(theta, false, &grid);
+  std::vector<Eigen::MatrixXcd> whitening(bins());
+  Eigen::MatrixXcd s;
+  for (int k = 0; k < bins(); ++k) {
+    Expected(grid, k, -1, &s);
+    const Eigen::LLT<Eigen::MatrixXcd> factor(s);
+    if (factor.info() != Eigen::Success) return false;
+    whitening[k] = factor.matrixL().solve(Eigen::MatrixXcd::Identity(l, l));
+  }
+  whitening_ = std::move(whitening);
+  return true;
+}
+
+double ModalSpectrumResidual::Deviance(const double* theta) const {
+  GridValues grid;
+  Grid(theta, false, &grid);
+  Eigen::MatrixXcd s;
+  double deviance = 0;
+  for (int k = 0; k < bins(); ++k) {
+    Expected(grid, k, -1, &s);
+    const Eigen::LLT<Eigen::MatrixXcd> factor(s);
+    if (factor.info() != Eigen::Success) return INFINITY;
+    const Eigen::MatrixXcd l = factor.matrixL();
+    deviance += 2 * l.diagonal().real().array().log().sum() +
+                factor.solve(measured_.matrices[k]).trace().real();
+  }
+  return static_cast<double>(measured_.samples) / measured_.segment * deviance;
+}
+
+bool ModalSpectrumResidual::Evaluate(double const* const* parameters, double* residuals,
+                                     double** jacobians) const {
+  const bool jacobian = jacobians != nullptr && jacobians[0] != nullptr;
+  const int l = model_.channels(), per_bin = l * l, p = model_.num_parameters();
+  const double scale =
+      std::sqrt(static_cast<double>(measured_.samples) / measured_.segment);
+  GridValues grid;
+  Grid(parameters[0], jacobian, &grid);
+  internal::ParallelFor(bins(), [&](int k) {
+    const Eigen::MatrixXcd& w = whitening_[k];
+    Eigen::MatrixXcd s;
+    Expected(grid, k, -1, &s);
+    const Eigen::MatrixXcd whitened = w * (measured_.matrices[k] - s) * w.adjoint();
+    internal::PackHermitian(whitened, scale, residuals + k * per_bin, 1);
+    if (!jacobian) return;
+    double* rows = jacobians[0] + static_cast<std::ptrdiff_t>(k) * per_bin * p;
+    for (int a = 0; a < p; ++a) {
+      Expected(grid, k, a, &s);
+      internal::PackHermitian(w * s * w.adjoint(), -scale, rows + a, p);
+    }
+  });
+  return true;
+}
+
+}  // namespace suspcal::problems

@@ -1,0 +1,102 @@
+// The modal refinement residual: the record's Welch cross-spectral matrices against
+// those of a discrete-time modal model (poles, shapes, participation vectors and a
+// constant term), whitened by a model spectrum held fixed between reweightings, so that
+// the reweighted least squares converge to Whittle's maximum-likelihood estimate of the
+// modes. Formulas: docs/identification.md §6b (eqs. 6.12-6.15).
+#ifndef SUSPCAL_PROBLEMS_MODAL_SPECTRUM_RESIDUAL_H_
+#define SUSPCAL_PROBLEMS_MODAL_SPECTRUM_RESIDUAL_H_
+
+#include <ceres/cost_function.h>
+
+#include <Eigen/Core>
+#include <complex>
+#include <vector>
+
+#include "suspcal/spectrum.h"
+
+namespace suspcal::problems {
+
+// The two-sided spectral matrix of l channels sampled at fs (eq. 6.12):
+//   S(f) = Σ_m Λ_m (f / f_ref)^(2m) + P(z) + P(z)ᴴ,  P(z) = Σ_r φ_r γ_rᵀ / (z - μ_r) +
+//   φ̄_r γ̄_rᵀ / (z - μ̄_r), z = exp(2πi f / fs),  μ_r = exp(λ_r / fs),  λ_r = ω_r (-ζ_r + i
+//   √(1 - ζ_r²)),
+// ω_r = 2π f_r: the spectrum of y_t whose correlations are R_k = C A^(k-1) G (k >= 1)
+// with A in modal form, plus a smooth background (m = 0 .. terms - 1): the sensors'
+// white noise and the tails of modes outside the fitted band. Parameters of mode r, 4l
+// in all: f_r (Hz), ζ_r, the shape φ_r (complex, l entries, the one at `reference`
+// fixed to 1, so 2(l - 1) reals: Re, Im of the others in channel order) and its
+// participation vector γ_r (complex, 2l reals: Re, Im per channel); then each Λ_m (real
+// symmetric, its l(l + 1)/2 entries on and above the diagonal, row by row).
+class ModalSpectrumModel {
+ public:
+  // `references`: per mode, the channel whose shape entry is 1. `reference_hz`: f_ref.
+  ModalSpectrumModel(int channels, double sample_rate, std::vector<int> references,
+                     int background_terms, double reference_hz);
+
+  int channels() const { return channels_; }
+  int modes() const { return static_cast<int>(references_.size()); }
+  int parameters_per_mode() const { return 4 * channels_; }
+  int num_parameters() const {
+    return BackgroundOffset() + background_terms_ * channels_ * (channels_ + 1) / 2;
+  }
+  // Index of mode r's first parameter (its f), and of Λ₀'s first entry.
+  int ModeOffset(int r) const { return r * parameters_per_mode(); }
+  int BackgroundOffset() const { return modes() * parameters_per_mode(); }
+
+  // Mode r's shape from theta (the reference entry 1).
+  Eigen::VectorXcd Shape(const double* theta, int r) const;
+
+  // S(f) and, when `derivatives` is not null, dS/dθ_a for every a (resized).
+  void Evaluate(const double* theta, double f, Eigen::MatrixXcd* s,
+                std::vector<Eigen::MatrixXcd>* derivatives) const;
+
+ private:
+  int channels_;
+  double sample_rate_;
+  std::vector<int> references_;
+  int background_terms_;
+  double reference_hz_;
+};
+
+// Residuals (l² per bin): the entries of
+//   sqrt(w) L⁻¹ (Ŝ(f_k) - S̄(f_k; θ)) L⁻ᴴ,  L Lᴴ = S̄(f_k; θ_w)  (eq. 6.13),
+// S̄ the model spectrum smoothed by the window's kernel (the expected Welch estimate),
+// w = samples / segment, diagonal entries as they are, each pair above the diagonal as
+// sqrt(2) Re and sqrt(2) Im. θ_w is the last Reweight, or the measured spectrum itself
+// before any. One parameter block: θ of ModalSpectrumModel.
+class ModalSpectrumResidual final : public ceres::CostFunction {
+ public:
+  ModalSpectrumResidual(ModalSpectrumModel model, CrossSpectrum measured);
+
+  // Whitens by the model spectrum at θ from now on. False when it is not positive
+  // definite at some bin.
+  bool Reweight(const double* theta);
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+  // Whittle's -2 ln L at θ, Σ_k w (ln det S̄_k + tr(S̄_k⁻¹ Ŝ_k)) (eq. 6.15); +inf when
+  // S̄ is not positive definite at some bin.
+  double Deviance(const double* theta) const;
+
+  const ModalSpectrumModel& model() const { return model_; }
+  int bins() const { return static_cast<int>(measured_.frequencies.size()); }
+
+ private:
+  // The model and its derivatives on the half-bin grid the kernels reach.
+  struct GridValues {
+    std::vector<Eigen::MatrixXcd> spectra;
+    std::vector<std::vector<Eigen::MatrixXcd>> derivatives;  // [point][parameter]
+  };
+  void Grid(const double* theta, bool with_derivatives, GridValues* grid) const;
+  // The smoothed model spectrum at bin k (a < 0) or its derivative by θ_a.
+  void Expected(const GridValues& grid, int k, int a, Eigen::MatrixXcd* out) const;
+
+  ModalSpectrumModel model_;
+  CrossSpectrum measured_;
+  std::vector<Eigen::MatrixXcd> whitening_;  // L⁻¹ per bin
+};
+
+}  // namespace suspcal::problems
+
+#endif  // SUSPCAL_PROBLEMS_MODAL_SPECTRUM_RESIDUAL_H_

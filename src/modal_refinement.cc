@@ -1,0 +1,392 @@
+// Maximum-likelihood refinement of the SSI modes (docs/identification.md §6b).
+#include "suspcal/modal_refinement.h"
+
+#include <ceres/ceres.h>
+#include <fmt/format.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+
+#include "problems/modal_spectrum_residual.h"
+#include "suspcal/error.h"
+#include "suspcal/monitor.h"
+
+namespace suspcal {
+namespace {
+
+constexpr double kTwoPi = 6.283185307179586;
+// Damping range of a refined pole, and the closest two poles may come (relative
+// eigenvalue distance) before the fit counts as having merged them.
+constexpr double kMinDamping = 1e-3, kMaxDamping = 0.99;
+constexpr double kMergedPoles = 1e-3;
+// A mode whose removal the likelihood ratio test does not reject at this level is
+// spurious (eq. 6.16).
+constexpr double kSpuriousLevel = 1e-3;
+// A mode whose participation vector differs from zero at this level by Wald's test
+// needs no likelihood ratio test.
+constexpr double kPlainlyNeeded = 1e-12;
+
+std::vector<int> References(const std::vector<IdentifiedMode>& modes) {
+  std::vector<int> references;
+  for (const IdentifiedMode& m : modes) {
+    Eigen::Index largest = 0;
+    m.shape.cwiseAbs().maxCoeff(&largest);
+    references.push_back(static_cast<int>(largest));
+  }
+  return references;
+}
+
+// θ of the SSI modes: their f, zeta and shapes (scaled to 1 at the reference); zero
+// participation and constant term, which the first, linear stage fits.
+std::vector<double> Start(const problems::ModalSpectrumModel& model,
+                          const std::vector<IdentifiedMode>& modes,
+                          const std::vector<int>& references) {
+  std::vector<double> theta(model.num_parameters(), 0.0);
+  for (int r = 0; r < model.modes(); ++r) {
+    double* p = theta.data() + model.ModeOffset(r);
+    p[0] = modes[r].frequency_hz;
+    p[1] = std::clamp(modes[r].damping_ratio, 2 * kMinDamping, 0.5 * (1 + kMaxDamping));
+    const Eigen::VectorXcd phi = modes[r].shape / modes[r].shape(references[r]);
+    for (int c = 0, j = 0; c < model.channels(); ++c) {
+      if (c == references[r]) continue;
+      p[2 + 2 * j] = phi(c).real();
+      p[3 + 2 * j] = phi(c).imag();
+      ++j;
+    }
+  }
+  return theta;
+}
+
+ceres::Solver::Options SolverOptions(int max_iterations) {
+  ceres::Solver::Options so;
+  so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  so.linear_solver_type = ceres::DENSE_QR;
+  so.max_num_iterations = max_iterations;
+  so.logging_type = ceres::SILENT;
+  return so;
+}
+
+// The first stage: with the poles and shapes held, the model is linear in the
+// participation vectors and the constant term, whitened by the measured spectrum.
+bool FitLinearPart(problems::ModalSpectrumResidual* residual, std::vector<double>* theta,
+                   int* iterations) {
+  const problems::ModalSpectrumModel& model = residual->model();
+  std::vector<int> held;
+  for (int r = 0; r < model.modes(); ++r) {
+    for (int a = 0; a < 2 * model.channels(); ++a)
+      held.push_back(model.ModeOffset(r) + a);
+  }
+  ceres::Problem::Options po;
+  po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  po.manifold_ownership = ceres::TAKE_OWNERSHIP;
+  ceres::Problem problem(po);
+  problem.AddResidualBlock(residual, nullptr, theta->data());
+  problem.SetManifold(theta->data(),
+                      new ceres::SubsetManifold(model.num_parameters(), held));
+  ceres::Solver::Summary solved;
+  ceres::Solve(SolverOptions(10), &problem, &solved);
+  *iterations += static_cast<int>(solved.iterations.size());
+  return solved.IsSolutionUsable();
+}
+
+// The second stage: every unknown, reweighted (eq. 6.14). False when a model spectrum
+// stops being positive definite.
+bool FitAll(problems::ModalSpectrumResidual* residual, double low, double high,
+            const ModalRefinementOptions& options, std::vector<double>* theta,
+            ModalRefinementSummary* summary) {
+  const problems::ModalSpectrumModel& model = residual->model();
+  ceres::Problem::Options po;
+  po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(po);
+  double* x = theta->data();
+  problem.AddResidualBlock(residual, nullptr, x);
+  for (int r = 0; r < model.modes(); ++r) {
+    const int o = model.ModeOffset(r);
+    problem.SetParameterLowerBound(x, o, 0.5 * low);
+    problem.SetParameterUpperBound(x, o, 1.5 * high);
+    problem.SetParameterLowerBound(x, o + 1, kMinDamping);
+    problem.SetParameterUpperBound(x, o + 1, kMaxDamping);
+  }
+  for (int round = 0; round < options.reweightings; ++round) {
+    // The linear start may leave the model indefinite at a bin; the measured spectrum's
+    // whitening then stays for the first round.
+    if (!residual->Reweight(x) && round > 0) {
+      summary->message = "a model spectrum is not positive definite";
+      return false;
+    }
+    ceres::Solver::Summary solved;
+    ceres::Solve(SolverOptions(options.max_iterations), &problem, &solved);
+    summary->iterations += static_cast<int>(solved.iterations.size());
+    if (!solved.IsSolutionUsable()) {
+      summary->message = "the fit did not converge: " + solved.message;
+      return false;
+    }
+    summary->chi2_per_residual = 2 * solved.final_cost / residual->num_residuals();
+  }
+  return true;
+}
+
+// Why the refined poles cannot be reported, or "" when they can.
+std::string Implausible(const problems::ModalSpectrumModel& model,
+                        const std::vector<double>& theta, double low, double high) {
+  std::vector<std::complex<double>> poles;
+  for (int r = 0; r < model.modes(); ++r) {
+    const double f = theta[model.ModeOffset(r)], zeta = theta[model.ModeOffset(r) + 1];
+    if (f < low || f > high) {
+      return fmt::format("a mode moved to {:.3f} Hz, outside the band", f);
+    }
+    if (zeta <= 1.01 * kMinDamping || zeta >= 0.99 * kMaxDamping) {
+      return fmt::format("the mode at {:.3f} Hz reached the damping limit", f);
+    }
+    poles.push_back(std::polar(kTwoPi * f, std::acos(-zeta)));
+  }
+  for (size_t a = 0; a < poles.size(); ++a) {
+    for (size_t b = 0; b < a; ++b) {
+      if (std::abs(poles[a] - poles[b]) < kMergedPoles * std::abs(poles[a])) {
+        return fmt::format("two modes merged at {:.3f} Hz", std::abs(poles[a]) / kTwoPi);
+      }
+    }
+  }
+  return "";
+}
+
+// Whittle's information JᵀJ at θ (whitened there) and its pseudo-inverse.
+Eigen::MatrixXd Covariance(problems::ModalSpectrumResidual* residual,
+                           const std::vector<double>& theta) {
+  const int p = residual->model().num_parameters(), n = residual->num_residuals();
+  residual->Reweight(theta.data());  // kept as it was when not positive definite
+  Eigen::VectorXd r(n);
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> j(n, p);
+  const double* parameters[] = {theta.data()};
+  double* jacobians[] = {j.data()};
+  residual->Evaluate(parameters, r.data(), jacobians);
+  const Eigen::MatrixXd information = j.transpose() * j;
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(information);
+  const Eigen::VectorXd values = eig.eigenvalues();
+  const double floor = 1e-12 * values.cwiseAbs().maxCoeff();
+  const Eigen::VectorXd inverse =
+      values.unaryExpr([floor](double v) { return v > floor ? 1 / v : 0.0; });
+  return eig.eigenvectors() * inverse.asDiagonal() * eig.eigenvectors().transpose();
+}
+
+// The standard deviation of one real component of the unit-norm shape outside itself
+// (the definition of IdentifiedMode::shape_std), from the covariance of the free shape
+// entries (the reference entry is exact).
+double ShapeStd(const Eigen::VectorXcd& phi, int reference,
+                const Eigen::MatrixXd& covariance) {
+  const int l = static_cast<int>(phi.size());
+  const Eigen::VectorXcd q = phi / phi.norm();
+  const Eigen::MatrixXcd outside =
+      Eigen::MatrixXcd::Identity(l, l) - q * q.adjoint();  // projector
+  // d(unit shape outside q) = outside dφ / |φ|, dφ from the 2(l - 1) reals.
+  Eigen::MatrixXcd map(l, 2 * (l - 1));
+  map.setZero();
+  for (int c = 0, j = 0; c < l; ++c) {
+    if (c == reference) continue;
+    map(c, 2 * j) = 1;
+    map(c, 2 * j + 1) = std::complex<double>(0, 1);
+    ++j;
+  }
+  const Eigen::MatrixXcd d = outside * map / phi.norm();
+  const double total = (d * covariance * d.adjoint()).trace().real();
+  return std::sqrt(std::max(0.0, total) / (2 * (l - 1)));
+}
+
+void Report(const problems::ModalSpectrumModel& model, const std::vector<double>& theta,
+            const Eigen::MatrixXd& covariance, const std::vector<int>& references,
+            std::vector<IdentifiedMode>* modes) {
+  for (int r = 0; r < model.modes(); ++r) {
+    IdentifiedMode& m = (*modes)[r];
+    const int o = model.ModeOffset(r);
+    m.frequency_hz = theta[o];
+    m.damping_ratio = theta[o + 1];
+    m.frequency_std = std::sqrt(std::max(0.0, covariance(o, o)));
+    m.damping_ratio_std = std::sqrt(std::max(0.0, covariance(o + 1, o + 1)));
+    const double omega = kTwoPi * m.frequency_hz;
+    m.eigenvalue = {-m.damping_ratio * omega,
+                    omega * std::sqrt(1 - m.damping_ratio * m.damping_ratio)};
+    const Eigen::VectorXcd phi = model.Shape(theta.data(), r);
+    const int l = model.channels();
+    m.shape_std = ShapeStd(phi, references[r],
+                           covariance.block(o + 2, o + 2, 2 * l - 2, 2 * l - 2));
+    Eigen::Index largest = 0;
+    phi.cwiseAbs().maxCoeff(&largest);
+    m.shape = phi / phi(largest);
+    m.mpc = ModalPhaseCollinearity(m.shape);
+    m.mpd = MeanPhaseDeviation(m.shape);
+  }
+}
+
+}  // namespace
+
+bool ModalRefinementOptions::IsValid(std::string* error) const {
+  if (segment_s > 0 && band_high_hz > 0 && background_terms >= 1 && reweightings >= 1 &&
+      max_iterations >= 1) {
+    return true;
+  }
+  if (error != nullptr) {
+    *error = fmt::format(
+        "refinement segment ({:g} s) and band end ({:g} Hz) must be > 0, background "
+        "terms ({}), reweightings ({}) and iterations ({}) >= 1",
+        segment_s, band_high_hz, background_terms, reweightings, max_iterations);
+  }
+  return false;
+}
+
+CrossSpectrumEstimator RefinementSpectrumEstimator(
+    int channels, double sample_rate, double low, const ModalRefinementOptions& options) {
+  std::string error;
+  if (!options.IsValid(&error)) ThrowBadInput("modal refinement options: " + error);
+  if (!(options.band_high_hz > low && options.band_high_hz < 0.5 * sample_rate)) {
+    ThrowBadInput(fmt::format(
+        "the refined band {:g}-{:g} Hz must be a band below the Nyquist frequency "
+        "{:g} Hz",
+        low, options.band_high_hz, 0.5 * sample_rate));
+  }
+  const int segment =
+      std::max(8, static_cast<int>(std::lround(options.segment_s * sample_rate)));
+  return CrossSpectrumEstimator(channels, sample_rate, segment, low,
+                                options.band_high_hz);
+}
+
+namespace {
+
+// One fit of `modes` (their SSI values the start).
+struct Fit {
+  std::vector<int> references;
+  std::vector<double> theta;
+  double deviance = 0;  // -2 ln L (eq. 6.15)
+  Eigen::MatrixXd covariance;
+};
+
+// Fits `modes` to `spectrum`; false (and the reason in summary->message) when the fit
+// fails or gives implausible poles.
+bool FitModes(const CrossSpectrum& spectrum, const ModalRefinementOptions& options,
+              const std::vector<IdentifiedMode>& modes, Fit* fit,
+              ModalRefinementSummary* summary) {
+  const double low = spectrum.frequencies.front(), high = spectrum.frequencies.back();
+  const int l = static_cast<int>(modes[0].shape.size());
+  fit->references = References(modes);
+  problems::ModalSpectrumModel model(l, spectrum.sample_rate, fit->references,
+                                     options.background_terms, high);
+  fit->theta = Start(model, modes, fit->references);
+  problems::ModalSpectrumResidual residual(model, spectrum);
+  summary->bins = residual.bins();
+  summary->parameters = model.num_parameters();
+  if (!FitLinearPart(&residual, &fit->theta, &summary->iterations)) {
+    summary->message = "the linear start did not converge";
+    return false;
+  }
+  if (!FitAll(&residual, low, high, options, &fit->theta, summary)) return false;
+  summary->message = Implausible(model, fit->theta, low, high);
+  if (!summary->message.empty()) return false;
+  fit->deviance = residual.Deviance(fit->theta.data());
+  fit->covariance = Covariance(&residual, fit->theta);
+  return std::isfinite(fit->deviance);
+}
+
+// The mode of `modes` whose removal the likelihood ratio test (eq. 6.16) finds least
+// significant, with its refit, or -1 when every mode is significant at kSpuriousLevel.
+int LeastSignificantMode(const CrossSpectrum& spectrum,
+                         const ModalRefinementOptions& options,
+                         const std::vector<IdentifiedMode>& modes, const Fit& full,
+                         Fit* without, ModalRefinementSummary* summary) {
+  const int dof = 4 * static_cast<int>(modes[0].shape.size());
+  int least = -1;
+  double largest_p = kSpuriousLevel;
+  const int l = static_cast<int>(modes[0].shape.size());
+  for (size_t r = 0; r < modes.size() && modes.size() > 1; ++r) {
+    // Wald's statistic of the participation vector screens out the plainly needed
+    // modes, which then cost no refit.
+    const int o = static_cast<int>(r) * 4 * l + 2 * l;
+    const Eigen::Map<const Eigen::VectorXd> gamma(full.theta.data() + o, 2 * l);
+    const double wald =
+        gamma.dot(full.covariance.block(o, o, 2 * l, 2 * l).ldlt().solve(gamma));
+    if (ChiSquareUpperTail(wald, 2 * l) < kPlainlyNeeded) continue;
+    std::vector<IdentifiedMode> others = modes;
+    others.erase(others.begin() + r);
+    // Only the deviance is wanted: one reweighting is enough for the test.
+    ModalRefinementOptions quick = options;
+    quick.reweightings = 1;
+    ModalRefinementSummary trial_summary;
+    Fit trial;
+    if (!FitModes(spectrum, quick, others, &trial, &trial_summary)) continue;
+    summary->iterations += trial_summary.iterations;
+    const double p =
+        ChiSquareUpperTail(std::max(0.0, trial.deviance - full.deviance), dof);
+    if (p > largest_p) {
+      largest_p = p;
+      least = static_cast<int>(r);
+      *without = std::move(trial);
+    }
+  }
+  return least;
+}
+
+}  // namespace
+
+ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
+                                   const ModalRefinementOptions& options,
+                                   std::vector<IdentifiedMode>* modes) {
+  std::string error;
+  if (!options.IsValid(&error)) ThrowBadInput("modal refinement options: " + error);
+  ModalRefinementSummary summary;
+  if (modes->empty()) {
+    summary.message = "no modes to refine";
+    return summary;
+  }
+  const int l = static_cast<int>((*modes)[0].shape.size());
+  if (spectrum.matrices.empty() || spectrum.matrices[0].rows() != l) {
+    ThrowBadInput(
+        fmt::format("the spectrum for the refinement has {} channels, the "
+                    "modes {}",
+                    spectrum.matrices.empty() ? 0 : spectrum.matrices[0].rows(), l));
+  }
+  if (spectrum.segments < l) {
+    summary.message =
+        fmt::format("the record holds {} Welch segments, fewer than the {} channels",
+                    spectrum.segments, l);
+    return summary;
+  }
+  const double low = spectrum.frequencies.front(), high = spectrum.frequencies.back();
+  auto in_band = [&](const IdentifiedMode& m) {
+    return m.frequency_hz >= low && m.frequency_hz <= high;
+  };
+  std::vector<IdentifiedMode> inside, outside;
+  for (const IdentifiedMode& m : *modes) (in_band(m) ? inside : outside).push_back(m);
+  if (inside.empty()) {
+    summary.message = "no modes in the refined band";
+    return summary;
+  }
+  Fit fit;
+  if (!FitModes(spectrum, options, inside, &fit, &summary)) return summary;
+  for (;;) {
+    Fit without;
+    const int spurious =
+        LeastSignificantMode(spectrum, options, inside, fit, &without, &summary);
+    if (spurious < 0) break;
+    inside.erase(inside.begin() + spurious);
+    fit = std::move(without);
+    ++summary.dropped;
+  }
+  // The tests' refits were reweighted once; the final one fully.
+  if (summary.dropped > 0 && !FitModes(spectrum, options, inside, &fit, &summary)) {
+    return summary;
+  }
+  problems::ModalSpectrumModel model(l, spectrum.sample_rate, fit.references,
+                                     options.background_terms, high);
+  Report(model, fit.theta, fit.covariance, fit.references, &inside);
+  summary.modes = static_cast<int>(inside.size());
+  summary.deviance = fit.deviance;
+  *modes = std::move(outside);
+  modes->insert(modes->end(), inside.begin(), inside.end());
+  std::sort(modes->begin(), modes->end(),
+            [](const IdentifiedMode& a, const IdentifiedMode& b) {
+              return a.frequency_hz < b.frequency_hz;
+            });
+  summary.refined = true;
+  return summary;
+}
+
+}  // namespace suspcal

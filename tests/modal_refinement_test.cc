@@ -1,0 +1,163 @@
+// The maximum-likelihood refinement of SSI modes (docs/identification.md §6b): its
+// residual's Jacobian, a refinement of a simulated record's body modes, and the
+// likelihood ratio test removing a duplicated and a spurious mode.
+#include "suspcal/modal_refinement.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+
+#include "problems/modal_spectrum_residual.h"
+#include "problems/simulated_record.h"
+#include "suspcal/error.h"
+#include "suspcal/identification.h"
+#include "suspcal/modal.h"
+
+namespace suspcal {
+namespace {
+
+// A measured spectrum of three channels of white noise over 0.5-5 Hz.
+CrossSpectrum NoiseSpectrum() {
+  std::mt19937 generator(3);
+  std::normal_distribution<double> normal;
+  Eigen::MatrixXd y(3, 4000);
+  for (Eigen::Index k = 0; k < y.size(); ++k) y.data()[k] = normal(generator);
+  CrossSpectrumEstimator estimator(3, 50, 256, 0.5, 5);
+  estimator.Consume(y);
+  return estimator.Result();
+}
+
+TEST(ModalSpectrumResidual, JacobianMatchesCentralDifferences) {
+  const problems::ModalSpectrumModel model(3, 50, {0, 2}, 2, 5);
+  std::vector<double> theta(model.num_parameters());
+  std::mt19937 generator(5);
+  std::uniform_real_distribution<double> uniform(-0.5, 0.5);
+  for (double& t : theta) t = uniform(generator);
+  theta[model.ModeOffset(0)] = 1.2;  // f, Hz
+  theta[model.ModeOffset(0) + 1] = 0.3;
+  theta[model.ModeOffset(1)] = 2.5;
+  theta[model.ModeOffset(1) + 1] = 0.2;
+  problems::ModalSpectrumResidual residual(model, NoiseSpectrum());
+  const int n = residual.num_residuals(), p = model.num_parameters();
+  std::vector<double> r(n), jacobian(static_cast<size_t>(n) * p);
+  const double* x[] = {theta.data()};
+  double* j[] = {jacobian.data()};
+  ASSERT_TRUE(residual.Evaluate(x, r.data(), j));
+  double worst = 0, largest = 0;
+  for (int a = 0; a < p; ++a) {
+    const double h = 1e-6;
+    std::vector<double> plus = theta, minus = theta, rp(n), rm(n);
+    plus[a] += h;
+    minus[a] -= h;
+    const double* xp[] = {plus.data()};
+    const double* xm[] = {minus.data()};
+    residual.Evaluate(xp, rp.data(), nullptr);
+    residual.Evaluate(xm, rm.data(), nullptr);
+    for (int i = 0; i < n; ++i) {
+      const double numeric = (rp[i] - rm[i]) / (2 * h);
+      worst =
+          std::max(worst, std::abs(numeric - jacobian[static_cast<size_t>(i) * p + a]));
+      largest = std::max(largest, std::abs(numeric));
+    }
+  }
+  EXPECT_LT(worst, 1e-5 * largest);
+}
+
+struct RefinedRecord {
+  std::vector<Mode> truth;
+  IdentificationResult ssi;
+  CrossSpectrum spectrum;
+};
+
+// Five minutes of the reference sedan, standing on a white road, 30 dB, and its SSI.
+const RefinedRecord& Record() {
+  static const RefinedRecord record = [] {
+    const Vehicle v = LoadVehicle("reference");
+    const SensorLayout layout = CornerLayout(v);
+    SimulationOptions options;
+    options.duration = 300;
+    options.noise_snr_db = 30;
+    options.seed = 8;  // SSI finds the body modes, a duplicate of roll and a pole at 3 Hz
+    const Eigen::MatrixXd y = problems::SimulatedRecord(v, layout, options);
+    RefinedRecord r;
+    r.truth = ComputeModes(v, layout);
+    r.ssi = IdentifyData(y, problems::SimulatedRecordInfo(layout, options, y), {});
+    CrossSpectrumEstimator estimator =
+        RefinementSpectrumEstimator(4, options.sample_rate, 0.5, {});
+    estimator.Consume(y);
+    r.spectrum = estimator.Result();
+    return r;
+  }();
+  return record;
+}
+
+// The labelled body modes of `modes`.
+std::vector<IdentifiedMode> BodyModes(std::vector<IdentifiedMode> modes) {
+  const Vehicle v = LoadVehicle("reference");
+  IdentificationResult r = Record().ssi;
+  r.modes = std::move(modes);
+  r.labels.assign(r.modes.size(), "");
+  LabelModes(v, CornerLayout(v), &r);
+  std::vector<IdentifiedMode> body(3);
+  int found = 0;
+  for (size_t k = 0; k < r.modes.size(); ++k) {
+    for (int m = 0; m < 3; ++m) {
+      if (r.labels[k] == ModeLabelName(static_cast<ModeLabel>(m))) {
+        body[m] = r.modes[k];
+        ++found;
+      }
+    }
+  }
+  EXPECT_EQ(found, 3);
+  return body;
+}
+
+// The SSI modes below 5 Hz.
+int InBand(const std::vector<IdentifiedMode>& modes) {
+  return static_cast<int>(std::count_if(
+      modes.begin(), modes.end(), [](const auto& m) { return m.frequency_hz <= 5; }));
+}
+
+TEST(ModalRefinement, RefinesTheBodyModesAndRemovesSpuriousOnes) {
+  std::vector<IdentifiedMode> modes = Record().ssi.modes;
+  ASSERT_EQ(InBand(modes), 5);
+  const ModalRefinementSummary summary = RefineModes(Record().spectrum, {}, &modes);
+  ASSERT_TRUE(summary.refined) << summary.message;
+  EXPECT_EQ(summary.dropped, 2);
+  EXPECT_EQ(summary.modes, 3);
+  EXPECT_EQ(InBand(modes), 3);
+  // Σ r² per residual: about 1/2 for Hann windows half overlapping and each bin worth
+  // samples / segment spectra.
+  EXPECT_GT(summary.chi2_per_residual, 0.4);
+  EXPECT_LT(summary.chi2_per_residual, 0.6);
+  const std::vector<IdentifiedMode> body = BodyModes(modes);
+  for (int m = 0; m < 3; ++m) {
+    const Mode& t = Record().truth[m];
+    SCOPED_TRACE(ModeLabelName(t.label));
+    ASSERT_GT(body[m].frequency_std, 0);
+    ASSERT_GT(body[m].damping_ratio_std, 0);
+    // Within four of its own sigmas of the truth.
+    EXPECT_NEAR(body[m].frequency_hz, t.frequency_hz, 4 * body[m].frequency_std);
+    EXPECT_NEAR(body[m].damping_ratio, t.damping_ratio, 4 * body[m].damping_ratio_std);
+    EXPECT_LT(body[m].frequency_std, 0.05 * t.frequency_hz);
+    EXPECT_LT(body[m].damping_ratio_std, 0.2 * t.damping_ratio);
+    EXPECT_GT(body[m].mpc, 0.8);
+  }
+}
+
+TEST(ModalRefinement, RefusesBadOptionsAndSpectraOfOtherChannels) {
+  ModalRefinementOptions options;
+  std::string error;
+  EXPECT_TRUE(options.IsValid(&error));
+  options.segment_s = 0;
+  EXPECT_FALSE(options.IsValid(&error));
+  EXPECT_NE(error.find("segment"), std::string::npos);
+  std::vector<IdentifiedMode> modes = Record().ssi.modes;
+  EXPECT_THROW(RefineModes(Record().spectrum, options, &modes), Error);
+  EXPECT_THROW(RefineModes(NoiseSpectrum(), {}, &modes), Error);    // 3 channels, not 4
+  EXPECT_THROW(RefinementSpectrumEstimator(4, 8, 0.5, {}), Error);  // 5 Hz > Nyquist
+}
+
+}  // namespace
+}  // namespace suspcal
