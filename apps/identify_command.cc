@@ -145,6 +145,13 @@ void AddIdentifyCommand(CLI::App& root) {
   cmd->add_option("--uncertainty-blocks", o.uncertainty_blocks,
                   "data blocks for the uncertainty of f and zeta; 0 = none")
       ->capture_default_str();
+  cmd->add_flag("--refine,!--no-refine", o.refine,
+                "refine the modes below --refine-below by maximum likelihood on the "
+                "record's cross-spectra (docs/identification.md 6b); on by default, "
+                "takes seconds");
+  cmd->add_option("--refine-below", o.refinement.band_high_hz,
+                  "upper end of the refined band, Hz (cars' body modes)")
+      ->capture_default_str();
   cmd->add_option("-o,--output", args->output, "write the modes as JSON");
   cmd->add_option(
       "--stabilization", args->stabilization,

@@ -8,6 +8,7 @@
 //                                                    refinement and the bounds)
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -182,6 +183,54 @@ int DelayStudy(int seeds) {
   return 0;
 }
 
+// The Cramér-Rao bound of the body modes of `vehicle` (healthy, standing, white road,
+// 30 dB) for records of `duration` s: the refinement's Whittle information (eq. 6.15)
+// on a record 20 times longer, started from the true modes, whose sigmas scale as
+// 1/sqrt(T). Bounce, pitch, roll in that order.
+std::vector<IdentifiedMode> InformationBound(const Vehicle& vehicle, double duration) {
+  const SensorLayout layout = CornerLayout(vehicle);
+  SimulationOptions options;
+  options.noise_snr_db = 30;
+  options.seed = 999;
+  options.duration = 20 * duration;
+  const Eigen::MatrixXd y = problems::SimulatedRecord(vehicle, layout, options);
+  const ModalRefinementOptions refinement;
+  CrossSpectrumEstimator estimator =
+      RefinementSpectrumEstimator(layout.size(), options.sample_rate,
+                                  IdentificationOptions().band_low_hz, refinement);
+  estimator.Consume(y);
+  std::vector<IdentifiedMode> modes;
+  for (const Mode& m : ComputeModes(vehicle, layout)) {
+    if (m.label > ModeLabel::kRoll) continue;
+    IdentifiedMode start;
+    start.frequency_hz = m.frequency_hz;
+    start.damping_ratio = m.damping_ratio;
+    start.shape = m.shape;
+    modes.push_back(start);
+  }
+  const std::vector<IdentifiedMode> truth = modes;
+  const ModalRefinementSummary summary =
+      RefineModes(estimator.Result(), refinement, &modes);
+  if (!summary.refined || summary.modes != 3) {
+    std::fprintf(stderr, "bound: %s, %d modes (%d dropped, %d added)\n",
+                 summary.message.c_str(), summary.modes, summary.dropped, summary.added);
+  }
+  // The refined modes nearest the true ones, in their order.
+  std::vector<IdentifiedMode> bound;
+  for (const IdentifiedMode& t : truth) {
+    IdentifiedMode m =
+        *std::min_element(modes.begin(), modes.end(),
+                          [&](const IdentifiedMode& a, const IdentifiedMode& b) {
+                            return std::abs(a.frequency_hz - t.frequency_hz) <
+                                   std::abs(b.frequency_hz - t.frequency_hz);
+                          });
+    m.frequency_std *= std::sqrt(20.0);
+    m.damping_ratio_std *= std::sqrt(20.0);
+    bound.push_back(m);
+  }
+  return bound;
+}
+
 // The body modes of healthy vehicles standing on a white road: SSI-cov (the default)
 // against its maximum-likelihood refinement (docs/identification.md §6b). Beside them
 // the single-mode Cramér-Rao figure of METHOD_NOTES §4 and the refinement's mean
@@ -206,7 +255,9 @@ int RefinementStudy(int seeds) {
       options.seed = seed;
       const Eigen::MatrixXd y = problems::SimulatedRecord(vehicle, layout, options);
       const RecordingInfo info = problems::SimulatedRecordInfo(layout, options, y);
-      IdentificationResult r = IdentifyData(y, info, {});
+      IdentificationOptions ssi_only;
+      ssi_only.refine = false;
+      IdentificationResult r = IdentifyData(y, info, ssi_only);
       IdentificationResult refined = r;
       const ModalRefinementOptions refinement;
       CrossSpectrumEstimator estimator =
@@ -234,6 +285,7 @@ int RefinementStudy(int seeds) {
         }
       }
     }
+    const std::vector<IdentifiedMode> bound = InformationBound(vehicle, 600);
     for (const char* label : {"bounce", "pitch", "roll"}) {
       ModeLabel l;
       ParseModeLabel(label, &l);
@@ -265,6 +317,9 @@ int RefinementStudy(int seeds) {
             100 * std::sqrt(vf) / f, 100 * sf / f, 100 * bound_f, 100 * std::sqrt(vz) / z,
             100 * sz / z, 100 * bound_z);
       }
+      const IdentifiedMode& b = bound[static_cast<int>(l)];
+      std::printf("| %s | %s | multi-mode bound | | | | | %.2f | | | %.1f | |\n", name,
+                  label, 100 * b.frequency_std / f, 100 * b.damping_ratio_std / z);
     }
   }
   return 0;

@@ -42,14 +42,13 @@ Eigen::VectorXcd ModalSpectrumModel::Shape(const double* theta, int r) const {
 }
 
 void ModalSpectrumModel::Evaluate(const double* theta, double f, Eigen::MatrixXcd* s,
-                                  std::vector<Eigen::MatrixXcd>* derivatives) const {
+                                  Eigen::MatrixXcd* derivatives) const {
   const int l = channels_;
   const Complex z = std::polar(1.0, kTwoPi * f / sample_rate_);
   Eigen::MatrixXcd half = Eigen::MatrixXcd::Zero(l, l);  // P(z)
-  if (derivatives != nullptr) {
-    derivatives->resize(num_parameters());
-    for (Eigen::MatrixXcd& d : *derivatives) d.setZero(l, l);
-  }
+  if (derivatives != nullptr) derivatives->setZero(l, l * num_parameters());
+  // dS/dθ_a: the a-th l x l block.
+  auto d = [&](int a) { return derivatives->middleCols(a * l, l); };
   for (int r = 0; r < modes(); ++r) {
     const double* p = theta + ModeOffset(r);
     const double omega = kTwoPi * p[0], zeta = p[1];
@@ -64,32 +63,30 @@ void ModalSpectrumModel::Evaluate(const double* theta, double f, Eigen::MatrixXc
     const Eigen::MatrixXcd outer = phi * gamma.transpose();  // φ γᵀ
     half += outer * a + outer.conjugate() * b;
     if (derivatives == nullptr) continue;
-    std::vector<Eigen::MatrixXcd>& d = *derivatives;
     const int o = ModeOffset(r);
     // d μ = μ dλ / fs; dP = φγᵀ a² dμ + conj(φγᵀ) b² conj(dμ).
     const Complex dmu_df = mu * kTwoPi * direction / sample_rate_;
     const Complex dmu_dzeta =
         mu * omega * Complex(-1, -zeta / std::max(root, 1e-12)) / sample_rate_;
-    d[o] = outer * (a * a * dmu_df) + outer.conjugate() * (b * b * std::conj(dmu_df));
-    d[o + 1] =
+    d(o) = outer * (a * a * dmu_df) + outer.conjugate() * (b * b * std::conj(dmu_df));
+    d(o + 1) =
         outer * (a * a * dmu_dzeta) + outer.conjugate() * (b * b * std::conj(dmu_dzeta));
     for (int c = 0, j = 0; c < l; ++c) {
       if (c == references_[r]) continue;
-      d[o + 2 + 2 * j].row(c) = gamma.transpose() * a + gamma.adjoint() * b;
-      d[o + 3 + 2 * j].row(c) = kI * (gamma.transpose() * a - gamma.adjoint() * b);
+      d(o + 2 + 2 * j).row(c) = gamma.transpose() * a + gamma.adjoint() * b;
+      d(o + 3 + 2 * j).row(c) = kI * (gamma.transpose() * a - gamma.adjoint() * b);
       ++j;
     }
     for (int c = 0; c < l; ++c) {
-      d[o + 2 * l + 2 * c].col(c) = phi * a + phi.conjugate() * b;
-      d[o + 2 * l + 2 * c + 1].col(c) = kI * (phi * a - phi.conjugate() * b);
+      d(o + 2 * l + 2 * c).col(c) = phi * a + phi.conjugate() * b;
+      d(o + 2 * l + 2 * c + 1).col(c) = kI * (phi * a - phi.conjugate() * b);
     }
   }
   s->resize(l, l);
   *s = half + half.adjoint();
   if (derivatives != nullptr) {
     for (int a = 0; a < BackgroundOffset(); ++a) {
-      Eigen::MatrixXcd& d = (*derivatives)[a];
-      d += d.adjoint().eval();
+      d(a) += d(a).adjoint().eval();
     }
   }
   const double x = (f / reference_hz_) * (f / reference_hz_);
@@ -100,8 +97,8 @@ void ModalSpectrumModel::Evaluate(const double* theta, double f, Eigen::MatrixXc
         (*s)(i, j) += power * theta[e];
         if (j != i) (*s)(j, i) += power * theta[e];
         if (derivatives == nullptr) continue;
-        (*derivatives)[e](i, j) = power;
-        (*derivatives)[e](j, i) = power;
+        d(e)(i, j) = power;
+        d(e)(j, i) = power;
       }
     }
   }
@@ -146,7 +143,11 @@ void ModalSpectrumResidual::Expected(const GridValues& grid, int k, int a,
   out->setZero(l, l);
   for (int j = 0; j < width; ++j) {
     const int g = 2 * k + j;
-    *out += measured_.kernel[j] * (a < 0 ? grid.spectra[g] : grid.derivatives[g][a]);
+    if (a < 0) {
+      *out += measured_.kernel[j] * grid.spectra[g];
+    } else {
+      *out += measured_.kernel[j] * grid.derivatives[g].middleCols(a * l, l);
+    }
   }
 }
 
@@ -182,6 +183,17 @@ double ModalSpectrumResidual::Deviance(const double* theta) const {
   return static_cast<double>(measured_.samples) / measured_.segment * deviance;
 }
 
+std::vector<Eigen::MatrixXcd> ModalSpectrumResidual::Misfit(const double* theta) const {
+  GridValues grid;
+  Grid(theta, false, &grid);
+  std::vector<Eigen::MatrixXcd> misfit(bins());
+  for (int k = 0; k < bins(); ++k) {
+    Expected(grid, k, -1, &misfit[k]);
+    misfit[k] = measured_.matrices[k] - misfit[k];
+  }
+  return misfit;
+}
+
 bool ModalSpectrumResidual::Evaluate(double const* const* parameters, double* residuals,
                                      double** jacobians) const {
   const bool jacobian = jacobians != nullptr && jacobians[0] != nullptr;
@@ -192,15 +204,19 @@ bool ModalSpectrumResidual::Evaluate(double const* const* parameters, double* re
   Grid(parameters[0], jacobian, &grid);
   internal::ParallelFor(bins(), [&](int k) {
     const Eigen::MatrixXcd& w = whitening_[k];
-    Eigen::MatrixXcd s;
+    Eigen::MatrixXcd s(l, l), half(l, l), whitened(l, l);
     Expected(grid, k, -1, &s);
-    const Eigen::MatrixXcd whitened = w * (measured_.matrices[k] - s) * w.adjoint();
+    s = measured_.matrices[k] - s;
+    half.noalias() = w * s;
+    whitened.noalias() = half * w.adjoint();
     internal::PackHermitian(whitened, scale, residuals + k * per_bin, 1);
     if (!jacobian) return;
     double* rows = jacobians[0] + static_cast<std::ptrdiff_t>(k) * per_bin * p;
     for (int a = 0; a < p; ++a) {
       Expected(grid, k, a, &s);
-      internal::PackHermitian(w * s * w.adjoint(), -scale, rows + a, p);
+      half.noalias() = w * s;
+      whitened.noalias() = half * w.adjoint();
+      internal::PackHermitian(whitened, -scale, rows + a, p);
     }
   });
   return true;

@@ -46,9 +46,10 @@ class ModalSpectrumModel {
   // Mode r's shape from theta (the reference entry 1).
   Eigen::VectorXcd Shape(const double* theta, int r) const;
 
-  // S(f) and, when `derivatives` is not null, dS/dθ_a for every a (resized).
+  // S(f) and, when `derivatives` is not null, dS/dθ_a for every a side by side
+  // (l x l num_parameters(), resized).
   void Evaluate(const double* theta, double f, Eigen::MatrixXcd* s,
-                std::vector<Eigen::MatrixXcd>* derivatives) const;
+                Eigen::MatrixXcd* derivatives) const;
 
  private:
   int channels_;
@@ -79,14 +80,18 @@ class ModalSpectrumResidual final : public ceres::CostFunction {
   // S̄ is not positive definite at some bin.
   double Deviance(const double* theta) const;
 
+  // Ŝ_k - S̄_k(θ) at every bin.
+  std::vector<Eigen::MatrixXcd> Misfit(const double* theta) const;
+
   const ModalSpectrumModel& model() const { return model_; }
+  const CrossSpectrum& measured() const { return measured_; }
   int bins() const { return static_cast<int>(measured_.frequencies.size()); }
 
  private:
   // The model and its derivatives on the half-bin grid the kernels reach.
   struct GridValues {
     std::vector<Eigen::MatrixXcd> spectra;
-    std::vector<std::vector<Eigen::MatrixXcd>> derivatives;  // [point][parameter]
+    std::vector<Eigen::MatrixXcd> derivatives;  // per point, as ModalSpectrumModel's
   };
   void Grid(const double* theta, bool with_derivatives, GridValues* grid) const;
   // The smoothed model spectrum at bin k (a < 0) or its derivative by θ_a.

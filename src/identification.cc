@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <optional>
 
 #include "internal/assignment.h"
 #include "internal/atomic_file.h"
@@ -129,8 +130,14 @@ IdentificationResult Identify(
   pipelines.reserve(plans.size());
   for (const BandPlan& plan : plans)
     pipelines.emplace_back(plan, channels, info.sample_rate);
+  std::optional<CrossSpectrumEstimator> spectrum;
+  if (options.refine) {
+    spectrum.emplace(RefinementSpectrumEstimator(
+        channels, info.sample_rate, options.band_low_hz, options.refinement));
+  }
   stream([&](const Eigen::Ref<const Eigen::MatrixXd>& chunk) {
     for (BandPipeline& p : pipelines) p.Add(chunk);
+    if (spectrum) spectrum->Consume(chunk);
   });
   IdentificationResult result;
   result.recording = info;
@@ -157,6 +164,10 @@ IdentificationResult Identify(
                         [](const IdentifiedMode& a, const IdentifiedMode& b) {
                           return a.frequency_hz < b.frequency_hz;
                         }));
+  if (spectrum) {
+    result.refinement =
+        RefineModes(spectrum->Result(), options.refinement, &result.modes);
+  }
   result.labels.assign(result.modes.size(), "");
   return result;
 }
@@ -234,6 +245,8 @@ IdentificationOptions CalibrationIdentificationOptions() {
   // The calibration uses the shapes' sigmas only when asked
   // (CalibrationOptions::identified_shape_std), and their jackknife doubles the time.
   options.ssi.shape_jackknife_groups = 0;
+  // The modal fit's timings and studies (docs/calibration.md) are of SSI's modes.
+  options.refine = false;
   return options;
 }
 
@@ -247,6 +260,13 @@ bool IdentificationOptions::IsValid(std::string* error) const {
     return fail(
         fmt::format("split {:g} Hz must lie inside the band {:g}:{:g} Hz (or be 0)",
                     split_hz, band_low_hz, band_high_hz));
+  }
+  if (refine && !refinement.IsValid(error)) return false;
+  if (refine && !(refinement.band_high_hz > band_low_hz &&
+                  refinement.band_high_hz <= band_high_hz)) {
+    return fail(
+        fmt::format("the refined band's end {:g} Hz must lie in the band {:g}:{:g} Hz",
+                    refinement.band_high_hz, band_low_hz, band_high_hz));
   }
   if (!(input_delay_s >= 0 && input_delay_s < 10)) {
     return fail(
@@ -345,6 +365,16 @@ std::string IdentificationResult::Report() const {
         b.ssi.first_lag, b.ssi.min_order, b.ssi.max_order, b.ssi.modes.size(),
         b.ssi.uncertainty_blocks);
   }
+  if (refinement.refined) {
+    out += fmt::format(
+        "  refined by maximum likelihood up to {:g} Hz: {} modes ({} spurious removed, "
+        "{} "
+        "added), chi2 per residual {:.2f}\n",
+        refinement.band_high_hz, refinement.modes, refinement.dropped, refinement.added,
+        refinement.chi2_per_residual);
+  } else if (!refinement.message.empty()) {
+    out += "  not refined: " + refinement.message + "\n";
+  }
   return out;
 }
 
@@ -372,6 +402,16 @@ void WriteIdentificationJson(const std::string& path,
   auto number = [](double x) {
     return std::isfinite(x) ? nlohmann::ordered_json(x) : nlohmann::ordered_json(nullptr);
   };
+  if (result.refinement.refined || !result.refinement.message.empty()) {
+    const ModalRefinementSummary& r = result.refinement;
+    doc["refinement"] = {{"refined", r.refined},
+                         {"message", r.message},
+                         {"band_high_hz", r.band_high_hz},
+                         {"modes", r.modes},
+                         {"spurious_removed", r.dropped},
+                         {"added", r.added},
+                         {"chi2_per_residual", r.chi2_per_residual}};
+  }
   doc["modes"] = nlohmann::ordered_json::array();
   for (size_t k = 0; k < result.modes.size(); ++k) {
     const IdentifiedMode& m = result.modes[k];

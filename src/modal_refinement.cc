@@ -23,9 +23,10 @@ constexpr double kMergedPoles = 1e-3;
 // A mode whose removal the likelihood ratio test does not reject at this level is
 // spurious (eq. 6.16).
 constexpr double kSpuriousLevel = 1e-3;
-// A mode whose participation vector differs from zero at this level by Wald's test
-// needs no likelihood ratio test.
-constexpr double kPlainlyNeeded = 1e-12;
+// Modes the refinement may add where the fit falls short (eq. 6.17), and the bins each
+// side over which it smooths the misfit to find where.
+constexpr int kMaxAddedModes = 2;
+constexpr int kCandidateBins = 3;
 
 std::vector<int> References(const std::vector<IdentifiedMode>& modes) {
   std::vector<int> references;
@@ -258,7 +259,55 @@ struct Fit {
   std::vector<double> theta;
   double deviance = 0;  // -2 ln L (eq. 6.15)
   Eigen::MatrixXd covariance;
+  // Where the fit falls short: a mode started there (eq. 6.17).
+  IdentifiedMode candidate;
 };
+
+// A mode to add where the whitened misfit of `residual` at θ, smoothed over a few
+// bins, is largest (eq. 6.17): there, with the misfit's principal direction as its
+// shape and the median damping of `modes`.
+IdentifiedMode Candidate(const problems::ModalSpectrumResidual& residual,
+                         const std::vector<double>& theta,
+                         const std::vector<IdentifiedMode>& modes) {
+  const std::vector<Eigen::MatrixXcd> misfit = residual.Misfit(theta.data());
+  const CrossSpectrum& measured = residual.measured();
+  const int bins = static_cast<int>(misfit.size());
+  std::vector<double> energy(bins);
+  for (int k = 0; k < bins; ++k) {
+    // ||Ŝ⁻½ (Ŝ - S̄) Ŝ⁻½||²: the measured spectrum's whitening, defined at every bin.
+    const Eigen::LLT<Eigen::MatrixXcd> factor(measured.matrices[k]);
+    const Eigen::MatrixXcd w = factor.matrixL().solve(
+        Eigen::MatrixXcd::Identity(misfit[k].rows(), misfit[k].cols()));
+    energy[k] = (w * misfit[k] * w.adjoint()).squaredNorm();
+  }
+  int peak = 0;
+  double best = -1;
+  for (int k = 0; k < bins; ++k) {
+    double sum = 0;
+    for (int j = std::max(0, k - kCandidateBins);
+         j <= std::min(bins - 1, k + kCandidateBins); ++j) {
+      sum += energy[j];
+    }
+    if (sum > best) {
+      best = sum;
+      peak = k;
+    }
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXcd> eig(misfit[peak]);
+  Eigen::Index principal = 0;
+  eig.eigenvalues().cwiseAbs().maxCoeff(&principal);
+  std::vector<double> damping;
+  for (const IdentifiedMode& m : modes) damping.push_back(m.damping_ratio);
+  std::nth_element(damping.begin(), damping.begin() + damping.size() / 2, damping.end());
+  IdentifiedMode candidate;
+  candidate.frequency_hz = measured.frequencies[peak];
+  candidate.damping_ratio = damping[damping.size() / 2];
+  Eigen::Index largest = 0;
+  const Eigen::VectorXcd shape = eig.eigenvectors().col(principal);
+  shape.cwiseAbs().maxCoeff(&largest);
+  candidate.shape = shape / shape(largest);
+  return candidate;
+}
 
 // Fits `modes` to `spectrum`; false (and the reason in summary->message) when the fit
 // fails or gives implausible poles.
@@ -283,6 +332,7 @@ bool FitModes(const CrossSpectrum& spectrum, const ModalRefinementOptions& optio
   if (!summary->message.empty()) return false;
   fit->deviance = residual.Deviance(fit->theta.data());
   fit->covariance = Covariance(&residual, fit->theta);
+  fit->candidate = Candidate(residual, fit->theta, modes);
   return std::isfinite(fit->deviance);
 }
 
@@ -295,15 +345,7 @@ int LeastSignificantMode(const CrossSpectrum& spectrum,
   const int dof = 4 * static_cast<int>(modes[0].shape.size());
   int least = -1;
   double largest_p = kSpuriousLevel;
-  const int l = static_cast<int>(modes[0].shape.size());
   for (size_t r = 0; r < modes.size() && modes.size() > 1; ++r) {
-    // Wald's statistic of the participation vector screens out the plainly needed
-    // modes, which then cost no refit.
-    const int o = static_cast<int>(r) * 4 * l + 2 * l;
-    const Eigen::Map<const Eigen::VectorXd> gamma(full.theta.data() + o, 2 * l);
-    const double wald =
-        gamma.dot(full.covariance.block(o, o, 2 * l, 2 * l).ldlt().solve(gamma));
-    if (ChiSquareUpperTail(wald, 2 * l) < kPlainlyNeeded) continue;
     std::vector<IdentifiedMode> others = modes;
     others.erase(others.begin() + r);
     // Only the deviance is wanted: one reweighting is enough for the test.
@@ -332,6 +374,7 @@ ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
   std::string error;
   if (!options.IsValid(&error)) ThrowBadInput("modal refinement options: " + error);
   ModalRefinementSummary summary;
+  summary.band_high_hz = options.band_high_hz;
   if (modes->empty()) {
     summary.message = "no modes to refine";
     return summary;
@@ -373,6 +416,28 @@ ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
   // The tests' refits were reweighted once; the final one fully.
   if (summary.dropped > 0 && !FitModes(spectrum, options, inside, &fit, &summary)) {
     return summary;
+  }
+  // A mode SSI missed: added where the fit falls short when the likelihood ratio test
+  // finds it significant (eq. 6.17).
+  const int dof = 4 * l;
+  while (summary.added < kMaxAddedModes) {
+    std::vector<IdentifiedMode> more = inside;
+    more.push_back(fit.candidate);
+    std::sort(more.begin(), more.end(), [](const auto& a, const auto& b) {
+      return a.frequency_hz < b.frequency_hz;
+    });
+    ModalRefinementSummary trial_summary;
+    Fit with;
+    if (!FitModes(spectrum, options, more, &with, &trial_summary)) break;
+    summary.iterations += trial_summary.iterations;
+    if (ChiSquareUpperTail(std::max(0.0, fit.deviance - with.deviance), dof) >
+        kSpuriousLevel) {
+      break;
+    }
+    inside = std::move(more);
+    fit = std::move(with);
+    summary.chi2_per_residual = trial_summary.chi2_per_residual;
+    ++summary.added;
   }
   problems::ModalSpectrumModel model(l, spectrum.sample_rate, fit.references,
                                      options.background_terms, high);

@@ -31,6 +31,16 @@ class SimulatedRecording : public ::testing::Test {
     truth_ = ComputeModes(ApplyFaults(v, options.faults), CornerLayout(v));
   }
   static const Mode& Truth(ModeLabel label) { return truth_[static_cast<int>(label)]; }
+  // The record identified with the default options (SSI and the refinement), labelled.
+  static const IdentificationResult& Identified() {
+    static const IdentificationResult r = [] {
+      IdentificationResult result = IdentifyRecording(path_, {});
+      const Vehicle v = LoadVehicle("reference");
+      LabelModes(v, CornerLayout(v), &result);
+      return result;
+    }();
+    return r;
+  }
 
   static std::string path_;
   static std::vector<Mode> truth_;
@@ -46,9 +56,9 @@ int Find(const IdentificationResult& r, const std::string& label) {
 }
 
 TEST_F(SimulatedRecording, FindsTheBodyModes) {
-  const Vehicle v = LoadVehicle("reference");
-  IdentificationResult r = IdentifyRecording(path_, {});
-  LabelModes(v, CornerLayout(v), &r);
+  const IdentificationResult& r = Identified();
+  EXPECT_TRUE(r.refinement.refined) << r.refinement.message;
+  EXPECT_EQ(r.refinement.modes, 3);
   // About three times the mean absolute errors over seeds (docs/identification.md).
   // The wheel hops are not found in every run, so not asserted here.
   const struct {
@@ -80,6 +90,7 @@ TEST_F(SimulatedRecording, FindsTheBodyModes) {
 TEST_F(SimulatedRecording, TwoBandAnalysisDecimatesEachBand) {
   IdentificationOptions options;
   options.split_hz = 5;
+  options.refine = false;
   const IdentificationResult r = IdentifyRecording(path_, options);
   ASSERT_EQ(r.bands.size(), 2u);
   EXPECT_EQ(r.bands[0].decimation, 8);
@@ -90,7 +101,7 @@ TEST_F(SimulatedRecording, TwoBandAnalysisDecimatesEachBand) {
 }
 
 TEST_F(SimulatedRecording, StreamingGivesTheSameModesAsInMemory) {
-  const IdentificationResult streamed = IdentifyRecording(path_, {});
+  const IdentificationResult& streamed = Identified();
   RecordingInfo info;
   const Eigen::MatrixXd data = LoadRecording(path_, {}, &info);
   const IdentificationResult in_memory = IdentifyData(data, info, {});
@@ -102,9 +113,7 @@ TEST_F(SimulatedRecording, StreamingGivesTheSameModesAsInMemory) {
 }
 
 TEST_F(SimulatedRecording, WritesModesJsonAndStabilizationCsv) {
-  IdentificationResult r = IdentifyRecording(path_, {});
-  const Vehicle v = LoadVehicle("reference");
-  LabelModes(v, CornerLayout(v), &r);
+  const IdentificationResult& r = Identified();
   const std::string json = ::testing::TempDir() + "/suspcal_id.json";
   const std::string csv = ::testing::TempDir() + "/suspcal_stab.csv";
   WriteIdentificationJson(json, r);
@@ -119,6 +128,9 @@ TEST_F(SimulatedRecording, WritesModesJsonAndStabilizationCsv) {
     EXPECT_TRUE(doc["modes"][0].contains(key)) << key;
   }
   EXPECT_EQ(doc["modes"][0]["shape"]["FL"].size(), 2u);
+  ASSERT_TRUE(doc.contains("refinement"));
+  EXPECT_TRUE(doc["refinement"]["refined"].get<bool>());
+  EXPECT_EQ(doc["refinement"]["modes"].get<int>(), 3);
   std::ifstream stab(csv);
   std::string header;
   std::getline(stab, header);
@@ -144,6 +156,7 @@ TEST(Identification, SkipsTheRoadInputDelay) {
   const Eigen::MatrixXd y = problems::SimulatedRecord(v, layout, simulation);
   const RecordingInfo info = problems::SimulatedRecordInfo(layout, simulation, y, "iso");
   IdentificationOptions options;
+  options.refine = false;  // SSI's lags are what is tested
   options.input_delay_s = InputDelay(simulation.road, v.wheelbase());
   IdentificationResult r = IdentifyData(y, info, options);
   LabelModes(v, layout, &r);

@@ -82,7 +82,9 @@ const RefinedRecord& Record() {
     const Eigen::MatrixXd y = problems::SimulatedRecord(v, layout, options);
     RefinedRecord r;
     r.truth = ComputeModes(v, layout);
-    r.ssi = IdentifyData(y, problems::SimulatedRecordInfo(layout, options, y), {});
+    IdentificationOptions ssi_only;
+    ssi_only.refine = false;
+    r.ssi = IdentifyData(y, problems::SimulatedRecordInfo(layout, options, y), ssi_only);
     CrossSpectrumEstimator estimator =
         RefinementSpectrumEstimator(4, options.sample_rate, 0.5, {});
     estimator.Consume(y);

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "suspcal/layout.h"
+#include "suspcal/modal_refinement.h"
 #include "suspcal/recording.h"
 #include "suspcal/ssi.h"
 #include "suspcal/vehicle.h"
@@ -39,6 +40,12 @@ struct IdentificationOptions {
   // standing, or when the wheels are excited independently). Per band the SSI then
   // starts at lag floor(delay fs_b) + 2 (eq. 3.7), past the correlations the delay adds.
   double input_delay_s = 0;
+  // Refine the modes below refinement.band_high_hz (the body modes) by maximum
+  // likelihood on the record's cross-spectral matrices (docs/identification.md §6b):
+  // it finds modes SSI missed, removes spurious ones and reaches the Cramér-Rao bound;
+  // it takes seconds.
+  bool refine = true;
+  ModalRefinementOptions refinement;
 
   bool IsValid(std::string* error) const;
 };
@@ -63,6 +70,8 @@ struct IdentificationResult {
   // for a mode no model mode pairs with).
   std::vector<IdentifiedMode> modes;
   std::vector<std::string> labels;
+  // With IdentificationOptions::refine; `refined` false otherwise.
+  ModalRefinementSummary refinement;
 
   // A readable table of the modes.
   std::string Report() const;

@@ -24,9 +24,9 @@ struct ModalRefinementOptions {
   // Terms Λ_m (f / f_high)^(2m) of the smooth background (eq. 6.12), >= 1.
   int background_terms = 2;
   // Times the whitening is refreshed from the model (eq. 6.14), >= 1.
-  int reweightings = 3;
+  int reweightings = 2;
   // Ceres iterations per reweighting, >= 1.
-  int max_iterations = 50;
+  int max_iterations = 20;
 
   bool IsValid(std::string* error) const;
 };
@@ -34,11 +34,13 @@ struct ModalRefinementOptions {
 struct ModalRefinementSummary {
   bool refined = false;  // false: the SSI values were kept, `message` says why
   std::string message;
-  int bins = 0;        // frequencies fitted
-  int modes = 0;       // refined (those inside the band, after `dropped`)
-  int dropped = 0;     // SSI modes inside the band the likelihood found spurious
-  int parameters = 0;  // unknowns (4 per mode and channel, plus the background)
-  int iterations = 0;  // Ceres iterations, all reweightings
+  double band_high_hz = 0;  // the refined band's end
+  int bins = 0;             // frequencies fitted
+  int modes = 0;            // refined (those inside the band, after `dropped`)
+  int dropped = 0;          // SSI modes inside the band the likelihood found spurious
+  int added = 0;            // modes SSI missed that the likelihood found (eq. 6.17)
+  int parameters = 0;       // unknowns (4 per mode and channel, plus the background)
+  int iterations = 0;       // Ceres iterations, all reweightings
   // Σ r² of eq. 6.13 at the estimate over its number of residuals; near 1 when the
   // model holds (the window's correlations move it by a few percent).
   double chi2_per_residual = 0;
