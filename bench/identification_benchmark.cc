@@ -1,7 +1,8 @@
 // Speed of identification on 4 channels x 60 000 samples (10 minutes at 100 Hz) of the
 // reference sedan: SSI-cov at i = 60 with all orders to 120, stabilisation and selection,
-// with and without uncertainty; and the `identify` pipeline, one band (the default) and
-// split in two at 5 Hz.
+// with and without uncertainty; and the `identify` pipeline: the default (one band, then
+// the maximum-likelihood refinement of the body modes), SSI alone, and SSI split in two
+// at 5 Hz.
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Eigenvalues>
@@ -78,7 +79,7 @@ void BM_StageEigenAllOrders(benchmark::State& state) {
 }
 void BM_SsiCovOrdersTo120WithUncertainty(benchmark::State& state) { SsiCov(state, true); }
 
-void Identify(benchmark::State& state, double split_hz) {
+void Identify(benchmark::State& state, double split_hz, bool refine) {
   const Eigen::MatrixXd& y = Record();
   suspcal::RecordingInfo info;
   info.path = "benchmark";
@@ -87,13 +88,16 @@ void Identify(benchmark::State& state, double split_hz) {
   info.samples = y.cols();
   suspcal::IdentificationOptions options;
   options.split_hz = split_hz;
+  options.refine = refine;
   for (auto _ : state) {
     benchmark::DoNotOptimize(suspcal::IdentifyData(y, info, options));
   }
 }
 
-void BM_IdentifyDefault(benchmark::State& state) { Identify(state, 0.0); }
-void BM_IdentifySplitAt5Hz(benchmark::State& state) { Identify(state, 5.0); }
+// The default: SSI, then the body modes' maximum-likelihood refinement.
+void BM_IdentifyDefault(benchmark::State& state) { Identify(state, 0.0, true); }
+void BM_IdentifySsiOnly(benchmark::State& state) { Identify(state, 0.0, false); }
+void BM_IdentifySplitAt5Hz(benchmark::State& state) { Identify(state, 5.0, false); }
 
 BENCHMARK(BM_SsiCovOrdersTo120)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_SsiCovOrdersTo120WithUncertainty)
@@ -103,6 +107,7 @@ BENCHMARK(BM_StageCorrelations)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_StageToeplitzSvd)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_StageEigenAllOrders)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_IdentifyDefault)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_IdentifySsiOnly)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_IdentifySplitAt5Hz)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 }  // namespace

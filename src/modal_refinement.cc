@@ -219,40 +219,6 @@ void Report(const problems::ModalSpectrumModel& model, const std::vector<double>
   }
 }
 
-}  // namespace
-
-bool ModalRefinementOptions::IsValid(std::string* error) const {
-  if (segment_s > 0 && band_high_hz > 0 && background_terms >= 1 && reweightings >= 1 &&
-      max_iterations >= 1) {
-    return true;
-  }
-  if (error != nullptr) {
-    *error = fmt::format(
-        "refinement segment ({:g} s) and band end ({:g} Hz) must be > 0, background "
-        "terms ({}), reweightings ({}) and iterations ({}) >= 1",
-        segment_s, band_high_hz, background_terms, reweightings, max_iterations);
-  }
-  return false;
-}
-
-CrossSpectrumEstimator RefinementSpectrumEstimator(
-    int channels, double sample_rate, double low, const ModalRefinementOptions& options) {
-  std::string error;
-  if (!options.IsValid(&error)) ThrowBadInput("modal refinement options: " + error);
-  if (!(options.band_high_hz > low && options.band_high_hz < 0.5 * sample_rate)) {
-    ThrowBadInput(fmt::format(
-        "the refined band {:g}-{:g} Hz must be a band below the Nyquist frequency "
-        "{:g} Hz",
-        low, options.band_high_hz, 0.5 * sample_rate));
-  }
-  const int segment =
-      std::max(8, static_cast<int>(std::lround(options.segment_s * sample_rate)));
-  return CrossSpectrumEstimator(channels, sample_rate, segment, low,
-                                options.band_high_hz);
-}
-
-namespace {
-
 // One fit of `modes` (their SSI values the start).
 struct Fit {
   std::vector<int> references;
@@ -366,7 +332,83 @@ int LeastSignificantMode(const CrossSpectrum& spectrum,
   return least;
 }
 
+// Removes the modes of `modes` the likelihood ratio test finds spurious (eq. 6.16),
+// and refits the rest; false when that refit fails.
+bool RemoveSpuriousModes(const CrossSpectrum& spectrum,
+                         const ModalRefinementOptions& options,
+                         std::vector<IdentifiedMode>* modes, Fit* fit,
+                         ModalRefinementSummary* summary) {
+  for (;;) {
+    Fit without;
+    const int spurious =
+        LeastSignificantMode(spectrum, options, *modes, *fit, &without, summary);
+    if (spurious < 0) break;
+    modes->erase(modes->begin() + spurious);
+    *fit = std::move(without);
+    ++summary->dropped;
+  }
+  // The tests' refits were reweighted once; the final one fully.
+  return summary->dropped == 0 || FitModes(spectrum, options, *modes, fit, summary);
+}
+
+// Adds modes SSI missed where the fit falls short, while the likelihood ratio test
+// finds them significant (eq. 6.17).
+void AddMissedModes(const CrossSpectrum& spectrum, const ModalRefinementOptions& options,
+                    std::vector<IdentifiedMode>* modes, Fit* fit,
+                    ModalRefinementSummary* summary) {
+  const int dof = 4 * static_cast<int>((*modes)[0].shape.size());
+  while (summary->added < kMaxAddedModes) {
+    std::vector<IdentifiedMode> more = *modes;
+    more.push_back(fit->candidate);
+    std::sort(more.begin(), more.end(), [](const auto& a, const auto& b) {
+      return a.frequency_hz < b.frequency_hz;
+    });
+    ModalRefinementSummary trial_summary;
+    Fit with;
+    if (!FitModes(spectrum, options, more, &with, &trial_summary)) return;
+    summary->iterations += trial_summary.iterations;
+    if (ChiSquareUpperTail(std::max(0.0, fit->deviance - with.deviance), dof) >
+        kSpuriousLevel) {
+      return;
+    }
+    *modes = std::move(more);
+    *fit = std::move(with);
+    summary->chi2_per_residual = trial_summary.chi2_per_residual;
+    ++summary->added;
+  }
+}
+
 }  // namespace
+
+bool ModalRefinementOptions::IsValid(std::string* error) const {
+  if (segment_s > 0 && band_high_hz > 0 && background_terms >= 1 && reweightings >= 1 &&
+      max_iterations >= 1) {
+    return true;
+  }
+  if (error != nullptr) {
+    *error = fmt::format(
+        "refinement segment ({:g} s) and band end ({:g} Hz) must be > 0, background "
+        "terms ({}), reweightings ({}) and iterations ({}) >= 1",
+        segment_s, band_high_hz, background_terms, reweightings, max_iterations);
+  }
+  return false;
+}
+
+CrossSpectrumEstimator RefinementSpectrumEstimator(
+    int channels, double sample_rate, double low, const ModalRefinementOptions& options) {
+  std::string error;
+  if (!options.IsValid(&error)) ThrowBadInput("modal refinement options: " + error);
+  if (!(options.band_high_hz > low && options.band_high_hz < 0.5 * sample_rate)) {
+    ThrowBadInput(fmt::format(
+        "the refined band {:g}-{:g} Hz must be a band below the Nyquist frequency "
+        "{:g} Hz",
+        low, options.band_high_hz, 0.5 * sample_rate));
+  }
+  const int segment =
+      std::max(8, static_cast<int>(std::lround(options.segment_s * sample_rate)));
+  return CrossSpectrumEstimator(channels, sample_rate, segment, low,
+                                options.band_high_hz);
+}
 
 ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
                                    const ModalRefinementOptions& options,
@@ -403,42 +445,11 @@ ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
     return summary;
   }
   Fit fit;
-  if (!FitModes(spectrum, options, inside, &fit, &summary)) return summary;
-  for (;;) {
-    Fit without;
-    const int spurious =
-        LeastSignificantMode(spectrum, options, inside, fit, &without, &summary);
-    if (spurious < 0) break;
-    inside.erase(inside.begin() + spurious);
-    fit = std::move(without);
-    ++summary.dropped;
-  }
-  // The tests' refits were reweighted once; the final one fully.
-  if (summary.dropped > 0 && !FitModes(spectrum, options, inside, &fit, &summary)) {
+  if (!FitModes(spectrum, options, inside, &fit, &summary) ||
+      !RemoveSpuriousModes(spectrum, options, &inside, &fit, &summary)) {
     return summary;
   }
-  // A mode SSI missed: added where the fit falls short when the likelihood ratio test
-  // finds it significant (eq. 6.17).
-  const int dof = 4 * l;
-  while (summary.added < kMaxAddedModes) {
-    std::vector<IdentifiedMode> more = inside;
-    more.push_back(fit.candidate);
-    std::sort(more.begin(), more.end(), [](const auto& a, const auto& b) {
-      return a.frequency_hz < b.frequency_hz;
-    });
-    ModalRefinementSummary trial_summary;
-    Fit with;
-    if (!FitModes(spectrum, options, more, &with, &trial_summary)) break;
-    summary.iterations += trial_summary.iterations;
-    if (ChiSquareUpperTail(std::max(0.0, fit.deviance - with.deviance), dof) >
-        kSpuriousLevel) {
-      break;
-    }
-    inside = std::move(more);
-    fit = std::move(with);
-    summary.chi2_per_residual = trial_summary.chi2_per_residual;
-    ++summary.added;
-  }
+  AddMissedModes(spectrum, options, &inside, &fit, &summary);
   problems::ModalSpectrumModel model(l, spectrum.sample_rate, fit.references,
                                      options.background_terms, high);
   Report(model, fit.theta, fit.covariance, fit.references, &inside);
