@@ -23,6 +23,8 @@ constexpr double kMergedPoles = 1e-3;
 // A mode whose removal the likelihood ratio test does not reject at this level is
 // spurious (eq. 6.16).
 constexpr double kSpuriousLevel = 1e-3;
+// Iterations of the removal test's refits (one round each).
+constexpr int kTestIterations = 20;
 // Modes the refinement may add where the fit falls short (eq. 6.17), and the bins each
 // side over which it smooths the misfit to find where.
 constexpr int kMaxAddedModes = 2;
@@ -314,9 +316,10 @@ int LeastSignificantMode(const CrossSpectrum& spectrum,
   for (size_t r = 0; r < modes.size() && modes.size() > 1; ++r) {
     std::vector<IdentifiedMode> others = modes;
     others.erase(others.begin() + r);
-    // Only the deviance is wanted: one reweighting is enough for the test.
+    // Only the deviance is wanted: one shorter round is enough for the test.
     ModalRefinementOptions quick = options;
     quick.reweightings = 1;
+    quick.max_iterations = std::min(options.max_iterations, kTestIterations);
     ModalRefinementSummary trial_summary;
     Fit trial;
     if (!FitModes(spectrum, quick, others, &trial, &trial_summary)) continue;

@@ -101,10 +101,14 @@ TEST_F(SimulatedRecording, TwoBandAnalysisDecimatesEachBand) {
 }
 
 TEST_F(SimulatedRecording, StreamingGivesTheSameModesAsInMemory) {
-  const IdentificationResult& streamed = Identified();
+  // SSI alone: the refinement's Welch estimate is chunked like the spectral fit's,
+  // tested in spectral_calibration_test.
+  IdentificationOptions options;
+  options.refine = false;
+  const IdentificationResult streamed = IdentifyRecording(path_, options);
   RecordingInfo info;
   const Eigen::MatrixXd data = LoadRecording(path_, {}, &info);
-  const IdentificationResult in_memory = IdentifyData(data, info, {});
+  const IdentificationResult in_memory = IdentifyData(data, info, options);
   ASSERT_EQ(streamed.modes.size(), in_memory.modes.size());
   for (size_t k = 0; k < streamed.modes.size(); ++k) {
     EXPECT_NEAR(streamed.modes[k].frequency_hz, in_memory.modes[k].frequency_hz, 1e-9);

@@ -155,8 +155,12 @@ TEST(ModalRefinement, RefusesBadOptionsAndSpectraOfOtherChannels) {
   options.segment_s = 0;
   EXPECT_FALSE(options.IsValid(&error));
   EXPECT_NE(error.find("segment"), std::string::npos);
-  std::vector<IdentifiedMode> modes = Record().ssi.modes;
-  EXPECT_THROW(RefineModes(Record().spectrum, options, &modes), Error);
+  IdentifiedMode mode;  // of four channels
+  mode.frequency_hz = 1.2;
+  mode.damping_ratio = 0.3;
+  mode.shape = Eigen::VectorXcd::Ones(4);
+  std::vector<IdentifiedMode> modes = {mode};
+  EXPECT_THROW(RefineModes(NoiseSpectrum(), options, &modes), Error);
   EXPECT_THROW(RefineModes(NoiseSpectrum(), {}, &modes), Error);    // 3 channels, not 4
   EXPECT_THROW(RefinementSpectrumEstimator(4, 8, 0.5, {}), Error);  // 5 Hz > Nyquist
 }

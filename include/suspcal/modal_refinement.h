@@ -24,9 +24,9 @@ struct ModalRefinementOptions {
   // Terms Λ_m (f / f_high)^(2m) of the smooth background (eq. 6.12), >= 1.
   int background_terms = 2;
   // Times the whitening is refreshed from the model (eq. 6.14), >= 1.
-  int reweightings = 2;
+  int reweightings = 3;
   // Ceres iterations per reweighting, >= 1.
-  int max_iterations = 20;
+  int max_iterations = 50;
 
   bool IsValid(std::string* error) const;
 };
