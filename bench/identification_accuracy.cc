@@ -4,6 +4,7 @@
 // Usage: identification_accuracy [seeds=20]
 //        identification_accuracy long   (bias check: 6000 s, 100 dB, seeds 1-3)
 //        identification_accuracy delay [seeds=20]   (ISO road: input delay skipped?)
+//        identification_accuracy length [seeds=20]  (the record-length table alone)
 //        identification_accuracy refine [seeds=20]  (SSI against its maximum-likelihood
 //                                                    refinement and the bounds)
 #include <fmt/format.h>
@@ -119,6 +120,7 @@ int LongRecordBias() {
       "error %% |\n|---|---|---|---|---|\n");
   for (double split : {0.0, 5.0}) {
     IdentificationOptions identification;
+    identification.refine = false;  // SSI's bias, one band against two
     identification.split_hz = split;
     std::map<std::string, Stats> stats;
     for (int seed = 1; seed <= 3; ++seed) {
@@ -158,6 +160,7 @@ int DelayStudy(int seeds) {
         SimulationOptions options;
         options.road = ParseRoad("iso8608:C", std::nullopt);
         IdentificationOptions identification;
+        identification.refine = false;  // SSI's lags are what is studied
         identification.ssi.method = method;
         if (skip)
           identification.input_delay_s = InputDelay(options.road, vehicle.wheelbase());
@@ -325,7 +328,11 @@ int RefinementStudy(int seeds) {
   return 0;
 }
 
+int LengthStudy(int seeds);
+
 int main(int argc, char** argv) {
+  if (argc > 1 && std::string(argv[1]) == "length")
+    return LengthStudy(argc > 2 ? std::atoi(argv[2]) : 20);
   if (argc > 1 && std::string(argv[1]) == "refine")
     return RefinementStudy(argc > 2 ? std::atoi(argv[2]) : 20);
   if (argc > 1 && std::string(argv[1]) == "long") return LongRecordBias();
@@ -354,8 +361,12 @@ int main(int argc, char** argv) {
       }
     }
   }
-  // Record length: reference sedan, healthy, white road; Cramer-Rao CoV(zeta) of the
-  // bounce mode (METHOD_NOTES §4) beside the empirical spread.
+  return LengthStudy(seeds);
+}
+
+// Record length: reference sedan, healthy, white road; Cramer-Rao CoV(zeta) of the
+// bounce mode (METHOD_NOTES §4) beside the empirical spread.
+int LengthStudy(int seeds) {
   std::printf("\n### Record length (reference sedan, healthy, white road, %d seeds)\n\n",
               seeds);
   std::printf(

@@ -29,6 +29,10 @@ constexpr int kTestIterations = 20;
 // side over which it smooths the misfit to find where.
 constexpr int kMaxAddedModes = 2;
 constexpr int kCandidateBins = 3;
+// Welch segments below which the likelihood is not used: on records of 2 minutes
+// (10 segments of 20.48 s) the refinement was less accurate than SSI, from 5 minutes on
+// about as accurate or better (docs/identification.md §7).
+constexpr int kMinSegments = 25;
 
 std::vector<int> References(const std::vector<IdentifiedMode>& modes) {
   std::vector<int> references;
@@ -431,10 +435,10 @@ ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
                     "modes {}",
                     spectrum.matrices.empty() ? 0 : spectrum.matrices[0].rows(), l));
   }
-  if (spectrum.segments < l) {
-    summary.message =
-        fmt::format("the record holds {} Welch segments, fewer than the {} channels",
-                    spectrum.segments, l);
+  if (spectrum.segments < kMinSegments) {
+    summary.message = fmt::format(
+        "the record holds {} Welch segments, fewer than the {} the refinement needs",
+        spectrum.segments, kMinSegments);
     return summary;
   }
   const double low = spectrum.frequencies.front(), high = spectrum.frequencies.back();
