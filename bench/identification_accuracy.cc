@@ -371,7 +371,7 @@ int LengthStudy(int seeds) {
               seeds);
   std::printf(
       "| duration [s] | bounce found | bounce mean abs zeta error %% | bounce std "
-      "zeta / zeta %% | Cramer-Rao CoV(zeta) %% | roll found | roll mean abs zeta "
+      "zeta / zeta %% | single-mode bound CoV(zeta) %% | roll found | roll mean abs zeta "
       "error %% |\n|---|---|---|---|---|---|---|\n");
   const Vehicle reference = LoadVehicle("reference");
   const Mode bounce = ComputeModes(reference, CornerLayout(reference))[0];
