@@ -410,6 +410,9 @@ void WriteIdentificationJson(const std::string& path,
                          {"modes", r.modes},
                          {"spurious_removed", r.dropped},
                          {"added", r.added},
+                         {"bins", r.bins},
+                         {"parameters", r.parameters},
+                         {"iterations", r.iterations},
                          {"chi2_per_residual", r.chi2_per_residual}};
   }
   doc["modes"] = nlohmann::ordered_json::array();

@@ -461,7 +461,6 @@ ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
                                      options.background_terms, high);
   Report(model, fit.theta, fit.covariance, fit.references, &inside);
   summary.modes = static_cast<int>(inside.size());
-  summary.deviance = fit.deviance;
   *modes = std::move(outside);
   modes->insert(modes->end(), inside.begin(), inside.end());
   std::sort(modes->begin(), modes->end(),

@@ -173,6 +173,11 @@ TEST(Cli, IdentifyPrintsModesAndWritesJson) {
   EXPECT_GE(doc["modes"].size(), 1u);
   EXPECT_EQ(doc["block_rows"], 50);
   EXPECT_EQ(doc["bands"][0]["first_lag"], 1);
+  // Two minutes hold 10 Welch segments: too few for the refinement, which says so.
+  EXPECT_FALSE(doc["refinement"]["refined"].get<bool>());
+  EXPECT_NE(doc["refinement"]["message"].get<std::string>().find("segments"),
+            std::string::npos);
+  EXPECT_NE(r.out.find("not refined"), std::string::npos) << r.out;
   EXPECT_TRUE(Exists(Dir() + "/stab.csv"));
   // At 15 m/s the sedan's rear wheels follow after 2.814 / 15 = 0.188 s, 9.4 samples
   // at 50 Hz: the SSI starts at lag 11.
@@ -210,6 +215,9 @@ TEST(Cli, IdentifyRefusesBadRecordingsByName) {
   r = RunCli("identify " + ragged + " --input-delay -1");
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("input delay"), std::string::npos) << r.err;
+  r = RunCli("identify " + ragged + " --refine-below 30");  // beyond the 20 Hz band
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("refined band"), std::string::npos) << r.err;
   const std::string csv = Dir() + "/short.csv";
   ASSERT_EQ(RunCli("simulate --duration 30 -o " + csv).status, 0);
   r = RunCli("identify " + csv);
