@@ -26,29 +26,15 @@ foreach(test IN LISTS SUSPCAL_TESTS)
   gtest_discover_tests(${test} DISCOVERY_TIMEOUT 60)
 endforeach()
 
-# The calibration residuals of problems/ (private headers that include Ceres).
-add_executable(modal_residual_test modal_residual_test.cc)
-target_link_libraries(modal_residual_test PRIVATE suspcal Ceres::ceres GTest::gtest_main
-                      suspcal_warnings)
-target_include_directories(modal_residual_test PRIVATE ${PROJECT_SOURCE_DIR}
-                           ${PROJECT_SOURCE_DIR}/src)
-gtest_discover_tests(modal_residual_test DISCOVERY_TIMEOUT 60)
-
-# The spectral calibration and its residual (problems/ header includes Ceres).
-add_executable(spectral_calibration_test spectral_calibration_test.cc)
-target_link_libraries(spectral_calibration_test PRIVATE suspcal Ceres::ceres
-                      GTest::gtest_main suspcal_warnings)
-target_include_directories(spectral_calibration_test PRIVATE ${PROJECT_SOURCE_DIR}
-                           ${PROJECT_SOURCE_DIR}/src)
-gtest_discover_tests(spectral_calibration_test DISCOVERY_TIMEOUT 60)
-
-# The maximum-likelihood refinement of modes and its residual (problems/ header).
-add_executable(modal_refinement_test modal_refinement_test.cc)
-target_link_libraries(modal_refinement_test PRIVATE suspcal Ceres::ceres
-                      GTest::gtest_main suspcal_warnings)
-target_include_directories(modal_refinement_test PRIVATE ${PROJECT_SOURCE_DIR}
-                           ${PROJECT_SOURCE_DIR}/src)
-gtest_discover_tests(modal_refinement_test DISCOVERY_TIMEOUT 60)
+# The residuals of problems/ and what fits them (private headers that include Ceres):
+# the modal and spectral calibrations and the refinement of identified modes.
+foreach(test modal_residual_test spectral_calibration_test modal_refinement_test)
+  add_executable(${test} ${test}.cc)
+  target_link_libraries(${test} PRIVATE suspcal Ceres::ceres GTest::gtest_main
+                        suspcal_warnings)
+  target_include_directories(${test} PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
+  gtest_discover_tests(${test} DISCOVERY_TIMEOUT 60)
+endforeach()
 
 if(SUSPCAL_BUILD_APPS)
   # The command line end to end: exit statuses, messages, and no half-written files.
