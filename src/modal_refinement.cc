@@ -230,10 +230,18 @@ struct Fit {
   std::vector<int> references;
   std::vector<double> theta;
   double deviance = 0;  // -2 ln L (eq. 6.15)
-  Eigen::MatrixXd covariance;
-  // Where the fit falls short: a mode started there (eq. 6.17).
-  IdentifiedMode candidate;
 };
+
+// The residual of `spectrum` under the model of modes scaled at `references`.
+problems::ModalSpectrumResidual ResidualFor(const CrossSpectrum& spectrum,
+                                            const ModalRefinementOptions& options,
+                                            const std::vector<int>& references) {
+  const int l = static_cast<int>(spectrum.matrices[0].rows());
+  return problems::ModalSpectrumResidual(
+      problems::ModalSpectrumModel(l, spectrum.sample_rate, references,
+                                   options.background_terms, spectrum.frequencies.back()),
+      spectrum);
+}
 
 // A mode to add where the whitened misfit of `residual` at θ, smoothed over a few
 // bins, is largest (eq. 6.17): there, with the misfit's principal direction as its
@@ -287,12 +295,11 @@ bool FitModes(const CrossSpectrum& spectrum, const ModalRefinementOptions& optio
               const std::vector<IdentifiedMode>& modes, Fit* fit,
               ModalRefinementSummary* summary) {
   const double low = spectrum.frequencies.front(), high = spectrum.frequencies.back();
-  const int l = static_cast<int>(modes[0].shape.size());
   fit->references = References(modes);
-  problems::ModalSpectrumModel model(l, spectrum.sample_rate, fit->references,
-                                     options.background_terms, high);
+  problems::ModalSpectrumResidual residual =
+      ResidualFor(spectrum, options, fit->references);
+  const problems::ModalSpectrumModel& model = residual.model();
   fit->theta = Start(model, modes, fit->references);
-  problems::ModalSpectrumResidual residual(model, spectrum);
   summary->bins = residual.bins();
   summary->parameters = model.num_parameters();
   if (!FitLinearPart(&residual, &fit->theta, &summary->iterations)) {
@@ -303,8 +310,6 @@ bool FitModes(const CrossSpectrum& spectrum, const ModalRefinementOptions& optio
   summary->message = Implausible(model, fit->theta, low, high);
   if (!summary->message.empty()) return false;
   fit->deviance = residual.Deviance(fit->theta.data());
-  fit->covariance = Covariance(&residual, fit->theta);
-  fit->candidate = Candidate(residual, fit->theta, modes);
   return std::isfinite(fit->deviance);
 }
 
@@ -366,7 +371,8 @@ void AddMissedModes(const CrossSpectrum& spectrum, const ModalRefinementOptions&
   const int dof = 4 * static_cast<int>((*modes)[0].shape.size());
   while (summary->added < kMaxAddedModes) {
     std::vector<IdentifiedMode> more = *modes;
-    more.push_back(fit->candidate);
+    more.push_back(
+        Candidate(ResidualFor(spectrum, options, fit->references), fit->theta, *modes));
     std::sort(more.begin(), more.end(), [](const auto& a, const auto& b) {
       return a.frequency_hz < b.frequency_hz;
     });
@@ -457,9 +463,11 @@ ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
     return summary;
   }
   AddMissedModes(spectrum, options, &inside, &fit, &summary);
-  problems::ModalSpectrumModel model(l, spectrum.sample_rate, fit.references,
-                                     options.background_terms, high);
-  Report(model, fit.theta, fit.covariance, fit.references, &inside);
+  // The covariance of the kept fit only; the tests' refits need their deviance alone.
+  problems::ModalSpectrumResidual residual =
+      ResidualFor(spectrum, options, fit.references);
+  Report(residual.model(), fit.theta, Covariance(&residual, fit.theta), fit.references,
+         &inside);
   summary.modes = static_cast<int>(inside.size());
   *modes = std::move(outside);
   modes->insert(modes->end(), inside.begin(), inside.end());
