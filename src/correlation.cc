@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cassert>
 
+#include "internal/parallel.h"
 #include "suspcal/error.h"
 
 namespace suspcal {
@@ -59,15 +60,23 @@ void CorrelationAccumulator::Add(const Eigen::Ref<const Eigen::MatrixXd>& chunk)
     const int block = static_cast<int>(t * nb / c_.samples);
     const std::int64_t block_end = ((block + 1) * c_.samples + nb - 1) / nb;
     const Eigen::Index run = std::min<Eigen::Index>(m - j, block_end - t);
-    for (int k = 0; k <= lag_max; ++k) {
+    auto add_lag = [&](int k) {
       // Products y_{s} y_{s-k}' for s = t .. t + run - 1 with s - k >= 0.
       const Eigen::Index skip = std::clamp<std::int64_t>(k - t, 0, run);
       const Eigen::Index len = run - skip;
-      if (len == 0) continue;
+      if (len == 0) return;
       const Eigen::Index later = lag_max + j + skip;
       c_.block_sums[block][k].noalias() +=
           work_.middleCols(later, len) * work_.middleCols(later - k, len).transpose();
       c_.block_counts[block][k] += len;
+    };
+    // Each lag's sum is written by one thread, in the same order as serially, so the
+    // result does not depend on the number of cores.
+    constexpr Eigen::Index kParallelProducts = 1 << 16;
+    if (run * (lag_max + 1) >= kParallelProducts) {
+      internal::ParallelFor(lag_max + 1, add_lag);
+    } else {
+      for (int k = 0; k <= lag_max; ++k) add_lag(k);
     }
     j += run;
   }
