@@ -6,6 +6,9 @@
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Eigenvalues>
+#include <cmath>
+#include <complex>
+#include <vector>
 
 #include "internal/ssi_core.h"
 #include "problems/simulated_record.h"
@@ -43,9 +46,10 @@ void SsiCov(benchmark::State& state, bool uncertainty) {
 void BM_SsiCovOrdersTo120(benchmark::State& state) { SsiCov(state, false); }
 
 // The stages of BM_SsiCovOrdersTo120, each alone and on one core: the 120 lag
-// correlations; the Toeplitz matrix and its full SVD (240 x 240); the
-// eigen-decompositions (values and vectors) of the system matrices of orders 2-120 (the
-// SSI spreads these over the cores).
+// correlations; the Toeplitz matrix and its decomposition (240 x 240); the eigenvalues
+// of the system matrices of orders 2-120 with the shapes of the poles in the default
+// band and damping limits, as the SSI takes them (it spreads the orders over the
+// cores), and as a baseline the full eigen-decompositions (values and all vectors).
 void BM_StageCorrelations(benchmark::State& state) {
   for (auto _ : state)
     benchmark::DoNotOptimize(suspcal::ComputeCorrelations(Record(), 100, 119, 1));
@@ -65,15 +69,44 @@ void BM_StageToeplitzSvd(benchmark::State& state) {
   }
 }
 
+const std::vector<suspcal::internal::SystemMatrices>& SystemsOfAllOrders() {
+  static const std::vector<suspcal::internal::SystemMatrices> all = [] {
+    const auto m = suspcal::internal::BuildSubspaceMatrix(
+        Lags(), suspcal::SsiMethod::kCovariance, 60);
+    const suspcal::internal::MultiOrderSystems systems(
+        suspcal::internal::DecomposeSubspace(m.h), 4, 120);
+    std::vector<suspcal::internal::SystemMatrices> out;
+    for (int n = 2; n <= 120; n += 2) out.push_back(systems.At(n));
+    return out;
+  }();
+  return all;
+}
+
 void BM_StageEigenAllOrders(benchmark::State& state) {
-  const auto m =
-      suspcal::internal::BuildSubspaceMatrix(Lags(), suspcal::SsiMethod::kCovariance, 60);
-  const suspcal::internal::MultiOrderSystems systems(
-      suspcal::internal::DecomposeSubspace(m.h), 4, 120);
+  const suspcal::SsiOptions limits;
   for (auto _ : state) {
-    for (int n = 2; n <= 120; n += 2) {
-      Eigen::EigenSolver<Eigen::MatrixXd> eig(systems.At(n).a);
-      benchmark::DoNotOptimize(eig.eigenvectors());
+    for (const auto& system : SystemsOfAllOrders()) {
+      const suspcal::internal::SystemEigenSolver eig(system);
+      for (Eigen::Index k = 0; k < eig.eigenvalues().size(); ++k) {
+        const std::complex<double> mu = eig.eigenvalues()(k);
+        if (!(mu.imag() > 0)) continue;
+        const std::complex<double> lambda = suspcal::internal::ContinuousPole(mu, 100);
+        const double f = std::abs(lambda) / (2 * M_PI),
+                     zeta = -lambda.real() / std::abs(lambda);
+        if (f >= limits.band_low_hz && f <= limits.band_high_hz &&
+            zeta >= limits.min_damping && zeta <= limits.max_damping)
+          benchmark::DoNotOptimize(eig.Shape(k));
+      }
+    }
+  }
+}
+
+void BM_StageEigenAllOrdersFullDecomposition(benchmark::State& state) {
+  for (auto _ : state) {
+    for (const auto& system : SystemsOfAllOrders()) {
+      Eigen::EigenSolver<Eigen::MatrixXd> eig(system.a);
+      const Eigen::MatrixXcd vectors = eig.eigenvectors();
+      benchmark::DoNotOptimize(vectors.data());
     }
   }
 }
@@ -106,6 +139,9 @@ BENCHMARK(BM_SsiCovOrdersTo120WithUncertainty)
 BENCHMARK(BM_StageCorrelations)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_StageToeplitzSvd)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_StageEigenAllOrders)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_StageEigenAllOrdersFullDecomposition)
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(2.0);
 BENCHMARK(BM_IdentifyDefault)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_IdentifySsiOnly)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_IdentifySplitAt5Hz)->Unit(benchmark::kMillisecond)->MinTime(2.0);

@@ -56,15 +56,15 @@ Eigen::VectorXcd Normalize(const Eigen::VectorXcd& shape) {
   return shape / shape(largest);
 }
 
-// The poles of one order (eq. 3.4), with the hard criteria applied (eq. 4.1).
+// The poles of one order (eq. 3.4), with the hard criteria applied (eq. 4.1). Only a
+// pole within the band and damping limits gets a shape, MPC and MPD (NaN otherwise).
 std::vector<Pole> PolesOfOrder(const internal::MultiOrderSystems& systems, int order,
                                double fs, const SsiOptions& options) {
-  const internal::SystemMatrices m = systems.At(order);
-  Eigen::EigenSolver<Eigen::MatrixXd> eig(m.a);
+  const internal::SystemEigenSolver eig(systems.At(order));
   std::vector<Pole> poles;
   // An order whose eigenvalues do not converge (a degenerate, noise-free subspace) just
   // contributes no poles to the diagram.
-  if (eig.info() != Eigen::Success) return poles;
+  if (!eig.converged()) return poles;
   for (Eigen::Index k = 0; k < order; ++k) {
     const std::complex<double> mu = eig.eigenvalues()(k);
     if (!(mu.imag() > 0)) continue;  // one of each conjugate pair; real poles do not ring
@@ -73,14 +73,16 @@ std::vector<Pole> PolesOfOrder(const internal::MultiOrderSystems& systems, int o
     p.lambda = internal::ContinuousPole(mu, fs);
     p.frequency_hz = std::abs(p.lambda) / kTwoPi;
     p.damping_ratio = -p.lambda.real() / std::abs(p.lambda);
-    p.shape = Normalize(m.c * eig.eigenvectors().col(k));
-    p.mpc = ModalPhaseCollinearity(p.shape);
-    p.mpd = MeanPhaseDeviation(p.shape);
-    p.physical = p.frequency_hz >= options.band_low_hz &&
-                 p.frequency_hz <= options.band_high_hz &&
-                 p.damping_ratio >= options.min_damping &&
-                 p.damping_ratio <= options.max_damping && p.mpc >= options.min_mpc &&
-                 p.mpd <= options.max_mpd;
+    p.mpc = p.mpd = NAN;
+    const bool candidate =
+        p.frequency_hz >= options.band_low_hz && p.frequency_hz <= options.band_high_hz &&
+        p.damping_ratio >= options.min_damping && p.damping_ratio <= options.max_damping;
+    if (candidate) {
+      p.shape = Normalize(eig.Shape(k));
+      p.mpc = ModalPhaseCollinearity(p.shape);
+      p.mpd = MeanPhaseDeviation(p.shape);
+      p.physical = p.mpc >= options.min_mpc && p.mpd <= options.max_mpd;
+    }
     poles.push_back(std::move(p));
   }
   return poles;
@@ -91,6 +93,7 @@ std::vector<Pole> PolesOfOrder(const internal::MultiOrderSystems& systems, int o
 void MarkStable(std::vector<std::vector<Pole>>* orders, const SsiOptions& options) {
   for (size_t o = 1; o < orders->size(); ++o) {
     for (Pole& p : (*orders)[o]) {
+      if (p.shape.size() == 0) continue;  // outside the band or damping limits
       const Pole* nearest = nullptr;
       double nearest_distance = INFINITY;
       for (const Pole& q : (*orders)[o - 1]) {
@@ -306,8 +309,8 @@ void AddUncertainty(const Correlations& c, const internal::SubspaceSvd& svd,
   }
   internal::ParallelFor(static_cast<int>(modes->size()), [&](int m) {
     IdentifiedMode& mode = (*modes)[m];
-    const internal::PoleSensitivity s =
-        internal::PoleGradient(svd, l, at[m].first, c.sample_rate, at[m].second);
+    const internal::PoleSensitivity s = internal::PoleGradient(
+        subspace.h, svd, l, at[m].first, c.sample_rate, at[m].second);
     // SSI-data: H = T W, so dq/dT = dq/dH W' (the weight held fixed, eq. 6.9).
     auto through_weight = [&](const Eigen::MatrixXd& g) -> Eigen::MatrixXd {
       return subspace.weight.size() == 0 ? g : g * subspace.weight.transpose();
@@ -368,11 +371,13 @@ void AddShapeUncertainty(const Correlations& c, const SsiOptions& options,
     } catch (const Error&) {
       return;
     }
-    // The system matrices need U and S only.
-    Eigen::BDCSVD<Eigen::MatrixXd> thin(subspace.h, Eigen::ComputeThinU);
-    if (thin.info() != Eigen::Success) return;
-    const internal::MultiOrderSystems systems({thin.matrixU(), {}, thin.singularValues()},
-                                              l, top);
+    internal::SubspaceSvd svd;
+    try {
+      svd = internal::DecomposeSubspace(subspace.h);
+    } catch (const Error&) {
+      return;
+    }
+    const internal::MultiOrderSystems systems(svd, l, top);
     for (size_t m = 0; m < modes->size(); ++m) {
       const IdentifiedMode& mode = (*modes)[m];
       const internal::SystemMatrices s = systems.At(mode.order);

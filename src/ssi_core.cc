@@ -5,7 +5,10 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <Eigen/QR>
+#include <algorithm>
 #include <cmath>
+#include <limits>
+#include <vector>
 
 #include "suspcal/error.h"
 
@@ -100,10 +103,15 @@ SubspaceMatrix BuildSubspaceMatrix(const Correlations& c, SsiMethod method,
 }
 
 SubspaceSvd DecomposeSubspace(const Eigen::MatrixXd& h) {
-  Eigen::BDCSVD<Eigen::MatrixXd> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  if (svd.info() != Eigen::Success)
-    ThrowComputation("the SVD of the subspace matrix failed");
-  return {svd.matrixU(), svd.matrixV(), svd.singularValues()};
+  Eigen::MatrixXd gram(h.rows(), h.rows());
+  gram.setZero();
+  gram.selfadjointView<Eigen::Lower>().rankUpdate(h);  // lower triangle of H H'
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(gram);
+  if (eig.info() != Eigen::Success)
+    ThrowComputation("the decomposition of the subspace matrix failed");
+  // Ascending eigenvalues; rounding can leave the smallest slightly negative.
+  return {eig.eigenvectors().rowwise().reverse(),
+          eig.eigenvalues().reverse().cwiseMax(0.0).cwiseSqrt()};
 }
 
 MultiOrderSystems::MultiOrderSystems(const SubspaceSvd& svd, int channels,
@@ -127,12 +135,100 @@ SystemMatrices MultiOrderSystems::At(int order) const {
   return m;
 }
 
+SystemEigenSolver::SystemEigenSolver(const SystemMatrices& m) {
+  const Eigen::Index n = m.a.rows();
+  const Eigen::HessenbergDecomposition<Eigen::MatrixXd> hessenberg(m.a);
+  const Eigen::MatrixXd h = hessenberg.matrixH();
+  h_ = h;
+  cq_ = m.c * hessenberg.matrixQ();
+  Eigen::RealSchur<Eigen::MatrixXd> schur;
+  schur.computeFromHessenberg(h, Eigen::MatrixXd(), false);
+  converged_ = schur.info() == Eigen::Success;
+  if (!converged_) return;
+  // The eigenvalues of the 1 x 1 and 2 x 2 diagonal blocks, as Eigen::EigenSolver takes
+  // them (a 2 x 2 block left by RealSchur has a complex pair).
+  const Eigen::MatrixXd& t = schur.matrixT();
+  values_.resize(n);
+  for (Eigen::Index i = 0; i < n;) {
+    if (i == n - 1 || t(i + 1, i) == 0) {
+      values_(i) = t(i, i);
+      ++i;
+      continue;
+    }
+    const double p = 0.5 * (t(i, i) - t(i + 1, i + 1));
+    const double scale =
+        std::max({std::abs(p), std::abs(t(i + 1, i)), std::abs(t(i, i + 1))});
+    const double p0 = p / scale, t0 = t(i + 1, i) / scale, t1 = t(i, i + 1) / scale;
+    const double z = scale * std::sqrt(std::abs(p0 * p0 + t0 * t1));
+    values_(i) = {t(i + 1, i + 1) + p, z};
+    values_(i + 1) = {t(i + 1, i + 1) + p, -z};
+    i += 2;
+  }
+}
+
+Eigen::VectorXcd SystemEigenSolver::Shape(Eigen::Index k) const {
+  // Inverse iteration (Wilkinson, The Algebraic Eigenvalue Problem, 1965, ch. 9; LAPACK
+  // dlaein): LU of H - mu I with partial pivoting between neighbouring rows, a first
+  // solve U x = e (the start vector L^-1 P e), then one full solve (eq. 3.8). Row r of
+  // H - mu I is column r of `rows`, so the row operations run on contiguous memory.
+  using Complex = std::complex<double>;
+  const Eigen::Index n = h_.rows();
+  const Complex mu = values_(k);
+  // Only the Hessenberg part is set: the elimination never reads below it.
+  Eigen::MatrixXcd rows(n, n);
+  for (Eigen::Index r = 0; r < n; ++r) {
+    const Eigen::Index first = std::max<Eigen::Index>(r - 1, 0);
+    rows.col(r).tail(n - first) = h_.row(r).tail(n - first).transpose().cast<Complex>();
+    rows(r, r) -= mu;
+  }
+  // Pivots are compared by squared modulus (no hypot); a zero pivot becomes eps ||H||.
+  const double tiny = std::numeric_limits<double>::epsilon() * h_.norm();
+  auto guard = [&](Complex* pivot) {
+    if (std::norm(*pivot) < tiny * tiny) *pivot = tiny;
+  };
+  std::vector<Complex> multiplier(n);
+  std::vector<char> swapped(n, 0);
+  for (Eigen::Index j = 0; j + 1 < n; ++j) {
+    const Eigen::Index width = n - j;
+    if (std::norm(rows(j, j + 1)) > std::norm(rows(j, j))) {
+      rows.col(j).tail(width).swap(rows.col(j + 1).tail(width));
+      swapped[j] = 1;
+    }
+    guard(&rows(j, j));
+    multiplier[j] = rows(j, j + 1) / rows(j, j);
+    rows.col(j + 1).tail(width - 1) -= multiplier[j] * rows.col(j).tail(width - 1);
+  }
+  guard(&rows(n - 1, n - 1));
+  auto solve_upper = [&](Eigen::VectorXcd* x) {
+    for (Eigen::Index r = n - 1; r >= 0; --r) {
+      const Eigen::Index right = n - 1 - r;
+      const Complex sum = rows.col(r).tail(right).cwiseProduct(x->tail(right)).sum();
+      (*x)(r) = ((*x)(r)-sum) / rows(r, r);
+    }
+  };
+  // Accepted once the solve has grown the start vector by 1 / (10 sqrt(n) eps ||H||), as
+  // LAPACK's dlaein accepts it; otherwise one more full solve.
+  Eigen::VectorXcd x = Eigen::VectorXcd::Ones(n);
+  solve_upper(&x);
+  if (x.cwiseAbs().sum() < 0.1 / (std::sqrt(static_cast<double>(n)) * tiny)) {
+    x.normalize();
+    for (Eigen::Index j = 0; j + 1 < n; ++j) {
+      if (swapped[j]) std::swap(x(j), x(j + 1));
+      x(j + 1) -= multiplier[j] * x(j);
+    }
+    solve_upper(&x);
+  }
+  x.normalize();
+  return cq_ * x;
+}
+
 std::complex<double> ContinuousPole(std::complex<double> mu, double sample_rate) {
   return std::log(mu) * sample_rate;
 }
 
-PoleSensitivity PoleGradient(const SubspaceSvd& svd, int channels, int order,
-                             double sample_rate, std::complex<double> target) {
+PoleSensitivity PoleGradient(const Eigen::MatrixXd& h, const SubspaceSvd& svd,
+                             int channels, int order, double sample_rate,
+                             std::complex<double> target) {
   using Complex = std::complex<double>;
   const int n = order, l = channels;
   const Eigen::Index rows = svd.u.rows(), shifted = rows - l;
@@ -186,20 +282,19 @@ PoleSensitivity PoleGradient(const SubspaceSvd& svd, int channels, int order,
     // poles (eq. 6.4-6.5).
     const Eigen::MatrixXd g_c =
         svd.u.rightCols(rows - n).transpose() * g_o * sqrt_s.asDiagonal();
-    Eigen::MatrixXd lower(rows - n, n);  // dq / dM[k, j], k > n, j <= n
-    Eigen::MatrixXd upper(n, rows - n);  // dq / dM[j, k]
+    Eigen::MatrixXd d(rows - n, n);  // G_C[k, j] / (sigma_j² - sigma_k²), k > n >= j
     for (Eigen::Index k = 0; k < rows - n; ++k) {
       const double sk = svd.s(n + k);
       for (int j = 0; j < n; ++j) {
         const double sj = svd.s(j);
-        const double d = g_c(k, j) / (sj * sj - sk * sk);
-        lower(k, j) = d * sj;
-        upper(j, k) = d * sk;
+        d(k, j) = g_c(k, j) / (sj * sj - sk * sk);
       }
     }
-    // dq/dH = U G_M V' (eq. 6.6).
-    return svd.u.rightCols(rows - n) * lower * svd.v.leftCols(n).transpose() +
-           svd.u.leftCols(n) * upper * svd.v.rightCols(rows - n).transpose();
+    // dq/dH = U G_M V' (eq. 6.6) with V S = H' U, so that V is never needed:
+    // X H + X' H for X = U_perp D U_n' (eq. 6.6b).
+    const Eigen::MatrixXd x =
+        svd.u.rightCols(rows - n) * d * svd.u.leftCols(n).transpose();
+    return (x + x.transpose()) * h;
   };
   result.grad_frequency = gradient(alpha_f);
   result.grad_damping = gradient(alpha_z);

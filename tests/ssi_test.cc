@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <random>
 #include <unsupported/Eigen/MatrixFunctions>
@@ -176,15 +177,17 @@ TEST(StochasticSubspace, PoleGradientMatchesFiniteDifferences) {
   const internal::SubspaceSvd svd = internal::DecomposeSubspace(h);
   const int order = 6;
   const std::complex<double> target(-0.2 * kTwoPi * 5.0, kTwoPi * 5.0 * std::sqrt(0.96));
-  const internal::PoleSensitivity s = internal::PoleGradient(svd, 2, order, 50, target);
+  const internal::PoleSensitivity s =
+      internal::PoleGradient(h, svd, 2, order, 50, target);
   std::mt19937_64 random(5);
   std::normal_distribution<double> normal;
   Eigen::MatrixXd dh(h.rows(), h.cols());
   for (Eigen::Index k = 0; k < dh.size(); ++k) dh(k) = normal(random);
   const double eps = 1e-6 * h.norm() / dh.norm();
   auto pole = [&](double sign) {
-    return internal::PoleGradient(internal::DecomposeSubspace(h + sign * eps * dh), 2,
-                                  order, 50, s.lambda);
+    const Eigen::MatrixXd moved = h + sign * eps * dh;
+    return internal::PoleGradient(moved, internal::DecomposeSubspace(moved), 2, order, 50,
+                                  s.lambda);
   };
   const internal::PoleSensitivity plus = pole(1), minus = pole(-1);
   const double df = (plus.frequency_hz - minus.frequency_hz) / (2 * eps);
@@ -193,6 +196,41 @@ TEST(StochasticSubspace, PoleGradientMatchesFiniteDifferences) {
               1e-4 * std::abs(df) + 1e-9);
   EXPECT_NEAR((s.grad_damping.array() * dh.array()).sum(), dz,
               1e-4 * std::abs(dz) + 1e-9);
+}
+
+// The eigenvalues agree with Eigen::EigenSolver's to rounding and each inverse-iteration
+// shape is its
+// eigenvector's C psi up to a complex factor, for a system matrix with a nearly
+// repeated pair (relative gap 1e-6) and a real eigenvalue.
+TEST(StochasticSubspace, SystemEigenSolverMatchesAFullDecomposition) {
+  std::mt19937_64 random(11);
+  std::normal_distribution<double> normal;
+  const int n = 30, l = 4;
+  Eigen::MatrixXd d = Eigen::MatrixXd::Zero(n, n);
+  for (int k = 0; k + 1 < n - 1; k += 2) {
+    const double r = 0.5 + 0.015 * k, angle = 0.1 * (k + 1);
+    d.block(k, k, 2, 2) << r * std::cos(angle), -r * std::sin(angle), r * std::sin(angle),
+        r * std::cos(angle);
+  }
+  d.block(2, 2, 2, 2) = d.block(0, 0, 2, 2) * (1 + 1e-6);  // the nearly repeated pair
+  d(n - 1, n - 1) = 0.3;
+  Eigen::MatrixXd basis(n, n);
+  for (Eigen::Index k = 0; k < basis.size(); ++k) basis(k) = normal(random);
+  internal::SystemMatrices m;
+  m.a = basis * d * basis.inverse();
+  m.c.resize(l, n);
+  for (Eigen::Index k = 0; k < m.c.size(); ++k) m.c(k) = normal(random);
+
+  const internal::SystemEigenSolver solver(m);
+  ASSERT_TRUE(solver.converged());
+  const Eigen::EigenSolver<Eigen::MatrixXd> full(m.a);
+  const Eigen::MatrixXcd vectors = full.eigenvectors();
+  for (Eigen::Index k = 0; k < n; ++k) {
+    EXPECT_LT(std::abs(solver.eigenvalues()(k) - full.eigenvalues()(k)), 1e-12) << k;
+    const Eigen::VectorXcd expected = (m.c * vectors.col(k)).normalized();
+    const Eigen::VectorXcd shape = solver.Shape(k).normalized();
+    EXPECT_NEAR(std::abs(expected.dot(shape)), 1.0, 1e-8) << k;
+  }
 }
 
 TEST(StochasticSubspace, RefusesImpossibleOptions) {

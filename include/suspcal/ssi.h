@@ -75,7 +75,7 @@ struct StabilizationPole {
   int order = 0;
   double frequency_hz = 0;
   double damping_ratio = 0;
-  double mpc = 0;
+  double mpc = 0;              // NaN outside the band or damping limits (no shape)
   double mac_to_previous = 0;  // with the nearest pole of the previous order, 0 if none
   bool physical = false;       // passes band, damping, MPC and MPD limits
   bool stable = false;         // physical and stable against the previous order

@@ -28,10 +28,13 @@ Eigen::MatrixXd BlockToeplitz(const Correlations& c, int block_rows, int first_l
 SubspaceMatrix BuildSubspaceMatrix(const Correlations& c, SsiMethod method,
                                    int block_rows, int first_lag = 1);
 
-// The SVD of H with full U and V, shared by all orders.
+// The left singular vectors and singular values of H (square, il x il), shared by all
+// orders, from the symmetric eigenproblem H H' = U S² U' (eq. 3.2). Squaring limits the
+// relative accuracy of sigma_k to about eps (sigma_1 / sigma_k)²: 1e-8 at the model
+// orders' smallest sigma_k / sigma_1 ~ 1e-4, at a quarter of a full SVD's cost.
 struct SubspaceSvd {
-  Eigen::MatrixXd u, v;
-  Eigen::VectorXd s;
+  Eigen::MatrixXd u;  // il x il, columns by decreasing singular value
+  Eigen::VectorXd s;  // il, decreasing
 };
 SubspaceSvd DecomposeSubspace(const Eigen::MatrixXd& h);
 
@@ -54,12 +57,34 @@ class MultiOrderSystems {
   Eigen::MatrixXd c_;       // l x max
 };
 
+// The eigenvalues of A_n and the shapes C_n psi of the chosen ones (eq. 3.4, 3.8): the
+// real Schur form of A's Hessenberg form H = Q' A Q without its Schur vectors, then an
+// eigenvector only where it is asked for, by inverse iteration on H. A stabilisation
+// diagram needs the shapes of the poles in the band only, about half of them; this
+// costs about 75 % of a full eigen-decomposition with all eigenvectors.
+class SystemEigenSolver {
+ public:
+  explicit SystemEigenSolver(const SystemMatrices& m);
+  bool converged() const { return converged_; }
+  // In the order of Eigen::EigenSolver's; a complex pair has +Im first.
+  const Eigen::VectorXcd& eigenvalues() const { return values_; }
+  // C psi for the right eigenvector psi of eigenvalue k, unit norm, arbitrary phase.
+  Eigen::VectorXcd Shape(Eigen::Index k) const;
+
+ private:
+  // n x n upper Hessenberg, by rows: inverse iteration works on rows.
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> h_;
+  Eigen::MatrixXd cq_;  // l x n: C Q
+  Eigen::VectorXcd values_;
+  bool converged_ = false;
+};
+
 // Continuous pole and (f, zeta) of a discrete eigenvalue mu at `sample_rate` (eq. 3.4).
 std::complex<double> ContinuousPole(std::complex<double> mu, double sample_rate);
 
 // The pole of order n nearest to `target` (continuous, 1/s): its (f, zeta) and the
 // gradients dF/dH, dZeta/dH (il x il) such that df = <grad_f, dH> to first order
-// (eq. 6.1-6.6).
+// (eq. 6.1-6.6), with `svd` the decomposition of `h`.
 struct PoleSensitivity {
   std::complex<double> lambda;
   double frequency_hz = 0;
@@ -67,8 +92,9 @@ struct PoleSensitivity {
   Eigen::MatrixXd grad_frequency;
   Eigen::MatrixXd grad_damping;
 };
-PoleSensitivity PoleGradient(const SubspaceSvd& svd, int channels, int order,
-                             double sample_rate, std::complex<double> target);
+PoleSensitivity PoleGradient(const Eigen::MatrixXd& h, const SubspaceSvd& svd,
+                             int channels, int order, double sample_rate,
+                             std::complex<double> target);
 
 }  // namespace suspcal::internal
 
