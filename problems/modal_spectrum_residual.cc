@@ -41,11 +41,15 @@ Eigen::VectorXcd ModalSpectrumModel::Shape(const double* theta, int r) const {
   return phi;
 }
 
-void ModalSpectrumModel::Evaluate(const double* theta, double f, Eigen::MatrixXcd* s,
+void ModalSpectrumModel::Evaluate(const double* theta, const std::vector<double>& f,
+                                  const std::vector<double>& w, Eigen::MatrixXcd* s,
                                   Eigen::MatrixXcd* derivatives) const {
+  assert(f.size() == w.size());
   const int l = channels_;
-  const Complex z = std::polar(1.0, kTwoPi * f / sample_rate_);
-  Eigen::MatrixXcd half = Eigen::MatrixXcd::Zero(l, l);  // P(z)
+  std::vector<Complex> z(f.size());
+  for (size_t j = 0; j < f.size(); ++j)
+    z[j] = std::polar(1.0, kTwoPi * f[j] / sample_rate_);
+  Eigen::MatrixXcd half = Eigen::MatrixXcd::Zero(l, l);  // Σ_j w_j P(z_j)
   if (derivatives != nullptr) derivatives->setZero(l, l * num_parameters());
   // dS/dθ_a: the a-th l x l block.
   auto d = [&](int a) { return derivatives->middleCols(a * l, l); };
@@ -55,7 +59,15 @@ void ModalSpectrumModel::Evaluate(const double* theta, double f, Eigen::MatrixXc
     const double root = std::sqrt(std::max(0.0, 1 - zeta * zeta));
     const Complex direction(-zeta, root);  // λ / ω
     const Complex mu = std::exp(omega * direction / sample_rate_);
-    const Complex a = 1.0 / (z - mu), b = 1.0 / (z - std::conj(mu));
+    // The weighted sums of 1 / (z - μ), 1 / (z - μ̄) and their squares.
+    Complex a(0), b(0), a2(0), b2(0);
+    for (size_t j = 0; j < z.size(); ++j) {
+      const Complex aj = 1.0 / (z[j] - mu), bj = 1.0 / (z[j] - std::conj(mu));
+      a += w[j] * aj;
+      b += w[j] * bj;
+      a2 += w[j] * aj * aj;
+      b2 += w[j] * bj * bj;
+    }
     const Eigen::VectorXcd phi = Shape(theta, r);
     Eigen::VectorXcd gamma(l);
     for (int c = 0; c < l; ++c)
@@ -68,9 +80,8 @@ void ModalSpectrumModel::Evaluate(const double* theta, double f, Eigen::MatrixXc
     const Complex dmu_df = mu * kTwoPi * direction / sample_rate_;
     const Complex dmu_dzeta =
         mu * omega * Complex(-1, -zeta / std::max(root, 1e-12)) / sample_rate_;
-    d(o) = outer * (a * a * dmu_df) + outer.conjugate() * (b * b * std::conj(dmu_df));
-    d(o + 1) =
-        outer * (a * a * dmu_dzeta) + outer.conjugate() * (b * b * std::conj(dmu_dzeta));
+    d(o) = outer * (a2 * dmu_df) + outer.conjugate() * (b2 * std::conj(dmu_df));
+    d(o + 1) = outer * (a2 * dmu_dzeta) + outer.conjugate() * (b2 * std::conj(dmu_dzeta));
     for (int c = 0, j = 0; c < l; ++c) {
       if (c == references_[r]) continue;
       d(o + 2 + 2 * j).row(c) = gamma.transpose() * a + gamma.adjoint() * b;
@@ -89,9 +100,10 @@ void ModalSpectrumModel::Evaluate(const double* theta, double f, Eigen::MatrixXc
       d(a) += d(a).adjoint().eval();
     }
   }
-  const double x = (f / reference_hz_) * (f / reference_hz_);
-  double power = 1;  // x^m
-  for (int m = 0, e = BackgroundOffset(); m < background_terms_; ++m, power *= x) {
+  for (int m = 0, e = BackgroundOffset(); m < background_terms_; ++m) {
+    double power = 0;  // Σ_j w_j x_j^m, x = (f / f_ref)²
+    for (size_t j = 0; j < f.size(); ++j)
+      power += w[j] * std::pow((f[j] / reference_hz_) * (f[j] / reference_hz_), m);
     for (int i = 0; i < l; ++i) {
       for (int j = i; j < l; ++j, ++e) {
         (*s)(i, j) += power * theta[e];
@@ -114,67 +126,50 @@ ModalSpectrumResidual::ModalSpectrumResidual(ModalSpectrumModel model,
   whitening_.resize(bins());
   for (int k = 0; k < bins(); ++k) {
     const Eigen::LLT<Eigen::MatrixXcd> factor(measured_.matrices[k]);
-    whitening_[k] =
+    whitening_[k] = internal::PackedWhitening(
         factor.info() == Eigen::Success
             ? Eigen::MatrixXcd(factor.matrixL().solve(Eigen::MatrixXcd::Identity(l, l)))
-            : Eigen::MatrixXcd::Identity(l, l);
+            : Eigen::MatrixXcd::Identity(l, l));
   }
 }
 
-void ModalSpectrumResidual::Grid(const double* theta, bool with_derivatives,
-                                 GridValues* grid) const {
-  // Bin k's kernel points f_k + j Δ/2 are grid points 2k + j + half width.
-  const int half_width = static_cast<int>(measured_.kernel.size()) / 2;
-  const int points = 2 * (bins() - 1) + 2 * half_width + 1;
+void ModalSpectrumResidual::Expected(const double* theta, int k, Eigen::MatrixXcd* s,
+                                     Eigen::MatrixXcd* derivatives) const {
+  // Bin k's kernel points are f_k + (j - half width) Δ/2.
+  const int width = static_cast<int>(measured_.kernel.size()), half_width = width / 2;
   const double step = 0.5 * measured_.bin_width();
-  const double first = measured_.frequencies.front() - half_width * step;
-  grid->spectra.resize(points);
-  grid->derivatives.resize(with_derivatives ? points : 0);
-  internal::ParallelFor(points, [&](int g) {
-    model_.Evaluate(theta, first + g * step, &grid->spectra[g],
-                    with_derivatives ? &grid->derivatives[g] : nullptr);
-  });
+  std::vector<double> f(width);
+  for (int j = 0; j < width; ++j)
+    f[j] = measured_.frequencies[k] + (j - half_width) * step;
+  model_.Evaluate(theta, f, measured_.kernel, s, derivatives);
 }
 
-void ModalSpectrumResidual::Expected(const GridValues& grid, int k, int a,
-                                     Eigen::MatrixXcd* out) const {
-  const int width = static_cast<int>(measured_.kernel.size());
-  const int l = model_.channels();
-  out->setZero(l, l);
-  for (int j = 0; j < width; ++j) {
-    const int g = 2 * k + j;
-    if (a < 0) {
-      *out += measured_.kernel[j] * grid.spectra[g];
-    } else {
-      *out += measured_.kernel[j] * grid.derivatives[g].middleCols(a * l, l);
-    }
-  }
+std::vector<Eigen::MatrixXcd> ModalSpectrumResidual::ExpectedAll(
+    const double* theta) const {
+  std::vector<Eigen::MatrixXcd> s(bins());
+  internal::ParallelFor(bins(), [&](int k) { Expected(theta, k, &s[k], nullptr); });
+  return s;
 }
 
 bool ModalSpectrumResidual::Reweight(const double* theta) {
   const int l = model_.channels();
-  GridValues grid;
-  Grid(theta, false, &grid);
+  const std::vector<Eigen::MatrixXcd> expected = ExpectedAll(theta);
   std::vector<Eigen::MatrixXcd> whitening(bins());
-  Eigen::MatrixXcd s;
   for (int k = 0; k < bins(); ++k) {
-    Expected(grid, k, -1, &s);
-    const Eigen::LLT<Eigen::MatrixXcd> factor(s);
+    const Eigen::LLT<Eigen::MatrixXcd> factor(expected[k]);
     if (factor.info() != Eigen::Success) return false;
-    whitening[k] = factor.matrixL().solve(Eigen::MatrixXcd::Identity(l, l));
+    whitening[k] = internal::PackedWhitening(
+        factor.matrixL().solve(Eigen::MatrixXcd::Identity(l, l)));
   }
   whitening_ = std::move(whitening);
   return true;
 }
 
 double ModalSpectrumResidual::Deviance(const double* theta) const {
-  GridValues grid;
-  Grid(theta, false, &grid);
-  Eigen::MatrixXcd s;
+  const std::vector<Eigen::MatrixXcd> expected = ExpectedAll(theta);
   double deviance = 0;
   for (int k = 0; k < bins(); ++k) {
-    Expected(grid, k, -1, &s);
-    const Eigen::LLT<Eigen::MatrixXcd> factor(s);
+    const Eigen::LLT<Eigen::MatrixXcd> factor(expected[k]);
     if (factor.info() != Eigen::Success) return INFINITY;
     const Eigen::MatrixXcd l = factor.matrixL();
     deviance += 2 * l.diagonal().real().array().log().sum() +
@@ -184,13 +179,8 @@ double ModalSpectrumResidual::Deviance(const double* theta) const {
 }
 
 std::vector<Eigen::MatrixXcd> ModalSpectrumResidual::Misfit(const double* theta) const {
-  GridValues grid;
-  Grid(theta, false, &grid);
-  std::vector<Eigen::MatrixXcd> misfit(bins());
-  for (int k = 0; k < bins(); ++k) {
-    Expected(grid, k, -1, &misfit[k]);
-    misfit[k] = measured_.matrices[k] - misfit[k];
-  }
+  std::vector<Eigen::MatrixXcd> misfit = ExpectedAll(theta);
+  for (int k = 0; k < bins(); ++k) misfit[k] = measured_.matrices[k] - misfit[k];
   return misfit;
 }
 
@@ -200,23 +190,22 @@ bool ModalSpectrumResidual::Evaluate(double const* const* parameters, double* re
   const int l = model_.channels(), per_bin = l * l, p = model_.num_parameters();
   const double scale =
       std::sqrt(static_cast<double>(measured_.samples) / measured_.segment);
-  GridValues grid;
-  Grid(parameters[0], jacobian, &grid);
   internal::ParallelFor(bins(), [&](int k) {
-    const Eigen::MatrixXcd& w = whitening_[k];
-    Eigen::MatrixXcd s(l, l), half(l, l), whitened(l, l);
-    Expected(grid, k, -1, &s);
+    const Eigen::MatrixXcd& whiten = whitening_[k];
+    Eigen::MatrixXcd s, derivatives;
+    Expected(parameters[0], k, &s, jacobian ? &derivatives : nullptr);
     s = measured_.matrices[k] - s;
-    half.noalias() = w * s;
-    whitened.noalias() = half * w.adjoint();
-    internal::PackHermitian(whitened, scale, residuals + k * per_bin, 1);
+    const Eigen::VectorXcd whitened =
+        whiten * Eigen::Map<const Eigen::VectorXcd>(s.data(), per_bin);
+    internal::PackHermitianEntries(whitened.data(), l, scale, residuals + k * per_bin, 1);
     if (!jacobian) return;
+    // The l x l derivative blocks side by side are, in memory, their vec()s as the
+    // columns of an l² x p matrix: all are whitened by one product.
+    const Eigen::MatrixXcd all =
+        whiten * Eigen::Map<const Eigen::MatrixXcd>(derivatives.data(), per_bin, p);
     double* rows = jacobians[0] + static_cast<std::ptrdiff_t>(k) * per_bin * p;
     for (int a = 0; a < p; ++a) {
-      Expected(grid, k, a, &s);
-      half.noalias() = w * s;
-      whitened.noalias() = half * w.adjoint();
-      internal::PackHermitian(whitened, -scale, rows + a, p);
+      internal::PackHermitianEntries(all.col(a).data(), l, -scale, rows + a, p);
     }
   });
   return true;

@@ -46,9 +46,13 @@ class ModalSpectrumModel {
   // Mode r's shape from theta (the reference entry 1).
   Eigen::VectorXcd Shape(const double* theta, int r) const;
 
-  // S(f) and, when `derivatives` is not null, dS/dθ_a for every a side by side
-  // (l x l num_parameters(), resized).
-  void Evaluate(const double* theta, double f, Eigen::MatrixXcd* s,
+  // Σ_j w_j S(f_j) over the points f_j with weights w_j (one point with weight 1 for S
+  // itself, a window's kernel for the expected Welch estimate) and, when `derivatives`
+  // is not null, its derivatives by every θ_a side by side (l x l num_parameters(),
+  // resized). The modes enter through scalars only (φγᵀ does not depend on f), so the
+  // weighted sum is taken over those scalars, not over l x l matrices.
+  void Evaluate(const double* theta, const std::vector<double>& f,
+                const std::vector<double>& w, Eigen::MatrixXcd* s,
                 Eigen::MatrixXcd* derivatives) const;
 
  private:
@@ -88,18 +92,17 @@ class ModalSpectrumResidual final : public ceres::CostFunction {
   int bins() const { return static_cast<int>(measured_.frequencies.size()); }
 
  private:
-  // The model and its derivatives on the half-bin grid the kernels reach.
-  struct GridValues {
-    std::vector<Eigen::MatrixXcd> spectra;
-    std::vector<Eigen::MatrixXcd> derivatives;  // per point, as ModalSpectrumModel's
-  };
-  void Grid(const double* theta, bool with_derivatives, GridValues* grid) const;
-  // The smoothed model spectrum at bin k (a < 0) or its derivative by θ_a.
-  void Expected(const GridValues& grid, int k, int a, Eigen::MatrixXcd* out) const;
+  // The smoothed model spectrum S̄ at bin k and, when `derivatives` is not null, its
+  // derivatives (as ModalSpectrumModel's).
+  void Expected(const double* theta, int k, Eigen::MatrixXcd* s,
+                Eigen::MatrixXcd* derivatives) const;
+  // S̄ at every bin, the bins spread over the cores.
+  std::vector<Eigen::MatrixXcd> ExpectedAll(const double* theta) const;
 
   ModalSpectrumModel model_;
   CrossSpectrum measured_;
-  std::vector<Eigen::MatrixXcd> whitening_;  // L⁻¹ per bin
+  // Per bin, vec(X) -> the packed entries of L⁻¹ X L⁻ᴴ (l(l + 1)/2 x l²).
+  std::vector<Eigen::MatrixXcd> whitening_;
 };
 
 }  // namespace suspcal::problems
