@@ -19,28 +19,35 @@ void ForEachPackedEntry(Eigen::Index m, const Visit& visit) {
   }
 }
 
-// The m² reals of docs/spectral_fit.md eq. 11.2 from the entries in packed order: each
-// diagonal entry's real part, then sqrt(2) Re and sqrt(2) Im of each entry above it,
-// so that their squared sum is ||E||_F²; each times `scale`, written `stride` apart.
-inline void PackHermitianEntries(const std::complex<double>* entries, Eigen::Index m,
-                                 double scale, double* out, int stride) {
-  const double root2 = std::sqrt(2.0) * scale;
-  Eigen::Index r = 0, e = 0;
-  for (; e < m; ++e) out[stride * r++] = scale * entries[e].real();
-  for (; e < m * (m + 1) / 2; ++e) {
-    out[stride * r++] = root2 * entries[e].real();
-    out[stride * r++] = root2 * entries[e].imag();
+// The m² reals of docs/spectral_fit.md eq. 11.2: each diagonal entry's real part, then
+// sqrt(2) Re and sqrt(2) Im of each entry above it, so that their squared sum is
+// ||E||_F²; each times `scale`, written `stride` apart. This writes the reals of the
+// e-th entry (packed order), v.
+inline void WritePackedEntry(Eigen::Index e, Eigen::Index m, std::complex<double> v,
+                             double scale, double* out, int stride) {
+  if (e < m) {
+    out[stride * e] = scale * v.real();
+    return;
   }
+  const double root2 = std::sqrt(2.0) * scale;
+  const Eigen::Index r = m + 2 * (e - m);
+  out[stride * r] = root2 * v.real();
+  out[stride * (r + 1)] = root2 * v.imag();
 }
 
-// The same from the matrix itself.
+// All of them, from the m(m + 1)/2 entries in packed order.
+inline void PackHermitianEntries(const std::complex<double>* entries, Eigen::Index m,
+                                 double scale, double* out, int stride) {
+  for (Eigen::Index e = 0; e < m * (m + 1) / 2; ++e)
+    WritePackedEntry(e, m, entries[e], scale, out, stride);
+}
+
+// All of them, from the matrix.
 inline void PackHermitian(const Eigen::MatrixXcd& e, double scale, double* out,
                           int stride) {
-  Eigen::VectorXcd entries(e.rows() * (e.rows() + 1) / 2);
   ForEachPackedEntry(e.rows(), [&](Eigen::Index k, Eigen::Index i, Eigen::Index j) {
-    entries(k) = e(i, j);
+    WritePackedEntry(k, e.rows(), e(i, j), scale, out, stride);
   });
-  PackHermitianEntries(entries.data(), e.rows(), scale, out, stride);
 }
 
 // The map vec(X) -> the packed entries of W X Wᴴ, as an m(m + 1)/2 x m² matrix: the
