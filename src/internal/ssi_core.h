@@ -61,7 +61,7 @@ class MultiOrderSystems {
 // real Schur form of A's Hessenberg form H = Q' A Q without its Schur vectors, then an
 // eigenvector only where it is asked for, by inverse iteration on H. A stabilisation
 // diagram needs the shapes of the poles in the band only, about half of them; this
-// costs about 75 % of a full eigen-decomposition with all eigenvectors.
+// took 0.75-0.84 of a full eigen-decomposition's time (docs/identification.md §8).
 class SystemEigenSolver {
  public:
   explicit SystemEigenSolver(const SystemMatrices& m);
