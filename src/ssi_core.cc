@@ -169,8 +169,9 @@ SystemEigenSolver::SystemEigenSolver(const SystemMatrices& m) {
 Eigen::VectorXcd SystemEigenSolver::Shape(Eigen::Index k) const {
   // Inverse iteration (Wilkinson, The Algebraic Eigenvalue Problem, 1965, ch. 9; LAPACK
   // dlaein): LU of H - mu I with partial pivoting between neighbouring rows, a first
-  // solve U x = e (the start vector L^-1 P e), then one full solve (eq. 3.8). Row r of
-  // H - mu I is column r of `rows`, so the row operations run on contiguous memory.
+  // solve U x = e (the start vector L^-1 P e), then a full solve only if x has not grown
+  // enough (eq. 3.8). Row r of H - mu I is column r of `rows`, so the row operations run
+  // on contiguous memory.
   using Complex = std::complex<double>;
   const Eigen::Index n = h_.rows();
   const Complex mu = values_(k);
