@@ -29,9 +29,9 @@ SubspaceMatrix BuildSubspaceMatrix(const Correlations& c, SsiMethod method,
                                    int block_rows, int first_lag = 1);
 
 // The left singular vectors and singular values of H (square, il x il), shared by all
-// orders, from the symmetric eigenproblem H H' = U S² U' (eq. 3.2). Squaring limits the
-// relative accuracy of sigma_k to about eps (sigma_1 / sigma_k)²: 1e-8 at the model
-// orders' smallest sigma_k / sigma_1 ~ 1e-4, at a quarter of a full SVD's cost.
+// orders, from the symmetric eigenproblem H H' = U S² U' (eq. 3.2), at a quarter of a
+// full SVD's cost. Squaring limits the relative accuracy of sigma_k to about
+// eps (sigma_1 / sigma_k)², which matters only far below the orders' sigma_k.
 struct SubspaceSvd {
   Eigen::MatrixXd u;  // il x il, columns by decreasing singular value
   Eigen::VectorXd s;  // il, decreasing
