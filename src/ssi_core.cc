@@ -138,11 +138,10 @@ SystemMatrices MultiOrderSystems::At(int order) const {
 SystemEigenSolver::SystemEigenSolver(const SystemMatrices& m) {
   const Eigen::Index n = m.a.rows();
   const Eigen::HessenbergDecomposition<Eigen::MatrixXd> hessenberg(m.a);
-  const Eigen::MatrixXd h = hessenberg.matrixH();
-  h_ = h;
+  h_ = hessenberg.matrixH();
   cq_ = m.c * hessenberg.matrixQ();
   Eigen::RealSchur<Eigen::MatrixXd> schur;
-  schur.computeFromHessenberg(h, Eigen::MatrixXd(), false);
+  schur.computeFromHessenberg(h_, Eigen::MatrixXd(), false);
   converged_ = schur.info() == Eigen::Success;
   if (!converged_) return;
   // The eigenvalues of the 1 x 1 and 2 x 2 diagonal blocks, as Eigen::EigenSolver takes

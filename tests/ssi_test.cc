@@ -199,9 +199,8 @@ TEST(StochasticSubspace, PoleGradientMatchesFiniteDifferences) {
 }
 
 // The eigenvalues agree with Eigen::EigenSolver's to rounding and each inverse-iteration
-// shape is its
-// eigenvector's C psi up to a complex factor, for a system matrix with a nearly
-// repeated pair (relative gap 1e-6) and a real eigenvalue.
+// shape is its eigenvector's C psi up to a complex factor, for a system matrix with a
+// nearly repeated pair (relative gap 1e-6) and a real eigenvalue.
 TEST(StochasticSubspace, SystemEigenSolverMatchesAFullDecomposition) {
   std::mt19937_64 random(11);
   std::normal_distribution<double> normal;

@@ -5,7 +5,6 @@
 #define SUSPCAL_INTERNAL_SSI_CORE_H_
 
 #include <Eigen/Core>
-#include <Eigen/SVD>
 #include <complex>
 
 #include "suspcal/correlation.h"
