@@ -52,6 +52,13 @@ double RobustStd(const std::vector<double>& v, double centre) {
   return 1.4826 * Median(deviation);
 }
 
+// Root mean square deviation from `centre` (eq. 8.1b).
+double RmsDeviation(const std::vector<double>& v, double centre) {
+  double sum = 0;
+  for (double x : v) sum += (x - centre) * (x - centre);
+  return std::sqrt(sum / static_cast<double>(v.size()));
+}
+
 // z with P(Z > z) = p for a standard normal Z, by bisection on erfc (exact to 1e-12).
 double UpperNormalQuantile(double p) {
   double lo = -40, hi = 40;
@@ -62,8 +69,13 @@ double UpperNormalQuantile(double p) {
   return 0.5 * (lo + hi);
 }
 
-// The part statistics of the included calibrations (eqs. 8.1-8.3).
-void ComputeParts(const std::vector<const CalibrationRecord*>& used, Baseline* b) {
+// How the observed spread of a part is measured: robustly, on all calibrations, to find
+// the outliers (eq. 8.1); as a standard deviation, on those kept (eq. 8.1b).
+enum class SpreadMeasure { kRobust, kStandardDeviation };
+
+// The part statistics of the calibrations `used` (eqs. 8.1-8.3).
+void ComputeParts(const std::vector<const CalibrationRecord*>& used,
+                  SpreadMeasure measure, Baseline* b) {
   for (int p = 0; p < kNumParts; ++p) {
     std::vector<double> values, sigmas;
     for (const CalibrationRecord* r : used) values.push_back(ValueOf(*r, p));
@@ -74,7 +86,9 @@ void ComputeParts(const std::vector<const CalibrationRecord*>& used, Baseline* b
       relative.push_back(ValueOf(*r, p) / part.median - 1);
       sigmas.push_back(StdOf(*r, p) / part.median);
     }
-    part.observed_spread = RobustStd(relative, 0.0);
+    part.observed_spread = measure == SpreadMeasure::kRobust
+                               ? RobustStd(relative, 0.0)
+                               : RmsDeviation(relative, 0.0);
     part.calibration_std = Median(sigmas);
     part.part_spread =
         std::sqrt(std::max(0.0, part.observed_spread * part.observed_spread -
@@ -389,7 +403,7 @@ Baseline BuildBaseline(const std::vector<CalibrationRecord>& calibrations,
   // cut into healthy vehicles.
   std::vector<const CalibrationRecord*> all;
   for (const CalibrationRecord& r : calibrations) all.push_back(&r);
-  ComputeParts(all, &b);
+  ComputeParts(all, SpreadMeasure::kRobust, &b);
   std::vector<bool> excluded(calibrations.size(), false);
   std::vector<std::string> reasons(calibrations.size());
   std::vector<const CalibrationRecord*> used;
@@ -398,7 +412,7 @@ Baseline BuildBaseline(const std::vector<CalibrationRecord>& calibrations,
     excluded[k] = !reasons[k].empty();
     if (!excluded[k]) used.push_back(&calibrations[k]);
   }
-  if (!used.empty()) ComputeParts(used, &b);
+  if (!used.empty()) ComputeParts(used, SpreadMeasure::kStandardDeviation, &b);
   for (size_t k = 0; k < calibrations.size(); ++k) {
     if (excluded[k]) {
       b.excluded.push_back({calibrations[k].source, reasons[k]});

@@ -15,6 +15,27 @@ namespace {
 
 enum class Spread { kNormal, kUniform };
 
+// A fleet whose springs and dampers are drawn by `spring` and `damper` (relative
+// factors), with relative sigma `sigma`.
+template <typename SpringFactor, typename DamperFactor>
+std::vector<CalibrationRecord> FleetOf(int n, SpringFactor spring, DamperFactor damper,
+                                       double sigma) {
+  std::vector<CalibrationRecord> out;
+  for (int k = 0; k < n; ++k) {
+    CalibrationRecord r;
+    r.source = "vehicle_" + std::to_string(k);
+    r.vehicle = "reference_sedan";
+    for (int c = 0; c < kNumCorners; ++c) {
+      r.spring_stiffness[c] = 20000 * spring();
+      r.spring_stiffness_std[c] = 20000 * sigma;
+      r.damper_coefficient[c] = 1300 * damper();
+      r.damper_coefficient_std[c] = 1300 * sigma;
+    }
+    out.push_back(r);
+  }
+  return out;
+}
+
 // A fleet of calibrations: every part's value spread by `part_spread` and measured with
 // relative sigma `sigma`. Normal: one draw of std sqrt(part² + sigma²); uniform: parts
 // within ±part_spread (bounded, as the fleet simulator draws them), times 1 + sigma z.
@@ -27,27 +48,32 @@ std::vector<CalibrationRecord> Fleet(int n, double part_spread, double sigma,
     if (spread == Spread::kUniform) return (1 + u(engine)) * (1 + sigma * z(engine));
     return 1 + std::sqrt(part_spread * part_spread + sigma * sigma) * z(engine);
   };
-  std::vector<CalibrationRecord> out;
-  for (int k = 0; k < n; ++k) {
-    CalibrationRecord r;
-    r.source = "vehicle_" + std::to_string(k);
-    r.vehicle = "reference_sedan";
-    for (int c = 0; c < kNumCorners; ++c) {
-      r.spring_stiffness[c] = 20000 * factor();
-      r.spring_stiffness_std[c] = 20000 * sigma;
-      r.damper_coefficient[c] = 1300 * factor();
-      r.damper_coefficient_std[c] = 1300 * sigma;
+  return FleetOf(n, factor, factor, sigma);
+}
+
+// The calibration summary holding the values and sigmas of `r`.
+CalibrationSummary SummaryOf(const CalibrationRecord& r) {
+  CalibrationSummary s;
+  s.fitted.name = r.vehicle;
+  for (Corner c : kAllCorners) {
+    for (Part part : {Part::kSpring, Part::kDamper}) {
+      ParameterEstimate p;
+      p.name = ParameterName(c, part);
+      p.value = part == Part::kSpring ? r.spring_stiffness[Index(c)]
+                                      : r.damper_coefficient[Index(c)];
+      p.std_dev = part == Part::kSpring ? r.spring_stiffness_std[Index(c)]
+                                        : r.damper_coefficient_std[Index(c)];
+      s.parameters.push_back(p);
     }
-    out.push_back(r);
   }
-  return out;
+  return s;
 }
 
 TEST(Baseline, RecoversMediansAndSeparatesPartSpreadFromCalibrationSigma) {
   const Baseline b = BuildBaseline(Fleet(400, 0.05, 0.04, 1), BaselineOptions());
   EXPECT_EQ(b.vehicles, 400);
   for (int c = 0; c < kNumCorners; ++c) {
-    // 400 vehicles: the median to about 0.4 %, the MAD spread to about 6 % of itself.
+    // 400 vehicles: the median to about 0.4 %, the spread to about 4 % of itself.
     EXPECT_NEAR(b.dampers[c].median / 1300, 1.0, 0.015);
     EXPECT_NEAR(b.springs[c].median / 20000, 1.0, 0.015);
     EXPECT_NEAR(b.dampers[c].observed_spread, std::hypot(0.05, 0.04), 0.01);
@@ -75,26 +101,54 @@ TEST(Baseline, FleetQuantileKeepsTheFalseAlarmRateOnBoundedSpread) {
   const std::vector<CalibrationRecord> others =
       Fleet(4000, 0.1, 0.02, 4, Spread::kUniform);
   int alarms = 0;
+  HealthOptions no_min_loss;
+  no_min_loss.min_loss = 1e-9;
   for (const CalibrationRecord& r : others) {
-    CalibrationSummary s;
-    s.fitted.name = "reference_sedan";
-    for (Corner c : kAllCorners) {
-      for (Part part : {Part::kSpring, Part::kDamper}) {
-        ParameterEstimate p;
-        p.name = ParameterName(c, part);
-        p.value = part == Part::kSpring ? r.spring_stiffness[Index(c)]
-                                        : r.damper_coefficient[Index(c)];
-        p.std_dev = part == Part::kSpring ? r.spring_stiffness_std[Index(c)]
-                                          : r.damper_coefficient_std[Index(c)];
-        s.parameters.push_back(p);
-      }
-    }
-    HealthOptions no_min_loss;
-    no_min_loss.min_loss = 1e-9;
-    alarms += AssessHealthAgainstBaseline(s, b, no_min_loss).AnyFlagged();
+    alarms += AssessHealthAgainstBaseline(SummaryOf(r), b, no_min_loss).AnyFlagged();
   }
   EXPECT_GT(alarms, 4000 * 0.002);
   EXPECT_LT(alarms, 4000 * 0.025);
+}
+
+// As the fleet simulator and the calibration make them: dampers bounded within ±10 %,
+// springs nearly normal (their calibration sigma is as large as their spread). The MAD
+// would put the dampers' spread 1.25 times too high (0.076 against 0.061); with the
+// threshold z set by the springs' normal tails for all parts (3.04 here), it found 254
+// of these 400 25 % damper losses, against 370 now.
+TEST(Baseline, BoundedSpreadIsMeasuredByItsStandardDeviation) {
+  auto fleet = [](int n, unsigned seed) {
+    std::mt19937 engine(seed);
+    std::normal_distribution<double> z;
+    std::uniform_real_distribution<double> u(-0.1, 0.1);
+    return FleetOf(
+        n, [&] { return 1 + 0.036 * z(engine); },
+        [&] { return (1 + u(engine)) * (1 + 0.02 * z(engine)); }, 0.02);
+  };
+  const Baseline b = BuildBaseline(fleet(300, 8), BaselineOptions());
+  const double damper_std = std::sqrt(0.1 * 0.1 / 3 + 0.02 * 0.02);
+  for (int c = 0; c < kNumCorners; ++c) {
+    EXPECT_NEAR(b.dampers[c].observed_spread, damper_std, 0.006) << c;
+    EXPECT_NEAR(b.springs[c].observed_spread, 0.036, 0.004) << c;
+  }
+  int found = 0, healthy_alarms = 0;
+  const std::vector<CalibrationRecord> others = fleet(400, 9);
+  for (size_t k = 0; k < others.size(); ++k) {
+    healthy_alarms +=
+        AssessHealthAgainstBaseline(SummaryOf(others[k]), b, HealthOptions())
+            .AnyFlagged();
+    CalibrationRecord worn = others[k];
+    const Corner corner = kAllCorners[k % kNumCorners];
+    worn.damper_coefficient[Index(corner)] *= 0.75;
+    worn.damper_coefficient_std[Index(corner)] *= 0.75;
+    const HealthAssessment h =
+        AssessHealthAgainstBaseline(SummaryOf(worn), b, HealthOptions());
+    int flags = 0;
+    for (const CornerHealth& ch : h.corners)
+      flags += ch.damper.flagged + ch.spring.flagged;
+    found += h.corner(corner).damper.flagged && flags == 1;
+  }
+  EXPECT_LE(healthy_alarms, 400 * 0.025);
+  EXPECT_GE(found, 400 * 0.9);
 }
 
 TEST(Baseline, LeavesOutAFaultyVehicleAndSaysWhy) {

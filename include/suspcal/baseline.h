@@ -67,8 +67,9 @@ struct BaselineOptions {
 
 // The fleet statistics of one part.
 struct PartBaseline {
-  double median = 0;           // of the estimates (SI)
-  double observed_spread = 0;  // robust std of estimate / median - 1 (MAD x 1.4826)
+  double median = 0;  // of the estimates (SI)
+  // The root mean square of estimate / median - 1 over the vehicles kept (eq. 8.1b).
+  double observed_spread = 0;
   double calibration_std = 0;  // median relative sigma of the fleet's calibrations
   // The spread of the parts themselves: sqrt(max(0, observed² - calibration²)) (eq. 8.3).
   double part_spread = 0;
