@@ -55,6 +55,8 @@ SpectralResidual::SpectralResidual(const Vehicle& nominal, const SensorLayout& l
   set_num_residuals(m * m * static_cast<int>(measured_.frequencies.size()));
   mutable_parameter_block_sizes()->push_back(parameters_);
   whitening_.assign(measured_.frequencies.size(), Eigen::MatrixXcd::Identity(m, m));
+  packed_whitening_.assign(measured_.frequencies.size(),
+                           internal::PackedWhitening(Eigen::MatrixXcd::Identity(m, m)));
 }
 
 bool SpectralResidual::GridSpectra(const double* theta, bool derivatives) const {
@@ -145,6 +147,7 @@ bool SpectralResidual::Reweight(const double* theta) {
     if (factor.info() != Eigen::Success) return false;
     whitening_[k] = factor.matrixL().solve(
         Eigen::MatrixXcd::Identity(expected.rows(), expected.cols()));
+    packed_whitening_[k] = internal::PackedWhitening(whitening_[k]);
   }
   return true;
 }
@@ -158,20 +161,27 @@ bool SpectralResidual::Evaluate(double const* const* parameters, double* residua
   const double scale =
       std::sqrt(static_cast<double>(measured_.samples) / measured_.segment);
   internal::ParallelFor(static_cast<int>(whitening_.size()), [&](int k) {
-    const Eigen::MatrixXcd& l = whitening_[k];
-    Eigen::MatrixXcd expected(m, m), half(m, m), whitened(m, m);
+    const Eigen::MatrixXcd& whiten = packed_whitening_[k];
+    Eigen::MatrixXcd expected(m, m);
     ExpectedAt(k, -1, &expected);
     expected = measured_.matrices[k] - expected;
-    half.noalias() = l * expected;
-    whitened.noalias() = half * l.adjoint();
-    internal::PackHermitian(whitened, scale, residuals + k * per_frequency, 1);
+    const Eigen::VectorXcd whitened =
+        whiten * Eigen::Map<const Eigen::VectorXcd>(expected.data(), per_frequency);
+    internal::PackHermitianEntries(whitened.data(), m, scale,
+                                   residuals + k * per_frequency, 1);
     if (!jacobian) return;
-    double* rows = jacobians[0] + k * per_frequency * parameters_;
+    // The derivatives' vec()s as the columns of one m² x parameters matrix, whitened
+    // by one product.
+    Eigen::MatrixXcd derivatives(per_frequency, parameters_);
     for (int a = 0; a < parameters_; ++a) {
       ExpectedAt(k, a, &expected);
-      half.noalias() = l * expected;
-      whitened.noalias() = half * l.adjoint();
-      internal::PackHermitian(whitened, -scale, rows + a, parameters_);
+      derivatives.col(a) =
+          Eigen::Map<const Eigen::VectorXcd>(expected.data(), per_frequency);
+    }
+    const Eigen::MatrixXcd all = whiten * derivatives;
+    double* rows = jacobians[0] + k * per_frequency * parameters_;
+    for (int a = 0; a < parameters_; ++a) {
+      internal::PackHermitianEntries(all.col(a).data(), m, -scale, rows + a, parameters_);
     }
   });
   return true;

@@ -102,6 +102,8 @@ class SpectralResidual final : public ceres::CostFunction {
   int parameters_ = 0;
   CrossKernels cross_kernels_;               // of measured_.segment
   std::vector<Eigen::MatrixXcd> whitening_;  // L⁻¹ per frequency
+  // Per frequency, vec(X) -> the packed entries of L⁻¹ X L⁻ᴴ (internal::PackedWhitening).
+  std::vector<Eigen::MatrixXcd> packed_whitening_;
   // Workspace of the evaluations, kept to save allocations (so one residual object must
   // not be evaluated from two threads at once; Ceres evaluates one block serially).
   mutable std::vector<Eigen::MatrixXcd> grid_;
