@@ -112,9 +112,9 @@ TEST(Baseline, FleetQuantileKeepsTheFalseAlarmRateOnBoundedSpread) {
 
 // As the fleet simulator and the calibration make them: dampers bounded within ±10 %,
 // springs nearly normal (their calibration sigma is as large as their spread). The MAD
-// would put the dampers' spread 1.25 times too high (0.076 against 0.061); with the
-// threshold z set by the springs' normal tails for all parts (3.04 here), it found 254
-// of these 400 25 % damper losses, against 370 now.
+// put the dampers' spread 1.26 times too high (0.077 against 0.061); with the threshold
+// z set by the springs' normal tails for all parts (3.0-3.1 here), it found 254 of these
+// 400 25 % damper losses, against 370 now.
 TEST(Baseline, BoundedSpreadIsMeasuredByItsStandardDeviation) {
   auto fleet = [](int n, unsigned seed) {
     std::mt19937 engine(seed);
