@@ -191,14 +191,15 @@ bool SpectralResidual::InformationAt(const double* theta, Information* out) cons
   if (!GridSpectra(theta, true)) return false;
   const int m = layout_.size();
   const int bins = static_cast<int>(whitening_.size());
-  // whitened[k][a] = A_a(k) = L⁻¹ ∂S̄(f_k)/∂theta_a L⁻ᴴ, the Jacobian's matrices.
-  std::vector<std::vector<Eigen::MatrixXcd>> whitened(
-      bins, std::vector<Eigen::MatrixXcd>(parameters_));
+  // Column a of whitened[k] is vec(A_a(k)), A_a(k) = L⁻¹ ∂S̄(f_k)/∂theta_a L⁻ᴴ, the
+  // Jacobian's matrices.
+  std::vector<Eigen::MatrixXcd> whitened(bins, Eigen::MatrixXcd(m * m, parameters_));
   internal::ParallelFor(bins, [&](int k) {
     Eigen::MatrixXcd derivative(m, m);
     for (int a = 0; a < parameters_; ++a) {
       ExpectedAt(k, a, &derivative);
-      whitened[k][a] = whitening_[k] * derivative * whitening_[k].adjoint();
+      Eigen::Map<Eigen::MatrixXcd>(whitened[k].col(a).data(), m, m).noalias() =
+          whitening_[k] * derivative * whitening_[k].adjoint();
     }
   });
   // Per bin k and segment lag: Σ_j tr(A_a(k) G A_b(k + j) Gᴴ), G = L⁻¹(f_k) C
@@ -209,7 +210,7 @@ bool SpectralResidual::InformationAt(const double* theta, Information* out) cons
   const double hop_phase = -2 * kPi * (measured_.segment / 2) / measured_.segment;
   internal::ParallelFor(bins, [&](int k) {
     const long bin = std::lround(measured_.frequencies[k] / measured_.bin_width());
-    Eigen::MatrixXcd c(m, m), g(m, m), p(parameters_, m * m), q(parameters_, m * m);
+    Eigen::MatrixXcd c(m, m), g(m, m), kron(m * m, m * m);
     for (int lag : {0, 1}) {
       Eigen::MatrixXd& sum = sums[k][lag];
       sum.setZero(parameters_, parameters_);
@@ -225,14 +226,14 @@ bool SpectralResidual::InformationAt(const double* theta, Information* out) cons
         c *= std::polar(1.0, hop_phase * bin * lag);
         g = whitening_[k] * c * whitening_[k + j].adjoint();
         if (j == 0) traces[k][lag] = std::norm(g.trace());
-        // Rows vec(A_a G) and vec((A_b(k+j) Gᴴ)ᵀ): their products' traces.
-        for (int a = 0; a < parameters_; ++a) {
-          const Eigen::MatrixXcd left = whitened[k][a] * g;
-          p.row(a) = Eigen::Map<const Eigen::RowVectorXcd>(left.data(), m * m);
-          const Eigen::MatrixXcd right = (whitened[k + j][a] * g.adjoint()).transpose();
-          q.row(a) = Eigen::Map<const Eigen::RowVectorXcd>(right.data(), m * m);
+        // tr(A_a G A_b Gᴴ) = vec(A_a)ᵀ (G ⊗ Ḡ) vec(A_bᵀ), and A_bᵀ = conj(A_b) since
+        // the derivatives of a Hermitian spectrum are Hermitian: all (a, b) in two
+        // products.
+        for (int r = 0; r < m; ++r) {
+          for (int s = 0; s < m; ++s)
+            kron.block(r * m, s * m, m, m) = g(r, s) * g.conjugate();
         }
-        sum += (p * q.transpose()).real();
+        sum += (whitened[k].transpose() * (kron * whitened[k + j].conjugate())).real();
       }
     }
   });
@@ -249,12 +250,8 @@ bool SpectralResidual::InformationAt(const double* theta, Information* out) cons
     next += sums[k][1];
     out->expected_chi2 += w / (segments * segments) *
                           (segments * traces[k][0] + 2 * (segments - 1) * traces[k][1]);
-    for (int a = 0; a < parameters_; ++a) {
-      for (int b = 0; b < parameters_; ++b) {
-        information(a, b) +=
-            w * whitened[k][a].cwiseProduct(whitened[k][b].conjugate()).sum().real();
-      }
-    }
+    // Σ_ij A_a(k)_ij conj(A_b(k)_ij), all (a, b) at once.
+    information += w * (whitened[k].adjoint() * whitened[k]).real();
   }
   out->score_covariance = (w / segments) * (w / segments) *
                           (segments * same + (segments - 1) * (next + next.transpose()));
