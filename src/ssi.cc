@@ -4,7 +4,6 @@
 
 #include <fmt/format.h>
 
-#include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
@@ -380,9 +379,9 @@ void AddShapeUncertainty(const Correlations& c, const SsiOptions& options,
     const internal::MultiOrderSystems systems(svd, l, top);
     for (size_t m = 0; m < modes->size(); ++m) {
       const IdentifiedMode& mode = (*modes)[m];
-      const internal::SystemMatrices s = systems.At(mode.order);
-      Eigen::EigenSolver<Eigen::MatrixXd> eig(s.a);
-      if (eig.info() != Eigen::Success) continue;
+      // The eigenvalues, and the shape of the nearest one alone (eq. 3.8).
+      const internal::SystemEigenSolver eig(systems.At(mode.order));
+      if (!eig.converged()) continue;
       Eigen::Index best = 0;
       double best_distance = INFINITY;
       for (Eigen::Index k = 0; k < mode.order; ++k) {
@@ -394,8 +393,7 @@ void AddShapeUncertainty(const Correlations& c, const SsiOptions& options,
           best = k;
         }
       }
-      outside[m][g] =
-          OutsidePart(s.c * eig.eigenvectors().col(best), mode.shape.normalized());
+      outside[m][g] = OutsidePart(eig.Shape(best), mode.shape.normalized());
       found[m][g] = 1;
     }
   });
