@@ -120,6 +120,23 @@ void CheckOptions(const IdentificationOptions& options) {
   if (!options.IsValid(&error)) ThrowBadInput("identification options: " + error);
 }
 
+// The model's modes at the recording's channels as refinement starts (not overdamped).
+std::vector<IdentifiedMode> PredictedModes(const IdentificationOptions::Model& model,
+                                           const RecordingInfo& info) {
+  std::vector<IdentifiedMode> predicted;
+  for (const Mode& m :
+       ComputeModes(model.vehicle, LayoutInChannelOrder(model.layout, info))) {
+    if (!(m.damping_ratio < 1)) continue;
+    IdentifiedMode start;
+    start.frequency_hz = m.frequency_hz;
+    start.damping_ratio = m.damping_ratio;
+    start.eigenvalue = m.eigenvalue;
+    start.shape = m.shape;
+    predicted.push_back(start);
+  }
+  return predicted;
+}
+
 IdentificationResult Identify(
     const RecordingInfo& info, const IdentificationOptions& options,
     const std::function<void(
@@ -141,6 +158,7 @@ IdentificationResult Identify(
   });
   IdentificationResult result;
   result.recording = info;
+  std::vector<IdentifiedMode> candidates;
   for (size_t b = 0; b < plans.size(); ++b) {
     SsiOptions ssi = options.ssi;
     ssi.block_rows = plans[b].block_rows;
@@ -156,6 +174,8 @@ IdentificationResult Identify(
     band.decimation = plans[b].factor;
     band.ssi = IdentifyModes(pipelines[b].correlations.Finish(plans[b].rate), ssi);
     result.modes.insert(result.modes.end(), band.ssi.modes.begin(), band.ssi.modes.end());
+    candidates.insert(candidates.end(), band.ssi.candidates.begin(),
+                      band.ssi.candidates.end());
     result.bands.push_back(std::move(band));
   }
   // Each band's modes lie inside it and come by frequency, and the bands follow each
@@ -165,8 +185,11 @@ IdentificationResult Identify(
                           return a.frequency_hz < b.frequency_hz;
                         }));
   if (spectrum) {
+    RefinementStarts starts;
+    starts.candidates = std::move(candidates);
+    if (options.model) starts.predicted = PredictedModes(*options.model, info);
     result.refinement =
-        RefineModes(spectrum->Result(), options.refinement, &result.modes);
+        RefineModes(spectrum->Result(), options.refinement, &result.modes, starts);
   }
   result.labels.assign(result.modes.size(), "");
   return result;
@@ -367,10 +390,11 @@ std::string IdentificationResult::Report() const {
   }
   if (refinement.refined) {
     out += fmt::format(
-        "  refined by maximum likelihood up to {:g} Hz: {} modes ({} spurious removed, "
-        "{} "
-        "added), chi2 per residual {:.2f}\n",
-        refinement.band_high_hz, refinement.modes, refinement.dropped, refinement.added,
+        "  refined by maximum likelihood up to {:g} Hz from {}: {} modes ({} spurious "
+        "removed, {} weak SSI modes and {} others added), chi2 per residual {:.2f}\n",
+        refinement.band_high_hz,
+        refinement.model_start ? "the vehicle model's modes" : "SSI's modes",
+        refinement.modes, refinement.dropped, refinement.candidates, refinement.added,
         refinement.chi2_per_residual);
   } else if (!refinement.message.empty()) {
     out += "  not refined: " + refinement.message + "\n";
@@ -407,8 +431,10 @@ void WriteIdentificationJson(const std::string& path,
     doc["refinement"] = {{"refined", r.refined},
                          {"message", r.message},
                          {"band_high_hz", r.band_high_hz},
+                         {"start", r.model_start ? "model" : "ssi"},
                          {"modes", r.modes},
                          {"spurious_removed", r.dropped},
+                         {"weak_ssi_modes_added", r.candidates},
                          {"added", r.added},
                          {"bins", r.bins},
                          {"parameters", r.parameters},

@@ -7,6 +7,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 
 #include "problems/modal_spectrum_residual.h"
 #include "suspcal/error.h"
@@ -20,6 +21,10 @@ constexpr double kTwoPi = 6.283185307179586;
 // eigenvalue distance) before the fit counts as having merged them.
 constexpr double kMinDamping = 1e-3, kMaxDamping = 0.99;
 constexpr double kMergedPoles = 1e-3;
+// An added mode must leave every two poles at least this far apart (relative eigenvalue
+// distance): closer, a heavily damped pair (bandwidth 2 zeta f, 40-90 % of f for body
+// modes) fits one peak twice.
+constexpr double kDistinctPoles = 0.02;
 // A mode whose removal the likelihood ratio test does not reject at this level is
 // spurious (eq. 6.16).
 constexpr double kSpuriousLevel = 1e-3;
@@ -134,10 +139,39 @@ bool FitAll(problems::ModalSpectrumResidual* residual, double low, double high,
   return true;
 }
 
+// The continuous poles of θ, 1/s.
+std::vector<std::complex<double>> Poles(const problems::ModalSpectrumModel& model,
+                                        const std::vector<double>& theta) {
+  std::vector<std::complex<double>> poles;
+  for (int r = 0; r < model.modes(); ++r) {
+    const double f = theta[model.ModeOffset(r)], zeta = theta[model.ModeOffset(r) + 1];
+    poles.push_back(std::polar(kTwoPi * f, std::acos(-zeta)));
+  }
+  return poles;
+}
+
+// The least relative distance |λa - λb| / max(|λa|, |λb|) of two poles of θ, and their
+// frequency (Hz) in `where`; infinite with one mode.
+double ClosestPoles(const problems::ModalSpectrumModel& model,
+                    const std::vector<double>& theta, double* where = nullptr) {
+  const std::vector<std::complex<double>> poles = Poles(model, theta);
+  double closest = INFINITY;
+  for (size_t a = 0; a < poles.size(); ++a) {
+    for (size_t b = 0; b < a; ++b) {
+      const double d = std::abs(poles[a] - poles[b]) /
+                       std::max(std::abs(poles[a]), std::abs(poles[b]));
+      if (d < closest) {
+        closest = d;
+        if (where != nullptr) *where = std::abs(poles[a]) / kTwoPi;
+      }
+    }
+  }
+  return closest;
+}
+
 // Why the refined poles cannot be reported, or "" when they can.
 std::string Implausible(const problems::ModalSpectrumModel& model,
                         const std::vector<double>& theta, double low, double high) {
-  std::vector<std::complex<double>> poles;
   for (int r = 0; r < model.modes(); ++r) {
     const double f = theta[model.ModeOffset(r)], zeta = theta[model.ModeOffset(r) + 1];
     if (f < low || f > high) {
@@ -146,15 +180,10 @@ std::string Implausible(const problems::ModalSpectrumModel& model,
     if (zeta <= 1.01 * kMinDamping || zeta >= 0.99 * kMaxDamping) {
       return fmt::format("the mode at {:.3f} Hz reached the damping limit", f);
     }
-    poles.push_back(std::polar(kTwoPi * f, std::acos(-zeta)));
   }
-  for (size_t a = 0; a < poles.size(); ++a) {
-    for (size_t b = 0; b < a; ++b) {
-      if (std::abs(poles[a] - poles[b]) < kMergedPoles * std::abs(poles[a])) {
-        return fmt::format("two modes merged at {:.3f} Hz", std::abs(poles[a]) / kTwoPi);
-      }
-    }
-  }
+  double where = 0;
+  if (ClosestPoles(model, theta, &where) < kMergedPoles)
+    return fmt::format("two modes merged at {:.3f} Hz", where);
   return "";
 }
 
@@ -229,7 +258,8 @@ void Report(const problems::ModalSpectrumModel& model, const std::vector<double>
 struct Fit {
   std::vector<int> references;
   std::vector<double> theta;
-  double deviance = 0;  // -2 ln L (eq. 6.15)
+  double deviance = 0;       // -2 ln L (eq. 6.15)
+  double closest_poles = 0;  // ClosestPoles
 };
 
 // The residual of `spectrum` under the model of modes scaled at `references`.
@@ -310,6 +340,7 @@ bool FitModes(const CrossSpectrum& spectrum, const ModalRefinementOptions& optio
   summary->message = Implausible(model, fit->theta, low, high);
   if (!summary->message.empty()) return false;
   fit->deviance = residual.Deviance(fit->theta.data());
+  fit->closest_poles = ClosestPoles(model, fit->theta);
   return std::isfinite(fit->deviance);
 }
 
@@ -363,32 +394,91 @@ bool RemoveSpuriousModes(const CrossSpectrum& spectrum,
   return summary->dropped == 0 || FitModes(spectrum, options, *modes, fit, summary);
 }
 
-// Adds modes SSI missed where the fit falls short, while the likelihood ratio test
-// finds them significant (eq. 6.17).
+// Adds `more` to `modes` when the likelihood ratio test finds it significant (eq. 6.17):
+// true when it did, with `fit` the new one.
+bool AddIfSignificant(const CrossSpectrum& spectrum, const ModalRefinementOptions& options,
+                      const IdentifiedMode& more, bool distinct,
+                      std::vector<IdentifiedMode>* modes, Fit* fit,
+                      ModalRefinementSummary* summary) {
+  const int dof = 4 * static_cast<int>(more.shape.size());
+  std::vector<IdentifiedMode> with_more = *modes;
+  with_more.push_back(more);
+  std::sort(with_more.begin(), with_more.end(), [](const auto& a, const auto& b) {
+    return a.frequency_hz < b.frequency_hz;
+  });
+  ModalRefinementSummary trial_summary;
+  Fit with;
+  if (!FitModes(spectrum, options, with_more, &with, &trial_summary)) return false;
+  summary->iterations += trial_summary.iterations;
+  // Two poles this close are one peak fitted twice (a rank-2 residue), not a new mode.
+  if (distinct && with.closest_poles < kDistinctPoles) return false;
+  if (ChiSquareUpperTail(std::max(0.0, fit->deviance - with.deviance), dof) >
+      kSpuriousLevel) {
+    return false;
+  }
+  *modes = std::move(with_more);
+  *fit = std::move(with);
+  summary->chi2_per_residual = trial_summary.chi2_per_residual;
+  return true;
+}
+
+// Adds modes SSI's selection missed while the likelihood ratio test finds them
+// significant (eq. 6.17): first the relaxed selection's `candidates`, each tried once,
+// then modes started where the fit falls short.
 void AddMissedModes(const CrossSpectrum& spectrum, const ModalRefinementOptions& options,
+                    const std::vector<IdentifiedMode>& candidates,
                     std::vector<IdentifiedMode>* modes, Fit* fit,
                     ModalRefinementSummary* summary) {
-  const int dof = 4 * static_cast<int>((*modes)[0].shape.size());
-  while (summary->added < kMaxAddedModes) {
-    std::vector<IdentifiedMode> more = *modes;
-    more.push_back(
-        Candidate(ResidualFor(spectrum, options, fit->references), fit->theta, *modes));
-    std::sort(more.begin(), more.end(), [](const auto& a, const auto& b) {
-      return a.frequency_hz < b.frequency_hz;
-    });
-    ModalRefinementSummary trial_summary;
-    Fit with;
-    if (!FitModes(spectrum, options, more, &with, &trial_summary)) return;
-    summary->iterations += trial_summary.iterations;
-    if (ChiSquareUpperTail(std::max(0.0, fit->deviance - with.deviance), dof) >
-        kSpuriousLevel) {
-      return;
-    }
-    *modes = std::move(more);
-    *fit = std::move(with);
-    summary->chi2_per_residual = trial_summary.chi2_per_residual;
+  for (const IdentifiedMode& candidate : candidates) {
+    if (AddIfSignificant(spectrum, options, candidate, true, modes, fit, summary))
+      ++summary->candidates;
+  }
+  while (summary->added < kMaxAddedModes &&
+         AddIfSignificant(
+             spectrum, options,
+             Candidate(ResidualFor(spectrum, options, fit->references), fit->theta, *modes),
+             false, modes, fit, summary)) {
     ++summary->added;
   }
+}
+
+// One refinement from `start` (SSI's modes in the band, or a model's): fit, removal of
+// spurious modes, addition of `candidates` and of missed modes; false (the reason in
+// summary->message) when it fails. With `start` empty it starts from the candidates.
+bool RefineFrom(const CrossSpectrum& spectrum, const ModalRefinementOptions& options,
+                std::vector<IdentifiedMode> start,
+                std::vector<IdentifiedMode> candidates,
+                std::vector<IdentifiedMode>* refined, Fit* fit,
+                ModalRefinementSummary* summary) {
+  const bool from_candidates = start.empty();
+  if (from_candidates) start.swap(candidates);
+  if (start.empty()) {
+    summary->message = "no modes in the refined band";
+    return false;
+  }
+  std::sort(start.begin(), start.end(), [](const auto& a, const auto& b) {
+    return a.frequency_hz < b.frequency_hz;
+  });
+  if (!FitModes(spectrum, options, start, fit, summary) ||
+      !RemoveSpuriousModes(spectrum, options, &start, fit, summary)) {
+    return false;
+  }
+  if (from_candidates) summary->candidates = static_cast<int>(start.size());
+  AddMissedModes(spectrum, options, candidates, &start, fit, summary);
+  *refined = std::move(start);
+  return true;
+}
+
+// Whether fit `b` of `modes_b` modes is preferred to fit `a` of `modes_a` (eq. 6.18): of
+// equal size the one of lower deviance; else the larger when the likelihood ratio test
+// finds its extra modes significant (4 l unknowns each), the smaller otherwise.
+bool Preferred(const Fit& b, size_t modes_b, const Fit& a, size_t modes_a, int l) {
+  if (modes_b == modes_a) return b.deviance < a.deviance;
+  const bool b_larger = modes_b > modes_a;
+  const int dof = 4 * l * static_cast<int>(b_larger ? modes_b - modes_a : modes_a - modes_b);
+  const double rise = b_larger ? a.deviance - b.deviance : b.deviance - a.deviance;
+  const bool larger_significant = ChiSquareUpperTail(std::max(0.0, rise), dof) <= kSpuriousLevel;
+  return b_larger == larger_significant;
 }
 
 }  // namespace
@@ -425,21 +515,26 @@ CrossSpectrumEstimator RefinementSpectrumEstimator(
 
 ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
                                    const ModalRefinementOptions& options,
-                                   std::vector<IdentifiedMode>* modes) {
+                                   std::vector<IdentifiedMode>* modes,
+                                   const RefinementStarts& starts) {
   std::string error;
   if (!options.IsValid(&error)) ThrowBadInput("modal refinement options: " + error);
   ModalRefinementSummary summary;
   summary.band_high_hz = options.band_high_hz;
-  if (modes->empty()) {
+  if (modes->empty() && starts.candidates.empty() && starts.predicted.empty()) {
     summary.message = "no modes to refine";
     return summary;
   }
-  const int l = static_cast<int>((*modes)[0].shape.size());
-  if (spectrum.matrices.empty() || spectrum.matrices[0].rows() != l) {
-    ThrowBadInput(
-        fmt::format("the spectrum for the refinement has {} channels, the "
-                    "modes {}",
-                    spectrum.matrices.empty() ? 0 : spectrum.matrices[0].rows(), l));
+  const int l = spectrum.matrices.empty() ? 0 : static_cast<int>(spectrum.matrices[0].rows());
+  const std::vector<IdentifiedMode>* lists[] = {modes, &starts.candidates, &starts.predicted};
+  for (const auto* list : lists) {
+    for (const IdentifiedMode& m : *list) {
+      if (m.shape.size() != l) {
+        ThrowBadInput(fmt::format(
+            "the spectrum for the refinement has {} channels, a mode's shape {}", l,
+            m.shape.size()));
+      }
+    }
   }
   if (spectrum.segments < kMinSegments) {
     summary.message = fmt::format(
@@ -451,18 +546,35 @@ ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
   auto in_band = [&](const IdentifiedMode& m) {
     return m.frequency_hz >= low && m.frequency_hz <= high;
   };
-  std::vector<IdentifiedMode> inside, outside;
+  std::vector<IdentifiedMode> inside, outside, proposed, predicted;
   for (const IdentifiedMode& m : *modes) (in_band(m) ? inside : outside).push_back(m);
-  if (inside.empty()) {
-    summary.message = "no modes in the refined band";
-    return summary;
-  }
+  std::copy_if(starts.candidates.begin(), starts.candidates.end(),
+               std::back_inserter(proposed), in_band);
+  std::copy_if(starts.predicted.begin(), starts.predicted.end(),
+               std::back_inserter(predicted), in_band);
   Fit fit;
-  if (!FitModes(spectrum, options, inside, &fit, &summary) ||
-      !RemoveSpuriousModes(spectrum, options, &inside, &fit, &summary)) {
-    return summary;
+  bool fitted = RefineFrom(spectrum, options, inside, proposed, &inside, &fit, &summary);
+  // A second start from the model's modes when the first fit looks like a local optimum
+  // (eq. 6.18): short of modes, or one peak fitted twice.
+  if (!predicted.empty() &&
+      (!fitted || inside.size() < predicted.size() || fit.closest_poles < kDistinctPoles)) {
+    ModalRefinementSummary second;
+    second.band_high_hz = summary.band_high_hz;
+    std::vector<IdentifiedMode> refined;
+    Fit other;
+    if (RefineFrom(spectrum, options, predicted, {}, &refined, &other, &second) &&
+        (!fitted || Preferred(other, refined.size(), fit, inside.size(), l))) {
+      second.iterations += summary.iterations;
+      second.model_start = true;
+      summary = std::move(second);
+      inside = std::move(refined);
+      fit = std::move(other);
+      fitted = true;
+    } else {
+      summary.iterations += second.iterations;
+    }
   }
-  AddMissedModes(spectrum, options, &inside, &fit, &summary);
+  if (!fitted) return summary;
   // The covariance of the kept fit only; the tests' refits need their deviance alone.
   problems::ModalSpectrumResidual residual =
       ResidualFor(spectrum, options, fit.references);

@@ -252,6 +252,59 @@ IdentifiedMode ModeFromCluster(const std::vector<const Pole*>& poles,
   return mode;
 }
 
+// The clusters of `stable` large enough to be modes (eq. 5.2), largest first, without
+// those whose mode lies within the clustering distance of a larger one's or of one
+// already in `modes` (the same mode split by the one-pole-per-order rule, eq. 5.3); their
+// modes are appended to `modes`.
+std::vector<std::vector<int>> SelectClusters(const std::vector<const Pole*>& stable,
+                                             double min_size, const SsiOptions& options,
+                                             std::vector<IdentifiedMode>* modes) {
+  std::vector<std::vector<int>> selected;
+  for (const auto& cluster :
+       ClusterPoles(stable, options.cluster_distance, options.cluster_damping_scale)) {
+    if (cluster.size() >= min_size) selected.push_back(cluster);
+  }
+  std::sort(selected.begin(), selected.end(),
+            [](const auto& a, const auto& b) { return a.size() > b.size(); });
+  std::vector<std::vector<int>> kept;
+  for (const auto& cluster : selected) {
+    IdentifiedMode mode = ModeFromCluster(stable, cluster, options.cluster_damping_scale);
+    const bool duplicate =
+        std::any_of(modes->begin(), modes->end(), [&](const IdentifiedMode& other) {
+          return Distance(mode.eigenvalue, mode.shape, other.eigenvalue, other.shape,
+                          options.cluster_damping_scale) < options.cluster_distance;
+        });
+    if (duplicate) continue;
+    modes->push_back(std::move(mode));
+    kept.push_back(cluster);
+  }
+  return kept;
+}
+
+// The modes of a second selection in which a pole within the band and damping limits
+// is physical when its MPC reaches options.candidate_min_mpc, whatever its MPD (eq. 5.5),
+// apart from those of `modes`; largest cluster first.
+std::vector<IdentifiedMode> CandidateModes(std::vector<std::vector<Pole>> by_order,
+                                           double min_size, const SsiOptions& options,
+                                           const std::vector<IdentifiedMode>& modes) {
+  std::vector<const Pole*> stable;
+  for (auto& poles : by_order) {
+    for (Pole& p : poles) {
+      p.physical = p.shape.size() > 0 && p.mpc >= options.candidate_min_mpc;
+      p.stable = false;
+    }
+  }
+  MarkStable(&by_order, options);
+  for (const auto& poles : by_order) {
+    for (const Pole& p : poles) {
+      if (p.stable) stable.push_back(&p);
+    }
+  }
+  std::vector<IdentifiedMode> all = modes;
+  SelectClusters(stable, min_size, options, &all);
+  return {all.begin() + static_cast<std::ptrdiff_t>(modes.size()), all.end()};
+}
+
 // <G_H, dH> folded into one l x l gradient per lag: H(r, c) = R_{i+r-c+s-1} (eq. 6.7).
 std::vector<Eigen::MatrixXd> FoldToLags(const Eigen::MatrixXd& grad, int i, int l,
                                         int first_lag) {
@@ -457,8 +510,9 @@ bool SsiOptions::IsValid(std::string* error) const {
     return fail(fmt::format("damping limits must be 0 <= min < max < 1, got {}..{}",
                             min_damping, max_damping));
   }
-  if (!(min_mpc >= 0 && min_mpc <= 1 && max_mpd > 0 && max_mpd <= 90)) {
-    return fail("MPC limit must be in [0, 1] and MPD limit in (0, 90] degrees");
+  if (!(min_mpc >= 0 && min_mpc <= 1 && candidate_min_mpc >= 0 &&
+        candidate_min_mpc <= 1 && max_mpd > 0 && max_mpd <= 90)) {
+    return fail("MPC limits must be in [0, 1] and MPD limit in (0, 90] degrees");
   }
   if (!(stable_frequency > 0 && stable_damping > 0 && stable_mac > 0 && stable_mac <= 1 &&
         cluster_distance > 0 && cluster_damping_scale >= 0 && min_cluster_size >= 1 &&
@@ -546,30 +600,13 @@ SsiResult IdentifyModes(const Correlations& correlations, const SsiOptions& opti
   result.sample_rate = fs;
   const double min_size = std::max<double>(options.min_cluster_size,
                                            options.min_cluster_fraction * orders.size());
-  std::vector<std::vector<int>> selected;
-  for (const auto& cluster :
-       ClusterPoles(stable, options.cluster_distance, options.cluster_damping_scale)) {
-    if (cluster.size() >= min_size) selected.push_back(cluster);
-  }
-  // Largest clusters first; a cluster whose medoid lies within the clustering distance
-  // of a larger one's is the same mode split by the one-pole-per-order rule (eq. 5.3).
-  std::sort(selected.begin(), selected.end(),
-            [](const auto& a, const auto& b) { return a.size() > b.size(); });
-  std::vector<std::vector<int>> kept;
+  std::vector<std::vector<int>> selected =
+      SelectClusters(stable, min_size, options, &result.modes);
   std::vector<UncertaintyPole> uncertainty_poles;
-  for (const auto& cluster : selected) {
-    IdentifiedMode mode = ModeFromCluster(stable, cluster, options.cluster_damping_scale);
-    const bool duplicate = std::any_of(
-        result.modes.begin(), result.modes.end(), [&](const IdentifiedMode& other) {
-          return Distance(mode.eigenvalue, mode.shape, other.eigenvalue, other.shape,
-                          options.cluster_damping_scale) < options.cluster_distance;
-        });
-    if (duplicate) continue;
-    result.modes.push_back(std::move(mode));
-    kept.push_back(cluster);
+  for (const auto& cluster : selected)
     uncertainty_poles.push_back(LowestOrderPole(stable, cluster));
-  }
-  selected = std::move(kept);
+  if (options.candidate_min_mpc < options.min_mpc)
+    result.candidates = CandidateModes(by_order, min_size, options, result.modes);
   // Order by frequency, and mark the diagram's poles with their mode.
   std::vector<int> rank(selected.size());
   std::iota(rank.begin(), rank.end(), 0);

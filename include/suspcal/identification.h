@@ -5,6 +5,7 @@
 #define SUSPCAL_IDENTIFICATION_H_
 
 #include <Eigen/Core>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -46,6 +47,16 @@ struct IdentificationOptions {
   // it takes seconds.
   bool refine = true;
   ModalRefinementOptions refinement;
+  // The vehicle measured and its sensors' positions (identify --vehicle): its predicted
+  // modes inside the refined band are the refinement's second start (eq. 6.18) when
+  // the first fit, from SSI's modes, has fewer of them or fits one peak twice. The
+  // likelihood chooses between the fits, so the start decides only where the fit
+  // begins.
+  struct Model {
+    Vehicle vehicle;
+    SensorLayout layout;
+  };
+  std::optional<Model> model;
 
   bool IsValid(std::string* error) const;
 };

@@ -38,7 +38,9 @@ struct ModalRefinementSummary {
   int bins = 0;             // frequencies fitted
   int modes = 0;            // refined (those inside the band, after `dropped`)
   int dropped = 0;          // SSI modes inside the band the likelihood found spurious
-  int added = 0;            // modes SSI missed that the likelihood found (eq. 6.17)
+  bool model_start = false;  // the fit kept started from the model's modes (eq. 6.18)
+  int candidates = 0;       // modes of SSI's relaxed selection the likelihood kept
+  int added = 0;            // other modes SSI missed that the likelihood found (6.17)
   int parameters = 0;       // unknowns (4 per mode and channel, plus the background)
   int iterations = 0;       // Ceres iterations, all reweightings
   // Σ r² of eq. 6.13 at the estimate over its number of residuals; near 1 when the
@@ -53,18 +55,32 @@ CrossSpectrumEstimator RefinementSpectrumEstimator(int channels, double sample_r
                                                    double low,
                                                    const ModalRefinementOptions& options);
 
+// Starts the refinement may try beside SSI's modes.
+struct RefinementStarts {
+  // SSI's relaxed selection (SsiResult::candidates): each inside the band is added when
+  // the likelihood ratio test finds it significant; with no SSI mode in the band, the
+  // fit starts from them.
+  std::vector<IdentifiedMode> candidates;
+  // A model's predicted modes (with a vehicle: its modes at the sensors): a second fit
+  // starts from those inside the band when the first has fewer modes or two poles
+  // within 2 % of each other, and the likelihood chooses between the two (eq. 6.18).
+  std::vector<IdentifiedMode> predicted;
+};
+
 // Refines those of `modes` (from SSI) inside the spectrum's band jointly
 // by Whittle's maximum likelihood (eqs. 6.12-6.15): frequency, damping ratio, shape,
 // their standard deviations, MPC and MPD are replaced; the cluster statistics stay. A
 // mode whose removal the likelihood ratio test does not reject (eq. 6.16: a duplicate
-// of another, or a spurious pole) is removed from `modes`.
+// of another, or a spurious pole) is removed from `modes`; modes SSI missed are added
+// from `starts` or where the fit falls short when it finds them significant (eq. 6.17).
 // When the fit fails (a model spectrum not positive definite, a pole leaving the band
 // or the damping range, two poles merging) the modes are left as they were and the
 // summary says why. Throws Error (bad input) for invalid options or a spectrum of other
 // channels than the modes.
 ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
                                    const ModalRefinementOptions& options,
-                                   std::vector<IdentifiedMode>* modes);
+                                   std::vector<IdentifiedMode>* modes,
+                                   const RefinementStarts& starts = {});
 
 }  // namespace suspcal
 

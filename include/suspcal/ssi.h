@@ -44,6 +44,11 @@ struct SsiOptions {
   // Modal phase collinearity (0..1) and mean phase deviation (degrees) limits.
   double min_mpc = 0.5;
   double max_mpd = 35;
+  // A second, relaxed selection (eq. 5.5) takes a pole as physical when its MPC reaches
+  // this limit, whatever its MPD: two heavily damped, overlapping body modes give poles
+  // of MPC 0.2-0.4. Its modes apart from the first selection's are
+  // SsiResult::candidates, which the refinement tests by likelihood. >= min_mpc: none.
+  double candidate_min_mpc = 0.2;
   // Stability against the nearest pole of the previous order (eq. 4.2): relative
   // frequency change <= stable_frequency + stable_bandwidth x 2 zeta (a heavily damped
   // pole scatters more), relative damping change <= stable_damping, MAC >= stable_mac.
@@ -111,6 +116,9 @@ struct SsiResult {
   double sample_rate = 0;
   int uncertainty_blocks = 0;         // 0 when no uncertainty was computed
   std::vector<IdentifiedMode> modes;  // by frequency
+  // The relaxed selection's other modes (SsiOptions::candidate_min_mpc), largest
+  // cluster first, without uncertainty.
+  std::vector<IdentifiedMode> candidates;
   std::vector<StabilizationPole> poles;
 };
 
