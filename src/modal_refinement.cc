@@ -187,7 +187,10 @@ std::string Implausible(const problems::ModalSpectrumModel& model,
   return "";
 }
 
-// Whittle's information JᵀJ at θ (whitened there) and its pseudo-inverse.
+// Whittle's information JᵀJ at θ (whitened there) and its pseudo-inverse, taken with
+// Jacobi scaling: the unknowns' scales differ by up to 10¹⁷ in their information
+// (participations against frequencies), and an eigenvalue floor relative to the largest
+// would otherwise drop the frequencies' own directions.
 Eigen::MatrixXd Covariance(problems::ModalSpectrumResidual* residual,
                            const std::vector<double>& theta) {
   const int p = residual->model().num_parameters(), n = residual->num_residuals();
@@ -198,12 +201,17 @@ Eigen::MatrixXd Covariance(problems::ModalSpectrumResidual* residual,
   double* jacobians[] = {j.data()};
   residual->Evaluate(parameters, r.data(), jacobians);
   const Eigen::MatrixXd information = j.transpose() * j;
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(information);
+  const Eigen::VectorXd scale = information.diagonal().unaryExpr(
+      [](double d) { return d > 0 ? 1 / std::sqrt(d) : 0.0; });
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(
+      scale.asDiagonal() * information * scale.asDiagonal());
   const Eigen::VectorXd values = eig.eigenvalues();
   const double floor = 1e-12 * values.cwiseAbs().maxCoeff();
   const Eigen::VectorXd inverse =
       values.unaryExpr([floor](double v) { return v > floor ? 1 / v : 0.0; });
-  return eig.eigenvectors() * inverse.asDiagonal() * eig.eigenvectors().transpose();
+  return scale.asDiagonal() *
+         (eig.eigenvectors() * inverse.asDiagonal() * eig.eigenvectors().transpose()) *
+         scale.asDiagonal();
 }
 
 // The standard deviation of one real component of the unit-norm shape outside itself
