@@ -35,15 +35,20 @@ struct Sample {
   double f, zeta, f_true, zeta_true, sigma_f, sigma_zeta;
 };
 
-// One run: the identified, labelled modes keyed by label.
+// One run, as `identify --vehicle` makes it (the nominal vehicle its model, whatever
+// the faults simulated): the identified, labelled modes keyed by label, and in
+// `from_model` whether the refinement kept its fit started from the model's modes.
 std::map<std::string, Sample> RunOnce(const Vehicle& vehicle,
                                       const SimulationOptions& options,
-                                      const IdentificationOptions& identification = {}) {
+                                      IdentificationOptions identification = {},
+                                      bool* from_model = nullptr) {
   const SensorLayout layout = CornerLayout(vehicle);
   const Eigen::MatrixXd y = problems::SimulatedRecord(vehicle, layout, options);
   const RecordingInfo info =
       problems::SimulatedRecordInfo(layout, options, y, "simulated");
+  identification.model = IdentificationOptions::Model{vehicle, layout};
   IdentificationResult r = IdentifyData(y, info, identification);
+  if (from_model != nullptr) *from_model = r.refinement.model_start;
   LabelModes(vehicle, layout, &r);
   const std::vector<Mode> truth =
       ComputeModes(ApplyFaults(vehicle, options.faults), layout);
@@ -62,6 +67,7 @@ std::map<std::string, Sample> RunOnce(const Vehicle& vehicle,
 struct Stats {
   int runs = 0;
   std::vector<Sample> samples;
+  int model_starts = 0;  // of the runs
   void Print(const std::string& prefix, const std::string& label) const {
     const size_t n = samples.size();
     double df = 0, dz = 0, mean_z = 0, mean_f = 0, sig_z = 0, sig_f = 0;
@@ -81,13 +87,13 @@ struct Stats {
     std_z = std::sqrt(std_z);
     std_f = std::sqrt(std_f);
     if (n == 0) {
-      std::printf("| %s | %s | 0/%d | | | | | | |\n", prefix.c_str(), label.c_str(),
-                  runs);
+      std::printf("| %s | %s | 0/%d | | | | | | | %d |\n", prefix.c_str(), label.c_str(),
+                  runs, model_starts);
       return;
     }
-    std::printf("| %s | %s | %zu/%d | %.2f | %.1f | %.4f | %.4f | %.4f | %.4f |\n",
+    std::printf("| %s | %s | %zu/%d | %.2f | %.1f | %.4f | %.4f | %.4f | %.4f | %d |\n",
                 prefix.c_str(), label.c_str(), n, runs, 100 * df, 100 * dz, std_f, sig_f,
-                std_z, sig_z);
+                std_z, sig_z, model_starts);
   }
 };
 
@@ -99,8 +105,10 @@ std::map<std::string, Stats> RunSeeds(const Vehicle& vehicle, SimulationOptions 
   options.noise_snr_db = 30;
   for (int seed = 1; seed <= seeds; ++seed) {
     options.seed = seed;
-    const auto found = RunOnce(vehicle, options, identification);
+    bool from_model = false;
+    const auto found = RunOnce(vehicle, options, identification, &from_model);
     for (const std::string& label : labels) {
+      stats[label].model_starts += from_model ? 1 : 0;
       ++stats[label].runs;
       const auto it = found.find(label);
       if (it != found.end()) stats[label].samples.push_back(it->second);
@@ -345,7 +353,8 @@ int main(int argc, char** argv) {
   std::printf(
       "| vehicle / road / FL damper | mode | found | mean abs f error %% | mean abs "
       "zeta error %% | empirical std f [Hz] | mean predicted sigma f | empirical std "
-      "zeta | mean predicted sigma zeta |\n|---|---|---|---|---|---|---|---|---|\n");
+      "zeta | mean predicted sigma zeta | runs refined from the model |\n"
+      "|---|---|---|---|---|---|---|---|---|---|\n");
   for (const char* name : {"reference", "midsize_suv"}) {
     const Vehicle vehicle = LoadVehicle(name);
     for (const char* road : {"white", "iso8608:C"}) {

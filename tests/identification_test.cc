@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -189,6 +190,89 @@ TEST(Identification, SkipsTheRoadInputDelay) {
   EXPECT_TRUE(std::isnan(d.modes[bounce].shape_std));
   options.input_delay_s = -0.1;
   EXPECT_THROW(IdentifyData(y, info, options), Error);
+}
+
+// Ten minutes of the SUV standing on a white road at 30 dB (seed `seed`), identified
+// with `options` and labelled.
+struct SuvRecord {
+  IdentificationResult r;
+  std::vector<Mode> truth;
+  int body_modes = 0;  // labelled bounce, pitch or roll
+};
+SuvRecord IdentifySuv(unsigned seed, const IdentificationOptions& options) {
+  const Vehicle v = LoadVehicle("midsize_suv");
+  const SensorLayout layout = CornerLayout(v);
+  SimulationOptions simulation;
+  simulation.noise_snr_db = 30;
+  simulation.seed = seed;
+  const Eigen::MatrixXd y = problems::SimulatedRecord(v, layout, simulation);
+  SuvRecord out;
+  out.r = IdentifyData(y, problems::SimulatedRecordInfo(layout, simulation, y, "suv"),
+                       options);
+  LabelModes(v, layout, &out.r);
+  out.truth = ComputeModes(v, layout);
+  out.body_modes = (Find(out.r, "bounce") >= 0) + (Find(out.r, "pitch") >= 0) +
+                   (Find(out.r, "roll") >= 0);
+  return out;
+}
+
+// Each body mode labelled and within four of its sigmas of the truth.
+void ExpectBodyModesWithinTheirSigmas(const SuvRecord& suv) {
+  for (ModeLabel label : {ModeLabel::kBounce, ModeLabel::kPitch, ModeLabel::kRoll}) {
+    SCOPED_TRACE(ModeLabelName(label));
+    const int k = Find(suv.r, ModeLabelName(label));
+    ASSERT_GE(k, 0) << suv.r.Report();
+    const IdentifiedMode& m = suv.r.modes[k];
+    const Mode& t = suv.truth[static_cast<int>(label)];
+    ASSERT_GT(m.frequency_std, 0);
+    ASSERT_GT(m.damping_ratio_std, 0);
+    EXPECT_NEAR(m.frequency_hz, t.frequency_hz, 4 * m.frequency_std);
+    EXPECT_NEAR(m.damping_ratio, t.damping_ratio, 4 * m.damping_ratio_std);
+  }
+}
+
+// On this SUV record SSI's selection finds no body mode: the SUV's bounce and pitch
+// overlap, and their poles mostly have MPC 0.2-0.4. The relaxed selection (eq. 5.5)
+// finds candidates, from which the refinement starts and finds all three, with no
+// vehicle model.
+TEST(Identification, TheRefinementStartsFromSsisWeakModes) {
+  IdentificationOptions ssi_only;
+  ssi_only.refine = false;
+  const SuvRecord ssi = IdentifySuv(5, ssi_only);
+  ASSERT_EQ(ssi.body_modes, 0) << "the premise: SSI's selection misses them\n"
+                               << ssi.r.Report();
+  const std::vector<IdentifiedMode>& candidates = ssi.r.bands[0].ssi.candidates;
+  EXPECT_TRUE(std::any_of(candidates.begin(), candidates.end(), [](const auto& m) {
+    return m.frequency_hz > 1 && m.frequency_hz < 2;
+  }));
+  const SuvRecord refined = IdentifySuv(5, {});
+  ASSERT_TRUE(refined.r.refinement.refined) << refined.r.refinement.message;
+  EXPECT_FALSE(refined.r.refinement.model_start);
+  EXPECT_GE(refined.r.refinement.candidates, 1);
+  ExpectBodyModesWithinTheirSigmas(refined);
+  // With no relaxed selection there is nothing to start from.
+  IdentificationOptions strict;
+  strict.ssi.candidate_min_mpc = strict.ssi.min_mpc;
+  const SuvRecord none = IdentifySuv(5, strict);
+  EXPECT_TRUE(none.r.bands[0].ssi.candidates.empty());
+  EXPECT_FALSE(none.r.refinement.refined);
+}
+
+// On this one SSI's selection finds pitch alone and the fit from it fails; with the
+// vehicle the refinement starts again from the model's modes (eq. 6.18) and finds all
+// three.
+TEST(Identification, TheVehicleModelStartsTheRefinementWhereSsiFallsShort) {
+  const SuvRecord without = IdentifySuv(4, {});
+  ASSERT_LT(without.body_modes, 3) << "the premise: SSI's start falls short\n"
+                                   << without.r.Report();
+  IdentificationOptions options;
+  const Vehicle v = LoadVehicle("midsize_suv");
+  options.model = IdentificationOptions::Model{v, CornerLayout(v)};
+  const SuvRecord with = IdentifySuv(4, options);
+  ASSERT_TRUE(with.r.refinement.refined) << with.r.refinement.message;
+  EXPECT_TRUE(with.r.refinement.model_start);
+  EXPECT_EQ(with.r.refinement.modes, 3);
+  ExpectBodyModesWithinTheirSigmas(with);
 }
 
 TEST(Identification, RecordTooShortForTheBlockRowsIsBadInput) {

@@ -165,5 +165,35 @@ TEST(ModalRefinement, RefusesBadOptionsAndSpectraOfOtherChannels) {
   EXPECT_THROW(RefinementSpectrumEstimator(4, 8, 0.5, {}), Error);  // 5 Hz > Nyquist
 }
 
+// The model's modes as a start: with no SSI mode in the band the fit begins from them,
+// and it ends at the data's estimate, not at the start (here 10 % off in f, 30 % in
+// zeta); with SSI's modes complete the model's start is not needed and not taken.
+TEST(ModalRefinement, StartsFromTheModelsModesWhenSsiHasNone) {
+  RefinementStarts starts;
+  for (int m = 0; m < 3; ++m) {
+    const Mode& t = Record().truth[m];
+    IdentifiedMode start;
+    start.frequency_hz = 1.1 * t.frequency_hz;
+    start.damping_ratio = 0.7 * t.damping_ratio;
+    start.shape = t.shape;
+    starts.predicted.push_back(start);
+  }
+  std::vector<IdentifiedMode> modes;
+  const ModalRefinementSummary summary =
+      RefineModes(Record().spectrum, {}, &modes, starts);
+  ASSERT_TRUE(summary.refined) << summary.message;
+  EXPECT_TRUE(summary.model_start);
+  ASSERT_EQ(summary.modes, 3);
+  for (int m = 0; m < 3; ++m) {
+    const Mode& t = Record().truth[m];
+    SCOPED_TRACE(ModeLabelName(t.label));
+    EXPECT_NEAR(modes[m].frequency_hz, t.frequency_hz, 4 * modes[m].frequency_std);
+    EXPECT_NEAR(modes[m].damping_ratio, t.damping_ratio, 4 * modes[m].damping_ratio_std);
+  }
+
+  std::vector<IdentifiedMode> ssi = Record().ssi.modes;
+  EXPECT_FALSE(RefineModes(Record().spectrum, {}, &ssi, starts).model_start);
+}
+
 }  // namespace
 }  // namespace suspcal
