@@ -439,7 +439,8 @@ void WriteIdentificationJson(const std::string& path,
                          {"bins", r.bins},
                          {"parameters", r.parameters},
                          {"iterations", r.iterations},
-                         {"chi2_per_residual", r.chi2_per_residual}};
+                         {"chi2_per_residual", r.chi2_per_residual},
+                         {"deviance", r.refined ? number(r.deviance) : nullptr}};
   }
   doc["modes"] = nlohmann::ordered_json::array();
   for (size_t k = 0; k < result.modes.size(); ++k) {

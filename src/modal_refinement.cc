@@ -589,6 +589,7 @@ ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
   Report(residual.model(), fit.theta, Covariance(&residual, fit.theta), fit.references,
          &inside);
   summary.modes = static_cast<int>(inside.size());
+  summary.deviance = fit.deviance;
   *modes = std::move(outside);
   modes->insert(modes->end(), inside.begin(), inside.end());
   std::sort(modes->begin(), modes->end(),

@@ -46,6 +46,7 @@ struct ModalRefinementSummary {
   // Σ r² of eq. 6.13 at the estimate over its number of residuals; near 1 when the
   // model holds (the window's correlations move it by a few percent).
   double chi2_per_residual = 0;
+  double deviance = 0;  // -2 ln L of the fit kept (eq. 6.15)
 };
 
 // The Welch estimator the refinement of a record of `channels` channels at
