@@ -18,13 +18,15 @@ const Complex kI(0, 1);
 
 ModalSpectrumModel::ModalSpectrumModel(int channels, double sample_rate,
                                        std::vector<int> references, int background_terms,
-                                       double reference_hz)
+                                       double reference_hz, double delay_s)
     : channels_(channels),
       sample_rate_(sample_rate),
       references_(std::move(references)),
       background_terms_(background_terms),
-      reference_hz_(reference_hz) {
-  assert(channels > 0 && sample_rate > 0 && background_terms >= 1 && reference_hz > 0);
+      reference_hz_(reference_hz),
+      delay_s_(delay_s) {
+  assert(channels > 0 && sample_rate > 0 && background_terms >= 1 && reference_hz > 0 &&
+         delay_s >= 0);
 }
 
 Eigen::VectorXcd ModalSpectrumModel::Shape(const double* theta, int r) const {
@@ -74,12 +76,16 @@ void ModalSpectrumModel::Evaluate(const double* theta, const std::vector<double>
       gamma(c) = Complex(p[2 * l + 2 * c], p[2 * l + 2 * c + 1]);
     const Eigen::MatrixXcd outer = phi * gamma.transpose();  // φ γᵀ
     half += outer * a + outer.conjugate() * b;
-    if (derivatives == nullptr) continue;
-    const int o = ModeOffset(r);
     // d μ = μ dλ / fs; dP = φγᵀ a² dμ + conj(φγᵀ) b² conj(dμ).
     const Complex dmu_df = mu * kTwoPi * direction / sample_rate_;
     const Complex dmu_dzeta =
         mu * omega * Complex(-1, -zeta / std::max(root, 1e-12)) / sample_rate_;
+    if (derivatives == nullptr) {
+      if (delay_s_ > 0)
+        AddDelayTerms(theta, r, z, f, w, mu, dmu_df, dmu_dzeta, &half, nullptr);
+      continue;
+    }
+    const int o = ModeOffset(r);
     d(o) = outer * (a2 * dmu_df) + outer.conjugate() * (b2 * std::conj(dmu_df));
     d(o + 1) = outer * (a2 * dmu_dzeta) + outer.conjugate() * (b2 * std::conj(dmu_dzeta));
     for (int c = 0, j = 0; c < l; ++c) {
@@ -92,6 +98,8 @@ void ModalSpectrumModel::Evaluate(const double* theta, const std::vector<double>
       d(o + 2 * l + 2 * c).col(c) = phi * a + phi.conjugate() * b;
       d(o + 2 * l + 2 * c + 1).col(c) = kI * (phi * a - phi.conjugate() * b);
     }
+    if (delay_s_ > 0)
+      AddDelayTerms(theta, r, z, f, w, mu, dmu_df, dmu_dzeta, &half, derivatives);
   }
   s->resize(l, l);
   *s = half + half.adjoint();
@@ -113,6 +121,85 @@ void ModalSpectrumModel::Evaluate(const double* theta, const std::vector<double>
         d(e)(j, i) = power;
       }
     }
+  }
+  if (delay_s_ == 0) return;
+  for (int m = 0, e = DelayedBackgroundOffset(); m < background_terms_; ++m) {
+    Complex power(0);  // Σ_j w_j e^(2πi f_j τ) x_j^m
+    for (size_t j = 0; j < f.size(); ++j) {
+      power += w[j] * std::pow((f[j] / reference_hz_) * (f[j] / reference_hz_), m) *
+               std::polar(1.0, kTwoPi * f[j] * delay_s_);
+    }
+    for (int i = 0; i < l; ++i) {
+      for (int j = 0; j < l; ++j, ++e) {
+        (*s)(i, j) += power * theta[e];
+        (*s)(j, i) += std::conj(power) * theta[e];
+        if (derivatives == nullptr) continue;
+        d(e)(i, j) += power;
+        d(e)(j, i) += std::conj(power);
+      }
+    }
+  }
+}
+
+void ModalSpectrumModel::AddDelayTerms(const double* theta, int r,
+                                       const std::vector<Complex>& z,
+                                       const std::vector<double>& f,
+                                       const std::vector<double>& w, Complex mu,
+                                       Complex dmu_df, Complex dmu_dzeta,
+                                       Eigen::MatrixXcd* half,
+                                       Eigen::MatrixXcd* derivatives) const {
+  const int l = channels_;
+  // The weighted sums of e^(2πi f τ) over z - μ, z - μ̄, z̄ - μ̄, z̄ - μ, and of their
+  // squares (the derivatives by μ or μ̄).
+  Complex a(0), b(0), c(0), e(0), a2(0), b2(0), c2(0), e2(0);
+  const Complex mu_bar = std::conj(mu);
+  for (size_t j = 0; j < z.size(); ++j) {
+    const Complex delay = w[j] * std::polar(1.0, kTwoPi * f[j] * delay_s_);
+    const Complex zb = std::conj(z[j]);
+    const Complex aj = 1.0 / (z[j] - mu), bj = 1.0 / (z[j] - mu_bar),
+                  cj = 1.0 / (zb - mu_bar), ej = 1.0 / (zb - mu);
+    a += delay * aj;
+    b += delay * bj;
+    c += delay * cj;
+    e += delay * ej;
+    a2 += delay * aj * aj;
+    b2 += delay * bj * bj;
+    c2 += delay * cj * cj;
+    e2 += delay * ej * ej;
+  }
+  const double* p = theta + ModeOffset(r);
+  const Eigen::VectorXcd phi = Shape(theta, r);
+  Eigen::VectorXcd front(l), back(l);  // c_r and d_r
+  for (int k = 0; k < l; ++k) {
+    front(k) = Complex(p[4 * l + 2 * k], p[4 * l + 2 * k + 1]);
+    back(k) = Complex(p[6 * l + 2 * k], p[6 * l + 2 * k + 1]);
+  }
+  const Eigen::MatrixXcd causal = phi * front.transpose();  // φ cᵀ
+  const Eigen::MatrixXcd anti = back * phi.adjoint();       // d φᴴ
+  *half += causal * a + causal.conjugate() * b + anti * c + anti.conjugate() * e;
+  if (derivatives == nullptr) return;
+  auto d = [&](int i) { return derivatives->middleCols(i * l, l); };
+  const int o = ModeOffset(r);
+  auto by_mu = [&](Complex dmu) -> Eigen::MatrixXcd {
+    return causal * (a2 * dmu) + causal.conjugate() * (b2 * std::conj(dmu)) +
+           anti * (c2 * std::conj(dmu)) + anti.conjugate() * (e2 * dmu);
+  };
+  d(o) += by_mu(dmu_df);
+  d(o + 1) += by_mu(dmu_dzeta);
+  for (int k = 0, j = 0; k < l; ++k) {
+    if (k == references_[r]) continue;
+    // φ_k enters row k of φcᵀ and φ̄c̄ᵀ, and column k of dφᴴ and d̄φᵀ.
+    d(o + 2 + 2 * j).row(k) += front.transpose() * a + front.adjoint() * b;
+    d(o + 2 + 2 * j).col(k) += back * c + back.conjugate() * e;
+    d(o + 3 + 2 * j).row(k) += kI * (front.transpose() * a - front.adjoint() * b);
+    d(o + 3 + 2 * j).col(k) += kI * (back.conjugate() * e - back * c);
+    ++j;
+  }
+  for (int k = 0; k < l; ++k) {
+    d(o + 4 * l + 2 * k).col(k) = phi * a + phi.conjugate() * b;
+    d(o + 4 * l + 2 * k + 1).col(k) = kI * (phi * a - phi.conjugate() * b);
+    d(o + 6 * l + 2 * k).row(k) = phi.adjoint() * c + phi.transpose() * e;
+    d(o + 6 * l + 2 * k + 1).row(k) = kI * (phi.adjoint() * c - phi.transpose() * e);
   }
 }
 

@@ -27,21 +27,35 @@ namespace suspcal::problems {
 // fixed to 1, so 2(l - 1) reals: Re, Im of the others in channel order) and its
 // participation vector γ_r (complex, 2l reals: Re, Im per channel); then each Λ_m (real
 // symmetric, its l(l + 1)/2 entries on and above the diagonal, row by row).
+// With an input delay τ > 0 (rear wheels following the front ones on a road, eq. 6.19)
+//   S(f) += e^(2πi f τ) X(z) + e^(-2πi f τ) X(z)ᴴ,
+//   X(z) = Σ_r φ_r c_rᵀ / (z - μ_r) + φ̄_r c̄_rᵀ / (z - μ̄_r) + d_r φ_rᴴ / (z̄ - μ̄_r) +
+//          d̄_r φ_rᵀ / (z̄ - μ_r),
+// and each mode has 4l more parameters after γ_r: c_r, then d_r (complex, Re, Im per
+// channel); and after the Λ_m the delayed background
+//   S(f) += Σ_m (f / f_ref)^(2m) (e^(2πi f τ) K_m + e^(-2πi f τ) K_mᵀ),
+// each K_m real l x l (row by row): the products' constant parts, the correlation of the
+// front and rear responses at lag τ.
 class ModalSpectrumModel {
  public:
   // `references`: per mode, the channel whose shape entry is 1. `reference_hz`: f_ref.
+  // `delay_s`: τ, s (0: no delay terms).
   ModalSpectrumModel(int channels, double sample_rate, std::vector<int> references,
-                     int background_terms, double reference_hz);
+                     int background_terms, double reference_hz, double delay_s = 0);
 
   int channels() const { return channels_; }
   int modes() const { return static_cast<int>(references_.size()); }
-  int parameters_per_mode() const { return 4 * channels_; }
+  int parameters_per_mode() const { return (delay_s_ > 0 ? 8 : 4) * channels_; }
   int num_parameters() const {
-    return BackgroundOffset() + background_terms_ * channels_ * (channels_ + 1) / 2;
+    return DelayedBackgroundOffset() +
+           (delay_s_ > 0 ? background_terms_ * channels_ * channels_ : 0);
   }
   // Index of mode r's first parameter (its f), and of Λ₀'s first entry.
   int ModeOffset(int r) const { return r * parameters_per_mode(); }
   int BackgroundOffset() const { return modes() * parameters_per_mode(); }
+  int DelayedBackgroundOffset() const {
+    return BackgroundOffset() + background_terms_ * channels_ * (channels_ + 1) / 2;
+  }
 
   // Mode r's shape from theta (the reference entry 1).
   Eigen::VectorXcd Shape(const double* theta, int r) const;
@@ -56,11 +70,21 @@ class ModalSpectrumModel {
                 Eigen::MatrixXcd* derivatives) const;
 
  private:
+  // Mode r's delay terms (eq. 6.19) added to `half` (the weighted sum of the causal part
+  // P + X over the points z = exp(2πi f / fs)), and their derivatives to `derivatives`
+  // when it is not null; dμ/df and dμ/dζ of its pole μ.
+  void AddDelayTerms(const double* theta, int r, const std::vector<std::complex<double>>& z,
+                     const std::vector<double>& f, const std::vector<double>& w,
+                     std::complex<double> mu, std::complex<double> dmu_df,
+                     std::complex<double> dmu_dzeta, Eigen::MatrixXcd* half,
+                     Eigen::MatrixXcd* derivatives) const;
+
   int channels_;
   double sample_rate_;
   std::vector<int> references_;
   int background_terms_;
   double reference_hz_;
+  double delay_s_;
 };
 
 // Residuals (l² per bin): the entries of

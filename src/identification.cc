@@ -188,8 +188,9 @@ IdentificationResult Identify(
     RefinementStarts starts;
     starts.candidates = std::move(candidates);
     if (options.model) starts.predicted = PredictedModes(*options.model, info);
-    result.refinement =
-        RefineModes(spectrum->Result(), options.refinement, &result.modes, starts);
+    ModalRefinementOptions refinement = options.refinement;
+    refinement.input_delay_s = options.input_delay_s;
+    result.refinement = RefineModes(spectrum->Result(), refinement, &result.modes, starts);
   }
   result.labels.assign(result.modes.size(), "");
   return result;

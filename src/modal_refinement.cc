@@ -39,6 +39,11 @@ constexpr int kCandidateBins = 3;
 // about as accurate or better (docs/identification.md §7).
 constexpr int kMinSegments = 25;
 
+// Unknowns of one mode of l channels (eq. 6.12, and 6.19 with the delay).
+int UnknownsPerMode(const ModalRefinementOptions& options, int l) {
+  return (options.input_delay_s > 0 ? 8 : 4) * l;
+}
+
 std::vector<int> References(const std::vector<IdentifiedMode>& modes) {
   std::vector<int> references;
   for (const IdentifiedMode& m : modes) {
@@ -73,7 +78,7 @@ std::vector<double> Start(const problems::ModalSpectrumModel& model,
 ceres::Solver::Options SolverOptions(int max_iterations) {
   ceres::Solver::Options so;
   so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-  so.linear_solver_type = ceres::DENSE_QR;
+  so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
   so.max_num_iterations = max_iterations;
   so.logging_type = ceres::SILENT;
   return so;
@@ -277,7 +282,8 @@ problems::ModalSpectrumResidual ResidualFor(const CrossSpectrum& spectrum,
   const int l = static_cast<int>(spectrum.matrices[0].rows());
   return problems::ModalSpectrumResidual(
       problems::ModalSpectrumModel(l, spectrum.sample_rate, references,
-                                   options.background_terms, spectrum.frequencies.back()),
+                                   options.background_terms, spectrum.frequencies.back(),
+                                   options.input_delay_s),
       spectrum);
 }
 
@@ -358,7 +364,7 @@ int LeastSignificantMode(const CrossSpectrum& spectrum,
                          const ModalRefinementOptions& options,
                          const std::vector<IdentifiedMode>& modes, const Fit& full,
                          Fit* without, ModalRefinementSummary* summary) {
-  const int dof = 4 * static_cast<int>(modes[0].shape.size());
+  const int dof = UnknownsPerMode(options, static_cast<int>(modes[0].shape.size()));
   int least = -1;
   double largest_p = kSpuriousLevel;
   for (size_t r = 0; r < modes.size() && modes.size() > 1; ++r) {
@@ -408,7 +414,7 @@ bool AddIfSignificant(const CrossSpectrum& spectrum, const ModalRefinementOption
                       const IdentifiedMode& more, bool distinct,
                       std::vector<IdentifiedMode>* modes, Fit* fit,
                       ModalRefinementSummary* summary) {
-  const int dof = 4 * static_cast<int>(more.shape.size());
+  const int dof = UnknownsPerMode(options, static_cast<int>(more.shape.size()));
   std::vector<IdentifiedMode> with_more = *modes;
   with_more.push_back(more);
   std::sort(with_more.begin(), with_more.end(), [](const auto& a, const auto& b) {
@@ -479,11 +485,13 @@ bool RefineFrom(const CrossSpectrum& spectrum, const ModalRefinementOptions& opt
 
 // Whether fit `b` of `modes_b` modes is preferred to fit `a` of `modes_a` (eq. 6.18): of
 // equal size the one of lower deviance; else the larger when the likelihood ratio test
-// finds its extra modes significant (4 l unknowns each), the smaller otherwise.
-bool Preferred(const Fit& b, size_t modes_b, const Fit& a, size_t modes_a, int l) {
+// finds its extra modes significant, the smaller otherwise.
+bool Preferred(const Fit& b, size_t modes_b, const Fit& a, size_t modes_a,
+               int unknowns_per_mode) {
   if (modes_b == modes_a) return b.deviance < a.deviance;
   const bool b_larger = modes_b > modes_a;
-  const int dof = 4 * l * static_cast<int>(b_larger ? modes_b - modes_a : modes_a - modes_b);
+  const int dof = unknowns_per_mode *
+                  static_cast<int>(b_larger ? modes_b - modes_a : modes_a - modes_b);
   const double rise = b_larger ? a.deviance - b.deviance : b.deviance - a.deviance;
   const bool larger_significant = ChiSquareUpperTail(std::max(0.0, rise), dof) <= kSpuriousLevel;
   return b_larger == larger_significant;
@@ -493,14 +501,16 @@ bool Preferred(const Fit& b, size_t modes_b, const Fit& a, size_t modes_a, int l
 
 bool ModalRefinementOptions::IsValid(std::string* error) const {
   if (segment_s > 0 && band_high_hz > 0 && background_terms >= 1 && reweightings >= 1 &&
-      max_iterations >= 1) {
+      max_iterations >= 1 && input_delay_s >= 0 && input_delay_s < 10) {
     return true;
   }
   if (error != nullptr) {
     *error = fmt::format(
         "refinement segment ({:g} s) and band end ({:g} Hz) must be > 0, background "
-        "terms ({}), reweightings ({}) and iterations ({}) >= 1",
-        segment_s, band_high_hz, background_terms, reweightings, max_iterations);
+        "terms ({}), reweightings ({}) and iterations ({}) >= 1, input delay ({:g} s) "
+        "in [0, 10)",
+        segment_s, band_high_hz, background_terms, reweightings, max_iterations,
+        input_delay_s);
   }
   return false;
 }
@@ -562,16 +572,16 @@ ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
                std::back_inserter(predicted), in_band);
   Fit fit;
   bool fitted = RefineFrom(spectrum, options, inside, proposed, &inside, &fit, &summary);
-  // A second start from the model's modes when the first fit looks like a local optimum
-  // (eq. 6.18): short of modes, or one peak fitted twice.
-  if (!predicted.empty() &&
-      (!fitted || inside.size() < predicted.size() || fit.closest_poles < kDistinctPoles)) {
+  // A second start from the model's modes (eq. 6.18): Whittle's deviance has local
+  // minima, and the likelihood chooses between the two fits.
+  if (!predicted.empty()) {
     ModalRefinementSummary second;
     second.band_high_hz = summary.band_high_hz;
     std::vector<IdentifiedMode> refined;
     Fit other;
     if (RefineFrom(spectrum, options, predicted, {}, &refined, &other, &second) &&
-        (!fitted || Preferred(other, refined.size(), fit, inside.size(), l))) {
+        (!fitted ||
+         Preferred(other, refined.size(), fit, inside.size(), UnknownsPerMode(options, l)))) {
       second.iterations += summary.iterations;
       second.model_start = true;
       summary = std::move(second);

@@ -28,8 +28,11 @@ CrossSpectrum NoiseSpectrum() {
   return estimator.Result();
 }
 
-TEST(ModalSpectrumResidual, JacobianMatchesCentralDifferences) {
-  const problems::ModalSpectrumModel model(3, 50, {0, 2}, 2, 5);
+// Without and with the input delay's terms (eq. 6.19).
+class ModalSpectrumResidualDelay : public ::testing::TestWithParam<double> {};
+
+TEST_P(ModalSpectrumResidualDelay, JacobianMatchesCentralDifferences) {
+  const problems::ModalSpectrumModel model(3, 50, {0, 2}, 2, 5, GetParam());
   std::vector<double> theta(model.num_parameters());
   std::mt19937 generator(5);
   std::uniform_real_distribution<double> uniform(-0.5, 0.5);
@@ -63,6 +66,9 @@ TEST(ModalSpectrumResidual, JacobianMatchesCentralDifferences) {
   }
   EXPECT_LT(worst, 1e-5 * largest);
 }
+
+INSTANTIATE_TEST_SUITE_P(ModalSpectrumResidual, ModalSpectrumResidualDelay,
+                         ::testing::Values(0.0, 0.19));
 
 struct RefinedRecord {
   std::vector<Mode> truth;
@@ -167,7 +173,7 @@ TEST(ModalRefinement, RefusesBadOptionsAndSpectraOfOtherChannels) {
 
 // The model's modes as a start: with no SSI mode in the band the fit begins from them,
 // and it ends at the data's estimate, not at the start (here 10 % off in f, 30 % in
-// zeta); with SSI's modes complete the model's start is not needed and not taken.
+// zeta). Beside SSI's modes the fit kept is the one of least deviance.
 TEST(ModalRefinement, StartsFromTheModelsModesWhenSsiHasNone) {
   RefinementStarts starts;
   for (int m = 0; m < 3; ++m) {
@@ -191,8 +197,13 @@ TEST(ModalRefinement, StartsFromTheModelsModesWhenSsiHasNone) {
     EXPECT_NEAR(modes[m].damping_ratio, t.damping_ratio, 4 * modes[m].damping_ratio_std);
   }
 
-  std::vector<IdentifiedMode> ssi = Record().ssi.modes;
-  EXPECT_FALSE(RefineModes(Record().spectrum, {}, &ssi, starts).model_start);
+  std::vector<IdentifiedMode> ssi = Record().ssi.modes, both = ssi;
+  const ModalRefinementSummary alone = RefineModes(Record().spectrum, {}, &ssi);
+  const ModalRefinementSummary chosen = RefineModes(Record().spectrum, {}, &both, starts);
+  ASSERT_TRUE(alone.refined && chosen.refined);
+  EXPECT_EQ(chosen.modes, 3);
+  EXPECT_LE(chosen.deviance, alone.deviance);
+  EXPECT_LE(chosen.deviance, summary.deviance);
 }
 
 }  // namespace

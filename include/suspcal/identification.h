@@ -48,10 +48,9 @@ struct IdentificationOptions {
   bool refine = true;
   ModalRefinementOptions refinement;
   // The vehicle measured and its sensors' positions (identify --vehicle): its predicted
-  // modes inside the refined band are the refinement's second start (eq. 6.18) when
-  // the first fit, from SSI's modes, has fewer of them or fits one peak twice. The
-  // likelihood chooses between the fits, so the start decides only where the fit
-  // begins.
+  // modes inside the refined band are the refinement's second start (eq. 6.18). The
+  // likelihood chooses between that fit and the one from SSI's modes, so the start
+  // decides only where the optimiser begins.
   struct Model {
     Vehicle vehicle;
     SensorLayout layout;

@@ -27,6 +27,10 @@ struct ModalRefinementOptions {
   int reweightings = 3;
   // Ceres iterations per reweighting, >= 1.
   int max_iterations = 50;
+  // The delay of the rear wheels' input after the front ones', s (wheelbase / speed on
+  // a road; 0 standing): > 0 gives each mode the delay terms of eq. 6.19, 4l more
+  // unknowns.
+  double input_delay_s = 0;
 
   bool IsValid(std::string* error) const;
 };
@@ -41,7 +45,8 @@ struct ModalRefinementSummary {
   bool model_start = false;  // the fit kept started from the model's modes (eq. 6.18)
   int candidates = 0;       // modes of SSI's relaxed selection the likelihood kept
   int added = 0;            // other modes SSI missed that the likelihood found (6.17)
-  int parameters = 0;       // unknowns (4 per mode and channel, plus the background)
+  int parameters = 0;       // unknowns (4 per mode and channel, 8 with the delay, plus
+                            // the background)
   int iterations = 0;       // Ceres iterations, all reweightings
   // Σ r² of eq. 6.13 at the estimate over its number of residuals; near 1 when the
   // model holds (the window's correlations move it by a few percent).
@@ -63,8 +68,8 @@ struct RefinementStarts {
   // fit starts from them.
   std::vector<IdentifiedMode> candidates;
   // A model's predicted modes (with a vehicle: its modes at the sensors): a second fit
-  // starts from those inside the band when the first has fewer modes or two poles
-  // within 2 % of each other, and the likelihood chooses between the two (eq. 6.18).
+  // starts from those inside the band, and the likelihood chooses between the two
+  // (eq. 6.18).
   std::vector<IdentifiedMode> predicted;
 };
 
