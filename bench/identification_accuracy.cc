@@ -1,6 +1,7 @@
-// Accuracy of `identify` over seeds: simulated recordings of the shipped vehicles,
-// healthy and with the FL damper worn, on a white road standing and an ISO 8608 class C
-// road at 15 m/s; errors against the model's true modes. Prints Markdown tables.
+// Accuracy of `identify --vehicle` over seeds: simulated recordings of the shipped
+// vehicles, healthy and with the FL damper worn, on a white road standing and an ISO 8608
+// class C road at 15 m/s (with --speed 15); errors against the model's true modes.
+// Prints Markdown tables.
 // Usage: identification_accuracy [seeds=20]
 //        identification_accuracy long   (bias check: 6000 s, 100 dB, seeds 1-3)
 //        identification_accuracy delay [seeds=20]   (ISO road: input delay skipped?)
@@ -362,8 +363,11 @@ int main(int argc, char** argv) {
         SimulationOptions options;
         options.road = ParseRoad(road, std::nullopt);
         if (reduction > 0) options.faults = {{Corner::kFL, Part::kDamper, reduction}};
-        std::map<std::string, Stats> stats =
-            RunSeeds(vehicle, options, {}, seeds, {std::begin(labels), std::end(labels)});
+        // At speed as `identify --speed 15` runs: the delay known (eqs. 3.7, 6.19).
+        IdentificationOptions identification;
+        identification.input_delay_s = InputDelay(options.road, vehicle.wheelbase());
+        std::map<std::string, Stats> stats = RunSeeds(
+            vehicle, options, identification, seeds, {std::begin(labels), std::end(labels)});
         const std::string prefix =
             fmt::format("{} / {} / -{:.0f} %", name, road, 100 * reduction);
         for (const char* label : labels) stats[label].Print(prefix, label);
