@@ -42,7 +42,8 @@ void Run(IdentifyArgs& args) {
     if (args.layout.empty()) layout = CornerLayout(vehicle);
   }
   ApplySpeed(args.speed, args.vehicle.empty() ? nullptr : &vehicle, &options);
-  if (!args.vehicle.empty()) options.model = IdentificationOptions::Model{vehicle, layout};
+  if (!args.vehicle.empty())
+    options.model = IdentificationOptions::Model{vehicle, layout};
   IdentificationResult result = IdentifyRecording(args.recording, options);
   if (!args.vehicle.empty()) LabelModes(vehicle, layout, &result);
   std::cout << result.Report();

@@ -73,7 +73,8 @@ class ModalSpectrumModel {
   // Mode r's delay terms (eq. 6.19) added to `half` (the weighted sum of the causal part
   // P + X over the points z = exp(2πi f / fs)), and their derivatives to `derivatives`
   // when it is not null; dμ/df and dμ/dζ of its pole μ.
-  void AddDelayTerms(const double* theta, int r, const std::vector<std::complex<double>>& z,
+  void AddDelayTerms(const double* theta, int r,
+                     const std::vector<std::complex<double>>& z,
                      const std::vector<double>& f, const std::vector<double>& w,
                      std::complex<double> mu, std::complex<double> dmu_df,
                      std::complex<double> dmu_dzeta, Eigen::MatrixXcd* half,

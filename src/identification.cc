@@ -190,7 +190,8 @@ IdentificationResult Identify(
     if (options.model) starts.predicted = PredictedModes(*options.model, info);
     ModalRefinementOptions refinement = options.refinement;
     refinement.input_delay_s = options.input_delay_s;
-    result.refinement = RefineModes(spectrum->Result(), refinement, &result.modes, starts);
+    result.refinement =
+        RefineModes(spectrum->Result(), refinement, &result.modes, starts);
   }
   result.labels.assign(result.modes.size(), "");
   return result;

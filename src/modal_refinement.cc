@@ -410,16 +410,15 @@ bool RemoveSpuriousModes(const CrossSpectrum& spectrum,
 
 // Adds `more` to `modes` when the likelihood ratio test finds it significant (eq. 6.17):
 // true when it did, with `fit` the new one.
-bool AddIfSignificant(const CrossSpectrum& spectrum, const ModalRefinementOptions& options,
-                      const IdentifiedMode& more, bool distinct,
-                      std::vector<IdentifiedMode>* modes, Fit* fit,
+bool AddIfSignificant(const CrossSpectrum& spectrum,
+                      const ModalRefinementOptions& options, const IdentifiedMode& more,
+                      bool distinct, std::vector<IdentifiedMode>* modes, Fit* fit,
                       ModalRefinementSummary* summary) {
   const int dof = UnknownsPerMode(options, static_cast<int>(more.shape.size()));
   std::vector<IdentifiedMode> with_more = *modes;
   with_more.push_back(more);
-  std::sort(with_more.begin(), with_more.end(), [](const auto& a, const auto& b) {
-    return a.frequency_hz < b.frequency_hz;
-  });
+  std::sort(with_more.begin(), with_more.end(),
+            [](const auto& a, const auto& b) { return a.frequency_hz < b.frequency_hz; });
   ModalRefinementSummary trial_summary;
   Fit with;
   if (!FitModes(spectrum, options, with_more, &with, &trial_summary)) return false;
@@ -448,10 +447,10 @@ void AddMissedModes(const CrossSpectrum& spectrum, const ModalRefinementOptions&
       ++summary->candidates;
   }
   while (summary->added < kMaxAddedModes &&
-         AddIfSignificant(
-             spectrum, options,
-             Candidate(ResidualFor(spectrum, options, fit->references), fit->theta, *modes),
-             false, modes, fit, summary)) {
+         AddIfSignificant(spectrum, options,
+                          Candidate(ResidualFor(spectrum, options, fit->references),
+                                    fit->theta, *modes),
+                          false, modes, fit, summary)) {
     ++summary->added;
   }
 }
@@ -460,8 +459,7 @@ void AddMissedModes(const CrossSpectrum& spectrum, const ModalRefinementOptions&
 // spurious modes, addition of `candidates` and of missed modes; false (the reason in
 // summary->message) when it fails. With `start` empty it starts from the candidates.
 bool RefineFrom(const CrossSpectrum& spectrum, const ModalRefinementOptions& options,
-                std::vector<IdentifiedMode> start,
-                std::vector<IdentifiedMode> candidates,
+                std::vector<IdentifiedMode> start, std::vector<IdentifiedMode> candidates,
                 std::vector<IdentifiedMode>* refined, Fit* fit,
                 ModalRefinementSummary* summary) {
   const bool from_candidates = start.empty();
@@ -470,9 +468,8 @@ bool RefineFrom(const CrossSpectrum& spectrum, const ModalRefinementOptions& opt
     summary->message = "no modes in the refined band";
     return false;
   }
-  std::sort(start.begin(), start.end(), [](const auto& a, const auto& b) {
-    return a.frequency_hz < b.frequency_hz;
-  });
+  std::sort(start.begin(), start.end(),
+            [](const auto& a, const auto& b) { return a.frequency_hz < b.frequency_hz; });
   if (!FitModes(spectrum, options, start, fit, summary) ||
       !RemoveSpuriousModes(spectrum, options, &start, fit, summary)) {
     return false;
@@ -493,7 +490,8 @@ bool Preferred(const Fit& b, size_t modes_b, const Fit& a, size_t modes_a,
   const int dof = unknowns_per_mode *
                   static_cast<int>(b_larger ? modes_b - modes_a : modes_a - modes_b);
   const double rise = b_larger ? a.deviance - b.deviance : b.deviance - a.deviance;
-  const bool larger_significant = ChiSquareUpperTail(std::max(0.0, rise), dof) <= kSpuriousLevel;
+  const bool larger_significant =
+      ChiSquareUpperTail(std::max(0.0, rise), dof) <= kSpuriousLevel;
   return b_larger == larger_significant;
 }
 
@@ -543,8 +541,10 @@ ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
     summary.message = "no modes to refine";
     return summary;
   }
-  const int l = spectrum.matrices.empty() ? 0 : static_cast<int>(spectrum.matrices[0].rows());
-  const std::vector<IdentifiedMode>* lists[] = {modes, &starts.candidates, &starts.predicted};
+  const int l =
+      spectrum.matrices.empty() ? 0 : static_cast<int>(spectrum.matrices[0].rows());
+  const std::vector<IdentifiedMode>* lists[] = {modes, &starts.candidates,
+                                                &starts.predicted};
   for (const auto* list : lists) {
     for (const IdentifiedMode& m : *list) {
       if (m.shape.size() != l) {
@@ -580,8 +580,8 @@ ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
     std::vector<IdentifiedMode> refined;
     Fit other;
     if (RefineFrom(spectrum, options, predicted, {}, &refined, &other, &second) &&
-        (!fitted ||
-         Preferred(other, refined.size(), fit, inside.size(), UnknownsPerMode(options, l)))) {
+        (!fitted || Preferred(other, refined.size(), fit, inside.size(),
+                              UnknownsPerMode(options, l)))) {
       second.iterations += summary.iterations;
       second.model_start = true;
       summary = std::move(second);

@@ -38,16 +38,16 @@ struct ModalRefinementOptions {
 struct ModalRefinementSummary {
   bool refined = false;  // false: the SSI values were kept, `message` says why
   std::string message;
-  double band_high_hz = 0;  // the refined band's end
-  int bins = 0;             // frequencies fitted
-  int modes = 0;            // refined (those inside the band, after `dropped`)
-  int dropped = 0;          // SSI modes inside the band the likelihood found spurious
+  double band_high_hz = 0;   // the refined band's end
+  int bins = 0;              // frequencies fitted
+  int modes = 0;             // refined (those inside the band, after `dropped`)
+  int dropped = 0;           // SSI modes inside the band the likelihood found spurious
   bool model_start = false;  // the fit kept started from the model's modes (eq. 6.18)
-  int candidates = 0;       // modes of SSI's relaxed selection the likelihood kept
-  int added = 0;            // other modes SSI missed that the likelihood found (6.17)
-  int parameters = 0;       // unknowns (4 per mode and channel, 8 with the delay, plus
-                            // the background)
-  int iterations = 0;       // Ceres iterations, all reweightings
+  int candidates = 0;        // modes of SSI's relaxed selection the likelihood kept
+  int added = 0;             // other modes SSI missed that the likelihood found (6.17)
+  int parameters = 0;        // unknowns (4 per mode and channel, 8 with the delay, plus
+                             // the background)
+  int iterations = 0;        // Ceres iterations, all reweightings
   // Σ r² of eq. 6.13 at the estimate over its number of residuals; near 1 when the
   // model holds (the window's correlations move it by a few percent).
   double chi2_per_residual = 0;
