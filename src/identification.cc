@@ -166,6 +166,8 @@ IdentificationResult Identify(
     ssi.band_low_hz = plans[b].low;
     ssi.band_high_hz = plans[b].high;
     ssi.uncertainty = ssi.uncertainty && plans[b].blocks >= kMinUncertaintyBlocks;
+    // Only the refinement uses the relaxed selection's modes.
+    if (!options.refine) ssi.candidate_min_mpc = ssi.min_mpc;
     if (ssi.max_order > 0)
       ssi.max_order = std::min(ssi.max_order, (plans[b].block_rows - 1) * channels);
     BandResult band;

@@ -241,11 +241,13 @@ TEST(Identification, TheRefinementStartsFromSsisWeakModes) {
   const SuvRecord ssi = IdentifySuv(5, ssi_only);
   ASSERT_EQ(ssi.body_modes, 0) << "the premise: SSI's selection misses them\n"
                                << ssi.r.Report();
-  const std::vector<IdentifiedMode>& candidates = ssi.r.bands[0].ssi.candidates;
+  // Without the refinement nobody needs the relaxed selection.
+  EXPECT_TRUE(ssi.r.bands[0].ssi.candidates.empty());
+  const SuvRecord refined = IdentifySuv(5, {});
+  const std::vector<IdentifiedMode>& candidates = refined.r.bands[0].ssi.candidates;
   EXPECT_TRUE(std::any_of(candidates.begin(), candidates.end(), [](const auto& m) {
     return m.frequency_hz > 1 && m.frequency_hz < 2;
   }));
-  const SuvRecord refined = IdentifySuv(5, {});
   ASSERT_TRUE(refined.r.refinement.refined) << refined.r.refinement.message;
   EXPECT_FALSE(refined.r.refinement.model_start);
   EXPECT_GE(refined.r.refinement.candidates, 1);
