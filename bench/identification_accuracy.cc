@@ -244,7 +244,8 @@ std::vector<IdentifiedMode> InformationBound(const Vehicle& vehicle, double dura
 }
 
 // The body modes of healthy vehicles standing on a white road: SSI-cov (the default)
-// against its maximum-likelihood refinement (docs/identification.md §6b). Beside them
+// against its maximum-likelihood refinement as `identify --vehicle` runs it
+// (docs/identification.md §6b). Beside them
 // the single-mode Cramér-Rao figure of METHOD_NOTES §4 and the refinement's mean
 // predicted sigma, Whittle's information of the multi-mode model: the bound for a
 // model-free estimate of these modes from these four channels.
@@ -270,16 +271,11 @@ int RefinementStudy(int seeds) {
       IdentificationOptions ssi_only;
       ssi_only.refine = false;
       IdentificationResult r = IdentifyData(y, info, ssi_only);
-      IdentificationResult refined = r;
-      const ModalRefinementOptions refinement;
-      CrossSpectrumEstimator estimator =
-          RefinementSpectrumEstimator(layout.size(), options.sample_rate,
-                                      IdentificationOptions().band_low_hz, refinement);
-      estimator.Consume(y);
-      if (!RefineModes(estimator.Result(), refinement, &refined.modes).refined) {
-        refined.modes.clear();
-      }
-      refined.labels.assign(refined.modes.size(), "");
+      // As `identify --vehicle`: the refinement from SSI's modes and the model's.
+      IdentificationOptions with_model;
+      with_model.model = IdentificationOptions::Model{vehicle, layout};
+      IdentificationResult refined = IdentifyData(y, info, with_model);
+      if (!refined.refinement.refined) refined.modes.clear();
       for (auto [result, stats] : {std::pair{&r, &ssi}, std::pair{&refined, &ml}}) {
         LabelModes(vehicle, layout, result);
         for (const char* label : {"bounce", "pitch", "roll"}) {
