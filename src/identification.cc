@@ -158,7 +158,6 @@ IdentificationResult Identify(
   });
   IdentificationResult result;
   result.recording = info;
-  std::vector<IdentifiedMode> candidates;
   for (size_t b = 0; b < plans.size(); ++b) {
     SsiOptions ssi = options.ssi;
     ssi.block_rows = plans[b].block_rows;
@@ -176,8 +175,6 @@ IdentificationResult Identify(
     band.decimation = plans[b].factor;
     band.ssi = IdentifyModes(pipelines[b].correlations.Finish(plans[b].rate), ssi);
     result.modes.insert(result.modes.end(), band.ssi.modes.begin(), band.ssi.modes.end());
-    candidates.insert(candidates.end(), band.ssi.candidates.begin(),
-                      band.ssi.candidates.end());
     result.bands.push_back(std::move(band));
   }
   // Each band's modes lie inside it and come by frequency, and the bands follow each
@@ -188,7 +185,10 @@ IdentificationResult Identify(
                         }));
   if (spectrum) {
     RefinementStarts starts;
-    starts.candidates = std::move(candidates);
+    for (const BandResult& band : result.bands) {
+      starts.candidates.insert(starts.candidates.end(), band.ssi.candidates.begin(),
+                               band.ssi.candidates.end());
+    }
     if (options.model) starts.predicted = PredictedModes(*options.model, info);
     ModalRefinementOptions refinement = options.refinement;
     refinement.input_delay_s = options.input_delay_s;
