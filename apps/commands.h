@@ -22,6 +22,9 @@ void AddMonitorCommand(CLI::App& root);
 
 // Parses --band LOW:HIGH (Hz) into the options; throws Error (bad input) otherwise.
 void ParseBand(const std::string& text, IdentificationOptions* options);
+// "LOW:HIGH" in Hz into *low, *high; bad input naming `flag` otherwise.
+void ParseRange(const std::string& text, const std::string& flag, double* low,
+                double* high);
 
 // Registers --speed and --input-delay (mutually exclusive) on `cmd`: the road input's
 // front-to-rear delay that the identification skips.

@@ -18,6 +18,7 @@ struct IdentifyArgs {
   std::string layout;
   std::string method = "cov";
   std::string band = "0.5:20";
+  std::string hop_band;  // "" = the default hop band
   IdentificationOptions options;
   double speed = 0;
   std::string output;
@@ -30,6 +31,10 @@ void Run(IdentifyArgs& args) {
     ThrowBadInput(fmt::format("--method must be cov or data, got '{}'", args.method));
   }
   ParseBand(args.band, &options);
+  if (!args.hop_band.empty()) {
+    ParseRange(args.hop_band, "--hop-band", &options.hop_refinement.band_low_hz,
+               &options.hop_refinement.band_high_hz);
+  }
   SensorLayout layout;
   if (!args.layout.empty()) {
     layout = LoadLayout(args.layout);
@@ -81,7 +86,8 @@ void ApplySpeed(double speed, const Vehicle* vehicle, IdentificationOptions* opt
   options->input_delay_s = vehicle->wheelbase() / speed;
 }
 
-void ParseBand(const std::string& text, IdentificationOptions* options) {
+void ParseRange(const std::string& text, const std::string& flag, double* low,
+                double* high) {
   // The whole of each part as a number: "0.5x:20" is refused, not read as 0.5.
   auto whole_number = [](const std::string& part) {
     size_t used = 0;
@@ -92,12 +98,16 @@ void ParseBand(const std::string& text, IdentificationOptions* options) {
   const auto colon = text.find(':');
   try {
     if (colon == std::string::npos) throw std::invalid_argument(text);
-    options->band_low_hz = whole_number(text.substr(0, colon));
-    options->band_high_hz = whole_number(text.substr(colon + 1));
+    *low = whole_number(text.substr(0, colon));
+    *high = whole_number(text.substr(colon + 1));
   } catch (const std::exception&) {
-    ThrowBadInput(
-        fmt::format("--band must be LOW:HIGH in Hz, for example 0.5:20, got '{}'", text));
+    ThrowBadInput(fmt::format("{} must be LOW:HIGH in Hz, for example 0.5:20, got '{}'",
+                              flag, text));
   }
+}
+
+void ParseBand(const std::string& text, IdentificationOptions* options) {
+  ParseRange(text, "--band", &options->band_low_hz, &options->band_high_hz);
 }
 
 void AddIdentifyCommand(CLI::App& root) {
@@ -154,6 +164,12 @@ void AddIdentifyCommand(CLI::App& root) {
   cmd->add_option("--refine-below", o.refinement.band_high_hz,
                   "upper end of the refined band, Hz (cars' body modes)")
       ->capture_default_str();
+  cmd->add_flag("--refine-hops,!--no-refine-hops", o.refine_hops,
+                "with --refine, also refine the modes of --hop-band (the wheel hops) "
+                "in a fit of their own; on by default, takes seconds");
+  cmd->add_option("--hop-band", args->hop_band,
+                  "the hop band's refined range LOW:HIGH, Hz, clipped to the band above "
+                  "--refine-below (default 5:20)");
   cmd->add_option("-o,--output", args->output, "write the modes as JSON");
   cmd->add_option(
       "--stabilization", args->stabilization,

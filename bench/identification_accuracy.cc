@@ -8,6 +8,8 @@
 //        identification_accuracy length [seeds=20]  (the record-length table alone)
 //        identification_accuracy refine [seeds=20]  (SSI against its maximum-likelihood
 //                                                    refinement and the bounds)
+//        identification_accuracy hops [seeds=10]    (the wheel hops: SSI's, and refined
+//                                                    in their own band)
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -335,12 +337,47 @@ int RefinementStudy(int seeds) {
 
 int LengthStudy(int seeds);
 
+// The wheel hops standing, healthy and with the FL damper 50 % worn: as SSI gives them
+// (the hop band not refined), and refined in the default hop band and from 5 Hz.
+int HopStudy(int seeds) {
+  const std::vector<std::string> labels = {"hop_FL", "hop_FR", "hop_RL", "hop_RR"};
+  std::printf("### The wheel hops over %d seeds per case (10 min, 100 Hz, 30 dB)\n\n",
+              seeds);
+  std::printf(
+      "| vehicle / FL damper / hop band | mode | found | mean abs f error %% | mean abs "
+      "zeta error %% | empirical std f [Hz] | mean predicted sigma f | empirical std "
+      "zeta | mean predicted sigma zeta | runs refined from the model |\n"
+      "|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const char* name : {"reference", "midsize_suv"}) {
+    const Vehicle vehicle = LoadVehicle(name);
+    for (double reduction : {0.0, 0.5}) {
+      SimulationOptions options;
+      if (reduction > 0) options.faults = {{Corner::kFL, Part::kDamper, reduction}};
+      for (double hop_low : {0.0, 5.0, 7.0}) {
+        IdentificationOptions identification;
+        identification.refine_hops = hop_low > 0;
+        identification.hop_refinement.band_low_hz = hop_low;
+        std::map<std::string, Stats> stats =
+            RunSeeds(vehicle, options, identification, seeds, labels);
+        const std::string band =
+            hop_low > 0 ? fmt::format("{:g}-20 Hz", hop_low) : "SSI's";
+        const std::string prefix =
+            fmt::format("{} / -{:.0f} % / {}", name, 100 * reduction, band);
+        for (const std::string& label : labels) stats[label].Print(prefix, label);
+      }
+    }
+  }
+  return 0;
+}
+
 int main(int argc, char** argv) {
   if (argc > 1 && std::string(argv[1]) == "length")
     return LengthStudy(argc > 2 ? std::atoi(argv[2]) : 20);
   if (argc > 1 && std::string(argv[1]) == "refine")
     return RefinementStudy(argc > 2 ? std::atoi(argv[2]) : 20);
   if (argc > 1 && std::string(argv[1]) == "long") return LongRecordBias();
+  if (argc > 1 && std::string(argv[1]) == "hops")
+    return HopStudy(argc > 2 ? std::atoi(argv[2]) : 10);
   if (argc > 1 && std::string(argv[1]) == "delay")
     return DelayStudy(argc > 2 ? std::atoi(argv[2]) : 20);
   const int seeds = argc > 1 ? std::atoi(argv[1]) : 20;
@@ -362,8 +399,9 @@ int main(int argc, char** argv) {
         // At speed as `identify --speed 15` runs: the delay known (eqs. 3.7, 6.19).
         IdentificationOptions identification;
         identification.input_delay_s = InputDelay(options.road, vehicle.wheelbase());
-        std::map<std::string, Stats> stats = RunSeeds(
-            vehicle, options, identification, seeds, {std::begin(labels), std::end(labels)});
+        std::map<std::string, Stats> stats =
+            RunSeeds(vehicle, options, identification, seeds,
+                     {std::begin(labels), std::end(labels)});
         const std::string prefix =
             fmt::format("{} / {} / -{:.0f} %", name, road, 100 * reduction);
         for (const char* label : labels) stats[label].Print(prefix, label);

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <Eigen/QR>
 #include <algorithm>
 #include <cassert>
 #include <cmath>
@@ -137,6 +138,23 @@ std::vector<IdentifiedMode> PredictedModes(const IdentificationOptions::Model& m
   return predicted;
 }
 
+double RefinedBandLow(const ModalRefinementOptions& refinement,
+                      const IdentificationOptions& options) {
+  return refinement.band_low_hz > 0 ? refinement.band_low_hz : options.band_low_hz;
+}
+
+// The hop band's refinement, clipped to the analysis band above the refined body band;
+// none when not asked or when nothing is left of it.
+std::optional<ModalRefinementOptions> HopBand(const IdentificationOptions& options) {
+  if (!options.refine || !options.refine_hops) return std::nullopt;
+  ModalRefinementOptions hops = options.hop_refinement;
+  hops.band_low_hz = std::max(hops.band_low_hz, options.refinement.band_high_hz);
+  hops.band_high_hz = std::min(hops.band_high_hz, options.band_high_hz);
+  hops.input_delay_s = options.input_delay_s;
+  if (!(hops.band_high_hz > hops.band_low_hz)) return std::nullopt;
+  return hops;
+}
+
 IdentificationResult Identify(
     const RecordingInfo& info, const IdentificationOptions& options,
     const std::function<void(
@@ -147,14 +165,21 @@ IdentificationResult Identify(
   pipelines.reserve(plans.size());
   for (const BandPlan& plan : plans)
     pipelines.emplace_back(plan, channels, info.sample_rate);
-  std::optional<CrossSpectrumEstimator> spectrum;
+  std::optional<CrossSpectrumEstimator> spectrum, hop_spectrum;
   if (options.refine) {
     spectrum.emplace(RefinementSpectrumEstimator(
-        channels, info.sample_rate, options.band_low_hz, options.refinement));
+        channels, info.sample_rate, RefinedBandLow(options.refinement, options),
+        options.refinement));
+  }
+  const std::optional<ModalRefinementOptions> hops = HopBand(options);
+  if (hops) {
+    hop_spectrum.emplace(RefinementSpectrumEstimator(channels, info.sample_rate,
+                                                     hops->band_low_hz, *hops));
   }
   stream([&](const Eigen::Ref<const Eigen::MatrixXd>& chunk) {
     for (BandPipeline& p : pipelines) p.Add(chunk);
     if (spectrum) spectrum->Consume(chunk);
+    if (hop_spectrum) hop_spectrum->Consume(chunk);
   });
   IdentificationResult result;
   result.recording = info;
@@ -194,9 +219,50 @@ IdentificationResult Identify(
     refinement.input_delay_s = options.input_delay_s;
     result.refinement =
         RefineModes(spectrum->Result(), refinement, &result.modes, starts);
+    result.refinement.band_low_hz = RefinedBandLow(refinement, options);
+    if (hop_spectrum) {
+      result.hop_refinement =
+          RefineModes(hop_spectrum->Result(), *hops, &result.modes, starts);
+      result.hop_refinement.band_low_hz = hops->band_low_hz;
+    }
   }
   result.labels.assign(result.modes.size(), "");
   return result;
+}
+
+// One line on a refinement, or "" when none ran.
+std::string RefinementText(const ModalRefinementSummary& summary) {
+  if (!summary.refined) {
+    return summary.message.empty()
+               ? ""
+               : fmt::format("  not refined {:g}-{:g} Hz: {}\n", summary.band_low_hz,
+                             summary.band_high_hz, summary.message);
+  }
+  return fmt::format(
+      "  refined {:g}-{:g} Hz by maximum likelihood from {}: {} modes ({} spurious "
+      "removed, {} weak SSI modes and {} others added), chi2 per residual {:.2f}\n",
+      summary.band_low_hz, summary.band_high_hz,
+      summary.model_start ? "the vehicle model's modes" : "SSI's modes", summary.modes,
+      summary.dropped, summary.candidates, summary.added, summary.chi2_per_residual);
+}
+
+nlohmann::ordered_json RefinementJson(const ModalRefinementSummary& r) {
+  const double deviance = r.refined && std::isfinite(r.deviance) ? r.deviance : NAN;
+  return {{"refined", r.refined},
+          {"message", r.message},
+          {"band_low_hz", r.band_low_hz},
+          {"band_high_hz", r.band_high_hz},
+          {"start", r.model_start ? "model" : "ssi"},
+          {"modes", r.modes},
+          {"spurious_removed", r.dropped},
+          {"weak_ssi_modes_added", r.candidates},
+          {"added", r.added},
+          {"bins", r.bins},
+          {"parameters", r.parameters},
+          {"iterations", r.iterations},
+          {"chi2_per_residual", r.chi2_per_residual},
+          {"deviance", std::isfinite(deviance) ? nlohmann::ordered_json(deviance)
+                                               : nlohmann::ordered_json(nullptr)}};
 }
 
 std::string ShapeText(const Eigen::VectorXcd& shape) {
@@ -234,6 +300,24 @@ double LeftRightRatio(const Vehicle& vehicle, const SensorLayout& layout,
 // frequency; a worn part localises one hop on its wheel, which then moves the body most
 // above that wheel. A hop mode whose body amplitude above one wheel exceeds that above
 // the other by more than 20 % takes that wheel's label (the pair's other mode the other).
+// An orthonormal basis of the shapes of the axle's two hops, the one of `left` and its
+// right-hand twin (`left` + 1 in ModeLabel).
+Eigen::MatrixXcd AxleHopSubspace(const std::vector<Mode>& model, ModeLabel left) {
+  Eigen::MatrixXcd pair(model.front().shape.size(), 2);
+  for (const Mode& m : model) {
+    if (m.label == left) pair.col(0) = m.shape;
+    if (static_cast<int>(m.label) == static_cast<int>(left) + 1) pair.col(1) = m.shape;
+  }
+  const Eigen::HouseholderQR<Eigen::MatrixXcd> qr(pair);
+  return qr.householderQ() * Eigen::MatrixXcd::Identity(pair.rows(), 2);
+}
+
+// The share of |v|² inside the span of the orthonormal `basis` (1 inside, 0 orthogonal).
+double SubspaceMac(const Eigen::VectorXcd& v, const Eigen::MatrixXcd& basis) {
+  const double norm = v.squaredNorm();
+  return norm > 0 ? (basis.adjoint() * v).squaredNorm() / norm : 0;
+}
+
 void AssignHopSides(const Vehicle& vehicle, const SensorLayout& layout,
                     IdentificationResult* result) {
   constexpr double kDecisive = 1.2;
@@ -266,6 +350,15 @@ void AssignHopSides(const Vehicle& vehicle, const SensorLayout& layout,
 
 }  // namespace
 
+ModalRefinementOptions HopRefinementOptions() {
+  ModalRefinementOptions options;
+  options.segment_s = 5.12;
+  options.band_low_hz = 5;
+  options.band_high_hz = 20;
+  options.repeated_poles = true;
+  return options;
+}
+
 IdentificationOptions CalibrationIdentificationOptions() {
   IdentificationOptions options;
   options.ssi.method = SsiMethod::kData;
@@ -295,6 +388,7 @@ bool IdentificationOptions::IsValid(std::string* error) const {
         fmt::format("the refined band's end {:g} Hz must lie in the band {:g}:{:g} Hz",
                     refinement.band_high_hz, band_low_hz, band_high_hz));
   }
+  if (refine && refine_hops && !hop_refinement.IsValid(error)) return false;
   if (!(input_delay_s >= 0 && input_delay_s < 10)) {
     return fail(
         fmt::format("input delay must be 0 <= delay < 10 s, got {:g}", input_delay_s));
@@ -347,16 +441,22 @@ void LabelModes(const Vehicle& vehicle, const SensorLayout& layout,
   const SensorLayout ordered = LayoutInChannelOrder(layout, result->recording);
   const std::vector<Mode> model = ComputeModes(vehicle, ordered);
   const int n = static_cast<int>(result->modes.size());
+  const Eigen::MatrixXcd front = AxleHopSubspace(model, ModeLabel::kHopFL),
+                         rear = AxleHopSubspace(model, ModeLabel::kHopRL);
   Eigen::MatrixXd cost(n, kNumModes);
   for (int a = 0; a < n; ++a) {
     for (int b = 0; b < kNumModes; ++b) {
       const IdentifiedMode& id = result->modes[a];
       const double offset =
           std::abs(id.frequency_hz - model[b].frequency_hz) / model[b].frequency_hz;
+      // The hops are paired with their axle's pair (eq. 7.1b), the body modes by MAC.
+      const ModeLabel label = model[b].label;
+      const double mac =
+          IsBodyMode(label)
+              ? Mac(id.shape, model[b].shape)
+              : SubspaceMac(id.shape, label <= ModeLabel::kHopFR ? front : rear);
       // A pair too far apart in frequency gets a cost no threshold accepts.
-      cost(a, b) = offset > max_frequency_offset
-                       ? 10.0
-                       : offset + 1.0 - Mac(id.shape, model[b].shape);
+      cost(a, b) = offset > max_frequency_offset ? 10.0 : offset + 1.0 - mac;
     }
   }
   const std::vector<int> pairs = internal::MinimumCostAssignment(cost);
@@ -392,17 +492,8 @@ std::string IdentificationResult::Report() const {
         b.ssi.first_lag, b.ssi.min_order, b.ssi.max_order, b.ssi.modes.size(),
         b.ssi.uncertainty_blocks);
   }
-  if (refinement.refined) {
-    out += fmt::format(
-        "  refined by maximum likelihood up to {:g} Hz from {}: {} modes ({} spurious "
-        "removed, {} weak SSI modes and {} others added), chi2 per residual {:.2f}\n",
-        refinement.band_high_hz,
-        refinement.model_start ? "the vehicle model's modes" : "SSI's modes",
-        refinement.modes, refinement.dropped, refinement.candidates, refinement.added,
-        refinement.chi2_per_residual);
-  } else if (!refinement.message.empty()) {
-    out += "  not refined: " + refinement.message + "\n";
-  }
+  out += RefinementText(refinement);
+  out += RefinementText(hop_refinement);
   return out;
 }
 
@@ -430,21 +521,9 @@ void WriteIdentificationJson(const std::string& path,
   auto number = [](double x) {
     return std::isfinite(x) ? nlohmann::ordered_json(x) : nlohmann::ordered_json(nullptr);
   };
-  if (result.refinement.refined || !result.refinement.message.empty()) {
-    const ModalRefinementSummary& r = result.refinement;
-    doc["refinement"] = {{"refined", r.refined},
-                         {"message", r.message},
-                         {"band_high_hz", r.band_high_hz},
-                         {"start", r.model_start ? "model" : "ssi"},
-                         {"modes", r.modes},
-                         {"spurious_removed", r.dropped},
-                         {"weak_ssi_modes_added", r.candidates},
-                         {"added", r.added},
-                         {"bins", r.bins},
-                         {"parameters", r.parameters},
-                         {"iterations", r.iterations},
-                         {"chi2_per_residual", r.chi2_per_residual},
-                         {"deviance", r.refined ? number(r.deviance) : nullptr}};
+  for (const auto& [key, r] : {std::pair{"refinement", &result.refinement},
+                               std::pair{"hop_refinement", &result.hop_refinement}}) {
+    if (r->refined || !r->message.empty()) doc[key] = RefinementJson(*r);
   }
   doc["modes"] = nlohmann::ordered_json::array();
   for (size_t k = 0; k < result.modes.size(); ++k) {

@@ -11,6 +11,7 @@
 
 #include "problems/modal_spectrum_residual.h"
 #include "suspcal/error.h"
+#include "suspcal/modal.h"
 #include "suspcal/monitor.h"
 
 namespace suspcal {
@@ -25,6 +26,9 @@ constexpr double kMergedPoles = 1e-3;
 // distance): closer, a heavily damped pair (bandwidth 2 zeta f, 40-90 % of f for body
 // modes) fits one peak twice.
 constexpr double kDistinctPoles = 0.02;
+// With ModalRefinementOptions::repeated_poles, two modes whose shapes' MAC is below this
+// may come arbitrarily close: the hop pair of a symmetric axle.
+constexpr double kRepeatedPairMac = 0.8;
 // A mode whose removal the likelihood ratio test does not reject at this level is
 // spurious (eq. 6.16).
 constexpr double kSpuriousLevel = 1e-3;
@@ -156,13 +160,20 @@ std::vector<std::complex<double>> Poles(const problems::ModalSpectrumModel& mode
 }
 
 // The least relative distance |λa - λb| / max(|λa|, |λb|) of two poles of θ, and their
-// frequency (Hz) in `where`; infinite with one mode.
+// frequency (Hz) in `where`; infinite with one mode. With `repeated_poles`, pairs whose
+// shapes differ (MAC < kRepeatedPairMac) are not counted: they may share a pole.
 double ClosestPoles(const problems::ModalSpectrumModel& model,
-                    const std::vector<double>& theta, double* where = nullptr) {
+                    const std::vector<double>& theta, bool repeated_poles,
+                    double* where = nullptr) {
   const std::vector<std::complex<double>> poles = Poles(model, theta);
   double closest = INFINITY;
   for (size_t a = 0; a < poles.size(); ++a) {
     for (size_t b = 0; b < a; ++b) {
+      const int ra = static_cast<int>(a), rb = static_cast<int>(b);
+      if (repeated_poles && Mac(model.Shape(theta.data(), ra),
+                                model.Shape(theta.data(), rb)) < kRepeatedPairMac) {
+        continue;
+      }
       const double d = std::abs(poles[a] - poles[b]) /
                        std::max(std::abs(poles[a]), std::abs(poles[b]));
       if (d < closest) {
@@ -176,7 +187,8 @@ double ClosestPoles(const problems::ModalSpectrumModel& model,
 
 // Why the refined poles cannot be reported, or "" when they can.
 std::string Implausible(const problems::ModalSpectrumModel& model,
-                        const std::vector<double>& theta, double low, double high) {
+                        const std::vector<double>& theta, double low, double high,
+                        bool repeated_poles) {
   for (int r = 0; r < model.modes(); ++r) {
     const double f = theta[model.ModeOffset(r)], zeta = theta[model.ModeOffset(r) + 1];
     if (f < low || f > high) {
@@ -187,7 +199,7 @@ std::string Implausible(const problems::ModalSpectrumModel& model,
     }
   }
   double where = 0;
-  if (ClosestPoles(model, theta, &where) < kMergedPoles)
+  if (ClosestPoles(model, theta, repeated_poles, &where) < kMergedPoles)
     return fmt::format("two modes merged at {:.3f} Hz", where);
   return "";
 }
@@ -351,10 +363,10 @@ bool FitModes(const CrossSpectrum& spectrum, const ModalRefinementOptions& optio
     return false;
   }
   if (!FitAll(&residual, low, high, options, &fit->theta, summary)) return false;
-  summary->message = Implausible(model, fit->theta, low, high);
+  summary->message = Implausible(model, fit->theta, low, high, options.repeated_poles);
   if (!summary->message.empty()) return false;
   fit->deviance = residual.Deviance(fit->theta.data());
-  fit->closest_poles = ClosestPoles(model, fit->theta);
+  fit->closest_poles = ClosestPoles(model, fit->theta, options.repeated_poles);
   return std::isfinite(fit->deviance);
 }
 
@@ -498,17 +510,18 @@ bool Preferred(const Fit& b, size_t modes_b, const Fit& a, size_t modes_a,
 }  // namespace
 
 bool ModalRefinementOptions::IsValid(std::string* error) const {
-  if (segment_s > 0 && band_high_hz > 0 && background_terms >= 1 && reweightings >= 1 &&
-      max_iterations >= 1 && input_delay_s >= 0 && input_delay_s < 10) {
+  if (segment_s > 0 && band_low_hz >= 0 && band_high_hz > band_low_hz &&
+      background_terms >= 1 && reweightings >= 1 && max_iterations >= 1 &&
+      input_delay_s >= 0 && input_delay_s < 10) {
     return true;
   }
   if (error != nullptr) {
     *error = fmt::format(
-        "refinement segment ({:g} s) and band end ({:g} Hz) must be > 0, background "
-        "terms ({}), reweightings ({}) and iterations ({}) >= 1, input delay ({:g} s) "
-        "in [0, 10)",
-        segment_s, band_high_hz, background_terms, reweightings, max_iterations,
-        input_delay_s);
+        "refinement segment ({:g} s) must be > 0, band {:g}-{:g} Hz a band (low >= 0), "
+        "background terms ({}), reweightings ({}) and iterations ({}) >= 1, input delay "
+        "({:g} s) in [0, 10)",
+        segment_s, band_low_hz, band_high_hz, background_terms, reweightings,
+        max_iterations, input_delay_s);
   }
   return false;
 }
@@ -536,6 +549,7 @@ ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
   std::string error;
   if (!options.IsValid(&error)) ThrowBadInput("modal refinement options: " + error);
   ModalRefinementSummary summary;
+  summary.band_low_hz = spectrum.frequencies.empty() ? 0 : spectrum.frequencies.front();
   summary.band_high_hz = options.band_high_hz;
   if (modes->empty() && starts.candidates.empty() && starts.predicted.empty()) {
     summary.message = "no modes to refine";
@@ -576,6 +590,7 @@ ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
   // minima, and the likelihood chooses between the two fits.
   if (!predicted.empty()) {
     ModalRefinementSummary second;
+    second.band_low_hz = summary.band_low_hz;
     second.band_high_hz = summary.band_high_hz;
     std::vector<IdentifiedMode> refined;
     Fit other;
@@ -590,6 +605,7 @@ ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
       fitted = true;
     } else {
       summary.iterations += second.iterations;
+      if (!fitted) summary.message += "; from the model's modes: " + second.message;
     }
   }
   if (!fitted) return summary;

@@ -32,7 +32,8 @@ foreach(test modal_residual_test spectral_calibration_test modal_refinement_test
   add_executable(${test} ${test}.cc)
   target_link_libraries(${test} PRIVATE suspcal Ceres::ceres GTest::gtest_main
                         suspcal_warnings)
-  target_include_directories(${test} PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
+  target_include_directories(${test} PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src
+                             ${PROJECT_SOURCE_DIR}/tests)
   gtest_discover_tests(${test} DISCOVERY_TIMEOUT 60)
 endforeach()
 

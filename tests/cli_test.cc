@@ -178,6 +178,10 @@ TEST(Cli, IdentifyPrintsModesAndWritesJson) {
   EXPECT_NE(doc["refinement"]["message"].get<std::string>().find("segments"),
             std::string::npos);
   EXPECT_NE(r.out.find("not refined"), std::string::npos) << r.out;
+  // The hop band's 5.12 s segments are enough: 46.
+  EXPECT_TRUE(doc["hop_refinement"]["refined"].get<bool>()) << r.out;
+  EXPECT_EQ(doc["hop_refinement"]["band_low_hz"], 5);
+  EXPECT_NE(r.out.find("refined 5-20 Hz"), std::string::npos) << r.out;
   EXPECT_TRUE(Exists(Dir() + "/stab.csv"));
   // At 15 m/s the sedan's rear wheels follow after 2.814 / 15 = 0.188 s, 9.4 samples
   // at 50 Hz: the SSI starts at lag 11.
@@ -201,6 +205,12 @@ TEST(Cli, IdentifyRefusesBadRecordingsByName) {
   r = RunCli("identify " + ragged + " --band 0.5x:20");
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("--band"), std::string::npos) << r.err;
+  r = RunCli("identify " + ragged + " --hop-band 5:20x");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("--hop-band"), std::string::npos) << r.err;
+  r = RunCli("identify " + ragged + " --hop-band 20:5");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("band 20-5 Hz"), std::string::npos) << r.err;
   r = RunCli("identify " + ragged + " --method magic");
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("--method"), std::string::npos);

@@ -32,11 +32,14 @@ class SimulatedRecording : public ::testing::Test {
     truth_ = ComputeModes(ApplyFaults(v, options.faults), CornerLayout(v));
   }
   static const Mode& Truth(ModeLabel label) { return truth_[static_cast<int>(label)]; }
-  // The record identified with the default options (SSI and the refinement), labelled.
+  // The record identified as `identify --vehicle reference` does (SSI and the
+  // refinements, the model's modes a second start), labelled.
   static const IdentificationResult& Identified() {
     static const IdentificationResult r = [] {
-      IdentificationResult result = IdentifyRecording(path_, {});
       const Vehicle v = LoadVehicle("reference");
+      IdentificationOptions options;
+      options.model = IdentificationOptions::Model{v, CornerLayout(v)};
+      IdentificationResult result = IdentifyRecording(path_, options);
       LabelModes(v, CornerLayout(v), &result);
       return result;
     }();
@@ -61,7 +64,7 @@ TEST_F(SimulatedRecording, FindsTheBodyModes) {
   EXPECT_TRUE(r.refinement.refined) << r.refinement.message;
   EXPECT_EQ(r.refinement.modes, 3);
   // About three times the mean absolute errors over seeds (docs/identification.md).
-  // The wheel hops are not found in every run, so not asserted here.
+  // The wheel hops: RefinesTheWheelHopsInTheirOwnBand.
   const struct {
     ModeLabel label;
     double f_tolerance, zeta_tolerance;  // relative
@@ -86,6 +89,34 @@ TEST_F(SimulatedRecording, FindsTheBodyModes) {
   ASSERT_EQ(r.bands.size(), 1u);
   EXPECT_EQ(r.bands[0].decimation, 2);
   EXPECT_EQ(r.bands[0].ssi.block_rows, 50);
+}
+
+// The hop band's own refinement (docs/identification.md §6c). The body's sensors see
+// the rigid body's three motions only, so four hops come out as at most three modes,
+// but the worn FL damper localises a hop on its wheel, which is found and labelled.
+TEST_F(SimulatedRecording, RefinesTheWheelHopsInTheirOwnBand) {
+  const IdentificationResult& r = Identified();
+  const ModalRefinementSummary& hops = r.hop_refinement;
+  ASSERT_TRUE(hops.refined) << hops.message;
+  EXPECT_EQ(hops.band_low_hz, 5);
+  EXPECT_EQ(hops.band_high_hz, 20);
+  EXPECT_GE(hops.modes, 3);
+  int in_band = 0;
+  for (const IdentifiedMode& m : r.modes) {
+    if (m.frequency_hz < 5) continue;
+    ++in_band;
+    EXPECT_GT(m.frequency_std, 0);
+    EXPECT_GT(m.damping_ratio_std, 0);
+  }
+  EXPECT_EQ(in_band, hops.modes);
+  // About three times the mean absolute errors over seeds (§6c: 1.7 % and 20 %); its
+  // damping below the healthy hops' (0.25).
+  const int k = Find(r, "hop_FL");
+  ASSERT_GE(k, 0) << r.Report();
+  const Mode& t = Truth(ModeLabel::kHopFL);
+  EXPECT_NEAR(r.modes[k].frequency_hz, t.frequency_hz, 0.05 * t.frequency_hz);
+  EXPECT_NEAR(r.modes[k].damping_ratio, t.damping_ratio, 0.6 * t.damping_ratio);
+  EXPECT_LT(r.modes[k].damping_ratio, Truth(ModeLabel::kHopFR).damping_ratio);
 }
 
 TEST_F(SimulatedRecording, TwoBandAnalysisDecimatesEachBand) {

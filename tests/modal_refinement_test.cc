@@ -13,6 +13,7 @@
 #include "suspcal/error.h"
 #include "suspcal/identification.h"
 #include "suspcal/modal.h"
+#include "test_util.h"
 
 namespace suspcal {
 namespace {
@@ -204,6 +205,59 @@ TEST(ModalRefinement, StartsFromTheModelsModesWhenSsiHasNone) {
   EXPECT_EQ(chosen.modes, 3);
   EXPECT_LE(chosen.deviance, alone.deviance);
   EXPECT_LE(chosen.deviance, summary.deviance);
+}
+
+// Two modes at one pole with distinct shapes, each driven by its own input: the hop
+// pair of a left/right-symmetric axle (half-power bandwidth 50 %), an hour long. The
+// fit starts from one and is offered the other as a weak SSI mode: a second pole that
+// close counts as one peak fitted twice unless `repeated_poles`, with which both are
+// kept at the pole, their shapes spanning the pair's.
+TEST(ModalRefinement, KeepsARepeatedPairOfDistinctShapes) {
+  const std::vector<testing::TrueMode> truth = {{11.0, 0.25, {1.0, 1.0, 0.1}},
+                                                {11.0, 0.25, {1.0, -1.0, 0.6}}};
+  const double fs = 50;
+  const Eigen::MatrixXd y = testing::ModalProcess(truth, fs, 3600 * 50, 7, 0.3);
+  CrossSpectrumEstimator estimator(3, fs, 256, 5, 20);
+  estimator.Consume(y);
+  std::vector<IdentifiedMode> starts(2);
+  for (int m = 0; m < 2; ++m) {
+    starts[m].frequency_hz = m == 0 ? 10.8 : 11.2;
+    starts[m].damping_ratio = 0.2;
+    starts[m].shape = Eigen::Map<const Eigen::VectorXd>(truth[m].shape.data(), 3)
+                          .cast<std::complex<double>>();
+    starts[m].shape(2) += 0.2;
+  }
+  ModalRefinementOptions options;
+  options.band_high_hz = 20;
+  std::vector<IdentifiedMode> modes = {starts[0]};
+  const ModalRefinementSummary distinct =
+      RefineModes(estimator.Result(), options, &modes, {{starts[1]}, {}});
+  ASSERT_TRUE(distinct.refined) << distinct.message;
+  EXPECT_EQ(distinct.candidates, 0);
+
+  options.repeated_poles = true;
+  modes = {starts[0]};
+  const ModalRefinementSummary summary =
+      RefineModes(estimator.Result(), options, &modes, {{starts[1]}, {}});
+  ASSERT_TRUE(summary.refined) << summary.message;
+  EXPECT_EQ(summary.candidates, 1);
+  ASSERT_EQ(modes.size(), 2u);
+  Eigen::MatrixXcd pair(3, 2);
+  for (int m = 0; m < 2; ++m) {
+    pair.col(m) = Eigen::Map<const Eigen::VectorXd>(truth[m].shape.data(), 3)
+                      .cast<std::complex<double>>()
+                      .normalized();
+  }
+  const Eigen::MatrixXcd basis =
+      Eigen::HouseholderQR<Eigen::MatrixXcd>(pair).householderQ() *
+      Eigen::MatrixXcd::Identity(3, 2);
+  for (const IdentifiedMode& m : modes) {
+    EXPECT_NEAR(m.frequency_hz, 11.0, 4 * m.frequency_std);
+    EXPECT_NEAR(m.damping_ratio, 0.25, 4 * m.damping_ratio_std);
+    EXPECT_LT(m.frequency_std, 0.02 * 11.0);
+    EXPECT_GT((basis.adjoint() * m.shape).squaredNorm() / m.shape.squaredNorm(), 0.95);
+  }
+  EXPECT_LT(Mac(modes[0].shape, modes[1].shape), 0.5);
 }
 
 }  // namespace

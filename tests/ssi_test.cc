@@ -12,48 +12,14 @@
 #include "suspcal/correlation.h"
 #include "suspcal/error.h"
 #include "suspcal/preprocessing.h"
+#include "test_util.h"
 
 namespace suspcal {
 namespace {
 
 constexpr double kTwoPi = 6.283185307179586;
-
-struct TrueMode {
-  double f, zeta;
-  std::vector<double> shape;
-};
-
-// Outputs (channels x n) of a modal system driven by white noise: each mode a 2-state
-// block with poles -zeta w +- j w sqrt(1 - zeta²), exactly discretised at `fs`, seen
-// through `shape` (its displacement); plus white sensor noise of RMS `noise`.
-Eigen::MatrixXd ModalProcess(const std::vector<TrueMode>& modes, double fs, int n,
-                             unsigned seed, double noise) {
-  const int m = static_cast<int>(modes.size());
-  const int l = static_cast<int>(modes[0].shape.size());
-  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(2 * m, 2 * m),
-                  c = Eigen::MatrixXd::Zero(l, 2 * m);
-  for (int k = 0; k < m; ++k) {
-    const double w = kTwoPi * modes[k].f;
-    a(2 * k, 2 * k + 1) = 1;
-    a(2 * k + 1, 2 * k) = -w * w;
-    a(2 * k + 1, 2 * k + 1) = -2 * modes[k].zeta * w;
-    for (int s = 0; s < l; ++s) c(s, 2 * k) = modes[k].shape[s] * w * w;  // accelerations
-  }
-  const Eigen::MatrixXd ad = (a / fs).exp();
-  std::mt19937_64 random(seed);
-  std::normal_distribution<double> normal;
-  Eigen::VectorXd x = Eigen::VectorXd::Zero(2 * m);
-  Eigen::MatrixXd y(l, n);
-  for (int t = -2000; t < n; ++t) {
-    if (t >= 0) {
-      y.col(t) = c * x;
-      for (int s = 0; s < l; ++s) y(s, t) += noise * normal(random);
-    }
-    x = ad * x;
-    for (int k = 0; k < m; ++k) x(2 * k + 1) += normal(random) / std::sqrt(fs);
-  }
-  return y;
-}
+using testing::ModalProcess;
+using testing::TrueMode;
 
 SsiOptions Options(int block_rows) {
   SsiOptions o;

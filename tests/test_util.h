@@ -1,14 +1,55 @@
-// Helpers shared by the tests: spectra of seeded signals.
+// Helpers shared by the tests: seeded modal signals and their spectra.
 #ifndef SUSPCAL_TESTS_TEST_UTIL_H_
 #define SUSPCAL_TESTS_TEST_UTIL_H_
 
 #include <Eigen/Core>
 #include <cmath>
 #include <complex>
+#include <random>
 #include <unsupported/Eigen/FFT>
+#include <unsupported/Eigen/MatrixFunctions>
 #include <vector>
 
 namespace suspcal::testing {
+
+struct TrueMode {
+  double f, zeta;  // Hz, 1
+  std::vector<double> shape;
+};
+
+// Outputs (channels x n) of a modal system, each mode driven by its own white noise:
+// each mode a 2-state block with poles -zeta w +- j w sqrt(1 - zeta²), exactly
+// discretised at `fs` (Hz), seen through `shape` as accelerations (shape w² times its
+// displacement); plus white sensor noise of RMS `noise`.
+inline Eigen::MatrixXd ModalProcess(const std::vector<TrueMode>& modes, double fs, int n,
+                                    unsigned seed, double noise) {
+  const double two_pi = 6.283185307179586;
+  const int m = static_cast<int>(modes.size());
+  const int l = static_cast<int>(modes[0].shape.size());
+  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(2 * m, 2 * m),
+                  c = Eigen::MatrixXd::Zero(l, 2 * m);
+  for (int k = 0; k < m; ++k) {
+    const double w = two_pi * modes[k].f;
+    a(2 * k, 2 * k + 1) = 1;
+    a(2 * k + 1, 2 * k) = -w * w;
+    a(2 * k + 1, 2 * k + 1) = -2 * modes[k].zeta * w;
+    for (int s = 0; s < l; ++s) c(s, 2 * k) = modes[k].shape[s] * w * w;
+  }
+  const Eigen::MatrixXd ad = (a / fs).exp();
+  std::mt19937_64 random(seed);
+  std::normal_distribution<double> normal;
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(2 * m);
+  Eigen::MatrixXd y(l, n);
+  for (int t = -2000; t < n; ++t) {
+    if (t >= 0) {
+      y.col(t) = c * x;
+      for (int s = 0; s < l; ++s) y(s, t) += noise * normal(random);
+    }
+    x = ad * x;
+    for (int k = 0; k < m; ++k) x(2 * k + 1) += normal(random) / std::sqrt(fs);
+  }
+  return y;
+}
 
 // One-sided Welch PSD (Hann window, 50 % overlap, segment mean removed) of `x` sampled
 // at `fs`; bin k is at k fs / segment. Units: x² / Hz.

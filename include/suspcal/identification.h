@@ -17,6 +17,10 @@
 
 namespace suspcal {
 
+// The hop band's refinement settings: 5-20 Hz on 5.12 s segments (0.2 Hz bins), two
+// modes of distinct shapes allowed to share a pole.
+ModalRefinementOptions HopRefinementOptions();
+
 struct IdentificationOptions {
   RecordingOptions recording;
   // SSI settings shared by the bands; block_rows and the band limits are set per band.
@@ -47,6 +51,12 @@ struct IdentificationOptions {
   // it takes seconds.
   bool refine = true;
   ModalRefinementOptions refinement;
+  // With `refine`, also refine the modes of hop_refinement's band (the wheel hops),
+  // clipped to the analysis band above refinement.band_high_hz, in a fit of their own on
+  // shorter segments: the hops' half-power bandwidth is 5-10 Hz
+  // (docs/identification.md §6c).
+  bool refine_hops = true;
+  ModalRefinementOptions hop_refinement = HopRefinementOptions();
   // The vehicle measured and its sensors' positions (identify --vehicle): its predicted
   // modes inside the refined band are the refinement's second start (eq. 6.18). The
   // likelihood chooses between that fit and the one from SSI's modes, so the start
@@ -82,6 +92,8 @@ struct IdentificationResult {
   std::vector<std::string> labels;
   // With IdentificationOptions::refine; `refined` false otherwise.
   ModalRefinementSummary refinement;
+  // With IdentificationOptions::refine_hops.
+  ModalRefinementSummary hop_refinement;
 
   // A readable table of the modes.
   std::string Report() const;

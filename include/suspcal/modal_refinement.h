@@ -17,7 +17,9 @@ struct ModalRefinementOptions {
   // Welch segment, s (> 0): its bins are 1 / segment apart. 20.48 s gives 0.05 Hz, a
   // seventh of a 1 Hz mode's half-power bandwidth at zeta 0.18.
   double segment_s = 20.48;
-  // Upper end of the refined band, Hz (the lower is the analysis band's). Cars' body
+  // Lower end of the refined band, Hz; 0 = the analysis band's.
+  double band_low_hz = 0;
+  // Upper end of the refined band, Hz. Cars' body
   // modes lie below 5 Hz, their wheel hops near 10-15 Hz; the modes above are left as
   // SSI found them, their tails below it absorbed by the background.
   double band_high_hz = 5;
@@ -31,6 +33,10 @@ struct ModalRefinementOptions {
   // a road; 0 standing): > 0 gives each mode the delay terms of eq. 6.19, 4l more
   // unknowns.
   double input_delay_s = 0;
+  // Whether two modes of different shapes may share a pole (the wheel hops of a
+  // left/right-symmetric axle, an in-phase and an anti-phase mode nearly repeated).
+  // Otherwise two poles closer than 2 % count as one peak fitted twice.
+  bool repeated_poles = false;
 
   bool IsValid(std::string* error) const;
 };
@@ -38,7 +44,8 @@ struct ModalRefinementOptions {
 struct ModalRefinementSummary {
   bool refined = false;  // false: the SSI values were kept, `message` says why
   std::string message;
-  double band_high_hz = 0;   // the refined band's end
+  double band_low_hz = 0;  // the refined band, Hz
+  double band_high_hz = 0;
   int bins = 0;              // frequencies fitted
   int modes = 0;             // refined (those inside the band, after `dropped`)
   int dropped = 0;           // SSI modes inside the band the likelihood found spurious
