@@ -40,18 +40,21 @@ struct Sample {
 
 // One run, as `identify --vehicle` makes it (the nominal vehicle its model, whatever
 // the faults simulated): the identified, labelled modes keyed by label, and in
-// `from_model` whether the refinement kept its fit started from the model's modes.
+// `from_model` whether the refinement kept its fit started from the model's modes (of
+// the hop band's when `hop_band`, else the body band's).
 std::map<std::string, Sample> RunOnce(const Vehicle& vehicle,
                                       const SimulationOptions& options,
                                       IdentificationOptions identification = {},
-                                      bool* from_model = nullptr) {
+                                      bool* from_model = nullptr, bool hop_band = false) {
   const SensorLayout layout = CornerLayout(vehicle);
   const Eigen::MatrixXd y = problems::SimulatedRecord(vehicle, layout, options);
   const RecordingInfo info =
       problems::SimulatedRecordInfo(layout, options, y, "simulated");
   identification.model = IdentificationOptions::Model{vehicle, layout};
   IdentificationResult r = IdentifyData(y, info, identification);
-  if (from_model != nullptr) *from_model = r.refinement.model_start;
+  if (from_model != nullptr) {
+    *from_model = (hop_band ? r.hop_refinement : r.refinement).model_start;
+  }
   LabelModes(vehicle, layout, &r);
   const std::vector<Mode> truth =
       ComputeModes(ApplyFaults(vehicle, options.faults), layout);
@@ -100,16 +103,18 @@ struct Stats {
   }
 };
 
-// Seeds 1..seeds of `options` at 30 dB: each label's samples over the runs.
+// Seeds 1..seeds of `options` at 30 dB: each label's samples over the runs, the model's
+// starts counted in the hop band's refinement when `hop_band`.
 std::map<std::string, Stats> RunSeeds(const Vehicle& vehicle, SimulationOptions options,
                                       const IdentificationOptions& identification,
-                                      int seeds, const std::vector<std::string>& labels) {
+                                      int seeds, const std::vector<std::string>& labels,
+                                      bool hop_band = false) {
   std::map<std::string, Stats> stats;
   options.noise_snr_db = 30;
   for (int seed = 1; seed <= seeds; ++seed) {
     options.seed = seed;
     bool from_model = false;
-    const auto found = RunOnce(vehicle, options, identification, &from_model);
+    const auto found = RunOnce(vehicle, options, identification, &from_model, hop_band);
     for (const std::string& label : labels) {
       stats[label].model_starts += from_model ? 1 : 0;
       ++stats[label].runs;
@@ -346,7 +351,7 @@ int HopStudy(int seeds) {
   std::printf(
       "| vehicle / FL damper / hop band | mode | found | mean abs f error %% | mean abs "
       "zeta error %% | empirical std f [Hz] | mean predicted sigma f | empirical std "
-      "zeta | mean predicted sigma zeta | runs refined from the model |\n"
+      "zeta | mean predicted sigma zeta | runs whose hop fit started from the model |\n"
       "|---|---|---|---|---|---|---|---|---|---|\n");
   for (const char* name : {"reference", "midsize_suv"}) {
     const Vehicle vehicle = LoadVehicle(name);
@@ -358,7 +363,7 @@ int HopStudy(int seeds) {
         identification.refine_hops = hop_low > 0;
         identification.hop_refinement.band_low_hz = hop_low;
         std::map<std::string, Stats> stats =
-            RunSeeds(vehicle, options, identification, seeds, labels);
+            RunSeeds(vehicle, options, identification, seeds, labels, true);
         const std::string band =
             hop_low > 0 ? fmt::format("{:g}-20 Hz", hop_low) : "SSI's";
         const std::string prefix =
