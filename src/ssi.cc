@@ -281,13 +281,23 @@ std::vector<std::vector<int>> SelectClusters(const std::vector<const Pole*>& sta
   return kept;
 }
 
+// The stable poles of all orders.
+std::vector<Pole*> StablePoles(std::vector<std::vector<Pole>>* by_order) {
+  std::vector<Pole*> stable;
+  for (auto& poles : *by_order) {
+    for (Pole& p : poles) {
+      if (p.stable) stable.push_back(&p);
+    }
+  }
+  return stable;
+}
+
 // The modes of a second selection in which a pole within the band and damping limits
 // is physical when its MPC reaches options.candidate_min_mpc, whatever its MPD (eq. 5.5),
 // apart from those of `modes`; largest cluster first.
 std::vector<IdentifiedMode> CandidateModes(std::vector<std::vector<Pole>> by_order,
                                            double min_size, const SsiOptions& options,
                                            const std::vector<IdentifiedMode>& modes) {
-  std::vector<const Pole*> stable;
   for (auto& poles : by_order) {
     for (Pole& p : poles) {
       p.physical = p.shape.size() > 0 && p.mpc >= options.candidate_min_mpc;
@@ -295,11 +305,8 @@ std::vector<IdentifiedMode> CandidateModes(std::vector<std::vector<Pole>> by_ord
     }
   }
   MarkStable(&by_order, options);
-  for (const auto& poles : by_order) {
-    for (const Pole& p : poles) {
-      if (p.stable) stable.push_back(&p);
-    }
-  }
+  const std::vector<Pole*> marked = StablePoles(&by_order);
+  const std::vector<const Pole*> stable(marked.begin(), marked.end());
   std::vector<IdentifiedMode> all = modes;
   SelectClusters(stable, min_size, options, &all);
   return {all.begin() + static_cast<std::ptrdiff_t>(modes.size()), all.end()};
@@ -581,15 +588,9 @@ SsiResult IdentifyModes(const Correlations& correlations, const SsiOptions& opti
   });
   MarkStable(&by_order, options);
 
-  std::vector<const Pole*> stable;
-  std::vector<Pole*> stable_mutable;  // the same poles, to mark their cluster
-  for (auto& poles : by_order) {
-    for (Pole& p : poles) {
-      if (!p.stable) continue;
-      stable.push_back(&p);
-      stable_mutable.push_back(&p);
-    }
-  }
+  // The clustering reads them; their cluster is marked through the mutable ones.
+  const std::vector<Pole*> stable_mutable = StablePoles(&by_order);
+  const std::vector<const Pole*> stable(stable_mutable.begin(), stable_mutable.end());
   SsiResult result;
   result.method = options.method;
   result.block_rows = i;
