@@ -112,7 +112,8 @@ void BM_StageEigenAllOrdersFullDecomposition(benchmark::State& state) {
 }
 void BM_SsiCovOrdersTo120WithUncertainty(benchmark::State& state) { SsiCov(state, true); }
 
-void Identify(benchmark::State& state, double split_hz, bool refine) {
+void Identify(benchmark::State& state, double split_hz, bool refine,
+              bool refine_hops = true) {
   const Eigen::MatrixXd& y = Record();
   suspcal::RecordingInfo info;
   info.path = "benchmark";
@@ -122,13 +123,18 @@ void Identify(benchmark::State& state, double split_hz, bool refine) {
   suspcal::IdentificationOptions options;
   options.split_hz = split_hz;
   options.refine = refine;
+  options.refine_hops = refine_hops;
   for (auto _ : state) {
     benchmark::DoNotOptimize(suspcal::IdentifyData(y, info, options));
   }
 }
 
-// The default: SSI, then the body modes' maximum-likelihood refinement.
+// The default: SSI, then the maximum-likelihood refinements of the body modes and of the
+// hops; and without the hops'.
 void BM_IdentifyDefault(benchmark::State& state) { Identify(state, 0.0, true); }
+void BM_IdentifyBodyRefinementOnly(benchmark::State& state) {
+  Identify(state, 0.0, true, false);
+}
 void BM_IdentifySsiOnly(benchmark::State& state) { Identify(state, 0.0, false); }
 void BM_IdentifySplitAt5Hz(benchmark::State& state) { Identify(state, 5.0, false); }
 
@@ -143,6 +149,7 @@ BENCHMARK(BM_StageEigenAllOrdersFullDecomposition)
     ->Unit(benchmark::kMillisecond)
     ->MinTime(2.0);
 BENCHMARK(BM_IdentifyDefault)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_IdentifyBodyRefinementOnly)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_IdentifySsiOnly)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_IdentifySplitAt5Hz)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
