@@ -246,8 +246,12 @@ std::string RefinementText(const ModalRefinementSummary& summary) {
       summary.dropped, summary.candidates, summary.added, summary.chi2_per_residual);
 }
 
+// x, or null when it is not finite.
+nlohmann::ordered_json FiniteOrNull(double x) {
+  return std::isfinite(x) ? nlohmann::ordered_json(x) : nlohmann::ordered_json(nullptr);
+}
+
 nlohmann::ordered_json RefinementJson(const ModalRefinementSummary& r) {
-  const double deviance = r.refined && std::isfinite(r.deviance) ? r.deviance : NAN;
   return {{"refined", r.refined},
           {"message", r.message},
           {"band_low_hz", r.band_low_hz},
@@ -261,8 +265,7 @@ nlohmann::ordered_json RefinementJson(const ModalRefinementSummary& r) {
           {"parameters", r.parameters},
           {"iterations", r.iterations},
           {"chi2_per_residual", r.chi2_per_residual},
-          {"deviance", std::isfinite(deviance) ? nlohmann::ordered_json(deviance)
-                                               : nlohmann::ordered_json(nullptr)}};
+          {"deviance", r.refined ? FiniteOrNull(r.deviance) : nullptr}};
 }
 
 std::string ShapeText(const Eigen::VectorXcd& shape) {
@@ -295,15 +298,10 @@ double LeftRightRatio(const Vehicle& vehicle, const SensorLayout& layout,
   return std::abs(shape(nearest(left))) / std::abs(shape(nearest(right)));
 }
 
-// Which wheel of an axle a hop mode belongs to (eq. 7.2). The model's hop pair of a
-// left/right symmetric axle is an in-phase and an anti-phase mode, labelled by
-// frequency; a worn part localises one hop on its wheel, which then moves the body most
-// above that wheel. A hop mode whose body amplitude above one wheel exceeds that above
-// the other by more than 20 % takes that wheel's label (the pair's other mode the other).
 // An orthonormal basis of the shapes of the axle's two hops, the one of `left` and its
 // right-hand twin (`left` + 1 in ModeLabel).
 Eigen::MatrixXcd AxleHopSubspace(const std::vector<Mode>& model, ModeLabel left) {
-  Eigen::MatrixXcd pair(model.front().shape.size(), 2);
+  Eigen::MatrixXcd pair = Eigen::MatrixXcd::Zero(model.front().shape.size(), 2);
   for (const Mode& m : model) {
     if (m.label == left) pair.col(0) = m.shape;
     if (static_cast<int>(m.label) == static_cast<int>(left) + 1) pair.col(1) = m.shape;
@@ -318,6 +316,11 @@ double SubspaceMac(const Eigen::VectorXcd& v, const Eigen::MatrixXcd& basis) {
   return norm > 0 ? (basis.adjoint() * v).squaredNorm() / norm : 0;
 }
 
+// Which wheel of an axle a hop mode belongs to (eq. 7.2). The model's hop pair of a
+// left/right symmetric axle is an in-phase and an anti-phase mode, labelled by
+// frequency; a worn part localises one hop on its wheel, which then moves the body most
+// above that wheel. A hop mode whose body amplitude above one wheel exceeds that above
+// the other by more than 20 % takes that wheel's label (the pair's other mode the other).
 void AssignHopSides(const Vehicle& vehicle, const SensorLayout& layout,
                     IdentificationResult* result) {
   constexpr double kDecisive = 1.2;
@@ -518,9 +521,6 @@ void WriteIdentificationJson(const std::string& path,
                             {"max_order", b.ssi.max_order},
                             {"uncertainty_blocks", b.ssi.uncertainty_blocks}});
   }
-  auto number = [](double x) {
-    return std::isfinite(x) ? nlohmann::ordered_json(x) : nlohmann::ordered_json(nullptr);
-  };
   for (const auto& [key, r] : {std::pair{"refinement", &result.refinement},
                                std::pair{"hop_refinement", &result.hop_refinement}}) {
     if (r->refined || !r->message.empty()) doc[key] = RefinementJson(*r);
@@ -532,10 +532,10 @@ void WriteIdentificationJson(const std::string& path,
     entry["label"] = result.labels[k].empty() ? nlohmann::ordered_json(nullptr)
                                               : nlohmann::ordered_json(result.labels[k]);
     entry["frequency_hz"] = m.frequency_hz;
-    entry["frequency_std"] = number(m.frequency_std);
+    entry["frequency_std"] = FiniteOrNull(m.frequency_std);
     entry["damping_ratio"] = m.damping_ratio;
-    entry["damping_ratio_std"] = number(m.damping_ratio_std);
-    entry["shape_std"] = number(m.shape_std);
+    entry["damping_ratio_std"] = FiniteOrNull(m.damping_ratio_std);
+    entry["shape_std"] = FiniteOrNull(m.shape_std);
     for (size_t s = 0; s < result.recording.channels.size(); ++s) {
       entry["shape"][result.recording.channels[s]] = internal::ComplexToJson(m.shape(s));
     }

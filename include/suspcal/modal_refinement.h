@@ -19,9 +19,9 @@ struct ModalRefinementOptions {
   double segment_s = 20.48;
   // Lower end of the refined band, Hz; 0 = the analysis band's.
   double band_low_hz = 0;
-  // Upper end of the refined band, Hz. Cars' body
-  // modes lie below 5 Hz, their wheel hops near 10-15 Hz; the modes above are left as
-  // SSI found them, their tails below it absorbed by the background.
+  // Upper end of the refined band, Hz. Cars' body modes lie below 5 Hz, their wheel
+  // hops near 10-15 Hz; the modes above are left as SSI found them, their tails below
+  // it absorbed by the background.
   double band_high_hz = 5;
   // Terms Λ_m (f / f_high)^(2m) of the smooth background (eq. 6.12), >= 1.
   int background_terms = 2;
@@ -35,7 +35,8 @@ struct ModalRefinementOptions {
   double input_delay_s = 0;
   // Whether two modes of different shapes may share a pole (the wheel hops of a
   // left/right-symmetric axle, an in-phase and an anti-phase mode nearly repeated).
-  // Otherwise two poles closer than 2 % count as one peak fitted twice.
+  // Otherwise an added pole closer than 2 % to another counts as one peak fitted twice,
+  // and two poles within 0.1 % as merged, whatever their shapes.
   bool repeated_poles = false;
 
   bool IsValid(std::string* error) const;
