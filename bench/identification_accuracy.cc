@@ -70,6 +70,17 @@ std::map<std::string, Sample> RunOnce(const Vehicle& vehicle,
   return found;
 }
 
+// The header of the tables Stats::Print makes rows of.
+void PrintHeader(const std::string& case_column, const std::string& model_column) {
+  std::printf(
+      "| %s | mode | found | mean abs f error %% | mean abs zeta error %% | empirical "
+      "std "
+      "f [Hz] | mean predicted sigma f | empirical std zeta | mean predicted sigma zeta "
+      "| "
+      "%s |\n|---|---|---|---|---|---|---|---|---|---|\n",
+      case_column.c_str(), model_column.c_str());
+}
+
 struct Stats {
   int runs = 0;
   std::vector<Sample> samples;
@@ -343,16 +354,13 @@ int RefinementStudy(int seeds) {
 int LengthStudy(int seeds);
 
 // The wheel hops standing, healthy and with the FL damper 50 % worn: as SSI gives them
-// (the hop band not refined), and refined in the default hop band and from 5 Hz.
+// (the hop band not refined), and refined from 5 Hz (the default) and from 7 Hz.
 int HopStudy(int seeds) {
   const std::vector<std::string> labels = {"hop_FL", "hop_FR", "hop_RL", "hop_RR"};
   std::printf("### The wheel hops over %d seeds per case (10 min, 100 Hz, 30 dB)\n\n",
               seeds);
-  std::printf(
-      "| vehicle / FL damper / hop band | mode | found | mean abs f error %% | mean abs "
-      "zeta error %% | empirical std f [Hz] | mean predicted sigma f | empirical std "
-      "zeta | mean predicted sigma zeta | runs whose hop fit started from the model |\n"
-      "|---|---|---|---|---|---|---|---|---|---|\n");
+  PrintHeader("vehicle / FL damper / hop band",
+              "runs whose hop fit started from the model");
   for (const char* name : {"reference", "midsize_suv"}) {
     const Vehicle vehicle = LoadVehicle(name);
     for (double reduction : {0.0, 0.5}) {
@@ -389,11 +397,7 @@ int main(int argc, char** argv) {
   const char* labels[] = {"bounce", "pitch",  "roll",  "hop_FL",
                           "hop_FR", "hop_RL", "hop_RR"};
   std::printf("### Accuracy over %d seeds per case (10 min, 100 Hz, 30 dB)\n\n", seeds);
-  std::printf(
-      "| vehicle / road / FL damper | mode | found | mean abs f error %% | mean abs "
-      "zeta error %% | empirical std f [Hz] | mean predicted sigma f | empirical std "
-      "zeta | mean predicted sigma zeta | runs refined from the model |\n"
-      "|---|---|---|---|---|---|---|---|---|---|\n");
+  PrintHeader("vehicle / road / FL damper", "runs refined from the model");
   for (const char* name : {"reference", "midsize_suv"}) {
     const Vehicle vehicle = LoadVehicle(name);
     for (const char* road : {"white", "iso8608:C"}) {
