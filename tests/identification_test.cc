@@ -224,13 +224,15 @@ TEST(Identification, SkipsTheRoadInputDelay) {
 }
 
 // Ten minutes of the SUV standing on a white road at 30 dB (seed `seed`), identified
-// with `options` and labelled.
+// with `options` and labelled. These tests are of the body band: the hop band's
+// refinement is left out (it would double their time).
 struct SuvRecord {
   IdentificationResult r;
   std::vector<Mode> truth;
   int body_modes = 0;  // labelled bounce, pitch or roll
 };
-SuvRecord IdentifySuv(unsigned seed, const IdentificationOptions& options) {
+SuvRecord IdentifySuv(unsigned seed, IdentificationOptions options) {
+  options.refine_hops = false;
   const Vehicle v = LoadVehicle("midsize_suv");
   const SensorLayout layout = CornerLayout(v);
   SimulationOptions simulation;
