@@ -92,8 +92,9 @@ TEST_F(SimulatedRecording, FindsTheBodyModes) {
 }
 
 // The hop band's own refinement (docs/identification.md §6c). The body's sensors see
-// the rigid body's three motions only, so four hops come out as at most three modes,
-// but the worn FL damper localises a hop on its wheel, which is found and labelled.
+// the rigid body's three motions only, and on such records the four hops come out as
+// three modes; the worn FL damper localises a hop on its wheel, which is found and
+// labelled.
 TEST_F(SimulatedRecording, RefinesTheWheelHopsInTheirOwnBand) {
   const IdentificationResult& r = Identified();
   const ModalRefinementSummary& hops = r.hop_refinement;
