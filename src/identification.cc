@@ -216,14 +216,13 @@ IdentificationResult Identify(
     }
     if (options.model) starts.predicted = PredictedModes(*options.model, info);
     ModalRefinementOptions refinement = options.refinement;
+    refinement.band_low_hz = RefinedBandLow(refinement, options);
     refinement.input_delay_s = options.input_delay_s;
     result.refinement =
         RefineModes(spectrum->Result(), refinement, &result.modes, starts);
-    result.refinement.band_low_hz = RefinedBandLow(refinement, options);
     if (hop_spectrum) {
       result.hop_refinement =
           RefineModes(hop_spectrum->Result(), *hops, &result.modes, starts);
-      result.hop_refinement.band_low_hz = hops->band_low_hz;
     }
   }
   result.labels.assign(result.modes.size(), "");

@@ -549,7 +549,9 @@ ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
   std::string error;
   if (!options.IsValid(&error)) ThrowBadInput("modal refinement options: " + error);
   ModalRefinementSummary summary;
-  summary.band_low_hz = spectrum.frequencies.empty() ? 0 : spectrum.frequencies.front();
+  summary.band_low_hz = options.band_low_hz > 0 || spectrum.frequencies.empty()
+                            ? options.band_low_hz
+                            : spectrum.frequencies.front();
   summary.band_high_hz = options.band_high_hz;
   if (modes->empty() && starts.candidates.empty() && starts.predicted.empty()) {
     summary.message = "no modes to refine";

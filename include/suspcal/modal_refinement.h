@@ -45,7 +45,8 @@ struct ModalRefinementOptions {
 struct ModalRefinementSummary {
   bool refined = false;  // false: the SSI values were kept, `message` says why
   std::string message;
-  double band_low_hz = 0;  // the refined band, Hz
+  // The refined band, Hz (its low end as asked, else the spectrum's first bin).
+  double band_low_hz = 0;
   double band_high_hz = 0;
   int bins = 0;              // frequencies fitted
   int modes = 0;             // refined (those inside the band, after `dropped`)
