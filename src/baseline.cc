@@ -270,18 +270,22 @@ int CornerValueIndex(const std::string& name) {
 }
 
 // The correlation of the 8 corner values from the names of `parameters` and the rows of
-// `correlation` (an n x n matrix in their order); empty when they are not exactly the 8.
+// `correlation` (an n x n matrix in their order): the block of those 8 when there are
+// more (the masses a spectral fit freed), which is the correlation of their marginal
+// distribution; empty when one of the 8 is missing.
 Eigen::MatrixXd CornerCorrelation(const std::vector<std::string>& names,
                                   const Eigen::MatrixXd& correlation) {
   constexpr int kValues = 2 * kNumCorners;
-  if (static_cast<int>(names.size()) != kValues || correlation.rows() != kValues)
-    return {};
-  std::vector<int> at;
-  for (const std::string& name : names) at.push_back(CornerValueIndex(name));
-  if (std::find(at.begin(), at.end(), -1) != at.end()) return {};
+  if (correlation.rows() != static_cast<Eigen::Index>(names.size())) return {};
+  std::vector<int> row_of(kValues, -1);  // each corner value's row in `correlation`
+  for (size_t i = 0; i < names.size(); ++i) {
+    const int at = CornerValueIndex(names[i]);
+    if (at >= 0) row_of[at] = static_cast<int>(i);
+  }
+  if (std::find(row_of.begin(), row_of.end(), -1) != row_of.end()) return {};
   Eigen::MatrixXd out(kValues, kValues);
   for (int i = 0; i < kValues; ++i)
-    for (int j = 0; j < kValues; ++j) out(at[i], at[j]) = correlation(i, j);
+    for (int j = 0; j < kValues; ++j) out(i, j) = correlation(row_of[i], row_of[j]);
   return out;
 }
 

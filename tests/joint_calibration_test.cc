@@ -209,6 +209,33 @@ TEST(JointCalibration, TiesSpectralCalibrationsByTheirCovariance) {
   }
 }
 
+// A spectral fit that freed the masses (at speed, by default) reports 15 values; the
+// joint fit takes the block of the 8 corner values, their marginal correlation, from
+// memory and from the file alike.
+TEST(JointCalibration, TakesTheCornerBlockOfACalibrationThatFreedTheMasses) {
+  const Vehicle nominal = LoadVehicle("reference");
+  std::mt19937 engine(3);
+  CalibrationSummary s = SpectralCalibration(nominal, nominal, &engine);
+  ParameterEstimate mass;
+  mass.name = "sprung_mass";
+  mass.nominal = mass.value = nominal.sprung_mass;
+  mass.log_std = 0.005;
+  mass.std_dev = mass.value * mass.log_std;
+  s.parameters.insert(s.parameters.begin(), mass);  // first, to test the mapping
+  Eigen::MatrixXd correlation = Eigen::MatrixXd::Identity(9, 9);
+  correlation.bottomRightCorner(8, 8) = s.correlation;
+  correlation(0, 1) = correlation(1, 0) = 0.7;  // the mass with the FL spring
+  s.correlation = correlation;
+  const std::string path = ::testing::TempDir() + "/joint_masses.json";
+  WriteCalibrationJson(path, "rec.csv", s, AssessHealth(s, nominal, HealthOptions()));
+  for (const CalibrationRecord& r : {RecordOf(s, "memory"), ReadCalibrationJson(path)}) {
+    SCOPED_TRACE(r.source);
+    ASSERT_EQ(r.correlation.rows(), 8);
+    EXPECT_NEAR(r.correlation(0, 4), 0.4, 1e-12);  // FL spring with FL damper
+    EXPECT_NEAR(r.correlation(0, 1), 0.0, 1e-12);
+  }
+}
+
 TEST(JointCalibration, LeavesAWornPartUntiedWithItsOwnEstimate) {
   const Vehicle nominal = LoadVehicle("reference");
   const TestFleet fleet = MakeFleet(nominal, 30, {ParseFault("FL:spring:0.35")});

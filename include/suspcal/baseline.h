@@ -33,8 +33,8 @@ struct CalibrationRecord {
   double covariance_scale = 1;
   // The fit's method ("modal", "spectral"; "" when the file does not say) and the
   // correlation of its 8 corner values (springs FL..RR, then dampers FL..RR), which the
-  // joint fit of spectral calibrations needs; empty when the file has none or its fit
-  // freed other values too.
+  // joint fit of spectral calibrations needs (their block, when the fit freed the
+  // masses too); empty when the file has none.
   std::string method;
   Eigen::MatrixXd correlation;
 };
