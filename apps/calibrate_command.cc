@@ -102,7 +102,7 @@ void Run(CalibrateArgs& args) {
   std::string error;
   if (!args.calibration.IsValid(&error)) ThrowBadInput(error);
   if (!args.spectral.IsValid(&error)) ThrowBadInput(error);
-  if (args.fit == "modal" && args.spectral.free_masses) {
+  if (args.fit == "modal" && args.spectral.masses == MassFit::kFree) {
     ThrowBadInput("--free-masses needs --fit spectral");
   }
   if (args.fit == "spectral" &&
@@ -161,6 +161,18 @@ void Run(CalibrateArgs& args) {
 
 }  // namespace
 
+void AddMassFitOptions(CLI::App* cmd, MassFit* masses) {
+  CLI::Option* free = cmd->add_flag_callback(
+      "--free-masses", [masses] { *masses = MassFit::kFree; },
+      "the spectral fit also fits the masses (body mass, pitch and roll inertia, "
+      "unsprung masses) standing too; by default they are fitted at speed only, where "
+      "a load a few percent off would bias the dampers");
+  cmd->add_flag_callback(
+         "--known-masses", [masses] { *masses = MassFit::kKnown; },
+         "the spectral fit takes the vehicle file's masses as exact, at speed too")
+      ->excludes(free);
+}
+
 void AddCalibrateCommand(CLI::App& root) {
   auto args = std::make_shared<CalibrateArgs>();
   CalibrationOptions& c = args->calibration;
@@ -192,9 +204,7 @@ void AddCalibrateCommand(CLI::App& root) {
   cmd->add_option("--segment", args->spectral.segment_duration,
                   "Welch segment of the spectral fit, s")
       ->capture_default_str();
-  cmd->add_flag("--free-masses", args->spectral.free_masses,
-                "the spectral fit also fits the masses: body mass, pitch and roll "
-                "inertia, unsprung masses (for a car whose load is not known)");
+  AddMassFitOptions(cmd, &args->spectral.masses);
   cmd->add_flag("!--anti-aliased", args->spectral.aliasing,
                 "the record was low-pass filtered before sampling (a data logger's "
                 "anti-alias filter): the spectral fit does not model content folded "

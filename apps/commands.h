@@ -7,6 +7,7 @@
 
 #include "suspcal/identification.h"
 #include "suspcal/layout.h"
+#include "suspcal/spectral_calibration.h"
 #include "suspcal/vehicle.h"
 
 namespace suspcal::apps {
@@ -32,6 +33,10 @@ void AddInputDelayOptions(CLI::App* cmd, double* speed, IdentificationOptions* o
 // Sets options->input_delay_s = wheelbase / speed for --speed > 0; throws Error (bad
 // input) for a negative speed or a speed without a vehicle (null).
 void ApplySpeed(double speed, const Vehicle* vehicle, IdentificationOptions* options);
+
+// --free-masses and --known-masses of the spectral fit; neither leaves `masses` at its
+// default (free at speed).
+void AddMassFitOptions(CLI::App* cmd, MassFit* masses);
 
 // Help text for --vehicle, listing the shipped names.
 std::string VehicleOptionHelp();

@@ -177,9 +177,7 @@ void AddFleetCommand(CLI::App& root) {
   cmd->add_flag("!--modal-only", o.spectral,
                 "calibrate each vehicle by the modal fit alone, without the spectral "
                 "refinement of calibrate's default --fit spectral");
-  cmd->add_flag("--free-masses", o.spectral_fit.free_masses,
-                "the spectral fit also fits each car's masses and inertias (the fleet's "
-                "masses are spread too)");
+  AddMassFitOptions(cmd, &o.spectral_fit.masses);
   cmd->add_flag("--joint", o.joint,
                 "also fit all vehicles jointly, tied to fleet means by a random-effects "
                 "term (vehicle_NNNN.joint.json and joint.json)");

@@ -7,8 +7,8 @@
 //        (optionally one vehicle, road; settings method=cov|data, shape_std=X, hops=0|1,
 //        max_order=N, delay=road|0: whether the identification is told the road's input
 //        delay; spectral=1|0: calibrate's default spectral refinement, or the modal fit
-//        alone; of the spectral fit rear_inputs=1|0, free_masses=0|1, aliasing=1|0,
-//        segment=S, covariance=sandwich|information)
+//        alone; of the spectral fit rear_inputs=1|0, masses=at_speed|known|free,
+//        aliasing=1|0, segment=S, covariance=sandwich|information)
 //        calibration_accuracy length [seeds=10]   (FL damper -50 %, 60-1200 s)
 //        calibration_accuracy bound [seeds=10]    (healthy: std against the Cramér-Rao
 //        bound)
@@ -449,9 +449,12 @@ bool ApplySetting(const std::string& text) {
     settings.spectral_options.aliasing = value == "1";
     return value == "1" || value == "0";
   }
-  if (key == "free_masses") {
-    settings.spectral_options.free_masses = value == "1";
-    return value == "1" || value == "0";
+  if (key == "masses") {  // which masses the spectral fit frees (default: at speed)
+    MassFit& masses = settings.spectral_options.masses;
+    masses = value == "known"  ? MassFit::kKnown
+             : value == "free" ? MassFit::kFree
+                               : MassFit::kFreeAtSpeed;
+    return value == "known" || value == "free" || value == "at_speed";
   }
   if (key == "segment") {  // the Welch segment, s
     settings.spectral_options.segment_duration = std::atof(value.c_str());

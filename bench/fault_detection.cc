@@ -8,8 +8,10 @@
 // Prints Markdown tables and the ROC of both detectors for 25 % damper losses, and
 // writes the ROC as an SVG picture.
 // Usage: fault_detection [VEHICLE=reference_sedan [TEST_ROAD=white [BASELINE_COUNT=200
-//                         [PER_FAULT=10 [HEALTHY=100 [SVG=roc.svg [free-masses]]]]]]]
-// free-masses: the spectral fit also fits each car's masses (calibrate --free-masses).
+//                         [PER_FAULT=10 [HEALTHY=100 [SVG=roc.svg [MASSES]]]]]]]
+// MASSES: free-masses fits each car's masses standing too (calibrate --free-masses),
+// known-masses takes them as the file's at speed too (calibrate --known-masses); by
+// default they are fitted at speed only, as calibrate does.
 // TEST_ROAD: white (standing) or iso8608:A..H (at 15 m/s).
 #include <fmt/format.h>
 
@@ -69,8 +71,8 @@ Recording Simulate(const Vehicle& nominal, std::uint64_t seed, int index,
   return r;
 }
 
-// The spectral fit also fits each car's masses (calibrate --free-masses).
-bool free_masses = false;
+// Which masses the spectral fit frees (calibrate --free-masses, --known-masses).
+MassFit masses = MassFit::kFreeAtSpeed;
 
 Run Detect(const Vehicle& nominal, const MonitorReference* reference, std::uint64_t seed,
            int index, const std::vector<Fault>& faults, const std::string& road) {
@@ -83,7 +85,7 @@ Run Detect(const Vehicle& nominal, const MonitorReference* reference, std::uint6
         IdentifyData(r.data, r.info, CalibrationIdentificationOptions());
     // calibrate's default: the modal fit refined by the record's spectrum.
     SpectralCalibrationOptions spectral;
-    spectral.free_masses = free_masses;
+    spectral.masses = masses;
     run.calibration = CalibrateModalThenSpectral(
         nominal, layout, id.modes, RecordSpectrum(r.data, r.info.sample_rate, spectral),
         ParseRoad(road, road == "white" ? 0.0 : 15.0), CalibrationOptions(), spectral);
@@ -282,7 +284,9 @@ int main(int argc, char** argv) {
   const int per_fault = argc > 4 ? std::atoi(argv[4]) : 10;
   const int healthy_count = argc > 5 ? std::atoi(argv[5]) : 100;
   const std::string svg = argc > 6 ? argv[6] : "roc.svg";
-  free_masses = argc > 7 && std::string(argv[7]) == "free-masses";
+  const std::string mass_fit = argc > 7 ? argv[7] : "";
+  if (mass_fit == "free-masses") masses = MassFit::kFree;
+  if (mass_fit == "known-masses") masses = MassFit::kKnown;
   const Vehicle nominal = LoadVehicle(vehicle_name);
 
   // The baseline fleet (seed 1, white road standing), without the monitor.

@@ -21,10 +21,11 @@ constexpr int kCornerParameters = 2 * kNumCorners;
 constexpr double kMassLower = 0.5;
 constexpr double kMassUpper = 2.0;
 
-problems::SpectralModelOptions ModelOptions(const SpectralCalibrationOptions& options) {
+problems::SpectralModelOptions ModelOptions(const SpectralCalibrationOptions& options,
+                                            const RoadOptions& road) {
   problems::SpectralModelOptions model;
   model.rear_inputs = options.rear_inputs;
-  model.masses = options.free_masses;
+  model.masses = FitsMasses(options, road);
   model.aliasing = options.aliasing;
   return model;
 }
@@ -248,6 +249,11 @@ CalibrationSummary SummaryOf(const Vehicle& nominal, const SensorLayout& layout,
 
 }  // namespace
 
+bool FitsMasses(const SpectralCalibrationOptions& options, const RoadOptions& road) {
+  return options.masses == MassFit::kFree ||
+         (options.masses == MassFit::kFreeAtSpeed && road.speed > 0);
+}
+
 bool SpectralCalibrationOptions::IsValid(std::string* error) const {
   auto fail = [error](const std::string& message) {
     if (error) *error = message;
@@ -319,7 +325,7 @@ CalibrationSummary CalibrateFromSpectrum(const Vehicle& nominal,
                                          const RoadOptions& road, const Vehicle& start,
                                          const SpectralCalibrationOptions& options) {
   CheckInputs(nominal, layout, spectrum, road, options);
-  SpectralResidual residual(nominal, layout, road, spectrum, ModelOptions(options));
+  SpectralResidual residual(nominal, layout, road, spectrum, ModelOptions(options, road));
   const Minimum minimum =
       FitFrom(&residual, StartOf(residual, nominal, start, options), options);
   return SummaryOf(nominal, layout, &residual, minimum, options);
@@ -335,7 +341,8 @@ CalibrationSummary RefineBySpectrum(const CalibrationSummary& modal,
         "the spectral refinement fits the springs and dampers only; a modal fit that "
         "also frees tyres or inertias cannot be refined");
   }
-  SpectralResidual residual(nominal, modal.layout, road, spectrum, ModelOptions(options));
+  SpectralResidual residual(nominal, modal.layout, road, spectrum,
+                            ModelOptions(options, road));
   // The modal fit's values are the springs and dampers, the head of the residual's.
   const std::vector<problems::FreeParameter>& free = residual.vehicle_parameters();
   std::vector<Vehicle> starts = {modal.fitted};

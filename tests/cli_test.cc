@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -9,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <vector>
 
 namespace {
 
@@ -280,6 +282,32 @@ TEST(Cli, CalibratePrintsTheCornerTableAndWritesJson) {
   for (const char* corner : {"FR", "RL", "RR"}) {
     EXPECT_LT(fl, doc["corners"][corner]["damper_coefficient"].get<double>()) << corner;
   }
+}
+
+// At speed the spectral fit frees the masses unless told they are known.
+TEST(Cli, CalibrateAtSpeedFreesTheMassesByDefault) {
+  const std::string csv = Dir() + "/iso.csv", json = Dir() + "/iso.json";
+  ASSERT_EQ(
+      RunCli("simulate --road iso8608:C --duration 300 --noise-snr 30 -o " + csv).status,
+      0);
+  const auto parameter_names = [&](const std::string& options) {
+    const Result r = RunCli("calibrate " + csv + " --vehicle reference --speed 15 " +
+                            options + " -o " + json);
+    EXPECT_EQ(r.status, 0) << r.err;
+    std::vector<std::string> names;
+    if (r.status != 0) return names;
+    const nlohmann::json doc = nlohmann::json::parse(Slurp(json));
+    for (const auto& p : doc["parameters"]) names.push_back(p["name"]);
+    return names;
+  };
+  const std::vector<std::string> freed = parameter_names("");
+  EXPECT_EQ(freed.size(), 15u);
+  EXPECT_NE(std::find(freed.begin(), freed.end(), "sprung_mass"), freed.end());
+  EXPECT_EQ(parameter_names("--known-masses").size(), 8u);
+  const Result both =
+      RunCli("calibrate " + csv + " --vehicle reference --free-masses --known-masses");
+  EXPECT_EQ(both.status, 2);
+  EXPECT_NE(both.err.find("--known-masses"), std::string::npos) << both.err;
 }
 
 TEST(Cli, CalibrateWithoutBodyModesIsAComputationFailure) {

@@ -212,13 +212,16 @@ TEST(SpectralCalibration, ModelsTheWheelbaseDelayAtSpeed) {
 
 // At speed the information sits in the two channel combinations the road does not
 // drive, which the window's blur fills (eq. 11.3): there Whittle's information alone
-// overstates sigma, and the sandwich of eq. 11.9 gives the scatter over records.
+// overstates sigma, and the sandwich of eq. 11.9 gives the scatter over records. The
+// masses are known here: freed, they take part of that information, and the
+// overstatement is smaller (1.3 times at most).
 TEST(SpectralCalibration, SigmaAtSpeedIsTheScatterOverRecords) {
   const Vehicle v = LoadVehicle("reference_sedan");
   const RoadOptions road = ParseRoad("iso8608:C", 15.0);
   SpectralCalibrationOptions sandwich;
   sandwich.band_high_hz = 6;
   sandwich.segment_duration = 10.24;
+  sandwich.masses = MassFit::kKnown;
   SpectralCalibrationOptions information = sandwich;
   information.covariance = SpectralCovariance::kInformation;
   constexpr int kRecords = 40;
@@ -304,7 +307,8 @@ TEST(SpectralCalibration, ReachesTheSameMinimumFromFarStarts) {
 }
 
 // A car 3 % heavier, with other inertias, than its vehicle file, at speed: with the
-// masses fixed at the file's values the dampers come out biased; freed, they do not.
+// masses fixed at the file's values the dampers come out biased; freed, as they are by
+// default at speed, they do not.
 TEST(SpectralCalibration, FreesTheMassesOfACarWhoseLoadIsNotKnown) {
   const Vehicle v = LoadVehicle("reference_sedan");
   Vehicle loaded = v;
@@ -315,12 +319,12 @@ TEST(SpectralCalibration, FreesTheMassesOfACarWhoseLoadIsNotKnown) {
   loaded.corner(Corner::kRR).unsprung_mass *= 0.97;
   const CrossSpectrum spectrum = SpectrumOf(Record(loaded, {}, "iso8608:C", 300, 3), 100);
   const RoadOptions road = ParseRoad("iso8608:C", 15.0);
+  SpectralCalibrationOptions known;
+  known.masses = MassFit::kKnown;
   const CalibrationSummary fixed =
-      CalibrateFromSpectrum(v, CornerLayout(v), spectrum, road, v, {});
-  SpectralCalibrationOptions options;
-  options.free_masses = true;
+      CalibrateFromSpectrum(v, CornerLayout(v), spectrum, road, v, known);
   const CalibrationSummary freed =
-      CalibrateFromSpectrum(v, CornerLayout(v), spectrum, road, v, options);
+      CalibrateFromSpectrum(v, CornerLayout(v), spectrum, road, v, {});
   EXPECT_GT(fixed.covariance_scale, 1.5);
   EXPECT_LT(freed.covariance_scale, 1.2);
   double worst_fixed = 0;
@@ -339,6 +343,18 @@ TEST(SpectralCalibration, FreesTheMassesOfACarWhoseLoadIsNotKnown) {
   ASSERT_NE(freed.Find("sprung_mass"), nullptr);
   EXPECT_NEAR(freed.Find("sprung_mass")->value / v.sprung_mass, 1.03, 0.01);
   EXPECT_NE(freed.Find("RR.unsprung_mass"), nullptr);
+}
+
+TEST(SpectralCalibration, FreesTheMassesByDefaultAtSpeedOnly) {
+  const RoadOptions standing = ParseRoad("white", std::nullopt);
+  const RoadOptions driven = ParseRoad("iso8608:C", 15.0);
+  SpectralCalibrationOptions options;
+  EXPECT_FALSE(FitsMasses(options, standing));
+  EXPECT_TRUE(FitsMasses(options, driven));
+  options.masses = MassFit::kKnown;
+  EXPECT_FALSE(FitsMasses(options, driven));
+  options.masses = MassFit::kFree;
+  EXPECT_TRUE(FitsMasses(options, standing));
 }
 
 TEST(SpectralCalibration, RefusesBadInputByName) {

@@ -29,6 +29,17 @@ enum class SpectralCovariance {
   kInformation,
 };
 
+// Whether the spectral fit estimates the masses beside the springs and dampers. Freed,
+// the 7 masses and inertias are fitted within 0.5-2x nominal (eq. 11.8 of
+// docs/spectral_fit.md), for cars whose load or wheel assemblies are not known exactly,
+// and reported as the parameters "sprung_mass", "pitch_inertia", "roll_inertia" and
+// "FL.unsprung_mass" .. "RR.unsprung_mass".
+enum class MassFit {
+  kKnown,        // the vehicle file's masses, as given
+  kFree,         // fitted, standing and at speed
+  kFreeAtSpeed,  // fitted on a road driven at speed (speed > 0), known standing
+};
+
 struct SpectralCalibrationOptions {
   // Welch segments (Hann window, 50 % overlap), s; the resolution is 1 / segment.
   double segment_duration = 20.48;
@@ -38,10 +49,9 @@ struct SpectralCalibrationOptions {
   // At speed, give the rear wheels inputs of their own beside the delayed front tracks
   // (eq. 11.5 of docs/spectral_fit.md).
   bool rear_inputs = true;
-  // Also fit the masses (within 0.5-2x nominal; eq. 11.8), for cars whose load or wheel
-  // assemblies are not known exactly: reported as the parameters "sprung_mass",
-  // "pitch_inertia", "roll_inertia" and "FL.unsprung_mass" .. "RR.unsprung_mass".
-  bool free_masses = false;
+  // Which masses are fitted too (eq. 11.8): by default at speed, where a mass a few
+  // percent off biases the springs and dampers (docs/spectral_fit.md §2).
+  MassFit masses = MassFit::kFreeAtSpeed;
   // The record was sampled with no anti-alias filter (as the simulator samples): the
   // model adds the spectrum folded from f - fs and f + fs (eq. 11.10). Off for a record
   // low-pass filtered before sampling.
@@ -68,6 +78,9 @@ struct SpectralCalibrationOptions {
 
   bool IsValid(std::string* error) const;
 };
+
+// Whether a fit with `options` on `road` estimates the masses.
+bool FitsMasses(const SpectralCalibrationOptions& options, const RoadOptions& road);
 
 // The estimator of the record's spectrum with `options`' segment and band, for a record
 // of `channels` channels at `sample_rate` Hz. Throws Error (bad input) for invalid
