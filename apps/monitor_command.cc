@@ -19,8 +19,27 @@ struct MonitorArgs {
   std::string layout;
   std::string vehicle;
   MonitorOptions options;
+  std::string band = "body";
   std::string output;
 };
+
+// The band's preset (body: MonitorOptions' defaults; ride: RideBandMonitorOptions), with
+// the options given on the command line over it.
+MonitorOptions OptionsOf(const MonitorArgs& args, const CLI::App& cmd) {
+  if (args.band != "body" && args.band != "ride") {
+    ThrowBadInput(fmt::format("--band must be body or ride, got '{}'", args.band));
+  }
+  MonitorOptions o = args.band == "ride" ? RideBandMonitorOptions() : MonitorOptions();
+  o.recording = args.options.recording;
+  o.first_lag = args.options.first_lag;
+  o.blocks = args.options.blocks;
+  o.false_alarm = args.options.false_alarm;
+  if (cmd.count("--band-high") > 0) o.band_high_hz = args.options.band_high_hz;
+  if (cmd.count("--order") > 0) o.order = args.options.order;
+  if (cmd.count("--null-vectors") > 0) o.null_vectors = args.options.null_vectors;
+  if (cmd.count("--block-rows") > 0) o.block_rows = args.options.block_rows;
+  return o;
+}
 
 // The sensitivity test's table (eq. 9.7).
 std::string LocationReport(const ChangeLocation& location) {
@@ -36,7 +55,8 @@ std::string LocationReport(const ChangeLocation& location) {
   return out;
 }
 
-void Run(MonitorArgs& args) {
+void Run(MonitorArgs& args, const CLI::App& cmd) {
+  args.options = OptionsOf(args, cmd);
   if (!args.layout.empty())
     args.options.recording.channels = LoadLayout(args.layout).names();
   std::string error;
@@ -57,12 +77,13 @@ void Run(MonitorArgs& args) {
         LayoutInChannelOrder(LayoutOrCorners(args.layout, *vehicle), channels));
   }
   std::cout << fmt::format(
-      "Subspace test of {} against {} ({:g} Hz, {} block rows from lag {}, order {}):\n"
+      "Subspace test of {} against {} ({:g}-{:g} Hz analysed at {:g} Hz, {} block "
+      "rows from lag {}, order {}):\n"
       "  chi2 = {:.2f} with {} degrees of freedom, p = {:.3g}; threshold {:.2f} at a "
       "false-alarm rate of {:g}: {}\n",
-      args.recording, args.reference, reference.sample_rate, reference.block_rows,
-      args.options.first_lag, args.options.order, r.chi2, r.dof, r.p_value, r.threshold,
-      args.options.false_alarm,
+      args.recording, args.reference, reference.band_low_hz, reference.band_high_hz,
+      reference.sample_rate, reference.block_rows, args.options.first_lag,
+      args.options.order, r.chi2, r.dof, r.p_value, r.threshold, args.options.false_alarm,
       r.alarm ? "ALARM (the structure has changed)" : "no alarm");
   if (location) std::cout << LocationReport(*location);
   if (!args.output.empty()) {
@@ -91,18 +112,27 @@ void AddMonitorCommand(CLI::App& root) {
                       VehicleOptionHelp() + ")");
   cmd->add_option("--fs", o.recording.sample_rate,
                   "sampling rate, Hz, for recordings without a time column");
-  cmd->add_option("--band-high", o.band_high_hz, "upper end of the tested band, Hz")
+  cmd->add_option("--band", args->band,
+                  "the band tested: body (0.5-5 Hz, the body modes: order 6, 2 null "
+                  "vectors) or ride (0-20 Hz at 50 Hz: order 8, 4 null vectors, 10 block "
+                  "rows; far more power for damper losses, no sensitivity test; "
+                  "docs/monitor.md §5)")
       ->capture_default_str();
+  cmd->add_option("--band-high", o.band_high_hz,
+                  "upper end of the tested band, Hz (default: the band's)");
+  cmd->add_option("--block-rows", o.block_rows,
+                  "block rows of the Hankel matrix (default: the band's; body: "
+                  "ceil(fs / (2 f_low)))");
   cmd->add_option("--first-lag", o.first_lag,
                   "lag of the Hankel matrix's first block, in analysed samples; above "
                   "the front-to-rear wheel delay it makes the test robust to another "
                   "speed (docs/monitor.md)")
       ->capture_default_str();
-  cmd->add_option("--order", o.order, "model order of the reference subspace")
-      ->capture_default_str();
+  cmd->add_option("--order", o.order,
+                  "model order of the reference subspace (default: the band's)");
   cmd->add_option("--null-vectors", o.null_vectors,
-                  "left singular vectors beyond the order used by the test")
-      ->capture_default_str();
+                  "left singular vectors beyond the order used by the test (default: "
+                  "the band's)");
   cmd->add_option("--blocks", o.blocks, "data blocks per record for the covariance")
       ->capture_default_str();
   cmd->add_option("--false-alarm", o.false_alarm, "false-alarm rate of the threshold")
@@ -110,7 +140,7 @@ void AddMonitorCommand(CLI::App& root) {
   cmd->add_option("-o,--output", args->output,
                   "write {chi2, dof, p_value, threshold, alarm} (with --vehicle also "
                   "points_to and sensitivity) as JSON");
-  cmd->callback([args] { Run(*args); });
+  cmd->callback([args, cmd] { Run(*args, *cmd); });
 }
 
 }  // namespace suspcal::apps

@@ -8,10 +8,12 @@
 // Prints Markdown tables and the ROC of both detectors for 25 % damper losses, and
 // writes the ROC as an SVG picture.
 // Usage: fault_detection [VEHICLE=reference_sedan [TEST_ROAD=white [BASELINE_COUNT=200
-//                         [PER_FAULT=10 [HEALTHY=100 [SVG=roc.svg [MASSES]]]]]]]
-// MASSES: free-masses fits each car's masses standing too (calibrate --free-masses),
+//                         [PER_FAULT=10 [HEALTHY=100 [SVG=roc.svg [SETTING...]]]]]]]
+// SETTING: free-masses fits each car's masses standing too (calibrate --free-masses),
 // known-masses takes them as the file's at speed too (calibrate --known-masses); by
-// default they are fitted at speed only, as calibrate does.
+// default they are fitted at speed only, as calibrate does. ride-band runs the monitor
+// over the ride band (monitor --band ride), which has no sensitivity test: its
+// detections are alarms alone.
 // TEST_ROAD: white (standing) or iso8608:A..H (at 15 m/s).
 #include <fmt/format.h>
 
@@ -73,6 +75,9 @@ Recording Simulate(const Vehicle& nominal, std::uint64_t seed, int index,
 
 // Which masses the spectral fit frees (calibrate --free-masses, --known-masses).
 MassFit masses = MassFit::kFreeAtSpeed;
+// The monitor's band, and whether its sensitivity test locates the change (body band).
+MonitorOptions monitor_options;
+bool locates = true;
 
 Run Detect(const Vehicle& nominal, const MonitorReference* reference, std::uint64_t seed,
            int index, const std::vector<Fault>& faults, const std::string& road) {
@@ -94,8 +99,8 @@ Run Detect(const Vehicle& nominal, const MonitorReference* reference, std::uint6
   }
   if (reference != nullptr) {
     try {
-      run.monitor = TestRecording(*reference, r.data, r.info, MonitorOptions());
-      run.location = LocateChange(*reference, run.monitor, nominal, layout);
+      run.monitor = TestRecording(*reference, r.data, r.info, monitor_options);
+      if (locates) run.location = LocateChange(*reference, run.monitor, nominal, layout);
       run.tested = true;
     } catch (const Error&) {
     }
@@ -104,9 +109,10 @@ Run Detect(const Vehicle& nominal, const MonitorReference* reference, std::uint6
     try {
       const Recording own = Simulate(nominal, seed, index, {}, "white", 1);
       const MonitorReference self =
-          BuildMonitorReference(own.data, own.info, MonitorOptions());
-      run.self_monitor = TestRecording(self, r.data, r.info, MonitorOptions());
-      run.self_location = LocateChange(self, run.self_monitor, nominal, layout);
+          BuildMonitorReference(own.data, own.info, monitor_options);
+      run.self_monitor = TestRecording(self, r.data, r.info, monitor_options);
+      if (locates)
+        run.self_location = LocateChange(self, run.self_monitor, nominal, layout);
       run.self_tested = true;
     } catch (const Error&) {
     }
@@ -190,7 +196,8 @@ double Quantile(double alpha, int dof) {
 }
 
 // Monitor with its false-alarm rate swept: a detection is an alarm whose sensitivity
-// test points to the faulty damper. With the fleet's reference car or each car's own.
+// test points to the faulty damper (an alarm alone in the ride band). With the fleet's
+// reference car or each car's own.
 std::vector<RocPoint> MonitorRoc(const std::vector<Run>& tests, bool own_reference) {
   std::vector<RocPoint> roc;
   for (double alpha :
@@ -206,7 +213,7 @@ std::vector<RocPoint> MonitorRoc(const std::vector<Run>& tests, bool own_referen
         alarms += alarm;
       } else if (IsQuarterDamperLoss(t.faults)) {
         ++faulty;
-        detected += alarm && l.parts.front().part == PartName(t.faults[0]);
+        detected += alarm && (!locates || l.parts.front().part == PartName(t.faults[0]));
       }
     }
     roc.push_back({alpha, static_cast<double>(alarms) / healthy,
@@ -284,9 +291,15 @@ int main(int argc, char** argv) {
   const int per_fault = argc > 4 ? std::atoi(argv[4]) : 10;
   const int healthy_count = argc > 5 ? std::atoi(argv[5]) : 100;
   const std::string svg = argc > 6 ? argv[6] : "roc.svg";
-  const std::string mass_fit = argc > 7 ? argv[7] : "";
-  if (mass_fit == "free-masses") masses = MassFit::kFree;
-  if (mass_fit == "known-masses") masses = MassFit::kKnown;
+  for (int k = 7; k < argc; ++k) {
+    const std::string setting = argv[k];
+    if (setting == "free-masses") masses = MassFit::kFree;
+    if (setting == "known-masses") masses = MassFit::kKnown;
+    if (setting == "ride-band") {
+      monitor_options = RideBandMonitorOptions();
+      locates = false;
+    }
+  }
   const Vehicle nominal = LoadVehicle(vehicle_name);
 
   // The baseline fleet (seed 1, white road standing), without the monitor.
@@ -357,8 +370,8 @@ int main(int argc, char** argv) {
         "| %s | %zu | %d | %d | %d | %s | %d | %s |\n",
         healthy ? "healthy (no flag, no alarm)" : FaultToString(cases[first][0]).c_str(),
         last - first, with_baseline, with_nominal, alarms,
-        healthy ? "-" : std::to_string(located).c_str(), self_alarms,
-        healthy ? "-" : std::to_string(self_located).c_str());
+        healthy || !locates ? "-" : std::to_string(located).c_str(), self_alarms,
+        healthy || !locates ? "-" : std::to_string(self_located).c_str());
     first = last;
   }
   const std::vector<RocPoint> baseline_roc = BaselineRoc(tests, baseline);

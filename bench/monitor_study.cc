@@ -2,7 +2,8 @@
 // variance and the Kolmogorov-Smirnov distance to chi2(dof)), the alarm rate on healthy
 // records of another road, the detection rate of each fault and how often the
 // sensitivity test points to the faulty part. Prints Markdown.
-// Usage: monitor_study [seeds=40 [first_lag=1]]
+// Usage: monitor_study [seeds=40 [first_lag=1 [band=body|ride]]]
+//        (band ride: RideBandMonitorOptions, without the sensitivity test)
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -20,8 +21,8 @@ namespace {
 
 using namespace suspcal;
 
-MonitorOptions StudyOptions(int first_lag) {
-  MonitorOptions options;
+MonitorOptions StudyOptions(int first_lag, const std::string& band) {
+  MonitorOptions options = band == "ride" ? RideBandMonitorOptions() : MonitorOptions();
   options.first_lag = first_lag;
   return options;
 }
@@ -45,7 +46,9 @@ Outcome RunOnce(const MonitorReference& reference, const MonitorOptions& monitor
   Outcome out;
   out.test = TestRecording(reference, y,
                            problems::SimulatedRecordInfo(layout, options, y), monitor);
-  out.location = LocateChange(reference, out.test, v, layout);
+  // The sensitivity test is made for the body band only (LocateChange).
+  const bool body_band = monitor.band_high_hz == MonitorOptions().band_high_hz;
+  if (body_band) out.location = LocateChange(reference, out.test, v, layout);
   return out;
 }
 
@@ -55,7 +58,8 @@ std::string PartOf(const Fault& f) { return ParameterName(f.corner, f.part); }
 
 int main(int argc, char** argv) {
   const int seeds = std::max(5, std::atoi(argc > 1 ? argv[1] : "40"));
-  const MonitorOptions monitor = StudyOptions(argc > 2 ? std::atoi(argv[2]) : 1);
+  const MonitorOptions monitor =
+      StudyOptions(argc > 2 ? std::atoi(argv[2]) : 1, argc > 3 ? argv[3] : "body");
   const Vehicle v = LoadVehicle("reference");
   const SensorLayout layout = CornerLayout(v);
   SimulationOptions ref_options;

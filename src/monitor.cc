@@ -204,6 +204,8 @@ MonitorReference Reference(const RecordingInfo& info, const MonitorOptions& opti
   r.source = info.path;
   r.channels = info.channels;
   r.sample_rate = a.rate;
+  r.band_low_hz = options.band_low_hz;
+  r.band_high_hz = options.band_high_hz;
   r.block_rows = a.block_rows;
   r.first_lag = options.first_lag;
   r.subspace = svd.matrixU().leftCols(options.order);
@@ -257,15 +259,20 @@ MonitorResult Test(const MonitorReference& reference, const RecordingInfo& info,
   return result;
 }
 
-// The projector on the span of the model's body-mode observability matrix (eq. 9.6):
-// block row r of O is Phi Lambda^r, Phi the body modes' shapes at the sensors and
-// Lambda their poles at the analysed rate, split into real and imaginary columns.
-Eigen::MatrixXd ModelProjector(const Vehicle& vehicle, const SensorLayout& layout,
-                               int block_rows, double rate) {
+// The real columns of the model's observability matrix in the reference's band
+// (eq. 9.6): block row r of O is Phi Lambda^r, Phi the shapes at the sensors of the
+// modes whose frequency lies in the band and Lambda their poles at the analysed rate,
+// split into real and imaginary columns.
+std::vector<Eigen::VectorXd> ModelObservability(const Vehicle& vehicle,
+                                                const SensorLayout& layout,
+                                                const MonitorReference& reference) {
   const int l = layout.size();
+  const int block_rows = reference.block_rows;
+  const double rate = reference.sample_rate;
   std::vector<Eigen::VectorXd> columns;
   for (const Mode& m : ComputeModes(vehicle, layout)) {
-    if (!IsBodyMode(m.label)) continue;
+    if (m.frequency_hz < reference.band_low_hz || m.frequency_hz > reference.band_high_hz)
+      continue;
     const std::complex<double> z = std::exp(m.eigenvalue / rate);
     Eigen::VectorXcd o(block_rows * l);
     std::complex<double> power = 1;
@@ -275,7 +282,16 @@ Eigen::MatrixXd ModelProjector(const Vehicle& vehicle, const SensorLayout& layou
     // An overdamped mode's pole is real and gives one column.
     if (o.imag().norm() > 1e-9 * o.real().norm()) columns.push_back(o.imag());
   }
-  Eigen::MatrixXd basis(block_rows * l, static_cast<int>(columns.size()));
+  return columns;
+}
+
+// The projector on the span of ModelObservability's columns.
+Eigen::MatrixXd ModelProjector(const Vehicle& vehicle, const SensorLayout& layout,
+                               const MonitorReference& reference) {
+  const std::vector<Eigen::VectorXd> columns =
+      ModelObservability(vehicle, layout, reference);
+  Eigen::MatrixXd basis(reference.block_rows * layout.size(),
+                        static_cast<int>(columns.size()));
   for (size_t k = 0; k < columns.size(); ++k) basis.col(k) = columns[k];
   const Eigen::HouseholderQR<Eigen::MatrixXd> qr(basis);
   const Eigen::MatrixXd q =
@@ -304,8 +320,7 @@ Eigen::MatrixXd ResidualSensitivity(const MonitorReference& reference,
         Vehicle v = nominal;
         part.Set(part.Get(nominal) * std::exp(sign * kStep), &v);
         dz += sign / (2 * kStep) * reference.null_space.transpose() *
-              ModelProjector(v, layout, reference.block_rows, reference.sample_rate) *
-              reference.subspace;
+              ModelProjector(v, layout, reference) * reference.subspace;
       }
       jacobian.col(column++) = Eigen::Map<const Eigen::VectorXd>(dz.data(), dz.size());
       names->push_back(part.Name());
@@ -325,12 +340,13 @@ ChangeLocation LocateChange(const MonitorReference& reference,
     ThrowBadInput(fmt::format("the layout has {} sensors, the reference {} channels",
                               layout.size(), reference.channels.size()));
   }
-  constexpr int kBodyModeColumns = 6;
-  if (reference.subspace.cols() != kBodyModeColumns) {
-    ThrowBadInput(
-        fmt::format("the sensitivity test needs the order {} of the three body "
-                    "modes, the reference has {}",
-                    kBodyModeColumns, reference.subspace.cols()));
+  const size_t model_order = ModelObservability(nominal, layout, reference).size();
+  if (static_cast<Eigen::Index>(model_order) != reference.subspace.cols()) {
+    ThrowBadInput(fmt::format(
+        "the sensitivity test needs the order {} of the vehicle's modes in the band "
+        "{:g}-{:g} Hz, the reference has {}",
+        model_order, reference.band_low_hz, reference.band_high_hz,
+        reference.subspace.cols()));
   }
   const Eigen::Index p = reference.null_space.cols() * reference.subspace.cols();
   if (result.residual.size() != p || result.covariance.rows() != p ||
@@ -362,6 +378,15 @@ ChangeLocation LocateChange(const MonitorReference& reference,
       [](const PartSensitivity& a, const PartSensitivity& b) { return a.chi2 > b.chi2; });
   if (result.alarm) location.points_to = location.parts.front().part;
   return location;
+}
+
+MonitorOptions RideBandMonitorOptions() {
+  MonitorOptions options;
+  options.band_high_hz = 20;
+  options.order = 8;
+  options.null_vectors = 4;
+  options.block_rows = 10;
+  return options;
 }
 
 bool MonitorOptions::IsValid(std::string* error) const {

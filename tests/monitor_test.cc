@@ -116,6 +116,51 @@ TEST_F(Monitor, LocatingNeedsTheBodyModeOrderAndTheSensors) {
   }
 }
 
+// The ride band (RideBandMonitorOptions) sees a 50 % damper loss, which the body band
+// finds in under half the records (docs/monitor.md §3), and stays quiet on healthy
+// records; its subspace is not the model's modes', so it does not locate.
+TEST(MonitorRideBand, SeesAHalfWornDamperAndDoesNotLocate) {
+  const Vehicle v = LoadVehicle("reference");
+  const SensorLayout layout = CornerLayout(v);
+  const MonitorOptions options = RideBandMonitorOptions();
+  const auto record = [&](std::uint64_t seed, const std::vector<Fault>& faults) {
+    SimulationOptions simulation;
+    simulation.noise_snr_db = 30;
+    simulation.seed = seed;
+    simulation.faults = faults;
+    return problems::SimulatedRecord(v, layout, simulation);
+  };
+  const auto info = [&](const Eigen::MatrixXd& y) {
+    SimulationOptions simulation;
+    return problems::SimulatedRecordInfo(layout, simulation, y);
+  };
+  const Eigen::MatrixXd reference_record = record(1, {});
+  const MonitorReference reference =
+      BuildMonitorReference(reference_record, info(reference_record), options);
+  EXPECT_DOUBLE_EQ(reference.sample_rate, 50.0);
+  for (std::uint64_t seed : {2, 3}) {
+    SCOPED_TRACE(seed);
+    const Eigen::MatrixXd healthy = record(seed, {});
+    const MonitorResult quiet = TestRecording(reference, healthy, info(healthy), options);
+    EXPECT_EQ(quiet.dof, 32);
+    EXPECT_FALSE(quiet.alarm) << quiet.chi2;
+    for (const char* fault : {"FL:damper:0.5", "RR:damper:0.5"}) {
+      const Eigen::MatrixXd worn = record(seed, {ParseFault(fault)});
+      const MonitorResult r = TestRecording(reference, worn, info(worn), options);
+      EXPECT_TRUE(r.alarm) << fault << ": chi2 " << r.chi2;
+      EXPECT_LT(r.p_value, quiet.p_value) << fault;
+    }
+  }
+  try {
+    LocateChange(reference, MonitorResult(), v, layout);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::kBadInput);
+    EXPECT_NE(std::string(e.what()).find("the reference has 8"), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(MonitorStatistics, ChiSquareTailMatchesKnownValues) {
   EXPECT_NEAR(ChiSquareUpperTail(3.841458820694124, 1), 0.05, 1e-9);
   EXPECT_NEAR(ChiSquareUpperTail(26.21696730553585, 12), 0.01, 1e-9);

@@ -34,10 +34,19 @@ struct MonitorOptions {
   bool IsValid(std::string* error) const;
 };
 
+// The test over the whole ride band (docs/monitor.md §5): 0-20 Hz analysed at 50 Hz,
+// order 8, 4 null vectors, 10 block rows (lags of 0.02-0.38 s). Its subspace holds the
+// body modes and part of the wheel hops, whose damping a damper sets nearly alone: it
+// sees damper losses that the body band hardly does. The sensitivity test does not
+// apply to it (its order is not that of the model's modes in the band).
+MonitorOptions RideBandMonitorOptions();
+
 // What a reference recording leaves for the test (eq. 9.1-9.2).
 struct MonitorReference {
   std::string source;
   std::vector<std::string> channels;
+  double band_low_hz = 0;  // the band tested, Hz
+  double band_high_hz = 0;
   double sample_rate = 0;  // of the analysed (decimated) signal, Hz
   int block_rows = 0;
   int first_lag = 1;
@@ -91,9 +100,10 @@ MonitorResult TestRecording(const MonitorReference& reference,
                             const RecordingInfo& info, const MonitorOptions& options);
 
 // Which corner's spring or damper the change points to (eqs. 9.6-9.7): the sensitivity
-// of the residual to each part, from `nominal`'s body modes at `layout` (the sensors in
-// the recordings' channel order) and the reference's Hankel geometry. Throws Error (bad
-// input) when the reference's order is not twice the model's three body modes, or the
+// of the residual to each part, from `nominal`'s modes in the reference's band at
+// `layout` (the sensors in the recordings' channel order) and the reference's Hankel
+// geometry. Throws Error (bad input) when the reference's order is not that of the
+// model's modes in the band (6 for the three body modes of the default band), or the
 // layout's size differs from the reference's channels.
 ChangeLocation LocateChange(const MonitorReference& reference,
                             const MonitorResult& result, const Vehicle& nominal,
