@@ -314,7 +314,7 @@ int main(int argc, char** argv) {
   // The monitor's reference: the baseline fleet's first car.
   const Recording reference_record = Simulate(nominal, 1, 1, {}, "white");
   const MonitorReference reference = BuildMonitorReference(
-      reference_record.data, reference_record.info, MonitorOptions());
+      reference_record.data, reference_record.info, monitor_options);
 
   std::vector<std::vector<Fault>> cases(healthy_count);
   for (Corner c : kAllCorners) {

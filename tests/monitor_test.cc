@@ -7,6 +7,7 @@
 #include "problems/simulated_record.h"
 #include "suspcal/error.h"
 #include "suspcal/fault.h"
+#include "suspcal/road.h"
 
 namespace suspcal {
 namespace {
@@ -114,6 +115,32 @@ TEST_F(Monitor, LocatingNeedsTheBodyModeOrderAndTheSensors) {
     EXPECT_EQ(e.kind(), ErrorKind::kBadInput);
     EXPECT_NE(std::string(e.what()).find("order 6"), std::string::npos) << e.what();
   }
+}
+
+// At speed the front-to-rear delay is part of the structure (docs/monitor.md §4): with a
+// reference recorded at the same speed, another road class (four times the roughness of
+// ISO 8608 C) raises no alarm, and a strongly worn damper does.
+TEST(MonitorAtSpeed, ToleratesAnotherRoadAtTheReferencesSpeed) {
+  const Vehicle v = LoadVehicle("reference");
+  const SensorLayout layout = CornerLayout(v);
+  const auto record = [&](const char* road, std::uint64_t seed,
+                          const std::vector<Fault>& faults) {
+    SimulationOptions simulation;
+    simulation.noise_snr_db = 30;
+    simulation.seed = seed;
+    simulation.faults = faults;
+    simulation.road = ParseRoad(road, 15.0);
+    const Eigen::MatrixXd y = problems::SimulatedRecord(v, layout, simulation);
+    return std::pair(y, problems::SimulatedRecordInfo(layout, simulation, y));
+  };
+  const auto [ref, ref_info] = record("iso8608:C", 1, {});
+  const MonitorReference reference = BuildMonitorReference(ref, ref_info, {});
+  const auto [rougher, rougher_info] = record("iso8608:D", 2, {});
+  const MonitorResult other_road = TestRecording(reference, rougher, rougher_info, {});
+  EXPECT_FALSE(other_road.alarm) << other_road.chi2;
+  const auto [worn, worn_info] = record("iso8608:C", 2, {ParseFault("FL:damper:0.8")});
+  const MonitorResult faulty = TestRecording(reference, worn, worn_info, {});
+  EXPECT_TRUE(faulty.alarm) << faulty.chi2;
 }
 
 // The ride band (RideBandMonitorOptions) sees a 50 % damper loss, which the body band
