@@ -112,11 +112,12 @@ void AddMonitorCommand(CLI::App& root) {
                       VehicleOptionHelp() + ")");
   cmd->add_option("--fs", o.recording.sample_rate,
                   "sampling rate, Hz, for recordings without a time column");
-  cmd->add_option("--band", args->band,
-                  "the band tested: body (0.5-5 Hz, the body modes: order 6, 2 null "
-                  "vectors) or ride (0-20 Hz at 50 Hz: order 8, 4 null vectors, 10 block "
-                  "rows; far more power for damper losses, no sensitivity test; "
-                  "docs/monitor.md §5)")
+  cmd->add_option(
+         "--band", args->band,
+         "the band tested: body (0.5-5 Hz, the body modes: order 6, 2 null "
+         "vectors) or ride (0.5-20 Hz at 50 Hz: order 8, 4 null vectors, 10 block "
+         "rows; far more power for damper losses, no sensitivity test; "
+         "docs/monitor.md §5)")
       ->capture_default_str();
   cmd->add_option("--band-high", o.band_high_hz,
                   "upper end of the tested band, Hz (default: the band's)");

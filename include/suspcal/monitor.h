@@ -34,7 +34,7 @@ struct MonitorOptions {
   bool IsValid(std::string* error) const;
 };
 
-// The test over the whole ride band (docs/monitor.md §5): 0-20 Hz analysed at 50 Hz,
+// The test over the whole ride band (docs/monitor.md §5): 0.5-20 Hz analysed at 50 Hz,
 // order 8, 4 null vectors, 10 block rows (lags of 0.02-0.38 s). Its subspace holds the
 // body modes and part of the wheel hops, whose damping a damper sets nearly alone: it
 // sees damper losses that the body band hardly does. The sensitivity test does not
