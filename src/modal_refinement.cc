@@ -185,12 +185,15 @@ double ClosestPoles(const problems::ModalSpectrumModel& model,
   return closest;
 }
 
-// Why the refined poles cannot be reported, or "" when they can.
+// Why the refined poles cannot be reported, or "" when they can; `culprit` is the mode
+// to blame when one is (it left the band or reached a damping limit), else -1.
 std::string Implausible(const problems::ModalSpectrumModel& model,
                         const std::vector<double>& theta, double low, double high,
-                        bool repeated_poles) {
+                        bool repeated_poles, int* culprit) {
+  *culprit = -1;
   for (int r = 0; r < model.modes(); ++r) {
     const double f = theta[model.ModeOffset(r)], zeta = theta[model.ModeOffset(r) + 1];
+    *culprit = r;
     if (f < low || f > high) {
       return fmt::format("a mode moved to {:.3f} Hz, outside the band", f);
     }
@@ -198,6 +201,7 @@ std::string Implausible(const problems::ModalSpectrumModel& model,
       return fmt::format("the mode at {:.3f} Hz reached the damping limit", f);
     }
   }
+  *culprit = -1;
   double where = 0;
   if (ClosestPoles(model, theta, repeated_poles, &where) < kMergedPoles)
     return fmt::format("two modes merged at {:.3f} Hz", where);
@@ -283,8 +287,9 @@ void Report(const problems::ModalSpectrumModel& model, const std::vector<double>
 struct Fit {
   std::vector<int> references;
   std::vector<double> theta;
-  double deviance = 0;       // -2 ln L (eq. 6.15)
-  double closest_poles = 0;  // ClosestPoles
+  double deviance = 0;        // -2 ln L (eq. 6.15)
+  double closest_poles = 0;   // ClosestPoles
+  int implausible_mode = -1;  // the mode that made the fit implausible (Implausible)
 };
 
 // The residual of `spectrum` under the model of modes scaled at `references`.
@@ -351,6 +356,7 @@ bool FitModes(const CrossSpectrum& spectrum, const ModalRefinementOptions& optio
               const std::vector<IdentifiedMode>& modes, Fit* fit,
               ModalRefinementSummary* summary) {
   const double low = spectrum.frequencies.front(), high = spectrum.frequencies.back();
+  fit->implausible_mode = -1;
   fit->references = References(modes);
   problems::ModalSpectrumResidual residual =
       ResidualFor(spectrum, options, fit->references);
@@ -363,7 +369,8 @@ bool FitModes(const CrossSpectrum& spectrum, const ModalRefinementOptions& optio
     return false;
   }
   if (!FitAll(&residual, low, high, options, &fit->theta, summary)) return false;
-  summary->message = Implausible(model, fit->theta, low, high, options.repeated_poles);
+  summary->message = Implausible(model, fit->theta, low, high, options.repeated_poles,
+                                 &fit->implausible_mode);
   if (!summary->message.empty()) return false;
   fit->deviance = residual.Deviance(fit->theta.data());
   fit->closest_poles = ClosestPoles(model, fit->theta, options.repeated_poles);
@@ -482,10 +489,14 @@ bool RefineFrom(const CrossSpectrum& spectrum, const ModalRefinementOptions& opt
   }
   std::sort(start.begin(), start.end(),
             [](const auto& a, const auto& b) { return a.frequency_hz < b.frequency_hz; });
-  if (!FitModes(spectrum, options, start, fit, summary) ||
-      !RemoveSpuriousModes(spectrum, options, &start, fit, summary)) {
-    return false;
+  // A start mode the fit moves out of the band or to a damping limit is not there: it
+  // is dropped and the rest refitted.
+  while (!FitModes(spectrum, options, start, fit, summary)) {
+    if (fit->implausible_mode < 0 || start.size() < 2) return false;
+    start.erase(start.begin() + fit->implausible_mode);
+    ++summary->dropped;
   }
+  if (!RemoveSpuriousModes(spectrum, options, &start, fit, summary)) return false;
   if (from_candidates) summary->candidates = static_cast<int>(start.size());
   AddMissedModes(spectrum, options, candidates, &start, fit, summary);
   *refined = std::move(start);

@@ -260,5 +260,32 @@ TEST(ModalRefinement, KeepsARepeatedPairOfDistinctShapes) {
   EXPECT_LT(Mac(modes[0].shape, modes[1].shape), 0.5);
 }
 
+// A start mode that is not in the record, near the band's top, is moved out of the band
+// by the fit: it is dropped and the true mode refined, rather than the whole fit lost.
+TEST(ModalRefinement, DropsAStartModeTheFitMovesOutOfTheBand) {
+  const std::vector<testing::TrueMode> truth = {{11.0, 0.25, {1.0, 0.5, 0.2}}};
+  const double fs = 50;
+  const Eigen::MatrixXd y = testing::ModalProcess(truth, fs, 1200 * 50, 3, 0.3);
+  CrossSpectrumEstimator estimator(3, fs, 256, 5, 20);
+  estimator.Consume(y);
+  std::vector<IdentifiedMode> modes(2);
+  modes[0].frequency_hz = 10.8;
+  modes[0].damping_ratio = 0.2;
+  modes[0].shape = Eigen::Vector3cd(1.0, 0.4, 0.3);
+  modes[1].frequency_hz = 19.6;
+  modes[1].damping_ratio = 0.3;
+  modes[1].shape = Eigen::Vector3cd(0.2, -1.0, 0.5);
+  ModalRefinementOptions options;
+  options.band_low_hz = 5;
+  options.band_high_hz = 20;
+  const ModalRefinementSummary summary =
+      RefineModes(estimator.Result(), options, &modes, {});
+  ASSERT_TRUE(summary.refined) << summary.message;
+  EXPECT_EQ(summary.dropped, 1);
+  ASSERT_EQ(modes.size(), 1u);
+  EXPECT_NEAR(modes[0].frequency_hz, 11.0, 4 * modes[0].frequency_std);
+  EXPECT_NEAR(modes[0].damping_ratio, 0.25, 4 * modes[0].damping_ratio_std);
+}
+
 }  // namespace
 }  // namespace suspcal

@@ -50,7 +50,9 @@ struct ModalRefinementSummary {
   double band_high_hz = 0;
   int bins = 0;              // frequencies fitted
   int modes = 0;             // refined (those inside the band, after `dropped`)
-  int dropped = 0;           // SSI modes inside the band the likelihood found spurious
+  int dropped = 0;           // start modes inside the band the likelihood found
+                             // spurious, or the fit moved out of it or to a damping
+                             // limit
   bool model_start = false;  // the fit kept started from the model's modes (eq. 6.18)
   int candidates = 0;        // modes of SSI's relaxed selection the likelihood kept
   int added = 0;             // other modes SSI missed that the likelihood found (6.17)
