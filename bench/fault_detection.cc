@@ -222,10 +222,10 @@ std::vector<RocPoint> MonitorRoc(const std::vector<Run>& tests, bool own_referen
   return roc;
 }
 
-void PrintRoc(const char* title, const char* threshold,
+void PrintRoc(const std::string& title, const char* threshold,
               const std::vector<RocPoint>& roc) {
   std::printf("\n#### %s\n\n| %s | false-alarm rate | detection rate |\n|---|---|---|\n",
-              title, threshold);
+              title.c_str(), threshold);
   for (const RocPoint& p : roc) {
     std::printf("| %g | %.3f | %.3f |\n", p.threshold, p.false_alarm, p.detection);
   }
@@ -298,6 +298,10 @@ int main(int argc, char** argv) {
     if (setting == "ride-band") {
       monitor_options = RideBandMonitorOptions();
       locates = false;
+    }
+    if (setting != "free-masses" && setting != "known-masses" && setting != "ride-band") {
+      std::fprintf(stderr, "unknown setting %s\n", setting.c_str());
+      return 2;
     }
   }
   const Vehicle nominal = LoadVehicle(vehicle_name);
@@ -379,14 +383,16 @@ int main(int argc, char** argv) {
   const std::vector<RocPoint> own_roc = MonitorRoc(tests, true);
   PrintRoc("ROC of calibrate + baseline (25 % damper losses against healthy vehicles)",
            "z threshold", baseline_roc);
-  PrintRoc(
-      "ROC of monitor + sensitivity, fleet reference (25 % damper losses against healthy "
-      "vehicles)",
-      "false-alarm rate asked", monitor_roc);
-  PrintRoc(
-      "ROC of monitor + sensitivity, each car's own reference (25 % damper losses "
-      "against healthy vehicles)",
-      "false-alarm rate asked", own_roc);
+  const std::string monitor = locates ? "monitor + sensitivity" : "monitor, ride band";
+  const std::string detection = locates ? "" : "; an alarm is a detection";
+  PrintRoc(fmt::format("ROC of {}, fleet reference (25 % damper losses against healthy "
+                       "vehicles{})",
+                       monitor, detection),
+           "false-alarm rate asked", monitor_roc);
+  PrintRoc(fmt::format("ROC of {}, each car's own reference (25 % damper losses "
+                       "against healthy vehicles{})",
+                       monitor, detection),
+           "false-alarm rate asked", own_roc);
   WriteSvg(svg,
            fmt::format("{}, test road {}: 25 % damper losses", vehicle_name, test_road),
            baseline_roc, monitor_roc, own_roc);
