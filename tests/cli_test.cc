@@ -288,7 +288,7 @@ TEST(Cli, CalibratePrintsTheCornerTableAndWritesJson) {
 TEST(Cli, CalibrateAtSpeedFreesTheMassesByDefault) {
   const std::string csv = Dir() + "/iso.csv", json = Dir() + "/iso.json";
   ASSERT_EQ(
-      RunCli("simulate --road iso8608:C --duration 300 --noise-snr 30 -o " + csv).status,
+      RunCli("simulate --road iso8608:C --duration 120 --noise-snr 30 -o " + csv).status,
       0);
   const auto parameter_names = [&](const std::string& options) {
     const Result r = RunCli("calibrate " + csv + " --vehicle reference --speed 15 " +
