@@ -117,29 +117,38 @@ TEST_F(Monitor, LocatingNeedsTheBodyModeOrderAndTheSensors) {
   }
 }
 
+// A simulated record of the reference sedan, 30 dB noise, with its description.
+struct SimulatedTestRecord {
+  Eigen::MatrixXd data;
+  RecordingInfo info;
+};
+SimulatedTestRecord Simulated(const std::string& road, double speed, std::uint64_t seed,
+                              const std::vector<Fault>& faults) {
+  const Vehicle v = LoadVehicle("reference");
+  SimulationOptions simulation;
+  simulation.noise_snr_db = 30;
+  simulation.seed = seed;
+  simulation.faults = faults;
+  simulation.road = ParseRoad(road, speed);
+  SimulatedTestRecord r;
+  r.data = problems::SimulatedRecord(v, CornerLayout(v), simulation);
+  r.info = problems::SimulatedRecordInfo(CornerLayout(v), simulation, r.data);
+  return r;
+}
+
 // At speed the front-to-rear delay is part of the structure (docs/monitor.md §4): with a
 // reference recorded at the same speed, another road class (four times the roughness of
 // ISO 8608 C) raises no alarm, and a strongly worn damper does.
 TEST(MonitorAtSpeed, ToleratesAnotherRoadAtTheReferencesSpeed) {
-  const Vehicle v = LoadVehicle("reference");
-  const SensorLayout layout = CornerLayout(v);
-  const auto record = [&](const char* road, std::uint64_t seed,
-                          const std::vector<Fault>& faults) {
-    SimulationOptions simulation;
-    simulation.noise_snr_db = 30;
-    simulation.seed = seed;
-    simulation.faults = faults;
-    simulation.road = ParseRoad(road, 15.0);
-    const Eigen::MatrixXd y = problems::SimulatedRecord(v, layout, simulation);
-    return std::pair(y, problems::SimulatedRecordInfo(layout, simulation, y));
-  };
-  const auto [ref, ref_info] = record("iso8608:C", 1, {});
-  const MonitorReference reference = BuildMonitorReference(ref, ref_info, {});
-  const auto [rougher, rougher_info] = record("iso8608:D", 2, {});
-  const MonitorResult other_road = TestRecording(reference, rougher, rougher_info, {});
+  const SimulatedTestRecord ref = Simulated("iso8608:C", 15, 1, {});
+  const MonitorReference reference = BuildMonitorReference(ref.data, ref.info, {});
+  const SimulatedTestRecord rougher = Simulated("iso8608:D", 15, 2, {});
+  const MonitorResult other_road =
+      TestRecording(reference, rougher.data, rougher.info, {});
   EXPECT_FALSE(other_road.alarm) << other_road.chi2;
-  const auto [worn, worn_info] = record("iso8608:C", 2, {ParseFault("FL:damper:0.8")});
-  const MonitorResult faulty = TestRecording(reference, worn, worn_info, {});
+  const SimulatedTestRecord worn =
+      Simulated("iso8608:C", 15, 2, {ParseFault("FL:damper:0.8")});
+  const MonitorResult faulty = TestRecording(reference, worn.data, worn.info, {});
   EXPECT_TRUE(faulty.alarm) << faulty.chi2;
 }
 
@@ -148,38 +157,26 @@ TEST(MonitorAtSpeed, ToleratesAnotherRoadAtTheReferencesSpeed) {
 // records; its subspace is not the model's modes', so it does not locate.
 TEST(MonitorRideBand, SeesAHalfWornDamperAndDoesNotLocate) {
   const Vehicle v = LoadVehicle("reference");
-  const SensorLayout layout = CornerLayout(v);
   const MonitorOptions options = RideBandMonitorOptions();
-  const auto record = [&](std::uint64_t seed, const std::vector<Fault>& faults) {
-    SimulationOptions simulation;
-    simulation.noise_snr_db = 30;
-    simulation.seed = seed;
-    simulation.faults = faults;
-    return problems::SimulatedRecord(v, layout, simulation);
-  };
-  const auto info = [&](const Eigen::MatrixXd& y) {
-    SimulationOptions simulation;
-    return problems::SimulatedRecordInfo(layout, simulation, y);
-  };
-  const Eigen::MatrixXd reference_record = record(1, {});
-  const MonitorReference reference =
-      BuildMonitorReference(reference_record, info(reference_record), options);
+  const SimulatedTestRecord ref = Simulated("white", 0, 1, {});
+  const MonitorReference reference = BuildMonitorReference(ref.data, ref.info, options);
   EXPECT_DOUBLE_EQ(reference.sample_rate, 50.0);
   for (std::uint64_t seed : {2, 3}) {
     SCOPED_TRACE(seed);
-    const Eigen::MatrixXd healthy = record(seed, {});
-    const MonitorResult quiet = TestRecording(reference, healthy, info(healthy), options);
+    const SimulatedTestRecord healthy = Simulated("white", 0, seed, {});
+    const MonitorResult quiet =
+        TestRecording(reference, healthy.data, healthy.info, options);
     EXPECT_EQ(quiet.dof, 32);
     EXPECT_FALSE(quiet.alarm) << quiet.chi2;
     for (const char* fault : {"FL:damper:0.5", "RR:damper:0.5"}) {
-      const Eigen::MatrixXd worn = record(seed, {ParseFault(fault)});
-      const MonitorResult r = TestRecording(reference, worn, info(worn), options);
+      const SimulatedTestRecord worn = Simulated("white", 0, seed, {ParseFault(fault)});
+      const MonitorResult r = TestRecording(reference, worn.data, worn.info, options);
       EXPECT_TRUE(r.alarm) << fault << ": chi2 " << r.chi2;
       EXPECT_LT(r.p_value, quiet.p_value) << fault;
     }
   }
   try {
-    LocateChange(reference, MonitorResult(), v, layout);
+    LocateChange(reference, MonitorResult(), v, CornerLayout(v));
     FAIL() << "expected an error";
   } catch (const Error& e) {
     EXPECT_EQ(e.kind(), ErrorKind::kBadInput);
