@@ -2,8 +2,9 @@
 // variance and the Kolmogorov-Smirnov distance to chi2(dof)), the alarm rate on healthy
 // records of another road, the detection rate of each fault and how often the
 // sensitivity test points to the faulty part. Prints Markdown.
-// Usage: monitor_study [seeds=40 [first_lag=1 [band=body|ride]]]
-//        (band ride: RideBandMonitorOptions, without the sensitivity test)
+// Usage: monitor_study [seeds=40 [first_lag=1 [band=body|ride [ORDER NULL ROWS]]]]
+//        (band ride: RideBandMonitorOptions, without the sensitivity test; ORDER, NULL
+//        and ROWS replace the band's order, null vectors and block rows)
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -21,9 +22,15 @@ namespace {
 
 using namespace suspcal;
 
-MonitorOptions StudyOptions(int first_lag, const std::string& band) {
+MonitorOptions StudyOptions(int argc, char** argv) {
+  const std::string band = argc > 3 ? argv[3] : "body";
   MonitorOptions options = band == "ride" ? RideBandMonitorOptions() : MonitorOptions();
-  options.first_lag = first_lag;
+  options.first_lag = argc > 2 ? std::atoi(argv[2]) : 1;
+  if (argc > 6) {
+    options.order = std::atoi(argv[4]);
+    options.null_vectors = std::atoi(argv[5]);
+    options.block_rows = std::atoi(argv[6]);
+  }
   return options;
 }
 
@@ -58,8 +65,7 @@ std::string PartOf(const Fault& f) { return ParameterName(f.corner, f.part); }
 
 int main(int argc, char** argv) {
   const int seeds = std::max(5, std::atoi(argc > 1 ? argv[1] : "40"));
-  const MonitorOptions monitor =
-      StudyOptions(argc > 2 ? std::atoi(argv[2]) : 1, argc > 3 ? argv[3] : "body");
+  const MonitorOptions monitor = StudyOptions(argc, argv);
   const Vehicle v = LoadVehicle("reference");
   const SensorLayout layout = CornerLayout(v);
   SimulationOptions ref_options;
