@@ -49,7 +49,8 @@ void BM_SsiCovOrdersTo120(benchmark::State& state) { SsiCov(state, false); }
 // correlations; the Toeplitz matrix and its decomposition (240 x 240); the eigenvalues
 // of the system matrices of orders 2-120 with the shapes of the poles in the default
 // band and damping limits, as the SSI takes them (it spreads the orders over the
-// cores), and as a baseline the full eigen-decompositions (values and all vectors).
+// cores), and without the shapes; as a baseline the full eigen-decompositions (values
+// and all vectors).
 void BM_StageCorrelations(benchmark::State& state) {
   for (auto _ : state)
     benchmark::DoNotOptimize(suspcal::ComputeCorrelations(Record(), 100, 119, 1));
@@ -82,11 +83,15 @@ const std::vector<suspcal::internal::SystemMatrices>& SystemsOfAllOrders() {
   return all;
 }
 
-void BM_StageEigenAllOrders(benchmark::State& state) {
+void EigenAllOrders(benchmark::State& state, bool shapes) {
   const suspcal::SsiOptions limits;
   for (auto _ : state) {
     for (const auto& system : SystemsOfAllOrders()) {
       const suspcal::internal::SystemEigenSolver eig(system);
+      if (!shapes) {
+        benchmark::DoNotOptimize(eig.eigenvalues().data());
+        continue;
+      }
       for (Eigen::Index k = 0; k < eig.eigenvalues().size(); ++k) {
         const std::complex<double> mu = eig.eigenvalues()(k);
         if (!(mu.imag() > 0)) continue;
@@ -99,6 +104,12 @@ void BM_StageEigenAllOrders(benchmark::State& state) {
       }
     }
   }
+}
+
+void BM_StageEigenAllOrders(benchmark::State& state) { EigenAllOrders(state, true); }
+// The same without the shapes: the Hessenberg and real Schur forms alone.
+void BM_StageEigenvaluesAllOrders(benchmark::State& state) {
+  EigenAllOrders(state, false);
 }
 
 void BM_StageEigenAllOrdersFullDecomposition(benchmark::State& state) {
@@ -145,6 +156,7 @@ BENCHMARK(BM_SsiCovOrdersTo120WithUncertainty)
 BENCHMARK(BM_StageCorrelations)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_StageToeplitzSvd)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_StageEigenAllOrders)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_StageEigenvaluesAllOrders)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_StageEigenAllOrdersFullDecomposition)
     ->Unit(benchmark::kMillisecond)
     ->MinTime(2.0);
