@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <fstream>
 
 #include "internal/embedded_files.h"
 #include "internal/json_io.h"
@@ -150,6 +151,14 @@ Vehicle LoadVehicle(const std::string& name_or_path) {
   if (const auto* shipped = FindShipped(name_or_path)) {
     return ParseVehicleJson(shipped->text,
                             fmt::format("shipped vehicle {}", shipped->name));
+  }
+  if (!std::ifstream(name_or_path)) {
+    std::string names = kReferenceAlias;
+    for (const auto& shipped : internal::ShippedVehicles())
+      names += fmt::format(", {}", shipped.name);
+    ThrowBadInput(fmt::format(
+        "vehicle {}: cannot open it as a file, and it names no shipped vehicle ({})",
+        name_or_path, names));
   }
   return ParseVehicleJson(internal::ReadTextFile(name_or_path), name_or_path);
 }

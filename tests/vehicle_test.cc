@@ -153,5 +153,20 @@ TEST(Vehicle, MissingFileIsBadInput) {
   }
 }
 
+// A mistyped shipped name is neither a file nor a shipped vehicle: the message lists
+// the names there are.
+TEST(Vehicle, UnknownNameListsTheShippedVehicles) {
+  try {
+    LoadVehicle("midsize_SUV");
+    ADD_FAILURE();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::kBadInput);
+    const std::string message = e.what();
+    EXPECT_NE(message.find("vehicle midsize_SUV"), std::string::npos) << message;
+    for (const char* name : {"reference_sedan", "midsize_suv"})
+      EXPECT_NE(message.find(name), std::string::npos) << message;
+  }
+}
+
 }  // namespace
 }  // namespace suspcal
