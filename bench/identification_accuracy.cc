@@ -10,6 +10,8 @@
 //                                                    refinement and the bounds)
 //        identification_accuracy hops [seeds=10]    (the wheel hops: SSI's, and refined
 //                                                    in their own band)
+//        identification_accuracy sigma [seeds=20]   (the body modes' sigma at speed
+//                                                    against their errors)
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -22,6 +24,7 @@
 
 #include "problems/simulated_record.h"
 #include "suspcal/fault.h"
+#include "suspcal/fleet.h"
 #include "suspcal/identification.h"
 #include "suspcal/modal.h"
 #include "suspcal/modal_refinement.h"
@@ -39,15 +42,18 @@ struct Sample {
 };
 
 // One run, as `identify --vehicle` makes it (the nominal vehicle its model, whatever
-// the faults simulated): the identified, labelled modes keyed by label, and in
-// `from_model` whether the refinement kept its fit started from the model's modes (of
-// the hop band's when `hop_band`, else the body band's).
+// the faults simulated, and whatever car when `simulated` is given): the identified,
+// labelled modes keyed by label, and in `from_model` whether the refinement kept its fit
+// started from the model's modes (of the hop band's when `hop_band`, else the body
+// band's).
 std::map<std::string, Sample> RunOnce(const Vehicle& vehicle,
                                       const SimulationOptions& options,
                                       IdentificationOptions identification = {},
-                                      bool* from_model = nullptr, bool hop_band = false) {
+                                      bool* from_model = nullptr, bool hop_band = false,
+                                      const Vehicle* simulated = nullptr) {
   const SensorLayout layout = CornerLayout(vehicle);
-  const Eigen::MatrixXd y = problems::SimulatedRecord(vehicle, layout, options);
+  const Vehicle& car = simulated != nullptr ? *simulated : vehicle;
+  const Eigen::MatrixXd y = problems::SimulatedRecord(car, layout, options);
   const RecordingInfo info =
       problems::SimulatedRecordInfo(layout, options, y, "simulated");
   identification.model = IdentificationOptions::Model{vehicle, layout};
@@ -56,8 +62,7 @@ std::map<std::string, Sample> RunOnce(const Vehicle& vehicle,
     *from_model = (hop_band ? r.hop_refinement : r.refinement).model_start;
   }
   LabelModes(vehicle, layout, &r);
-  const std::vector<Mode> truth =
-      ComputeModes(ApplyFaults(vehicle, options.faults), layout);
+  const std::vector<Mode> truth = ComputeModes(ApplyFaults(car, options.faults), layout);
   std::map<std::string, Sample> found;
   for (size_t k = 0; k < r.modes.size(); ++k) {
     ModeLabel label;
@@ -353,6 +358,76 @@ int RefinementStudy(int seeds) {
 
 int LengthStudy(int seeds);
 
+// The reported sigma of the body modes at speed against their errors: both vehicles,
+// healthy, ISO 8608 class C at 15 m/s, as `identify --vehicle NAME --speed 15
+// --no-refine-hops` runs; the car simulated is the nominal vehicle, whose modes also
+// start the refinement (eq. 6.18), or one of a fleet with the default manufacturing
+// spread (SampleVehicle), which the nominal model does not start at. The error is
+// against the simulated car's own modes. Besides the mean sigma, its median (robust to
+// a run whose information is nearly singular) and the RMS of error / sigma, which is
+// 1 when each run's sigma is right.
+int SigmaStudy(int seeds) {
+  std::printf(
+      "### Sigma at speed (ISO 8608 C, 15 m/s, healthy, seeds 1-%d, 10 min, 30 dB)\n\n"
+      "| vehicle | car | mode | found | quantity | RMS error | mean sigma | median sigma "
+      "| mean sigma / RMS error | RMS of error / sigma |\n"
+      "|---|---|---|---|---|---|---|---|---|---|\n",
+      seeds);
+  const char* labels[] = {"bounce", "pitch", "roll"};
+  for (const char* name : {"reference", "midsize_suv"}) {
+    const Vehicle vehicle = LoadVehicle(name);
+    for (bool spread : {false, true}) {
+      SimulationOptions options;
+      options.road = ParseRoad("iso8608:C", 15.0);
+      options.noise_snr_db = 30;
+      IdentificationOptions identification;
+      identification.input_delay_s = InputDelay(options.road, vehicle.wheelbase());
+      identification.refine_hops = false;
+      std::map<std::string, std::vector<Sample>> samples;
+      for (int seed = 1; seed <= seeds; ++seed) {
+        options.seed = seed;
+        const Vehicle car =
+            spread ? SampleVehicle(vehicle, ManufacturingSpread(), 1, seed) : vehicle;
+        const auto found =
+            RunOnce(vehicle, options, identification, nullptr, false, &car);
+        for (const char* label : labels) {
+          const auto it = found.find(label);
+          if (it != found.end()) samples[label].push_back(it->second);
+        }
+      }
+      for (const char* label : labels) {
+        for (bool damping : {false, true}) {
+          std::vector<double> error, sigma;
+          for (const Sample& v : samples[label]) {
+            const double s = damping ? v.sigma_zeta : v.sigma_f;
+            if (!std::isfinite(s) || !(s > 0)) continue;
+            error.push_back(damping ? v.zeta - v.zeta_true : v.f - v.f_true);
+            sigma.push_back(s);
+          }
+          const size_t n = error.size();
+          if (n < 3) continue;
+          double mse = 0, mean_sigma = 0, z2 = 0;
+          for (size_t k = 0; k < n; ++k) {
+            mse += error[k] * error[k] / n;
+            mean_sigma += sigma[k] / n;
+            z2 += std::pow(error[k] / sigma[k], 2) / n;
+          }
+          std::vector<double> sorted = sigma;
+          std::sort(sorted.begin(), sorted.end());
+          const double median =
+              n % 2 ? sorted[n / 2] : 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]);
+          std::printf(
+              "| %s | %s | %s | %zu/%d | %s | %.4f | %.4f | %.4f | %.2f | %.2f |\n", name,
+              spread ? "fleet spread" : "nominal", label, samples[label].size(), seeds,
+              damping ? "zeta" : "f [Hz]", std::sqrt(mse), mean_sigma, median,
+              mean_sigma / std::sqrt(mse), std::sqrt(z2));
+        }
+      }
+    }
+  }
+  return 0;
+}
+
 // The wheel hops standing, healthy and with the FL damper 50 % worn: as SSI gives them
 // (the hop band not refined), and refined from 5 Hz (the default) and from 7 Hz.
 int HopStudy(int seeds) {
@@ -389,6 +464,8 @@ int main(int argc, char** argv) {
   if (argc > 1 && std::string(argv[1]) == "refine")
     return RefinementStudy(argc > 2 ? std::atoi(argv[2]) : 20);
   if (argc > 1 && std::string(argv[1]) == "long") return LongRecordBias();
+  if (argc > 1 && std::string(argv[1]) == "sigma")
+    return SigmaStudy(argc > 2 ? std::atoi(argv[2]) : 20);
   if (argc > 1 && std::string(argv[1]) == "hops")
     return HopStudy(argc > 2 ? std::atoi(argv[2]) : 10);
   if (argc > 1 && std::string(argv[1]) == "delay")
