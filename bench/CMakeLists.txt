@@ -10,7 +10,8 @@ target_link_libraries(calibration_benchmark PRIVATE Ceres::ceres)
 # Accuracy study (a plain program: many seeds, prints Markdown tables).
 add_executable(identification_accuracy identification_accuracy.cc)
 target_link_libraries(identification_accuracy PRIVATE suspcal fmt::fmt suspcal_warnings)
-target_include_directories(identification_accuracy PRIVATE ${PROJECT_SOURCE_DIR})
+target_include_directories(identification_accuracy PRIVATE ${PROJECT_SOURCE_DIR}
+                           ${PROJECT_SOURCE_DIR}/src)
 
 add_executable(calibration_accuracy calibration_accuracy.cc)
 target_link_libraries(calibration_accuracy PRIVATE suspcal fmt::fmt Threads::Threads

@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "internal/statistics.h"
 #include "problems/simulated_record.h"
 #include "suspcal/fault.h"
 #include "suspcal/fleet.h"
@@ -412,15 +413,11 @@ int SigmaStudy(int seeds) {
             mean_sigma += sigma[k] / n;
             z2 += std::pow(error[k] / sigma[k], 2) / n;
           }
-          std::vector<double> sorted = sigma;
-          std::sort(sorted.begin(), sorted.end());
-          const double median =
-              n % 2 ? sorted[n / 2] : 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]);
           std::printf(
               "| %s | %s | %s | %zu/%d | %s | %.4f | %.4f | %.4f | %.2f | %.2f |\n", name,
               spread ? "fleet spread" : "nominal", label, samples[label].size(), seeds,
-              damping ? "zeta" : "f [Hz]", std::sqrt(mse), mean_sigma, median,
-              mean_sigma / std::sqrt(mse), std::sqrt(z2));
+              damping ? "zeta" : "f [Hz]", std::sqrt(mse), mean_sigma,
+              internal::Median(sigma), mean_sigma / std::sqrt(mse), std::sqrt(z2));
         }
       }
     }

@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "internal/json_io.h"
+#include "internal/statistics.h"
 #include "suspcal/error.h"
 #include "suspcal/fault.h"
 
@@ -38,11 +39,7 @@ const PartBaseline& PartOf(const Baseline& b, int p) {
   return IsDamper(p) ? b.dampers[Index(PartCorner(p))] : b.springs[Index(PartCorner(p))];
 }
 
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
+using internal::Median;
 
 // Robust standard deviation: 1.4826 x the median absolute deviation (eq. 8.1), which
 // equals the standard deviation for normal data (Rousseeuw & Croux, JASA 88(424), 1993).

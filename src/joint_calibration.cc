@@ -16,6 +16,7 @@
 #include "internal/calibration_setup.h"
 #include "internal/json_io.h"
 #include "internal/parallel.h"
+#include "internal/statistics.h"
 #include "problems/modal_residual.h"
 #include "problems/random_effect_residual.h"
 #include "suspcal/error.h"
@@ -47,11 +48,7 @@ struct JointVehicle {
   Eigen::MatrixXd posterior;  // covariance of theta given the fleet (eq. 8.10)
 };
 
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 == 1 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
+using internal::Median;
 
 // A spectral calibration with the correlation of its corner values: the joint fit takes
 // its likelihood as the Gaussian about its estimates (eq. 8.11).

@@ -11,6 +11,7 @@
 
 #include "internal/parallel.h"
 #include "internal/ssi_core.h"
+#include "internal/statistics.h"
 #include "suspcal/error.h"
 
 namespace suspcal {
@@ -198,12 +199,7 @@ std::vector<std::vector<int>> ClusterPoles(const std::vector<const Pole*>& poles
   return clusters;
 }
 
-double Median(std::vector<double> values) {
-  const size_t half = values.size() / 2;
-  std::nth_element(values.begin(), values.begin() + half, values.end());
-  if (values.size() % 2 == 1) return values[half];
-  return 0.5 * (values[half] + *std::max_element(values.begin(), values.begin() + half));
-}
+using internal::Median;
 
 // Population standard deviation.
 double StandardDeviation(const std::vector<double>& values) {

@@ -1,0 +1,23 @@
+// Small statistics shared by the library's estimators and the benchmarks.
+#ifndef SUSPCAL_INTERNAL_STATISTICS_H_
+#define SUSPCAL_INTERNAL_STATISTICS_H_
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+namespace suspcal::internal {
+
+// The median: the middle value, or the mean of the two middle values for an even count;
+// NaN for none.
+inline double Median(std::vector<double> values) {
+  if (values.empty()) return NAN;
+  const size_t half = values.size() / 2;
+  std::nth_element(values.begin(), values.begin() + half, values.end());
+  if (values.size() % 2 == 1) return values[half];
+  return 0.5 * (values[half] + *std::max_element(values.begin(), values.begin() + half));
+}
+
+}  // namespace suspcal::internal
+
+#endif  // SUSPCAL_INTERNAL_STATISTICS_H_
