@@ -56,6 +56,19 @@ void BM_StageCorrelations(benchmark::State& state) {
     benchmark::DoNotOptimize(suspcal::ComputeCorrelations(Record(), 100, 119, 1));
 }
 
+// The correlations of the same record by each way of summing them (eq. 2.2; 1 the
+// matrix products, 2 the FFTs, 0 the choice of their cost model), to a largest lag of
+// 29-239, in one block and in the 50 blocks of the uncertainty, on both cores.
+void BM_Correlations(benchmark::State& state) {
+  const auto method = static_cast<suspcal::CorrelationMethod>(state.range(0));
+  const int max_lag = static_cast<int>(state.range(1));
+  const int blocks = static_cast<int>(state.range(2));
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(
+        suspcal::ComputeCorrelations(Record(), 100, max_lag, blocks, method));
+  }
+}
+
 const suspcal::Correlations& Lags() {
   static const suspcal::Correlations c =
       suspcal::ComputeCorrelations(Record(), 100, 119, 1);
@@ -154,6 +167,11 @@ BENCHMARK(BM_SsiCovOrdersTo120WithUncertainty)
     ->Unit(benchmark::kMillisecond)
     ->MinTime(2.0);
 BENCHMARK(BM_StageCorrelations)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_Correlations)
+    ->ArgNames({"method", "max_lag", "blocks"})
+    ->ArgsProduct({{0, 1, 2}, {29, 59, 119, 239}, {1, 50}})
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(0.5);
 BENCHMARK(BM_StageToeplitzSvd)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_StageEigenAllOrders)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_StageEigenvaluesAllOrders)->Unit(benchmark::kMillisecond)->MinTime(2.0);

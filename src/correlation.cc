@@ -2,11 +2,80 @@
 
 #include <algorithm>
 #include <cassert>
+#include <cmath>
+#include <complex>
+#include <thread>
+#include <unsupported/Eigen/FFT>
 
 #include "internal/parallel.h"
 #include "suspcal/error.h"
 
 namespace suspcal {
+namespace {
+
+// Below this many products a run is summed on one core: starting threads would cost
+// more than they save.
+constexpr double kParallelProducts = 1 << 16;
+
+// How a run is cut for the FFTs (eq. 2.2): pieces of L - K samples, L a power of two
+// (the FFT's fastest lengths) chosen for the least transform work, pieces x L log2 L.
+struct FftPlan {
+  Eigen::Index length = 0;  // L
+  Eigen::Index step = 0;    // L - K: the samples of a piece
+  Eigen::Index pieces = 0;
+  double work = INFINITY;  // pieces x L log2 L
+};
+
+FftPlan PlanFft(int max_lag, Eigen::Index run) {
+  FftPlan best;
+  for (Eigen::Index length = 8; length <= (1 << 20); length *= 2) {
+    if (length <= max_lag) continue;
+    FftPlan plan;
+    plan.length = length;
+    plan.step = length - max_lag;
+    plan.pieces = (run + plan.step - 1) / plan.step;
+    plan.work = static_cast<double>(plan.pieces * length) * std::log2(length);
+    if (plan.work < best.work) best = plan;
+    if (plan.step >= run) break;  // longer transforms only add work
+  }
+  return best;
+}
+
+// Whether the FFTs are predicted faster for a run than the matrix products. The costs
+// are fitted to `identification_benchmark --benchmark_filter=BM_Correlations` on 4
+// channels (docs/identification.md §2): 0.15 ns a multiply-add of the products, 0.55 ns
+// a unit L log2 L of one real transform, 1 ns a sample of a pair's conjugate product
+// and lags.
+bool FftIsFaster(int channels, int max_lag, Eigen::Index run) {
+  const double l = channels, lags = max_lag + 1;
+  const FftPlan plan = PlanFft(max_lag, run);
+  const double direct = 0.15 * l * l * lags * static_cast<double>(run);
+  const double fft =
+      0.55 * (2 * l + l * l) * plan.work + l * l * static_cast<double>(plan.pieces) *
+                                               (static_cast<double>(plan.length) + lags);
+  return fft < direct;
+}
+
+}  // namespace
+
+// Per worker an FFT object (it caches its plans and twiddles), a padded signal or a
+// pair's lags, a cross-spectrum, and the half spectra of the piece's channels (0..l-1)
+// and of their lagged windows (l..2l-1); and each piece's lag sums, to be added in the
+// order of the pieces whatever the number of cores.
+struct CorrelationAccumulator::FftWork {
+  explicit FftWork(int workers, int channels)
+      : fft(workers),
+        buffer(workers),
+        product(workers),
+        spectra(workers, std::vector<std::vector<std::complex<double>>>(2 * channels)) {
+    for (auto& f : fft) f.SetFlag(Eigen::FFT<double>::HalfSpectrum);
+  }
+  std::vector<Eigen::FFT<double>> fft;
+  std::vector<std::vector<double>> buffer;
+  std::vector<std::vector<std::complex<double>>> product;
+  std::vector<std::vector<std::vector<std::complex<double>>>> spectra;
+  std::vector<Eigen::MatrixXd> piece_sums;  // (K + 1) x l², column a + l b
+};
 
 Eigen::MatrixXd Correlations::Sum(int lag) const {
   Eigen::MatrixXd sum = Eigen::MatrixXd::Zero(channels, channels);
@@ -23,8 +92,9 @@ Eigen::MatrixXd Correlations::BlockLag(int block, int lag) const {
 }
 
 CorrelationAccumulator::CorrelationAccumulator(int channels, int max_lag,
-                                               std::int64_t total_samples,
-                                               int num_blocks) {
+                                               std::int64_t total_samples, int num_blocks,
+                                               CorrelationMethod method)
+    : method_(method) {
   if (channels < 1 || max_lag < 1 || num_blocks < 1 ||
       total_samples < static_cast<std::int64_t>(num_blocks) * (max_lag + 1)) {
     ThrowBadInput(
@@ -41,6 +111,86 @@ CorrelationAccumulator::CorrelationAccumulator(int channels, int max_lag,
   c_.head.setZero(channels, max_lag + 1);
   c_.tail.setZero(channels, max_lag + 1);
   history_.setZero(channels, max_lag);
+}
+
+CorrelationAccumulator::CorrelationAccumulator(CorrelationAccumulator&&) noexcept =
+    default;
+CorrelationAccumulator& CorrelationAccumulator::operator=(
+    CorrelationAccumulator&&) noexcept = default;
+CorrelationAccumulator::~CorrelationAccumulator() = default;
+
+void CorrelationAccumulator::AddRunDirect(int block, std::int64_t t, Eigen::Index j,
+                                          Eigen::Index run) {
+  const int lag_max = c_.max_lag;
+  auto add_lag = [&](int k) {
+    // Products y_{s} y_{s-k}' for s = t .. t + run - 1 with s - k >= 0.
+    const Eigen::Index skip = std::clamp<std::int64_t>(k - t, 0, run);
+    const Eigen::Index len = run - skip;
+    if (len == 0) return;
+    const Eigen::Index later = lag_max + j + skip;
+    c_.block_sums[block][k].noalias() +=
+        work_.middleCols(later, len) * work_.middleCols(later - k, len).transpose();
+  };
+  // Each lag's sum is written by one thread, in the same order as serially, so the
+  // result does not depend on the number of cores.
+  if (static_cast<double>(run) * (lag_max + 1) >= kParallelProducts) {
+    internal::ParallelFor(lag_max + 1, add_lag);
+  } else {
+    for (int k = 0; k <= lag_max; ++k) add_lag(k);
+  }
+}
+
+// Eq. 2.2: with x_a the piece of channel a zero-padded to L and w_b the piece of
+// channel b with the K = max_lag samples before it, sum_s x_a(s) w_b(s + K - k) is the
+// entry (a, b) of lag k, read at K - k from the inverse transform of conj(X_a) W_b.
+// L >= piece + K keeps the circular correlation free of wrap-around; the samples before
+// the record's start are zeros in the history, so they add nothing.
+void CorrelationAccumulator::AddRunFft(int block, Eigen::Index j, Eigen::Index run) {
+  const int l = c_.channels, lag_max = c_.max_lag;
+  const FftPlan plan = PlanFft(lag_max, run);
+  if (!fft_) {
+    fft_ = std::make_unique<FftWork>(
+        std::max(1, static_cast<int>(std::thread::hardware_concurrency())), l);
+  }
+  FftWork& f = *fft_;
+  f.piece_sums.resize(plan.pieces);
+  auto piece = [&](int w, Eigen::Index p) {
+    const Eigen::Index first = j + p * plan.step;  // work_ column of its window
+    const Eigen::Index count = std::min(plan.step, run - p * plan.step);
+    std::vector<double>& x = f.buffer[w];
+    for (int q = 0; q < 2 * l; ++q) {
+      const bool window = q >= l;
+      const int channel = window ? q - l : q;
+      const Eigen::Index from = window ? first : first + lag_max;
+      const Eigen::Index n = window ? count + lag_max : count;
+      x.assign(plan.length, 0.0);
+      for (Eigen::Index s = 0; s < n; ++s) x[s] = work_(channel, from + s);
+      f.fft[w].fwd(f.spectra[w][q], x);
+    }
+    Eigen::MatrixXd& sums = f.piece_sums[p];
+    sums.resize(lag_max + 1, l * l);
+    std::vector<std::complex<double>>& product = f.product[w];
+    for (int b = 0; b < l; ++b) {
+      for (int a = 0; a < l; ++a) {
+        const auto &xa = f.spectra[w][a], &wb = f.spectra[w][l + b];
+        product.resize(xa.size());
+        for (size_t i = 0; i < xa.size(); ++i) product[i] = std::conj(xa[i]) * wb[i];
+        f.fft[w].inv(x, product, plan.length);
+        for (int k = 0; k <= lag_max; ++k) sums(k, a + l * b) = x[lag_max - k];
+      }
+    }
+  };
+  const bool parallel =
+      plan.pieces > 1 && static_cast<double>(run) * (lag_max + 1) >= kParallelProducts;
+  const int workers =
+      parallel ? static_cast<int>(std::min<Eigen::Index>(f.fft.size(), plan.pieces)) : 1;
+  internal::ParallelFor(workers, [&](int w) {
+    for (Eigen::Index p = w; p < plan.pieces; p += workers) piece(w, p);
+  });
+  for (const Eigen::MatrixXd& sums : f.piece_sums) {
+    for (int k = 0; k <= lag_max; ++k)
+      c_.block_sums[block][k] += sums.row(k).reshaped(l, l);
+  }
 }
 
 void CorrelationAccumulator::Add(const Eigen::Ref<const Eigen::MatrixXd>& chunk) {
@@ -60,24 +210,17 @@ void CorrelationAccumulator::Add(const Eigen::Ref<const Eigen::MatrixXd>& chunk)
     const int block = static_cast<int>(t * nb / c_.samples);
     const std::int64_t block_end = ((block + 1) * c_.samples + nb - 1) / nb;
     const Eigen::Index run = std::min<Eigen::Index>(m - j, block_end - t);
-    auto add_lag = [&](int k) {
-      // Products y_{s} y_{s-k}' for s = t .. t + run - 1 with s - k >= 0.
-      const Eigen::Index skip = std::clamp<std::int64_t>(k - t, 0, run);
-      const Eigen::Index len = run - skip;
-      if (len == 0) return;
-      const Eigen::Index later = lag_max + j + skip;
-      c_.block_sums[block][k].noalias() +=
-          work_.middleCols(later, len) * work_.middleCols(later - k, len).transpose();
-      c_.block_counts[block][k] += len;
-    };
-    // Each lag's sum is written by one thread, in the same order as serially, so the
-    // result does not depend on the number of cores.
-    constexpr Eigen::Index kParallelProducts = 1 << 16;
-    if (run * (lag_max + 1) >= kParallelProducts) {
-      internal::ParallelFor(lag_max + 1, add_lag);
+    const bool fft =
+        method_ == CorrelationMethod::kFft ||
+        (method_ == CorrelationMethod::kAuto && FftIsFaster(c_.channels, lag_max, run));
+    if (fft) {
+      AddRunFft(block, j, run);
     } else {
-      for (int k = 0; k <= lag_max; ++k) add_lag(k);
+      AddRunDirect(block, t, j, run);
     }
+    // Products y_s y_{s-k}' for s = t .. t + run - 1 with s - k >= 0.
+    for (int k = 0; k <= lag_max; ++k)
+      c_.block_counts[block][k] += run - std::clamp<std::int64_t>(k - t, 0, run);
     j += run;
   }
   // Keep the first and last max_lag + 1 samples and the history for the next chunk.
@@ -99,9 +242,10 @@ Correlations CorrelationAccumulator::Finish(double sample_rate) {
 }
 
 Correlations ComputeCorrelations(const Eigen::Ref<const Eigen::MatrixXd>& data,
-                                 double sample_rate, int max_lag, int num_blocks) {
+                                 double sample_rate, int max_lag, int num_blocks,
+                                 CorrelationMethod method) {
   CorrelationAccumulator accumulator(static_cast<int>(data.rows()), max_lag, data.cols(),
-                                     num_blocks);
+                                     num_blocks, method);
   constexpr Eigen::Index kChunk = 8192;
   for (Eigen::Index at = 0; at < data.cols(); at += kChunk) {
     accumulator.Add(data.middleCols(at, std::min(kChunk, data.cols() - at)));

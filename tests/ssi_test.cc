@@ -234,6 +234,38 @@ TEST(Correlations, ChunkedAccumulationEqualsDirectSums) {
   EXPECT_EQ(c.tail.col(5), y.col(999));
 }
 
+// The FFT path (eq. 2.2) against the matrix products, block by block: chunks of odd
+// length, which cut runs shorter than the largest lag, and the record's first samples,
+// where the products reach before the start.
+TEST(Correlations, FftSumsEqualTheMatrixProducts) {
+  std::mt19937_64 random(9);
+  std::normal_distribution<double> normal;
+  Eigen::MatrixXd y(4, 3000);
+  for (Eigen::Index k = 0; k < y.size(); ++k) y(k) = normal(random) * (1 + k % 4);
+  for (const int blocks : {1, 7, 40}) {  // 40: blocks of 75 samples, lags to 61
+    std::vector<Correlations> c;
+    for (const CorrelationMethod method :
+         {CorrelationMethod::kDirect, CorrelationMethod::kFft,
+          CorrelationMethod::kAuto}) {
+      CorrelationAccumulator acc(4, 61, 3000, blocks, method);
+      for (int at = 0; at < 3000; at += 999)
+        acc.Add(y.middleCols(at, std::min(999, 3000 - at)));
+      c.push_back(acc.Finish(10));
+    }
+    for (size_t m = 1; m < c.size(); ++m) {
+      for (int b = 0; b < blocks; ++b) {
+        const double scale = c[0].block_sums[b][0].norm();
+        for (int k = 0; k <= 61; ++k) {
+          EXPECT_LT((c[m].block_sums[b][k] - c[0].block_sums[b][k]).norm(), 1e-12 * scale)
+              << "method " << m << ", " << blocks << " blocks, block " << b << ", lag "
+              << k;
+          EXPECT_EQ(c[m].block_counts[b][k], c[0].block_counts[b][k]);
+        }
+      }
+    }
+  }
+}
+
 TEST(Preprocessing, DecimatorIsChunkInvariantAndLowPass) {
   const double fs = 100;
   Decimator whole(1, fs, 10, 8, 4), chunked(1, fs, 10, 8, 4);

@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 namespace suspcal {
@@ -33,12 +34,24 @@ struct Correlations {
   Eigen::MatrixXd BlockLag(int block, int lag) const;
 };
 
+// How the lagged products of a run of samples are summed (docs/identification.md eq.
+// 2.2): as matrix products (direct: l² (K + 1) multiply-adds a sample for l channels and
+// largest lag K), or through FFTs of pieces of the run zero-padded to a power of two L
+// and of their lagged windows (2l + l² real transforms of L log2 L a piece of L - K
+// samples). kAuto takes, run by run, the one a cost model fitted to this code's
+// benchmark predicts faster; the sums agree to rounding either way.
+enum class CorrelationMethod { kAuto, kDirect, kFft };
+
 // Accumulates Correlations from consecutive chunks of a record of known length.
 class CorrelationAccumulator {
  public:
   // `total_samples` fixes the block boundaries; `num_blocks` >= 1.
   CorrelationAccumulator(int channels, int max_lag, std::int64_t total_samples,
-                         int num_blocks);
+                         int num_blocks,
+                         CorrelationMethod method = CorrelationMethod::kAuto);
+  CorrelationAccumulator(CorrelationAccumulator&&) noexcept;
+  CorrelationAccumulator& operator=(CorrelationAccumulator&&) noexcept;
+  ~CorrelationAccumulator();
 
   // Adds the next chunk (channels x m); the chunks together must make up the record.
   void Add(const Eigen::Ref<const Eigen::MatrixXd>& chunk);
@@ -47,15 +60,25 @@ class CorrelationAccumulator {
   Correlations Finish(double sample_rate);
 
  private:
+  struct FftWork;  // transforms and spectra, kept between chunks
+
+  // Add to `block`'s sums the products whose later sample is one of the `run` samples
+  // from column max_lag + j of work_ (record sample t on).
+  void AddRunDirect(int block, std::int64_t t, Eigen::Index j, Eigen::Index run);
+  void AddRunFft(int block, Eigen::Index j, Eigen::Index run);
+
   Correlations c_;
+  CorrelationMethod method_;
   Eigen::MatrixXd history_;  // channels x max_lag: the samples before the chunk
   std::int64_t seen_ = 0;
-  Eigen::MatrixXd work_;
+  Eigen::MatrixXd work_;  // channels x (max_lag + chunk): history, then the chunk
+  std::unique_ptr<FftWork> fft_;
 };
 
 // Convenience: the correlations of an in-memory record (channels x samples).
 Correlations ComputeCorrelations(const Eigen::Ref<const Eigen::MatrixXd>& data,
-                                 double sample_rate, int max_lag, int num_blocks);
+                                 double sample_rate, int max_lag, int num_blocks,
+                                 CorrelationMethod method = CorrelationMethod::kAuto);
 
 }  // namespace suspcal
 
