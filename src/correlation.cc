@@ -28,7 +28,8 @@ struct FftPlan {
 
 FftPlan PlanFft(int max_lag, Eigen::Index run) {
   FftPlan best;
-  for (Eigen::Index length = 8; length <= (1 << 20); length *= 2) {
+  // The first length whose single piece holds the run ends the search.
+  for (Eigen::Index length = 8;; length *= 2) {
     if (length <= max_lag) continue;
     FftPlan plan;
     plan.length = length;
@@ -36,7 +37,7 @@ FftPlan PlanFft(int max_lag, Eigen::Index run) {
     plan.pieces = (run + plan.step - 1) / plan.step;
     plan.work = static_cast<double>(plan.pieces * length) * std::log2(length);
     if (plan.work < best.work) best = plan;
-    if (plan.step >= run) break;  // longer transforms only add work
+    if (plan.step >= run) break;
   }
   return best;
 }
