@@ -359,14 +359,6 @@ int RefinementStudy(int seeds) {
 
 int LengthStudy(int seeds);
 
-// The quantile of chi2(dof) at the normal quantile z, by Wilson and Hilferty's cube-root
-// approximation (Proc. Natl. Acad. Sci. 17, 1931): within 1 % at the 2.5 and 97.5 %
-// points from 9 degrees of freedom.
-double ChiSquareQuantile(double dof, double z) {
-  const double a = 2.0 / (9.0 * dof);
-  return dof * std::pow(1.0 - a + z * std::sqrt(a), 3);
-}
-
 // The reported sigma of the body modes at speed against their errors: both vehicles,
 // healthy, ISO 8608 class C at 15 m/s, as `identify --vehicle NAME --speed 15
 // --no-refine-hops` runs; the car simulated is the nominal vehicle, whose modes also
@@ -378,10 +370,9 @@ double ChiSquareQuantile(double dof, double z) {
 int SigmaStudy(int seeds) {
   std::printf(
       "### Sigma at speed (ISO 8608 C, 15 m/s, healthy, seeds 1-%d, 10 min, 30 dB)\n\n"
-      "| vehicle | car | mode | found | quantity | mean error | std of error | RMS error "
-      "| mean sigma | median sigma | mean sigma / std | its 95 %% interval "
-      "| RMS of error / sigma |\n"
-      "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+      "| vehicle | car | mode | found | quantity | RMS error | mean sigma | median sigma "
+      "| mean sigma / RMS error | RMS of error / sigma |\n"
+      "|---|---|---|---|---|---|---|---|---|---|\n",
       seeds);
   const char* labels[] = {"bounce", "pitch", "roll"};
   for (const char* name : {"reference", "midsize_suv"}) {
@@ -416,27 +407,17 @@ int SigmaStudy(int seeds) {
           }
           const size_t n = error.size();
           if (n < 3) continue;
-          double mean = 0, mse = 0, mean_sigma = 0, z2 = 0;
+          double mse = 0, mean_sigma = 0, z2 = 0;
           for (size_t k = 0; k < n; ++k) {
-            mean += error[k] / n;
             mse += error[k] * error[k] / n;
             mean_sigma += sigma[k] / n;
             z2 += std::pow(error[k] / sigma[k], 2) / n;
           }
-          const double std = std::sqrt((mse - mean * mean) * n / (n - 1.0));
-          // The true std lies within std sqrt((n - 1) / chi2) for chi2 between the
-          // 2.5 and 97.5 % points of chi2(n - 1), 95 % of the time.
-          const double dof = n - 1.0;
-          const double low =
-              mean_sigma * std::sqrt(ChiSquareQuantile(dof, -1.96) / dof) / std;
-          const double high =
-              mean_sigma * std::sqrt(ChiSquareQuantile(dof, 1.96) / dof) / std;
           std::printf(
-              "| %s | %s | %s | %zu/%d | %s | %+.4f | %.4f | %.4f | %.4f | %.4f | %.2f "
-              "| %.2f-%.2f | %.2f |\n",
-              name, spread ? "fleet spread" : "nominal", label, samples[label].size(),
-              seeds, damping ? "zeta" : "f [Hz]", mean, std, std::sqrt(mse), mean_sigma,
-              internal::Median(sigma), mean_sigma / std, low, high, std::sqrt(z2));
+              "| %s | %s | %s | %zu/%d | %s | %.4f | %.4f | %.4f | %.2f | %.2f |\n", name,
+              spread ? "fleet spread" : "nominal", label, samples[label].size(), seeds,
+              damping ? "zeta" : "f [Hz]", std::sqrt(mse), mean_sigma,
+              internal::Median(sigma), mean_sigma / std::sqrt(mse), std::sqrt(z2));
         }
       }
     }
