@@ -239,10 +239,13 @@ std::string RefinementText(const ModalRefinementSummary& summary) {
   }
   return fmt::format(
       "  refined {:g}-{:g} Hz by maximum likelihood from {}: {} modes ({} spurious "
-      "removed, {} weak SSI modes and {} others added), chi2 per residual {:.2f}\n",
+      "removed, {} weak SSI modes and {} others added), chi2 per residual {:.2f}{}\n",
       summary.band_low_hz, summary.band_high_hz,
       summary.model_start ? "the vehicle model's modes" : "SSI's modes", summary.modes,
-      summary.dropped, summary.candidates, summary.added, summary.chi2_per_residual);
+      summary.dropped, summary.candidates, summary.added, summary.chi2_per_residual,
+      summary.converged ? ""
+                        : "; NOT CONVERGED: the fit stopped at its iteration limit, "
+                          "so the modes and sigmas are where it stopped");
 }
 
 // x, or null when it is not finite.
@@ -263,6 +266,7 @@ nlohmann::ordered_json RefinementJson(const ModalRefinementSummary& r) {
           {"bins", r.bins},
           {"parameters", r.parameters},
           {"iterations", r.iterations},
+          {"converged", r.converged},
           {"chi2_per_residual", r.chi2_per_residual},
           {"deviance", r.refined ? FiniteOrNull(r.deviance) : nullptr}};
 }

@@ -112,10 +112,11 @@ bool FitLinearPart(problems::ModalSpectrumResidual* residual, std::vector<double
 }
 
 // The second stage: every unknown, reweighted (eq. 6.14). False when a model spectrum
-// stops being positive definite.
+// stops being positive definite; `converged` false when a round stopped at its
+// iteration limit.
 bool FitAll(problems::ModalSpectrumResidual* residual, double low, double high,
             const ModalRefinementOptions& options, std::vector<double>* theta,
-            ModalRefinementSummary* summary) {
+            bool* converged, ModalRefinementSummary* summary) {
   const problems::ModalSpectrumModel& model = residual->model();
   ceres::Problem::Options po;
   po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -129,6 +130,7 @@ bool FitAll(problems::ModalSpectrumResidual* residual, double low, double high,
     problem.SetParameterLowerBound(x, o + 1, kMinDamping);
     problem.SetParameterUpperBound(x, o + 1, kMaxDamping);
   }
+  *converged = true;
   for (int round = 0; round < options.reweightings; ++round) {
     // The linear start may leave the model indefinite at a bin; the measured spectrum's
     // whitening then stays for the first round.
@@ -139,6 +141,7 @@ bool FitAll(problems::ModalSpectrumResidual* residual, double low, double high,
     ceres::Solver::Summary solved;
     ceres::Solve(SolverOptions(options.max_iterations), &problem, &solved);
     summary->iterations += static_cast<int>(solved.iterations.size());
+    *converged = *converged && solved.termination_type == ceres::CONVERGENCE;
     if (!solved.IsSolutionUsable()) {
       summary->message = "the fit did not converge: " + solved.message;
       return false;
@@ -287,6 +290,7 @@ void Report(const problems::ModalSpectrumModel& model, const std::vector<double>
 struct Fit {
   std::vector<int> references;
   std::vector<double> theta;
+  bool converged = false;     // every round met Ceres' tolerances within its iterations
   double deviance = 0;        // -2 ln L (eq. 6.15)
   double closest_poles = 0;   // ClosestPoles
   int implausible_mode = -1;  // the mode that made the fit implausible (Implausible)
@@ -368,7 +372,8 @@ bool FitModes(const CrossSpectrum& spectrum, const ModalRefinementOptions& optio
     summary->message = "the linear start did not converge";
     return false;
   }
-  if (!FitAll(&residual, low, high, options, &fit->theta, summary)) return false;
+  if (!FitAll(&residual, low, high, options, &fit->theta, &fit->converged, summary))
+    return false;
   summary->message = Implausible(model, fit->theta, low, high, options.repeated_poles,
                                  &fit->implausible_mode);
   if (!summary->message.empty()) return false;
@@ -628,6 +633,7 @@ ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
   Report(residual.model(), fit.theta, Covariance(&residual, fit.theta), fit.references,
          &inside);
   summary.modes = static_cast<int>(inside.size());
+  summary.converged = fit.converged;
   summary.deviance = fit.deviance;
   *modes = std::move(outside);
   modes->insert(modes->end(), inside.begin(), inside.end());

@@ -133,6 +133,7 @@ TEST(ModalRefinement, RefinesTheBodyModesAndRemovesSpuriousOnes) {
   ASSERT_EQ(InBand(modes), 5);
   const ModalRefinementSummary summary = RefineModes(Record().spectrum, {}, &modes);
   ASSERT_TRUE(summary.refined) << summary.message;
+  EXPECT_TRUE(summary.converged);
   EXPECT_EQ(summary.dropped, 2);
   EXPECT_EQ(summary.modes, 3);
   EXPECT_EQ(InBand(modes), 3);
@@ -262,29 +263,62 @@ TEST(ModalRefinement, KeepsARepeatedPairOfDistinctShapes) {
 
 // A start mode that is not in the record, near the band's top, is moved out of the band
 // by the fit: it is dropped and the true mode refined, rather than the whole fit lost.
-TEST(ModalRefinement, DropsAStartModeTheFitMovesOutOfTheBand) {
-  const std::vector<testing::TrueMode> truth = {{11.0, 0.25, {1.0, 0.5, 0.2}}};
-  const double fs = 50;
-  const Eigen::MatrixXd y = testing::ModalProcess(truth, fs, 1200 * 50, 3, 0.3);
-  CrossSpectrumEstimator estimator(3, fs, 256, 5, 20);
-  estimator.Consume(y);
-  std::vector<IdentifiedMode> modes(2);
-  modes[0].frequency_hz = 10.8;
-  modes[0].damping_ratio = 0.2;
-  modes[0].shape = Eigen::Vector3cd(1.0, 0.4, 0.3);
-  modes[1].frequency_hz = 19.6;
-  modes[1].damping_ratio = 0.3;
-  modes[1].shape = Eigen::Vector3cd(0.2, -1.0, 0.5);
+// A mode at 11 Hz, ζ 0.25, seen by three sensors for 20 minutes at 50 Hz, as the
+// spectrum of its 5-20 Hz band; and a start near it.
+const CrossSpectrum& OneModeSpectrum() {
+  static const CrossSpectrum spectrum = [] {
+    const std::vector<testing::TrueMode> truth = {{11.0, 0.25, {1.0, 0.5, 0.2}}};
+    const double fs = 50;
+    const Eigen::MatrixXd y = testing::ModalProcess(truth, fs, 1200 * 50, 3, 0.3);
+    CrossSpectrumEstimator estimator(3, fs, 256, 5, 20);
+    estimator.Consume(y);
+    return estimator.Result();
+  }();
+  return spectrum;
+}
+
+IdentifiedMode NearTheMode() {
+  IdentifiedMode start;
+  start.frequency_hz = 10.8;
+  start.damping_ratio = 0.2;
+  start.shape = Eigen::Vector3cd(1.0, 0.4, 0.3);
+  return start;
+}
+
+ModalRefinementOptions HopBandOptions() {
   ModalRefinementOptions options;
   options.band_low_hz = 5;
   options.band_high_hz = 20;
+  return options;
+}
+
+TEST(ModalRefinement, DropsAStartModeTheFitMovesOutOfTheBand) {
+  std::vector<IdentifiedMode> modes(2, NearTheMode());
+  modes[1].frequency_hz = 19.6;
+  modes[1].damping_ratio = 0.3;
+  modes[1].shape = Eigen::Vector3cd(0.2, -1.0, 0.5);
   const ModalRefinementSummary summary =
-      RefineModes(estimator.Result(), options, &modes, {});
+      RefineModes(OneModeSpectrum(), HopBandOptions(), &modes, {});
   ASSERT_TRUE(summary.refined) << summary.message;
+  EXPECT_TRUE(summary.converged);
   EXPECT_EQ(summary.dropped, 1);
   ASSERT_EQ(modes.size(), 1u);
   EXPECT_NEAR(modes[0].frequency_hz, 11.0, 4 * modes[0].frequency_std);
   EXPECT_NEAR(modes[0].damping_ratio, 0.25, 4 * modes[0].damping_ratio_std);
+}
+
+// A fit that stops at its iteration limit is reported so, not passed off as the
+// likelihood's maximum.
+TEST(ModalRefinement, SaysWhenTheFitStoppedAtItsIterationLimit) {
+  ModalRefinementOptions options = HopBandOptions();
+  options.max_iterations = 1;
+  std::vector<IdentifiedMode> modes = {NearTheMode()};
+  const ModalRefinementSummary summary =
+      RefineModes(OneModeSpectrum(), options, &modes, {});
+  ASSERT_TRUE(summary.refined) << summary.message;
+  EXPECT_FALSE(summary.converged);
+  modes = {NearTheMode()};
+  EXPECT_TRUE(RefineModes(OneModeSpectrum(), HopBandOptions(), &modes, {}).converged);
 }
 
 }  // namespace

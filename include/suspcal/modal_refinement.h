@@ -59,6 +59,9 @@ struct ModalRefinementSummary {
   int parameters = 0;        // unknowns (4 per mode and channel, 8 with the delay, plus
                              // the background)
   int iterations = 0;        // Ceres iterations, all reweightings
+  // Whether every round of the fit kept ended within Ceres' tolerances; false when one
+  // stopped at `max_iterations`, and the estimate is then where the solver stopped.
+  bool converged = false;
   // Σ r² of eq. 6.13 at the estimate over its number of residuals; near 1 when the
   // model holds (the window's correlations move it by a few percent).
   double chi2_per_residual = 0;
