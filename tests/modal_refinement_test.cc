@@ -261,8 +261,6 @@ TEST(ModalRefinement, KeepsARepeatedPairOfDistinctShapes) {
   EXPECT_LT(Mac(modes[0].shape, modes[1].shape), 0.5);
 }
 
-// A start mode that is not in the record, near the band's top, is moved out of the band
-// by the fit: it is dropped and the true mode refined, rather than the whole fit lost.
 // A mode at 11 Hz, ζ 0.25, seen by three sensors for 20 minutes at 50 Hz, as the
 // spectrum of its 5-20 Hz band; and a start near it.
 const CrossSpectrum& OneModeSpectrum() {
@@ -292,6 +290,8 @@ ModalRefinementOptions HopBandOptions() {
   return options;
 }
 
+// A start mode that is not in the record, near the band's top, is moved out of the band
+// by the fit: it is dropped and the true mode refined, rather than the whole fit lost.
 TEST(ModalRefinement, DropsAStartModeTheFitMovesOutOfTheBand) {
   std::vector<IdentifiedMode> modes(2, NearTheMode());
   modes[1].frequency_hz = 19.6;
