@@ -17,6 +17,12 @@ namespace {
 // more than they save.
 constexpr double kParallelProducts = 1 << 16;
 
+// Of the products y_s y_{s-k}' for s = t .. t + run - 1, how many reach before the
+// record's start (s - k < 0): they are not counted, and the direct sums skip them.
+Eigen::Index SkippedAtStart(int k, std::int64_t t, Eigen::Index run) {
+  return std::clamp<std::int64_t>(k - t, 0, run);
+}
+
 // How a run is cut for the FFTs (eq. 2.2): pieces of L - K samples, L a power of two
 // (the FFT's fastest lengths) chosen for the least transform work, pieces x L log2 L.
 struct FftPlan {
@@ -124,8 +130,7 @@ void CorrelationAccumulator::AddRunDirect(int block, std::int64_t t, Eigen::Inde
                                           Eigen::Index run) {
   const int lag_max = c_.max_lag;
   auto add_lag = [&](int k) {
-    // Products y_{s} y_{s-k}' for s = t .. t + run - 1 with s - k >= 0.
-    const Eigen::Index skip = std::clamp<std::int64_t>(k - t, 0, run);
+    const Eigen::Index skip = SkippedAtStart(k, t, run);
     const Eigen::Index len = run - skip;
     if (len == 0) return;
     const Eigen::Index later = lag_max + j + skip;
@@ -219,9 +224,8 @@ void CorrelationAccumulator::Add(const Eigen::Ref<const Eigen::MatrixXd>& chunk)
     } else {
       AddRunDirect(block, t, j, run);
     }
-    // Products y_s y_{s-k}' for s = t .. t + run - 1 with s - k >= 0.
     for (int k = 0; k <= lag_max; ++k)
-      c_.block_counts[block][k] += run - std::clamp<std::int64_t>(k - t, 0, run);
+      c_.block_counts[block][k] += run - SkippedAtStart(k, t, run);
     j += run;
   }
   // Keep the first and last max_lag + 1 samples and the history for the next chunk.
