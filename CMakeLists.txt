@@ -92,6 +92,7 @@ add_library(suspcal
   problems/modal_residual.cc
   problems/modal_spectrum_residual.cc
   problems/problem_instance.cc
+  problems/projected_modal_spectrum_residual.cc
   problems/random_effect_residual.cc
   problems/spectral_residual.cc
   ${SUSPCAL_GENERATED_SOURCES})

@@ -2,6 +2,7 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <cstdint>
 #include <iostream>
 #include <memory>
 
@@ -167,6 +168,16 @@ void AddIdentifyCommand(CLI::App& root) {
   cmd->add_flag("--refine-hops,!--no-refine-hops", o.refine_hops,
                 "with --refine, also refine the modes of --hop-band (the wheel hops) "
                 "in a fit of their own; on by default, takes seconds");
+  cmd->add_flag_function(
+      "--refine-projected",
+      [&o](std::int64_t) {
+        o.refinement.project_linear_unknowns = true;
+        o.hop_refinement.project_linear_unknowns = true;
+      },
+      "solve the refinements' linear unknowns at every step (variable projection, "
+      "docs/identification.md 6b): converges at speed where the default fit stops at "
+      "its iteration limit, with a sigma that describes its errors, but takes 1.4-3 "
+      "times as long, and at speed its shapes and errors are worse on some vehicles");
   cmd->add_option("--hop-band", args->hop_band,
                   "the hop band's refined range LOW:HIGH, Hz, clipped to the band above "
                   "--refine-below (default 5:20)");

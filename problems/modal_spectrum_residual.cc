@@ -249,6 +249,7 @@ bool ModalSpectrumResidual::Reweight(const double* theta) {
         factor.matrixL().solve(Eigen::MatrixXcd::Identity(l, l)));
   }
   whitening_ = std::move(whitening);
+  ++whitening_count_;
   return true;
 }
 

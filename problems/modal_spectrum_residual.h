@@ -101,6 +101,8 @@ class ModalSpectrumResidual final : public ceres::CostFunction {
   // Whitens by the model spectrum at θ from now on. False when it is not positive
   // definite at some bin.
   bool Reweight(const double* theta);
+  // Counts the whitenings taken by Reweight: 0 for the measured spectrum's.
+  int whitening() const { return whitening_count_; }
 
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
@@ -128,6 +130,7 @@ class ModalSpectrumResidual final : public ceres::CostFunction {
   CrossSpectrum measured_;
   // Per bin, vec(X) -> the packed entries of L⁻¹ X L⁻ᴴ (l(l + 1)/2 x l²).
   std::vector<Eigen::MatrixXcd> whitening_;
+  int whitening_count_ = 0;
 };
 
 }  // namespace suspcal::problems

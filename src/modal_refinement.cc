@@ -10,6 +10,7 @@
 #include <iterator>
 
 #include "problems/modal_spectrum_residual.h"
+#include "problems/projected_modal_spectrum_residual.h"
 #include "suspcal/error.h"
 #include "suspcal/modal.h"
 #include "suspcal/monitor.h"
@@ -111,20 +112,26 @@ bool FitLinearPart(problems::ModalSpectrumResidual* residual, std::vector<double
   return solved.IsSolutionUsable();
 }
 
-// The second stage: every unknown, reweighted (eq. 6.14). False when a model spectrum
-// stops being positive definite; `converged` false when a round stopped at its
-// iteration limit.
+// The second stage: every unknown, reweighted (eq. 6.14); with
+// `project_linear_unknowns`, the solver moves the poles and shapes alone and the linear
+// unknowns are solved for at each step (eq. 6.20). False when a model spectrum stops
+// being positive definite; `converged` false when a round stopped at its iteration
+// limit.
 bool FitAll(problems::ModalSpectrumResidual* residual, double low, double high,
             const ModalRefinementOptions& options, std::vector<double>* theta,
             bool* converged, ModalRefinementSummary* summary) {
   const problems::ModalSpectrumModel& model = residual->model();
+  problems::ProjectedModalSpectrumResidual projected(residual);
+  const bool project = options.project_linear_unknowns;
+  std::vector<double> nonlinear = projected.Nonlinear(*theta);
+  double* x = project ? nonlinear.data() : theta->data();
   ceres::Problem::Options po;
   po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   ceres::Problem problem(po);
-  double* x = theta->data();
-  problem.AddResidualBlock(residual, nullptr, x);
+  problem.AddResidualBlock(
+      project ? static_cast<ceres::CostFunction*>(&projected) : residual, nullptr, x);
   for (int r = 0; r < model.modes(); ++r) {
-    const int o = model.ModeOffset(r);
+    const int o = project ? projected.ModeOffset(r) : model.ModeOffset(r);
     problem.SetParameterLowerBound(x, o, 0.5 * low);
     problem.SetParameterUpperBound(x, o, 1.5 * high);
     problem.SetParameterLowerBound(x, o + 1, kMinDamping);
@@ -132,9 +139,10 @@ bool FitAll(problems::ModalSpectrumResidual* residual, double low, double high,
   }
   *converged = true;
   for (int round = 0; round < options.reweightings; ++round) {
+    if (project) *theta = projected.Full(x);
     // The linear start may leave the model indefinite at a bin; the measured spectrum's
     // whitening then stays for the first round.
-    if (!residual->Reweight(x) && round > 0) {
+    if (!residual->Reweight(theta->data()) && round > 0) {
       summary->message = "a model spectrum is not positive definite";
       return false;
     }
@@ -148,6 +156,7 @@ bool FitAll(problems::ModalSpectrumResidual* residual, double low, double high,
     }
     summary->chi2_per_residual = 2 * solved.final_cost / residual->num_residuals();
   }
+  if (project) *theta = projected.Full(x);
   return true;
 }
 
@@ -214,16 +223,21 @@ std::string Implausible(const problems::ModalSpectrumModel& model,
 // Whittle's information JᵀJ at θ (whitened there) and its pseudo-inverse, taken with
 // Jacobi scaling: the unknowns' scales differ by up to 10¹⁷ in their information
 // (participations against frequencies), and an eigenvalue floor relative to the largest
-// would otherwise drop the frequencies' own directions.
+// would otherwise drop the frequencies' own directions. With `project`, of the poles and
+// shapes alone, the linear unknowns profiled out (eq. 6.20); otherwise of every unknown.
 Eigen::MatrixXd Covariance(problems::ModalSpectrumResidual* residual,
-                           const std::vector<double>& theta) {
-  const int p = residual->model().num_parameters(), n = residual->num_residuals();
+                           const std::vector<double>& theta, bool project) {
   residual->Reweight(theta.data());  // kept as it was when not positive definite
+  const problems::ProjectedModalSpectrumResidual projected(residual);
+  const std::vector<double> x = project ? projected.Nonlinear(theta) : theta;
+  const ceres::CostFunction& cost =
+      project ? static_cast<const ceres::CostFunction&>(projected) : *residual;
+  const int p = static_cast<int>(x.size()), n = residual->num_residuals();
   Eigen::VectorXd r(n);
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> j(n, p);
-  const double* parameters[] = {theta.data()};
+  const double* parameters[] = {x.data()};
   double* jacobians[] = {j.data()};
-  residual->Evaluate(parameters, r.data(), jacobians);
+  cost.Evaluate(parameters, r.data(), jacobians);
   const Eigen::MatrixXd information = j.transpose() * j;
   const Eigen::VectorXd scale = information.diagonal().unaryExpr(
       [](double d) { return d > 0 ? 1 / std::sqrt(d) : 0.0; });
@@ -261,14 +275,15 @@ double ShapeStd(const Eigen::VectorXcd& phi, int reference,
   return std::sqrt(std::max(0.0, total) / (2 * (l - 1)));
 }
 
+// `covariance`: Covariance's, mode r's f at row `stride` r.
 void Report(const problems::ModalSpectrumModel& model, const std::vector<double>& theta,
-            const Eigen::MatrixXd& covariance, const std::vector<int>& references,
-            std::vector<IdentifiedMode>* modes) {
+            const Eigen::MatrixXd& covariance, int stride,
+            const std::vector<int>& references, std::vector<IdentifiedMode>* modes) {
   for (int r = 0; r < model.modes(); ++r) {
     IdentifiedMode& m = (*modes)[r];
-    const int o = model.ModeOffset(r);
-    m.frequency_hz = theta[o];
-    m.damping_ratio = theta[o + 1];
+    const int o = stride * r;
+    m.frequency_hz = theta[model.ModeOffset(r)];
+    m.damping_ratio = theta[model.ModeOffset(r) + 1];
     m.frequency_std = std::sqrt(std::max(0.0, covariance(o, o)));
     m.damping_ratio_std = std::sqrt(std::max(0.0, covariance(o + 1, o + 1)));
     const double omega = kTwoPi * m.frequency_hz;
@@ -368,7 +383,8 @@ bool FitModes(const CrossSpectrum& spectrum, const ModalRefinementOptions& optio
   fit->theta = Start(model, modes, fit->references);
   summary->bins = residual.bins();
   summary->parameters = model.num_parameters();
-  if (!FitLinearPart(&residual, &fit->theta, &summary->iterations)) {
+  if (!options.project_linear_unknowns &&
+      !FitLinearPart(&residual, &fit->theta, &summary->iterations)) {
     summary->message = "the linear start did not converge";
     return false;
   }
@@ -630,7 +646,9 @@ ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
   // The covariance of the kept fit only; the tests' refits need their deviance alone.
   problems::ModalSpectrumResidual residual =
       ResidualFor(spectrum, options, fit.references);
-  Report(residual.model(), fit.theta, Covariance(&residual, fit.theta), fit.references,
+  const bool project = options.project_linear_unknowns;
+  Report(residual.model(), fit.theta, Covariance(&residual, fit.theta, project),
+         project ? 2 * l : residual.model().parameters_per_mode(), fit.references,
          &inside);
   summary.modes = static_cast<int>(inside.size());
   summary.converged = fit.converged;

@@ -9,6 +9,7 @@
 #include <random>
 
 #include "problems/modal_spectrum_residual.h"
+#include "problems/projected_modal_spectrum_residual.h"
 #include "problems/simulated_record.h"
 #include "suspcal/error.h"
 #include "suspcal/identification.h"
@@ -70,6 +71,97 @@ TEST_P(ModalSpectrumResidualDelay, JacobianMatchesCentralDifferences) {
 
 INSTANTIATE_TEST_SUITE_P(ModalSpectrumResidual, ModalSpectrumResidualDelay,
                          ::testing::Values(0.0, 0.19));
+
+// Variable projection (eq. 6.20) on the spectrum of NoiseSpectrum, two modes, at
+// random poles and shapes.
+class ProjectedResidualDelay : public ::testing::TestWithParam<double> {
+ protected:
+  using RowMatrix =
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+  ProjectedResidualDelay()
+      : full_(problems::ModalSpectrumModel(3, 50, {0, 2}, 2, 5, GetParam()),
+              NoiseSpectrum()),
+        projected_(&full_),
+        x_(projected_.num_nonlinear()) {
+    std::mt19937 generator(5);
+    std::uniform_real_distribution<double> uniform(-0.5, 0.5);
+    for (double& t : x_) t = uniform(generator);
+    x_[projected_.ModeOffset(0)] = 1.2;  // f, Hz
+    x_[projected_.ModeOffset(0) + 1] = 0.3;
+    x_[projected_.ModeOffset(1)] = 2.5;
+    x_[projected_.ModeOffset(1) + 1] = 0.2;
+  }
+
+  // The projected residual at x, and its Jacobian when `jacobian` is not null.
+  Eigen::VectorXd Residual(const std::vector<double>& x, RowMatrix* jacobian) const {
+    Eigen::VectorXd r(projected_.num_residuals());
+    if (jacobian != nullptr)
+      jacobian->resize(projected_.num_residuals(), projected_.num_nonlinear());
+    const double* at[] = {x.data()};
+    double* jacobians[] = {jacobian != nullptr ? jacobian->data() : nullptr};
+    projected_.Evaluate(at, r.data(), jacobian != nullptr ? jacobians : nullptr);
+    return r;
+  }
+
+  problems::ModalSpectrumResidual full_;
+  problems::ProjectedModalSpectrumResidual projected_;
+  std::vector<double> x_;
+};
+
+// At Full(x) the linear unknowns are at their least squares solution: the full
+// residual equals the projected one and is orthogonal to every linear unknown's column.
+TEST_P(ProjectedResidualDelay, SolvesTheLinearUnknowns) {
+  const problems::ModalSpectrumModel& model = full_.model();
+  ASSERT_EQ(projected_.num_nonlinear(), 2 * 2 * 3);
+  const Eigen::VectorXd r = Residual(x_, nullptr);
+  const std::vector<double> theta = projected_.Full(x_.data());
+  EXPECT_EQ(projected_.Nonlinear(theta), x_);
+  const int n = full_.num_residuals(), p = model.num_parameters();
+  Eigen::VectorXd r_full(n);
+  RowMatrix j_full(n, p);
+  const double* at[] = {theta.data()};
+  double* jacobians[] = {j_full.data()};
+  full_.Evaluate(at, r_full.data(), jacobians);
+  // With the delay terms β reaches 10⁸ (nearly redundant columns), and its rounding
+  // with it.
+  EXPECT_LT((r_full - r).norm(), 1e-7 * r.norm());
+  int linear = 0;
+  for (int a = 0; a < p; ++a) {
+    const int within = a - model.ModeOffset(a / model.parameters_per_mode());
+    if (a < model.BackgroundOffset() && within < 2 * 3) continue;  // a pole or shape
+    ++linear;
+    EXPECT_LT(std::abs(j_full.col(a).dot(r)), 1e-8 * j_full.col(a).norm() * r.norm())
+        << "linear unknown " << a;
+  }
+  EXPECT_EQ(linear + projected_.num_nonlinear(), p);
+}
+
+INSTANTIATE_TEST_SUITE_P(ModalSpectrumResidual, ProjectedResidualDelay,
+                         ::testing::Values(0.0, 0.19));
+
+// Standing, where no direction of the linear unknowns is left out, Jᵀr is the gradient
+// of ½‖r(x)‖² (central differences). (With the delay terms, directions nearly
+// redundant are left out, and it is that only approximately.)
+using ProjectedResidual = ProjectedResidualDelay;
+TEST_P(ProjectedResidual, GivesTheGradientOfTheProjectedCost) {
+  RowMatrix j;
+  const Eigen::VectorXd r = Residual(x_, &j);
+  const Eigen::VectorXd gradient = j.transpose() * r;
+  for (int a = 0; a < projected_.num_nonlinear(); ++a) {
+    const double h = 1e-6;
+    std::vector<double> plus = x_, minus = x_;
+    plus[a] += h;
+    minus[a] -= h;
+    const double numeric =
+        (Residual(plus, nullptr).squaredNorm() - Residual(minus, nullptr).squaredNorm()) /
+        (4 * h);
+    EXPECT_NEAR(gradient(a), numeric, 1e-5 * gradient.norm()) << "unknown " << a;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(ModalSpectrumResidual, ProjectedResidual,
+                         ::testing::Values(0.0));
 
 struct RefinedRecord {
   std::vector<Mode> truth;
@@ -319,6 +411,31 @@ TEST(ModalRefinement, SaysWhenTheFitStoppedAtItsIterationLimit) {
   EXPECT_FALSE(summary.converged);
   modes = {NearTheMode()};
   EXPECT_TRUE(RefineModes(OneModeSpectrum(), HopBandOptions(), &modes, {}).converged);
+}
+
+// Variable projection (eq. 6.20) reaches the direct fit's estimate and σ: the same
+// maximum of the likelihood by another route.
+TEST(ModalRefinement, ProjectingTheLinearUnknownsGivesTheSameFit) {
+  std::vector<IdentifiedMode> direct = {NearTheMode()}, projected = direct;
+  ModalRefinementOptions options = HopBandOptions();
+  const ModalRefinementSummary a = RefineModes(OneModeSpectrum(), options, &direct, {});
+  options.project_linear_unknowns = true;
+  const ModalRefinementSummary b =
+      RefineModes(OneModeSpectrum(), options, &projected, {});
+  ASSERT_TRUE(a.refined && b.refined) << a.message << b.message;
+  EXPECT_TRUE(b.converged);
+  ASSERT_EQ(direct.size(), 1u);
+  ASSERT_EQ(projected.size(), 1u);
+  EXPECT_NEAR(a.deviance, b.deviance, 1e-3);
+  EXPECT_NEAR(direct[0].frequency_hz, projected[0].frequency_hz,
+              0.01 * direct[0].frequency_std);
+  EXPECT_NEAR(direct[0].damping_ratio, projected[0].damping_ratio,
+              0.01 * direct[0].damping_ratio_std);
+  EXPECT_NEAR(direct[0].frequency_std, projected[0].frequency_std,
+              0.01 * direct[0].frequency_std);
+  EXPECT_NEAR(direct[0].damping_ratio_std, projected[0].damping_ratio_std,
+              0.01 * direct[0].damping_ratio_std);
+  EXPECT_NEAR(direct[0].shape_std, projected[0].shape_std, 0.01 * direct[0].shape_std);
 }
 
 }  // namespace
