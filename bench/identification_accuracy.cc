@@ -10,8 +10,11 @@
 //                                                    refinement and the bounds)
 //        identification_accuracy hops [seeds=10]    (the wheel hops: SSI's, and refined
 //                                                    in their own band)
-//        identification_accuracy sigma [seeds=20]   (the body modes' sigma at speed
-//                                                    against their errors)
+//        identification_accuracy sigma [seeds=20] [projected]
+//                                                   (the body modes' sigma at speed
+//                                                    against their errors; with
+//                                                    `projected`, of the refinement by
+//                                                    variable projection)
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -51,7 +54,8 @@ std::map<std::string, Sample> RunOnce(const Vehicle& vehicle,
                                       const SimulationOptions& options,
                                       IdentificationOptions identification = {},
                                       bool* from_model = nullptr, bool hop_band = false,
-                                      const Vehicle* simulated = nullptr) {
+                                      const Vehicle* simulated = nullptr,
+                                      bool* converged = nullptr) {
   const SensorLayout layout = CornerLayout(vehicle);
   const Vehicle& car = simulated != nullptr ? *simulated : vehicle;
   const Eigen::MatrixXd y = problems::SimulatedRecord(car, layout, options);
@@ -59,9 +63,9 @@ std::map<std::string, Sample> RunOnce(const Vehicle& vehicle,
       problems::SimulatedRecordInfo(layout, options, y, "simulated");
   identification.model = IdentificationOptions::Model{vehicle, layout};
   IdentificationResult r = IdentifyData(y, info, identification);
-  if (from_model != nullptr) {
-    *from_model = (hop_band ? r.hop_refinement : r.refinement).model_start;
-  }
+  const ModalRefinementSummary& refinement = hop_band ? r.hop_refinement : r.refinement;
+  if (from_model != nullptr) *from_model = refinement.model_start;
+  if (converged != nullptr) *converged = refinement.refined && refinement.converged;
   LabelModes(vehicle, layout, &r);
   const std::vector<Mode> truth = ComputeModes(ApplyFaults(car, options.faults), layout);
   std::map<std::string, Sample> found;
@@ -366,15 +370,17 @@ int LengthStudy(int seeds);
 // spread (SampleVehicle), which the nominal model does not start at. The error is
 // against the simulated car's own modes. Besides the mean sigma, its median (robust to
 // a run whose information is nearly singular) and the RMS of error / sigma, which is
-// 1 when each run's sigma is right.
-int SigmaStudy(int seeds) {
+// 1 when each run's sigma is right. With `projected`, the refinement solves its linear
+// unknowns at every step (`identify --refine-projected`, eq. 6.20).
+int SigmaStudy(int seeds, bool projected) {
   std::printf(
-      "### Sigma at speed (ISO 8608 C, 15 m/s, healthy, seeds 1-%d, 10 min, 30 dB)\n\n"
+      "### Sigma at speed (ISO 8608 C, 15 m/s, healthy, seeds 1-%d, 10 min, 30 dB%s)\n\n"
       "| vehicle | car | mode | found | quantity | RMS error | mean sigma | median sigma "
       "| mean sigma / RMS error | RMS of error / sigma |\n"
       "|---|---|---|---|---|---|---|---|---|---|\n",
-      seeds);
+      seeds, projected ? "; variable projection" : "");
   const char* labels[] = {"bounce", "pitch", "roll"};
+  int converged_fits = 0, fits = 0;
   for (const char* name : {"reference", "midsize_suv"}) {
     const Vehicle vehicle = LoadVehicle(name);
     for (bool spread : {false, true}) {
@@ -384,13 +390,17 @@ int SigmaStudy(int seeds) {
       IdentificationOptions identification;
       identification.input_delay_s = InputDelay(options.road, vehicle.wheelbase());
       identification.refine_hops = false;
+      identification.refinement.project_linear_unknowns = projected;
       std::map<std::string, std::vector<Sample>> samples;
       for (int seed = 1; seed <= seeds; ++seed) {
         options.seed = seed;
         const Vehicle car =
             spread ? SampleVehicle(vehicle, ManufacturingSpread(), 1, seed) : vehicle;
+        bool converged = false;
         const auto found =
-            RunOnce(vehicle, options, identification, nullptr, false, &car);
+            RunOnce(vehicle, options, identification, nullptr, false, &car, &converged);
+        converged_fits += converged ? 1 : 0;
+        ++fits;
         for (const char* label : labels) {
           const auto it = found.find(label);
           if (it != found.end()) samples[label].push_back(it->second);
@@ -422,6 +432,7 @@ int SigmaStudy(int seeds) {
       }
     }
   }
+  std::printf("\nRefinements converged: %d of %d records.\n", converged_fits, fits);
   return 0;
 }
 
@@ -462,7 +473,8 @@ int main(int argc, char** argv) {
     return RefinementStudy(argc > 2 ? std::atoi(argv[2]) : 20);
   if (argc > 1 && std::string(argv[1]) == "long") return LongRecordBias();
   if (argc > 1 && std::string(argv[1]) == "sigma")
-    return SigmaStudy(argc > 2 ? std::atoi(argv[2]) : 20);
+    return SigmaStudy(argc > 2 ? std::atoi(argv[2]) : 20,
+                      argc > 3 && std::string(argv[3]) == "projected");
   if (argc > 1 && std::string(argv[1]) == "hops")
     return HopStudy(argc > 2 ? std::atoi(argv[2]) : 10);
   if (argc > 1 && std::string(argv[1]) == "delay")
