@@ -7,7 +7,8 @@
 namespace suspcal::problems {
 namespace {
 
-// A pivot of the scaled linear columns below this fraction of the largest is dependent.
+// A singular value of the scaled linear columns below this fraction of the largest is
+// a dependent direction, left out.
 constexpr double kDependent = 1e-8;
 
 }  // namespace

@@ -23,8 +23,9 @@ namespace suspcal::problems {
 //   r(x) = P⊥(x) r₀(x),   P⊥ = I - U Uᵀ,
 // r₀ the residual at β = 0 and U an orthonormal basis of the columns of ∂r/∂β (scaled
 // to unit norm; directions whose singular value is below 10⁻⁸ of the largest are left
-// out, and β is the least-norm solution, so that nearly redundant delay terms of
-// eq. 6.19 do not take values of 10⁸ and more). The Jacobian is P⊥ ∂r/∂x at that β
+// out, and β is the least-norm solution: it stays within 10⁸ times the residual in the
+// scaled unknowns, where the nearly redundant delay terms of eq. 6.19 would take any
+// value). The Jacobian is P⊥ ∂r/∂x at that β
 // (Kaufman's). With no direction left out, Jᵀr is the exact gradient of ½‖r(x)‖² and
 // JᵀJ the information of x with β profiled out (the Schur complement of β).
 class ProjectedModalSpectrumResidual final : public ceres::CostFunction {
