@@ -238,9 +238,10 @@ std::string RefinementText(const ModalRefinementSummary& summary) {
                              summary.band_high_hz, summary.message);
   }
   return fmt::format(
-      "  refined {:g}-{:g} Hz by maximum likelihood from {}: {} modes ({} spurious "
+      "  refined {:g}-{:g} Hz by maximum likelihood{} from {}: {} modes ({} spurious "
       "removed, {} weak SSI modes and {} others added), chi2 per residual {:.2f}{}\n",
       summary.band_low_hz, summary.band_high_hz,
+      summary.projected ? " (variable projection)" : "",
       summary.model_start ? "the vehicle model's modes" : "SSI's modes", summary.modes,
       summary.dropped, summary.candidates, summary.added, summary.chi2_per_residual,
       summary.converged ? ""
@@ -259,6 +260,7 @@ nlohmann::ordered_json RefinementJson(const ModalRefinementSummary& r) {
           {"band_low_hz", r.band_low_hz},
           {"band_high_hz", r.band_high_hz},
           {"start", r.model_start ? "model" : "ssi"},
+          {"projected", r.projected},
           {"modes", r.modes},
           {"spurious_removed", r.dropped},
           {"weak_ssi_modes_added", r.candidates},

@@ -659,6 +659,7 @@ ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
             [](const IdentifiedMode& a, const IdentifiedMode& b) {
               return a.frequency_hz < b.frequency_hz;
             });
+  summary.projected = options.project_linear_unknowns;
   summary.refined = true;
   return summary;
 }

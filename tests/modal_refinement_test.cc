@@ -423,6 +423,8 @@ TEST(ModalRefinement, ProjectingTheLinearUnknownsGivesTheSameFit) {
   const ModalRefinementSummary b =
       RefineModes(OneModeSpectrum(), options, &projected, {});
   ASSERT_TRUE(a.refined && b.refined) << a.message << b.message;
+  EXPECT_FALSE(a.projected);
+  EXPECT_TRUE(b.projected);
   EXPECT_TRUE(b.converged);
   ASSERT_EQ(direct.size(), 1u);
   ASSERT_EQ(projected.size(), 1u);

@@ -61,6 +61,7 @@ struct ModalRefinementSummary {
                              // spurious, or the fit moved out of it or to a damping
                              // limit
   bool model_start = false;  // the fit kept started from the model's modes (eq. 6.18)
+  bool projected = false;    // its linear unknowns were projected out (eq. 6.20)
   int candidates = 0;        // modes of SSI's relaxed selection the likelihood kept
   int added = 0;             // other modes SSI missed that the likelihood found (6.17)
   int parameters = 0;        // unknowns (4 per mode and channel, 8 with the delay, plus
