@@ -176,8 +176,8 @@ void AddIdentifyCommand(CLI::App& root) {
       },
       "solve the refinements' linear unknowns at every step (variable projection, "
       "docs/identification.md 6b): converges at speed where the default fit stops at "
-      "its iteration limit, with a sigma that describes its errors, but takes 1.4-3 "
-      "times as long, and at speed its shapes and errors are worse on some vehicles");
+      "its iteration limit, to a higher likelihood, but takes 1.3-3 times as long, "
+      "and at speed its shapes and errors are worse");
   cmd->add_option("--hop-band", args->hop_band,
                   "the hop band's refined range LOW:HIGH, Hz, clipped to the band above "
                   "--refine-below (default 5:20)");

@@ -41,9 +41,9 @@ struct ModalRefinementOptions {
   // Whether the solver moves the poles and shapes alone, the linear unknowns
   // (participations, delay terms, backgrounds) solved for at every step by least squares
   // (variable projection, eq. 6.20). At speed it converges where the direct fit stops at
-  // its iteration limit, to a lower deviance and a σ that describes its errors, but it
-  // takes 1.4-3 times as long, and there the delay terms take over part of the shapes
-  // and the errors grow (docs/identification.md §6b): off by default.
+  // its iteration limit, to a lower deviance, but it takes 1.3-3 times as long, and
+  // there the delay terms take over part of the shapes and the errors grow
+  // (docs/identification.md §6b): off by default.
   bool project_linear_unknowns = false;
 
   bool IsValid(std::string* error) const;
