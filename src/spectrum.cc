@@ -112,7 +112,9 @@ void CrossSpectrumEstimator::Consume(const Eigen::Ref<const Eigen::MatrixXd>& ch
 void CrossSpectrumEstimator::AddSegment() {
   const int channels = static_cast<int>(buffer_.rows());
   const int segment = spectrum_.segment;
-  Eigen::FFT<double> fft;
+  // Eigen's FFT keeps the twiddles of each size it has seen: one object per thread
+  // computes them once, not for every segment.
+  thread_local Eigen::FFT<double> fft;
   std::vector<double> windowed(segment);
   std::vector<std::complex<double>> transform;
   Eigen::MatrixXcd x(channels, bins_.size());
