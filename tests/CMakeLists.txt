@@ -23,7 +23,14 @@ foreach(test IN LISTS SUSPCAL_TESTS)
                         suspcal_warnings)
   target_include_directories(${test} PRIVATE ${PROJECT_SOURCE_DIR}/tests ${PROJECT_SOURCE_DIR}/src
                              ${PROJECT_SOURCE_DIR})
-  gtest_discover_tests(${test} DISCOVERY_TIMEOUT 60)
+  if(test STREQUAL identification_test)
+    # The SimulatedRecording tests share one identification of one record (a static in
+    # the fixture): one process for them all computes it once, not three times.
+    gtest_discover_tests(${test} DISCOVERY_TIMEOUT 60 TEST_FILTER "-SimulatedRecording.*")
+    add_test(NAME SimulatedRecording.All COMMAND ${test} --gtest_filter=SimulatedRecording.*)
+  else()
+    gtest_discover_tests(${test} DISCOVERY_TIMEOUT 60)
+  endif()
 endforeach()
 
 # The residuals of problems/ and what fits them (private headers that include Ceres):
