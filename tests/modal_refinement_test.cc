@@ -30,19 +30,27 @@ CrossSpectrum NoiseSpectrum() {
   return estimator.Result();
 }
 
+// `size` unknowns drawn uniformly in ±0.5, but two modes' f (Hz) and ζ, at `first` and
+// `second`: 1.2 Hz, 0.3 and 2.5 Hz, 0.2.
+std::vector<double> TwoModeUnknowns(int size, int first, int second) {
+  std::vector<double> x(size);
+  std::mt19937 generator(5);
+  std::uniform_real_distribution<double> uniform(-0.5, 0.5);
+  for (double& t : x) t = uniform(generator);
+  x[first] = 1.2;
+  x[first + 1] = 0.3;
+  x[second] = 2.5;
+  x[second + 1] = 0.2;
+  return x;
+}
+
 // Without and with the input delay's terms (eq. 6.19).
 class ModalSpectrumResidualDelay : public ::testing::TestWithParam<double> {};
 
 TEST_P(ModalSpectrumResidualDelay, JacobianMatchesCentralDifferences) {
   const problems::ModalSpectrumModel model(3, 50, {0, 2}, 2, 5, GetParam());
-  std::vector<double> theta(model.num_parameters());
-  std::mt19937 generator(5);
-  std::uniform_real_distribution<double> uniform(-0.5, 0.5);
-  for (double& t : theta) t = uniform(generator);
-  theta[model.ModeOffset(0)] = 1.2;  // f, Hz
-  theta[model.ModeOffset(0) + 1] = 0.3;
-  theta[model.ModeOffset(1)] = 2.5;
-  theta[model.ModeOffset(1) + 1] = 0.2;
+  const std::vector<double> theta =
+      TwoModeUnknowns(model.num_parameters(), model.ModeOffset(0), model.ModeOffset(1));
   problems::ModalSpectrumResidual residual(model, NoiseSpectrum());
   const int n = residual.num_residuals(), p = model.num_parameters();
   std::vector<double> r(n), jacobian(static_cast<size_t>(n) * p);
@@ -83,15 +91,8 @@ class ProjectedResidualDelay : public ::testing::TestWithParam<double> {
       : full_(problems::ModalSpectrumModel(3, 50, {0, 2}, 2, 5, GetParam()),
               NoiseSpectrum()),
         projected_(&full_),
-        x_(projected_.num_nonlinear()) {
-    std::mt19937 generator(5);
-    std::uniform_real_distribution<double> uniform(-0.5, 0.5);
-    for (double& t : x_) t = uniform(generator);
-    x_[projected_.ModeOffset(0)] = 1.2;  // f, Hz
-    x_[projected_.ModeOffset(0) + 1] = 0.3;
-    x_[projected_.ModeOffset(1)] = 2.5;
-    x_[projected_.ModeOffset(1) + 1] = 0.2;
-  }
+        x_(TwoModeUnknowns(projected_.num_nonlinear(), projected_.ModeOffset(0),
+                           projected_.ModeOffset(1))) {}
 
   // The projected residual at x, and its Jacobian when `jacobian` is not null.
   Eigen::VectorXd Residual(const std::vector<double>& x, RowMatrix* jacobian) const {
