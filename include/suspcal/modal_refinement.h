@@ -70,8 +70,11 @@ struct ModalRefinementSummary {
   // Whether every round of the fit kept ended within Ceres' tolerances; false when one
   // stopped at `max_iterations`, and the estimate is then where the solver stopped.
   bool converged = false;
-  // Σ r² of eq. 6.13 at the estimate over its number of residuals; near 1 when the
-  // model holds (the window's correlations move it by a few percent).
+  // Σ r² of eq. 6.13 at the estimate over its number of residuals. The weight N/L of
+  // eq. 6.13 counts segments that do not overlap, while Welch's average takes about
+  // 2N/L half-overlapping ones: when the model holds this is about 1.056 (N/L) / K =
+  // 0.53 (docs/spectral_fit.md eq. 11.7); 0.50 on the shipped record, 0.41-0.44 at
+  // speed (docs/identification.md §6b).
   double chi2_per_residual = 0;
   double deviance = 0;  // -2 ln L of the fit kept (eq. 6.15)
 };
