@@ -178,6 +178,15 @@ void AddIdentifyCommand(CLI::App& root) {
       "docs/identification.md 6b): converges at speed where the default fit stops at "
       "its iteration limit, to a higher likelihood, but takes 1.3-3 times as long, "
       "and at speed its shapes and errors are worse");
+  cmd->add_flag_function(
+      "--refine-two-tracks",
+      [&o](std::int64_t) {
+        o.refinement.two_track_inputs = true;
+        o.hop_refinement.two_track_inputs = true;
+      },
+      "at speed, tie the refinements' delay terms to the inputs of two road tracks "
+      "(docs/identification.md 6b, eq. 6.21): 2l + 8 unknowns a mode instead of 8l; "
+      "needs --speed or --input-delay, not with --refine-projected");
   cmd->add_option("--hop-band", args->hop_band,
                   "the hop band's refined range LOW:HIGH, Hz, clipped to the band above "
                   "--refine-below (default 5:20)");

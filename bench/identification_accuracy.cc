@@ -10,11 +10,13 @@
 //                                                    refinement and the bounds)
 //        identification_accuracy hops [seeds=10]    (the wheel hops: SSI's, and refined
 //                                                    in their own band)
-//        identification_accuracy sigma [seeds=20] [projected]
+//        identification_accuracy sigma [seeds=20] [projected|two-tracks]
 //                                                   (the body modes' sigma at speed
 //                                                    against their errors; with
 //                                                    `projected`, of the refinement by
-//                                                    variable projection)
+//                                                    variable projection, with
+//                                                    `two-tracks` of the delay terms
+//                                                    tied to two road tracks)
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -370,15 +372,26 @@ int LengthStudy(int seeds);
 // spread (SampleVehicle), which the nominal model does not start at. The error is
 // against the simulated car's own modes. Besides the mean sigma, its median (robust to
 // a run whose information is nearly singular) and the RMS of error / sigma, which is
-// 1 when each run's sigma is right. With `projected`, the refinement solves its linear
-// unknowns at every step (`identify --refine-projected`, eq. 6.20).
-int SigmaStudy(int seeds, bool projected) {
+// 1 when each run's sigma is right, and the mean error (its bias). `variant`
+// "projected": the refinement solves its linear unknowns at every step (`identify
+// --refine-projected`, eq. 6.20); "two-tracks": its delay terms are those of two road
+// tracks (`identify --refine-two-tracks`, eq. 6.21); "": the default fit.
+int SigmaStudy(int seeds, const std::string& variant) {
+  const bool projected = variant == "projected", two_tracks = variant == "two-tracks";
+  if (!variant.empty() && !projected && !two_tracks) {
+    std::fprintf(stderr, "sigma: unknown variant '%s' (projected or two-tracks)\n",
+                 variant.c_str());
+    return 2;
+  }
   std::printf(
       "### Sigma at speed (ISO 8608 C, 15 m/s, healthy, seeds 1-%d, 10 min, 30 dB%s)\n\n"
-      "| vehicle | car | mode | found | quantity | RMS error | mean sigma | median sigma "
-      "| mean sigma / RMS error | RMS of error / sigma |\n"
-      "|---|---|---|---|---|---|---|---|---|---|\n",
-      seeds, projected ? "; variable projection" : "");
+      "| vehicle | car | mode | found | quantity | RMS error | mean error | mean sigma "
+      "| median sigma | mean sigma / RMS error | RMS of error / sigma |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|\n",
+      seeds,
+      projected    ? "; variable projection"
+      : two_tracks ? "; two tracks' inputs"
+                   : "");
   const char* labels[] = {"bounce", "pitch", "roll"};
   int converged_fits = 0, fits = 0;
   for (const char* name : {"reference", "midsize_suv"}) {
@@ -391,6 +404,7 @@ int SigmaStudy(int seeds, bool projected) {
       identification.input_delay_s = InputDelay(options.road, vehicle.wheelbase());
       identification.refine_hops = false;
       identification.refinement.project_linear_unknowns = projected;
+      identification.refinement.two_track_inputs = two_tracks;
       std::map<std::string, std::vector<Sample>> samples;
       for (int seed = 1; seed <= seeds; ++seed) {
         options.seed = seed;
@@ -417,16 +431,18 @@ int SigmaStudy(int seeds, bool projected) {
           }
           const size_t n = error.size();
           if (n < 3) continue;
-          double mse = 0, mean_sigma = 0, z2 = 0;
+          double mse = 0, bias = 0, mean_sigma = 0, z2 = 0;
           for (size_t k = 0; k < n; ++k) {
             mse += error[k] * error[k] / n;
+            bias += error[k] / n;
             mean_sigma += sigma[k] / n;
             z2 += std::pow(error[k] / sigma[k], 2) / n;
           }
           std::printf(
-              "| %s | %s | %s | %zu/%d | %s | %.4f | %.4f | %.4f | %.2f | %.2f |\n", name,
-              spread ? "fleet spread" : "nominal", label, samples[label].size(), seeds,
-              damping ? "zeta" : "f [Hz]", std::sqrt(mse), mean_sigma,
+              "| %s | %s | %s | %zu/%d | %s | %.4f | %+.4f | %.4f | %.4f | %.2f | %.2f "
+              "|\n",
+              name, spread ? "fleet spread" : "nominal", label, samples[label].size(),
+              seeds, damping ? "zeta" : "f [Hz]", std::sqrt(mse), bias, mean_sigma,
               internal::Median(sigma), mean_sigma / std::sqrt(mse), std::sqrt(z2));
         }
       }
@@ -473,8 +489,7 @@ int main(int argc, char** argv) {
     return RefinementStudy(argc > 2 ? std::atoi(argv[2]) : 20);
   if (argc > 1 && std::string(argv[1]) == "long") return LongRecordBias();
   if (argc > 1 && std::string(argv[1]) == "sigma")
-    return SigmaStudy(argc > 2 ? std::atoi(argv[2]) : 20,
-                      argc > 3 && std::string(argv[3]) == "projected");
+    return SigmaStudy(argc > 2 ? std::atoi(argv[2]) : 20, argc > 3 ? argv[3] : "");
   if (argc > 1 && std::string(argv[1]) == "hops")
     return HopStudy(argc > 2 ? std::atoi(argv[2]) : 10);
   if (argc > 1 && std::string(argv[1]) == "delay")

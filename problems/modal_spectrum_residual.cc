@@ -18,15 +18,17 @@ const Complex kI(0, 1);
 
 ModalSpectrumModel::ModalSpectrumModel(int channels, double sample_rate,
                                        std::vector<int> references, int background_terms,
-                                       double reference_hz, double delay_s)
+                                       double reference_hz, double delay_s,
+                                       bool two_tracks)
     : channels_(channels),
       sample_rate_(sample_rate),
       references_(std::move(references)),
       background_terms_(background_terms),
       reference_hz_(reference_hz),
-      delay_s_(delay_s) {
+      delay_s_(delay_s),
+      two_tracks_(two_tracks) {
   assert(channels > 0 && sample_rate > 0 && background_terms >= 1 && reference_hz > 0 &&
-         delay_s >= 0);
+         delay_s >= 0 && (!two_tracks || delay_s > 0));
 }
 
 Eigen::VectorXcd ModalSpectrumModel::Shape(const double* theta, int r) const {
@@ -55,7 +57,7 @@ void ModalSpectrumModel::Evaluate(const double* theta, const std::vector<double>
   if (derivatives != nullptr) derivatives->setZero(l, l * num_parameters());
   // dS/dθ_a: the a-th l x l block.
   auto d = [&](int a) { return derivatives->middleCols(a * l, l); };
-  for (int r = 0; r < modes(); ++r) {
+  for (int r = 0; r < modes() && !two_tracks_; ++r) {
     const double* p = theta + ModeOffset(r);
     const double omega = kTwoPi * p[0], zeta = p[1];
     const double root = std::sqrt(std::max(0.0, 1 - zeta * zeta));
@@ -103,7 +105,9 @@ void ModalSpectrumModel::Evaluate(const double* theta, const std::vector<double>
   }
   s->resize(l, l);
   *s = half + half.adjoint();
-  if (derivatives != nullptr) {
+  if (two_tracks_) {
+    EvaluateTwoTracks(theta, z, f, w, s, derivatives);  // adds H Hᴴ to s
+  } else if (derivatives != nullptr) {
     for (int a = 0; a < BackgroundOffset(); ++a) {
       d(a) += d(a).adjoint().eval();
     }
@@ -122,7 +126,7 @@ void ModalSpectrumModel::Evaluate(const double* theta, const std::vector<double>
       }
     }
   }
-  if (delay_s_ == 0) return;
+  if (delay_s_ == 0 || two_tracks_) return;
   for (int m = 0, e = DelayedBackgroundOffset(); m < background_terms_; ++m) {
     Complex power(0);  // Σ_j w_j e^(2πi f_j τ) x_j^m
     for (size_t j = 0; j < f.size(); ++j) {
@@ -200,6 +204,138 @@ void ModalSpectrumModel::AddDelayTerms(const double* theta, int r,
     d(o + 4 * l + 2 * k + 1).col(k) = kI * (phi * a - phi.conjugate() * b);
     d(o + 6 * l + 2 * k).row(k) = phi.adjoint() * c + phi.transpose() * e;
     d(o + 6 * l + 2 * k + 1).row(k) = kI * (phi.adjoint() * c - phi.transpose() * e);
+  }
+}
+
+void ModalSpectrumModel::EvaluateTwoTracks(const double* theta,
+                                           const std::vector<Complex>& z,
+                                           const std::vector<double>& f,
+                                           const std::vector<double>& w,
+                                           Eigen::MatrixXcd* s,
+                                           Eigen::MatrixXcd* derivatives) const {
+  const int l = channels_;
+  // Per mode: μ, dμ/df, dμ/dζ, the shape and the participations u (front), v (rear).
+  struct Mode {
+    Complex mu, dmu_df, dmu_dzeta;
+    Eigen::VectorXcd phi;
+    Eigen::RowVector2cd u, v;
+  };
+  std::vector<Mode> mode(modes());
+  for (int r = 0; r < modes(); ++r) {
+    const double* q = theta + ModeOffset(r);
+    const double omega = kTwoPi * q[0], zeta = q[1];
+    const double root = std::sqrt(std::max(0.0, 1 - zeta * zeta));
+    const Complex direction(-zeta, root);  // λ / ω
+    Mode& m = mode[r];
+    m.mu = std::exp(omega * direction / sample_rate_);
+    m.dmu_df = m.mu * kTwoPi * direction / sample_rate_;
+    m.dmu_dzeta =
+        m.mu * omega * Complex(-1, -zeta / std::max(root, 1e-12)) / sample_rate_;
+    m.phi = Shape(theta, r);
+    const double* in = q + 2 * l;
+    m.u << Complex(in[0], in[1]), Complex(in[2], in[3]);
+    m.v << Complex(in[4], in[5]), Complex(in[6], in[7]);
+  }
+  const double* tails = theta + DelayedBackgroundOffset();  // E_m, F_m: l x 2 each
+  // dS/dθ = D + Dᴴ with D = Σ_j w_j (dH/dθ)_j H_jᴴ. Each dH/dθ is a column or a row
+  // times a scalar of f, so D is built from these weighted sums of rows of Hᴴ, 1 x l
+  // each: per mode (with a = 1/(z - μ), b = 1/(z - μ̄), e = e^(-2πi f τ))
+  //   0: a² β Hᴴ, 1: b² β̃ Hᴴ, 2: (a β + b β̃) Hᴴ, 3: (a β - b β̃) Hᴴ,
+  //   4 + t: a Hᴴ(t), 6 + t: b Hᴴ(t), 8 + t: e a Hᴴ(t), 10 + t: e b Hᴴ(t);
+  // then per background term m (p = (i f / f_ref)^m): p Hᴴ(t), p e Hᴴ(t).
+  constexpr int kRowsPerMode = 12;
+  const int tail_rows = kRowsPerMode * modes();
+  Eigen::MatrixXcd sums;
+  if (derivatives != nullptr) sums.setZero(tail_rows + 4 * background_terms_, l);
+  Eigen::MatrixXcd h(l, 2), h_adjoint(2, l);
+  for (size_t j = 0; j < z.size(); ++j) {
+    const Complex delay = std::polar(1.0, -kTwoPi * f[j] * delay_s_);
+    const Complex x(0, f[j] / reference_hz_);  // i f / f_ref
+    h.setZero();
+    for (const Mode& m : mode) {
+      h += m.phi * (m.u + delay * m.v) / (z[j] - m.mu) +
+           m.phi.conjugate() * (m.u.conjugate() + delay * m.v.conjugate()) /
+               (z[j] - std::conj(m.mu));
+    }
+    Complex power(1);
+    for (int t = 0; t < background_terms_; ++t, power *= x) {
+      const double* e = tails + t * 4 * l;
+      for (int i = 0; i < l; ++i) {
+        for (int c = 0; c < 2; ++c)
+          h(i, c) += power * (e[2 * i + c] + delay * e[2 * l + 2 * i + c]);
+      }
+    }
+    h_adjoint = h.adjoint();
+    *s += w[j] * h * h_adjoint;
+    if (derivatives == nullptr) continue;
+    for (int r = 0; r < modes(); ++r) {
+      const Mode& m = mode[r];
+      const Complex a = w[j] / (z[j] - m.mu), b = w[j] / (z[j] - std::conj(m.mu));
+      const Complex a_bare = a / w[j], b_bare = b / w[j];
+      const Eigen::RowVectorXcd beta = (m.u + delay * m.v) * h_adjoint;
+      const Eigen::RowVectorXcd mirror =
+          (m.u.conjugate() + delay * m.v.conjugate()) * h_adjoint;
+      auto row = [&](int k) { return sums.row(kRowsPerMode * r + k); };
+      row(0) += (a * a_bare) * beta;
+      row(1) += (b * b_bare) * mirror;
+      row(2) += a * beta + b * mirror;
+      row(3) += a * beta - b * mirror;
+      for (int t = 0; t < 2; ++t) {
+        row(4 + t) += a * h_adjoint.row(t);
+        row(6 + t) += b * h_adjoint.row(t);
+        row(8 + t) += (delay * a) * h_adjoint.row(t);
+        row(10 + t) += (delay * b) * h_adjoint.row(t);
+      }
+    }
+    power = w[j];
+    for (int t = 0; t < background_terms_; ++t, power *= x) {
+      for (int c = 0; c < 2; ++c) {
+        sums.row(tail_rows + 4 * t + c) += power * h_adjoint.row(c);
+        sums.row(tail_rows + 4 * t + 2 + c) += (power * delay) * h_adjoint.row(c);
+      }
+    }
+  }
+  if (derivatives == nullptr) return;
+  auto put = [&](int a, const Eigen::MatrixXcd& d) {
+    derivatives->middleCols(a * l, l) = d + d.adjoint();
+  };
+  Eigen::MatrixXcd d = Eigen::MatrixXcd::Zero(l, l);
+  for (int r = 0; r < modes(); ++r) {
+    const Mode& m = mode[r];
+    const Eigen::VectorXcd& phi = m.phi;
+    const Eigen::VectorXcd phi_bar = phi.conjugate();
+    auto row = [&](int k) { return sums.row(kRowsPerMode * r + k); };
+    const int o = ModeOffset(r);
+    put(o, phi * row(0) * m.dmu_df + phi_bar * row(1) * std::conj(m.dmu_df));
+    put(o + 1, phi * row(0) * m.dmu_dzeta + phi_bar * row(1) * std::conj(m.dmu_dzeta));
+    for (int c = 0, k = 0; c < l; ++c) {
+      if (c == references_[r]) continue;
+      d.setZero();
+      d.row(c) = row(2);
+      put(o + 2 + 2 * k, d);
+      d.row(c) = kI * row(3);
+      put(o + 3 + 2 * k, d);
+      ++k;
+    }
+    for (int t = 0; t < 2; ++t) {
+      const int u = o + 2 * l + 2 * t, v = u + 4;
+      put(u, phi * row(4 + t) + phi_bar * row(6 + t));
+      put(u + 1, kI * (phi * row(4 + t) - phi_bar * row(6 + t)));
+      put(v, phi * row(8 + t) + phi_bar * row(10 + t));
+      put(v + 1, kI * (phi * row(8 + t) - phi_bar * row(10 + t)));
+    }
+  }
+  for (int t = 0; t < background_terms_; ++t) {
+    const int e = DelayedBackgroundOffset() + t * 4 * l;
+    for (int i = 0; i < l; ++i) {
+      for (int c = 0; c < 2; ++c) {
+        d.setZero();
+        d.row(i) = sums.row(tail_rows + 4 * t + c);
+        put(e + 2 * i + c, d);
+        d.row(i) = sums.row(tail_rows + 4 * t + 2 + c);
+        put(e + 2 * l + 2 * i + c, d);
+      }
+    }
   }
 }
 

@@ -36,21 +36,38 @@ namespace suspcal::problems {
 //   S(f) += Σ_m (f / f_ref)^(2m) (e^(2πi f τ) K_m + e^(-2πi f τ) K_mᵀ),
 // each K_m real l x l (row by row): the products' constant parts, the correlation of the
 // front and rear responses at lag τ.
+// With `two_tracks` (τ > 0, eq. 6.21) the delay terms are instead tied to the inputs of
+// two road tracks, white and independent, the rear wheels' delayed by τ:
+//   S(f) = H(f) H(f)ᴴ + Σ_m Λ_m (f / f_ref)^(2m),
+//   H(f) = Σ_r φ_r β_rᵀ / (z - μ_r) + φ̄_r β̃_rᵀ / (z - μ̄_r) + Σ_m (i f / f_ref)^m (E_m +
+//          e^(-2πi f τ) F_m),
+//   β_r = u_r + e^(-2πi f τ) v_r,  β̃_r = ū_r + e^(-2πi f τ) v̄_r,
+// H (l x 2) the response to the two tracks: mode r's participations u_r of the front
+// wheels and v_r of the rear ones (complex 2-vectors, Re, Im per track, after φ_r: 2l + 8
+// parameters a mode), and after the Λ_m the real l x 2 E_m (front) and F_m (rear), row
+// by row: the tails of the modes outside the band.
 class ModalSpectrumModel {
  public:
   // `references`: per mode, the channel whose shape entry is 1. `reference_hz`: f_ref.
-  // `delay_s`: τ, s (0: no delay terms).
+  // `delay_s`: τ, s (0: no delay terms). `two_tracks` (with τ > 0): eq. 6.21.
   ModalSpectrumModel(int channels, double sample_rate, std::vector<int> references,
-                     int background_terms, double reference_hz, double delay_s = 0);
+                     int background_terms, double reference_hz, double delay_s = 0,
+                     bool two_tracks = false);
 
   int channels() const { return channels_; }
   int modes() const { return static_cast<int>(references_.size()); }
-  int parameters_per_mode() const { return (delay_s_ > 0 ? 8 : 4) * channels_; }
+  bool two_tracks() const { return two_tracks_; }
+  int parameters_per_mode() const {
+    if (two_tracks_) return 2 * channels_ + 8;
+    return (delay_s_ > 0 ? 8 : 4) * channels_;
+  }
   int num_parameters() const {
+    if (two_tracks_) return DelayedBackgroundOffset() + background_terms_ * 4 * channels_;
     return DelayedBackgroundOffset() +
            (delay_s_ > 0 ? background_terms_ * channels_ * channels_ : 0);
   }
-  // Index of mode r's first parameter (its f), and of Λ₀'s first entry.
+  // Index of mode r's first parameter (its f), of Λ₀'s first entry and of K₀'s (E₀'s
+  // with two tracks).
   int ModeOffset(int r) const { return r * parameters_per_mode(); }
   int BackgroundOffset() const { return modes() * parameters_per_mode(); }
   int DelayedBackgroundOffset() const {
@@ -79,6 +96,11 @@ class ModalSpectrumModel {
                      std::complex<double> mu, std::complex<double> dmu_df,
                      std::complex<double> dmu_dzeta, Eigen::MatrixXcd* half,
                      Eigen::MatrixXcd* derivatives) const;
+  // The part H Hᴴ of eq. 6.21, weighted over the points z (at f), set in `s`, and its
+  // derivatives in `derivatives` when it is not null (as Evaluate's).
+  void EvaluateTwoTracks(const double* theta, const std::vector<std::complex<double>>& z,
+                         const std::vector<double>& f, const std::vector<double>& w,
+                         Eigen::MatrixXcd* s, Eigen::MatrixXcd* derivatives) const;
 
   int channels_;
   double sample_rate_;
@@ -86,6 +108,7 @@ class ModalSpectrumModel {
   int background_terms_;
   double reference_hz_;
   double delay_s_;
+  bool two_tracks_;
 };
 
 // Residuals (l² per bin): the entries of

@@ -241,7 +241,9 @@ std::string RefinementText(const ModalRefinementSummary& summary) {
       "  refined {:g}-{:g} Hz by maximum likelihood{} from {}: {} modes ({} spurious "
       "removed, {} weak SSI modes and {} others added), chi2 per residual {:.2f}{}\n",
       summary.band_low_hz, summary.band_high_hz,
-      summary.projected ? " (variable projection)" : "",
+      summary.projected    ? " (variable projection)"
+      : summary.two_tracks ? " (two tracks' inputs)"
+                           : "",
       summary.model_start ? "the vehicle model's modes" : "SSI's modes", summary.modes,
       summary.dropped, summary.candidates, summary.added, summary.chi2_per_residual,
       summary.converged ? ""
@@ -261,6 +263,7 @@ nlohmann::ordered_json RefinementJson(const ModalRefinementSummary& r) {
           {"band_high_hz", r.band_high_hz},
           {"start", r.model_start ? "model" : "ssi"},
           {"projected", r.projected},
+          {"two_tracks", r.two_tracks},
           {"modes", r.modes},
           {"spurious_removed", r.dropped},
           {"weak_ssi_modes_added", r.candidates},
@@ -400,6 +403,10 @@ bool IdentificationOptions::IsValid(std::string* error) const {
   if (!(input_delay_s >= 0 && input_delay_s < 10)) {
     return fail(
         fmt::format("input delay must be 0 <= delay < 10 s, got {:g}", input_delay_s));
+  }
+  if (refine && input_delay_s == 0 &&
+      (refinement.two_track_inputs || hop_refinement.two_track_inputs)) {
+    return fail("the two tracks' inputs of the refinement need an input delay (a speed)");
   }
   if (block_rows < 0 || (block_rows > 0 && block_rows < 2) || decimation < 0 ||
       uncertainty_blocks < 0) {

@@ -43,9 +43,17 @@ constexpr int kCandidateBins = 3;
 // (10 segments of 20.48 s) the refinement was less accurate than SSI, from 5 minutes on
 // about as accurate or better (docs/identification.md §7).
 constexpr int kMinSegments = 25;
+// Iterations of the first stage with two tracks' participations, a nonlinear fit.
+constexpr int kTwoTrackStartIterations = 50;
 
-// Unknowns of one mode of l channels (eq. 6.12, and 6.19 with the delay).
+// Whether the delay terms are those of two tracks (eq. 6.21): standing there are none.
+bool TwoTracks(const ModalRefinementOptions& options) {
+  return options.two_track_inputs && options.input_delay_s > 0;
+}
+
+// Unknowns of one mode of l channels (eq. 6.12, and 6.19 or 6.21 with the delay).
 int UnknownsPerMode(const ModalRefinementOptions& options, int l) {
+  if (TwoTracks(options)) return 2 * l + 8;
   return (options.input_delay_s > 0 ? 8 : 4) * l;
 }
 
@@ -89,12 +97,52 @@ ceres::Solver::Options SolverOptions(int max_iterations) {
   return so;
 }
 
+// Starts the two tracks' participations of each mode of θ (eq. 6.21) where the model's
+// peak at the mode's reference channel is about half the measured one: u = s (1, 1/2)
+// for the front wheels and v = s (-1/2, 1) for the rear ones. H Hᴴ is quadratic in
+// them, so zero would be a stationary point; two orthogonal directions let H have
+// rank 2 from the start.
+void StartTrackInputs(const problems::ModalSpectrumModel& model,
+                      const CrossSpectrum& measured, std::vector<double>* theta) {
+  const int l = model.channels();
+  for (int r = 0; r < model.modes(); ++r) {
+    double* p = theta->data() + model.ModeOffset(r);
+    const auto nearest =
+        std::lower_bound(measured.frequencies.begin(), measured.frequencies.end(), p[0]);
+    const size_t k = std::min<size_t>(nearest - measured.frequencies.begin(),
+                                      measured.frequencies.size() - 1);
+    Eigen::Index reference = 0;
+    model.Shape(theta->data(), r).cwiseAbs().maxCoeff(&reference);
+    const double peak = measured.matrices[k](reference, reference).real();
+    const std::complex<double> mu =
+        std::exp(std::polar(kTwoPi * p[0], std::acos(-p[1])) / measured.sample_rate);
+    const double gain =
+        1 / std::abs(std::polar(1.0, kTwoPi * p[0] / measured.sample_rate) - mu);
+    // |β|² ≈ |u|² + |v|² = 2.5 s²; the model's peak |β|² gain² is half the measured.
+    const double scale = std::sqrt(0.5 * std::max(peak, 0.0) / 2.5) / gain;
+    const double start[8] = {scale, 0, 0.5 * scale, 0, -0.5 * scale, 0, scale, 0};
+    std::copy(start, start + 8, p + 2 * l);
+  }
+}
+
+// The unknowns held to fix the model's gauge: with two tracks, (H Q)(H Q)ᴴ = H Hᴴ for
+// any rotation Q of the tracks (eq. 6.21), which holding Re u of mode 0's second track at
+// its start fixes. Left free, that exact null direction tripled the fit's iterations on
+// ModalRefinement.TiesTheDelayTermsToTwoTracks's record. Its Jacobian column is left
+// out of the information.
+std::vector<int> GaugeHeld(const problems::ModalSpectrumModel& model) {
+  if (!model.two_tracks() || model.modes() == 0) return {};
+  return {model.ModeOffset(0) + 2 * model.channels() + 2};
+}
+
 // The first stage: with the poles and shapes held, the model is linear in the
-// participation vectors and the constant term, whitened by the measured spectrum.
+// participation vectors and the constant term, whitened by the measured spectrum (with
+// two tracks, quadratic in the participations: from StartTrackInputs).
 bool FitLinearPart(problems::ModalSpectrumResidual* residual, std::vector<double>* theta,
                    int* iterations) {
   const problems::ModalSpectrumModel& model = residual->model();
-  std::vector<int> held;
+  if (model.two_tracks()) StartTrackInputs(model, residual->measured(), theta);
+  std::vector<int> held = GaugeHeld(model);
   for (int r = 0; r < model.modes(); ++r) {
     for (int a = 0; a < 2 * model.channels(); ++a)
       held.push_back(model.ModeOffset(r) + a);
@@ -107,7 +155,8 @@ bool FitLinearPart(problems::ModalSpectrumResidual* residual, std::vector<double
   problem.SetManifold(theta->data(),
                       new ceres::SubsetManifold(model.num_parameters(), held));
   ceres::Solver::Summary solved;
-  ceres::Solve(SolverOptions(10), &problem, &solved);
+  ceres::Solve(SolverOptions(model.two_tracks() ? kTwoTrackStartIterations : 10),
+               &problem, &solved);
   *iterations += static_cast<int>(solved.iterations.size());
   return solved.IsSolutionUsable();
 }
@@ -130,6 +179,8 @@ bool FitAll(problems::ModalSpectrumResidual* residual, double low, double high,
   ceres::Problem problem(po);
   problem.AddResidualBlock(
       project ? static_cast<ceres::CostFunction*>(&projected) : residual, nullptr, x);
+  if (const std::vector<int> gauge = GaugeHeld(model); !gauge.empty())
+    problem.SetManifold(x, new ceres::SubsetManifold(model.num_parameters(), gauge));
   for (int r = 0; r < model.modes(); ++r) {
     const int o = project ? projected.ModeOffset(r) : model.ModeOffset(r);
     problem.SetParameterLowerBound(x, o, 0.5 * low);
@@ -238,6 +289,9 @@ Eigen::MatrixXd Covariance(problems::ModalSpectrumResidual* residual,
   const double* parameters[] = {x.data()};
   double* jacobians[] = {j.data()};
   cost.Evaluate(parameters, r.data(), jacobians);
+  if (!project) {
+    for (int held : GaugeHeld(residual->model())) j.col(held).setZero();
+  }
   const Eigen::MatrixXd information = j.transpose() * j;
   const Eigen::VectorXd scale = information.diagonal().unaryExpr(
       [](double d) { return d > 0 ? 1 / std::sqrt(d) : 0.0; });
@@ -319,7 +373,7 @@ problems::ModalSpectrumResidual ResidualFor(const CrossSpectrum& spectrum,
   return problems::ModalSpectrumResidual(
       problems::ModalSpectrumModel(l, spectrum.sample_rate, references,
                                    options.background_terms, spectrum.frequencies.back(),
-                                   options.input_delay_s),
+                                   options.input_delay_s, TwoTracks(options)),
       spectrum);
 }
 
@@ -544,14 +598,15 @@ bool Preferred(const Fit& b, size_t modes_b, const Fit& a, size_t modes_a,
 bool ModalRefinementOptions::IsValid(std::string* error) const {
   if (segment_s > 0 && band_low_hz >= 0 && band_high_hz > band_low_hz &&
       background_terms >= 1 && reweightings >= 1 && max_iterations >= 1 &&
-      input_delay_s >= 0 && input_delay_s < 10) {
+      input_delay_s >= 0 && input_delay_s < 10 &&
+      !(two_track_inputs && project_linear_unknowns)) {
     return true;
   }
   if (error != nullptr) {
     *error = fmt::format(
         "refinement segment ({:g} s) must be > 0, band {:g}-{:g} Hz a band (low >= 0), "
         "background terms ({}), reweightings ({}) and iterations ({}) >= 1, input delay "
-        "({:g} s) in [0, 10)",
+        "({:g} s) in [0, 10), and two tracks' inputs not with variable projection",
         segment_s, band_low_hz, band_high_hz, background_terms, reweightings,
         max_iterations, input_delay_s);
   }
@@ -660,6 +715,7 @@ ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
               return a.frequency_hz < b.frequency_hz;
             });
   summary.projected = options.project_linear_unknowns;
+  summary.two_tracks = TwoTracks(options);
   summary.refined = true;
   return summary;
 }

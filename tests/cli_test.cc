@@ -227,6 +227,13 @@ TEST(Cli, IdentifyRefusesBadRecordingsByName) {
   r = RunCli("identify " + ragged + " --input-delay -1");
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("input delay"), std::string::npos) << r.err;
+  r = RunCli("identify " + ragged + " --refine-two-tracks");  // standing: no delay terms
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("two tracks"), std::string::npos) << r.err;
+  r = RunCli("identify " + ragged + " --input-delay 0.2 --refine-two-tracks " +
+             "--refine-projected");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("not with variable projection"), std::string::npos) << r.err;
   r = RunCli("identify " + ragged + " --refine-below 30");  // beyond the 20 Hz band
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("refined band"), std::string::npos) << r.err;

@@ -44,11 +44,8 @@ std::vector<double> TwoModeUnknowns(int size, int first, int second) {
   return x;
 }
 
-// Without and with the input delay's terms (eq. 6.19).
-class ModalSpectrumResidualDelay : public ::testing::TestWithParam<double> {};
-
-TEST_P(ModalSpectrumResidualDelay, JacobianMatchesCentralDifferences) {
-  const problems::ModalSpectrumModel model(3, 50, {0, 2}, 2, 5, GetParam());
+// Checks the residual's Jacobian against central differences at two modes.
+void ExpectJacobianMatchesCentralDifferences(const problems::ModalSpectrumModel& model) {
   const std::vector<double> theta =
       TwoModeUnknowns(model.num_parameters(), model.ModeOffset(0), model.ModeOffset(1));
   problems::ModalSpectrumResidual residual(model, NoiseSpectrum());
@@ -75,6 +72,21 @@ TEST_P(ModalSpectrumResidualDelay, JacobianMatchesCentralDifferences) {
     }
   }
   EXPECT_LT(worst, 1e-5 * largest);
+}
+
+// Without and with the input delay's terms (eq. 6.19).
+class ModalSpectrumResidualDelay : public ::testing::TestWithParam<double> {};
+
+TEST_P(ModalSpectrumResidualDelay, JacobianMatchesCentralDifferences) {
+  ExpectJacobianMatchesCentralDifferences(
+      problems::ModalSpectrumModel(3, 50, {0, 2}, 2, 5, GetParam()));
+}
+
+// The delay terms tied to two road tracks (eq. 6.21).
+TEST(ModalSpectrumResidualTwoTracks, JacobianMatchesCentralDifferences) {
+  const problems::ModalSpectrumModel model(3, 50, {0, 2}, 2, 5, 0.19, true);
+  ASSERT_EQ(model.num_parameters(), 2 * (2 * 3 + 8) + 2 * 6 + 2 * 12);
+  ExpectJacobianMatchesCentralDifferences(model);
 }
 
 INSTANTIATE_TEST_SUITE_P(ModalSpectrumResidual, ModalSpectrumResidualDelay,
@@ -439,6 +451,104 @@ TEST(ModalRefinement, ProjectingTheLinearUnknownsGivesTheSameFit) {
   EXPECT_NEAR(direct[0].damping_ratio_std, projected[0].damping_ratio_std,
               0.01 * direct[0].damping_ratio_std);
   EXPECT_NEAR(direct[0].shape_std, projected[0].shape_std, 0.01 * direct[0].shape_std);
+}
+
+// Three sensors' response to two road tracks, white and independent, the rear wheels'
+// input `delay` samples after the front ones' (eq. 6.21's model in the time domain):
+// each mode's velocity state is driven by u·w(t) + v·w(t - delay), w the two tracks;
+// 20 minutes at 50 Hz with white sensor noise, as the spectrum of 0.5-5 Hz; and the
+// two modes (bounce and pitch alike: 1.2 and 1.5 Hz, ζ 0.3, half-power bands
+// overlapping).
+struct TwoTrackRecord {
+  std::vector<testing::TrueMode> truth = {{1.2, 0.3, {1.0, 0.8, 0.1}},
+                                          {1.5, 0.3, {0.1, -0.5, 1.0}}};
+  double fs = 50;
+  int delay = 10;  // 0.2 s
+  CrossSpectrum spectrum;
+
+  TwoTrackRecord() {
+    const double u[2][2] = {{1.0, 0.8}, {0.3, -0.7}}, v[2][2] = {{0.6, 0.9}, {0.9, 0.4}};
+    const int n = 1200 * 50, l = 3;
+    Eigen::Matrix4d a = Eigen::Matrix4d::Zero();
+    Eigen::MatrixXd c = Eigen::MatrixXd::Zero(l, 4);
+    for (int k = 0; k < 2; ++k) {
+      const double w = 2 * 3.141592653589793 * truth[k].f;
+      a(2 * k, 2 * k + 1) = 1;
+      a(2 * k + 1, 2 * k) = -w * w;
+      a(2 * k + 1, 2 * k + 1) = -2 * truth[k].zeta * w;
+      for (int s = 0; s < l; ++s) c(s, 2 * k) = truth[k].shape[s] * w * w;
+    }
+    const Eigen::Matrix4d ad = (a / fs).exp();
+    std::mt19937_64 random(11);
+    std::normal_distribution<double> normal;
+    std::vector<Eigen::Vector2d> tracks;
+    Eigen::Vector4d x = Eigen::Vector4d::Zero();
+    Eigen::MatrixXd y(l, n);
+    for (int t = 0; t < n + 2000; ++t) {
+      tracks.emplace_back(normal(random), normal(random));
+      if (t >= 2000) {
+        y.col(t - 2000) = c * x;
+        for (int s = 0; s < l; ++s) y(s, t - 2000) += 0.3 * normal(random);
+      }
+      x = ad * x;
+      if (t < delay) continue;
+      const Eigen::Vector2d& front = tracks[t];
+      const Eigen::Vector2d& rear = tracks[t - delay];
+      for (int k = 0; k < 2; ++k) {
+        x(2 * k + 1) += (u[k][0] * front(0) + u[k][1] * front(1) + v[k][0] * rear(0) +
+                         v[k][1] * rear(1)) /
+                        std::sqrt(fs);
+      }
+    }
+    CrossSpectrumEstimator estimator(l, fs, 1024, 0.5, 5);
+    estimator.Consume(y);
+    spectrum = estimator.Result();
+  }
+};
+
+// The refinement with the delay terms of two tracks (eq. 6.21) finds both modes of such
+// a record within 4σ, with fewer unknowns than the free delay terms of eq. 6.19, and
+// about where those put them (both stop at their iteration limit here, as at speed on
+// the vehicles' records).
+TEST(ModalRefinement, TiesTheDelayTermsToTwoTracks) {
+  const TwoTrackRecord record;
+  std::vector<IdentifiedMode> modes(2);
+  for (int k = 0; k < 2; ++k) {
+    modes[k].frequency_hz = 1.05 * record.truth[k].f;
+    modes[k].damping_ratio = 0.25;
+    modes[k].shape = Eigen::Map<const Eigen::VectorXd>(record.truth[k].shape.data(), 3)
+                         .cast<std::complex<double>>();
+    modes[k].shape(1) += 0.1;
+  }
+  ModalRefinementOptions options;
+  options.input_delay_s = record.delay / record.fs;
+  options.two_track_inputs = true;
+  const std::vector<IdentifiedMode> start = modes;
+  const ModalRefinementSummary summary = RefineModes(record.spectrum, options, &modes);
+  ASSERT_TRUE(summary.refined) << summary.message;
+  EXPECT_TRUE(summary.two_tracks);
+  // Per mode f, ζ, 2 x 2 shape reals and 8 participations; Λ₀, Λ₁ (6 each); E_m, F_m.
+  EXPECT_EQ(summary.parameters, 2 * 14 + 2 * 6 + 2 * 12);
+  ASSERT_EQ(modes.size(), 2u);
+  for (int k = 0; k < 2; ++k) {
+    SCOPED_TRACE(k);
+    EXPECT_NEAR(modes[k].frequency_hz, record.truth[k].f, 4 * modes[k].frequency_std);
+    EXPECT_NEAR(modes[k].damping_ratio, record.truth[k].zeta,
+                4 * modes[k].damping_ratio_std);
+    EXPECT_LT(modes[k].frequency_std, 0.05 * record.truth[k].f);
+  }
+  std::vector<IdentifiedMode> free = start;
+  options.two_track_inputs = false;
+  const ModalRefinementSummary free_summary =
+      RefineModes(record.spectrum, options, &free);
+  ASSERT_TRUE(free_summary.refined) << free_summary.message;
+  EXPECT_FALSE(free_summary.two_tracks);
+  EXPECT_EQ(free_summary.parameters, 2 * 24 + 2 * 6 + 2 * 9);
+  ASSERT_EQ(free.size(), 2u);
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_NEAR(modes[k].frequency_hz, free[k].frequency_hz, free[k].frequency_std);
+    EXPECT_NEAR(modes[k].damping_ratio, free[k].damping_ratio, free[k].damping_ratio_std);
+  }
 }
 
 }  // namespace

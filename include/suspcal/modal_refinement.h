@@ -45,6 +45,12 @@ struct ModalRefinementOptions {
   // there the delay terms take over part of the shapes and the errors grow
   // (docs/identification.md §6b): off by default.
   bool project_linear_unknowns = false;
+  // With an input delay: whether the delay terms are tied to the participations of two
+  // road tracks (eq. 6.21: S = H Hᴴ plus the background, H the response to the left and
+  // right tracks, the rear wheels' input delayed), 2l + 8 unknowns a mode instead of the
+  // 8l of eq. 6.19's free delay terms; standing (no delay) it changes nothing. Not with
+  // `project_linear_unknowns`.
+  bool two_track_inputs = false;
 
   bool IsValid(std::string* error) const;
 };
@@ -62,10 +68,11 @@ struct ModalRefinementSummary {
                              // limit
   bool model_start = false;  // the fit kept started from the model's modes (eq. 6.18)
   bool projected = false;    // its linear unknowns were projected out (eq. 6.20)
+  bool two_tracks = false;   // its delay terms were those of two tracks (eq. 6.21)
   int candidates = 0;        // modes of SSI's relaxed selection the likelihood kept
   int added = 0;             // other modes SSI missed that the likelihood found (6.17)
-  int parameters = 0;        // unknowns (4 per mode and channel, 8 with the delay, plus
-                             // the background)
+  int parameters = 0;        // unknowns (4 per mode and channel, 8 with the delay or
+                             // 2 + 8 / l with two tracks, plus the background)
   int iterations = 0;        // Ceres iterations, all reweightings
   // Whether every round of the fit kept ended within Ceres' tolerances; false when one
   // stopped at `max_iterations`, and the estimate is then where the solver stopped.
