@@ -168,22 +168,26 @@ void AddIdentifyCommand(CLI::App& root) {
   cmd->add_flag("--refine-hops,!--no-refine-hops", o.refine_hops,
                 "with --refine, also refine the modes of --hop-band (the wheel hops) "
                 "in a fit of their own; on by default, takes seconds");
-  cmd->add_flag_function(
-      "--refine-projected",
-      [&o](std::int64_t) {
-        o.refinement.project_linear_unknowns = true;
-        o.hop_refinement.project_linear_unknowns = true;
-      },
+  // A flag that sets one option of both refinements, the body band's and the hops'.
+  auto both_refinements = [cmd, &o](const char* flag,
+                                    bool ModalRefinementOptions::*option,
+                                    const char* help) {
+    cmd->add_flag_function(
+        flag,
+        [&o, option](std::int64_t) {
+          o.refinement.*option = true;
+          o.hop_refinement.*option = true;
+        },
+        help);
+  };
+  both_refinements(
+      "--refine-projected", &ModalRefinementOptions::project_linear_unknowns,
       "solve the refinements' linear unknowns at every step (variable projection, "
       "docs/identification.md 6b): converges at speed where the default fit stops at "
       "its iteration limit, to a higher likelihood, but takes 1.3-3 times as long, "
       "and at speed its shapes and errors are worse");
-  cmd->add_flag_function(
-      "--refine-two-tracks",
-      [&o](std::int64_t) {
-        o.refinement.two_track_inputs = true;
-        o.hop_refinement.two_track_inputs = true;
-      },
+  both_refinements(
+      "--refine-two-tracks", &ModalRefinementOptions::two_track_inputs,
       "at speed, tie the refinements' delay terms to the inputs of two road tracks "
       "(docs/identification.md 6b, eq. 6.21): 2l + 8 unknowns a mode instead of 8l; "
       "needs --speed or --input-delay, not with --refine-projected");

@@ -57,9 +57,14 @@ class ModalSpectrumModel {
   int channels() const { return channels_; }
   int modes() const { return static_cast<int>(references_.size()); }
   bool two_tracks() const { return two_tracks_; }
+  // Unknowns of one mode: 4l (eq. 6.12), 8l with the delay (6.19), 2l + 8 with two
+  // tracks (6.21).
+  static int ParametersPerMode(int channels, double delay_s, bool two_tracks) {
+    if (two_tracks && delay_s > 0) return 2 * channels + 8;
+    return (delay_s > 0 ? 8 : 4) * channels;
+  }
   int parameters_per_mode() const {
-    if (two_tracks_) return 2 * channels_ + 8;
-    return (delay_s_ > 0 ? 8 : 4) * channels_;
+    return ParametersPerMode(channels_, delay_s_, two_tracks_);
   }
   int num_parameters() const {
     if (two_tracks_) return DelayedBackgroundOffset() + background_terms_ * 4 * channels_;

@@ -53,8 +53,8 @@ bool TwoTracks(const ModalRefinementOptions& options) {
 
 // Unknowns of one mode of l channels (eq. 6.12, and 6.19 or 6.21 with the delay).
 int UnknownsPerMode(const ModalRefinementOptions& options, int l) {
-  if (TwoTracks(options)) return 2 * l + 8;
-  return (options.input_delay_s > 0 ? 8 : 4) * l;
+  return problems::ModalSpectrumModel::ParametersPerMode(l, options.input_delay_s,
+                                                         TwoTracks(options));
 }
 
 std::vector<int> References(const std::vector<IdentifiedMode>& modes) {
@@ -596,17 +596,24 @@ bool Preferred(const Fit& b, size_t modes_b, const Fit& a, size_t modes_a,
 }  // namespace
 
 bool ModalRefinementOptions::IsValid(std::string* error) const {
+  if (two_track_inputs && project_linear_unknowns) {
+    if (error != nullptr) {
+      *error =
+          "the two tracks' inputs (eq. 6.21) are not linear unknowns: not with variable "
+          "projection";
+    }
+    return false;
+  }
   if (segment_s > 0 && band_low_hz >= 0 && band_high_hz > band_low_hz &&
       background_terms >= 1 && reweightings >= 1 && max_iterations >= 1 &&
-      input_delay_s >= 0 && input_delay_s < 10 &&
-      !(two_track_inputs && project_linear_unknowns)) {
+      input_delay_s >= 0 && input_delay_s < 10) {
     return true;
   }
   if (error != nullptr) {
     *error = fmt::format(
         "refinement segment ({:g} s) must be > 0, band {:g}-{:g} Hz a band (low >= 0), "
         "background terms ({}), reweightings ({}) and iterations ({}) >= 1, input delay "
-        "({:g} s) in [0, 10), and two tracks' inputs not with variable projection",
+        "({:g} s) in [0, 10)",
         segment_s, band_low_hz, band_high_hz, background_terms, reweightings,
         max_iterations, input_delay_s);
   }

@@ -71,8 +71,8 @@ struct ModalRefinementSummary {
   bool two_tracks = false;   // its delay terms were those of two tracks (eq. 6.21)
   int candidates = 0;        // modes of SSI's relaxed selection the likelihood kept
   int added = 0;             // other modes SSI missed that the likelihood found (6.17)
-  int parameters = 0;        // unknowns (4 per mode and channel, 8 with the delay or
-                             // 2 + 8 / l with two tracks, plus the background)
+  int parameters = 0;        // unknowns: 4l a mode, 8l with the delay, 2l + 8 with
+                             // two tracks, and the background's
   int iterations = 0;        // Ceres iterations, all reweightings
   // Whether every round of the fit kept ended within Ceres' tolerances; false when one
   // stopped at `max_iterations`, and the estimate is then where the solver stopped.
