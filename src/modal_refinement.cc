@@ -128,8 +128,8 @@ void StartTrackInputs(const problems::ModalSpectrumModel& model,
 // The unknowns held to fix the model's gauge: with two tracks, (H Q)(H Q)ᴴ = H Hᴴ for
 // any rotation Q of the tracks (eq. 6.21), which holding Re u of mode 0's second track at
 // its start fixes. Left free, that exact null direction tripled the fit's iterations on
-// ModalRefinement.TiesTheDelayTermsToTwoTracks's record. Its Jacobian column is left
-// out of the information.
+// ModalRefinement.TiesTheDelayTermsToTwoTracks's record (the limits raised to 1000).
+// Its Jacobian column is left out of the information.
 std::vector<int> GaugeHeld(const problems::ModalSpectrumModel& model) {
   if (!model.two_tracks() || model.modes() == 0) return {};
   return {model.ModeOffset(0) + 2 * model.channels() + 2};
