@@ -45,19 +45,13 @@ Eigen::VectorXcd ModalSpectrumModel::Shape(const double* theta, int r) const {
   return phi;
 }
 
-void ModalSpectrumModel::Evaluate(const double* theta, const std::vector<double>& f,
-                                  const std::vector<double>& w, Eigen::MatrixXcd* s,
+void ModalSpectrumModel::AddModes(const double* theta, const std::vector<Complex>& z,
+                                  const std::vector<double>& f,
+                                  const std::vector<double>& w, Eigen::MatrixXcd* half,
                                   Eigen::MatrixXcd* derivatives) const {
-  assert(f.size() == w.size());
   const int l = channels_;
-  std::vector<Complex> z(f.size());
-  for (size_t j = 0; j < f.size(); ++j)
-    z[j] = std::polar(1.0, kTwoPi * f[j] / sample_rate_);
-  Eigen::MatrixXcd half = Eigen::MatrixXcd::Zero(l, l);  // Σ_j w_j P(z_j)
-  if (derivatives != nullptr) derivatives->setZero(l, l * num_parameters());
-  // dS/dθ_a: the a-th l x l block.
   auto d = [&](int a) { return derivatives->middleCols(a * l, l); };
-  for (int r = 0; r < modes() && !two_tracks_; ++r) {
+  for (int r = 0; r < modes(); ++r) {
     const double* p = theta + ModeOffset(r);
     const double omega = kTwoPi * p[0], zeta = p[1];
     const double root = std::sqrt(std::max(0.0, 1 - zeta * zeta));
@@ -77,14 +71,14 @@ void ModalSpectrumModel::Evaluate(const double* theta, const std::vector<double>
     for (int c = 0; c < l; ++c)
       gamma(c) = Complex(p[2 * l + 2 * c], p[2 * l + 2 * c + 1]);
     const Eigen::MatrixXcd outer = phi * gamma.transpose();  // φ γᵀ
-    half += outer * a + outer.conjugate() * b;
+    *half += outer * a + outer.conjugate() * b;
     // d μ = μ dλ / fs; dP = φγᵀ a² dμ + conj(φγᵀ) b² conj(dμ).
     const Complex dmu_df = mu * kTwoPi * direction / sample_rate_;
     const Complex dmu_dzeta =
         mu * omega * Complex(-1, -zeta / std::max(root, 1e-12)) / sample_rate_;
     if (derivatives == nullptr) {
       if (delay_s_ > 0)
-        AddDelayTerms(theta, r, z, f, w, mu, dmu_df, dmu_dzeta, &half, nullptr);
+        AddDelayTerms(theta, r, z, f, w, mu, dmu_df, dmu_dzeta, half, nullptr);
       continue;
     }
     const int o = ModeOffset(r);
@@ -101,14 +95,30 @@ void ModalSpectrumModel::Evaluate(const double* theta, const std::vector<double>
       d(o + 2 * l + 2 * c + 1).col(c) = kI * (phi * a - phi.conjugate() * b);
     }
     if (delay_s_ > 0)
-      AddDelayTerms(theta, r, z, f, w, mu, dmu_df, dmu_dzeta, &half, derivatives);
+      AddDelayTerms(theta, r, z, f, w, mu, dmu_df, dmu_dzeta, half, derivatives);
   }
+}
+
+void ModalSpectrumModel::Evaluate(const double* theta, const std::vector<double>& f,
+                                  const std::vector<double>& w, Eigen::MatrixXcd* s,
+                                  Eigen::MatrixXcd* derivatives) const {
+  assert(f.size() == w.size());
+  const int l = channels_;
+  std::vector<Complex> z(f.size());
+  for (size_t j = 0; j < f.size(); ++j)
+    z[j] = std::polar(1.0, kTwoPi * f[j] / sample_rate_);
+  if (derivatives != nullptr) derivatives->setZero(l, l * num_parameters());
+  // dS/dθ_a: the a-th l x l block.
+  auto d = [&](int a) { return derivatives->middleCols(a * l, l); };
   s->resize(l, l);
-  *s = half + half.adjoint();
   if (two_tracks_) {
+    s->setZero();
     EvaluateTwoTracks(theta, z, f, w, s, derivatives);  // adds H Hᴴ to s
-  } else if (derivatives != nullptr) {
-    for (int a = 0; a < BackgroundOffset(); ++a) {
+  } else {
+    Eigen::MatrixXcd half = Eigen::MatrixXcd::Zero(l, l);  // Σ_j w_j P(z_j)
+    AddModes(theta, z, f, w, &half, derivatives);
+    *s = half + half.adjoint();
+    for (int a = 0; a < BackgroundOffset() && derivatives != nullptr; ++a) {
       d(a) += d(a).adjoint().eval();
     }
   }

@@ -92,6 +92,12 @@ class ModalSpectrumModel {
                 Eigen::MatrixXcd* derivatives) const;
 
  private:
+  // The modes' causal part P (eq. 6.12, and eq. 6.19's delay terms), weighted over the
+  // points z (at f), added to `half`, and the derivatives of that part to `derivatives`
+  // when it is not null (S = half + halfᴴ, made Hermitian by Evaluate).
+  void AddModes(const double* theta, const std::vector<std::complex<double>>& z,
+                const std::vector<double>& f, const std::vector<double>& w,
+                Eigen::MatrixXcd* half, Eigen::MatrixXcd* derivatives) const;
   // Mode r's delay terms (eq. 6.19) added to `half` (the weighted sum of the causal part
   // P + X over the points z = exp(2πi f / fs)), and their derivatives to `derivatives`
   // when it is not null; dμ/df and dμ/dζ of its pole μ.
