@@ -280,8 +280,9 @@ void ModalSpectrumModel::EvaluateTwoTracks(const double* theta,
     if (derivatives == nullptr) continue;
     for (int r = 0; r < modes(); ++r) {
       const Mode& m = mode[r];
-      const Complex a = w[j] / (z[j] - m.mu), b = w[j] / (z[j] - std::conj(m.mu));
-      const Complex a_bare = a / w[j], b_bare = b / w[j];
+      // 1/(z - μ), 1/(z - μ̄), and the same weighted (a kernel weight may be 0).
+      const Complex a_bare = 1.0 / (z[j] - m.mu), b_bare = 1.0 / (z[j] - std::conj(m.mu));
+      const Complex a = w[j] * a_bare, b = w[j] * b_bare;
       const Eigen::RowVectorXcd beta = (m.u + delay * m.v) * h_adjoint;
       const Eigen::RowVectorXcd mirror =
           (m.u.conjugate() + delay * m.v.conjugate()) * h_adjoint;
