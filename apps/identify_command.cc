@@ -191,6 +191,15 @@ void AddIdentifyCommand(CLI::App& root) {
       "at speed, tie the refinements' delay terms to the inputs of two road tracks "
       "(docs/identification.md 6b, eq. 6.21): 2l + 8 unknowns a mode instead of 8l; "
       "needs --speed or --input-delay, not with --refine-projected");
+  cmd->add_option_function<int>(
+         "--refine-iterations",
+         [&o](int n) {
+           o.refinement.max_iterations = n;
+           o.hop_refinement.max_iterations = n;
+         },
+         "Ceres iterations per reweighting of both refinements (default 50); more lets "
+         "a fit at speed that stops at its limit go on towards convergence")
+      ->check(CLI::PositiveNumber);
   cmd->add_option("--hop-band", args->hop_band,
                   "the hop band's refined range LOW:HIGH, Hz, clipped to the band above "
                   "--refine-below (default 5:20)");

@@ -17,17 +17,25 @@
 //                                                    variable projection, with
 //                                                    `two-tracks` of the delay terms
 //                                                    tied to two road tracks)
+//        identification_accuracy expected   (the refinement's limit: fitted to the
+//                                            expected spectrum of the simulated
+//                                            process, from the true modes and from a
+//                                            start off them)
 #include <fmt/format.h>
 
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
 
 #include "internal/statistics.h"
+#include "internal/vehicle_spectrum.h"
 #include "problems/simulated_record.h"
 #include "suspcal/fault.h"
 #include "suspcal/fleet.h"
@@ -482,7 +490,202 @@ int HopStudy(int seeds) {
   return 0;
 }
 
+// The expected Welch spectrum, over the refined band, of `vehicle`'s simulated record
+// on `road` (`duration` s at `fs` Hz, 30 dB of noise): the kernel average of the
+// folded spectrum (docs/spectral_fit.md eqs. 11.3, 11.10) plus the noise density. With
+// `uncut` the road's low-frequency cut-off is taken out of it.
+CrossSpectrum ExpectedSpectrum(const Vehicle& vehicle, const SensorLayout& layout,
+                               const RoadOptions& road, double fs, double duration,
+                               const ModalRefinementOptions& options, bool uncut) {
+  const int l = layout.size();
+  const Eigen::VectorXd noise =
+      internal::SignalVariance(vehicle, layout, road, fs / 2) * 1e-3 / fs;  // two-sided
+  const internal::VehicleSpectrum signal = internal::MakeVehicleSpectrum(
+      vehicle, layout, road,
+      Eigen::VectorXd::Constant(internal::RoadInputs(road, {}),
+                                internal::InputDensity(road)),
+      Eigen::VectorXd::Zero(l), {});
+  const double wc = RoadCutoff(road);
+  CrossSpectrumEstimator estimator = RefinementSpectrumEstimator(l, fs, 0.5, options);
+  estimator.Consume(Eigen::MatrixXd::Zero(l, static_cast<Eigen::Index>(duration * fs)));
+  CrossSpectrum expected = estimator.Result();
+  const int half = static_cast<int>(expected.kernel.size()) / 2;
+  for (size_t k = 0; k < expected.frequencies.size(); ++k) {
+    Eigen::MatrixXcd sum = noise.cast<std::complex<double>>().asDiagonal();
+    for (int j = -half; j <= half; ++j) {
+      const double f = expected.frequencies[k] + j * expected.bin_width() / 2;
+      for (double fold : {0.0, -fs, fs}) {
+        Eigen::MatrixXcd s;
+        signal.model(f + fold, &s, nullptr);
+        const double w = kTwoPi * (f + fold);
+        sum +=
+            expected.kernel[j + half] * (uncut ? (w * w + wc * wc) / (w * w) : 1.0) * s;
+      }
+    }
+    expected.matrices[k] = sum;
+  }
+  return expected;
+}
+
+// The true modes (not overdamped) as refinement starts; with `offset`, their
+// frequencies 5 % and damping ratios 30 % high.
+std::vector<IdentifiedMode> TrueStarts(const std::vector<Mode>& truth, bool offset) {
+  std::vector<IdentifiedMode> modes;
+  for (const Mode& m : truth) {
+    if (!(m.damping_ratio < 1)) continue;
+    IdentifiedMode start;
+    start.frequency_hz = m.frequency_hz * (offset ? 1.05 : 1.0);
+    start.damping_ratio = std::min(0.9, m.damping_ratio * (offset ? 1.3 : 1.0));
+    const double w = kTwoPi * start.frequency_hz, z = start.damping_ratio;
+    start.eigenvalue = {-z * w, w * std::sqrt(1 - z * z)};
+    start.shape = m.shape;
+    start.frequency_std = start.damping_ratio_std = start.shape_std = std::nan("");
+    modes.push_back(start);
+  }
+  return modes;
+}
+
+// Whether the simulator makes the expected spectrum: over the bins, the mean of
+// tr(E⁻¹ Ŝ) / l and of the record's power in E's weakest direction over E's there
+// (about 1 ± 0.02 each when Ŝ is a Welch estimate of E).
+void CheckAgainstRecord(const Vehicle& vehicle, const SensorLayout& layout,
+                        const RoadOptions& road, const CrossSpectrum& expected) {
+  SimulationOptions simulation;
+  simulation.road = road;
+  simulation.noise_snr_db = 30;
+  simulation.seed = 1;
+  const Eigen::MatrixXd y = problems::SimulatedRecord(vehicle, layout, simulation);
+  CrossSpectrumEstimator estimator = RefinementSpectrumEstimator(
+      layout.size(), simulation.sample_rate, 0.5, ModalRefinementOptions());
+  estimator.Consume(y);
+  const CrossSpectrum record = estimator.Result();
+  double trace = 0, weakest = 0;
+  const double bins = static_cast<double>(record.matrices.size());
+  for (size_t k = 0; k < record.matrices.size(); ++k) {
+    const Eigen::MatrixXcd& e = expected.matrices[k];
+    trace += (e.llt().solve(record.matrices[k])).trace().real() / layout.size() / bins;
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXcd> eig(e);
+    const Eigen::VectorXcd v = eig.eigenvectors().col(0);
+    weakest += (v.dot(record.matrices[k] * v)).real() / eig.eigenvalues()(0) / bins;
+  }
+  std::printf("| %s | %s | %.3f | %.3f |\n", vehicle.name.c_str(),
+              road.speed > 0 ? "ISO C, 15 m/s" : "white, standing", trace, weakest);
+}
+
+struct LimitVariant {
+  const char* fit = "";
+  const char* spectrum = "";
+  bool offset_start = false;  // f 5 % high, zeta 30 % high
+  bool uncut = false;         // the road's cut-off taken out of the spectrum
+  ModalRefinementOptions options;
+};
+
+LimitVariant MakeVariant(const char* fit, const char* spectrum, bool offset_start = false,
+                         bool uncut = false) {
+  LimitVariant v;
+  v.fit = fit;
+  v.spectrum = spectrum;
+  v.offset_start = offset_start;
+  v.uncut = uncut;
+  return v;
+}
+
+std::vector<LimitVariant> LimitVariants(bool at_speed) {
+  std::vector<LimitVariant> variants = {
+      MakeVariant("direct", "as simulated"),
+      MakeVariant("direct, started 5 % / 30 % off", "as simulated", true),
+      MakeVariant("direct", "no road cut-off", false, true),
+      MakeVariant("direct, 3 background terms", "as simulated")};
+  variants.back().options.background_terms = 3;
+  if (!at_speed) return variants;
+  variants.push_back(
+      MakeVariant("direct, started off, 1000 iterations", "as simulated", true));
+  variants.back().options.max_iterations = 1000;
+  variants.push_back(MakeVariant("projected, started off", "as simulated", true));
+  variants.back().options.project_linear_unknowns = true;
+  variants.push_back(MakeVariant("two tracks", "as simulated"));
+  variants.back().options.two_track_inputs = true;
+  return variants;
+}
+
+// Each true body mode's fitted error, from the refined mode nearest it in frequency.
+void PrintLimitRows(const std::string& row, const std::vector<Mode>& truth,
+                    const std::vector<IdentifiedMode>& modes, double band_high) {
+  for (const Mode& t : truth) {
+    if (t.frequency_hz > band_high) continue;
+    const IdentifiedMode* nearest = &modes.front();
+    for (const IdentifiedMode& m : modes) {
+      if (std::abs(m.frequency_hz - t.frequency_hz) <
+          std::abs(nearest->frequency_hz - t.frequency_hz))
+        nearest = &m;
+    }
+    const double df = nearest->frequency_hz - t.frequency_hz;
+    const double dz = nearest->damping_ratio - t.damping_ratio;
+    std::printf("| %s | %s | %+.4f | %+.2f | %+.4f | %+.2f |\n", row.c_str(),
+                ModeLabelName(t.label), df, df / nearest->frequency_std, dz,
+                dz / nearest->damping_ratio_std);
+  }
+}
+
+// The refinement's limit as the record grows (docs/identification.md §6b, "The limit at
+// speed"): the fit of the expected spectrum of the simulated process, started from the
+// true modes or off them. What it leaves is the model's bias, or where the solver
+// stops; the 10-minute record's sigma (the information at that length) gives its scale.
+int ExpectedSpectrumStudy() {
+  const double fs = 100, duration = 600;
+  std::printf(
+      "| vehicle | road | fit | spectrum | converged (iterations) | mode | f error, Hz | "
+      "f error / sigma_f | zeta error | zeta error / sigma_zeta |\n"
+      "|---|---|---|---|---|---|---|---|---|---|\n");
+  std::vector<std::function<void()>> checks;
+  for (const char* name : {"reference", "midsize_suv"}) {
+    const Vehicle vehicle = LoadVehicle(name);
+    const SensorLayout layout = CornerLayout(vehicle);
+    const std::vector<Mode> truth = ComputeModes(vehicle, layout);
+    for (bool at_speed : {false, true}) {
+      const RoadOptions road =
+          at_speed ? ParseRoad("iso8608:C", 15.0) : ParseRoad("white", std::nullopt);
+      checks.push_back([=] {
+        ModalRefinementOptions options;
+        options.input_delay_s = InputDelay(road, vehicle.wheelbase());
+        CheckAgainstRecord(
+            vehicle, layout, road,
+            ExpectedSpectrum(vehicle, layout, road, fs, duration, options, false));
+      });
+      for (LimitVariant& v : LimitVariants(at_speed)) {
+        v.options.input_delay_s = InputDelay(road, vehicle.wheelbase());
+        const CrossSpectrum expected =
+            ExpectedSpectrum(vehicle, layout, road, fs, duration, v.options, v.uncut);
+        std::vector<IdentifiedMode> modes = TrueStarts(truth, v.offset_start);
+        RefinementStarts starts;
+        starts.predicted = modes;
+        const ModalRefinementSummary summary =
+            RefineModes(expected, v.options, &modes, starts);
+        const std::string row = fmt::format(
+            "{} | {} | {} | {}", name, at_speed ? "ISO C, 15 m/s" : "white, standing",
+            v.fit, v.spectrum);
+        if (!summary.refined) {
+          std::printf("| %s | not refined: %s | | | | | |\n", row.c_str(),
+                      summary.message.c_str());
+          continue;
+        }
+        PrintLimitRows(fmt::format("{} | {} ({})", row, summary.converged ? "yes" : "no",
+                                   summary.iterations),
+                       truth, modes, v.options.band_high_hz);
+        std::fflush(stdout);
+      }
+    }
+  }
+  std::printf(
+      "\n| vehicle | road | seed 1's record: mean tr(E⁻¹ Ŝ) / l | its power in E's "
+      "weakest "
+      "direction / E's |\n|---|---|---|---|\n");
+  for (const auto& check : checks) check();
+  return 0;
+}
+
 int main(int argc, char** argv) {
+  if (argc > 1 && std::string(argv[1]) == "expected") return ExpectedSpectrumStudy();
   if (argc > 1 && std::string(argv[1]) == "length")
     return LengthStudy(argc > 2 ? std::atoi(argv[2]) : 20);
   if (argc > 1 && std::string(argv[1]) == "refine")

@@ -234,6 +234,11 @@ TEST(Cli, IdentifyRefusesBadRecordingsByName) {
              "--refine-projected");
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("not with variable projection"), std::string::npos) << r.err;
+  for (const char* iterations : {"0", "-5", "many"}) {
+    r = RunCli("identify " + ragged + " --refine-iterations " + iterations);
+    EXPECT_EQ(r.status, 2) << iterations;
+    EXPECT_NE(r.err.find("--refine-iterations"), std::string::npos) << r.err;
+  }
   r = RunCli("identify " + ragged + " --refine-below 30");  // beyond the 20 Hz band
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("refined band"), std::string::npos) << r.err;
