@@ -10,7 +10,8 @@
 //                                                    refinement and the bounds)
 //        identification_accuracy hops [seeds=10]    (the wheel hops: SSI's, and refined
 //                                                    in their own band)
-//        identification_accuracy sigma [seeds=20] [projected|two-tracks]
+//        identification_accuracy sigma [seeds=20] [direct|projected|two-tracks]
+//                                      [record length, s = 600]
 //                                                   (the body modes' sigma at speed
 //                                                    against their errors; with
 //                                                    `projected`, of the refinement by
@@ -384,19 +385,24 @@ int LengthStudy(int seeds);
 // "projected": the refinement solves its linear unknowns at every step (`identify
 // --refine-projected`, eq. 6.20); "two-tracks": its delay terms are those of two road
 // tracks (`identify --refine-two-tracks`, eq. 6.21); "": the default fit.
-int SigmaStudy(int seeds, const std::string& variant) {
+int SigmaStudy(int seeds, const std::string& variant, double duration) {
   const bool projected = variant == "projected", two_tracks = variant == "two-tracks";
-  if (!variant.empty() && !projected && !two_tracks) {
-    std::fprintf(stderr, "sigma: unknown variant '%s' (projected or two-tracks)\n",
+  if (!variant.empty() && variant != "direct" && !projected && !two_tracks) {
+    std::fprintf(stderr,
+                 "sigma: unknown variant '%s' (direct, projected or two-tracks)\n",
                  variant.c_str());
     return 2;
   }
+  if (!(duration >= 60)) {
+    std::fprintf(stderr, "sigma: the record length must be >= 60 s\n");
+    return 2;
+  }
   std::printf(
-      "### Sigma at speed (ISO 8608 C, 15 m/s, healthy, seeds 1-%d, 10 min, 30 dB%s)\n\n"
+      "### Sigma at speed (ISO 8608 C, 15 m/s, healthy, seeds 1-%d, %g min, 30 dB%s)\n\n"
       "| vehicle | car | mode | found | quantity | RMS error | mean error | mean sigma "
       "| median sigma | mean sigma / RMS error | RMS of error / sigma |\n"
       "|---|---|---|---|---|---|---|---|---|---|---|\n",
-      seeds,
+      seeds, duration / 60,
       projected    ? "; variable projection"
       : two_tracks ? "; two tracks' inputs"
                    : "");
@@ -408,6 +414,7 @@ int SigmaStudy(int seeds, const std::string& variant) {
       SimulationOptions options;
       options.road = ParseRoad("iso8608:C", 15.0);
       options.noise_snr_db = 30;
+      options.duration = duration;
       IdentificationOptions identification;
       identification.input_delay_s = InputDelay(options.road, vehicle.wheelbase());
       identification.refine_hops = false;
@@ -692,7 +699,8 @@ int main(int argc, char** argv) {
     return RefinementStudy(argc > 2 ? std::atoi(argv[2]) : 20);
   if (argc > 1 && std::string(argv[1]) == "long") return LongRecordBias();
   if (argc > 1 && std::string(argv[1]) == "sigma")
-    return SigmaStudy(argc > 2 ? std::atoi(argv[2]) : 20, argc > 3 ? argv[3] : "");
+    return SigmaStudy(argc > 2 ? std::atoi(argv[2]) : 20, argc > 3 ? argv[3] : "",
+                      argc > 4 ? std::atof(argv[4]) : 600);
   if (argc > 1 && std::string(argv[1]) == "hops")
     return HopStudy(argc > 2 ? std::atoi(argv[2]) : 10);
   if (argc > 1 && std::string(argv[1]) == "delay")
