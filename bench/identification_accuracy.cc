@@ -21,7 +21,8 @@
 //        identification_accuracy expected   (the refinement's limit: fitted to the
 //                                            expected spectrum of the simulated
 //                                            process, from the true modes and from a
-//                                            start off them)
+//                                            start off them; with `spread`, of
+//                                            cars with the fleet's spread)
 #include <fmt/format.h>
 
 #include <Eigen/Cholesky>
@@ -691,8 +692,55 @@ int ExpectedSpectrumStudy() {
   return 0;
 }
 
+// The same limit for cars drawn with the fleet's manufacturing spread (seeds 1-3 of the
+// sigma study), at speed, started from the nominal model's modes as `identify
+// --vehicle` starts them (eq. 6.18).
+int SpreadLimitStudy() {
+  const double fs = 100, duration = 600;
+  std::printf(
+      "| vehicle | car | fit | converged (iterations) | mode | f error, Hz | f error / "
+      "sigma_f | zeta error | zeta error / sigma_zeta |\n"
+      "|---|---|---|---|---|---|---|---|---|\n");
+  const RoadOptions road = ParseRoad("iso8608:C", 15.0);
+  for (const char* name : {"midsize_suv", "reference"}) {
+    const Vehicle nominal = LoadVehicle(name);
+    const SensorLayout layout = CornerLayout(nominal);
+    for (int seed = 1; seed <= 3; ++seed) {
+      const Vehicle car = SampleVehicle(nominal, ManufacturingSpread(), 1, seed);
+      for (bool projected : {false, true}) {
+        ModalRefinementOptions options;
+        options.input_delay_s = InputDelay(road, nominal.wheelbase());
+        options.project_linear_unknowns = projected;
+        const CrossSpectrum expected =
+            ExpectedSpectrum(car, layout, road, fs, duration, options, false);
+        std::vector<IdentifiedMode> modes =
+            TrueStarts(ComputeModes(nominal, layout), false);
+        RefinementStarts starts;
+        starts.predicted = modes;
+        const ModalRefinementSummary summary =
+            RefineModes(expected, options, &modes, starts);
+        const std::string row = fmt::format("{} | spread, seed {} | {}", name, seed,
+                                            projected ? "projected" : "direct");
+        if (!summary.refined) {
+          std::printf("| %s | not refined: %s | | | | | |\n", row.c_str(),
+                      summary.message.c_str());
+          continue;
+        }
+        PrintLimitRows(fmt::format("{} | {} ({})", row, summary.converged ? "yes" : "no",
+                                   summary.iterations),
+                       ComputeModes(car, layout), modes, options.band_high_hz);
+        std::fflush(stdout);
+      }
+    }
+  }
+  return 0;
+}
+
 int main(int argc, char** argv) {
-  if (argc > 1 && std::string(argv[1]) == "expected") return ExpectedSpectrumStudy();
+  if (argc > 1 && std::string(argv[1]) == "expected") {
+    return argc > 2 && std::string(argv[2]) == "spread" ? SpreadLimitStudy()
+                                                        : ExpectedSpectrumStudy();
+  }
   if (argc > 1 && std::string(argv[1]) == "length")
     return LengthStudy(argc > 2 ? std::atoi(argv[2]) : 20);
   if (argc > 1 && std::string(argv[1]) == "refine")
