@@ -229,6 +229,17 @@ IdentificationResult Identify(
   return result;
 }
 
+// What the refinement line says of a fit that stopped at its iteration limit, and how
+// to go on: variable projection reaches the likelihood's maximum where the direct fit
+// stops (docs/identification.md §6b, "The limit at speed").
+std::string NotConvergedText(bool projected) {
+  return fmt::format(
+      "; NOT CONVERGED: the fit stopped at its iteration limit, so the modes and sigmas "
+      "are where it stopped ({})",
+      projected ? "--refine-iterations raises the limit"
+                : "--refine-projected reaches the likelihood's maximum");
+}
+
 // One line on a refinement, or "" when none ran.
 std::string RefinementText(const ModalRefinementSummary& summary) {
   if (!summary.refined) {
@@ -246,9 +257,7 @@ std::string RefinementText(const ModalRefinementSummary& summary) {
                            : "",
       summary.model_start ? "the vehicle model's modes" : "SSI's modes", summary.modes,
       summary.dropped, summary.candidates, summary.added, summary.chi2_per_residual,
-      summary.converged ? ""
-                        : "; NOT CONVERGED: the fit stopped at its iteration limit, "
-                          "so the modes and sigmas are where it stopped");
+      summary.converged ? "" : NotConvergedText(summary.projected));
 }
 
 // x, or null when it is not finite.
