@@ -185,6 +185,14 @@ TEST(Cli, IdentifyPrintsModesAndWritesJson) {
   EXPECT_EQ(doc["hop_refinement"]["band_low_hz"], 5);
   EXPECT_NE(r.out.find("refined 5-20 Hz"), std::string::npos) << r.out;
   EXPECT_TRUE(Exists(Dir() + "/stab.csv"));
+  // One iteration a round stops the hop band's fit short, and the line says how to go on.
+  const Result short_fit =
+      RunCli("identify " + csv + " --vehicle reference --refine-iterations 1 -o " + json);
+  ASSERT_EQ(short_fit.status, 0) << short_fit.err;
+  EXPECT_FALSE(
+      nlohmann::json::parse(Slurp(json))["hop_refinement"]["converged"].get<bool>());
+  EXPECT_NE(short_fit.out.find("NOT CONVERGED"), std::string::npos) << short_fit.out;
+  EXPECT_NE(short_fit.out.find("--refine-projected"), std::string::npos) << short_fit.out;
   // At 15 m/s the sedan's rear wheels follow after 2.814 / 15 = 0.188 s, 9.4 samples
   // at 50 Hz: the SSI starts at lag 11.
   const Result moving =
