@@ -635,6 +635,25 @@ void PrintLimitRows(const std::string& row, const std::vector<Mode>& truth,
   }
 }
 
+// Refines `modes` (also the fit's second start, as a model's) on `expected` and prints
+// the table rows that begin with `row`: converged (iterations), then PrintLimitRows.
+void FitLimit(const std::string& row, const CrossSpectrum& expected,
+              const ModalRefinementOptions& options, std::vector<IdentifiedMode> modes,
+              const std::vector<Mode>& truth) {
+  RefinementStarts starts;
+  starts.predicted = modes;
+  const ModalRefinementSummary summary = RefineModes(expected, options, &modes, starts);
+  if (!summary.refined) {
+    std::printf("| %s | not refined: %s | | | | | |\n", row.c_str(),
+                summary.message.c_str());
+  } else {
+    PrintLimitRows(fmt::format("{} | {} ({})", row, summary.converged ? "yes" : "no",
+                               summary.iterations),
+                   truth, modes, options.band_high_hz);
+  }
+  std::fflush(stdout);
+}
+
 // The refinement's limit as the record grows (docs/identification.md §6b, "The limit at
 // speed"): the fit of the expected spectrum of the simulated process, started from the
 // true modes or off them. What it leaves is the model's bias, or where the solver
@@ -664,30 +683,16 @@ int ExpectedSpectrumStudy() {
         v.options.input_delay_s = InputDelay(road, vehicle.wheelbase());
         const CrossSpectrum expected =
             ExpectedSpectrum(vehicle, layout, road, fs, duration, v.options, v.uncut);
-        std::vector<IdentifiedMode> modes = TrueStarts(truth, v.offset_start);
-        RefinementStarts starts;
-        starts.predicted = modes;
-        const ModalRefinementSummary summary =
-            RefineModes(expected, v.options, &modes, starts);
-        const std::string row = fmt::format(
-            "{} | {} | {} | {}", name, at_speed ? "ISO C, 15 m/s" : "white, standing",
-            v.fit, v.spectrum);
-        if (!summary.refined) {
-          std::printf("| %s | not refined: %s | | | | | |\n", row.c_str(),
-                      summary.message.c_str());
-          continue;
-        }
-        PrintLimitRows(fmt::format("{} | {} ({})", row, summary.converged ? "yes" : "no",
-                                   summary.iterations),
-                       truth, modes, v.options.band_high_hz);
-        std::fflush(stdout);
+        FitLimit(fmt::format("{} | {} | {} | {}", name,
+                             at_speed ? "ISO C, 15 m/s" : "white, standing", v.fit,
+                             v.spectrum),
+                 expected, v.options, TrueStarts(truth, v.offset_start), truth);
       }
     }
   }
   std::printf(
-      "\n| vehicle | road | seed 1's record: mean tr(E⁻¹ Ŝ) / l | its power in E's "
-      "weakest "
-      "direction / E's |\n|---|---|---|---|\n");
+      "\n| vehicle | road | seed 1's record: mean tr(E⁻¹ Ŝ) / l "
+      "| its power in E's weakest direction / E's |\n|---|---|---|---|\n");
   for (const auto& check : checks) check();
   return 0;
 }
@@ -713,23 +718,10 @@ int SpreadLimitStudy() {
         options.project_linear_unknowns = projected;
         const CrossSpectrum expected =
             ExpectedSpectrum(car, layout, road, fs, duration, options, false);
-        std::vector<IdentifiedMode> modes =
-            TrueStarts(ComputeModes(nominal, layout), false);
-        RefinementStarts starts;
-        starts.predicted = modes;
-        const ModalRefinementSummary summary =
-            RefineModes(expected, options, &modes, starts);
-        const std::string row = fmt::format("{} | spread, seed {} | {}", name, seed,
-                                            projected ? "projected" : "direct");
-        if (!summary.refined) {
-          std::printf("| %s | not refined: %s | | | | | |\n", row.c_str(),
-                      summary.message.c_str());
-          continue;
-        }
-        PrintLimitRows(fmt::format("{} | {} ({})", row, summary.converged ? "yes" : "no",
-                                   summary.iterations),
-                       ComputeModes(car, layout), modes, options.band_high_hz);
-        std::fflush(stdout);
+        FitLimit(fmt::format("{} | spread, seed {} | {}", name, seed,
+                             projected ? "projected" : "direct"),
+                 expected, options, TrueStarts(ComputeModes(nominal, layout), false),
+                 ComputeModes(car, layout));
       }
     }
   }
