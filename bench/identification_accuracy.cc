@@ -560,6 +560,7 @@ void CheckAgainstRecord(const Vehicle& vehicle, const SensorLayout& layout,
                         const RoadOptions& road, const CrossSpectrum& expected) {
   SimulationOptions simulation;
   simulation.road = road;
+  simulation.sample_rate = expected.sample_rate;
   simulation.noise_snr_db = 30;
   simulation.seed = 1;
   const Eigen::MatrixXd y = problems::SimulatedRecord(vehicle, layout, simulation);
@@ -730,8 +731,10 @@ int SpreadLimitStudy() {
 
 int main(int argc, char** argv) {
   if (argc > 1 && std::string(argv[1]) == "expected") {
-    return argc > 2 && std::string(argv[2]) == "spread" ? SpreadLimitStudy()
-                                                        : ExpectedSpectrumStudy();
+    if (argc == 2) return ExpectedSpectrumStudy();
+    if (std::string(argv[2]) == "spread") return SpreadLimitStudy();
+    std::fprintf(stderr, "expected: unknown variant '%s' (spread)\n", argv[2]);
+    return 2;
   }
   if (argc > 1 && std::string(argv[1]) == "length")
     return LengthStudy(argc > 2 ? std::atoi(argv[2]) : 20);
