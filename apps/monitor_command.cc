@@ -41,7 +41,7 @@ MonitorOptions OptionsOf(const MonitorArgs& args, const CLI::App& cmd) {
   return o;
 }
 
-// The sensitivity test's table (eq. 9.7).
+// The sensitivity test's table (eqs. 9.7-9.8).
 std::string LocationReport(const ChangeLocation& location) {
   std::string out = fmt::format("  {:<22} {:>9} {:>9} {:>10}\n", "part (alone)",
                                 "chi2(1)", "p", "change %");
@@ -116,8 +116,7 @@ void AddMonitorCommand(CLI::App& root) {
          "--band", args->band,
          "the band tested: body (0.5-5 Hz, the body modes: order 6, 2 null "
          "vectors) or ride (0.5-20 Hz at 50 Hz: order 8, 4 null vectors, 10 block "
-         "rows; far more power for damper losses, no sensitivity test; "
-         "docs/monitor.md §5)")
+         "rows; far more power for damper losses; docs/monitor.md §5)")
       ->capture_default_str();
   cmd->add_option("--band-high", o.band_high_hz,
                   "upper end of the tested band, Hz (default: the band's)");

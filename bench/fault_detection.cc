@@ -12,8 +12,7 @@
 // SETTING: free-masses fits each car's masses standing too (calibrate --free-masses),
 // known-masses takes them as the file's at speed too (calibrate --known-masses); by
 // default they are fitted at speed only, as calibrate does. ride-band runs the monitor
-// over the ride band (monitor --band ride), which has no sensitivity test: its
-// detections are alarms alone.
+// over the ride band (monitor --band ride).
 // TEST_ROAD: white (standing) or iso8608:A..H (at 15 m/s).
 #include <fmt/format.h>
 
@@ -75,9 +74,10 @@ Recording Simulate(const Vehicle& nominal, std::uint64_t seed, int index,
 
 // Which masses the spectral fit frees (calibrate --free-masses, --known-masses).
 MassFit masses = MassFit::kFreeAtSpeed;
-// The monitor's band, and whether its sensitivity test locates the change (body band).
+// The monitor's band, and the model side of its sensitivity test (one for the fleet:
+// every reference has the same geometry).
 MonitorOptions monitor_options;
-bool locates = true;
+const ChangeModel* change_model = nullptr;
 
 Run Detect(const Vehicle& nominal, const MonitorReference* reference, std::uint64_t seed,
            int index, const std::vector<Fault>& faults, const std::string& road) {
@@ -100,7 +100,7 @@ Run Detect(const Vehicle& nominal, const MonitorReference* reference, std::uint6
   if (reference != nullptr) {
     try {
       run.monitor = TestRecording(*reference, r.data, r.info, monitor_options);
-      if (locates) run.location = LocateChange(*reference, run.monitor, nominal, layout);
+      run.location = LocateChange(*reference, run.monitor, *change_model);
       run.tested = true;
     } catch (const Error&) {
     }
@@ -111,8 +111,7 @@ Run Detect(const Vehicle& nominal, const MonitorReference* reference, std::uint6
       const MonitorReference self =
           BuildMonitorReference(own.data, own.info, monitor_options);
       run.self_monitor = TestRecording(self, r.data, r.info, monitor_options);
-      if (locates)
-        run.self_location = LocateChange(self, run.self_monitor, nominal, layout);
+      run.self_location = LocateChange(self, run.self_monitor, *change_model);
       run.self_tested = true;
     } catch (const Error&) {
     }
@@ -196,7 +195,7 @@ double Quantile(double alpha, int dof) {
 }
 
 // Monitor with its false-alarm rate swept: a detection is an alarm whose sensitivity
-// test points to the faulty damper (an alarm alone in the ride band). With the fleet's
+// test points to the faulty damper. With the fleet's
 // reference car or each car's own.
 std::vector<RocPoint> MonitorRoc(const std::vector<Run>& tests, bool own_reference) {
   std::vector<RocPoint> roc;
@@ -213,7 +212,7 @@ std::vector<RocPoint> MonitorRoc(const std::vector<Run>& tests, bool own_referen
         alarms += alarm;
       } else if (IsQuarterDamperLoss(t.faults)) {
         ++faulty;
-        detected += alarm && (!locates || l.parts.front().part == PartName(t.faults[0]));
+        detected += alarm && l.parts.front().part == PartName(t.faults[0]);
       }
     }
     roc.push_back({alpha, static_cast<double>(alarms) / healthy,
@@ -295,10 +294,7 @@ int main(int argc, char** argv) {
     const std::string setting = argv[k];
     if (setting == "free-masses") masses = MassFit::kFree;
     if (setting == "known-masses") masses = MassFit::kKnown;
-    if (setting == "ride-band") {
-      monitor_options = RideBandMonitorOptions();
-      locates = false;
-    }
+    if (setting == "ride-band") monitor_options = RideBandMonitorOptions();
     if (setting != "free-masses" && setting != "known-masses" && setting != "ride-band") {
       std::fprintf(stderr, "unknown setting %s\n", setting.c_str());
       return 2;
@@ -319,6 +315,8 @@ int main(int argc, char** argv) {
   const Recording reference_record = Simulate(nominal, 1, 1, {}, "white");
   const MonitorReference reference = BuildMonitorReference(
       reference_record.data, reference_record.info, monitor_options);
+  const ChangeModel model = MakeChangeModel(reference, nominal, CornerLayout(nominal));
+  change_model = &model;
 
   std::vector<std::vector<Fault>> cases(healthy_count);
   for (Corner c : kAllCorners) {
@@ -374,8 +372,8 @@ int main(int argc, char** argv) {
         "| %s | %zu | %d | %d | %d | %s | %d | %s |\n",
         healthy ? "healthy (no flag, no alarm)" : FaultToString(cases[first][0]).c_str(),
         last - first, with_baseline, with_nominal, alarms,
-        healthy || !locates ? "-" : std::to_string(located).c_str(), self_alarms,
-        healthy || !locates ? "-" : std::to_string(self_located).c_str());
+        healthy ? "-" : std::to_string(located).c_str(), self_alarms,
+        healthy ? "-" : std::to_string(self_located).c_str());
     first = last;
   }
   const std::vector<RocPoint> baseline_roc = BaselineRoc(tests, baseline);
@@ -383,15 +381,16 @@ int main(int argc, char** argv) {
   const std::vector<RocPoint> own_roc = MonitorRoc(tests, true);
   PrintRoc("ROC of calibrate + baseline (25 % damper losses against healthy vehicles)",
            "z threshold", baseline_roc);
-  const std::string monitor = locates ? "monitor + sensitivity" : "monitor, ride band";
-  const std::string detection = locates ? "" : "; an alarm is a detection";
+  const std::string monitor = monitor_options.band_high_hz > MonitorOptions().band_high_hz
+                                  ? "monitor + sensitivity, ride band"
+                                  : "monitor + sensitivity";
   PrintRoc(fmt::format("ROC of {}, fleet reference (25 % damper losses against healthy "
-                       "vehicles{})",
-                       monitor, detection),
+                       "vehicles)",
+                       monitor),
            "false-alarm rate asked", monitor_roc);
   PrintRoc(fmt::format("ROC of {}, each car's own reference (25 % damper losses "
-                       "against healthy vehicles{})",
-                       monitor, detection),
+                       "against healthy vehicles)",
+                       monitor),
            "false-alarm rate asked", own_roc);
   WriteSvg(svg,
            fmt::format("{}, test road {}: 25 % damper losses", vehicle_name, test_road),

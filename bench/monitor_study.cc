@@ -3,8 +3,8 @@
 // records of another road, the detection rate of each fault and how often the
 // sensitivity test points to the faulty part. Prints Markdown.
 // Usage: monitor_study [seeds=40 [first_lag=1 [band=body|ride [ORDER NULL ROWS]]]]
-//        (band ride: RideBandMonitorOptions, without the sensitivity test; ORDER, NULL
-//        and ROWS replace the band's order, null vectors and block rows)
+//        (band ride: RideBandMonitorOptions; ORDER, NULL and ROWS replace the band's
+//        order, null vectors and block rows)
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -39,9 +39,9 @@ struct Outcome {
   ChangeLocation location;
 };
 
-Outcome RunOnce(const MonitorReference& reference, const MonitorOptions& monitor,
-                const std::string& road, double speed, const std::vector<Fault>& faults,
-                std::uint64_t seed) {
+Outcome RunOnce(const MonitorReference& reference, const ChangeModel& model,
+                const MonitorOptions& monitor, const std::string& road, double speed,
+                const std::vector<Fault>& faults, std::uint64_t seed) {
   const Vehicle v = LoadVehicle("reference");
   const SensorLayout layout = CornerLayout(v);
   SimulationOptions options;
@@ -53,9 +53,7 @@ Outcome RunOnce(const MonitorReference& reference, const MonitorOptions& monitor
   Outcome out;
   out.test = TestRecording(reference, y,
                            problems::SimulatedRecordInfo(layout, options, y), monitor);
-  // The sensitivity test is made for the body band only (LocateChange).
-  const bool body_band = monitor.band_high_hz == MonitorOptions().band_high_hz;
-  if (body_band) out.location = LocateChange(reference, out.test, v, layout);
+  out.location = LocateChange(reference, out.test, model);
   return out;
 }
 
@@ -73,6 +71,7 @@ int main(int argc, char** argv) {
   const Eigen::MatrixXd y = problems::SimulatedRecord(v, layout, ref_options);
   const MonitorReference reference = BuildMonitorReference(
       y, problems::SimulatedRecordInfo(layout, ref_options, y), monitor);
+  const ChangeModel model = MakeChangeModel(reference, v, layout);
 
   struct Case {
     std::string road;
@@ -91,7 +90,8 @@ int main(int argc, char** argv) {
   std::vector<Outcome> results(cases.size() * seeds);
   internal::ParallelFor(static_cast<int>(results.size()), [&](int k) {
     const Case& c = cases[k / seeds];
-    results[k] = RunOnce(reference, monitor, c.road, c.speed, c.faults, 100 + k % seeds);
+    results[k] =
+        RunOnce(reference, model, monitor, c.road, c.speed, c.faults, 100 + k % seeds);
   });
 
   // Healthy, white road: the chi2 distribution.

@@ -10,15 +10,19 @@
 #include <functional>
 
 #include "internal/json_io.h"
+#include "internal/parallel.h"
+#include "internal/vehicle_spectrum.h"
 #include "problems/modal_residual.h"
 #include "suspcal/correlation.h"
 #include "suspcal/error.h"
 #include "suspcal/modal.h"
 #include "suspcal/preprocessing.h"
+#include "suspcal/road.h"
 
 namespace suspcal {
 namespace {
 
+constexpr double kPi = 3.14159265358979323846;
 constexpr int kFilterOrder = 8;
 // A data block must hold at least this many times the block rows of samples.
 constexpr int kSamplesPerBlockRow = 10;
@@ -204,6 +208,7 @@ MonitorReference Reference(const RecordingInfo& info, const MonitorOptions& opti
   r.source = info.path;
   r.channels = info.channels;
   r.sample_rate = a.rate;
+  r.recording_rate = info.sample_rate;
   r.band_low_hz = options.band_low_hz;
   r.band_high_hz = options.band_high_hz;
   r.block_rows = a.block_rows;
@@ -259,95 +264,122 @@ MonitorResult Test(const MonitorReference& reference, const RecordingInfo& info,
   return result;
 }
 
-// The real columns of the model's observability matrix in the reference's band
-// (eq. 9.6): block row r of O is Phi Lambda^r, Phi the shapes at the sensors of the
-// modes whose frequency lies in the band and Lambda their poles at the analysed rate,
-// split into real and imaginary columns.
-std::vector<Eigen::VectorXd> ModelObservability(const Vehicle& vehicle,
-                                                const SensorLayout& layout,
-                                                const MonitorReference& reference) {
+// The model's frequency grid for its correlations (eq. 9.6), Hz: 0.05 Hz changes the
+// sensitivities by under 1e-6 of those of 0.005 Hz on the ride band.
+constexpr double kModelFrequencyStep = 0.05;
+
+// The model's lag correlations R_k, k = 0 .. 2i - 2 + s, as the reference's analysis
+// sees them (eq. 9.6): the noise-free 7-DOF spectrum standing on a white road
+// (docs/spectral_fit.md eq. 10.2) folded at the recording's rate, times the anti-alias
+// filter's gain, integrated at the analysed lags; m²/s⁴ for a unit road density.
+std::vector<Eigen::MatrixXd> ModelLagCorrelations(const Vehicle& vehicle,
+                                                  const SensorLayout& layout,
+                                                  const MonitorReference& reference) {
   const int l = layout.size();
-  const int block_rows = reference.block_rows;
-  const double rate = reference.sample_rate;
-  std::vector<Eigen::VectorXd> columns;
-  for (const Mode& m : ComputeModes(vehicle, layout)) {
-    if (m.frequency_hz < reference.band_low_hz || m.frequency_hz > reference.band_high_hz)
-      continue;
-    const std::complex<double> z = std::exp(m.eigenvalue / rate);
-    Eigen::VectorXcd o(block_rows * l);
-    std::complex<double> power = 1;
-    for (int r = 0; r < block_rows; ++r, power *= z)
-      o.segment(r * l, l) = m.shape * power;
-    columns.push_back(o.real());
-    // An overdamped mode's pole is real and gives one column.
-    if (o.imag().norm() > 1e-9 * o.real().norm()) columns.push_back(o.imag());
-  }
-  return columns;
-}
-
-// The projector on the span of ModelObservability's columns.
-Eigen::MatrixXd ModelProjector(const Vehicle& vehicle, const SensorLayout& layout,
-                               const MonitorReference& reference) {
-  const std::vector<Eigen::VectorXd> columns =
-      ModelObservability(vehicle, layout, reference);
-  Eigen::MatrixXd basis(reference.block_rows * layout.size(),
-                        static_cast<int>(columns.size()));
-  for (size_t k = 0; k < columns.size(); ++k) basis.col(k) = columns[k];
-  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(basis);
-  const Eigen::MatrixXd q =
-      qr.householderQ() * Eigen::MatrixXd::Identity(basis.rows(), basis.cols());
-  return q * q.transpose();
-}
-
-// The residual's sensitivity to ln(value) of each corner part (eq. 9.6), by central
-// differences of the model's subspace.
-Eigen::MatrixXd ResidualSensitivity(const MonitorReference& reference,
-                                    const Vehicle& nominal, const SensorLayout& layout,
-                                    std::vector<std::string>* names) {
-  constexpr double kStep = 1e-3;  // in ln(value)
-  const int p = static_cast<int>(reference.null_space.cols() * reference.subspace.cols());
-  Eigen::MatrixXd jacobian(p, 2 * kNumCorners);
-  int column = 0;
-  for (bool damper : {false, true}) {
-    for (Corner c : kAllCorners) {
-      Eigen::MatrixXd dz =
-          Eigen::MatrixXd::Zero(reference.null_space.cols(), reference.subspace.cols());
-      const problems::FreeParameter part{damper
-                                             ? problems::ParameterKind::kDamperCoefficient
-                                             : problems::ParameterKind::kSpringStiffness,
-                                         c};
-      for (double sign : {1.0, -1.0}) {
-        Vehicle v = nominal;
-        part.Set(part.Get(nominal) * std::exp(sign * kStep), &v);
-        dz += sign / (2 * kStep) * reference.null_space.transpose() *
-              ModelProjector(v, layout, reference) * reference.subspace;
-      }
-      jacobian.col(column++) = Eigen::Map<const Eigen::VectorXd>(dz.data(), dz.size());
-      names->push_back(part.Name());
+  const RoadOptions road;  // white, standing
+  const internal::VehicleSpectrum spectrum = internal::MakeVehicleSpectrum(
+      vehicle, layout, road, Eigen::VectorXd::Ones(internal::RoadInputs(road, {})),
+      Eigen::VectorXd::Zero(l), {});
+  const double fs = reference.recording_rate;
+  const int factor = static_cast<int>(std::lround(fs / reference.sample_rate));
+  const double cutoff =
+      factor > 1 ? AntiAliasCutoff(fs, reference.band_high_hz, factor) : 0.0;
+  const int max_lag = 2 * reference.block_rows - 2 + reference.first_lag;
+  const int points = static_cast<int>(std::ceil(fs / 2 / kModelFrequencyStep));
+  const double df = fs / 2 / points;
+  std::vector<Eigen::MatrixXd> lags(max_lag + 1, Eigen::MatrixXd::Zero(l, l));
+  Eigen::MatrixXcd s, folded;
+  for (int j = 0; j < points; ++j) {
+    const double f = (j + 0.5) * df;
+    folded.setZero(l, l);
+    for (double alias : {0.0, -fs, fs}) {
+      spectrum.model(f + alias, &s, nullptr);
+      folded += s;
+    }
+    // The digital Butterworth's |H|² (bilinear transform, pre-warped: eq. 1.1).
+    const double gain =
+        cutoff > 0
+            ? 1 / (1 + std::pow(std::tan(kPi * f / fs) / std::tan(kPi * cutoff / fs),
+                                2 * kFilterOrder))
+            : 1.0;
+    // R_k = ∫ S(f) e^{2πi f k q / fs} df over both signs of f = 2 Re ∫_0^{fs/2}.
+    for (int k = 0; k <= max_lag; ++k) {
+      lags[k] += (2 * df * gain * std::polar(1.0, 2 * kPi * f * k * factor / fs) * folded)
+                     .real();
     }
   }
-  return jacobian;
+  return lags;
 }
 
-}  // namespace
+// The projector on the dominant `order`-dimensional left subspace of the model's own
+// Hankel matrix (eq. 9.6).
+Eigen::MatrixXd HankelProjector(const Vehicle& vehicle, const SensorLayout& layout,
+                                const MonitorReference& reference, int order) {
+  const std::vector<Eigen::MatrixXd> lags =
+      ModelLagCorrelations(vehicle, layout, reference);
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(
+      Hankel([&](int k) { return lags[k]; }, layout.size(), reference.block_rows,
+             reference.first_lag),
+      Eigen::ComputeThinU);
+  const Eigen::MatrixXd u1 = svd.matrixU().leftCols(order);
+  return u1 * u1.transpose();
+}
 
-ChangeLocation LocateChange(const MonitorReference& reference,
-                            const MonitorResult& result, const Vehicle& nominal,
-                            const SensorLayout& layout) {
-  std::string error;
-  if (!nominal.IsValid(&error)) ThrowBadInput("invalid vehicle: " + error);
-  if (layout.size() != static_cast<int>(reference.channels.size())) {
-    ThrowBadInput(fmt::format("the layout has {} sensors, the reference {} channels",
-                              layout.size(), reference.channels.size()));
+// The changes ln(1 + change) of one part on which ChangeModel holds the model's
+// subspace: -2.3 (-90 %) to 0.4 (+49 %) in steps of 0.1 (eq. 9.8).
+std::vector<double> LogChangeGrid() {
+  std::vector<double> grid;
+  for (int k = -23; k <= 4; ++k) grid.push_back(0.1 * k);
+  return grid;
+}
+
+bool SameGeometry(const MonitorReference& reference, const ChangeModel& model) {
+  return reference.block_rows == model.block_rows &&
+         reference.first_lag == model.first_lag &&
+         reference.sample_rate == model.sample_rate &&
+         reference.recording_rate == model.recording_rate &&
+         reference.band_low_hz == model.band_low_hz &&
+         reference.band_high_hz == model.band_high_hz &&
+         static_cast<int>(reference.channels.size()) == model.channels &&
+         reference.subspace.cols() == model.order;
+}
+
+// The part's change that best explains zeta along the model's curve d(δ) = vec(S'
+// (P(δ) - P(0)) U1) (eq. 9.8), d piecewise linear between the grid's nodes: returns
+// the weighted squared norm of zeta - d left at the best δ, and writes δ.
+double BestChange(const Eigen::VectorXd& zeta, const Eigen::LDLT<Eigen::MatrixXd>& ldlt,
+                  const MonitorReference& reference, const ChangeModel& model, int part,
+                  const Eigen::MatrixXd& nominal, double* log_change) {
+  const std::vector<Eigen::MatrixXd>& projectors = model.projectors[part];
+  const int nodes = static_cast<int>(projectors.size());
+  Eigen::MatrixXd d(zeta.size(), nodes);
+  for (int k = 0; k < nodes; ++k) {
+    const Eigen::MatrixXd dz =
+        reference.null_space.transpose() * (projectors[k] - nominal) * reference.subspace;
+    d.col(k) = Eigen::Map<const Eigen::VectorXd>(dz.data(), dz.size());
   }
-  const size_t model_order = ModelObservability(nominal, layout, reference).size();
-  if (static_cast<Eigen::Index>(model_order) != reference.subspace.cols()) {
-    ThrowBadInput(fmt::format(
-        "the sensitivity test needs the order {} of the vehicle's modes in the band "
-        "{:g}-{:g} Hz, the reference has {}",
-        model_order, reference.band_low_hz, reference.band_high_hz,
-        reference.subspace.cols()));
+  const Eigen::MatrixXd wd = ldlt.solve(d);  // Sigma^-1 d
+  const Eigen::VectorXd wz = ldlt.solve(zeta);
+  // |zeta - d|² in Sigma^-1 on the segment d_k + t (d_{k+1} - d_k), t in [0, 1].
+  double best = zeta.dot(wz);
+  *log_change = 0;
+  for (int k = 0; k + 1 < nodes; ++k) {
+    const Eigen::VectorXd r = zeta - d.col(k), wr = wz - wd.col(k);
+    const Eigen::VectorXd step = d.col(k + 1) - d.col(k),
+                          wstep = wd.col(k + 1) - wd.col(k);
+    const double curvature = step.dot(wstep);
+    const double t = curvature > 0 ? std::clamp(step.dot(wr) / curvature, 0.0, 1.0) : 0.0;
+    const double q = r.dot(wr) - 2 * t * step.dot(wr) + t * t * curvature;
+    if (q < best) {
+      best = q;
+      *log_change =
+          model.log_changes[k] + t * (model.log_changes[k + 1] - model.log_changes[k]);
+    }
   }
+  return best;
+}
+
+void CheckResultOf(const MonitorReference& reference, const MonitorResult& result) {
   const Eigen::Index p = reference.null_space.cols() * reference.subspace.cols();
   if (result.residual.size() != p || result.covariance.rows() != p ||
       result.covariance.cols() != p) {
@@ -356,21 +388,77 @@ ChangeLocation LocateChange(const MonitorReference& reference,
                     "{}: it is not a result of this reference",
                     result.residual.size(), reference.source, p));
   }
-  std::vector<std::string> names;
-  const Eigen::MatrixXd j = ResidualSensitivity(reference, nominal, layout, &names);
+}
+
+}  // namespace
+
+ChangeModel MakeChangeModel(const MonitorReference& reference, const Vehicle& nominal,
+                            const SensorLayout& layout) {
+  std::string error;
+  if (!nominal.IsValid(&error)) ThrowBadInput("invalid vehicle: " + error);
+  if (layout.size() != static_cast<int>(reference.channels.size())) {
+    ThrowBadInput(fmt::format("the layout has {} sensors, the reference {} channels",
+                              layout.size(), reference.channels.size()));
+  }
+  if (!(reference.recording_rate >= reference.sample_rate && reference.sample_rate > 0)) {
+    ThrowBadInput(fmt::format("the reference {} has no recording and analysed rates",
+                              reference.source));
+  }
+  ChangeModel model;
+  model.sample_rate = reference.sample_rate;
+  model.recording_rate = reference.recording_rate;
+  model.band_low_hz = reference.band_low_hz;
+  model.band_high_hz = reference.band_high_hz;
+  model.block_rows = reference.block_rows;
+  model.first_lag = reference.first_lag;
+  model.channels = layout.size();
+  model.order = static_cast<int>(reference.subspace.cols());
+  model.nominal = HankelProjector(nominal, layout, reference, model.order);
+  model.log_changes = LogChangeGrid();
+  const int nodes = static_cast<int>(model.log_changes.size());
+  std::vector<problems::FreeParameter> parts;
+  for (bool damper : {false, true}) {
+    for (Corner c : kAllCorners) {
+      parts.push_back({damper ? problems::ParameterKind::kDamperCoefficient
+                              : problems::ParameterKind::kSpringStiffness,
+                       c});
+      model.parts.push_back(parts.back().Name());
+    }
+  }
+  model.projectors.assign(parts.size(), std::vector<Eigen::MatrixXd>(nodes));
+  internal::ParallelFor(static_cast<int>(parts.size()) * nodes, [&](int task) {
+    const problems::FreeParameter& part = parts[task / nodes];
+    const double delta = model.log_changes[task % nodes];
+    Vehicle v = nominal;
+    part.Set(part.Get(nominal) * std::exp(delta), &v);
+    model.projectors[task / nodes][task % nodes] =
+        delta == 0 ? model.nominal : HankelProjector(v, layout, reference, model.order);
+  });
+  return model;
+}
+
+ChangeLocation LocateChange(const MonitorReference& reference,
+                            const MonitorResult& result, const ChangeModel& model) {
+  if (!SameGeometry(reference, model)) {
+    ThrowBadInput(fmt::format(
+        "the change model was made for another band or Hankel geometry than the "
+        "reference {}",
+        reference.source));
+  }
+  CheckResultOf(reference, result);
   const Eigen::LDLT<Eigen::MatrixXd> ldlt(result.covariance);
-  const Eigen::VectorXd weighted = ldlt.solve(result.residual);  // Sigma^-1 zeta
-  const Eigen::MatrixXd weighted_j = ldlt.solve(j);              // Sigma^-1 J
+  const double total = result.residual.dot(ldlt.solve(result.residual));
   ChangeLocation location;
-  for (int k = 0; k < j.cols(); ++k) {
-    // eq. 9.7: t = (J' S^-1 zeta)² / (J' S^-1 J), the change J' S^-1 zeta / J' S^-1 J.
-    const double information = j.col(k).dot(weighted_j.col(k));
-    const double score = j.col(k).dot(weighted);
+  for (size_t j = 0; j < model.parts.size(); ++j) {
+    // eq. 9.8: t = zeta' S^-1 zeta - min over δ of |zeta - d(δ)|² in S^-1.
+    double log_change = 0;
+    const double left = BestChange(result.residual, ldlt, reference, model,
+                                   static_cast<int>(j), model.nominal, &log_change);
     PartSensitivity part;
-    part.part = names[k];
-    part.chi2 = information > 0 ? score * score / information : 0;
+    part.part = model.parts[j];
+    part.chi2 = std::max(0.0, total - left);
     part.p_value = ChiSquareUpperTail(part.chi2, 1);
-    part.change = information > 0 ? std::expm1(score / information) : 0;
+    part.change = std::expm1(log_change);
     location.parts.push_back(part);
   }
   std::sort(
@@ -378,6 +466,13 @@ ChangeLocation LocateChange(const MonitorReference& reference,
       [](const PartSensitivity& a, const PartSensitivity& b) { return a.chi2 > b.chi2; });
   if (result.alarm) location.points_to = location.parts.front().part;
   return location;
+}
+
+ChangeLocation LocateChange(const MonitorReference& reference,
+                            const MonitorResult& result, const Vehicle& nominal,
+                            const SensorLayout& layout) {
+  CheckResultOf(reference, result);
+  return LocateChange(reference, result, MakeChangeModel(reference, nominal, layout));
 }
 
 MonitorOptions RideBandMonitorOptions() {

@@ -528,11 +528,14 @@ TEST(Cli, MonitorTestsARecordingAgainstAReference) {
   r = RunCli("monitor --reference " + short_ref + " " + same);
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("short.csv"), std::string::npos) << r.err;
-  // The ride band: its preset's order, an order given over it, a band it does not know.
-  r = RunCli("monitor --band ride --reference " + ref + " " + worn);
+  // The ride band: its preset's order and its sensitivity test, an order given over it,
+  // a band it does not know.
+  r = RunCli("monitor --band ride --vehicle reference --reference " + ref + " " + worn);
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.out.find("order 8"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("ALARM"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("The change points to FL.damper_coefficient"), std::string::npos)
+      << r.out;
   r = RunCli("monitor --band ride --order 6 --reference " + ref + " " + same);
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.out.find("order 6"), std::string::npos) << r.out;

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
 
 #include "problems/simulated_record.h"
@@ -19,8 +20,12 @@ class Monitor : public ::testing::Test {
     SimulationOptions options;
     options.noise_snr_db = 30;
     reference_ = new MonitorReference(Build(v, options));
+    model_ = new ChangeModel(MakeChangeModel(*reference_, v, CornerLayout(v)));
   }
-  static void TearDownTestSuite() { delete reference_; }
+  static void TearDownTestSuite() {
+    delete reference_;
+    delete model_;
+  }
 
   static Eigen::MatrixXd Record(const SimulationOptions& options) {
     const Vehicle v = LoadVehicle("reference");
@@ -46,9 +51,11 @@ class Monitor : public ::testing::Test {
   }
 
   static MonitorReference* reference_;
+  static ChangeModel* model_;  // the reference sedan's, for reference_
 };
 
 MonitorReference* Monitor::reference_ = nullptr;
+ChangeModel* Monitor::model_ = nullptr;
 
 TEST_F(Monitor, HealthyRecordsFollowTheirChiSquareDistribution) {
   // Ten healthy records of other seeds: no alarm, and a mean chi2 near its dof (the
@@ -83,37 +90,64 @@ TEST_F(Monitor, PointsToTheWornCornerAndEstimatesTheLoss) {
     faulty.faults = {ParseFault(fault)};
     const MonitorResult r = Test(faulty);
     ASSERT_TRUE(r.alarm) << fault;
-    const ChangeLocation location = LocateChange(*reference_, r, v, CornerLayout(v));
+    const ChangeLocation location = LocateChange(*reference_, r, *model_);
     const std::string part = std::string(fault).substr(0, 2) + ".damper_coefficient";
     EXPECT_EQ(location.points_to, part) << fault;
     ASSERT_EQ(location.parts.size(), 8u);
     EXPECT_EQ(location.parts.front().part, part);
-    // The loss is 80 %; the first-order estimate sees 55-70 % (bench/monitor_study).
-    EXPECT_LT(location.parts.front().change, -0.4) << fault;
-    EXPECT_GT(location.parts.front().change, -0.9) << fault;
+    // The loss is 80 %; the estimate along the model's curve sees 41-90 % here, 45-85 %
+    // in the median over seeds (bench/monitor_study); -90 % is its grid's end.
+    EXPECT_LT(location.parts.front().change, -0.3) << fault;
+    EXPECT_GT(location.parts.front().change, -0.91) << fault;
     EXPECT_LT(location.parts.front().p_value, 1e-3) << fault;
   }
-  // No alarm, no location.
+  // No alarm, no location (the change model made for the call).
   const MonitorResult healthy = Test(Healthy(3));
   ASSERT_FALSE(healthy.alarm);
   EXPECT_EQ(LocateChange(*reference_, healthy, v, CornerLayout(v)).points_to, "");
 }
 
-TEST_F(Monitor, LocatingNeedsTheBodyModeOrderAndTheSensors) {
+// The model's side of the sensitivity test (eq. 9.6): its subspace is the one the
+// reference's record finds, all but a few percent.
+TEST_F(Monitor, TheModelsSubspaceIsTheReferences) {
+  const ChangeModel& model = *model_;
+  EXPECT_EQ(model.parts.size(), 8u);
+  EXPECT_EQ(model.projectors.size(), 8u);
+  // The squared cosines of the principal angles between the two subspaces.
+  const Eigen::VectorXd cos2 = Eigen::MatrixXd(reference_->subspace.transpose() *
+                                               model.nominal * reference_->subspace)
+                                   .selfadjointView<Eigen::Lower>()
+                                   .eigenvalues();
+  EXPECT_GT(cos2.minCoeff(), 0.95) << cos2.transpose();
+  const Eigen::VectorXd null_share =
+      Eigen::MatrixXd(reference_->null_space.transpose() * model.nominal *
+                      reference_->null_space)
+          .selfadjointView<Eigen::Lower>()
+          .eigenvalues();
+  EXPECT_LT(null_share.maxCoeff(), 0.05) << null_share.transpose();
+}
+
+TEST_F(Monitor, LocatingNeedsTheSensorsAndTheReferencesGeometry) {
   const Vehicle v = LoadVehicle("reference");
   const MonitorResult r = Test(Healthy(3));
   SensorLayout three = CornerLayout(v);
   three.sensors.pop_back();
   EXPECT_THROW(LocateChange(*reference_, r, v, three), Error);
   EXPECT_THROW(LocateChange(*reference_, MonitorResult(), v, CornerLayout(v)), Error);
-  MonitorReference other = *reference_;
-  other.subspace = other.subspace.leftCols(4).eval();
+  MonitorReference no_rate = *reference_;
+  no_rate.recording_rate = 0;
+  EXPECT_THROW(MakeChangeModel(no_rate, v, CornerLayout(v)), Error);
+  // A change model made for other block rows.
+  ChangeModel other = *model_;
+  other.block_rows = 8;
   try {
-    LocateChange(other, r, v, CornerLayout(v));
+    LocateChange(*reference_, r, other);
     FAIL() << "expected an error";
   } catch (const Error& e) {
     EXPECT_EQ(e.kind(), ErrorKind::kBadInput);
-    EXPECT_NE(std::string(e.what()).find("order 6"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("another band or Hankel geometry"),
+              std::string::npos)
+        << e.what();
   }
 }
 
@@ -153,14 +187,16 @@ TEST(MonitorAtSpeed, ToleratesAnotherRoadAtTheReferencesSpeed) {
 }
 
 // The ride band (RideBandMonitorOptions) sees a 50 % damper loss, which the body band
-// finds in under half the records (docs/monitor.md §3), and stays quiet on healthy
-// records; its subspace is not the model's modes', so it does not locate.
-TEST(MonitorRideBand, SeesAHalfWornDamperAndDoesNotLocate) {
+// finds in under half the records (docs/monitor.md §3), stays quiet on healthy records,
+// and names the worn damper.
+TEST(MonitorRideBand, SeesAndLocatesAHalfWornDamper) {
   const Vehicle v = LoadVehicle("reference");
   const MonitorOptions options = RideBandMonitorOptions();
   const SimulatedTestRecord ref = Simulated("white", 0, 1, {});
   const MonitorReference reference = BuildMonitorReference(ref.data, ref.info, options);
   EXPECT_DOUBLE_EQ(reference.sample_rate, 50.0);
+  EXPECT_DOUBLE_EQ(reference.recording_rate, 100.0);
+  const ChangeModel model = MakeChangeModel(reference, v, CornerLayout(v));
   for (std::uint64_t seed : {2, 3}) {
     SCOPED_TRACE(seed);
     const SimulatedTestRecord healthy = Simulated("white", 0, seed, {});
@@ -173,15 +209,13 @@ TEST(MonitorRideBand, SeesAHalfWornDamperAndDoesNotLocate) {
       const MonitorResult r = TestRecording(reference, worn.data, worn.info, options);
       EXPECT_TRUE(r.alarm) << fault << ": chi2 " << r.chi2;
       EXPECT_LT(r.p_value, quiet.p_value) << fault;
+      const ChangeLocation location = LocateChange(reference, r, model);
+      const std::string part = std::string(fault).substr(0, 2) + ".damper_coefficient";
+      EXPECT_EQ(location.points_to, part) << fault;
+      // 24-43 % here; 29-55 % in the median over seeds (bench/monitor_study).
+      EXPECT_LT(location.parts.front().change, -0.15) << fault;
+      EXPECT_GT(location.parts.front().change, -0.8) << fault;
     }
-  }
-  try {
-    LocateChange(reference, MonitorResult(), v, CornerLayout(v));
-    FAIL() << "expected an error";
-  } catch (const Error& e) {
-    EXPECT_EQ(e.kind(), ErrorKind::kBadInput);
-    EXPECT_NE(std::string(e.what()).find("the reference has 8"), std::string::npos)
-        << e.what();
   }
 }
 

@@ -37,8 +37,7 @@ struct MonitorOptions {
 // The test over the whole ride band (docs/monitor.md §5): 0.5-20 Hz analysed at 50 Hz,
 // order 8, 4 null vectors, 10 block rows (lags of 0.02-0.38 s). Its subspace holds the
 // body modes and part of the wheel hops, whose damping a damper sets nearly alone: it
-// sees damper losses that the body band hardly does. The sensitivity test does not
-// apply to it (its order is not that of the model's modes in the band).
+// sees damper losses that the body band hardly does.
 MonitorOptions RideBandMonitorOptions();
 
 // What a reference recording leaves for the test (eq. 9.1-9.2).
@@ -47,7 +46,8 @@ struct MonitorReference {
   std::vector<std::string> channels;
   double band_low_hz = 0;  // the band tested, Hz
   double band_high_hz = 0;
-  double sample_rate = 0;  // of the analysed (decimated) signal, Hz
+  double sample_rate = 0;     // of the analysed (decimated) signal, Hz
+  double recording_rate = 0;  // of the recording, Hz
   int block_rows = 0;
   int first_lag = 1;
   Eigen::MatrixXd null_space;  // S: rows x null_vectors, S' U1 = 0
@@ -65,7 +65,7 @@ struct MonitorResult {
   Eigen::MatrixXd covariance;  // of zeta (eq. 9.4), scaled as the statistic (eq. 9.5)
 };
 
-// The sensitivity test of one part (eq. 9.7): how well a change of this part alone
+// The sensitivity test of one part (eqs. 9.7-9.8): how well a change of this part alone
 // explains the residual.
 struct PartSensitivity {
   std::string part;    // "FL.damper_coefficient", ...
@@ -99,12 +99,37 @@ MonitorResult TestRecording(const MonitorReference& reference,
                             const Eigen::Ref<const Eigen::MatrixXd>& data,
                             const RecordingInfo& info, const MonitorOptions& options);
 
-// Which corner's spring or damper the change points to (eqs. 9.6-9.7): the sensitivity
-// of the residual to each part, from `nominal`'s modes in the reference's band at
-// `layout` (the sensors in the recordings' channel order) and the reference's Hankel
-// geometry. Throws Error (bad input) when the reference's order is not that of the
-// model's modes in the band (6 for the three body modes of the default band), or the
-// layout's size differs from the reference's channels.
+// The model's side of the sensitivity test (eqs. 9.6-9.8): the projector P on the
+// model's subspace in a reference's band and Hankel geometry, nominal and with each
+// corner part changed alone on a grid of changes. The subspace is the dominant one of
+// the model's own Hankel matrix, standing on a white road and conditioned as the
+// reference (eq. 9.6). It depends on a reference only through that geometry, so the
+// references of a fleet share it.
+struct ChangeModel {
+  std::vector<std::string> parts;   // "FL.spring_stiffness", ...: springs, then dampers
+  std::vector<double> log_changes;  // the grid, ln(1 + change), ascending, 0 included
+  Eigen::MatrixXd nominal;          // P of the nominal vehicle
+  // projectors[part][k]: P with the part changed by log_changes[k].
+  std::vector<std::vector<Eigen::MatrixXd>> projectors;
+  // The geometry it is made for.
+  double sample_rate = 0, recording_rate = 0, band_low_hz = 0, band_high_hz = 0;
+  int block_rows = 0, first_lag = 0, channels = 0, order = 0;
+};
+
+// The change model of `nominal` with its sensors at `layout` (in the recordings'
+// channel order) for the reference's geometry. Throws Error (bad input) for an invalid
+// vehicle or a layout whose size differs from the reference's channels.
+ChangeModel MakeChangeModel(const MonitorReference& reference, const Vehicle& nominal,
+                            const SensorLayout& layout);
+
+// Which corner's spring or damper the change points to (eqs. 9.7-9.8): for each part,
+// the change along the model's curve that best explains the residual and the chi²(1)
+// statistic of that explanation. Throws Error (bad input) when the change model was made
+// for another geometry or the result is not of this reference.
+ChangeLocation LocateChange(const MonitorReference& reference,
+                            const MonitorResult& result, const ChangeModel& model);
+
+// The same with the change model made for this call.
 ChangeLocation LocateChange(const MonitorReference& reference,
                             const MonitorResult& result, const Vehicle& nominal,
                             const SensorLayout& layout);
