@@ -87,6 +87,7 @@ add_library(suspcal
   src/internal/assignment.cc
   src/internal/atomic_file.cc
   src/internal/json_io.cc
+  src/internal/model_correlations.cc
   src/internal/vehicle_spectrum.cc
   src/internal/whittle.cc
   problems/modal_residual.cc

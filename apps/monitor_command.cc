@@ -18,6 +18,7 @@ struct MonitorArgs {
   std::string recording;
   std::string layout;
   std::string vehicle;
+  double speed = 0;  // of the records, m/s, for the sensitivity test's model
   MonitorOptions options;
   std::string band = "body";
   std::string output;
@@ -65,6 +66,9 @@ void Run(MonitorArgs& args, const CLI::App& cmd) {
   const std::optional<Vehicle> vehicle =
       args.vehicle.empty() ? std::nullopt
                            : std::optional<Vehicle>(LoadVehicle(args.vehicle));
+  if (args.speed != 0 && !vehicle) {
+    ThrowBadInput("--speed is for the sensitivity test: it needs --vehicle");
+  }
   const MonitorReference reference = BuildMonitorReference(args.reference, args.options);
   const MonitorResult r = TestRecording(reference, args.recording, args.options);
   std::optional<ChangeLocation> location;
@@ -74,7 +78,8 @@ void Run(MonitorArgs& args, const CLI::App& cmd) {
     channels.channels = reference.channels;
     location = LocateChange(
         reference, r, *vehicle,
-        LayoutInChannelOrder(LayoutOrCorners(args.layout, *vehicle), channels));
+        LayoutInChannelOrder(LayoutOrCorners(args.layout, *vehicle), channels),
+        args.speed);
   }
   std::cout << fmt::format(
       "Subspace test of {} against {} ({:g}-{:g} Hz analysed at {:g} Hz, {} block "
@@ -110,6 +115,11 @@ void AddMonitorCommand(CLI::App& root) {
                   "also run the sensitivity test: which corner's spring or damper the "
                   "change points to (" +
                       VehicleOptionHelp() + ")");
+  cmd->add_option("--speed", args->speed,
+                  "the records' speed on the road, m/s, for the sensitivity test's "
+                  "model: its rear wheels follow the front ones' tracks by wheelbase / "
+                  "speed; 0 = standing (default)")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--fs", o.recording.sample_rate,
                   "sampling rate, Hz, for recordings without a time column");
   cmd->add_option(

@@ -5,6 +5,7 @@
 // Usage: monitor_study [seeds=40 [first_lag=1 [band=body|ride [ORDER NULL ROWS]]]]
 //        (band ride: RideBandMonitorOptions; ORDER, NULL and ROWS replace the band's
 //        order, null vectors and block rows)
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -59,6 +60,21 @@ Outcome RunOnce(const MonitorReference& reference, const ChangeModel& model,
 
 std::string PartOf(const Fault& f) { return ParameterName(f.corner, f.part); }
 
+// How close the model's subspace (eq. 9.6) is to the reference's: the squared cosines of
+// their principal angles, and the largest share of P in a null vector.
+void PrintAgreement(const MonitorReference& reference, const ChangeModel& model) {
+  auto eigenvalues = [&](const Eigen::MatrixXd& basis) {
+    const Eigen::MatrixXd m = basis.transpose() * model.nominal * basis;
+    return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(m).eigenvalues();
+  };
+  const Eigen::VectorXd cos2 = eigenvalues(reference.subspace);
+  const Eigen::VectorXd null_share = eigenvalues(reference.null_space);
+  std::printf(
+      "The model's subspace against the reference's: squared cosines of the principal "
+      "angles %.3f-%.3f, largest share of a null vector %.4f\n\n",
+      cos2.minCoeff(), cos2.maxCoeff(), null_share.maxCoeff());
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -72,6 +88,7 @@ int main(int argc, char** argv) {
   const MonitorReference reference = BuildMonitorReference(
       y, problems::SimulatedRecordInfo(layout, ref_options, y), monitor);
   const ChangeModel model = MakeChangeModel(reference, v, layout);
+  PrintAgreement(reference, model);
 
   struct Case {
     std::string road;

@@ -10,8 +10,8 @@
 #include <functional>
 
 #include "internal/json_io.h"
+#include "internal/model_correlations.h"
 #include "internal/parallel.h"
-#include "internal/vehicle_spectrum.h"
 #include "problems/modal_residual.h"
 #include "suspcal/correlation.h"
 #include "suspcal/error.h"
@@ -22,7 +22,6 @@
 namespace suspcal {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr int kFilterOrder = 8;
 // A data block must hold at least this many times the block rows of samples.
 constexpr int kSamplesPerBlockRow = 10;
@@ -264,59 +263,23 @@ MonitorResult Test(const MonitorReference& reference, const RecordingInfo& info,
   return result;
 }
 
-// The model's frequency grid for its correlations (eq. 9.6), Hz: 0.05 Hz changes the
-// sensitivities by under 1e-6 of those of 0.005 Hz on the ride band.
-constexpr double kModelFrequencyStep = 0.05;
-
-// The model's lag correlations R_k, k = 0 .. 2i - 2 + s, as the reference's analysis
-// sees them (eq. 9.6): the noise-free 7-DOF spectrum standing on a white road
-// (docs/spectral_fit.md eq. 10.2) folded at the recording's rate, times the anti-alias
-// filter's gain, integrated at the analysed lags; m²/s⁴ for a unit road density.
-std::vector<Eigen::MatrixXd> ModelLagCorrelations(const Vehicle& vehicle,
-                                                  const SensorLayout& layout,
-                                                  const MonitorReference& reference) {
-  const int l = layout.size();
-  const RoadOptions road;  // white, standing
-  const internal::VehicleSpectrum spectrum = internal::MakeVehicleSpectrum(
-      vehicle, layout, road, Eigen::VectorXd::Ones(internal::RoadInputs(road, {})),
-      Eigen::VectorXd::Zero(l), {});
-  const double fs = reference.recording_rate;
-  const int factor = static_cast<int>(std::lround(fs / reference.sample_rate));
-  const double cutoff =
-      factor > 1 ? AntiAliasCutoff(fs, reference.band_high_hz, factor) : 0.0;
-  const int max_lag = 2 * reference.block_rows - 2 + reference.first_lag;
-  const int points = static_cast<int>(std::ceil(fs / 2 / kModelFrequencyStep));
-  const double df = fs / 2 / points;
-  std::vector<Eigen::MatrixXd> lags(max_lag + 1, Eigen::MatrixXd::Zero(l, l));
-  Eigen::MatrixXcd s, folded;
-  for (int j = 0; j < points; ++j) {
-    const double f = (j + 0.5) * df;
-    folded.setZero(l, l);
-    for (double alias : {0.0, -fs, fs}) {
-      spectrum.model(f + alias, &s, nullptr);
-      folded += s;
-    }
-    // The digital Butterworth's |H|² (bilinear transform, pre-warped: eq. 1.1).
-    const double gain =
-        cutoff > 0
-            ? 1 / (1 + std::pow(std::tan(kPi * f / fs) / std::tan(kPi * cutoff / fs),
-                                2 * kFilterOrder))
-            : 1.0;
-    // R_k = ∫ S(f) e^{2πi f k q / fs} df over both signs of f = 2 Re ∫_0^{fs/2}.
-    for (int k = 0; k <= max_lag; ++k) {
-      lags[k] += (2 * df * gain * std::polar(1.0, 2 * kPi * f * k * factor / fs) * folded)
-                     .real();
-    }
-  }
-  return lags;
-}
-
 // The projector on the dominant `order`-dimensional left subspace of the model's own
-// Hankel matrix (eq. 9.6).
+// Hankel matrix on `road` (eq. 9.6), conditioned as the reference.
 Eigen::MatrixXd HankelProjector(const Vehicle& vehicle, const SensorLayout& layout,
+                                const RoadOptions& road,
                                 const MonitorReference& reference, int order) {
+  internal::Conditioning conditioning;
+  conditioning.recording_rate = reference.recording_rate;
+  conditioning.filter_order = kFilterOrder;
+  conditioning.factor =
+      static_cast<int>(std::lround(reference.recording_rate / reference.sample_rate));
+  if (conditioning.factor > 1) {
+    conditioning.cutoff_hz = AntiAliasCutoff(reference.recording_rate,
+                                             reference.band_high_hz, conditioning.factor);
+  }
   const std::vector<Eigen::MatrixXd> lags =
-      ModelLagCorrelations(vehicle, layout, reference);
+      internal::ModelLagCorrelations(vehicle, layout, road, conditioning,
+                                     2 * reference.block_rows - 2 + reference.first_lag);
   const Eigen::JacobiSVD<Eigen::MatrixXd> svd(
       Hankel([&](int k) { return lags[k]; }, layout.size(), reference.block_rows,
              reference.first_lag),
@@ -393,7 +356,7 @@ void CheckResultOf(const MonitorReference& reference, const MonitorResult& resul
 }  // namespace
 
 ChangeModel MakeChangeModel(const MonitorReference& reference, const Vehicle& nominal,
-                            const SensorLayout& layout) {
+                            const SensorLayout& layout, double speed) {
   std::string error;
   if (!nominal.IsValid(&error)) ThrowBadInput("invalid vehicle: " + error);
   if (layout.size() != static_cast<int>(reference.channels.size())) {
@@ -404,7 +367,13 @@ ChangeModel MakeChangeModel(const MonitorReference& reference, const Vehicle& no
     ThrowBadInput(fmt::format("the reference {} has no recording and analysed rates",
                               reference.source));
   }
+  if (!(speed >= 0 && std::isfinite(speed))) {
+    ThrowBadInput(fmt::format("speed must be a finite speed >= 0 m/s, got {}", speed));
+  }
+  RoadOptions road;  // white: standing, each wheel its own input; at speed, two tracks
+  road.speed = speed;
   ChangeModel model;
+  model.speed = speed;
   model.sample_rate = reference.sample_rate;
   model.recording_rate = reference.recording_rate;
   model.band_low_hz = reference.band_low_hz;
@@ -413,7 +382,7 @@ ChangeModel MakeChangeModel(const MonitorReference& reference, const Vehicle& no
   model.first_lag = reference.first_lag;
   model.channels = layout.size();
   model.order = static_cast<int>(reference.subspace.cols());
-  model.nominal = HankelProjector(nominal, layout, reference, model.order);
+  model.nominal = HankelProjector(nominal, layout, road, reference, model.order);
   model.log_changes = LogChangeGrid();
   const int nodes = static_cast<int>(model.log_changes.size());
   std::vector<problems::FreeParameter> parts;
@@ -432,7 +401,8 @@ ChangeModel MakeChangeModel(const MonitorReference& reference, const Vehicle& no
     Vehicle v = nominal;
     part.Set(part.Get(nominal) * std::exp(delta), &v);
     model.projectors[task / nodes][task % nodes] =
-        delta == 0 ? model.nominal : HankelProjector(v, layout, reference, model.order);
+        delta == 0 ? model.nominal
+                   : HankelProjector(v, layout, road, reference, model.order);
   });
   return model;
 }
@@ -470,9 +440,10 @@ ChangeLocation LocateChange(const MonitorReference& reference,
 
 ChangeLocation LocateChange(const MonitorReference& reference,
                             const MonitorResult& result, const Vehicle& nominal,
-                            const SensorLayout& layout) {
+                            const SensorLayout& layout, double speed) {
   CheckResultOf(reference, result);
-  return LocateChange(reference, result, MakeChangeModel(reference, nominal, layout));
+  return LocateChange(reference, result,
+                      MakeChangeModel(reference, nominal, layout, speed));
 }
 
 MonitorOptions RideBandMonitorOptions() {

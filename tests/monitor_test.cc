@@ -5,9 +5,12 @@
 #include <Eigen/Eigenvalues>
 #include <cmath>
 
+#include "internal/model_correlations.h"
 #include "problems/simulated_record.h"
+#include "suspcal/correlation.h"
 #include "suspcal/error.h"
 #include "suspcal/fault.h"
+#include "suspcal/preprocessing.h"
 #include "suspcal/road.h"
 
 namespace suspcal {
@@ -172,7 +175,8 @@ SimulatedTestRecord Simulated(const std::string& road, double speed, std::uint64
 
 // At speed the front-to-rear delay is part of the structure (docs/monitor.md §4): with a
 // reference recorded at the same speed, another road class (four times the roughness of
-// ISO 8608 C) raises no alarm, and a strongly worn damper does.
+// ISO 8608 C) raises no alarm, and a strongly worn damper does, located by the model at
+// that speed.
 TEST(MonitorAtSpeed, ToleratesAnotherRoadAtTheReferencesSpeed) {
   const SimulatedTestRecord ref = Simulated("iso8608:C", 15, 1, {});
   const MonitorReference reference = BuildMonitorReference(ref.data, ref.info, {});
@@ -184,6 +188,13 @@ TEST(MonitorAtSpeed, ToleratesAnotherRoadAtTheReferencesSpeed) {
       Simulated("iso8608:C", 15, 2, {ParseFault("FL:damper:0.8")});
   const MonitorResult faulty = TestRecording(reference, worn.data, worn.info, {});
   EXPECT_TRUE(faulty.alarm) << faulty.chi2;
+  // The sensitivity test's model at the records' speed names the part and its loss
+  // (-79 %).
+  const Vehicle v = LoadVehicle("reference");
+  const ChangeLocation location = LocateChange(reference, faulty, v, CornerLayout(v), 15);
+  EXPECT_EQ(location.points_to, "FL.damper_coefficient");
+  EXPECT_LT(location.parts.front().change, -0.6);
+  EXPECT_THROW(MakeChangeModel(reference, v, CornerLayout(v), -1), Error);
 }
 
 // The ride band (RideBandMonitorOptions) sees a 50 % damper loss, which the body band
@@ -215,6 +226,48 @@ TEST(MonitorRideBand, SeesAndLocatesAHalfWornDamper) {
       // 24-43 % here; 29-55 % in the median over seeds (bench/monitor_study).
       EXPECT_LT(location.parts.front().change, -0.15) << fault;
       EXPECT_GT(location.parts.front().change, -0.8) << fault;
+    }
+  }
+}
+
+// The model's lag correlations (eq. 9.6) are a long record's, conditioned as the ride
+// band conditions it, standing and at 15 m/s, where the rear wheels' delayed input makes
+// the rear-front correlations far from symmetric (so a transposed R_k would fail).
+TEST(MonitorModel, CorrelationsAreALongRecordsStandingAndAtSpeed) {
+  const Vehicle v = LoadVehicle("reference");
+  const SensorLayout layout = CornerLayout(v);
+  internal::Conditioning conditioning;
+  conditioning.recording_rate = 100;
+  conditioning.factor = 2;
+  conditioning.cutoff_hz = AntiAliasCutoff(100, 20, 2);
+  constexpr int kMaxLag = 19;
+  for (const char* road : {"white", "iso8608:C"}) {
+    SCOPED_TRACE(road);
+    SimulationOptions options;
+    options.duration = 1200;
+    options.road = ParseRoad(road, std::string(road) == "white" ? 0.0 : 15.0);
+    const Eigen::MatrixXd y = problems::SimulatedRecord(v, layout, options);
+    Decimator decimator(4, 100, conditioning.cutoff_hz, 8, 2);
+    Eigen::MatrixXd decimated;
+    decimator.Process(y, &decimated);
+    CorrelationAccumulator accumulator(4, kMaxLag, decimated.cols(), 10);
+    accumulator.Add(decimated);
+    const Correlations data = accumulator.Finish(50);
+    const std::vector<Eigen::MatrixXd> model =
+        internal::ModelLagCorrelations(v, layout, options.road, conditioning, kMaxLag);
+    ASSERT_EQ(model.size(), kMaxLag + 1u);
+    double worst = 0;
+    for (int k = 0; k <= kMaxLag; ++k) {
+      worst = std::max(worst,
+                       (data.Lag(k) / data.Lag(0).trace() - model[k] / model[0].trace())
+                           .cwiseAbs()
+                           .maxCoeff());
+    }
+    // A record's scatter: about 0.002-0.005 over 20 minutes.
+    EXPECT_LT(worst, 0.01);
+    if (std::string(road) != "white") {
+      // At the delay (0.19 s, 9.5 samples), RL follows FL far more than FL follows RL.
+      EXPECT_GT((model[9](2, 0) - model[9](0, 2)) / model[0].trace(), 0.05);
     }
   }
 }

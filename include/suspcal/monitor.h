@@ -102,25 +102,28 @@ MonitorResult TestRecording(const MonitorReference& reference,
 // The model's side of the sensitivity test (eqs. 9.6-9.8): the projector P on the
 // model's subspace in a reference's band and Hankel geometry, nominal and with each
 // corner part changed alone on a grid of changes. The subspace is the dominant one of
-// the model's own Hankel matrix, standing on a white road and conditioned as the
-// reference (eq. 9.6). It depends on a reference only through that geometry, so the
-// references of a fleet share it.
+// the model's own Hankel matrix on the records' road, conditioned as the reference
+// (eq. 9.6). It depends on a reference only through that geometry and the speed, so
+// the references of a fleet share it.
 struct ChangeModel {
   std::vector<std::string> parts;   // "FL.spring_stiffness", ...: springs, then dampers
   std::vector<double> log_changes;  // the grid, ln(1 + change), ascending, 0 included
   Eigen::MatrixXd nominal;          // P of the nominal vehicle
   // projectors[part][k]: P with the part changed by log_changes[k].
   std::vector<std::vector<Eigen::MatrixXd>> projectors;
+  double speed = 0;  // of the model's road, m/s
   // The geometry it is made for.
   double sample_rate = 0, recording_rate = 0, band_low_hz = 0, band_high_hz = 0;
   int block_rows = 0, first_lag = 0, channels = 0, order = 0;
 };
 
 // The change model of `nominal` with its sensors at `layout` (in the recordings'
-// channel order) for the reference's geometry. Throws Error (bad input) for an invalid
-// vehicle or a layout whose size differs from the reference's channels.
+// channel order) for the reference's geometry, on a random road at the records' `speed`
+// (m/s): 0 stands, each wheel with its own input; above, the rear wheels follow the
+// front ones' tracks after wheelbase / speed. Throws Error (bad input) for an invalid
+// vehicle, a layout whose size differs from the reference's channels or a bad speed.
 ChangeModel MakeChangeModel(const MonitorReference& reference, const Vehicle& nominal,
-                            const SensorLayout& layout);
+                            const SensorLayout& layout, double speed = 0);
 
 // Which corner's spring or damper the change points to (eqs. 9.7-9.8): for each part,
 // the change along the model's curve that best explains the residual and the chi²(1)
@@ -132,7 +135,7 @@ ChangeLocation LocateChange(const MonitorReference& reference,
 // The same with the change model made for this call.
 ChangeLocation LocateChange(const MonitorReference& reference,
                             const MonitorResult& result, const Vehicle& nominal,
-                            const SensorLayout& layout);
+                            const SensorLayout& layout, double speed = 0);
 
 // {"chi2", "dof", "p_value", "threshold", "alarm"} and, when `location` is given,
 // "points_to" and "sensitivity": [{"part", "chi2", "p_value", "change"}]; whole or not
