@@ -18,7 +18,8 @@ struct MonitorArgs {
   std::string recording;
   std::string layout;
   std::string vehicle;
-  double speed = 0;  // of the records, m/s, for the sensitivity test's model
+  double speed = 0;             // of the tested record, m/s, for the model
+  double reference_speed = -1;  // of the reference, m/s; < 0: the record's
   MonitorOptions options;
   std::string band = "body";
   std::string output;
@@ -66,20 +67,30 @@ void Run(MonitorArgs& args, const CLI::App& cmd) {
   const std::optional<Vehicle> vehicle =
       args.vehicle.empty() ? std::nullopt
                            : std::optional<Vehicle>(LoadVehicle(args.vehicle));
-  if (args.speed != 0 && !vehicle) {
-    ThrowBadInput("--speed is for the sensitivity test: it needs --vehicle");
+  const double reference_speed =
+      args.reference_speed < 0 ? args.speed : args.reference_speed;
+  if ((args.speed != 0 || reference_speed != 0) && !vehicle) {
+    ThrowBadInput("--speed and --reference-speed are the model's: they need --vehicle");
   }
   const MonitorReference reference = BuildMonitorReference(args.reference, args.options);
-  const MonitorResult r = TestRecording(reference, args.recording, args.options);
+  MonitorResult r = TestRecording(reference, args.recording, args.options);
   std::optional<ChangeLocation> location;
+  std::string speed_note;
   if (vehicle) {
     RecordingInfo channels;
     channels.path = args.reference;
     channels.channels = reference.channels;
-    location = LocateChange(
-        reference, r, *vehicle,
-        LayoutInChannelOrder(LayoutOrCorners(args.layout, *vehicle), channels),
-        args.speed);
+    const SensorLayout layout =
+        LayoutInChannelOrder(LayoutOrCorners(args.layout, *vehicle), channels);
+    if (reference_speed != args.speed) {
+      speed_note = fmt::format(
+          "  The model's shift from the reference's {:g} m/s to the record's {:g} m/s is "
+          "taken out (eq. 9.9); without it chi2 = {:.2f}.\n",
+          reference_speed, args.speed, r.chi2);
+      r = ShiftResidual(
+          r, SpeedShift(reference, *vehicle, layout, reference_speed, args.speed));
+    }
+    location = LocateChange(reference, r, *vehicle, layout, args.speed);
   }
   std::cout << fmt::format(
       "Subspace test of {} against {} ({:g}-{:g} Hz analysed at {:g} Hz, {} block "
@@ -90,6 +101,7 @@ void Run(MonitorArgs& args, const CLI::App& cmd) {
       reference.sample_rate, reference.block_rows, args.options.first_lag,
       args.options.order, r.chi2, r.dof, r.p_value, r.threshold, args.options.false_alarm,
       r.alarm ? "ALARM (the structure has changed)" : "no alarm");
+  std::cout << speed_note;
   if (location) std::cout << LocationReport(*location);
   if (!args.output.empty()) {
     WriteMonitorJson(args.output, r, location ? &*location : nullptr);
@@ -116,9 +128,14 @@ void AddMonitorCommand(CLI::App& root) {
                   "change points to (" +
                       VehicleOptionHelp() + ")");
   cmd->add_option("--speed", args->speed,
-                  "the records' speed on the road, m/s, for the sensitivity test's "
-                  "model: its rear wheels follow the front ones' tracks by wheelbase / "
-                  "speed; 0 = standing (default)")
+                  "the tested record's speed on the road, m/s, for the model (needs "
+                  "--vehicle): its rear wheels follow the front ones' tracks by "
+                  "wheelbase / speed; 0 = standing (default)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--reference-speed", args->reference_speed,
+                  "the reference's speed, m/s (default: --speed's); when it differs, "
+                  "the model's shift of the residual for the speed change is taken out "
+                  "before the test (needs --vehicle; docs/monitor.md §4)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--fs", o.recording.sample_rate,
                   "sampling rate, Hz, for recordings without a time column");

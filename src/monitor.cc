@@ -353,10 +353,19 @@ void CheckResultOf(const MonitorReference& reference, const MonitorResult& resul
   }
 }
 
-}  // namespace
+// A random road at `speed`, m/s (eq. 9.6): standing, each wheel its own input; above,
+// two tracks, the rear wheels following the front ones after wheelbase / speed.
+RoadOptions RoadAt(double speed) {
+  if (!(speed >= 0 && std::isfinite(speed))) {
+    ThrowBadInput(fmt::format("speed must be a finite speed >= 0 m/s, got {}", speed));
+  }
+  RoadOptions road;
+  road.speed = speed;
+  return road;
+}
 
-ChangeModel MakeChangeModel(const MonitorReference& reference, const Vehicle& nominal,
-                            const SensorLayout& layout, double speed) {
+void CheckModelInputs(const MonitorReference& reference, const Vehicle& nominal,
+                      const SensorLayout& layout) {
   std::string error;
   if (!nominal.IsValid(&error)) ThrowBadInput("invalid vehicle: " + error);
   if (layout.size() != static_cast<int>(reference.channels.size())) {
@@ -367,11 +376,14 @@ ChangeModel MakeChangeModel(const MonitorReference& reference, const Vehicle& no
     ThrowBadInput(fmt::format("the reference {} has no recording and analysed rates",
                               reference.source));
   }
-  if (!(speed >= 0 && std::isfinite(speed))) {
-    ThrowBadInput(fmt::format("speed must be a finite speed >= 0 m/s, got {}", speed));
-  }
-  RoadOptions road;  // white: standing, each wheel its own input; at speed, two tracks
-  road.speed = speed;
+}
+
+}  // namespace
+
+ChangeModel MakeChangeModel(const MonitorReference& reference, const Vehicle& nominal,
+                            const SensorLayout& layout, double speed) {
+  CheckModelInputs(reference, nominal, layout);
+  const RoadOptions road = RoadAt(speed);
   ChangeModel model;
   model.speed = speed;
   model.sample_rate = reference.sample_rate;
@@ -444,6 +456,33 @@ ChangeLocation LocateChange(const MonitorReference& reference,
   CheckResultOf(reference, result);
   return LocateChange(reference, result,
                       MakeChangeModel(reference, nominal, layout, speed));
+}
+
+Eigen::VectorXd SpeedShift(const MonitorReference& reference, const Vehicle& nominal,
+                           const SensorLayout& layout, double reference_speed,
+                           double test_speed) {
+  CheckModelInputs(reference, nominal, layout);
+  const int order = static_cast<int>(reference.subspace.cols());
+  const Eigen::MatrixXd shift =
+      reference.null_space.transpose() *
+      (HankelProjector(nominal, layout, RoadAt(test_speed), reference, order) -
+       HankelProjector(nominal, layout, RoadAt(reference_speed), reference, order)) *
+      reference.subspace;
+  return Eigen::Map<const Eigen::VectorXd>(shift.data(), shift.size());
+}
+
+MonitorResult ShiftResidual(const MonitorResult& result, const Eigen::VectorXd& shift) {
+  if (shift.size() != result.residual.size()) {
+    ThrowBadInput(fmt::format("a shift of {} residuals for a test result of {}",
+                              shift.size(), result.residual.size()));
+  }
+  MonitorResult shifted = result;
+  shifted.residual = result.residual - shift;
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(result.covariance);
+  shifted.chi2 = shifted.residual.dot(ldlt.solve(shifted.residual));
+  shifted.p_value = ChiSquareUpperTail(shifted.chi2, shifted.dof);
+  shifted.alarm = shifted.chi2 > shifted.threshold;
+  return shifted;
 }
 
 MonitorOptions RideBandMonitorOptions() {

@@ -522,10 +522,12 @@ TEST(Cli, MonitorTestsARecordingAgainstAReference) {
   r = RunCli("monitor --reference " + ref + " " + worn + " --vehicle no_such_car.json");
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("no_such_car.json"), std::string::npos) << r.err;
-  // --speed is the sensitivity test's; without a vehicle it is refused.
-  r = RunCli("monitor --speed 15 --reference " + ref + " " + same);
-  EXPECT_EQ(r.status, 2);
-  EXPECT_NE(r.err.find("--speed"), std::string::npos) << r.err;
+  // --speed and --reference-speed are the model's; without a vehicle they are refused.
+  for (const char* flag : {"--speed 15", "--reference-speed 15"}) {
+    r = RunCli(std::string("monitor ") + flag + " --reference " + ref + " " + same);
+    EXPECT_EQ(r.status, 2) << flag;
+    EXPECT_NE(r.err.find("need --vehicle"), std::string::npos) << r.err;
+  }
   // A reference too short for the blocks is refused by name.
   const std::string short_ref = Dir() + "/short.csv";
   ASSERT_EQ(RunCli("simulate --duration 60 -o " + short_ref).status, 0);

@@ -197,6 +197,33 @@ TEST(MonitorAtSpeed, ToleratesAnotherRoadAtTheReferencesSpeed) {
   EXPECT_THROW(MakeChangeModel(reference, v, CornerLayout(v), -1), Error);
 }
 
+// Against a standing reference, a record at 15 m/s alarms for the speed alone; with the
+// model's shift for the speed change taken out (eq. 9.9) it does not, while a 50 %
+// damper loss at that speed still alarms and is located (docs/monitor.md §4).
+TEST(MonitorAtSpeed, TheModelsShiftTakesOutAnotherSpeed) {
+  const Vehicle v = LoadVehicle("reference");
+  const MonitorOptions options = RideBandMonitorOptions();
+  const SimulatedTestRecord ref = Simulated("white", 0, 1, {});
+  const MonitorReference reference = BuildMonitorReference(ref.data, ref.info, options);
+  const Eigen::VectorXd shift = SpeedShift(reference, v, CornerLayout(v), 0, 15);
+  ASSERT_EQ(shift.size(), 32);
+  const SimulatedTestRecord healthy = Simulated("iso8608:C", 15, 2, {});
+  const MonitorResult raw = TestRecording(reference, healthy.data, healthy.info, options);
+  EXPECT_TRUE(raw.alarm) << raw.chi2;
+  const MonitorResult quiet = ShiftResidual(raw, shift);
+  EXPECT_FALSE(quiet.alarm) << quiet.chi2;
+  EXPECT_NEAR(quiet.chi2, 32, 16);  // chi2(32) has a standard deviation of 8
+  const SimulatedTestRecord worn =
+      Simulated("iso8608:C", 15, 3, {ParseFault("FL:damper:0.5")});
+  const MonitorResult faulty =
+      ShiftResidual(TestRecording(reference, worn.data, worn.info, options), shift);
+  EXPECT_TRUE(faulty.alarm) << faulty.chi2;
+  const ChangeLocation location = LocateChange(reference, faulty, v, CornerLayout(v), 15);
+  EXPECT_EQ(location.points_to, "FL.damper_coefficient");
+  EXPECT_THROW(ShiftResidual(raw, Eigen::VectorXd::Zero(12)), Error);
+  EXPECT_THROW(SpeedShift(reference, v, CornerLayout(v), 0, -15), Error);
+}
+
 // The ride band (RideBandMonitorOptions) sees a 50 % damper loss, which the body band
 // finds in under half the records (docs/monitor.md §3), stays quiet on healthy records,
 // and names the worn damper.

@@ -137,6 +137,19 @@ ChangeLocation LocateChange(const MonitorReference& reference,
                             const MonitorResult& result, const Vehicle& nominal,
                             const SensorLayout& layout, double speed = 0);
 
+// A test record at another speed than the reference's (eq. 9.9): the residual a healthy
+// car shows for the speed change alone, vec(S' (P(v_test) - P(v_ref)) U1) with P the
+// nominal model's projector of eq. 9.6 at each speed (m/s). Throws Error (bad input) as
+// MakeChangeModel.
+Eigen::VectorXd SpeedShift(const MonitorReference& reference, const Vehicle& nominal,
+                           const SensorLayout& layout, double reference_speed,
+                           double test_speed);
+
+// The test of the residual less `shift` (eq. 9.9): its chi2, p-value and alarm, with
+// the result's covariance and threshold. Throws Error (bad input) for a shift of
+// another size.
+MonitorResult ShiftResidual(const MonitorResult& result, const Eigen::VectorXd& shift);
+
 // {"chi2", "dof", "p_value", "threshold", "alarm"} and, when `location` is given,
 // "points_to" and "sensitivity": [{"part", "chi2", "p_value", "change"}]; whole or not
 // at all.
