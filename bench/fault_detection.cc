@@ -13,7 +13,8 @@
 // known-masses takes them as the file's at speed too (calibrate --known-masses); by
 // default they are fitted at speed only, as calibrate does. ride-band runs the monitor
 // over the ride band (monitor --band ride).
-// TEST_ROAD: white (standing) or iso8608:A..H (at 15 m/s).
+// TEST_ROAD: white (standing) or iso8608:A..H (at 15 m/s; the monitor's references stay
+// standing, and the model's shift for the speed change is taken out, eq. 9.9).
 #include <fmt/format.h>
 
 #include <cmath>
@@ -74,10 +75,22 @@ Recording Simulate(const Vehicle& nominal, std::uint64_t seed, int index,
 
 // Which masses the spectral fit frees (calibrate --free-masses, --known-masses).
 MassFit masses = MassFit::kFreeAtSpeed;
-// The monitor's band, and the model side of its sensitivity test (one for the fleet:
-// every reference has the same geometry).
+// The monitor's band, and the model side of its sensitivity test at the test road's
+// speed (one for the fleet: every reference has the same geometry). The references are
+// recorded standing; at speed the model's shift for the speed change is taken out of
+// each residual (monitor --reference-speed 0 --speed 15, eq. 9.9).
 MonitorOptions monitor_options;
 const ChangeModel* change_model = nullptr;
+double test_speed = 0;  // m/s
+
+// The test of a record at the test speed against a standing reference.
+MonitorResult TestAtSpeed(const MonitorReference& reference, const Recording& r,
+                          const Vehicle& nominal) {
+  const MonitorResult result = TestRecording(reference, r.data, r.info, monitor_options);
+  if (test_speed == 0) return result;
+  return ShiftResidual(
+      result, SpeedShift(reference, nominal, CornerLayout(nominal), 0, test_speed));
+}
 
 Run Detect(const Vehicle& nominal, const MonitorReference* reference, std::uint64_t seed,
            int index, const std::vector<Fault>& faults, const std::string& road) {
@@ -99,7 +112,7 @@ Run Detect(const Vehicle& nominal, const MonitorReference* reference, std::uint6
   }
   if (reference != nullptr) {
     try {
-      run.monitor = TestRecording(*reference, r.data, r.info, monitor_options);
+      run.monitor = TestAtSpeed(*reference, r, nominal);
       run.location = LocateChange(*reference, run.monitor, *change_model);
       run.tested = true;
     } catch (const Error&) {
@@ -110,7 +123,7 @@ Run Detect(const Vehicle& nominal, const MonitorReference* reference, std::uint6
       const Recording own = Simulate(nominal, seed, index, {}, "white", 1);
       const MonitorReference self =
           BuildMonitorReference(own.data, own.info, monitor_options);
-      run.self_monitor = TestRecording(self, r.data, r.info, monitor_options);
+      run.self_monitor = TestAtSpeed(self, r, nominal);
       run.self_location = LocateChange(self, run.self_monitor, *change_model);
       run.self_tested = true;
     } catch (const Error&) {
@@ -315,7 +328,9 @@ int main(int argc, char** argv) {
   const Recording reference_record = Simulate(nominal, 1, 1, {}, "white");
   const MonitorReference reference = BuildMonitorReference(
       reference_record.data, reference_record.info, monitor_options);
-  const ChangeModel model = MakeChangeModel(reference, nominal, CornerLayout(nominal));
+  test_speed = test_road == "white" ? 0.0 : 15.0;
+  const ChangeModel model =
+      MakeChangeModel(reference, nominal, CornerLayout(nominal), test_speed);
   change_model = &model;
 
   std::vector<std::vector<Fault>> cases(healthy_count);

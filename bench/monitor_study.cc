@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -40,9 +41,12 @@ struct Outcome {
   ChangeLocation location;
 };
 
+// With `shift`, the model's residual for the speed change is taken out (eq. 9.9), and
+// `model` is the one at the record's speed.
 Outcome RunOnce(const MonitorReference& reference, const ChangeModel& model,
-                const MonitorOptions& monitor, const std::string& road, double speed,
-                const std::vector<Fault>& faults, std::uint64_t seed) {
+                const Eigen::VectorXd* shift, const MonitorOptions& monitor,
+                const std::string& road, double speed, const std::vector<Fault>& faults,
+                std::uint64_t seed) {
   const Vehicle v = LoadVehicle("reference");
   const SensorLayout layout = CornerLayout(v);
   SimulationOptions options;
@@ -54,6 +58,7 @@ Outcome RunOnce(const MonitorReference& reference, const ChangeModel& model,
   Outcome out;
   out.test = TestRecording(reference, y,
                            problems::SimulatedRecordInfo(layout, options, y), monitor);
+  if (shift != nullptr) out.test = ShiftResidual(out.test, *shift);
   out.location = LocateChange(reference, out.test, model);
   return out;
 }
@@ -90,11 +95,21 @@ int main(int argc, char** argv) {
   const ChangeModel model = MakeChangeModel(reference, v, layout);
   PrintAgreement(reference, model);
 
+  // The model at each tested speed: the residual's shift from the standing reference's
+  // (eq. 9.9) and the change model at that speed.
+  std::map<double, Eigen::VectorXd> shifts;
+  std::map<double, ChangeModel> models;
+  for (double speed : {8.0, 15.0}) {
+    shifts[speed] = SpeedShift(reference, v, layout, 0, speed);
+    models.emplace(speed, MakeChangeModel(reference, v, layout, speed));
+  }
+
   struct Case {
     std::string road;
     double speed;  // m/s
     std::vector<Fault> faults;
     std::string name;
+    bool shifted = false;  // the model's speed shift taken out
   };
   std::vector<Case> cases = {{"white", 0.0, {}, "healthy, white road"},
                              {"iso8608:C", 15.0, {}, "healthy, ISO 8608 C at 15 m/s"},
@@ -104,11 +119,24 @@ int main(int argc, char** argv) {
                         "RR:damper:0.8", "FL:spring:0.2", "RR:spring:0.2"}) {
     cases.push_back({"white", 0.0, {ParseFault(f)}, f});
   }
+  const std::string shifted = ", the model's speed shift out";
+  cases.push_back(
+      {"iso8608:C", 15.0, {}, "healthy, ISO 8608 C at 15 m/s" + shifted, true});
+  cases.push_back({"iso8608:C", 8.0, {}, "healthy, ISO 8608 C at 8 m/s" + shifted, true});
+  for (const char* f : {"FL:damper:0.25", "FL:damper:0.5", "RR:damper:0.5"}) {
+    cases.push_back({"iso8608:C",
+                     15.0,
+                     {ParseFault(f)},
+                     std::string(f) + ", ISO 8608 C at 15 m/s" + shifted,
+                     true});
+  }
   std::vector<Outcome> results(cases.size() * seeds);
   internal::ParallelFor(static_cast<int>(results.size()), [&](int k) {
     const Case& c = cases[k / seeds];
-    results[k] =
-        RunOnce(reference, model, monitor, c.road, c.speed, c.faults, 100 + k % seeds);
+    results[k] = c.shifted ? RunOnce(reference, models.at(c.speed), &shifts.at(c.speed),
+                                     monitor, c.road, c.speed, c.faults, 100 + k % seeds)
+                           : RunOnce(reference, model, nullptr, monitor, c.road, c.speed,
+                                     c.faults, 100 + k % seeds);
   });
 
   // Healthy, white road: the chi2 distribution.
