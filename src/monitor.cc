@@ -312,13 +312,13 @@ bool SameGeometry(const MonitorReference& reference, const ChangeModel& model) {
 // the weighted squared norm of zeta - d left at the best δ, and writes δ.
 double BestChange(const Eigen::VectorXd& zeta, const Eigen::LDLT<Eigen::MatrixXd>& ldlt,
                   const MonitorReference& reference, const ChangeModel& model, int part,
-                  const Eigen::MatrixXd& nominal, double* log_change) {
+                  double* log_change) {
   const std::vector<Eigen::MatrixXd>& projectors = model.projectors[part];
   const int nodes = static_cast<int>(projectors.size());
   Eigen::MatrixXd d(zeta.size(), nodes);
   for (int k = 0; k < nodes; ++k) {
-    const Eigen::MatrixXd dz =
-        reference.null_space.transpose() * (projectors[k] - nominal) * reference.subspace;
+    const Eigen::MatrixXd dz = reference.null_space.transpose() *
+                               (projectors[k] - model.nominal) * reference.subspace;
     d.col(k) = Eigen::Map<const Eigen::VectorXd>(dz.data(), dz.size());
   }
   const Eigen::MatrixXd wd = ldlt.solve(d);  // Sigma^-1 d
@@ -435,7 +435,7 @@ ChangeLocation LocateChange(const MonitorReference& reference,
     // eq. 9.8: t = zeta' S^-1 zeta - min over δ of |zeta - d(δ)|² in S^-1.
     double log_change = 0;
     const double left = BestChange(result.residual, ldlt, reference, model,
-                                   static_cast<int>(j), model.nominal, &log_change);
+                                   static_cast<int>(j), &log_change);
     PartSensitivity part;
     part.part = model.parts[j];
     part.chi2 = std::max(0.0, total - left);
