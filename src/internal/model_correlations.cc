@@ -1,5 +1,6 @@
 #include "internal/model_correlations.h"
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
 
@@ -12,6 +13,8 @@ constexpr double kPi = 3.14159265358979323846;
 // The frequency grid, Hz: 0.05 Hz changes the monitor's sensitivities by under 1e-6
 // of those of 0.005 Hz on the ride band.
 constexpr double kFrequencyStep = 0.05;
+// How many cut-offs up the grid reaches.
+constexpr double kFilterReach = 4;
 
 // The digital Butterworth's |H|² at f (bilinear transform, pre-warped:
 // docs/identification.md eq. 1.1).
@@ -34,8 +37,12 @@ std::vector<Eigen::MatrixXd> ModelLagCorrelations(const Vehicle& vehicle,
       vehicle, layout, road, Eigen::VectorXd::Ones(RoadInputs(road, {})),
       Eigen::VectorXd::Zero(l), {});
   const double fs = conditioning.recording_rate;
-  const int points = static_cast<int>(std::ceil(fs / 2 / kFrequencyStep));
-  const double df = fs / 2 / points;
+  // Above 4 cut-offs the filter's gain is below 4^-16 = 2.3e-10: the grid stops there.
+  const double top = conditioning.cutoff_hz > 0
+                         ? std::min(fs / 2, kFilterReach * conditioning.cutoff_hz)
+                         : fs / 2;
+  const int points = static_cast<int>(std::ceil(top / kFrequencyStep));
+  const double df = top / points;
   std::vector<Eigen::MatrixXd> lags(max_lag + 1, Eigen::MatrixXd::Zero(l, l));
   Eigen::MatrixXcd s, folded;
   for (int j = 0; j < points; ++j) {

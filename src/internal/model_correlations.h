@@ -24,7 +24,8 @@ struct Conditioning {
 // R_k = E[y_{t+k} y_tᵀ] of the conditioned signal, k = 0 .. max_lag analysed samples,
 // channels x channels each: the noise-free spectrum of eq. 10.2 of docs/spectral_fit.md
 // on `road` (every input at unit density), folded at the recording's rate, times the
-// filter's gain, integrated on a 0.05 Hz grid; m²/s⁴ per (m/s)²/Hz of road.
+// filter's gain, integrated on a 0.05 Hz grid up to fs / 2 or 4 cut-offs, where the
+// gain is below 2.3e-10; m²/s⁴ per (m/s)²/Hz of road.
 std::vector<Eigen::MatrixXd> ModelLagCorrelations(const Vehicle& vehicle,
                                                   const SensorLayout& layout,
                                                   const RoadOptions& road,
