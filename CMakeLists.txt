@@ -72,6 +72,7 @@ add_library(suspcal
   src/modal.cc
   src/modal_refinement.cc
   src/monitor.cc
+  src/monitor_reference_io.cc
   src/preprocessing.cc
   src/model.cc
   src/recording.cc

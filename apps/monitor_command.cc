@@ -23,7 +23,26 @@ struct MonitorArgs {
   MonitorOptions options;
   std::string band = "body";
   std::string output;
+  std::string save_reference;  // the reference's analysis as a file
 };
+
+bool IsReferenceFile(const std::string& path) {
+  return path.size() > 5 && path.compare(path.size() - 5, 5, ".json") == 0;
+}
+
+// The reference: a reference file as written, or a recording analysed with the options.
+MonitorReference LoadReference(const MonitorArgs& args, const CLI::App& cmd) {
+  if (!IsReferenceFile(args.reference))
+    return BuildMonitorReference(args.reference, args.options);
+  for (const char* flag : {"--band", "--band-high", "--block-rows", "--first-lag",
+                           "--order", "--null-vectors", "--blocks"}) {
+    if (cmd.count(flag) > 0) {
+      ThrowBadInput(fmt::format("{}: the reference file {} fixes the analysis", flag,
+                                args.reference));
+    }
+  }
+  return ReadMonitorReference(args.reference);
+}
 
 // The band's preset (body: MonitorOptions' defaults; ride: RideBandMonitorOptions), with
 // the options given on the command line over it.
@@ -72,7 +91,15 @@ void Run(MonitorArgs& args, const CLI::App& cmd) {
   if ((args.speed != 0 || reference_speed != 0) && !vehicle) {
     ThrowBadInput("--speed and --reference-speed are the model's: they need --vehicle");
   }
-  const MonitorReference reference = BuildMonitorReference(args.reference, args.options);
+  if (args.recording.empty() && args.save_reference.empty()) {
+    ThrowBadInput("monitor needs a recording to test, or --save-reference");
+  }
+  const MonitorReference reference = LoadReference(args, cmd);
+  if (!args.save_reference.empty()) {
+    WriteMonitorReference(args.save_reference, reference);
+    std::cout << "wrote " << args.save_reference << "\n";
+  }
+  if (args.recording.empty()) return;
   MonitorResult r = TestRecording(reference, args.recording, args.options);
   std::optional<ChangeLocation> location;
   std::string speed_note;
@@ -98,8 +125,9 @@ void Run(MonitorArgs& args, const CLI::App& cmd) {
       "  chi2 = {:.2f} with {} degrees of freedom, p = {:.3g}; threshold {:.2f} at a "
       "false-alarm rate of {:g}: {}\n",
       args.recording, args.reference, reference.band_low_hz, reference.band_high_hz,
-      reference.sample_rate, reference.block_rows, args.options.first_lag,
-      args.options.order, r.chi2, r.dof, r.p_value, r.threshold, args.options.false_alarm,
+      reference.sample_rate, reference.block_rows, reference.first_lag,
+      reference.subspace.cols(), r.chi2, r.dof, r.p_value, r.threshold,
+      args.options.false_alarm,
       r.alarm ? "ALARM (the structure has changed)" : "no alarm");
   std::cout << speed_note;
   if (location) std::cout << LocationReport(*location);
@@ -118,9 +146,14 @@ void AddMonitorCommand(CLI::App& root) {
                                       "Test a recording against a healthy reference "
                                       "recording with the model-free subspace "
                                       "chi2 test (robust to the excitation level)");
-  cmd->add_option("--reference", args->reference, "healthy reference recording CSV")
+  cmd->add_option("--reference", args->reference,
+                  "healthy reference recording CSV, or a reference file (.json) written "
+                  "by --save-reference, which fixes the analysis")
       ->required();
-  cmd->add_option("recording", args->recording, "recording CSV to test")->required();
+  cmd->add_option("recording", args->recording, "recording CSV to test");
+  cmd->add_option("--save-reference", args->save_reference,
+                  "write the reference's analysis as a reference file (.json), so that "
+                  "it is not re-analysed for every test");
   cmd->add_option("--layout", args->layout,
                   "sensor layout JSON naming the channels; default FL, FR, RL, RR");
   cmd->add_option("--vehicle", args->vehicle,

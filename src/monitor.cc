@@ -212,6 +212,7 @@ MonitorReference Reference(const RecordingInfo& info, const MonitorOptions& opti
   r.band_high_hz = options.band_high_hz;
   r.block_rows = a.block_rows;
   r.first_lag = options.first_lag;
+  r.blocks = options.blocks;
   r.subspace = svd.matrixU().leftCols(options.order);
   r.null_space = svd.matrixU().middleCols(options.order, options.null_vectors);
   r.covariance = ResidualCovariance(a, svd, options.order, r.null_space, r.subspace);
@@ -220,9 +221,15 @@ MonitorReference Reference(const RecordingInfo& info, const MonitorOptions& opti
 
 MonitorResult Test(const MonitorReference& reference, const RecordingInfo& info,
                    const MonitorOptions& options, const Stream& stream) {
+  // The test record is analysed as the reference was.
   MonitorOptions same = options;
+  same.band_low_hz = reference.band_low_hz;
+  same.band_high_hz = reference.band_high_hz;
   same.block_rows = reference.block_rows;
   same.first_lag = reference.first_lag;
+  same.order = static_cast<int>(reference.subspace.cols());
+  same.null_vectors = static_cast<int>(reference.null_space.cols());
+  if (reference.blocks > 0) same.blocks = reference.blocks;
   const Analysis a = Analyse(info, same, stream);
   CheckCompatible(reference, info, a.rate);
   const int n = static_cast<int>(reference.subspace.cols());
@@ -246,7 +253,7 @@ MonitorResult Test(const MonitorReference& reference, const RecordingInfo& info,
   // Hotelling's T² with a covariance estimated from about 2 n_b blocks, scaled to an
   // approximately chi²(p) statistic (eq. 9.5).
   const int p = static_cast<int>(zeta.size());
-  const double nu = 2.0 * options.blocks - 2;
+  const double nu = 2.0 * same.blocks - 2;
   MonitorResult result;
   result.dof = p;
   result.chi2 = zeta.dot(ldlt.solve(zeta)) * (nu - p + 1) / nu;

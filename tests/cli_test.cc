@@ -522,6 +522,22 @@ TEST(Cli, MonitorTestsARecordingAgainstAReference) {
   r = RunCli("monitor --reference " + ref + " " + worn + " --vehicle no_such_car.json");
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("no_such_car.json"), std::string::npos) << r.err;
+  // A reference file: written alone, then the same test as from the recording; the
+  // analysis is the file's, so options that would change it are refused.
+  const std::string ref_file = Dir() + "/ref.json";
+  r = RunCli("monitor --reference " + ref + " --save-reference " + ref_file);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const Result from_csv = RunCli("monitor --reference " + ref + " " + worn);
+  const Result from_file = RunCli("monitor --reference " + ref_file + " " + worn);
+  ASSERT_EQ(from_file.status, 0) << from_file.err;
+  EXPECT_EQ(from_file.out.substr(from_file.out.find("chi2")),
+            from_csv.out.substr(from_csv.out.find("chi2")));
+  r = RunCli("monitor --reference " + ref_file + " --order 4 " + worn);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("fixes the analysis"), std::string::npos) << r.err;
+  r = RunCli("monitor --reference " + ref);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("--save-reference"), std::string::npos) << r.err;
   // --speed and --reference-speed are the model's; without a vehicle they are refused.
   for (const char* flag : {"--speed 15", "--reference-speed 15"}) {
     r = RunCli(std::string("monitor ") + flag + " --reference " + ref + " " + same);

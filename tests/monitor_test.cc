@@ -4,6 +4,8 @@
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <fstream>
+#include <iterator>
 
 #include "internal/model_correlations.h"
 #include "problems/simulated_record.h"
@@ -152,6 +154,63 @@ TEST_F(Monitor, LocatingNeedsTheSensorsAndTheReferencesGeometry) {
               std::string::npos)
         << e.what();
   }
+}
+
+// A reference file gives the same test to the last digit, and a damaged one is refused
+// by file and field.
+TEST_F(Monitor, ReferenceFilesRoundTripAndBadOnesAreRefused) {
+  const std::string path = ::testing::TempDir() + "/suspcal_monitor_reference.json";
+  WriteMonitorReference(path, *reference_);
+  const MonitorReference read = ReadMonitorReference(path);
+  EXPECT_EQ(read.channels, reference_->channels);
+  EXPECT_EQ(read.block_rows, reference_->block_rows);
+  EXPECT_EQ(read.blocks, 50);
+  EXPECT_EQ(read.recording_rate, 100.0);
+  EXPECT_TRUE(read.subspace == reference_->subspace);
+  EXPECT_TRUE(read.null_space == reference_->null_space);
+  EXPECT_TRUE(read.covariance == reference_->covariance);
+  SimulationOptions faulty = Healthy(3);
+  faulty.faults = {ParseFault("FL:damper:0.8")};
+  const Eigen::MatrixXd y = Record(faulty);
+  const RecordingInfo info =
+      problems::SimulatedRecordInfo(CornerLayout(LoadVehicle("reference")), faulty, y);
+  EXPECT_EQ(TestRecording(read, y, info, {}).chi2,
+            TestRecording(*reference_, y, info, {}).chi2);
+
+  const std::string text = [&] {
+    std::ifstream in(path);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  }();
+  // Each damage, the field the message must name.
+  const std::vector<std::pair<std::string, std::string>> damages = {
+      {"\"covariance\"", "\"covariances\""},  // unknown field (and covariance missing)
+      {"\"suspcal_monitor_reference\": 1", "\"suspcal_monitor_reference\": 2"},
+      {"\"block_rows\": 13", "\"block_rows\": 12"},  // matrices of the wrong size
+      {"\"blocks\": 50", "\"blocks\": \"many\""},
+      {"\"channels\": [", "\"channels\": [\"FL\","}};  // FL twice
+  const std::vector<std::string> named = {"covariances", "suspcal_monitor_reference",
+                                          "subspace", "blocks", "channels"};
+  for (size_t k = 0; k < damages.size(); ++k) {
+    SCOPED_TRACE(named[k]);
+    std::string bad = text;
+    const size_t at = bad.find(damages[k].first);
+    ASSERT_NE(at, std::string::npos);
+    bad.replace(at, damages[k].first.size(), damages[k].second);
+    const std::string bad_path = ::testing::TempDir() + "/suspcal_bad_reference.json";
+    std::ofstream(bad_path) << bad;
+    try {
+      ReadMonitorReference(bad_path);
+      FAIL() << "expected an error";
+    } catch (const Error& e) {
+      EXPECT_EQ(e.kind(), ErrorKind::kBadInput);
+      EXPECT_NE(std::string(e.what()).find("suspcal_bad_reference.json"),
+                std::string::npos)
+          << e.what();
+      EXPECT_NE(std::string(e.what()).find(named[k]), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_THROW(ReadMonitorReference(::testing::TempDir() + "/no_such_reference.json"),
+               Error);
 }
 
 // A simulated record of the reference sedan, 30 dB noise, with its description.

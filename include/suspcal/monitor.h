@@ -50,6 +50,7 @@ struct MonitorReference {
   double recording_rate = 0;  // of the recording, Hz
   int block_rows = 0;
   int first_lag = 1;
+  int blocks = 0;              // data blocks of its covariance (0: the options')
   Eigen::MatrixXd null_space;  // S: rows x null_vectors, S' U1 = 0
   Eigen::MatrixXd subspace;    // U1: rows x order
   Eigen::MatrixXd covariance;  // of the reference's part of the residual (eq. 9.4)
@@ -86,8 +87,19 @@ struct ChangeLocation {
 MonitorReference BuildMonitorReference(const std::string& path,
                                        const MonitorOptions& options);
 
-// Tests a recording against the reference. Throws Error (bad input) when its channels
-// or rate differ from the reference's, or it is too short.
+// A reference as a file, so that a recording is analysed once (docs/monitor.md §1):
+// JSON with the format's version, the analysis settings and the matrices S, U1 and the
+// reference's covariance, full precision; written whole or not at all. Reading it back
+// gives the same tests to the last digit. Read throws Error (bad input) naming the file
+// and the field for a missing or malformed field, a matrix of the wrong size or a value
+// that is not finite.
+void WriteMonitorReference(const std::string& path, const MonitorReference& reference);
+MonitorReference ReadMonitorReference(const std::string& path);
+
+// Tests a recording against the reference, analysed as the reference was (its band,
+// Hankel geometry, order, null vectors and blocks; `options` gives the rest). Throws
+// Error (bad input) when its channels or rate differ from the reference's, or it is too
+// short.
 MonitorResult TestRecording(const MonitorReference& reference, const std::string& path,
                             const MonitorOptions& options);
 

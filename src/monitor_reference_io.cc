@@ -1,0 +1,154 @@
+// The monitor's reference as a JSON file (WriteMonitorReference, ReadMonitorReference).
+#include <fmt/format.h>
+
+#include <cmath>
+#include <set>
+
+#include "internal/json_io.h"
+#include "suspcal/error.h"
+#include "suspcal/monitor.h"
+#include "suspcal/preprocessing.h"
+
+namespace suspcal {
+namespace {
+
+constexpr int kFormatVersion = 1;
+constexpr const char* kFormatKey = "suspcal_monitor_reference";
+
+nlohmann::ordered_json MatrixJson(const Eigen::MatrixXd& m) {
+  nlohmann::ordered_json rows = nlohmann::ordered_json::array();
+  for (Eigen::Index r = 0; r < m.rows(); ++r) {
+    nlohmann::ordered_json row = nlohmann::ordered_json::array();
+    for (Eigen::Index c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+// Member `key` as an int >= `minimum`.
+int RequireInt(const nlohmann::json& doc, const std::string& key, int minimum,
+               const std::string& source) {
+  const double value = internal::RequireFinite(doc, key, "", source);
+  if (value != std::floor(value) || value < minimum || value > 1e6) {
+    ThrowBadInput(fmt::format("{}: {} must be a whole number >= {}, got {}", source, key,
+                              minimum, value));
+  }
+  return static_cast<int>(value);
+}
+
+// Member `key` as a rows x cols matrix of finite numbers (an array of rows).
+Eigen::MatrixXd RequireMatrix(const nlohmann::json& doc, const std::string& key,
+                              Eigen::Index rows, Eigen::Index cols,
+                              const std::string& source) {
+  const auto it = doc.find(key);
+  auto fail = [&](const std::string& why) {
+    ThrowBadInput(fmt::format("{}: {} must be a {} x {} matrix (an array of rows): {}",
+                              source, key, rows, cols, why));
+  };
+  if (it == doc.end()) fail("missing");
+  if (!it->is_array() || static_cast<Eigen::Index>(it->size()) != rows) {
+    fail(fmt::format("got {} rows", it->is_array() ? it->size() : 0));
+  }
+  Eigen::MatrixXd m(rows, cols);
+  for (Eigen::Index r = 0; r < rows; ++r) {
+    const nlohmann::json& row = (*it)[r];
+    if (!row.is_array() || static_cast<Eigen::Index>(row.size()) != cols) {
+      fail(fmt::format("row {} has {} entries", r + 1, row.is_array() ? row.size() : 0));
+    }
+    for (Eigen::Index c = 0; c < cols; ++c) {
+      if (!row[c].is_number() || !std::isfinite(row[c].get<double>())) {
+        fail(fmt::format("row {}, column {} is not a finite number", r + 1, c + 1));
+      }
+      m(r, c) = row[c].get<double>();
+    }
+  }
+  return m;
+}
+
+std::vector<std::string> RequireChannels(const nlohmann::json& doc,
+                                         const std::string& source) {
+  const auto it = doc.find("channels");
+  if (it == doc.end() || !it->is_array() || it->empty()) {
+    ThrowBadInput(fmt::format("{}: channels must be a non-empty array of names", source));
+  }
+  std::vector<std::string> channels;
+  std::set<std::string> seen;
+  for (const nlohmann::json& name : *it) {
+    if (!name.is_string() || name.get<std::string>().empty() ||
+        !seen.insert(name.get<std::string>()).second) {
+      ThrowBadInput(fmt::format("{}: channels must be distinct non-empty names, got {}",
+                                source, name.dump()));
+    }
+    channels.push_back(name.get<std::string>());
+  }
+  return channels;
+}
+
+}  // namespace
+
+void WriteMonitorReference(const std::string& path, const MonitorReference& reference) {
+  const nlohmann::ordered_json doc = {{kFormatKey, kFormatVersion},
+                                      {"source", reference.source},
+                                      {"channels", reference.channels},
+                                      {"band_low_hz", reference.band_low_hz},
+                                      {"band_high_hz", reference.band_high_hz},
+                                      {"sample_rate_hz", reference.sample_rate},
+                                      {"recording_rate_hz", reference.recording_rate},
+                                      {"block_rows", reference.block_rows},
+                                      {"first_lag", reference.first_lag},
+                                      {"blocks", reference.blocks},
+                                      {"order", reference.subspace.cols()},
+                                      {"null_vectors", reference.null_space.cols()},
+                                      {"subspace", MatrixJson(reference.subspace)},
+                                      {"null_space", MatrixJson(reference.null_space)},
+                                      {"covariance", MatrixJson(reference.covariance)}};
+  internal::WriteTextFileAtomically(path, doc.dump(1) + "\n");
+}
+
+MonitorReference ReadMonitorReference(const std::string& path) {
+  const nlohmann::json doc = internal::ParseJson(internal::ReadTextFile(path), path);
+  internal::RequireObject(doc, "", path);
+  internal::RejectUnknownKeys(
+      doc,
+      {kFormatKey, "source", "channels", "band_low_hz", "band_high_hz", "sample_rate_hz",
+       "recording_rate_hz", "block_rows", "first_lag", "blocks", "order", "null_vectors",
+       "subspace", "null_space", "covariance"},
+      "", path);
+  if (RequireInt(doc, kFormatKey, 1, path) != kFormatVersion) {
+    ThrowBadInput(fmt::format("{}: {} {} is not this version's ({})", path, kFormatKey,
+                              doc[kFormatKey].dump(), kFormatVersion));
+  }
+  MonitorReference r;
+  r.source = internal::RequireString(doc, "source", "", path);
+  r.channels = RequireChannels(doc, path);
+  r.band_low_hz = internal::RequirePositive(doc, "band_low_hz", "", path);
+  r.band_high_hz = internal::RequirePositive(doc, "band_high_hz", "", path);
+  std::string error;
+  if (!IsValidBand(r.band_low_hz, r.band_high_hz, &error)) {
+    ThrowBadInput(path + ": " + error);
+  }
+  r.sample_rate = internal::RequirePositive(doc, "sample_rate_hz", "", path);
+  r.recording_rate = internal::RequirePositive(doc, "recording_rate_hz", "", path);
+  if (r.recording_rate < r.sample_rate) {
+    ThrowBadInput(fmt::format("{}: recording_rate_hz {} is below sample_rate_hz {}", path,
+                              r.recording_rate, r.sample_rate));
+  }
+  r.block_rows = RequireInt(doc, "block_rows", 1, path);
+  r.first_lag = RequireInt(doc, "first_lag", 1, path);
+  r.blocks = RequireInt(doc, "blocks", 10, path);
+  const int order = RequireInt(doc, "order", 1, path);
+  const int null_vectors = RequireInt(doc, "null_vectors", 1, path);
+  const Eigen::Index rows = static_cast<Eigen::Index>(r.block_rows) *
+                            static_cast<Eigen::Index>(r.channels.size());
+  if (order + null_vectors > rows) {
+    ThrowBadInput(fmt::format("{}: order {} plus {} null vectors exceed the {} rows",
+                              path, order, null_vectors, rows));
+  }
+  r.subspace = RequireMatrix(doc, "subspace", rows, order, path);
+  r.null_space = RequireMatrix(doc, "null_space", rows, null_vectors, path);
+  const Eigen::Index p = static_cast<Eigen::Index>(order) * null_vectors;
+  r.covariance = RequireMatrix(doc, "covariance", p, p, path);
+  return r;
+}
+
+}  // namespace suspcal
