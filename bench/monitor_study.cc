@@ -7,6 +7,7 @@
 //        order, null vectors and block rows)
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -17,6 +18,7 @@
 #include "internal/parallel.h"
 #include "problems/simulated_record.h"
 #include "suspcal/fault.h"
+#include "suspcal/fleet.h"
 #include "suspcal/monitor.h"
 #include "suspcal/road.h"
 
@@ -78,6 +80,43 @@ void PrintAgreement(const MonitorReference& reference, const ChangeModel& model)
       "The model's subspace against the reference's: squared cosines of the principal "
       "angles %.3f-%.3f, largest share of a null vector %.4f\n\n",
       cos2.minCoeff(), cos2.maxCoeff(), null_share.maxCoeff());
+}
+
+// Cars with the fleet's default manufacturing spread, each against its own standing
+// reference, healthy at 15 m/s: the alarms with the shift of eq. 9.9 from the nominal
+// model and from the car's own (its true parts, as a calibration would give them).
+void PrintSpreadCarsAtSpeed(const MonitorOptions& monitor, int cars) {
+  const Vehicle nominal = LoadVehicle("reference");
+  const SensorLayout layout = CornerLayout(nominal);
+  std::vector<std::array<double, 3>> chi2(cars);  // raw, nominal shift, own shift
+  double threshold = 0;
+  internal::ParallelFor(cars, [&](int k) {
+    const Vehicle car = SampleVehicle(nominal, ManufacturingSpread(), 7, k + 1);
+    SimulationOptions options;
+    options.noise_snr_db = 30;
+    options.seed = 1000 + k;
+    const Eigen::MatrixXd y = problems::SimulatedRecord(car, layout, options);
+    const MonitorReference reference = BuildMonitorReference(
+        y, problems::SimulatedRecordInfo(layout, options, y), monitor);
+    options.seed = 2000 + k;
+    options.road = ParseRoad("iso8608:C", 15.0);
+    const Eigen::MatrixXd test = problems::SimulatedRecord(car, layout, options);
+    const MonitorResult r = TestRecording(
+        reference, test, problems::SimulatedRecordInfo(layout, options, test), monitor);
+    chi2[k] = {r.chi2,
+               ShiftResidual(r, SpeedShift(reference, nominal, layout, 0, 15)).chi2,
+               ShiftResidual(r, SpeedShift(reference, car, layout, 0, 15)).chi2};
+    threshold = r.threshold;
+  });
+  int alarms[3] = {0, 0, 0};
+  for (const auto& c : chi2) {
+    for (int j = 0; j < 3; ++j) alarms[j] += c[j] > threshold;
+  }
+  std::printf(
+      "\n%d healthy cars with the default manufacturing spread, each at 15 m/s against "
+      "its own standing reference: alarms %d (no shift), %d (the nominal model's shift), "
+      "%d (the car's own model's shift)\n",
+      cars, alarms[0], alarms[1], alarms[2]);
 }
 
 }  // namespace
@@ -186,5 +225,6 @@ int main(int argc, char** argv) {
     std::printf("| %s | %d/%d | %.3g | %s | %s |\n", cases[c].name.c_str(), alarms, seeds,
                 p[p.size() / 2], where.c_str(), how_much.c_str());
   }
+  PrintSpreadCarsAtSpeed(monitor, seeds);
   return 0;
 }
