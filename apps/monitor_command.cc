@@ -168,7 +168,9 @@ void AddMonitorCommand(CLI::App& root) {
   cmd->add_option("--reference-speed", args->reference_speed,
                   "the reference's speed, m/s (default: --speed's); when it differs, "
                   "the model's shift of the residual for the speed change is taken out "
-                  "before the test (needs --vehicle; docs/monitor.md §4)")
+                  "before the test (needs --vehicle; the nominal vehicle's shift leaves "
+                  "many false alarms on cars with manufacturing spread: docs/monitor.md "
+                  "§4)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--fs", o.recording.sample_rate,
                   "sampling rate, Hz, for recordings without a time column");
