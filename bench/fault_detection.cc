@@ -81,13 +81,16 @@ MassFit masses = MassFit::kFreeAtSpeed;
 // each residual (monitor --reference-speed 0 --speed 15, eq. 9.9).
 MonitorOptions monitor_options;
 const ChangeModel* change_model = nullptr;
-double test_speed = 0;  // m/s
+double test_speed = 0;                         // m/s
+const Eigen::VectorXd* fleet_shift = nullptr;  // the fleet reference's, at speed
 
-// The test of a record at the test speed against a standing reference.
+// The test of a record at the test speed against a standing reference, whose shift
+// for the speed change is `shift` when already known.
 MonitorResult TestAtSpeed(const MonitorReference& reference, const Recording& r,
-                          const Vehicle& nominal) {
+                          const Vehicle& nominal, const Eigen::VectorXd* shift) {
   const MonitorResult result = TestRecording(reference, r.data, r.info, monitor_options);
   if (test_speed == 0) return result;
+  if (shift != nullptr) return ShiftResidual(result, *shift);
   return ShiftResidual(
       result, SpeedShift(reference, nominal, CornerLayout(nominal), 0, test_speed));
 }
@@ -112,7 +115,7 @@ Run Detect(const Vehicle& nominal, const MonitorReference* reference, std::uint6
   }
   if (reference != nullptr) {
     try {
-      run.monitor = TestAtSpeed(*reference, r, nominal);
+      run.monitor = TestAtSpeed(*reference, r, nominal, fleet_shift);
       run.location = LocateChange(*reference, run.monitor, *change_model);
       run.tested = true;
     } catch (const Error&) {
@@ -123,7 +126,7 @@ Run Detect(const Vehicle& nominal, const MonitorReference* reference, std::uint6
       const Recording own = Simulate(nominal, seed, index, {}, "white", 1);
       const MonitorReference self =
           BuildMonitorReference(own.data, own.info, monitor_options);
-      run.self_monitor = TestAtSpeed(self, r, nominal);
+      run.self_monitor = TestAtSpeed(self, r, nominal, nullptr);
       run.self_location = LocateChange(self, run.self_monitor, *change_model);
       run.self_tested = true;
     } catch (const Error&) {
@@ -332,6 +335,9 @@ int main(int argc, char** argv) {
   const ChangeModel model =
       MakeChangeModel(reference, nominal, CornerLayout(nominal), test_speed);
   change_model = &model;
+  const Eigen::VectorXd shift =
+      SpeedShift(reference, nominal, CornerLayout(nominal), 0, test_speed);
+  fleet_shift = &shift;
 
   std::vector<std::vector<Fault>> cases(healthy_count);
   for (Corner c : kAllCorners) {

@@ -88,8 +88,8 @@ void PrintAgreement(const MonitorReference& reference, const ChangeModel& model)
 void PrintSpreadCarsAtSpeed(const MonitorOptions& monitor, int cars) {
   const Vehicle nominal = LoadVehicle("reference");
   const SensorLayout layout = CornerLayout(nominal);
-  std::vector<std::array<double, 3>> chi2(cars);  // raw, nominal shift, own shift
-  double threshold = 0;
+  // Per car: raw, with the nominal model's shift, with its own; the threshold.
+  std::vector<std::array<double, 4>> chi2(cars);
   internal::ParallelFor(cars, [&](int k) {
     const Vehicle car = SampleVehicle(nominal, ManufacturingSpread(), 7, k + 1);
     SimulationOptions options;
@@ -103,14 +103,13 @@ void PrintSpreadCarsAtSpeed(const MonitorOptions& monitor, int cars) {
     const Eigen::MatrixXd test = problems::SimulatedRecord(car, layout, options);
     const MonitorResult r = TestRecording(
         reference, test, problems::SimulatedRecordInfo(layout, options, test), monitor);
-    chi2[k] = {r.chi2,
-               ShiftResidual(r, SpeedShift(reference, nominal, layout, 0, 15)).chi2,
-               ShiftResidual(r, SpeedShift(reference, car, layout, 0, 15)).chi2};
-    threshold = r.threshold;
+    chi2[k] = {
+        r.chi2, ShiftResidual(r, SpeedShift(reference, nominal, layout, 0, 15)).chi2,
+        ShiftResidual(r, SpeedShift(reference, car, layout, 0, 15)).chi2, r.threshold};
   });
   int alarms[3] = {0, 0, 0};
   for (const auto& c : chi2) {
-    for (int j = 0; j < 3; ++j) alarms[j] += c[j] > threshold;
+    for (int j = 0; j < 3; ++j) alarms[j] += c[j] > c[3];
   }
   std::printf(
       "\n%d healthy cars with the default manufacturing spread, each at 15 m/s against "
