@@ -30,6 +30,7 @@ struct CalibrateArgs {
   SpectralCalibrationOptions spectral;
   HealthOptions health;
   std::string output;
+  std::string fitted_vehicle;
   std::string baseline;
   bool report = false;
 };
@@ -157,6 +158,10 @@ void Run(CalibrateArgs& args) {
     WriteCalibrationJson(args.output, args.recording, calibration, health);
     std::cout << "wrote " << args.output << "\n";
   }
+  if (!args.fitted_vehicle.empty()) {
+    SaveVehicle(args.fitted_vehicle, calibration.fitted);
+    std::cout << "wrote " << args.fitted_vehicle << "\n";
+  }
 }
 
 }  // namespace
@@ -246,6 +251,9 @@ void AddCalibrateCommand(CLI::App& root) {
       "compare with this fleet baseline (suspcal baseline/fleet) instead of the "
       "nominal values: change against its medians, flags at its thresholds");
   cmd->add_option("-o,--output", args->output, "write the calibration as JSON");
+  cmd->add_option(
+      "--write-vehicle", args->fitted_vehicle,
+      "write the vehicle file with the fitted values (for monitor --vehicle)");
   cmd->add_flag("--report", args->report,
                 "also print the identified modes and the correlation of the estimates");
   cmd->callback([args] { Run(*args); });

@@ -122,11 +122,12 @@ void Run(MonitorArgs& args, const CLI::App& cmd) {
   std::cout << fmt::format(
       "Subspace test of {} against {} ({:g}-{:g} Hz analysed at {:g} Hz, {} block "
       "rows from lag {}, order {}):\n"
-      "  chi2 = {:.2f} with {} degrees of freedom, p = {:.3g}; threshold {:.2f} at a "
-      "false-alarm rate of {:g}: {}\n",
+      "  chi2 = {:.2f} with {} degrees of freedom and {:.1f} for its covariance, p = "
+      "{:.3g}; "
+      "threshold {:.2f} at a false-alarm rate of {:g}: {}\n",
       args.recording, args.reference, reference.band_low_hz, reference.band_high_hz,
       reference.sample_rate, reference.block_rows, reference.first_lag,
-      reference.subspace.cols(), r.chi2, r.dof, r.p_value, r.threshold,
+      reference.subspace.cols(), r.chi2, r.dof, r.covariance_dof, r.p_value, r.threshold,
       args.options.false_alarm,
       r.alarm ? "ALARM (the structure has changed)" : "no alarm");
   std::cout << speed_note;
@@ -200,7 +201,8 @@ void AddMonitorCommand(CLI::App& root) {
   cmd->add_option("--false-alarm", o.false_alarm, "false-alarm rate of the threshold")
       ->capture_default_str();
   cmd->add_option("-o,--output", args->output,
-                  "write {chi2, dof, p_value, threshold, alarm} (with --vehicle also "
+                  "write {chi2, dof, covariance_dof, p_value, threshold, alarm} (with "
+                  "--vehicle also "
                   "points_to and sensitivity) as JSON");
   cmd->callback([args, cmd] { Run(*args, *cmd); });
 }

@@ -200,16 +200,6 @@ std::vector<RocPoint> BaselineRoc(const std::vector<Run>& tests,
   return roc;
 }
 
-// The chi2 quantile at 1 - alpha.
-double Quantile(double alpha, int dof) {
-  double lo = 0, hi = 10.0 * dof + 200;
-  for (int k = 0; k < 200; ++k) {
-    const double mid = 0.5 * (lo + hi);
-    (ChiSquareUpperTail(mid, dof) > alpha ? lo : hi) = mid;
-  }
-  return 0.5 * (lo + hi);
-}
-
 // Monitor with its false-alarm rate swept: a detection is an alarm whose sensitivity
 // test points to the faulty damper. With the fleet's
 // reference car or each car's own.
@@ -222,7 +212,7 @@ std::vector<RocPoint> MonitorRoc(const std::vector<Run>& tests, bool own_referen
       if (!(own_reference ? t.self_tested : t.tested)) continue;
       const MonitorResult& m = own_reference ? t.self_monitor : t.monitor;
       const ChangeLocation& l = own_reference ? t.self_location : t.location;
-      const bool alarm = m.chi2 > Quantile(alpha, m.dof);
+      const bool alarm = m.chi2 > MonitorThreshold(m.dof, m.covariance_dof, alpha);
       if (t.faults.empty()) {
         ++healthy;
         alarms += alarm;

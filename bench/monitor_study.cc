@@ -12,15 +12,19 @@
 #include <cstdio>
 #include <cstdlib>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "internal/parallel.h"
 #include "problems/simulated_record.h"
+#include "suspcal/error.h"
 #include "suspcal/fault.h"
 #include "suspcal/fleet.h"
+#include "suspcal/identification.h"
 #include "suspcal/monitor.h"
 #include "suspcal/road.h"
+#include "suspcal/spectral_calibration.h"
 
 namespace {
 
@@ -82,40 +86,64 @@ void PrintAgreement(const MonitorReference& reference, const ChangeModel& model)
       cos2.minCoeff(), cos2.maxCoeff(), null_share.maxCoeff());
 }
 
+// The car's spring and damper values as calibrate fits them (its default: the modal fit
+// refined by the spectrum) from a standing record on a white road.
+Vehicle Calibrated(const Vehicle& nominal, const SensorLayout& layout,
+                   const Eigen::MatrixXd& y, const RecordingInfo& info) {
+  const IdentificationResult id =
+      IdentifyData(y, info, CalibrationIdentificationOptions());
+  const SpectralCalibrationOptions spectral;
+  return CalibrateModalThenSpectral(
+             nominal, layout, id.modes, RecordSpectrum(y, info.sample_rate, spectral),
+             ParseRoad("white", 0.0), CalibrationOptions(), spectral)
+      .fitted;
+}
+
 // Cars with the fleet's default manufacturing spread, each against its own standing
 // reference, healthy at 15 m/s: the alarms with the shift of eq. 9.9 from the nominal
-// model and from the car's own (its true parts, as a calibration would give them).
+// model, from the car's own (its true parts) and from the car's calibration of its
+// reference record (monitor --vehicle with calibrate --write-vehicle's file).
 void PrintSpreadCarsAtSpeed(const MonitorOptions& monitor, int cars) {
   const Vehicle nominal = LoadVehicle("reference");
   const SensorLayout layout = CornerLayout(nominal);
-  // Per car: raw, with the nominal model's shift, with its own; the threshold.
-  std::vector<std::array<double, 4>> chi2(cars);
+  // Per car: raw, with the nominal model's shift, with its own, with its calibrated
+  // model's; the threshold.
+  std::vector<std::array<double, 5>> chi2(cars);
   internal::ParallelFor(cars, [&](int k) {
     const Vehicle car = SampleVehicle(nominal, ManufacturingSpread(), 7, k + 1);
     SimulationOptions options;
     options.noise_snr_db = 30;
     options.seed = 1000 + k;
     const Eigen::MatrixXd y = problems::SimulatedRecord(car, layout, options);
-    const MonitorReference reference = BuildMonitorReference(
-        y, problems::SimulatedRecordInfo(layout, options, y), monitor);
+    const RecordingInfo info = problems::SimulatedRecordInfo(layout, options, y);
+    const MonitorReference reference = BuildMonitorReference(y, info, monitor);
+    std::optional<Vehicle> calibrated;
+    try {
+      calibrated = Calibrated(nominal, layout, y, info);
+    } catch (const Error&) {
+    }
     options.seed = 2000 + k;
     options.road = ParseRoad("iso8608:C", 15.0);
     const Eigen::MatrixXd test = problems::SimulatedRecord(car, layout, options);
     const MonitorResult r = TestRecording(
         reference, test, problems::SimulatedRecordInfo(layout, options, test), monitor);
-    chi2[k] = {
-        r.chi2, ShiftResidual(r, SpeedShift(reference, nominal, layout, 0, 15)).chi2,
-        ShiftResidual(r, SpeedShift(reference, car, layout, 0, 15)).chi2, r.threshold};
+    auto shifted = [&](const Vehicle& model) {
+      return ShiftResidual(r, SpeedShift(reference, model, layout, 0, 15)).chi2;
+    };
+    chi2[k] = {r.chi2, shifted(nominal), shifted(car),
+               calibrated ? shifted(*calibrated) : std::nan(""), r.threshold};
   });
-  int alarms[3] = {0, 0, 0};
+  int alarms[4] = {0, 0, 0, 0}, uncalibrated = 0;
   for (const auto& c : chi2) {
-    for (int j = 0; j < 3; ++j) alarms[j] += c[j] > c[3];
+    for (int j = 0; j < 4; ++j) alarms[j] += c[j] > c[4];
+    uncalibrated += std::isnan(c[3]);
   }
   std::printf(
       "\n%d healthy cars with the default manufacturing spread, each at 15 m/s against "
       "its own standing reference: alarms %d (no shift), %d (the nominal model's shift), "
-      "%d (the car's own model's shift)\n",
-      cars, alarms[0], alarms[1], alarms[2]);
+      "%d (the car's own model's shift), %d (the shift of the car's calibration from its "
+      "reference record; %d could not be calibrated)\n",
+      cars, alarms[0], alarms[1], alarms[2], alarms[3], uncalibrated);
 }
 
 }  // namespace
@@ -177,24 +205,29 @@ int main(int argc, char** argv) {
                                      c.faults, 100 + k % seeds);
   });
 
-  // Healthy, white road: the chi2 distribution.
-  std::vector<double> chi2;
-  for (int s = 0; s < seeds; ++s) chi2.push_back(results[s].test.chi2);
-  std::sort(chi2.begin(), chi2.end());
+  // Healthy, white road: the chi2 distribution, and its p-values' (eq. 9.5) distance
+  // to the uniform distribution.
+  std::vector<double> chi2, cdf;
+  for (int s = 0; s < seeds; ++s) {
+    chi2.push_back(results[s].test.chi2);
+    cdf.push_back(1 - results[s].test.p_value);
+  }
+  std::sort(cdf.begin(), cdf.end());
   const int dof = results[0].test.dof;
-  double mean = 0, var = 0, ks = 0;
+  double mean = 0, var = 0, ks = 0, nu = 0;
   for (double x : chi2) mean += x / seeds;
   for (double x : chi2) var += (x - mean) * (x - mean) / (seeds - 1);
+  for (int s = 0; s < seeds; ++s) nu += results[s].test.covariance_dof / seeds;
   for (int k = 0; k < seeds; ++k) {
-    const double f = 1 - ChiSquareUpperTail(chi2[k], dof);
-    ks = std::max({ks, std::abs(f - static_cast<double>(k) / seeds),
-                   std::abs(f - static_cast<double>(k + 1) / seeds)});
+    ks = std::max({ks, std::abs(cdf[k] - static_cast<double>(k) / seeds),
+                   std::abs(cdf[k] - static_cast<double>(k + 1) / seeds)});
   }
   std::printf(
       "Healthy records, white road, %d seeds: chi2 mean %.2f (dof %d), variance %.1f "
-      "(2 dof = %d), Kolmogorov-Smirnov distance to chi2(%d) %.3f (5 %% critical "
-      "value %.3f)\n\n",
-      seeds, mean, dof, var, 2 * dof, dof, ks, 1.36 / std::sqrt(seeds));
+      "(2 dof = %d), covariance's effective degrees of freedom %.1f (mean); "
+      "Kolmogorov-Smirnov distance of the p-values to the uniform distribution %.3f "
+      "(5 %% critical value %.3f)\n\n",
+      seeds, mean, dof, var, 2 * dof, nu, ks, 1.36 / std::sqrt(seeds));
   std::printf(
       "| records | alarms (false-alarm rate 0.01) | median p-value | alarms pointing "
       "to the faulty part | median estimated change of it |\n|---|---|---|---|---|\n");

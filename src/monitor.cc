@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <utility>
 
 #include "internal/json_io.h"
 #include "internal/model_correlations.h"
@@ -172,6 +173,52 @@ double UpperGamma(double a, double x) {
   return std::exp(log_prefactor) * h;
 }
 
+// Lentz's continued fraction of the incomplete beta function (Numerical Recipes, 3rd ed.,
+// §6.4, eq. 6.4.5).
+double BetaFraction(double a, double b, double x) {
+  constexpr double kTiny = 1e-300;
+  auto guard = [](double v) { return std::abs(v) < kTiny ? kTiny : v; };
+  double c = 1, d = 1 / guard(1 - (a + b) * x / (a + 1)), h = d;
+  for (int m = 1; m < 1000; ++m) {
+    const double even = m * (b - m) * x / ((a + 2 * m - 1) * (a + 2 * m));
+    d = 1 / guard(1 + even * d);
+    c = guard(1 + even / c);
+    h *= d * c;
+    const double odd = -(a + m) * (a + b + m) * x / ((a + 2 * m) * (a + 2 * m + 1));
+    d = 1 / guard(1 + odd * d);
+    c = guard(1 + odd / c);
+    const double delta = d * c;
+    h *= delta;
+    if (std::abs(delta - 1) < 1e-15) break;
+  }
+  return h;
+}
+
+// Regularised incomplete beta I_x(a, b), by the fraction on the side where it converges.
+double IncompleteBeta(double a, double b, double x) {
+  if (x <= 0) return 0;
+  if (x >= 1) return 1;
+  const double front = std::exp(std::lgamma(a + b) - std::lgamma(a) - std::lgamma(b) +
+                                a * std::log(x) + b * std::log1p(-x));
+  if (x < (a + 1) / (a + b + 2)) return front * BetaFraction(a, b, x) / a;
+  return 1 - front * BetaFraction(b, a, 1 - x) / b;
+}
+
+// Effective degrees of freedom of v1 + v2, the covariances of two independent means whose
+// sample covariances have n1 and n2 degrees of freedom (eq. 9.5b; Krishnamoorthy & Yu,
+// Statist. Probab. Lett. 66, 2004, the modified Nel-Van der Merwe solution).
+double EffectiveDof(const Eigen::MatrixXd& v1, double n1, const Eigen::MatrixXd& v2,
+                    double n2) {
+  const Eigen::LDLT<Eigen::MatrixXd> sum(v1 + v2);
+  const double p = static_cast<double>(v1.rows());
+  double denominator = 0;
+  for (const auto& [v, n] : {std::pair{&v1, n1}, std::pair{&v2, n2}}) {
+    const Eigen::MatrixXd a = sum.solve(*v);
+    denominator += ((a * a).trace() + a.trace() * a.trace()) / n;
+  }
+  return std::clamp((p + p * p) / denominator, std::min(n1, n2), n1 + n2);
+}
+
 void CheckCompatible(const MonitorReference& reference, const RecordingInfo& info,
                      double rate) {
   if (info.channels != reference.channels) {
@@ -241,31 +288,29 @@ MonitorResult Test(const MonitorReference& reference, const RecordingInfo& info,
   const Eigen::MatrixXd z =
       reference.null_space.transpose() * u1 * u1.transpose() * reference.subspace;
   const Eigen::VectorXd zeta = Eigen::Map<const Eigen::VectorXd>(z.data(), z.size());
-  const Eigen::MatrixXd cov =
-      reference.covariance +
+  const Eigen::MatrixXd test_cov =
       ResidualCovariance(a, svd, n, reference.null_space, reference.subspace);
+  const Eigen::MatrixXd cov = reference.covariance + test_cov;
   const Eigen::LDLT<Eigen::MatrixXd> ldlt(cov);
   if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().array() > 0).all()) {
     ThrowComputation(
         "the covariance of the test residual is singular: the record is too "
         "short or the order too high for the blocks");
   }
-  // Hotelling's T² with a covariance estimated from about 2 n_b blocks, scaled to an
-  // approximately chi²(p) statistic (eq. 9.5).
+  // Hotelling's T² with a covariance summed from the reference's and the record's blocks,
+  // of nu effective degrees of freedom, scaled to p F(p, nu - p + 1) (eq. 9.5).
   const int p = static_cast<int>(zeta.size());
-  const double nu = 2.0 * same.blocks - 2;
+  const int reference_blocks = reference.blocks > 0 ? reference.blocks : same.blocks;
+  const double nu =
+      EffectiveDof(reference.covariance, reference_blocks - 1, test_cov, same.blocks - 1);
   MonitorResult result;
   result.dof = p;
+  result.covariance_dof = nu;
   result.chi2 = zeta.dot(ldlt.solve(zeta)) * (nu - p + 1) / nu;
   result.residual = zeta;
   result.covariance = cov * nu / (nu - p + 1);
-  result.p_value = ChiSquareUpperTail(result.chi2, p);
-  double lo = 0, hi = 10.0 * p + 100;
-  for (int k = 0; k < 200; ++k) {
-    const double mid = 0.5 * (lo + hi);
-    (ChiSquareUpperTail(mid, p) > options.false_alarm ? lo : hi) = mid;
-  }
-  result.threshold = 0.5 * (lo + hi);
+  result.p_value = MonitorPValue(result.chi2, p, nu);
+  result.threshold = MonitorThreshold(p, nu, options.false_alarm);
   result.alarm = result.chi2 > result.threshold;
   return result;
 }
@@ -487,7 +532,7 @@ MonitorResult ShiftResidual(const MonitorResult& result, const Eigen::VectorXd& 
   shifted.residual = result.residual - shift;
   const Eigen::LDLT<Eigen::MatrixXd> ldlt(result.covariance);
   shifted.chi2 = shifted.residual.dot(ldlt.solve(shifted.residual));
-  shifted.p_value = ChiSquareUpperTail(shifted.chi2, shifted.dof);
+  shifted.p_value = MonitorPValue(shifted.chi2, shifted.dof, shifted.covariance_dof);
   shifted.alarm = shifted.chi2 > shifted.threshold;
   return shifted;
 }
@@ -523,6 +568,27 @@ bool MonitorOptions::IsValid(std::string* error) const {
 
 double ChiSquareUpperTail(double x, int dof) { return UpperGamma(0.5 * dof, 0.5 * x); }
 
+double MonitorPValue(double chi2, int dof, double covariance_dof) {
+  if (!(covariance_dof > dof - 1)) {
+    ThrowBadInput(fmt::format("the covariance's {} degrees of freedom are too few for {}",
+                              covariance_dof, dof));
+  }
+  if (!(chi2 > 0)) return 1;
+  // chi2 = p F with F ~ F(p, m), m = nu - p + 1: P(F >= f) = I_{m / (m + p f)}(m/2, p/2).
+  const double m = covariance_dof - dof + 1;
+  return IncompleteBeta(0.5 * m, 0.5 * dof, m / (m + chi2));
+}
+
+double MonitorThreshold(int dof, double covariance_dof, double false_alarm) {
+  double lo = 0, hi = 10.0 * dof + 100;
+  while (MonitorPValue(hi, dof, covariance_dof) > false_alarm) hi *= 2;
+  for (int k = 0; k < 200; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (MonitorPValue(mid, dof, covariance_dof) > false_alarm ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
 MonitorReference BuildMonitorReference(const std::string& path,
                                        const MonitorOptions& options) {
   const RecordingInfo info = ScanRecording(path, options.recording);
@@ -551,6 +617,7 @@ void WriteMonitorJson(const std::string& path, const MonitorResult& result,
                       const ChangeLocation* location) {
   nlohmann::ordered_json doc = {{"chi2", result.chi2},
                                 {"dof", result.dof},
+                                {"covariance_dof", result.covariance_dof},
                                 {"p_value", result.p_value},
                                 {"threshold", result.threshold},
                                 {"alarm", result.alarm}};

@@ -183,6 +183,10 @@ std::string VehicleToJson(const Vehicle& vehicle) {
   return internal::VehicleJson(vehicle).dump(2);
 }
 
+void SaveVehicle(const std::string& path, const Vehicle& vehicle) {
+  internal::WriteTextFileAtomically(path, VehicleToJson(vehicle) + "\n");
+}
+
 std::vector<std::string> ShippedVehicleNames() {
   std::vector<std::string> names = {kReferenceAlias};
   for (const auto& shipped : internal::ShippedVehicles())

@@ -260,12 +260,14 @@ TEST(Cli, IdentifyRefusesBadRecordingsByName) {
 }  // namespace
 
 TEST(Cli, CalibratePrintsTheCornerTableAndWritesJson) {
-  const std::string csv = Dir() + "/fl50.csv", json = Dir() + "/calib.json";
+  const std::string csv = Dir() + "/fl50.csv", json = Dir() + "/calib.json",
+                    fitted = Dir() + "/fitted_car.json";
   ASSERT_EQ(
       RunCli("simulate --duration 600 --noise-snr 30 --fault FL:damper:0.5 -o " + csv)
           .status,
       0);
-  const Result r = RunCli("calibrate " + csv + " --vehicle reference -o " + json);
+  const Result r = RunCli("calibrate " + csv + " --vehicle reference -o " + json +
+                          " --write-vehicle " + fitted);
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_EQ(RunCli("calibrate " + csv + " --vehicle reference --shape-std-from-data 0.6")
                 .status,
@@ -302,6 +304,23 @@ TEST(Cli, CalibratePrintsTheCornerTableAndWritesJson) {
   for (const char* corner : {"FR", "RL", "RR"}) {
     EXPECT_LT(fl, doc["corners"][corner]["damper_coefficient"].get<double>()) << corner;
   }
+  // The fitted vehicle file holds the calibration's values, and monitor reads it.
+  const nlohmann::json car = nlohmann::json::parse(Slurp(fitted));
+  for (const char* corner : {"FL", "FR", "RL", "RR"}) {
+    for (const char* field : {"spring_stiffness", "damper_coefficient"}) {
+      EXPECT_DOUBLE_EQ(car["corners"][corner][field].get<double>(),
+                       doc["corners"][corner][field].get<double>())
+          << corner << "." << field;
+    }
+  }
+  const Result located = RunCli("monitor --reference " + csv + " " + csv + " --vehicle " +
+                                fitted + " -o " + Dir() + "/self.json");
+  EXPECT_EQ(located.status, 0) << located.err;
+  EXPECT_EQ(
+      RunCli("calibrate " + csv + " --vehicle reference --fit modal --write-vehicle " +
+             Dir() + "/no_such_dir/car.json")
+          .status,
+      2);
 }
 
 // At speed the spectral fit frees the masses unless told they are known.
@@ -504,7 +523,8 @@ TEST(Cli, MonitorTestsARecordingAgainstAReference) {
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.out.find("no alarm"), std::string::npos) << r.out;
   const nlohmann::json doc = nlohmann::json::parse(Slurp(json));
-  for (const char* field : {"chi2", "dof", "p_value", "threshold", "alarm"}) {
+  for (const char* field :
+       {"chi2", "dof", "covariance_dof", "p_value", "threshold", "alarm"}) {
     EXPECT_TRUE(doc.contains(field)) << field;
   }
   EXPECT_FALSE(doc["alarm"].get<bool>());

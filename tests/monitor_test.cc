@@ -272,6 +272,14 @@ TEST(MonitorAtSpeed, TheModelsShiftTakesOutAnotherSpeed) {
   const MonitorResult quiet = ShiftResidual(raw, shift);
   EXPECT_FALSE(quiet.alarm) << quiet.chi2;
   EXPECT_NEAR(quiet.chi2, 32, 16);  // chi2(32) has a standard deviation of 8
+  // The record at speed pins its subspace down better than the standing reference, whose
+  // blocks then carry most of the covariance: fewer effective degrees of freedom than
+  // the 98 of two equal shares (eq. 9.5b), the same after the shift.
+  EXPECT_GT(raw.covariance_dof, 49);
+  EXPECT_LT(raw.covariance_dof, 90);
+  EXPECT_DOUBLE_EQ(quiet.covariance_dof, raw.covariance_dof);
+  EXPECT_DOUBLE_EQ(quiet.threshold, raw.threshold);
+  EXPECT_GT(quiet.threshold, MonitorThreshold(32, 98, 0.01));
   const SimulatedTestRecord worn =
       Simulated("iso8608:C", 15, 3, {ParseFault("FL:damper:0.5")});
   const MonitorResult faulty =
@@ -300,8 +308,10 @@ TEST(MonitorRideBand, SeesAndLocatesAHalfWornDamper) {
     const MonitorResult quiet =
         TestRecording(reference, healthy.data, healthy.info, options);
     EXPECT_EQ(quiet.dof, 32);
+    EXPECT_GT(quiet.covariance_dof, 90);  // two records alike: close to 2 x 49
+    EXPECT_LE(quiet.covariance_dof, 98);
     EXPECT_FALSE(quiet.alarm) << quiet.chi2;
-    for (const char* fault : {"FL:damper:0.5", "RR:damper:0.5"}) {
+    for (const char* fault : {"FL:damper:0.5", "FR:damper:0.5"}) {
       const SimulatedTestRecord worn = Simulated("white", 0, seed, {ParseFault(fault)});
       const MonitorResult r = TestRecording(reference, worn.data, worn.info, options);
       EXPECT_TRUE(r.alarm) << fault << ": chi2 " << r.chi2;
@@ -363,6 +373,19 @@ TEST(MonitorStatistics, ChiSquareTailMatchesKnownValues) {
   EXPECT_NEAR(ChiSquareUpperTail(26.21696730553585, 12), 0.01, 1e-9);
   EXPECT_NEAR(ChiSquareUpperTail(12.0, 12), 0.4457, 1e-4);
   EXPECT_DOUBLE_EQ(ChiSquareUpperTail(0.0, 5), 1.0);
+}
+
+// The test's tail is p F(p, nu - p + 1) (eq. 9.5): the F quantiles of the tables
+// (F(5, 10) at 5 %, F(4, 20) at 1 %, F(1, 10) = t(10)² at 5 %), and chi²(p) as nu grows.
+TEST(MonitorStatistics, TheTestsTailIsSnedecorsF) {
+  EXPECT_NEAR(MonitorPValue(5 * 3.325834530, 5, 14), 0.05, 1e-7);
+  EXPECT_NEAR(MonitorPValue(4 * 4.430690, 4, 23), 0.01, 1e-6);
+  EXPECT_NEAR(MonitorPValue(2.228138852 * 2.228138852, 1, 10), 0.05, 1e-7);
+  EXPECT_NEAR(MonitorPValue(40, 32, 1e9), ChiSquareUpperTail(40, 32), 1e-6);
+  EXPECT_DOUBLE_EQ(MonitorPValue(0, 12, 60), 1.0);
+  EXPECT_NEAR(MonitorThreshold(5, 14, 0.05), 5 * 3.325834530, 1e-6);
+  EXPECT_GT(MonitorThreshold(32, 60, 0.01), MonitorThreshold(32, 200, 0.01));
+  EXPECT_THROW(MonitorPValue(10, 12, 11), Error);  // nu - p + 1 must be > 0
 }
 
 TEST(MonitorInput, RefusesShortRecordsAndBadOptions) {

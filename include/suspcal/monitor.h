@@ -57,10 +57,11 @@ struct MonitorReference {
 };
 
 struct MonitorResult {
-  double chi2 = 0;       // test statistic (eq. 9.5)
-  int dof = 0;           // degrees of freedom
-  double p_value = 1;    // P(chi² >= chi2) for a healthy record
-  double threshold = 0;  // chi2 quantile at 1 - false_alarm
+  double chi2 = 0;            // test statistic (eq. 9.5): p F(p, nu - p + 1) when healthy
+  int dof = 0;                // degrees of freedom p
+  double covariance_dof = 0;  // nu: effective degrees of freedom of its covariance
+  double p_value = 1;         // P(chi² >= chi2) for a healthy record
+  double threshold = 0;       // chi2 quantile at 1 - false_alarm
   bool alarm = false;
   Eigen::VectorXd residual;    // zeta (eq. 9.2), dof
   Eigen::MatrixXd covariance;  // of zeta (eq. 9.4), scaled as the statistic (eq. 9.5)
@@ -162,14 +163,21 @@ Eigen::VectorXd SpeedShift(const MonitorReference& reference, const Vehicle& nom
 // another size.
 MonitorResult ShiftResidual(const MonitorResult& result, const Eigen::VectorXd& shift);
 
-// {"chi2", "dof", "p_value", "threshold", "alarm"} and, when `location` is given,
-// "points_to" and "sensitivity": [{"part", "chi2", "p_value", "change"}]; whole or not
-// at all.
+// {"chi2", "dof", "covariance_dof", "p_value", "threshold", "alarm"} and, when `location`
+// is given, "points_to" and "sensitivity": [{"part", "chi2", "p_value", "change"}]; whole
+// or not at all.
 void WriteMonitorJson(const std::string& path, const MonitorResult& result,
                       const ChangeLocation* location = nullptr);
 
 // Upper tail of the chi² distribution, P(X >= x) for dof degrees of freedom.
 double ChiSquareUpperTail(double x, int dof);
+
+// The test's p-value (eq. 9.5): P(p F >= chi2) with F ~ F(p, nu - p + 1), p = `dof` and
+// nu = `covariance_dof` (> p - 1); chi²(p)'s tail as nu grows.
+double MonitorPValue(double chi2, int dof, double covariance_dof);
+
+// The chi2 above which the test alarms at `false_alarm`: MonitorPValue's quantile.
+double MonitorThreshold(int dof, double covariance_dof, double false_alarm);
 
 }  // namespace suspcal
 

@@ -74,6 +74,10 @@ Vehicle ParseVehicleJson(const std::string& text, const std::string& source);
 // The vehicle as JSON text in the format LoadVehicle reads.
 std::string VehicleToJson(const Vehicle& vehicle);
 
+// Writes VehicleToJson(vehicle) to `path`, whole or not at all. Throws Error naming the
+// file when it cannot be written.
+void SaveVehicle(const std::string& path, const Vehicle& vehicle);
+
 // Names of the vehicles compiled into the library; "reference" is an alias of
 // "reference_sedan".
 std::vector<std::string> ShippedVehicleNames();
