@@ -14,7 +14,9 @@
 // default they are fitted at speed only, as calibrate does. ride-band runs the monitor
 // over the ride band (monitor --band ride).
 // TEST_ROAD: white (standing) or iso8608:A..H (at 15 m/s; the monitor's references stay
-// standing, and the model's shift for the speed change is taken out, eq. 9.9).
+// standing, and the model's shift for the speed change is taken out, eq. 9.9: the
+// nominal model's for the fleet reference, each car's calibration of its own reference
+// record for its own).
 #include <fmt/format.h>
 
 #include <cmath>
@@ -95,21 +97,27 @@ MonitorResult TestAtSpeed(const MonitorReference& reference, const Recording& r,
       result, SpeedShift(reference, nominal, CornerLayout(nominal), 0, test_speed));
 }
 
+// calibrate's default: the modal fit refined by the record's spectrum. Throws Error when
+// the fit cannot be made.
+CalibrationSummary CalibrateRecord(const Vehicle& nominal, const Recording& r,
+                                   const std::string& road) {
+  const IdentificationResult id =
+      IdentifyData(r.data, r.info, CalibrationIdentificationOptions());
+  SpectralCalibrationOptions spectral;
+  spectral.masses = masses;
+  return CalibrateModalThenSpectral(nominal, CornerLayout(nominal), id.modes,
+                                    RecordSpectrum(r.data, r.info.sample_rate, spectral),
+                                    ParseRoad(road, road == "white" ? 0.0 : 15.0),
+                                    CalibrationOptions(), spectral);
+}
+
 Run Detect(const Vehicle& nominal, const MonitorReference* reference, std::uint64_t seed,
            int index, const std::vector<Fault>& faults, const std::string& road) {
   Run run;
   run.faults = faults;
   const Recording r = Simulate(nominal, seed, index, faults, road);
-  const SensorLayout layout = CornerLayout(nominal);
   try {
-    const IdentificationResult id =
-        IdentifyData(r.data, r.info, CalibrationIdentificationOptions());
-    // calibrate's default: the modal fit refined by the record's spectrum.
-    SpectralCalibrationOptions spectral;
-    spectral.masses = masses;
-    run.calibration = CalibrateModalThenSpectral(
-        nominal, layout, id.modes, RecordSpectrum(r.data, r.info.sample_rate, spectral),
-        ParseRoad(road, road == "white" ? 0.0 : 15.0), CalibrationOptions(), spectral);
+    run.calibration = CalibrateRecord(nominal, r, road);
     run.fitted = true;
   } catch (const Error&) {
   }
@@ -121,12 +129,15 @@ Run Detect(const Vehicle& nominal, const MonitorReference* reference, std::uint6
     } catch (const Error&) {
     }
     // The monitor's intended use: the same car's healthy record (standing, white road)
-    // as its reference.
+    // as its reference; at speed the shift is that of the car's calibration from this
+    // record (calibrate --write-vehicle, then monitor --vehicle).
     try {
       const Recording own = Simulate(nominal, seed, index, {}, "white", 1);
       const MonitorReference self =
           BuildMonitorReference(own.data, own.info, monitor_options);
-      run.self_monitor = TestAtSpeed(self, r, nominal, nullptr);
+      const Vehicle model =
+          test_speed > 0 ? CalibrateRecord(nominal, own, "white").fitted : nominal;
+      run.self_monitor = TestAtSpeed(self, r, model, nullptr);
       run.self_location = LocateChange(self, run.self_monitor, *change_model);
       run.self_tested = true;
     } catch (const Error&) {
@@ -387,6 +398,11 @@ int main(int argc, char** argv) {
         healthy ? "-" : std::to_string(self_located).c_str());
     first = last;
   }
+  int untested = 0;
+  for (const Run& t : tests) untested += !t.self_tested;
+  std::printf(
+      "\nVehicles without an own-reference test (its record could not be %s): %d\n",
+      test_speed > 0 ? "analysed or calibrated" : "analysed", untested);
   const std::vector<RocPoint> baseline_roc = BaselineRoc(tests, baseline);
   const std::vector<RocPoint> monitor_roc = MonitorRoc(tests, false);
   const std::vector<RocPoint> own_roc = MonitorRoc(tests, true);

@@ -6,6 +6,7 @@
 //        (band ride: RideBandMonitorOptions; ORDER, NULL and ROWS replace the band's
 //        order, null vectors and block rows)
 #include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -16,13 +17,16 @@
 #include <string>
 #include <vector>
 
+#include "internal/model_correlations.h"
 #include "internal/parallel.h"
+#include "internal/statistics.h"
 #include "problems/simulated_record.h"
 #include "suspcal/error.h"
 #include "suspcal/fault.h"
 #include "suspcal/fleet.h"
 #include "suspcal/identification.h"
 #include "suspcal/monitor.h"
+#include "suspcal/preprocessing.h"
 #include "suspcal/road.h"
 #include "suspcal/spectral_calibration.h"
 
@@ -99,6 +103,41 @@ Vehicle Calibrated(const Vehicle& nominal, const SensorLayout& layout,
       .fitted;
 }
 
+// The gap at the reference's order in the model's own Hankel matrix (eq. 9.6) at each
+// speed: singular values n and n + 1 over the first. Where they are close, the test
+// record's n-dimensional subspace is ill-determined and the first-order covariance of
+// eq. 9.3 does not hold.
+void PrintGapAtTheOrder(const MonitorReference& reference, const Vehicle& vehicle,
+                        const SensorLayout& layout) {
+  internal::Conditioning conditioning;
+  conditioning.recording_rate = reference.recording_rate;
+  conditioning.factor =
+      static_cast<int>(std::lround(reference.recording_rate / reference.sample_rate));
+  if (conditioning.factor > 1) {
+    conditioning.cutoff_hz = AntiAliasCutoff(reference.recording_rate,
+                                             reference.band_high_hz, conditioning.factor);
+  }
+  const int n = static_cast<int>(reference.subspace.cols()), l = layout.size(),
+            rows = reference.block_rows;
+  std::printf("The model's Hankel singular values %d and %d over the first:", n, n + 1);
+  for (double speed : {0.0, 8.0, 15.0}) {
+    const std::vector<Eigen::MatrixXd> lags = internal::ModelLagCorrelations(
+        vehicle, layout, speed > 0 ? ParseRoad("iso8608:C", speed) : RoadOptions(),
+        conditioning, 2 * rows - 2 + reference.first_lag);
+    Eigen::MatrixXd h(rows * l, rows * l);
+    for (int r = 0; r < rows; ++r) {
+      for (int c = 0; c < rows; ++c)
+        h.block(r * l, c * l, l, l) = lags[r + c + reference.first_lag];
+    }
+    const Eigen::VectorXd sv = Eigen::JacobiSVD<Eigen::MatrixXd>(h).singularValues();
+    std::printf(" %s %.3f and %.3f;",
+                speed > 0 ? (std::to_string(static_cast<int>(speed)) + " m/s").c_str()
+                          : "standing",
+                sv(n - 1) / sv(0), sv(n) / sv(0));
+  }
+  std::printf("\n\n");
+}
+
 // Cars with the fleet's default manufacturing spread, each against its own standing
 // reference, healthy at 15 m/s: the alarms with the shift of eq. 9.9 from the nominal
 // model, from the car's own (its true parts) and from the car's calibration of its
@@ -109,6 +148,7 @@ void PrintSpreadCarsAtSpeed(const MonitorOptions& monitor, int cars) {
   // Per car: raw, with the nominal model's shift, with its own, with its calibrated
   // model's; the threshold.
   std::vector<std::array<double, 5>> chi2(cars);
+  std::vector<double> nus(cars);
   internal::ParallelFor(cars, [&](int k) {
     const Vehicle car = SampleVehicle(nominal, ManufacturingSpread(), 7, k + 1);
     SimulationOptions options;
@@ -130,6 +170,7 @@ void PrintSpreadCarsAtSpeed(const MonitorOptions& monitor, int cars) {
     auto shifted = [&](const Vehicle& model) {
       return ShiftResidual(r, SpeedShift(reference, model, layout, 0, 15)).chi2;
     };
+    nus[k] = r.covariance_dof;
     chi2[k] = {r.chi2, shifted(nominal), shifted(car),
                calibrated ? shifted(*calibrated) : std::nan(""), r.threshold};
   });
@@ -142,8 +183,9 @@ void PrintSpreadCarsAtSpeed(const MonitorOptions& monitor, int cars) {
       "\n%d healthy cars with the default manufacturing spread, each at 15 m/s against "
       "its own standing reference: alarms %d (no shift), %d (the nominal model's shift), "
       "%d (the car's own model's shift), %d (the shift of the car's calibration from its "
-      "reference record; %d could not be calibrated)\n",
-      cars, alarms[0], alarms[1], alarms[2], alarms[3], uncalibrated);
+      "reference record; %d could not be calibrated); median ν %.1f\n",
+      cars, alarms[0], alarms[1], alarms[2], alarms[3], uncalibrated,
+      internal::Median(nus));
 }
 
 }  // namespace
@@ -160,6 +202,7 @@ int main(int argc, char** argv) {
       y, problems::SimulatedRecordInfo(layout, ref_options, y), monitor);
   const ChangeModel model = MakeChangeModel(reference, v, layout);
   PrintAgreement(reference, model);
+  PrintGapAtTheOrder(reference, v, layout);
 
   // The model at each tested speed: the residual's shift from the standing reference's
   // (eq. 9.9) and the change model at that speed.
@@ -229,15 +272,17 @@ int main(int argc, char** argv) {
       "(5 %% critical value %.3f)\n\n",
       seeds, mean, dof, var, 2 * dof, nu, ks, 1.36 / std::sqrt(seeds));
   std::printf(
-      "| records | alarms (false-alarm rate 0.01) | median p-value | alarms pointing "
-      "to the faulty part | median estimated change of it |\n|---|---|---|---|---|\n");
+      "| records | alarms (false-alarm rate 0.01) | median p-value | median ν (eq. 9.5b) "
+      "| alarms pointing to the faulty part | median estimated change of it |\n"
+      "|---|---|---|---|---|---|\n");
   for (size_t c = 0; c < cases.size(); ++c) {
     int alarms = 0, located = 0;
-    std::vector<double> p, change;
+    std::vector<double> p, change, nus;
     for (int s = 0; s < seeds; ++s) {
       const Outcome& o = results[c * seeds + s];
       alarms += o.test.alarm;
       p.push_back(o.test.p_value);
+      nus.push_back(o.test.covariance_dof);
       if (cases[c].faults.empty()) continue;
       const std::string part = PartOf(cases[c].faults[0]);
       located += o.location.points_to == part;
@@ -254,8 +299,9 @@ int main(int argc, char** argv) {
           std::to_string(static_cast<int>(std::lround(100 * change[change.size() / 2]))) +
           " %";
     }
-    std::printf("| %s | %d/%d | %.3g | %s | %s |\n", cases[c].name.c_str(), alarms, seeds,
-                p[p.size() / 2], where.c_str(), how_much.c_str());
+    std::printf("| %s | %d/%d | %.3g | %.1f | %s | %s |\n", cases[c].name.c_str(), alarms,
+                seeds, p[p.size() / 2], internal::Median(nus), where.c_str(),
+                how_much.c_str());
   }
   PrintSpreadCarsAtSpeed(monitor, seeds);
   return 0;
