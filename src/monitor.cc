@@ -580,6 +580,9 @@ double MonitorPValue(double chi2, int dof, double covariance_dof) {
 }
 
 double MonitorThreshold(int dof, double covariance_dof, double false_alarm) {
+  if (!(false_alarm > 0 && false_alarm < 1)) {
+    ThrowBadInput(fmt::format("a false-alarm rate must be in (0, 1), got {}", false_alarm));
+  }
   double lo = 0, hi = 10.0 * dof + 100;
   while (MonitorPValue(hi, dof, covariance_dof) > false_alarm) hi *= 2;
   for (int k = 0; k < 200; ++k) {

@@ -386,6 +386,7 @@ TEST(MonitorStatistics, TheTestsTailIsSnedecorsF) {
   EXPECT_NEAR(MonitorThreshold(5, 14, 0.05), 5 * 3.325834530, 1e-6);
   EXPECT_GT(MonitorThreshold(32, 60, 0.01), MonitorThreshold(32, 200, 0.01));
   EXPECT_THROW(MonitorPValue(10, 12, 11), Error);  // nu - p + 1 must be > 0
+  EXPECT_THROW(MonitorThreshold(12, 60, 0), Error);
 }
 
 TEST(MonitorInput, RefusesShortRecordsAndBadOptions) {

@@ -176,7 +176,8 @@ double ChiSquareUpperTail(double x, int dof);
 // nu = `covariance_dof` (> p - 1); chi²(p)'s tail as nu grows.
 double MonitorPValue(double chi2, int dof, double covariance_dof);
 
-// The chi2 above which the test alarms at `false_alarm`: MonitorPValue's quantile.
+// The chi2 above which the test alarms at `false_alarm` (in (0, 1)): MonitorPValue's
+// quantile. Both throw Error (bad input) for arguments out of range.
 double MonitorThreshold(int dof, double covariance_dof, double false_alarm);
 
 }  // namespace suspcal
