@@ -17,7 +17,7 @@
 #include <string>
 #include <vector>
 
-#include "internal/model_correlations.h"
+#include "internal/model_hankel.h"
 #include "internal/parallel.h"
 #include "internal/statistics.h"
 #include "problems/simulated_record.h"
@@ -26,7 +26,6 @@
 #include "suspcal/fleet.h"
 #include "suspcal/identification.h"
 #include "suspcal/monitor.h"
-#include "suspcal/preprocessing.h"
 #include "suspcal/road.h"
 #include "suspcal/spectral_calibration.h"
 
@@ -109,27 +108,14 @@ Vehicle Calibrated(const Vehicle& nominal, const SensorLayout& layout,
 // eq. 9.3 does not hold.
 void PrintGapAtTheOrder(const MonitorReference& reference, const Vehicle& vehicle,
                         const SensorLayout& layout) {
-  internal::Conditioning conditioning;
-  conditioning.recording_rate = reference.recording_rate;
-  conditioning.factor =
-      static_cast<int>(std::lround(reference.recording_rate / reference.sample_rate));
-  if (conditioning.factor > 1) {
-    conditioning.cutoff_hz = AntiAliasCutoff(reference.recording_rate,
-                                             reference.band_high_hz, conditioning.factor);
-  }
-  const int n = static_cast<int>(reference.subspace.cols()), l = layout.size(),
-            rows = reference.block_rows;
+  const int n = static_cast<int>(reference.subspace.cols());
   std::printf("The model's Hankel singular values %d and %d over the first:", n, n + 1);
   for (double speed : {0.0, 8.0, 15.0}) {
-    const std::vector<Eigen::MatrixXd> lags = internal::ModelLagCorrelations(
-        vehicle, layout, speed > 0 ? ParseRoad("iso8608:C", speed) : RoadOptions(),
-        conditioning, 2 * rows - 2 + reference.first_lag);
-    Eigen::MatrixXd h(rows * l, rows * l);
-    for (int r = 0; r < rows; ++r) {
-      for (int c = 0; c < rows; ++c)
-        h.block(r * l, c * l, l, l) = lags[r + c + reference.first_lag];
-    }
-    const Eigen::VectorXd sv = Eigen::JacobiSVD<Eigen::MatrixXd>(h).singularValues();
+    const RoadOptions road = speed > 0 ? ParseRoad("iso8608:C", speed) : RoadOptions();
+    const Eigen::VectorXd sv =
+        Eigen::JacobiSVD<Eigen::MatrixXd>(
+            internal::ModelHankel(vehicle, layout, road, reference))
+            .singularValues();
     std::printf(" %s %.3f and %.3f;",
                 speed > 0 ? (std::to_string(static_cast<int>(speed)) + " m/s").c_str()
                           : "standing",

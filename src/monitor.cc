@@ -12,6 +12,7 @@
 
 #include "internal/json_io.h"
 #include "internal/model_correlations.h"
+#include "internal/model_hankel.h"
 #include "internal/parallel.h"
 #include "problems/modal_residual.h"
 #include "suspcal/correlation.h"
@@ -320,22 +321,8 @@ MonitorResult Test(const MonitorReference& reference, const RecordingInfo& info,
 Eigen::MatrixXd HankelProjector(const Vehicle& vehicle, const SensorLayout& layout,
                                 const RoadOptions& road,
                                 const MonitorReference& reference, int order) {
-  internal::Conditioning conditioning;
-  conditioning.recording_rate = reference.recording_rate;
-  conditioning.filter_order = kFilterOrder;
-  conditioning.factor =
-      static_cast<int>(std::lround(reference.recording_rate / reference.sample_rate));
-  if (conditioning.factor > 1) {
-    conditioning.cutoff_hz = AntiAliasCutoff(reference.recording_rate,
-                                             reference.band_high_hz, conditioning.factor);
-  }
-  const std::vector<Eigen::MatrixXd> lags =
-      internal::ModelLagCorrelations(vehicle, layout, road, conditioning,
-                                     2 * reference.block_rows - 2 + reference.first_lag);
   const Eigen::JacobiSVD<Eigen::MatrixXd> svd(
-      Hankel([&](int k) { return lags[k]; }, layout.size(), reference.block_rows,
-             reference.first_lag),
-      Eigen::ComputeThinU);
+      internal::ModelHankel(vehicle, layout, road, reference), Eigen::ComputeThinU);
   const Eigen::MatrixXd u1 = svd.matrixU().leftCols(order);
   return u1 * u1.transpose();
 }
@@ -581,7 +568,8 @@ double MonitorPValue(double chi2, int dof, double covariance_dof) {
 
 double MonitorThreshold(int dof, double covariance_dof, double false_alarm) {
   if (!(false_alarm > 0 && false_alarm < 1)) {
-    ThrowBadInput(fmt::format("a false-alarm rate must be in (0, 1), got {}", false_alarm));
+    ThrowBadInput(
+        fmt::format("a false-alarm rate must be in (0, 1), got {}", false_alarm));
   }
   double lo = 0, hi = 10.0 * dof + 100;
   while (MonitorPValue(hi, dof, covariance_dof) > false_alarm) hi *= 2;
@@ -639,4 +627,25 @@ void WriteMonitorJson(const std::string& path, const MonitorResult& result,
   internal::WriteTextFileAtomically(path, doc.dump(2) + "\n");
 }
 
+namespace internal {
+
+Eigen::MatrixXd ModelHankel(const Vehicle& vehicle, const SensorLayout& layout,
+                            const RoadOptions& road, const MonitorReference& reference) {
+  Conditioning conditioning;
+  conditioning.recording_rate = reference.recording_rate;
+  conditioning.filter_order = kFilterOrder;
+  conditioning.factor =
+      static_cast<int>(std::lround(reference.recording_rate / reference.sample_rate));
+  if (conditioning.factor > 1) {
+    conditioning.cutoff_hz = AntiAliasCutoff(reference.recording_rate,
+                                             reference.band_high_hz, conditioning.factor);
+  }
+  const std::vector<Eigen::MatrixXd> lags =
+      ModelLagCorrelations(vehicle, layout, road, conditioning,
+                           2 * reference.block_rows - 2 + reference.first_lag);
+  return Hankel([&](int k) { return lags[k]; }, layout.size(), reference.block_rows,
+                reference.first_lag);
+}
+
+}  // namespace internal
 }  // namespace suspcal
