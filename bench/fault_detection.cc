@@ -27,6 +27,7 @@
 #include <vector>
 
 #include "internal/parallel.h"
+#include "problems/calibrated_record.h"
 #include "problems/simulated_record.h"
 #include "suspcal/baseline.h"
 #include "suspcal/error.h"
@@ -97,18 +98,14 @@ MonitorResult TestAtSpeed(const MonitorReference& reference, const Recording& r,
       result, SpeedShift(reference, nominal, CornerLayout(nominal), 0, test_speed));
 }
 
-// calibrate's default: the modal fit refined by the record's spectrum. Throws Error when
-// the fit cannot be made.
+// calibrate's default, with the study's choice of masses.
 CalibrationSummary CalibrateRecord(const Vehicle& nominal, const Recording& r,
                                    const std::string& road) {
-  const IdentificationResult id =
-      IdentifyData(r.data, r.info, CalibrationIdentificationOptions());
   SpectralCalibrationOptions spectral;
   spectral.masses = masses;
-  return CalibrateModalThenSpectral(nominal, CornerLayout(nominal), id.modes,
-                                    RecordSpectrum(r.data, r.info.sample_rate, spectral),
-                                    ParseRoad(road, road == "white" ? 0.0 : 15.0),
-                                    CalibrationOptions(), spectral);
+  return problems::CalibrateRecord(nominal, CornerLayout(nominal), r.data, r.info,
+                                   ParseRoad(road, road == "white" ? 0.0 : 15.0),
+                                   spectral);
 }
 
 Run Detect(const Vehicle& nominal, const MonitorReference* reference, std::uint64_t seed,

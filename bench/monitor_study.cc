@@ -20,14 +20,13 @@
 #include "internal/model_hankel.h"
 #include "internal/parallel.h"
 #include "internal/statistics.h"
+#include "problems/calibrated_record.h"
 #include "problems/simulated_record.h"
 #include "suspcal/error.h"
 #include "suspcal/fault.h"
 #include "suspcal/fleet.h"
-#include "suspcal/identification.h"
 #include "suspcal/monitor.h"
 #include "suspcal/road.h"
-#include "suspcal/spectral_calibration.h"
 
 namespace {
 
@@ -89,19 +88,6 @@ void PrintAgreement(const MonitorReference& reference, const ChangeModel& model)
       cos2.minCoeff(), cos2.maxCoeff(), null_share.maxCoeff());
 }
 
-// The car's spring and damper values as calibrate fits them (its default: the modal fit
-// refined by the spectrum) from a standing record on a white road.
-Vehicle Calibrated(const Vehicle& nominal, const SensorLayout& layout,
-                   const Eigen::MatrixXd& y, const RecordingInfo& info) {
-  const IdentificationResult id =
-      IdentifyData(y, info, CalibrationIdentificationOptions());
-  const SpectralCalibrationOptions spectral;
-  return CalibrateModalThenSpectral(
-             nominal, layout, id.modes, RecordSpectrum(y, info.sample_rate, spectral),
-             ParseRoad("white", 0.0), CalibrationOptions(), spectral)
-      .fitted;
-}
-
 // The gap at the reference's order in the model's own Hankel matrix (eq. 9.6) at each
 // speed: singular values n and n + 1 over the first. Where they are close, the test
 // record's n-dimensional subspace is ill-determined and the first-order covariance of
@@ -145,7 +131,8 @@ void PrintSpreadCarsAtSpeed(const MonitorOptions& monitor, int cars) {
     const MonitorReference reference = BuildMonitorReference(y, info, monitor);
     std::optional<Vehicle> calibrated;
     try {
-      calibrated = Calibrated(nominal, layout, y, info);
+      calibrated =
+          problems::CalibrateRecord(nominal, layout, y, info, RoadOptions()).fitted;
     } catch (const Error&) {
     }
     options.seed = 2000 + k;
