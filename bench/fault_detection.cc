@@ -88,14 +88,14 @@ double test_speed = 0;                         // m/s
 const Eigen::VectorXd* fleet_shift = nullptr;  // the fleet reference's, at speed
 
 // The test of a record at the test speed against a standing reference, whose shift
-// for the speed change is `shift` when already known.
+// for the speed change is `shift` when already known, else `model`'s.
 MonitorResult TestAtSpeed(const MonitorReference& reference, const Recording& r,
-                          const Vehicle& nominal, const Eigen::VectorXd* shift) {
+                          const Vehicle& model, const Eigen::VectorXd* shift) {
   const MonitorResult result = TestRecording(reference, r.data, r.info, monitor_options);
   if (test_speed == 0) return result;
   if (shift != nullptr) return ShiftResidual(result, *shift);
-  return ShiftResidual(
-      result, SpeedShift(reference, nominal, CornerLayout(nominal), 0, test_speed));
+  return ShiftResidual(result,
+                       SpeedShift(reference, model, CornerLayout(model), 0, test_speed));
 }
 
 // calibrate's default, with the study's choice of masses.
