@@ -122,9 +122,8 @@ void Run(MonitorArgs& args, const CLI::App& cmd) {
   std::cout << fmt::format(
       "Subspace test of {} against {} ({:g}-{:g} Hz analysed at {:g} Hz, {} block "
       "rows from lag {}, order {}):\n"
-      "  chi2 = {:.2f} with {} degrees of freedom and {:.1f} for its covariance, p = "
-      "{:.3g}; "
-      "threshold {:.2f} at a false-alarm rate of {:g}: {}\n",
+      "  chi2 = {:.2f} with {} degrees of freedom and {:.1f} for its covariance, "
+      "p = {:.3g}; threshold {:.2f} at a false-alarm rate of {:g}: {}\n",
       args.recording, args.reference, reference.band_low_hz, reference.band_high_hz,
       reference.sample_rate, reference.block_rows, reference.first_lag,
       reference.subspace.cols(), r.chi2, r.dof, r.covariance_dof, r.p_value, r.threshold,
@@ -202,8 +201,7 @@ void AddMonitorCommand(CLI::App& root) {
       ->capture_default_str();
   cmd->add_option("-o,--output", args->output,
                   "write {chi2, dof, covariance_dof, p_value, threshold, alarm} (with "
-                  "--vehicle also "
-                  "points_to and sensitivity) as JSON");
+                  "--vehicle also points_to and sensitivity) as JSON");
   cmd->callback([args, cmd] { Run(*args, *cmd); });
 }
 

@@ -60,8 +60,8 @@ struct MonitorResult {
   double chi2 = 0;            // test statistic (eq. 9.5): p F(p, nu - p + 1) when healthy
   int dof = 0;                // degrees of freedom p
   double covariance_dof = 0;  // nu: effective degrees of freedom of its covariance
-  double p_value = 1;         // P(chi² >= chi2) for a healthy record
-  double threshold = 0;       // chi2 quantile at 1 - false_alarm
+  double p_value = 1;         // P(statistic >= chi2) for a healthy record
+  double threshold = 0;       // the statistic's quantile at 1 - false_alarm
   bool alarm = false;
   Eigen::VectorXd residual;    // zeta (eq. 9.2), dof
   Eigen::MatrixXd covariance;  // of zeta (eq. 9.4), scaled as the statistic (eq. 9.5)
