@@ -87,6 +87,7 @@ add_library(suspcal
   src/joint_calibration.cc
   src/internal/assignment.cc
   src/internal/atomic_file.cc
+  src/internal/hessenberg_qr.cc
   src/internal/json_io.cc
   src/internal/model_correlations.cc
   src/internal/vehicle_spectrum.cc

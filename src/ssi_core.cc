@@ -10,6 +10,7 @@
 #include <limits>
 #include <vector>
 
+#include "internal/hessenberg_qr.h"
 #include "suspcal/error.h"
 
 namespace suspcal::internal {
@@ -136,33 +137,11 @@ SystemMatrices MultiOrderSystems::At(int order) const {
 }
 
 SystemEigenSolver::SystemEigenSolver(const SystemMatrices& m) {
-  const Eigen::Index n = m.a.rows();
   const Eigen::HessenbergDecomposition<Eigen::MatrixXd> hessenberg(m.a);
-  h_ = hessenberg.matrixH();
+  Eigen::MatrixXd work = hessenberg.matrixH();
+  h_ = work;
   cq_ = m.c * hessenberg.matrixQ();
-  Eigen::RealSchur<Eigen::MatrixXd> schur;
-  schur.computeFromHessenberg(h_, Eigen::MatrixXd(), false);
-  converged_ = schur.info() == Eigen::Success;
-  if (!converged_) return;
-  // The eigenvalues of the 1 x 1 and 2 x 2 diagonal blocks, as Eigen::EigenSolver takes
-  // them (a 2 x 2 block left by RealSchur has a complex pair).
-  const Eigen::MatrixXd& t = schur.matrixT();
-  values_.resize(n);
-  for (Eigen::Index i = 0; i < n;) {
-    if (i == n - 1 || t(i + 1, i) == 0) {
-      values_(i) = t(i, i);
-      ++i;
-      continue;
-    }
-    const double p = 0.5 * (t(i, i) - t(i + 1, i + 1));
-    const double scale =
-        std::max({std::abs(p), std::abs(t(i + 1, i)), std::abs(t(i, i + 1))});
-    const double p0 = p / scale, t0 = t(i + 1, i) / scale, t1 = t(i, i + 1) / scale;
-    const double z = scale * std::sqrt(std::abs(p0 * p0 + t0 * t1));
-    values_(i) = {t(i + 1, i + 1) + p, z};
-    values_(i + 1) = {t(i + 1, i + 1) + p, -z};
-    i += 2;
-  }
+  converged_ = HessenbergEigenvalues(&work, &values_);
 }
 
 Eigen::VectorXcd SystemEigenSolver::Shape(Eigen::Index k) const {

@@ -8,6 +8,7 @@
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "internal/assignment.h"
+#include "internal/hessenberg_qr.h"
 #include "internal/ssi_core.h"
 #include "suspcal/correlation.h"
 #include "suspcal/error.h"
@@ -195,6 +196,71 @@ TEST(StochasticSubspace, SystemEigenSolverMatchesAFullDecomposition) {
     const Eigen::VectorXcd expected = (m.c * vectors.col(k)).normalized();
     const Eigen::VectorXcd shape = solver.Shape(k).normalized();
     EXPECT_NEAR(std::abs(expected.dot(shape)), 1.0, 1e-8) << k;
+  }
+}
+
+// The largest distance between the eigenvalues of Eigen::EigenSolver and those of
+// HessenbergEigenvalues, paired one to one; infinite when it did not converge.
+double EigenvalueMismatch(const Eigen::MatrixXd& hessenberg) {
+  Eigen::MatrixXd work = hessenberg;
+  Eigen::VectorXcd values;
+  if (!internal::HessenbergEigenvalues(&work, &values)) return INFINITY;
+  const Eigen::VectorXcd expected =
+      Eigen::EigenSolver<Eigen::MatrixXd>(hessenberg, false).eigenvalues();
+  Eigen::MatrixXd cost(values.size(), expected.size());
+  for (Eigen::Index a = 0; a < values.size(); ++a) {
+    for (Eigen::Index b = 0; b < expected.size(); ++b)
+      cost(a, b) = std::abs(values(a) - expected(b));
+  }
+  const std::vector<int> pairing = internal::MinimumCostAssignment(cost);
+  double worst = 0;
+  for (Eigen::Index a = 0; a < values.size(); ++a)
+    worst = std::max(worst, cost(a, pairing[a]));
+  return worst;
+}
+
+// Double-shift QR without the Schur form (eq. 3.9) gives Eigen's eigenvalues to
+// rounding on random Hessenberg matrices of 1-120 rows, and on the structured cases
+// where deflation and shifts are tested hardest: a zero matrix, a diagonal one, a
+// Jordan block (eigenvalue 0.5 of multiplicity 6, sensitive to eps^(1/6)), a companion
+// matrix of z^8 - 1 (all eigenvalues on the unit circle) and a matrix split in two by
+// a zero subdiagonal. NaN ends with non-convergence or NaN, not a hang.
+TEST(HessenbergQr, GivesTheEigenvaluesOfAFullDecomposition) {
+  std::mt19937_64 random(5);
+  std::normal_distribution<double> normal;
+  for (int n : {1, 2, 3, 4, 7, 30, 120}) {
+    Eigen::MatrixXd h(n, n);
+    for (Eigen::Index k = 0; k < h.size(); ++k) h(k) = normal(random);
+    for (int j = 0; j < n; ++j) h.col(j).tail(std::max(0, n - j - 2)).setZero();
+    EXPECT_LT(EigenvalueMismatch(h), 1e-11 * h.norm()) << n;
+  }
+  EXPECT_EQ(EigenvalueMismatch(Eigen::MatrixXd::Zero(5, 5)), 0.0);
+  EXPECT_LT(EigenvalueMismatch(Eigen::VectorXd::LinSpaced(6, -1, 1).asDiagonal()), 1e-15);
+  Eigen::MatrixXd jordan = 0.5 * Eigen::MatrixXd::Identity(6, 6);
+  jordan.diagonal(1).setOnes();
+  Eigen::MatrixXd work = jordan;
+  Eigen::VectorXcd values;
+  ASSERT_TRUE(internal::HessenbergEigenvalues(&work, &values));
+  for (Eigen::Index k = 0; k < 6; ++k) EXPECT_LT(std::abs(values(k) - 0.5), 1e-2) << k;
+  Eigen::MatrixXd companion = Eigen::MatrixXd::Zero(8, 8);
+  companion.diagonal(-1).setOnes();
+  companion(0, 7) = 1;
+  work = companion;
+  ASSERT_TRUE(internal::HessenbergEigenvalues(&work, &values));
+  for (Eigen::Index k = 0; k < 8; ++k) {
+    EXPECT_NEAR(std::abs(values(k)), 1.0, 1e-12) << k;
+    EXPECT_NEAR(std::abs(std::pow(values(k), 8) - 1.0), 0.0, 1e-11) << k;
+  }
+  Eigen::MatrixXd split(6, 6);
+  for (Eigen::Index k = 0; k < split.size(); ++k) split(k) = normal(random);
+  for (int j = 0; j < 6; ++j) split.col(j).tail(std::max(0, 6 - j - 2)).setZero();
+  split(3, 2) = 0;
+  EXPECT_LT(EigenvalueMismatch(split), 1e-12 * split.norm());
+  Eigen::MatrixXd broken = companion;
+  broken(3, 5) = NAN;
+  work = broken;
+  if (internal::HessenbergEigenvalues(&work, &values)) {
+    EXPECT_TRUE(values.array().isNaN().any());
   }
 }
 

@@ -56,16 +56,16 @@ class MultiOrderSystems {
   Eigen::MatrixXd c_;       // l x max
 };
 
-// The eigenvalues of A_n and the shapes C_n psi of the chosen ones (eq. 3.4, 3.8): the
-// real Schur form of A's Hessenberg form H = Q' A Q without its Schur vectors, then an
-// eigenvector only where it is asked for, by inverse iteration on H. A stabilisation
-// diagram needs the shapes of the poles in the band only, about half of them; this
-// took 0.75-0.84 of a full eigen-decomposition's time (docs/identification.md §8).
+// The eigenvalues of A_n and the shapes C_n psi of the chosen ones (eq. 3.4, 3.8, 3.9):
+// A's Hessenberg form H = Q' A Q, its eigenvalues by double-shift QR without the Schur
+// form (HessenbergEigenvalues), then an eigenvector only where it is asked for, by
+// inverse iteration on H. A stabilisation diagram needs the shapes of the poles in the
+// band only, about half of them (docs/identification.md §8).
 class SystemEigenSolver {
  public:
   explicit SystemEigenSolver(const SystemMatrices& m);
   bool converged() const { return converged_; }
-  // In the order of Eigen::EigenSolver's; a complex pair has +Im first.
+  // In the order they deflate, from the bottom of H up; a complex pair has +Im first.
   const Eigen::VectorXcd& eigenvalues() const { return values_; }
   // C psi for the right eigenvector psi of eigenvalue k, unit norm, arbitrary phase.
   Eigen::VectorXcd Shape(Eigen::Index k) const;
