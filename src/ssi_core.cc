@@ -144,61 +144,137 @@ SystemEigenSolver::SystemEigenSolver(const SystemMatrices& m) {
   converged_ = HessenbergEigenvalues(&work, &values_);
 }
 
+namespace {
+
+// A complex vector as separate real and imaginary parts, so that the inner loops of the
+// inverse iteration below run on plain doubles.
+struct SplitComplex {
+  explicit SplitComplex(Eigen::Index n) : re(Eigen::VectorXd::Zero(n)), im(re) {}
+  Eigen::VectorXd re, im;
+};
+
+// The LU factors of the Hessenberg matrix H - mu I with partial pivoting between
+// neighbouring rows (as LAPACK's dlaein): U by rows, packed, row j holding columns
+// j .. n-1 at offset j n - j (j - 1) / 2; the multiplier and row swap of each step; and
+// the reciprocals of U's pivots, a zero pivot replaced by eps ||H||.
+struct HessenbergLu {
+  Eigen::VectorXd u_re, u_im;
+  std::vector<std::complex<double>> multiplier, inverse_pivot;
+  std::vector<char> swapped;
+  static Eigen::Index Offset(Eigen::Index n, Eigen::Index j) {
+    return j * n - j * (j - 1) / 2;
+  }
+};
+
+template <typename RowMajorMatrix>
+HessenbergLu FactorShifted(const RowMajorMatrix& h, std::complex<double> mu) {
+  using Complex = std::complex<double>;
+  const Eigen::Index n = h.rows();
+  const double tiny = std::numeric_limits<double>::epsilon() * h.norm();
+  HessenbergLu lu;
+  lu.u_re.resize(HessenbergLu::Offset(n, n));
+  lu.u_im.resize(lu.u_re.size());
+  lu.multiplier.assign(n, 0.0);
+  lu.inverse_pivot.assign(n, 0.0);
+  lu.swapped.assign(n, 0);
+  // The row being eliminated, by column (columns < j unused): row 0 of H - mu I first.
+  SplitComplex carry(n);
+  carry.re.head(n) = h.row(0).transpose();
+  carry.re(0) -= mu.real();
+  carry.im(0) = -mu.imag();
+  auto guarded_inverse = [&](Complex pivot) {
+    return std::norm(pivot) < tiny * tiny ? Complex(1 / tiny) : 1.0 / pivot;
+  };
+  for (Eigen::Index j = 0; j + 1 < n; ++j) {
+    double* ur = lu.u_re.data() + HessenbergLu::Offset(n, j) - j;  // ur[c], c >= j
+    double* ui = lu.u_im.data() + HessenbergLu::Offset(n, j) - j;
+    double* cr = carry.re.data();
+    double* ci = carry.im.data();
+    const double* next = h.row(j + 1).data();  // row j+1 of H; its diagonal less mu
+    const Complex top(cr[j], ci[j]);
+    if (next[j] * next[j] > std::norm(top)) {  // row j+1 becomes U's row j
+      lu.swapped[j] = 1;
+      const Complex m = top / next[j];
+      lu.multiplier[j] = m;
+      lu.inverse_pivot[j] = 1.0 / next[j];
+      ur[j] = next[j], ui[j] = 0;
+      for (Eigen::Index c = j + 1; c < n; ++c) {
+        ur[c] = next[c], ui[c] = 0;
+        cr[c] -= m.real() * next[c];
+        ci[c] -= m.imag() * next[c];
+      }
+      ur[j + 1] -= mu.real(), ui[j + 1] = -mu.imag();
+      const Complex correction = m * mu;  // carry(j+1) -= m (-mu)
+      cr[j + 1] += correction.real(), ci[j + 1] += correction.imag();
+    } else {  // the carried row stays
+      lu.inverse_pivot[j] = guarded_inverse(top);
+      const Complex m = next[j] * lu.inverse_pivot[j];
+      lu.multiplier[j] = m;
+      ur[j] = cr[j], ui[j] = ci[j];
+      for (Eigen::Index c = j + 1; c < n; ++c) {
+        const double re = cr[c], im = ci[c];
+        ur[c] = re, ui[c] = im;
+        cr[c] = next[c] - (m.real() * re - m.imag() * im);
+        ci[c] = -(m.real() * im + m.imag() * re);
+      }
+      cr[j + 1] -= mu.real(), ci[j + 1] -= mu.imag();
+    }
+  }
+  const Eigen::Index last = HessenbergLu::Offset(n, n - 1);
+  lu.u_re(last) = carry.re(n - 1), lu.u_im(last) = carry.im(n - 1);
+  lu.inverse_pivot[n - 1] = guarded_inverse({carry.re(n - 1), carry.im(n - 1)});
+  return lu;
+}
+
+// x <- U^-1 x, row by row from the bottom.
+void SolveUpper(const HessenbergLu& lu, SplitComplex* x) {
+  const Eigen::Index n = x->re.size();
+  for (Eigen::Index r = n - 1; r >= 0; --r) {
+    const Eigen::Index right = n - 1 - r, at = HessenbergLu::Offset(n, r) + 1;
+    const auto ur = lu.u_re.segment(at, right), ui = lu.u_im.segment(at, right);
+    const auto xr = x->re.tail(right), xi = x->im.tail(right);
+    const std::complex<double> sum(ur.dot(xr) - ui.dot(xi), ur.dot(xi) + ui.dot(xr));
+    const std::complex<double> value =
+        (std::complex<double>(x->re(r), x->im(r)) - sum) * lu.inverse_pivot[r];
+    x->re(r) = value.real(), x->im(r) = value.imag();
+  }
+}
+
+}  // namespace
+
 Eigen::VectorXcd SystemEigenSolver::Shape(Eigen::Index k) const {
   // Inverse iteration (Wilkinson, The Algebraic Eigenvalue Problem, 1965, ch. 9; LAPACK
-  // dlaein): LU of H - mu I with partial pivoting between neighbouring rows, a first
-  // solve U x = e (the start vector L^-1 P e), then a full solve only if x has not grown
-  // enough (eq. 3.8). Row r of H - mu I is column r of `rows`, so the row operations run
-  // on contiguous memory.
-  using Complex = std::complex<double>;
+  // dlaein): the LU of H - mu I, a first solve U x = e (the start vector L^-1 P e), then
+  // a full solve only if x has not grown enough (eq. 3.8).
   const Eigen::Index n = h_.rows();
-  const Complex mu = values_(k);
-  // Only the Hessenberg part is set: the elimination never reads below it.
-  Eigen::MatrixXcd rows(n, n);
-  for (Eigen::Index r = 0; r < n; ++r) {
-    const Eigen::Index first = std::max<Eigen::Index>(r - 1, 0);
-    rows.col(r).tail(n - first) = h_.row(r).tail(n - first).transpose().cast<Complex>();
-    rows(r, r) -= mu;
-  }
-  // Pivots are compared by squared modulus (no hypot); a zero pivot becomes eps ||H||.
-  const double tiny = std::numeric_limits<double>::epsilon() * h_.norm();
-  auto guard = [&](Complex* pivot) {
-    if (std::norm(*pivot) < tiny * tiny) *pivot = tiny;
-  };
-  std::vector<Complex> multiplier(n);
-  std::vector<char> swapped(n, 0);
-  for (Eigen::Index j = 0; j + 1 < n; ++j) {
-    const Eigen::Index width = n - j;
-    if (std::norm(rows(j, j + 1)) > std::norm(rows(j, j))) {
-      rows.col(j).tail(width).swap(rows.col(j + 1).tail(width));
-      swapped[j] = 1;
-    }
-    guard(&rows(j, j));
-    multiplier[j] = rows(j, j + 1) / rows(j, j);
-    rows.col(j + 1).tail(width - 1) -= multiplier[j] * rows.col(j).tail(width - 1);
-  }
-  guard(&rows(n - 1, n - 1));
-  auto solve_upper = [&](Eigen::VectorXcd* x) {
-    for (Eigen::Index r = n - 1; r >= 0; --r) {
-      const Eigen::Index right = n - 1 - r;
-      const Complex sum = rows.col(r).tail(right).cwiseProduct(x->tail(right)).sum();
-      (*x)(r) = ((*x)(r)-sum) / rows(r, r);
-    }
-  };
+  const HessenbergLu lu = FactorShifted(h_, values_(k));
+  SplitComplex x(n);
+  x.re.setOnes();
+  SolveUpper(lu, &x);
   // Accepted once the solve has grown the start vector by 1 / (10 sqrt(n) eps ||H||), as
   // LAPACK's dlaein accepts it; otherwise one more full solve.
-  Eigen::VectorXcd x = Eigen::VectorXcd::Ones(n);
-  solve_upper(&x);
-  if (x.cwiseAbs().sum() < 0.1 / (std::sqrt(static_cast<double>(n)) * tiny)) {
-    x.normalize();
+  const double tiny = std::numeric_limits<double>::epsilon() * h_.norm();
+  auto norm = [&] { return std::sqrt(x.re.squaredNorm() + x.im.squaredNorm()); };
+  const double growth = (x.re.array().square() + x.im.array().square()).sqrt().sum();
+  if (growth < 0.1 / (std::sqrt(static_cast<double>(n)) * tiny)) {
+    const double scale = 1 / norm();
+    x.re *= scale, x.im *= scale;
     for (Eigen::Index j = 0; j + 1 < n; ++j) {
-      if (swapped[j]) std::swap(x(j), x(j + 1));
-      x(j + 1) -= multiplier[j] * x(j);
+      if (lu.swapped[j]) {
+        std::swap(x.re(j), x.re(j + 1));
+        std::swap(x.im(j), x.im(j + 1));
+      }
+      const std::complex<double> m = lu.multiplier[j];
+      x.re(j + 1) -= m.real() * x.re(j) - m.imag() * x.im(j);
+      x.im(j + 1) -= m.real() * x.im(j) + m.imag() * x.re(j);
     }
-    solve_upper(&x);
+    SolveUpper(lu, &x);
   }
-  x.normalize();
-  return cq_ * x;
+  const double scale = 1 / norm();
+  Eigen::VectorXcd shape(cq_.rows());
+  shape.real() = cq_ * x.re * scale;
+  shape.imag() = cq_ * x.im * scale;
+  return shape;
 }
 
 std::complex<double> ContinuousPole(std::complex<double> mu, double sample_rate) {
