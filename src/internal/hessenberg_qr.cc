@@ -91,15 +91,19 @@ int SweepStart(const Eigen::MatrixXd& h, int low, int i, const Shifts& shifts,
 }
 
 // A Householder reflector I - tau w w', w = (1, v1, v2) (LAPACK dlarfg), that maps x to
-// (beta, 0, 0): returns tau, overwrites x with (beta, v1, v2). `length` 2 or 3.
+// (beta, 0, 0): returns tau, overwrites x with (beta, v1, v2). `length` 2 or 3. The norm
+// is taken of x scaled by its 1-norm, which cannot overflow or underflow, instead of
+// by std::hypot, which took a third of the time of this QR.
 double Reflector(int length, double x[3]) {
-  const double rest = length == 3 ? std::hypot(x[1], x[2]) : std::abs(x[1]);
-  if (rest == 0) return 0;
-  const double beta = -std::copysign(std::hypot(x[0], rest), x[0]);
+  const double tail = length == 3 ? x[2] : 0;
+  if (x[1] == 0 && tail == 0) return 0;
+  const double scale = std::abs(x[0]) + std::abs(x[1]) + std::abs(tail);
+  const double a = x[0] / scale, b = x[1] / scale, c = tail / scale;
+  const double beta = -std::copysign(scale * std::sqrt(a * a + b * b + c * c), x[0]);
   const double tau = (beta - x[0]) / beta;
-  const double scale = 1 / (x[0] - beta);
-  x[1] *= scale;
-  if (length == 3) x[2] *= scale;
+  const double inverse = 1 / (x[0] - beta);
+  x[1] *= inverse;
+  if (length == 3) x[2] *= inverse;
   x[0] = beta;
   return tau;
 }
