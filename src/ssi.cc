@@ -29,7 +29,7 @@ struct Pole : StabilizationPole {
 };
 
 double Mac(const Eigen::VectorXcd& a, const Eigen::VectorXcd& b) {
-  return std::norm(a.dot(b)) / (a.squaredNorm() * b.squaredNorm());
+  return internal::SquaredModulus(a.dot(b)) / (a.squaredNorm() * b.squaredNorm());
 }
 
 // Relative eigenvalue distance plus shape distance (eq. 5.1).
@@ -38,10 +38,10 @@ double Mac(const Eigen::VectorXcd& a, const Eigen::VectorXcd& b) {
 double Distance(std::complex<double> lambda_p, const Eigen::VectorXcd& shape_p,
                 std::complex<double> lambda_q, const Eigen::VectorXcd& shape_q,
                 double damping_scale) {
-  const double zeta = -0.5 * (lambda_p.real() / std::abs(lambda_p) +
-                              lambda_q.real() / std::abs(lambda_q));
-  return std::abs(lambda_p - lambda_q) /
-             std::max(std::abs(lambda_p), std::abs(lambda_q)) /
+  using internal::Modulus;
+  const double zeta =
+      -0.5 * (lambda_p.real() / Modulus(lambda_p) + lambda_q.real() / Modulus(lambda_q));
+  return Modulus(lambda_p - lambda_q) / std::max(Modulus(lambda_p), Modulus(lambda_q)) /
              (1.0 + damping_scale * zeta) +
          1.0 - Mac(shape_p, shape_q);
 }
@@ -97,7 +97,7 @@ void MarkStable(std::vector<std::vector<Pole>>* orders, const SsiOptions& option
       const Pole* nearest = nullptr;
       double nearest_distance = INFINITY;
       for (const Pole& q : (*orders)[o - 1]) {
-        const double d = std::abs(p.lambda - q.lambda);
+        const double d = internal::SquaredModulus(p.lambda - q.lambda);
         if (q.physical && d < nearest_distance) {
           nearest = &q;
           nearest_distance = d;
@@ -131,7 +131,8 @@ std::vector<std::vector<int>> ClusterPoles(const std::vector<const Pole*>& poles
   std::vector<int> by_modulus(n);
   std::iota(by_modulus.begin(), by_modulus.end(), 0);
   std::sort(by_modulus.begin(), by_modulus.end(), [&](int a, int b) {
-    return std::abs(poles[a]->lambda) < std::abs(poles[b]->lambda);
+    return internal::SquaredModulus(poles[a]->lambda) <
+           internal::SquaredModulus(poles[b]->lambda);
   });
   std::vector<int> parent(n);
   std::iota(parent.begin(), parent.end(), 0);
@@ -143,8 +144,8 @@ std::vector<std::vector<int>> ClusterPoles(const std::vector<const Pole*>& poles
     const Pole& p = *poles[by_modulus[a]];
     for (int b = a + 1; b < n; ++b) {
       const Pole& q = *poles[by_modulus[b]];
-      if ((std::abs(q.lambda) - std::abs(p.lambda)) > threshold * std::abs(q.lambda))
-        break;
+      const double q_modulus = internal::Modulus(q.lambda);
+      if (q_modulus - internal::Modulus(p.lambda) > threshold * q_modulus) break;
       if (p.order != q.order && PoleDistance(p, q, damping_scale) < threshold) {
         parent[root(by_modulus[a])] = root(by_modulus[b]);
       }

@@ -183,7 +183,8 @@ HessenbergLu FactorShifted(const RowMajorMatrix& h, std::complex<double> mu) {
   carry.re(0) -= mu.real();
   carry.im(0) = -mu.imag();
   auto guarded_inverse = [&](Complex pivot) {
-    return std::norm(pivot) < tiny * tiny ? Complex(1 / tiny) : 1.0 / pivot;
+    const double size = SquaredModulus(pivot);
+    return size < tiny * tiny ? Complex(1 / tiny) : std::conj(pivot) / size;
   };
   for (Eigen::Index j = 0; j + 1 < n; ++j) {
     double* ur = lu.u_re.data() + HessenbergLu::Offset(n, j) - j;  // ur[c], c >= j
@@ -192,7 +193,7 @@ HessenbergLu FactorShifted(const RowMajorMatrix& h, std::complex<double> mu) {
     double* ci = carry.im.data();
     const double* next = h.row(j + 1).data();  // row j+1 of H; its diagonal less mu
     const Complex top(cr[j], ci[j]);
-    if (next[j] * next[j] > std::norm(top)) {  // row j+1 becomes U's row j
+    if (next[j] * next[j] > SquaredModulus(top)) {  // row j+1 becomes U's row j
       lu.swapped[j] = 1;
       const Complex m = top / next[j];
       lu.multiplier[j] = m;

@@ -5,6 +5,7 @@
 #define SUSPCAL_INTERNAL_SSI_CORE_H_
 
 #include <Eigen/Core>
+#include <cmath>
 #include <complex>
 
 #include "suspcal/correlation.h"
@@ -77,6 +78,15 @@ class SystemEigenSolver {
   Eigen::VectorXcd values_;
   bool converged_ = false;
 };
+
+// |z|² and |z| of eigenvalues, poles and pivots in the inner loops: libstdc++'s
+// std::norm and std::abs of a complex double go through hypot, which guards against
+// overflow that these values (at most a few thousand) cannot reach and took up to a
+// tenth of SSI's time.
+inline double SquaredModulus(std::complex<double> z) {
+  return z.real() * z.real() + z.imag() * z.imag();
+}
+inline double Modulus(std::complex<double> z) { return std::sqrt(SquaredModulus(z)); }
 
 // Continuous pole and (f, zeta) of a discrete eigenvalue mu at `sample_rate` (eq. 3.4).
 std::complex<double> ContinuousPole(std::complex<double> mu, double sample_rate);
