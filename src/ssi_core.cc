@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "internal/hessenberg_qr.h"
+#include "internal/parallel.h"
 #include "suspcal/error.h"
 
 namespace suspcal::internal {
@@ -104,9 +105,19 @@ SubspaceMatrix BuildSubspaceMatrix(const Correlations& c, SsiMethod method,
 }
 
 SubspaceSvd DecomposeSubspace(const Eigen::MatrixXd& h) {
-  Eigen::MatrixXd gram(h.rows(), h.rows());
-  gram.setZero();
-  gram.selfadjointView<Eigen::Lower>().rankUpdate(h);  // lower triangle of H H'
+  // The lower triangle of H H' on two cores: its first 30 % of columns as a rectangle,
+  // the rest as a triangle, about equal work.
+  const Eigen::Index n = h.rows(), split = 3 * n / 10;
+  Eigen::MatrixXd gram = Eigen::MatrixXd::Zero(n, n);
+  ParallelFor(2, [&](int part) {
+    if (part == 0) {
+      gram.leftCols(split).noalias() = h * h.topRows(split).transpose();
+    } else {
+      gram.bottomRightCorner(n - split, n - split)
+          .selfadjointView<Eigen::Lower>()
+          .rankUpdate(h.bottomRows(n - split));
+    }
+  });
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(gram);
   if (eig.info() != Eigen::Success)
     ThrowComputation("the decomposition of the subspace matrix failed");
