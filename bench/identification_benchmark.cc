@@ -120,9 +120,23 @@ void EigenAllOrders(benchmark::State& state, bool shapes) {
 }
 
 void BM_StageEigenAllOrders(benchmark::State& state) { EigenAllOrders(state, true); }
-// The same without the shapes: the Hessenberg and real Schur forms alone.
+// The same without the shapes: the Hessenberg forms and their eigenvalues alone
+// (double-shift QR on the active block, eq. 3.9).
 void BM_StageEigenvaluesAllOrders(benchmark::State& state) {
   EigenAllOrders(state, false);
+}
+
+// As a baseline for eq. 3.9, the same Hessenberg forms and Eigen's real Schur forms
+// (which keep the whole quasi-triangular matrix, without Schur vectors).
+void BM_StageEigenvaluesAllOrdersRealSchur(benchmark::State& state) {
+  for (auto _ : state) {
+    for (const auto& system : SystemsOfAllOrders()) {
+      const Eigen::HessenbergDecomposition<Eigen::MatrixXd> hessenberg(system.a);
+      Eigen::RealSchur<Eigen::MatrixXd> schur;
+      schur.computeFromHessenberg(hessenberg.matrixH(), Eigen::MatrixXd(), false);
+      benchmark::DoNotOptimize(schur.matrixT().data());
+    }
+  }
 }
 
 void BM_StageEigenAllOrdersFullDecomposition(benchmark::State& state) {
@@ -175,6 +189,9 @@ BENCHMARK(BM_Correlations)
 BENCHMARK(BM_StageToeplitzSvd)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_StageEigenAllOrders)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_StageEigenvaluesAllOrders)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_StageEigenvaluesAllOrdersRealSchur)
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(2.0);
 BENCHMARK(BM_StageEigenAllOrdersFullDecomposition)
     ->Unit(benchmark::kMillisecond)
     ->MinTime(2.0);
