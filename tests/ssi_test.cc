@@ -191,9 +191,15 @@ TEST(StochasticSubspace, SystemEigenSolverMatchesAFullDecomposition) {
   ASSERT_TRUE(solver.converged());
   const Eigen::EigenSolver<Eigen::MatrixXd> full(m.a);
   const Eigen::MatrixXcd vectors = full.eigenvectors();
+  Eigen::MatrixXd distance(n, n);  // the two list the eigenvalues in their own orders
+  for (Eigen::Index a = 0; a < n; ++a) {
+    for (Eigen::Index b = 0; b < n; ++b)
+      distance(a, b) = std::abs(solver.eigenvalues()(a) - full.eigenvalues()(b));
+  }
+  const std::vector<int> pairing = internal::MinimumCostAssignment(distance);
   for (Eigen::Index k = 0; k < n; ++k) {
-    EXPECT_LT(std::abs(solver.eigenvalues()(k) - full.eigenvalues()(k)), 1e-12) << k;
-    const Eigen::VectorXcd expected = (m.c * vectors.col(k)).normalized();
+    EXPECT_LT(distance(k, pairing[k]), 1e-12) << k;
+    const Eigen::VectorXcd expected = (m.c * vectors.col(pairing[k])).normalized();
     const Eigen::VectorXcd shape = solver.Shape(k).normalized();
     EXPECT_NEAR(std::abs(expected.dot(shape)), 1.0, 1e-8) << k;
   }
