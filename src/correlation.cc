@@ -17,6 +17,9 @@ namespace {
 // more than they save.
 constexpr double kParallelProducts = 1 << 16;
 
+// The cross-spectra of the pieces of one wave of a run's FFTs, complex entries (4 MB).
+constexpr Eigen::Index kWaveSpectra = 1 << 18;
+
 // Of the products y_s y_{s-k}' for s = t .. t + run - 1, how many reach before the
 // record's start (s - k < 0): they are not counted, and the direct sums skip them.
 Eigen::Index SkippedAtStart(int k, std::int64_t t, Eigen::Index run) {
@@ -50,38 +53,36 @@ FftPlan PlanFft(int max_lag, Eigen::Index run) {
 
 // Whether the FFTs are predicted faster for a run than the matrix products. The costs
 // are fitted to `identification_benchmark --benchmark_filter=BM_Correlations` on 4
-// channels (docs/identification.md §2): 0.15 ns a multiply-add of the products, 0.55 ns
-// a unit L log2 L of one real transform, 1 ns a sample of a pair's conjugate product
-// and lags.
+// channels (docs/identification.md §2): 0.15 ns a multiply-add of the products, 0.96 ns
+// a unit L log2 L of one real transform, 1.74 ns a sample of a pair's conjugate product
+// and lags. A run takes 2l forward transforms a piece and l² inverse ones.
 bool FftIsFaster(int channels, int max_lag, Eigen::Index run) {
   const double l = channels, lags = max_lag + 1;
   const FftPlan plan = PlanFft(max_lag, run);
+  const double length = static_cast<double>(plan.length);
   const double direct = 0.15 * l * l * lags * static_cast<double>(run);
-  const double fft =
-      0.55 * (2 * l + l * l) * plan.work + l * l * static_cast<double>(plan.pieces) *
-                                               (static_cast<double>(plan.length) + lags);
-  return fft < direct;
+  const double transforms = 2 * l * plan.work + l * l * length * std::log2(length);
+  const double products = l * l * (static_cast<double>(plan.pieces) * length + lags);
+  return 0.96 * transforms + 1.74 * products < direct;
 }
 
 }  // namespace
 
 // Per worker an FFT object (it caches its plans and twiddles), a padded signal or a
-// pair's lags, a cross-spectrum, and the half spectra of the piece's channels (0..l-1)
-// and of their lagged windows (l..2l-1); and each piece's lag sums, to be added in the
+// pair's lags, and the half spectra of the piece's channels (0..l-1) and of their lagged
+// windows (l..2l-1); and the cross-spectra of each piece of a wave, to be added in the
 // order of the pieces whatever the number of cores.
 struct CorrelationAccumulator::FftWork {
   explicit FftWork(int workers, int channels)
       : fft(workers),
         buffer(workers),
-        product(workers),
         spectra(workers, std::vector<std::vector<std::complex<double>>>(2 * channels)) {
     for (auto& f : fft) f.SetFlag(Eigen::FFT<double>::HalfSpectrum);
   }
   std::vector<Eigen::FFT<double>> fft;
   std::vector<std::vector<double>> buffer;
-  std::vector<std::vector<std::complex<double>>> product;
   std::vector<std::vector<std::vector<std::complex<double>>>> spectra;
-  std::vector<Eigen::MatrixXd> piece_sums;  // (K + 1) x l², column a + l b
+  std::vector<Eigen::MatrixXcd> piece_spectra;  // (L/2 + 1) x l², column a + l b
 };
 
 Eigen::MatrixXd Correlations::Sum(int lag) const {
@@ -159,8 +160,9 @@ void CorrelationAccumulator::AddRunFft(int block, Eigen::Index j, Eigen::Index r
         std::max(1, static_cast<int>(std::thread::hardware_concurrency())), l);
   }
   FftWork& f = *fft_;
-  f.piece_sums.resize(plan.pieces);
-  auto piece = [&](int w, Eigen::Index p) {
+  const Eigen::Index bins = plan.length / 2 + 1;
+  // The cross-spectra conj(X_a) W_b of one piece, into slot `slot` of its wave.
+  auto piece = [&](int w, Eigen::Index p, Eigen::Index slot) {
     const Eigen::Index first = j + p * plan.step;  // work_ column of its window
     const Eigen::Index count = std::min(plan.step, run - p * plan.step);
     std::vector<double>& x = f.buffer[w];
@@ -173,30 +175,46 @@ void CorrelationAccumulator::AddRunFft(int block, Eigen::Index j, Eigen::Index r
       for (Eigen::Index s = 0; s < n; ++s) x[s] = work_(channel, from + s);
       f.fft[w].fwd(f.spectra[w][q], x);
     }
-    Eigen::MatrixXd& sums = f.piece_sums[p];
-    sums.resize(lag_max + 1, l * l);
-    std::vector<std::complex<double>>& product = f.product[w];
+    Eigen::MatrixXcd& products = f.piece_spectra[slot];
     for (int b = 0; b < l; ++b) {
       for (int a = 0; a < l; ++a) {
         const auto &xa = f.spectra[w][a], &wb = f.spectra[w][l + b];
-        product.resize(xa.size());
-        for (size_t i = 0; i < xa.size(); ++i) product[i] = std::conj(xa[i]) * wb[i];
-        f.fft[w].inv(x, product, plan.length);
-        for (int k = 0; k <= lag_max; ++k) sums(k, a + l * b) = x[lag_max - k];
+        for (Eigen::Index i = 0; i < bins; ++i)
+          products(i, a + l * b) = std::conj(xa[i]) * wb[i];
       }
     }
   };
-  const bool parallel =
-      plan.pieces > 1 && static_cast<double>(run) * (lag_max + 1) >= kParallelProducts;
-  const int workers =
-      parallel ? static_cast<int>(std::min<Eigen::Index>(f.fft.size(), plan.pieces)) : 1;
-  internal::ParallelFor(workers, [&](int w) {
-    for (Eigen::Index p = w; p < plan.pieces; p += workers) piece(w, p);
-  });
-  for (const Eigen::MatrixXd& sums : f.piece_sums) {
-    for (int k = 0; k <= lag_max; ++k)
-      c_.block_sums[block][k] += sums.row(k).reshaped(l, l);
+  const bool parallel = static_cast<double>(run) * (lag_max + 1) >= kParallelProducts;
+  const int cores = parallel ? static_cast<int>(f.fft.size()) : 1;
+  // The transforms are linear: the pieces' cross-spectra are summed, in the order of the
+  // pieces, and each pair's lags come from one inverse transform a run (eq. 2.2), in
+  // waves of at most kWaveSpectra complex entries so that memory does not grow with the
+  // run (a wave each starts the threads anew).
+  const Eigen::Index wave =
+      std::clamp<Eigen::Index>(kWaveSpectra / (bins * l * l), 1, plan.pieces);
+  f.piece_spectra.resize(wave);
+  for (Eigen::MatrixXcd& m : f.piece_spectra) m.resize(bins, l * l);
+  Eigen::MatrixXcd total = Eigen::MatrixXcd::Zero(bins, l * l);
+  for (Eigen::Index start = 0; start < plan.pieces; start += wave) {
+    const Eigen::Index size = std::min(wave, plan.pieces - start);
+    const int workers = static_cast<int>(std::min<Eigen::Index>(cores, size));
+    internal::ParallelFor(workers, [&](int w) {
+      for (Eigen::Index slot = w; slot < size; slot += workers)
+        piece(w, start + slot, slot);
+    });
+    for (Eigen::Index slot = 0; slot < size; ++slot) total += f.piece_spectra[slot];
   }
+  const int workers = std::min(cores, l * l);
+  internal::ParallelFor(workers, [&](int w) {
+    std::vector<double>& x = f.buffer[w];
+    std::vector<std::complex<double>> spectrum(bins);
+    for (int pair = w; pair < l * l; pair += workers) {
+      for (Eigen::Index i = 0; i < bins; ++i) spectrum[i] = total(i, pair);
+      f.fft[w].inv(x, spectrum, plan.length);
+      for (int k = 0; k <= lag_max; ++k)
+        c_.block_sums[block][k](pair % l, pair / l) += x[lag_max - k];
+    }
+  });
 }
 
 void CorrelationAccumulator::Add(const Eigen::Ref<const Eigen::MatrixXd>& chunk) {
