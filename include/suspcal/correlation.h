@@ -38,8 +38,8 @@ struct Correlations {
 // 2.2): as matrix products (direct: l² (K + 1) multiply-adds a sample for l channels and
 // largest lag K), or through FFTs of pieces of the run zero-padded to a power of two L
 // and of their lagged windows (2l real transforms of L log2 L a piece of L - K samples,
-// and l² inverse ones a run). kAuto takes, run by run, the one a cost model fitted to this code's
-// benchmark predicts faster; the sums agree to rounding either way.
+// and l² inverse ones a run). kAuto takes, run by run, the one a cost model fitted to
+// this code's benchmark predicts faster; the sums agree to rounding either way.
 enum class CorrelationMethod { kAuto, kDirect, kFft };
 
 // Accumulates Correlations from consecutive chunks of a record of known length.

@@ -9,8 +9,9 @@ namespace suspcal::internal {
 
 // Francis' double-shift QR on H (n x n, upper Hessenberg; the entries below its
 // subdiagonal are ignored), as LAPACK's dlahqr computes eigenvalues only (wantt =
-// false): each sweep updates only the active, not yet deflated block, about 0.4 of the
-// work of keeping the whole Schur form. Deflation by the criterion of Ahues & Tisseur
+// false): each sweep updates only the active, not yet deflated block, not the whole
+// Schur form (0.64 of the time of Eigen's RealSchur on the SSI benchmark's system
+// matrices, docs/identification.md §8). Deflation by the criterion of Ahues & Tisseur
 // (LAPACK Working Note 122, 1997). Overwrites `h`. Returns false, leaving `values`
 // unspecified, when an eigenvalue has not converged in 30 max(10, n) sweeps. A complex
 // pair is stored +Im first; its eigenvalues are in the order they deflate, from the
