@@ -45,8 +45,9 @@ void SsiCov(benchmark::State& state, bool uncertainty) {
 
 void BM_SsiCovOrdersTo120(benchmark::State& state) { SsiCov(state, false); }
 
-// The stages of BM_SsiCovOrdersTo120, each alone and on one core: the 120 lag
-// correlations; the Toeplitz matrix and its decomposition (240 x 240); the eigenvalues
+// The stages of BM_SsiCovOrdersTo120, each alone: the 120 lag correlations (both
+// cores); the Toeplitz matrix and its decomposition (240 x 240; the Gram matrix on both
+// cores, the eigenproblem on one); on one core, the eigenvalues
 // of the system matrices of orders 2-120 with the shapes of the poles in the default
 // band and damping limits, as the SSI takes them (it spreads the orders over the
 // cores), and without the shapes; as a baseline the full eigen-decompositions (values

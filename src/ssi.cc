@@ -32,16 +32,14 @@ double Mac(const Eigen::VectorXcd& a, const Eigen::VectorXcd& b) {
   return internal::SquaredModulus(a.dot(b)) / (a.squaredNorm() * b.squaredNorm());
 }
 
-// Relative eigenvalue distance plus shape distance (eq. 5.1).
 // Relative eigenvalue distance, shrunk for heavily damped poles whose estimates scatter
 // in proportion to their bandwidth, plus shape distance (eq. 5.1).
 double Distance(std::complex<double> lambda_p, const Eigen::VectorXcd& shape_p,
                 std::complex<double> lambda_q, const Eigen::VectorXcd& shape_q,
                 double damping_scale) {
-  using internal::Modulus;
-  const double zeta =
-      -0.5 * (lambda_p.real() / Modulus(lambda_p) + lambda_q.real() / Modulus(lambda_q));
-  return Modulus(lambda_p - lambda_q) / std::max(Modulus(lambda_p), Modulus(lambda_q)) /
+  const double size_p = internal::Modulus(lambda_p), size_q = internal::Modulus(lambda_q);
+  const double zeta = -0.5 * (lambda_p.real() / size_p + lambda_q.real() / size_q);
+  return internal::Modulus(lambda_p - lambda_q) / std::max(size_p, size_q) /
              (1.0 + damping_scale * zeta) +
          1.0 - Mac(shape_p, shape_q);
 }
@@ -128,12 +126,12 @@ std::vector<std::vector<int>> ClusterPoles(const std::vector<const Pole*>& poles
                                            double threshold, double damping_scale) {
   const int n = static_cast<int>(poles.size());
   // Components: sort by |lambda|, since |dlambda| >= ||lambda_p| - |lambda_q||.
+  std::vector<double> modulus(n);
+  for (int k = 0; k < n; ++k) modulus[k] = internal::Modulus(poles[k]->lambda);
   std::vector<int> by_modulus(n);
   std::iota(by_modulus.begin(), by_modulus.end(), 0);
-  std::sort(by_modulus.begin(), by_modulus.end(), [&](int a, int b) {
-    return internal::SquaredModulus(poles[a]->lambda) <
-           internal::SquaredModulus(poles[b]->lambda);
-  });
+  std::sort(by_modulus.begin(), by_modulus.end(),
+            [&](int a, int b) { return modulus[a] < modulus[b]; });
   std::vector<int> parent(n);
   std::iota(parent.begin(), parent.end(), 0);
   auto root = [&](int x) {
@@ -144,8 +142,8 @@ std::vector<std::vector<int>> ClusterPoles(const std::vector<const Pole*>& poles
     const Pole& p = *poles[by_modulus[a]];
     for (int b = a + 1; b < n; ++b) {
       const Pole& q = *poles[by_modulus[b]];
-      const double q_modulus = internal::Modulus(q.lambda);
-      if (q_modulus - internal::Modulus(p.lambda) > threshold * q_modulus) break;
+      const double q_modulus = modulus[by_modulus[b]];
+      if (q_modulus - modulus[by_modulus[a]] > threshold * q_modulus) break;
       if (p.order != q.order && PoleDistance(p, q, damping_scale) < threshold) {
         parent[root(by_modulus[a])] = root(by_modulus[b]);
       }

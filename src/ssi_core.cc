@@ -151,6 +151,7 @@ SystemEigenSolver::SystemEigenSolver(const SystemMatrices& m) {
   const Eigen::HessenbergDecomposition<Eigen::MatrixXd> hessenberg(m.a);
   Eigen::MatrixXd work = hessenberg.matrixH();
   h_ = work;
+  tiny_ = std::numeric_limits<double>::epsilon() * h_.norm();
   cq_ = m.c * hessenberg.matrixQ();
   converged_ = HessenbergEigenvalues(&work, &values_);
 }
@@ -177,11 +178,12 @@ struct HessenbergLu {
   }
 };
 
+// `tiny`: eps ||H||_F, the size a zero pivot is given.
 template <typename RowMajorMatrix>
-HessenbergLu FactorShifted(const RowMajorMatrix& h, std::complex<double> mu) {
+HessenbergLu FactorShifted(const RowMajorMatrix& h, std::complex<double> mu,
+                           double tiny) {
   using Complex = std::complex<double>;
   const Eigen::Index n = h.rows();
-  const double tiny = std::numeric_limits<double>::epsilon() * h.norm();
   HessenbergLu lu;
   lu.u_re.resize(HessenbergLu::Offset(n, n));
   lu.u_im.resize(lu.u_re.size());
@@ -259,16 +261,15 @@ Eigen::VectorXcd SystemEigenSolver::Shape(Eigen::Index k) const {
   // dlaein): the LU of H - mu I, a first solve U x = e (the start vector L^-1 P e), then
   // a full solve only if x has not grown enough (eq. 3.8).
   const Eigen::Index n = h_.rows();
-  const HessenbergLu lu = FactorShifted(h_, values_(k));
+  const HessenbergLu lu = FactorShifted(h_, values_(k), tiny_);
   SplitComplex x(n);
   x.re.setOnes();
   SolveUpper(lu, &x);
   // Accepted once the solve has grown the start vector by 1 / (10 sqrt(n) eps ||H||), as
   // LAPACK's dlaein accepts it; otherwise one more full solve.
-  const double tiny = std::numeric_limits<double>::epsilon() * h_.norm();
   auto norm = [&] { return std::sqrt(x.re.squaredNorm() + x.im.squaredNorm()); };
   const double growth = (x.re.array().square() + x.im.array().square()).sqrt().sum();
-  if (growth < 0.1 / (std::sqrt(static_cast<double>(n)) * tiny)) {
+  if (growth < 0.1 / (std::sqrt(static_cast<double>(n)) * tiny_)) {
     const double scale = 1 / norm();
     x.re *= scale, x.im *= scale;
     for (Eigen::Index j = 0; j + 1 < n; ++j) {

@@ -165,6 +165,18 @@ TEST(StochasticSubspace, PoleGradientMatchesFiniteDifferences) {
               1e-4 * std::abs(dz) + 1e-9);
 }
 
+// For each of `values`, the index of the one of `expected` it is paired with, the pairs
+// one to one with the least summed distance.
+std::vector<int> PairEigenvalues(const Eigen::VectorXcd& values,
+                                 const Eigen::VectorXcd& expected) {
+  Eigen::MatrixXd distance(values.size(), expected.size());
+  for (Eigen::Index a = 0; a < values.size(); ++a) {
+    for (Eigen::Index b = 0; b < expected.size(); ++b)
+      distance(a, b) = std::abs(values(a) - expected(b));
+  }
+  return internal::MinimumCostAssignment(distance);
+}
+
 // The eigenvalues agree with Eigen::EigenSolver's to rounding and each inverse-iteration
 // shape is its eigenvector's C psi up to a complex factor, for a system matrix with a
 // nearly repeated pair (relative gap 1e-6) and a real eigenvalue.
@@ -191,14 +203,12 @@ TEST(StochasticSubspace, SystemEigenSolverMatchesAFullDecomposition) {
   ASSERT_TRUE(solver.converged());
   const Eigen::EigenSolver<Eigen::MatrixXd> full(m.a);
   const Eigen::MatrixXcd vectors = full.eigenvectors();
-  Eigen::MatrixXd distance(n, n);  // the two list the eigenvalues in their own orders
-  for (Eigen::Index a = 0; a < n; ++a) {
-    for (Eigen::Index b = 0; b < n; ++b)
-      distance(a, b) = std::abs(solver.eigenvalues()(a) - full.eigenvalues()(b));
-  }
-  const std::vector<int> pairing = internal::MinimumCostAssignment(distance);
+  // The two list the eigenvalues in their own orders.
+  const std::vector<int> pairing =
+      PairEigenvalues(solver.eigenvalues(), full.eigenvalues());
   for (Eigen::Index k = 0; k < n; ++k) {
-    EXPECT_LT(distance(k, pairing[k]), 1e-12) << k;
+    EXPECT_LT(std::abs(solver.eigenvalues()(k) - full.eigenvalues()(pairing[k])), 1e-12)
+        << k;
     const Eigen::VectorXcd expected = (m.c * vectors.col(pairing[k])).normalized();
     const Eigen::VectorXcd shape = solver.Shape(k).normalized();
     EXPECT_NEAR(std::abs(expected.dot(shape)), 1.0, 1e-8) << k;
@@ -213,15 +223,10 @@ double EigenvalueMismatch(const Eigen::MatrixXd& hessenberg) {
   if (!internal::HessenbergEigenvalues(&work, &values)) return INFINITY;
   const Eigen::VectorXcd expected =
       Eigen::EigenSolver<Eigen::MatrixXd>(hessenberg, false).eigenvalues();
-  Eigen::MatrixXd cost(values.size(), expected.size());
-  for (Eigen::Index a = 0; a < values.size(); ++a) {
-    for (Eigen::Index b = 0; b < expected.size(); ++b)
-      cost(a, b) = std::abs(values(a) - expected(b));
-  }
-  const std::vector<int> pairing = internal::MinimumCostAssignment(cost);
+  const std::vector<int> pairing = PairEigenvalues(values, expected);
   double worst = 0;
   for (Eigen::Index a = 0; a < values.size(); ++a)
-    worst = std::max(worst, cost(a, pairing[a]));
+    worst = std::max(worst, std::abs(values(a) - expected(pairing[a])));
   return worst;
 }
 

@@ -92,8 +92,9 @@ int SweepStart(const Eigen::MatrixXd& h, int low, int i, const Shifts& shifts,
 
 // A Householder reflector I - tau w w', w = (1, v1, v2) (LAPACK dlarfg), that maps x to
 // (beta, 0, 0): returns tau, overwrites x with (beta, v1, v2). `length` 2 or 3. The norm
-// is taken of x scaled by its 1-norm, which cannot overflow or underflow, instead of
-// by std::hypot, which took a third of the time of this QR.
+// is taken of x scaled by its 1-norm, which cannot overflow or underflow; with
+// std::hypot the eigenvalue stage of the speed benchmark took 39-40 instead of 32-33 ms
+// (docs/identification.md §8).
 double Reflector(int length, double x[3]) {
   const double tail = length == 3 ? x[2] : 0;
   if (x[1] == 0 && tail == 0) return 0;

@@ -74,6 +74,7 @@ class SystemEigenSolver {
  private:
   // n x n upper Hessenberg, by rows: inverse iteration works on rows.
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> h_;
+  double tiny_ = 0;     // eps ||H||_F, for the inverse iteration's pivots and growth
   Eigen::MatrixXd cq_;  // l x n: C Q
   Eigen::VectorXcd values_;
   bool converged_ = false;
@@ -81,8 +82,8 @@ class SystemEigenSolver {
 
 // |z|² and |z| of eigenvalues, poles and pivots in the inner loops: libstdc++'s
 // std::norm and std::abs of a complex double go through hypot, which guards against
-// overflow that these values (at most a few thousand) cannot reach and took up to a
-// tenth of SSI's time.
+// overflow that these values (at most a few thousand) cannot reach; with them SSI-cov's
+// speed benchmark took 50 instead of 47-48 ms (docs/identification.md §8).
 inline double SquaredModulus(std::complex<double> z) {
   return z.real() * z.real() + z.imag() * z.imag();
 }
