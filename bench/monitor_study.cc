@@ -237,14 +237,11 @@ void PrintWhitenedMean(const std::vector<MonitorResult>& tests) {
 // share is right.
 double ReferenceTermRatio(const MonitorReference& reference, const Vehicle& exact,
                           const SensorLayout& layout) {
-  const Eigen::MatrixXd u =
-      Eigen::JacobiSVD<Eigen::MatrixXd>(
-          internal::ModelHankel(exact, layout, RoadOptions(), reference),
-          Eigen::ComputeThinU)
-          .matrixU()
-          .leftCols(reference.subspace.cols());
   const Eigen::MatrixXd z =
-      reference.null_space.transpose() * u * u.transpose() * reference.subspace;
+      reference.null_space.transpose() *
+      internal::ModelProjector(exact, layout, RoadOptions(), reference,
+                               reference.subspace.cols()) *
+      reference.subspace;
   const Eigen::VectorXd zeta = Eigen::Map<const Eigen::VectorXd>(z.data(), z.size());
   const double p = static_cast<double>(zeta.size());
   const double nu = ShareDegreesOfFreedom(reference);

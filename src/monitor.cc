@@ -385,17 +385,6 @@ MonitorResult Test(const MonitorReference& reference, const RecordingInfo& info,
   return result;
 }
 
-// The projector on the dominant `order`-dimensional left subspace of the model's own
-// Hankel matrix on `road` (eq. 9.6), conditioned as the reference.
-Eigen::MatrixXd HankelProjector(const Vehicle& vehicle, const SensorLayout& layout,
-                                const RoadOptions& road,
-                                const MonitorReference& reference, int order) {
-  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(
-      internal::ModelHankel(vehicle, layout, road, reference), Eigen::ComputeThinU);
-  const Eigen::MatrixXd u1 = svd.matrixU().leftCols(order);
-  return u1 * u1.transpose();
-}
-
 // The changes ln(1 + change) of one part on which ChangeModel holds the model's
 // subspace: -2.3 (-90 %) to 0.4 (+49 %) in steps of 0.1 (eq. 9.8).
 std::vector<double> LogChangeGrid() {
@@ -629,7 +618,7 @@ ChangeModel MakeChangeModel(const MonitorReference& reference, const Vehicle& no
   model.first_lag = reference.first_lag;
   model.channels = layout.size();
   model.order = static_cast<int>(reference.subspace.cols());
-  model.nominal = HankelProjector(nominal, layout, road, reference, model.order);
+  model.nominal = internal::ModelProjector(nominal, layout, road, reference, model.order);
   model.log_changes = LogChangeGrid();
   const int nodes = static_cast<int>(model.log_changes.size());
   std::vector<problems::FreeParameter> parts;
@@ -649,7 +638,7 @@ ChangeModel MakeChangeModel(const MonitorReference& reference, const Vehicle& no
     part.Set(part.Get(nominal) * std::exp(delta), &v);
     model.projectors[task / nodes][task % nodes] =
         delta == 0 ? model.nominal
-                   : HankelProjector(v, layout, road, reference, model.order);
+                   : internal::ModelProjector(v, layout, road, reference, model.order);
   });
   return model;
 }
@@ -694,8 +683,9 @@ Eigen::VectorXd SpeedShift(const MonitorReference& reference, const Vehicle& nom
   const int order = static_cast<int>(reference.subspace.cols());
   const Eigen::MatrixXd shift =
       reference.null_space.transpose() *
-      (HankelProjector(nominal, layout, RoadAt(test_speed), reference, order) -
-       HankelProjector(nominal, layout, RoadAt(reference_speed), reference, order)) *
+      (internal::ModelProjector(nominal, layout, RoadAt(test_speed), reference, order) -
+       internal::ModelProjector(nominal, layout, RoadAt(reference_speed), reference,
+                                order)) *
       reference.subspace;
   return Eigen::Map<const Eigen::VectorXd>(shift.data(), shift.size());
 }
@@ -872,6 +862,15 @@ Eigen::MatrixXd ModelHankel(const Vehicle& vehicle, const SensorLayout& layout,
                            2 * reference.block_rows - 2 + reference.first_lag);
   return Hankel([&](int k) { return lags[k]; }, layout.size(), reference.block_rows,
                 reference.first_lag);
+}
+
+Eigen::MatrixXd ModelProjector(const Vehicle& vehicle, const SensorLayout& layout,
+                               const RoadOptions& road, const MonitorReference& reference,
+                               int order) {
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(
+      ModelHankel(vehicle, layout, road, reference), Eigen::ComputeThinU);
+  const Eigen::MatrixXd u1 = svd.matrixU().leftCols(order);
+  return u1 * u1.transpose();
 }
 
 }  // namespace internal

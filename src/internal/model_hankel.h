@@ -1,5 +1,5 @@
-// The 7-DOF model's own Hankel matrix, analysed as a monitor reference was
-// (docs/monitor.md eq. 9.6).
+// The 7-DOF model's own Hankel matrix and its dominant subspace, analysed as a monitor
+// reference was (docs/monitor.md eq. 9.6).
 #ifndef SUSPCAL_INTERNAL_MODEL_HANKEL_H_
 #define SUSPCAL_INTERNAL_MODEL_HANKEL_H_
 
@@ -17,6 +17,12 @@ namespace suspcal::internal {
 // m²/s⁴ per (m/s)²/Hz of road.
 Eigen::MatrixXd ModelHankel(const Vehicle& vehicle, const SensorLayout& layout,
                             const RoadOptions& road, const MonitorReference& reference);
+
+// The projector P = U1 U1' on the dominant `order`-dimensional left subspace of that H
+// (eq. 9.6): rows x rows, dimensionless.
+Eigen::MatrixXd ModelProjector(const Vehicle& vehicle, const SensorLayout& layout,
+                               const RoadOptions& road, const MonitorReference& reference,
+                               int order);
 
 }  // namespace suspcal::internal
 
