@@ -85,17 +85,22 @@ LocationTest LocationTestOf(const std::string& name) {
 }
 
 // The table of the sensitivity test (eqs. 9.7-9.8) or of the min-max test (eq. 9.10),
-// with each part's separability.
-std::string LocationReport(const ChangeLocation& location) {
+// with each part's separability, and the directional alarm (eq. 9.15).
+std::string LocationReport(const ChangeLocation& location, double false_alarm) {
   const bool min_max = location.test == LocationTest::kMinMax;
-  std::string out = fmt::format(
-      "  {:<22} {:>9} {:>9} {:>10}{}\n", min_max ? "part (others free)" : "part (alone)",
-      "chi2(1)", "p", "change %", min_max ? "  separability" : "");
+  std::string out = fmt::format("  {:<22} {:>9} {:>9} {:>10}{}\n",
+                                min_max ? "part (others free)" : "part (alone)", "chi2",
+                                "p", "change %", min_max ? "  separability" : "");
   for (const PartSensitivity& p : location.parts) {
     out += fmt::format("  {:<22} {:>9.2f} {:>9.2g} {:>+10.1f}", p.part, p.chi2, p.p_value,
                        100 * p.change);
     out += min_max ? fmt::format("  {:>12.3g}\n", p.separability) : "\n";
   }
+  out += fmt::format(
+      "  Directional alarm (the largest part's chi2 against {:.2f}, the level for the "
+      "largest of {} at a false-alarm rate of {:g}): {}\n",
+      location.threshold, location.parts.size(), false_alarm,
+      location.alarm ? "ALARM" : "no alarm");
   out += location.points_to.empty()
              ? "  No alarm: the change points nowhere in particular.\n"
              : "  The change points to " + location.points_to + ".\n";
@@ -157,7 +162,7 @@ void Run(MonitorArgs& args, const CLI::App& cmd) {
       r.chi2, r.dof, r.covariance_dof, r.p_value, r.threshold, args.options.false_alarm,
       r.alarm ? "ALARM (the structure has changed)" : "no alarm");
   std::cout << speed_note;
-  if (location) std::cout << LocationReport(*location);
+  if (location) std::cout << LocationReport(*location, r.false_alarm);
   if (!args.output.empty()) {
     WriteMonitorJson(args.output, r, location ? &*location : nullptr);
     std::cout << "wrote " << args.output << "\n";
@@ -185,7 +190,8 @@ void AddMonitorCommand(CLI::App& root) {
                   "sensor layout JSON naming the channels; default FL, FR, RL, RR");
   cmd->add_option("--vehicle", args->vehicle,
                   "also run the sensitivity test: which corner's spring or damper the "
-                  "change points to (" +
+                  "change points to, with the directional alarm along the parts' "
+                  "curves (" +
                       VehicleOptionHelp() + ")");
   cmd->add_option("--location-test", args->location_test,
                   "with --vehicle: sensitivity (each part changed alone, along the "
@@ -243,7 +249,8 @@ void AddMonitorCommand(CLI::App& root) {
       ->capture_default_str();
   cmd->add_option("-o,--output", args->output,
                   "write {chi2, dof, covariance_dof, p_value, threshold, alarm} (with "
-                  "--vehicle also points_to and sensitivity) as JSON");
+                  "--vehicle also directional_threshold, directional_alarm, points_to "
+                  "and sensitivity) as JSON");
   cmd->callback([args, cmd] { Run(*args, *cmd); });
 }
 

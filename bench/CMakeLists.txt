@@ -38,3 +38,8 @@ target_include_directories(joint_fleet PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_S
 # The Cramér-Rao bound of the per-corner parameters (a plain program).
 add_executable(information_bound information_bound.cc)
 target_link_libraries(information_bound PRIVATE suspcal fmt::fmt suspcal_warnings)
+
+# The subspace test's power against its residual's information (a plain program).
+add_executable(monitor_power monitor_power.cc)
+target_link_libraries(monitor_power PRIVATE suspcal fmt::fmt Threads::Threads suspcal_warnings)
+target_include_directories(monitor_power PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)

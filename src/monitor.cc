@@ -15,6 +15,7 @@
 #include <utility>
 
 #include "internal/json_io.h"
+#include "internal/location_statistics.h"
 #include "internal/model_correlations.h"
 #include "internal/model_hankel.h"
 #include "internal/parallel.h"
@@ -382,6 +383,7 @@ MonitorResult Test(const MonitorReference& reference, const RecordingInfo& info,
   result.p_value = MonitorPValue(result.chi2, p, nu);
   result.threshold = MonitorThreshold(p, nu, options.false_alarm);
   result.alarm = result.chi2 > result.threshold;
+  result.false_alarm = options.false_alarm;
   return result;
 }
 
@@ -646,25 +648,21 @@ ChangeModel MakeChangeModel(const MonitorReference& reference, const Vehicle& no
 ChangeLocation LocateChange(const MonitorReference& reference,
                             const MonitorResult& result, const ChangeModel& model,
                             LocationTest test) {
-  if (!SameGeometry(reference, model)) {
-    ThrowBadInput(fmt::format(
-        "the change model was made for another band or Hankel geometry than the "
-        "reference {}",
-        reference.source));
-  }
-  CheckResultOf(reference, result);
   ChangeLocation location;
   location.test = test;
-  const WhitenedLocation w = Whiten(reference, result, model);
-  location.parts =
-      test == LocationTest::kMinMax ? MinMaxTests(w, model) : SensitivityTests(w, model);
+  location.parts = internal::LocationStatistics(reference, result, model, test);
+  // The min-max test fits the other parts' directions too (eq. 9.14).
+  const int parts = static_cast<int>(location.parts.size());
+  const int free_directions =
+      test == LocationTest::kMinMax ? std::min(parts - 1, result.dof - 1) : 0;
   for (PartSensitivity& part : location.parts) {
-    part.p_value = ChiSquareUpperTail(part.chi2, 1);
+    part.p_value =
+        LocationPValue(part.chi2, result.dof, result.covariance_dof, free_directions);
   }
-  std::sort(
-      location.parts.begin(), location.parts.end(),
-      [](const PartSensitivity& a, const PartSensitivity& b) { return a.chi2 > b.chi2; });
-  if (result.alarm) location.points_to = location.parts.front().part;
+  location.threshold = DirectionalThreshold(result.dof, result.covariance_dof,
+                                            result.false_alarm, parts, free_directions);
+  location.alarm = location.parts.front().chi2 > location.threshold;
+  if (result.alarm || location.alarm) location.points_to = location.parts.front().part;
   return location;
 }
 
@@ -784,6 +782,84 @@ double MonitorThreshold(int dof, double covariance_dof, double false_alarm) {
   return 0.5 * (lo + hi);
 }
 
+double LocationPValue(double chi2, int dof, double covariance_dof, int free_directions) {
+  if (!(dof >= 1 && free_directions >= 0 && free_directions < dof &&
+        covariance_dof > dof)) {
+    ThrowBadInput(fmt::format(
+        "a location statistic needs 0 <= free directions < dof < covariance dof, got "
+        "{}, {} and {}",
+        free_directions, dof, covariance_dof));
+  }
+  if (!(chi2 > 0)) return 1;
+  const double nu = covariance_dof;
+  const int left = dof - free_directions;  // p'
+  const double m = nu - dof + 1, m_left = nu - left + 1;
+  // The statistic over m / m' is F(1, m') / (1 - b); P(F(1, m') >= y) is MonitorPValue
+  // with nu = m'.
+  const double scaled = chi2 * m_left / m;
+  const int q = left - 1;
+  if (q == 0) return MonitorPValue(scaled, 1, m_left);
+  // The mean over b ~ Beta(a, c), a = q / 2, c = n / 2, n = nu - q + 1, in its logit
+  // y = ln(b / (1 - b)), whose density b^a (1 - b)^c / B(a, c) is smooth and unimodal at
+  // ln(a / c) however concentrated b is; composite Simpson over the mode ± 12 of its
+  // widths, with room for the tails' exponential decay, exp(a y) and exp(-c y), to
+  // e^-40.
+  constexpr int kIntervals = 512;
+  const double a = 0.5 * q, c = 0.5 * (nu - q + 1);
+  const double log_beta = std::lgamma(a) + std::lgamma(c) - std::lgamma(a + c);
+  const double mode = std::log(a / c), width = std::sqrt(1 / a + 1 / c);
+  const double low = mode - 12 * width - 40 / a, high = mode + 12 * width + 40 / c;
+  const double step = (high - low) / kIntervals;
+  double sum = 0;
+  for (int k = 0; k <= kIntervals; ++k) {
+    const double y = low + k * step;
+    // ln b and ln(1 - b) without cancellation.
+    const double log_b = -std::log1p(std::exp(-y)), log_rest = -std::log1p(std::exp(y));
+    const double density = std::exp(a * log_b + c * log_rest - log_beta);
+    const double weight = k == 0 || k == kIntervals ? 1 : (k % 2 == 1 ? 4 : 2);
+    sum += weight * density * MonitorPValue(scaled * std::exp(log_rest), 1, m_left);
+  }
+  return std::clamp(sum * step / 3, 0.0, 1.0);
+}
+
+double DirectionalThreshold(int dof, double covariance_dof, double false_alarm, int parts,
+                            int free_directions) {
+  if (!(false_alarm > 0 && false_alarm < 1) || parts < 1) {
+    ThrowBadInput(
+        fmt::format("a directional alarm needs a false-alarm rate in (0, 1) and a part, "
+                    "got {} and {}",
+                    false_alarm, parts));
+  }
+  const double per_part = -std::expm1(std::log1p(-false_alarm) / parts);
+  // Regula falsi (the Illinois variant) on ln P(x) - ln level, which is nearly linear
+  // in x, from a bracket widened until it holds the level.
+  auto excess = [&](double x) {
+    const double tail = LocationPValue(x, dof, covariance_dof, free_directions);
+    return std::log(std::max(tail, 1e-300)) - std::log(per_part);
+  };
+  double lo = 1, hi = 30;
+  double f_lo = excess(lo), f_hi = excess(hi);
+  while (f_lo <= 0) f_lo = excess(lo *= 0.5);
+  while (f_hi > 0) f_hi = excess(hi *= 2);
+  int side = 0;
+  for (int k = 0; k < 100 && hi - lo > 1e-10 * hi; ++k) {
+    const double x = hi - f_hi * (hi - lo) / (f_hi - f_lo), f = excess(x);
+    if (f > 0) {
+      lo = x;
+      f_lo = f;
+      if (side == 1) f_hi *= 0.5;
+      side = 1;
+    } else {
+      hi = x;
+      f_hi = f;
+      if (side == -1) f_lo *= 0.5;
+      side = -1;
+    }
+    if (f == 0) return x;
+  }
+  return 0.5 * (lo + hi);
+}
+
 double ShareDegreesOfFreedom(const MonitorReference& reference) {
   if (reference.blocks < 2) {
     ThrowBadInput(fmt::format("the reference {} has {} data blocks", reference.source,
@@ -828,6 +904,8 @@ void WriteMonitorJson(const std::string& path, const MonitorResult& result,
   if (location != nullptr) {
     const bool min_max = location->test == LocationTest::kMinMax;
     doc["location_test"] = min_max ? "min-max" : "sensitivity";
+    doc["directional_threshold"] = location->threshold;
+    doc["directional_alarm"] = location->alarm;
     doc["points_to"] = location->points_to.empty()
                            ? nlohmann::ordered_json()
                            : nlohmann::ordered_json(location->points_to);
@@ -862,6 +940,26 @@ Eigen::MatrixXd ModelHankel(const Vehicle& vehicle, const SensorLayout& layout,
                            2 * reference.block_rows - 2 + reference.first_lag);
   return Hankel([&](int k) { return lags[k]; }, layout.size(), reference.block_rows,
                 reference.first_lag);
+}
+
+std::vector<PartSensitivity> LocationStatistics(const MonitorReference& reference,
+                                                const MonitorResult& result,
+                                                const ChangeModel& model,
+                                                LocationTest test) {
+  if (!SameGeometry(reference, model)) {
+    ThrowBadInput(fmt::format(
+        "the change model was made for another band or Hankel geometry than the "
+        "reference {}",
+        reference.source));
+  }
+  CheckResultOf(reference, result);
+  const WhitenedLocation w = Whiten(reference, result, model);
+  std::vector<PartSensitivity> parts =
+      test == LocationTest::kMinMax ? MinMaxTests(w, model) : SensitivityTests(w, model);
+  std::sort(
+      parts.begin(), parts.end(),
+      [](const PartSensitivity& a, const PartSensitivity& b) { return a.chi2 > b.chi2; });
+  return parts;
 }
 
 Eigen::MatrixXd ModelProjector(const Vehicle& vehicle, const SensorLayout& layout,

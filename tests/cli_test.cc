@@ -535,8 +535,12 @@ TEST(Cli, MonitorTestsARecordingAgainstAReference) {
   EXPECT_NE(r.out.find("ALARM"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("The change points to FL.damper_coefficient"), std::string::npos)
       << r.out;
+  EXPECT_NE(r.out.find("Directional alarm"), std::string::npos) << r.out;
   const nlohmann::json located = nlohmann::json::parse(Slurp(json));
   EXPECT_EQ(located["points_to"], "FL.damper_coefficient");
+  EXPECT_TRUE(located["directional_alarm"].get<bool>());
+  EXPECT_LT(located["directional_threshold"].get<double>(),
+            located["sensitivity"][0]["chi2"].get<double>());
   ASSERT_EQ(located["sensitivity"].size(), 8u);
   EXPECT_LT(located["sensitivity"][0]["change"].get<double>(), 0);
   EXPECT_EQ(located["location_test"], "sensitivity");

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <fstream>
 #include <iterator>
+#include <random>
 
 #include "internal/model_correlations.h"
 #include "problems/simulated_record.h"
@@ -133,8 +134,11 @@ TEST_F(Monitor, MinMaxLeavesToEachPartWhatTheOthersCannotExplain) {
     ASSERT_EQ(location.parts.size(), 8u);
     EXPECT_EQ(location.points_to, model.parts[part]);
     EXPECT_NEAR(location.parts.front().change, std::expm1(-0.3), 1e-3);
-    EXPECT_NEAR(location.parts.front().p_value,
-                ChiSquareUpperTail(location.parts.front().chi2, 1), 1e-15);
+    // Its tail leaves the residual's dimensions the other seven parts do not fit
+    // (eq. 9.14).
+    EXPECT_DOUBLE_EQ(
+        location.parts.front().p_value,
+        LocationPValue(location.parts.front().chi2, r.dof, r.covariance_dof, 7));
     for (const PartSensitivity& p : location.parts) {
       EXPECT_GT(p.separability, 0.0) << p.part;
       EXPECT_LE(p.separability, 1.0) << p.part;
@@ -409,7 +413,7 @@ TEST(MonitorAtSpeed, TheModelsShiftTakesOutAnotherSpeed) {
 
 // The ride band (RideBandMonitorOptions) sees a 50 % damper loss, which the body band
 // finds in under half the records (docs/monitor.md §3), stays quiet on healthy records,
-// and names the worn damper.
+// and names the worn damper; its directional alarm (eq. 9.15) sees a 25 % loss too.
 TEST(MonitorRideBand, SeesAndLocatesAHalfWornDamper) {
   const Vehicle v = LoadVehicle("reference");
   const MonitorOptions options = RideBandMonitorOptions();
@@ -429,6 +433,24 @@ TEST(MonitorRideBand, SeesAndLocatesAHalfWornDamper) {
     EXPECT_GT(quiet.covariance_dof, 90);  // two records alike: close to 2 x 49
     EXPECT_LE(quiet.covariance_dof, 98);
     EXPECT_FALSE(quiet.alarm) << quiet.chi2;
+    const ChangeLocation nowhere = LocateChange(reference, quiet, model);
+    EXPECT_FALSE(nowhere.alarm) << nowhere.parts.front().chi2;
+    EXPECT_EQ(nowhere.points_to, "");
+    // Above chi²(1)'s level for one of eight parts (10.4): 32 residuals on a covariance
+    // of about 97 degrees of freedom (eq. 9.14).
+    EXPECT_GT(nowhere.threshold, 15);
+    EXPECT_LT(nowhere.threshold, 20);
+    // A 25 % loss: below the test's threshold over all 32 directions (p 0.08 on these
+    // seeds), above the directional alarm's along the damper's curve (eq. 9.15).
+    const SimulatedTestRecord slightly =
+        Simulated("white", 0, seed, {ParseFault("FL:damper:0.25")});
+    const MonitorResult weak =
+        TestRecording(reference, slightly.data, slightly.info, options);
+    EXPECT_FALSE(weak.alarm) << weak.chi2;
+    const ChangeLocation directional = LocateChange(reference, weak, model);
+    EXPECT_TRUE(directional.alarm) << directional.parts.front().chi2;
+    EXPECT_EQ(directional.points_to, "FL.damper_coefficient");
+    EXPECT_LT(directional.parts.front().p_value, 1e-3);
     for (const char* fault : {"FL:damper:0.5", "FR:damper:0.5"}) {
       const SimulatedTestRecord worn = Simulated("white", 0, seed, {ParseFault(fault)});
       const MonitorResult r = TestRecording(reference, worn.data, worn.info, options);
@@ -505,6 +527,73 @@ TEST(MonitorStatistics, TheTestsTailIsSnedecorsF) {
   EXPECT_GT(MonitorThreshold(32, 60, 0.01), MonitorThreshold(32, 200, 0.01));
   EXPECT_THROW(MonitorPValue(10, 12, 11), Error);  // nu - p + 1 must be > 0
   EXPECT_THROW(MonitorThreshold(12, 60, 0), Error);
+}
+
+// One part's location statistic in the linear limit, in the true covariance's whitened
+// coordinates: the residual x ~ N(0, I), its covariance's estimate V = W / nu with
+// W ~ Wishart(I, nu) by Bartlett's factor, the part's direction the coordinate after
+// `free` fitted ones; scaled as the test's statistic (eq. 9.5) by m / nu. The GLS fit's
+// gain from the part, T²(coordinates free..) - T²(coordinates free + 1..).
+std::vector<double> SimulatedLocationStatistics(int p, double nu, int free, int draws) {
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> normal;
+  std::vector<double> stats;
+  auto hotelling = [](const Eigen::VectorXd& x, const Eigen::MatrixXd& v) {
+    return x.dot(v.ldlt().solve(x));
+  };
+  for (int d = 0; d < draws; ++d) {
+    Eigen::MatrixXd a = Eigen::MatrixXd::Zero(p, p);
+    Eigen::VectorXd x(p);
+    for (int i = 0; i < p; ++i) {
+      a(i, i) = std::sqrt(std::chi_squared_distribution<double>(nu - i)(rng));
+      for (int j = 0; j < i; ++j) a(i, j) = normal(rng);
+      x(i) = normal(rng);
+    }
+    const Eigen::MatrixXd v = a * a.transpose() / nu;
+    const int k = p - free;
+    const double gain =
+        hotelling(x.tail(k), v.bottomRightCorner(k, k)) -
+        (k > 1 ? hotelling(x.tail(k - 1), v.bottomRightCorner(k - 1, k - 1)) : 0.0);
+    stats.push_back(gain * (nu - p + 1) / nu);
+  }
+  return stats;
+}
+
+TEST(MonitorStatistics, TheLocationTailIsThatOfAnEstimatedCovariance) {
+  // One dimension: Student's t², F(1, nu).
+  EXPECT_DOUBLE_EQ(LocationPValue(4.2, 1, 30), MonitorPValue(4.2, 1, 30));
+  // A long record: chi²(1).
+  EXPECT_NEAR(LocationPValue(6.635, 32, 1e7), 0.01, 1e-4);
+  EXPECT_DOUBLE_EQ(LocationPValue(0, 12, 60), 1.0);
+  EXPECT_THROW(LocationPValue(5, 12, 12), Error);      // nu must exceed dof
+  EXPECT_THROW(LocationPValue(5, 12, 60, 12), Error);  // a direction must be left
+  EXPECT_THROW(DirectionalThreshold(12, 60, 0.01, 0), Error);
+  // The tail's integral is the statistic's mean, (m / (m' - 2)) (nu - 1) / (nu - q - 1).
+  for (int free : {0, 7}) {
+    const int p = 32, q = p - free - 1;
+    const double nu = 80, m = nu - p + 1, m_left = nu - (p - free) + 1;
+    double mean = 0;
+    for (double x = 0.025; x < 80; x += 0.05)
+      mean += 0.05 * LocationPValue(x, p, nu, free);
+    EXPECT_NEAR(mean, m / (m_left - 2) * (nu - 1) / (nu - q - 1), 2e-3) << free;
+  }
+  // Against simulated statistics, at the 10 % and 1 % levels and at the directional
+  // alarm's of eight parts (the largest of eight independent ones).
+  constexpr int kDraws = 20000;
+  for (int free : {0, 7}) {
+    const std::vector<double> stats = SimulatedLocationStatistics(12, 60, free, kDraws);
+    for (double level : {0.1, 0.01}) {
+      const double x = DirectionalThreshold(12, 60, level, 1, free);
+      EXPECT_NEAR(LocationPValue(x, 12, 60, free), level, 1e-9);
+      const double above =
+          std::count_if(stats.begin(), stats.end(), [x](double s) { return s > x; });
+      const double sigma = std::sqrt(level * (1 - level) / kDraws);
+      EXPECT_NEAR(above / kDraws, level, 4 * sigma) << free << " " << level;
+    }
+  }
+  const double eight = DirectionalThreshold(12, 60, 0.01, 8);
+  EXPECT_NEAR(1 - std::pow(1 - LocationPValue(eight, 12, 60), 8), 0.01, 1e-9);
+  EXPECT_GT(eight, DirectionalThreshold(12, 60, 0.01, 1));
 }
 
 TEST(MonitorInput, RefusesShortRecordsAndBadOptions) {

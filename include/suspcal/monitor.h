@@ -81,6 +81,7 @@ struct MonitorResult {
   double p_value = 1;         // P(statistic >= chi2) for a healthy record
   double threshold = 0;       // the statistic's quantile at 1 - false_alarm
   bool alarm = false;
+  double false_alarm = 0.01;   // the rate the threshold is set for
   Eigen::VectorXd residual;    // zeta (eq. 9.2), dof
   Eigen::MatrixXd covariance;  // of zeta (eq. 9.4), scaled as the statistic (eq. 9.5)
 };
@@ -98,10 +99,12 @@ enum class LocationTest {
 // The test of one part (eq. 9.8 or 9.10): how well a change of this part explains the
 // residual.
 struct PartSensitivity {
-  std::string part;    // "FL.damper_coefficient", ...
-  double chi2 = 0;     // chi²(1) statistic of the part's change
-  double p_value = 1;  // P(chi²(1) >= chi2) with no change of the part
-  double change = 0;   // the change of the part that best explains it (relative)
+  std::string part;  // "FL.damper_coefficient", ...
+  double chi2 = 0;   // statistic of the part's change; chi²(1) for a long record
+  // P(statistic >= chi2) with no change of the part, its covariance estimated as the
+  // test's (eq. 9.14): LocationPValue.
+  double p_value = 1;
+  double change = 0;  // the change of the part that best explains it (relative)
   // The min-max test's share of the part's first-order information that the other
   // parts' changes cannot mimic, F*_jj / F_jj of eq. 9.10b in [0, 1]; 1 for the
   // sensitivity test.
@@ -111,8 +114,15 @@ struct PartSensitivity {
 struct ChangeLocation {
   LocationTest test = LocationTest::kSensitivity;
   std::vector<PartSensitivity> parts;  // the eight corner parts, by decreasing chi2
-  // The part whose change explains the residual best ("" when the test raised no
-  // alarm: then the residual points nowhere in particular).
+  // The directional alarm (eq. 9.15): the largest part's statistic above `threshold`,
+  // the level that the largest of the eight exceeds on a healthy record at most at the
+  // result's false-alarm rate. It tests the change along the parts' curves only, and
+  // so has more power for a single part's change than the test over all directions
+  // (MonitorResult::alarm); docs/monitor.md §6.
+  double threshold = 0;
+  bool alarm = false;
+  // The part whose change explains the residual best ("" when neither the test nor
+  // the directional alarm raised one: then the residual points nowhere in particular).
   std::string points_to;
 };
 
@@ -221,6 +231,23 @@ double MonitorPValue(double chi2, int dof, double covariance_dof);
 // The chi2 above which the test alarms at `false_alarm` (in (0, 1)): MonitorPValue's
 // quantile. Both throw Error (bad input) for arguments out of range.
 double MonitorThreshold(int dof, double covariance_dof, double false_alarm);
+
+// The p-value of one part's location statistic (eqs. 9.8, 9.10) with no change of the
+// part, the test's covariance estimated with nu = `covariance_dof` (> dof) degrees of
+// freedom (eq. 9.14): in the linear limit the statistic is (m / m') F(1, m') / (1 - b),
+// m = nu - dof + 1, m' = nu - p' + 1, b ~ Beta((p' - 1) / 2, (nu - p' + 2) / 2)
+// independent of the F, where p' = dof - free_directions are the residual's dimensions
+// left when the other parts' directions are fitted too (the min-max test:
+// free_directions = 7; the sensitivity test: 0). chi²(1)'s tail as nu grows.
+double LocationPValue(double chi2, int dof, double covariance_dof,
+                      int free_directions = 0);
+
+// The directional alarm's threshold (eq. 9.15): the level at which each of `parts`
+// location statistics alone has LocationPValue 1 - (1 - false_alarm)^(1 / parts), so
+// that the largest exceeds it with probability at most `false_alarm` (Šidák). Both
+// throw Error (bad input) for arguments out of range.
+double DirectionalThreshold(int dof, double covariance_dof, double false_alarm, int parts,
+                            int free_directions = 0);
 
 }  // namespace suspcal
 

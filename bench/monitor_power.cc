@@ -1,0 +1,339 @@
+// How much power the subspace test's residual holds for a fault, against what the
+// monitor finds (docs/monitor.md §6, eqs. 9.11-9.13). For each single fault: the
+// residual a faulty car shows in the limit of a long record, μ = vec(Sᵀ (P_f - P_0) U1)
+// with P the model's projector (eq. 9.6) at the record's speed; its noncentrality
+// λ = μᵀ Σ⁻¹ μ against each test's own covariance; the Neyman-Pearson bound on the
+// power of any test of this residual, Φ(√λ - z_α); the alarms and the alarms at the
+// right part that the test and its sensitivity test (eqs. 9.5, 9.8) give for a
+// Gaussian residual of that mean and covariance (Monte Carlo), against what they gave
+// on the simulated records; and the record length at which the bound reaches 95 %.
+// Each test record (seed 100 + k, the fault's) has a standing healthy reference of its
+// own (seed 3000 + k), so that the records are independent draws. Prints Markdown.
+// Usage: monitor_power [seeds=40 [band=body|ride [speed=0 [SECONDS=600]]]]
+//        (speed > 0: the test records on ISO 8608 C at that speed, m/s, with the
+//        nominal model's speed shift taken out, eq. 9.9; SECONDS: every record's
+//        duration)
+#include <fmt/format.h>
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+#include <array>
+#include <cmath>
+#include <cstdlib>
+#include <numeric>
+#include <random>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "internal/location_statistics.h"
+#include "internal/model_hankel.h"
+#include "internal/parallel.h"
+#include "internal/statistics.h"
+#include "problems/simulated_record.h"
+#include "suspcal/fault.h"
+#include "suspcal/information_bound.h"
+#include "suspcal/monitor.h"
+#include "suspcal/road.h"
+
+namespace {
+
+using namespace suspcal;
+
+constexpr double kFalseAlarm = 0.01;
+constexpr double kGoal = 0.95;
+double record_seconds = 600;       // every record's duration
+constexpr int kDraws = 2000;       // Monte Carlo draws of the residual per record
+constexpr int kHealthyFactor = 4;  // healthy records per faulty case's
+
+// Standard normal quantile by bisection on erfc (the bench needs two of them).
+double NormalQuantile(double p) {
+  double lo = -10, hi = 10;
+  for (int k = 0; k < 100; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (0.5 * std::erfc(-mid / std::sqrt(2.0)) < p ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+double NormalCdf(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
+
+// The noncentrality at which the Neyman-Pearson test of μ against 0 reaches the goal at
+// the false-alarm rate: (z_{1-α} + z_goal)² (eq. 9.12).
+double BoundNoncentralityForGoal() {
+  const double z = NormalQuantile(1 - kFalseAlarm) + NormalQuantile(kGoal);
+  return z * z;
+}
+
+// μ = vec(Sᵀ (P_f - P_0) U1) (eq. 9.11) for the reference's S and U1.
+Eigen::VectorXd LimitResidual(const MonitorReference& reference,
+                              const Eigen::MatrixXd& faulty,
+                              const Eigen::MatrixXd& healthy) {
+  const Eigen::MatrixXd m =
+      reference.null_space.transpose() * (faulty - healthy) * reference.subspace;
+  return Eigen::Map<const Eigen::VectorXd>(m.data(), m.size());
+}
+
+// The noncentrality λ = μᵀ Σ⁻¹ μ with Σ the covariance the result's statistic
+// estimates: the result's covariance is scaled as the statistic, Σ̂ ν / m with
+// m = ν - p + 1 (eq. 9.5), and μᵀ Σ̂⁻¹ μ (ν - p - 1) / ν is unbiased for λ when ν Σ̂ is
+// Wishart.
+double Noncentrality(const MonitorResult& test, const Eigen::VectorXd& mu) {
+  const double nu = test.covariance_dof, p = test.dof;
+  return mu.dot(test.covariance.ldlt().solve(mu)) * (nu - p - 1) / (nu - p + 1);
+}
+
+// The record's residual along μ in the test's metric over μ's length, μᵀ Σ⁻¹ ζ / μᵀ Σ⁻¹
+// μ: 1 on average when the residual's mean is the limit's.
+double AlongTheLimit(const MonitorResult& test, const Eigen::VectorXd& mu) {
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(test.covariance);
+  return mu.dot(ldlt.solve(test.residual)) / mu.dot(ldlt.solve(mu));
+}
+
+// What each alarm says of a record: the omnibus test (eq. 9.5) and the directional
+// alarm (eq. 9.15), each raised or not and, raised, pointing to `part` or not.
+struct Decision {
+  bool omnibus = false, omnibus_located = false;
+  bool directional = false, directional_located = false;
+  std::vector<PartSensitivity> parts;  // the sensitivity tests, largest first
+  int dof = 0;                         // p
+  double covariance_dof = 0;           // ν
+};
+
+// From the parts' statistics, largest first, and the directional threshold
+// (eq. 9.15; DirectionalThreshold).
+Decision Decide(const MonitorResult& test, std::vector<PartSensitivity> parts,
+                const std::string& part, double threshold) {
+  Decision d;
+  d.parts = std::move(parts);
+  d.dof = test.dof;
+  d.covariance_dof = test.covariance_dof;
+  const PartSensitivity& best = d.parts.front();
+  d.omnibus = test.alarm;
+  d.omnibus_located = d.omnibus && best.part == part;
+  d.directional = best.chi2 > threshold;
+  d.directional_located = d.directional && best.part == part;
+  return d;
+}
+
+// The four rates over draws of the Gaussian-Wishart model of eq. 9.5b (eq. 9.13): the
+// residual N(μ, Σ) and its covariance's estimate W(Σ, ν) / ν, with Σ the test's (as
+// estimated) and |Σ^(-1/2) μ|² the unbiased λ of Noncentrality. In Σ's whitened
+// coordinates the estimate is A Aᵀ / ν with A Bartlett's lower-triangular factor
+// (A_ii² ~ χ²(ν - i), A_ij ~ N(0, 1) below; Muirhead 1982, Theorem 3.2.14).
+std::array<double, 4> PredictedRates(const MonitorReference& reference,
+                                     const MonitorResult& test, const Eigen::VectorXd& mu,
+                                     const ChangeModel& model, const std::string& part,
+                                     double threshold, std::uint64_t seed) {
+  const double nu = test.covariance_dof;
+  const int p = test.dof;
+  const double m = nu - p + 1;
+  // The result's covariance is scaled as the statistic: Σ̂ ν / m (eq. 9.5).
+  const Eigen::MatrixXd l =
+      Eigen::LLT<Eigen::MatrixXd>(test.covariance * m / nu).matrixL();
+  const Eigen::VectorXd mu_w =
+      l.triangularView<Eigen::Lower>().solve(mu) * std::sqrt((nu - p - 1) / nu);
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal;
+  std::vector<std::chi_squared_distribution<double>> diagonal;
+  for (int i = 0; i < p; ++i) diagonal.emplace_back(nu - i);
+  std::array<double, 4> rates{};
+  MonitorResult draw = test;
+  for (int d = 0; d < kDraws; ++d) {
+    Eigen::VectorXd z = mu_w;
+    for (int i = 0; i < p; ++i) z(i) += normal(rng);
+    Eigen::MatrixXd a = Eigen::MatrixXd::Zero(p, p);
+    for (int i = 0; i < p; ++i) {
+      a(i, i) = std::sqrt(diagonal[i](rng));
+      for (int j = 0; j < i; ++j) a(i, j) = normal(rng);
+    }
+    const Eigen::MatrixXd la = l * a;
+    draw.covariance = la * la.transpose() / m;
+    draw.residual = l * z;
+    draw.chi2 = m * a.triangularView<Eigen::Lower>().solve(z).squaredNorm();
+    draw.alarm = draw.chi2 > draw.threshold;
+    const Decision decision = Decide(
+        draw,
+        internal::LocationStatistics(reference, draw, model, LocationTest::kSensitivity),
+        part, threshold);
+    rates[0] += decision.omnibus;
+    rates[1] += decision.omnibus_located;
+    rates[2] += decision.directional;
+    rates[3] += decision.directional_located;
+  }
+  for (double& r : rates) r /= kDraws;
+  return rates;
+}
+
+// The same fault's noncentrality in the records themselves, to first order:
+// δ² F_jj with δ = ln(1 - reduction) and F the Whittle information of the 8 log
+// parameters over the test's band, the noise levels and the input's covariance
+// estimated along (docs/spectral_fit.md §1): what a test of the data against the
+// model, this part changed or not, would have (eq. 9.12b).
+double DataNoncentrality(const Eigen::MatrixXd& information, const Fault& fault) {
+  const int j =
+      (fault.part == Part::kDamper ? kNumCorners : 0) + static_cast<int>(fault.corner);
+  const double delta = std::log1p(-fault.reduction);
+  return delta * delta * information(j, j);
+}
+
+// eq. 9.14's null mean of a part's statistic, E[1 + T² / ν] E[F(1, m)] =
+// (1 + (p - 1) / (ν - p)) m / (m - 2).
+double PartStatisticMean(int p, double nu) {
+  const double m = nu - p + 1;
+  return (1 + (p - 1) / (nu - p)) * m / (m - 2);
+}
+
+// Over healthy records, each part's sensitivity statistic against its null mean
+// (eq. 9.14), and the directional false alarms by the part that raised them.
+void PrintPartsOnHealthyRecords(const std::vector<Decision>& healthy,
+                                const ChangeModel& model) {
+  std::string line =
+      "\nHealthy records: each part's statistic (eq. 9.8), mean over eq. 9.14's mean, "
+      "and the directional alarms it raised:";
+  for (const std::string& name : model.parts) {
+    double mean = 0;
+    int alarms = 0;
+    for (const Decision& d : healthy) {
+      for (const PartSensitivity& part : d.parts) {
+        if (part.part != name) continue;
+        mean += part.chi2 / PartStatisticMean(d.dof, d.covariance_dof) / healthy.size();
+      }
+      alarms += d.directional && d.parts.front().part == name;
+    }
+    line += fmt::format(" {} {:.2f}, {};", name, mean, alarms);
+  }
+  fmt::print("{}\n", line);
+}
+
+struct Case {
+  std::string name;
+  std::vector<Fault> faults;
+};
+
+std::vector<Case> Cases() {
+  std::vector<Case> cases = {{"healthy", {}}};
+  for (const char* f :
+       {"FL:damper:0.25", "FL:damper:0.5", "FL:damper:0.8", "RR:damper:0.25",
+        "RR:damper:0.5", "RR:damper:0.8", "FL:spring:0.2", "RR:spring:0.2"}) {
+    cases.push_back({f, {ParseFault(f)}});
+  }
+  return cases;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const int seeds = std::max(5, std::atoi(argc > 1 ? argv[1] : "40"));
+  const std::string band = argc > 2 ? argv[2] : "body";
+  const double speed = argc > 3 ? std::atof(argv[3]) : 0.0;
+  if (argc > 4) record_seconds = std::atof(argv[4]);
+  MonitorOptions monitor = band == "ride" ? RideBandMonitorOptions() : MonitorOptions();
+  monitor.false_alarm = kFalseAlarm;
+  const Vehicle nominal = LoadVehicle("reference");
+  const SensorLayout layout = CornerLayout(nominal);
+  const RoadOptions road = speed > 0 ? ParseRoad("iso8608:C", speed) : RoadOptions();
+
+  SimulationOptions options;
+  options.noise_snr_db = 30;
+  options.duration = record_seconds;
+  // The healthy case has more records, for its false alarms.
+  const int healthy_records = kHealthyFactor * seeds;
+  std::vector<MonitorReference> references(healthy_records);
+  internal::ParallelFor(healthy_records, [&](int k) {
+    SimulationOptions o = options;
+    o.seed = 3000 + k;
+    const Eigen::MatrixXd y = problems::SimulatedRecord(nominal, layout, o);
+    references[k] =
+        BuildMonitorReference(y, problems::SimulatedRecordInfo(layout, o, y), monitor);
+  });
+  // The change model and the projectors depend on a reference only through its geometry.
+  const ChangeModel model = MakeChangeModel(references[0], nominal, layout, speed);
+  const Eigen::MatrixXd healthy_projector =
+      internal::ModelProjector(nominal, layout, road, references[0], monitor.order);
+  InformationBoundOptions bound_options;
+  bound_options.duration = record_seconds;
+  bound_options.band_low_hz = monitor.band_low_hz;
+  bound_options.band_high_hz = monitor.band_high_hz;
+  bound_options.unknown_input_correlation = true;
+  const Eigen::MatrixXd information =
+      ComputeInformationBound(nominal, layout, road, bound_options).covariance.inverse();
+  const double bound_lambda = BoundNoncentralityForGoal();
+
+  fmt::print(
+      "{} band, test records {}, {} s, 30 dB, {} per fault and {} healthy, each against "
+      "its own standing reference; false-alarm rate {}. The Neyman-Pearson bound "
+      "reaches {:.0f} % at λ = {:.2f}. Each cell \"predicted / seen\".\n\n",
+      band, speed > 0 ? fmt::format("on ISO 8608 C at {} m/s", speed) : "standing",
+      record_seconds, seeds, healthy_records, kFalseAlarm, 100 * kGoal, bound_lambda);
+  fmt::print(
+      "| records | median λ (eq. 9.11) | the residual along μ over |μ|, mean | "
+      "Neyman-Pearson bound (eq. 9.12), mean | the records' own λ (eq. 9.12b) | record "
+      "length for the bound's {:.0f} %, median [s] | omnibus test (eq. 9.5): alarms | "
+      "at the right part | directional alarm (eq. 9.15): alarms | at the right part |\n"
+      "|---|---|---|---|---|---|---|---|---|---|\n",
+      100 * kGoal);
+  std::vector<Decision> healthy;
+  for (const Case& c : Cases()) {
+    const int n = c.faults.empty() ? healthy_records : seeds;
+    const std::string part =
+        c.faults.empty() ? "" : ParameterName(c.faults[0].corner, c.faults[0].part);
+    const Eigen::MatrixXd faulty_projector = internal::ModelProjector(
+        ApplyFaults(nominal, c.faults), layout, road, references[0], monitor.order);
+    std::vector<double> lambda(n), bound(n), along(n);
+    std::vector<std::array<double, 4>> predicted(n);
+    std::vector<Decision> seen(n);
+    internal::ParallelFor(n, [&](int k) {
+      SimulationOptions o = options;
+      o.seed = 100 + k;
+      o.road = road;
+      o.faults = c.faults;
+      const Eigen::MatrixXd y = problems::SimulatedRecord(nominal, layout, o);
+      const MonitorReference& reference = references[k];
+      MonitorResult test = TestRecording(
+          reference, y, problems::SimulatedRecordInfo(layout, o, y), monitor);
+      if (speed > 0) {
+        test = ShiftResidual(test, SpeedShift(reference, nominal, layout, 0, speed));
+      }
+      const ChangeLocation location = LocateChange(reference, test, model);
+      const double threshold = location.threshold;
+      seen[k] = Decide(test, location.parts, part, threshold);
+      const Eigen::VectorXd mu =
+          LimitResidual(reference, faulty_projector, healthy_projector);
+      lambda[k] = Noncentrality(test, mu);
+      along[k] = c.faults.empty() ? 0 : AlongTheLimit(test, mu);
+      bound[k] = NormalCdf(std::sqrt(lambda[k]) - NormalQuantile(1 - kFalseAlarm));
+      predicted[k] =
+          PredictedRates(reference, test, mu, model, part, threshold, 7000 + k);
+    });
+    std::array<double, 4> predicted_sum{};
+    std::array<int, 4> seen_sum{};
+    std::vector<double> length;
+    for (int k = 0; k < n; ++k) {
+      for (int j = 0; j < 4; ++j) predicted_sum[j] += predicted[k][j];
+      seen_sum[0] += seen[k].omnibus;
+      seen_sum[1] += seen[k].omnibus_located;
+      seen_sum[2] += seen[k].directional;
+      seen_sum[3] += seen[k].directional_located;
+      if (lambda[k] > 0) length.push_back(record_seconds * bound_lambda / lambda[k]);
+    }
+    auto cell = [&](int j) {
+      if (part.empty() && j % 2 == 1) return std::string("-");
+      return fmt::format("{:.1f} / {}", predicted_sum[j], seen_sum[j]);
+    };
+    const auto mean = [n](const std::vector<double>& x) {
+      return std::accumulate(x.begin(), x.end(), 0.0) / n;
+    };
+    fmt::print("| {} ({}) | {:.2f} | {} | {:.3f} | {} | {} | {} | {} | {} | {} |\n",
+               c.name, n, internal::Median(lambda),
+               part.empty() ? "-" : fmt::format("{:.2f}", mean(along)), mean(bound),
+               part.empty()
+                   ? "-"
+                   : fmt::format("{:.0f}", DataNoncentrality(information, c.faults[0])),
+               length.empty() ? "-" : fmt::format("{:.0f}", internal::Median(length)),
+               cell(0), cell(1), cell(2), cell(3));
+    if (part.empty()) healthy = seen;
+  }
+  PrintPartsOnHealthyRecords(healthy, model);
+  return 0;
+}
