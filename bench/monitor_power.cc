@@ -1,14 +1,16 @@
 // How much power the subspace test's residual holds for a fault, against what the
-// monitor finds (docs/monitor.md §6, eqs. 9.11-9.13). For each single fault: the
+// monitor finds (docs/monitor.md §6, eqs. 9.11-9.15). For each single fault: the
 // residual a faulty car shows in the limit of a long record, μ = vec(Sᵀ (P_f - P_0) U1)
 // with P the model's projector (eq. 9.6) at the record's speed; its noncentrality
-// λ = μᵀ Σ⁻¹ μ against each test's own covariance; the Neyman-Pearson bound on the
-// power of any test of this residual, Φ(√λ - z_α); the alarms and the alarms at the
-// right part that the test and its sensitivity test (eqs. 9.5, 9.8) give for a
-// Gaussian residual of that mean and covariance (Monte Carlo), against what they gave
-// on the simulated records; and the record length at which the bound reaches 95 %.
-// Each test record (seed 100 + k, the fault's) has a standing healthy reference of its
-// own (seed 3000 + k), so that the records are independent draws. Prints Markdown.
+// λ = μᵀ Σ⁻¹ μ against each test's own covariance, and the same fault's in the records
+// themselves (their Whittle information); the Neyman-Pearson bound on the power of any
+// test of this residual, Φ(√λ - z_α), and the record length at which it reaches 95 %;
+// the alarms and the alarms at the right part of the omnibus test (eq. 9.5) and of the
+// directional alarm (eq. 9.15), predicted for a Gaussian residual of that mean and a
+// Wishart covariance (Monte Carlo) and seen on the simulated records; and, over the
+// healthy records, each part's statistic against its null mean (eq. 9.14). Each test
+// record (seed 100 + k, the fault's) has a standing healthy reference of its own (seed
+// 3000 + k), so that the records are independent draws. Prints Markdown.
 // Usage: monitor_power [seeds=40 [band=body|ride [speed=0 [SECONDS=600]]]]
 //        (speed > 0: the test records on ISO 8608 C at that speed, m/s, with the
 //        nominal model's speed shift taken out, eq. 9.9; SECONDS: every record's
@@ -42,7 +44,7 @@ using namespace suspcal;
 
 constexpr double kFalseAlarm = 0.01;
 constexpr double kGoal = 0.95;
-double record_seconds = 600;       // every record's duration
+double record_seconds = 600;       // every record's duration, s; set before any thread
 constexpr int kDraws = 2000;       // Monte Carlo draws of the residual per record
 constexpr int kHealthyFactor = 4;  // healthy records per faulty case's
 
