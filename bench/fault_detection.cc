@@ -26,6 +26,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "internal/parallel.h"
@@ -297,6 +298,50 @@ void WriteSvg(const std::string& path, const std::string& title,
   std::ofstream(path) << svg;
 }
 
+// The runs of each case, [first, last) in `cases` (the healthy ones, then each fault's).
+std::vector<std::pair<size_t, size_t>> FaultGroups(
+    const std::vector<std::vector<Fault>>& cases) {
+  std::vector<std::pair<size_t, size_t>> groups;
+  for (size_t first = 0; first < cases.size();) {
+    size_t last = first;
+    while (last < cases.size() && cases[last].size() == cases[first].size() &&
+           (cases[first].empty() ||
+            (cases[last][0].corner == cases[first][0].corner &&
+             cases[last][0].part == cases[first][0].part &&
+             cases[last][0].reduction == cases[first][0].reduction))) {
+      ++last;
+    }
+    groups.emplace_back(first, last);
+    first = last;
+  }
+  return groups;
+}
+
+// The directional alarm along the parts' curves (docs/monitor.md eq. 9.15) of each
+// car's test against its own reference.
+void PrintDirectionalAlarms(const std::vector<Run>& tests,
+                            const std::vector<std::vector<Fault>>& cases) {
+  std::printf(
+      "\nThe directional alarm (docs/monitor.md eq. 9.15), each car's own reference:\n\n"
+      "| fault | vehicles tested | directional alarms | pointing to the right part |\n"
+      "|---|---|---|---|\n");
+  for (const auto& [first, last] : FaultGroups(cases)) {
+    int tested = 0, alarms = 0, located = 0;
+    for (size_t k = first; k < last; ++k) {
+      const Run& t = tests[k];
+      if (!t.self_tested) continue;
+      ++tested;
+      alarms += t.self_location.alarm;
+      located += t.self_location.alarm && !t.faults.empty() &&
+                 t.self_location.points_to == PartName(t.faults[0]);
+    }
+    const bool healthy = cases[first].empty();
+    std::printf("| %s | %d | %d | %s |\n",
+                healthy ? "healthy (no alarm)" : FaultToString(cases[first][0]).c_str(),
+                tested, alarms, healthy ? "-" : std::to_string(located).c_str());
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -362,15 +407,7 @@ int main(int argc, char** argv) {
       "nominal values | monitor, fleet reference: alarms | pointing to the right part "
       "| monitor, own reference: alarms | pointing to the right part |\n"
       "|---|---|---|---|---|---|---|---|\n");
-  for (size_t first = 0; first < tests.size();) {
-    size_t last = first;
-    while (last < tests.size() && cases[last].size() == cases[first].size() &&
-           (cases[first].empty() ||
-            (cases[last][0].corner == cases[first][0].corner &&
-             cases[last][0].part == cases[first][0].part &&
-             cases[last][0].reduction == cases[first][0].reduction))) {
-      ++last;
-    }
+  for (const auto& [first, last] : FaultGroups(cases)) {
     int with_baseline = 0, with_nominal = 0, alarms = 0, located = 0, self_alarms = 0,
         self_located = 0;
     for (size_t k = first; k < last; ++k) {
@@ -399,8 +436,8 @@ int main(int argc, char** argv) {
         last - first, with_baseline, with_nominal, alarms,
         healthy ? "-" : std::to_string(located).c_str(), self_alarms,
         healthy ? "-" : std::to_string(self_located).c_str());
-    first = last;
   }
+  PrintDirectionalAlarms(tests, cases);
   int untested = 0;
   for (const Run& t : tests) untested += !t.self_tested;
   std::printf(
