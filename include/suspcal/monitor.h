@@ -187,10 +187,11 @@ ChangeModel MakeChangeModel(const MonitorReference& reference, const Vehicle& no
                             const SensorLayout& layout, double speed = 0);
 
 // Which corner's spring or damper the change points to (eqs. 9.7-9.10): for each part,
-// the change that best explains the residual and the chi²(1) statistic of that
-// explanation, by `test`. Throws Error (bad input) when the change model was made for
-// another geometry or the result is not of this reference, and Error (computation) when
-// the result's covariance is not positive definite.
+// the change that best explains the residual and the statistic of that explanation, by
+// `test`, with its p-value (eq. 9.14); and the directional alarm over the eight parts
+// at the result's false-alarm rate (eq. 9.15). Throws Error (bad input) when the change
+// model was made for another geometry or the result is not of this reference, and Error
+// (computation) when the result's covariance is not positive definite.
 ChangeLocation LocateChange(const MonitorReference& reference,
                             const MonitorResult& result, const ChangeModel& model,
                             LocationTest test = LocationTest::kSensitivity);
