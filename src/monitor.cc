@@ -784,10 +784,10 @@ double MonitorThreshold(int dof, double covariance_dof, double false_alarm) {
 
 double LocationPValue(double chi2, int dof, double covariance_dof, int free_directions) {
   if (!(dof >= 1 && free_directions >= 0 && free_directions < dof &&
-        covariance_dof > dof)) {
+        covariance_dof > dof - 1)) {
     ThrowBadInput(fmt::format(
-        "a location statistic needs 0 <= free directions < dof < covariance dof, got "
-        "{}, {} and {}",
+        "a location statistic needs 0 <= free directions < dof and more than dof - 1 "
+        "degrees of freedom of its covariance, got {}, {} and {}",
         free_directions, dof, covariance_dof));
   }
   if (!(chi2 > 0)) return 1;

@@ -565,7 +565,7 @@ TEST(MonitorStatistics, TheLocationTailIsThatOfAnEstimatedCovariance) {
   // A long record: chi²(1).
   EXPECT_NEAR(LocationPValue(6.635, 32, 1e7), 0.01, 1e-4);
   EXPECT_DOUBLE_EQ(LocationPValue(0, 12, 60), 1.0);
-  EXPECT_THROW(LocationPValue(5, 12, 12), Error);      // nu must exceed dof
+  EXPECT_THROW(LocationPValue(5, 12, 11), Error);      // nu must exceed dof - 1
   EXPECT_THROW(LocationPValue(5, 12, 60, 12), Error);  // a direction must be left
   EXPECT_THROW(DirectionalThreshold(12, 60, 0.01, 0), Error);
   // The tail's integral is the statistic's mean, (m / (m' - 2)) (nu - 1) / (nu - q - 1).

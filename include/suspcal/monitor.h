@@ -234,7 +234,7 @@ double MonitorPValue(double chi2, int dof, double covariance_dof);
 double MonitorThreshold(int dof, double covariance_dof, double false_alarm);
 
 // The p-value of one part's location statistic (eqs. 9.8, 9.10) with no change of the
-// part, the test's covariance estimated with nu = `covariance_dof` (> dof) degrees of
+// part, the test's covariance estimated with nu = `covariance_dof` (> dof - 1) degrees of
 // freedom (eq. 9.14): in the linear limit the statistic is (m / m') F(1, m') / (1 - b),
 // m = nu - dof + 1, m' = nu - p' + 1, b ~ Beta((p' - 1) / 2, (nu - p' + 2) / 2)
 // independent of the F, where p' = dof - free_directions are the residual's dimensions
