@@ -100,6 +100,11 @@ struct Decision {
   std::vector<PartSensitivity> parts;  // the sensitivity tests, largest first
   int dof = 0;                         // p
   double covariance_dof = 0;           // ν
+
+  // The four in the tables' order, to be counted.
+  std::array<int, 4> Flags() const {
+    return {omnibus, omnibus_located, directional, directional_located};
+  }
 };
 
 // From the parts' statistics, largest first, and the directional threshold
@@ -154,14 +159,13 @@ std::array<double, 4> PredictedRates(const MonitorReference& reference,
     draw.residual = l * z;
     draw.chi2 = m * a.triangularView<Eigen::Lower>().solve(z).squaredNorm();
     draw.alarm = draw.chi2 > draw.threshold;
-    const Decision decision = Decide(
-        draw,
-        internal::LocationStatistics(reference, draw, model, LocationTest::kSensitivity),
-        part, threshold);
-    rates[0] += decision.omnibus;
-    rates[1] += decision.omnibus_located;
-    rates[2] += decision.directional;
-    rates[3] += decision.directional_located;
+    const std::array<int, 4> flags =
+        Decide(draw,
+               internal::LocationStatistics(reference, draw, model,
+                                            LocationTest::kSensitivity),
+               part, threshold)
+            .Flags();
+    for (int j = 0; j < 4; ++j) rates[j] += flags[j];
   }
   for (double& r : rates) r /= kDraws;
   return rates;
@@ -261,6 +265,7 @@ int main(int argc, char** argv) {
   const Eigen::MatrixXd information =
       ComputeInformationBound(nominal, layout, road, bound_options).covariance.inverse();
   const double bound_lambda = BoundNoncentralityForGoal();
+  const double z_alarm = NormalQuantile(1 - kFalseAlarm);
 
   fmt::print(
       "{} band, test records {}, {} s, 30 dB, {} per fault and {} healthy, each against "
@@ -304,7 +309,7 @@ int main(int argc, char** argv) {
           LimitResidual(reference, faulty_projector, healthy_projector);
       lambda[k] = Noncentrality(test, mu);
       along[k] = c.faults.empty() ? 0 : AlongTheLimit(test, mu);
-      bound[k] = NormalCdf(std::sqrt(lambda[k]) - NormalQuantile(1 - kFalseAlarm));
+      bound[k] = NormalCdf(std::sqrt(lambda[k]) - z_alarm);
       predicted[k] =
           PredictedRates(reference, test, mu, model, part, threshold, 7000 + k);
     });
@@ -312,11 +317,11 @@ int main(int argc, char** argv) {
     std::array<int, 4> seen_sum{};
     std::vector<double> length;
     for (int k = 0; k < n; ++k) {
-      for (int j = 0; j < 4; ++j) predicted_sum[j] += predicted[k][j];
-      seen_sum[0] += seen[k].omnibus;
-      seen_sum[1] += seen[k].omnibus_located;
-      seen_sum[2] += seen[k].directional;
-      seen_sum[3] += seen[k].directional_located;
+      const std::array<int, 4> flags = seen[k].Flags();
+      for (int j = 0; j < 4; ++j) {
+        predicted_sum[j] += predicted[k][j];
+        seen_sum[j] += flags[j];
+      }
       if (lambda[k] > 0) length.push_back(record_seconds * bound_lambda / lambda[k]);
     }
     auto cell = [&](int j) {
