@@ -11,10 +11,13 @@
 // healthy records, each part's statistic against its null mean (eq. 9.14). Each test
 // record (seed 100 + k, the fault's) has a standing healthy reference of its own (seed
 // 3000 + k), so that the records are independent draws. Prints Markdown.
-// Usage: monitor_power [seeds=40 [band=body|ride [speed=0 [SECONDS=600]]]]
+// Usage: monitor_power [seeds=40 [band=body|ride [speed=0 [SECONDS=600
+//                      [ORDER NULL ROWS [BLOCKS [ORDER2]]]]]]]
 //        (speed > 0: the test records on ISO 8608 C at that speed, m/s, with the
 //        nominal model's speed shift taken out, eq. 9.9; SECONDS: every record's
-//        duration)
+//        duration; ORDER, NULL, ROWS, BLOCKS: the test's order, null vectors, block
+//        rows and data blocks in place of the band's; ORDER2: a second test at that
+//        order, the directional alarm then taken over both tests' sixteen parts)
 #include <fmt/format.h>
 
 #include <Eigen/Cholesky>
@@ -123,6 +126,23 @@ Decision Decide(const MonitorResult& test, std::vector<PartSensitivity> parts,
   return d;
 }
 
+// The directional alarm over the parts of several tests of one record (eq. 9.15 with
+// Šidák's level for all their parts): raised when a part's p-value (eq. 9.14) is below
+// 1 - (1 - α)^(1 / parts), pointing to the part of the smallest.
+std::array<int, 2> JointDirectionalAlarm(const std::vector<ChangeLocation>& locations,
+                                         const std::string& part) {
+  const PartSensitivity* best = nullptr;
+  int parts = 0;
+  for (const ChangeLocation& location : locations) {
+    for (const PartSensitivity& p : location.parts) {
+      ++parts;
+      if (best == nullptr || p.p_value < best->p_value) best = &p;
+    }
+  }
+  const bool alarm = best->p_value < -std::expm1(std::log1p(-kFalseAlarm) / parts);
+  return {alarm, alarm && best->part == part};
+}
+
 // The four rates over draws of the Gaussian-Wishart model of eq. 9.5b (eq. 9.13): the
 // residual N(μ, Σ) and its covariance's estimate W(Σ, ν) / ν, with Σ the test's (as
 // estimated) and |Σ^(-1/2) μ|² the unbiased λ of Noncentrality. In Σ's whitened
@@ -194,9 +214,12 @@ double PartStatisticMean(int p, double nu) {
 // (eq. 9.14), and the directional false alarms by the part that raised them.
 void PrintPartsOnHealthyRecords(const std::vector<Decision>& healthy,
                                 const ChangeModel& model) {
-  std::string line =
-      "\nHealthy records: each part's statistic (eq. 9.8), mean over eq. 9.14's mean, "
-      "and the directional alarms it raised:";
+  std::vector<double> nu;
+  for (const Decision& d : healthy) nu.push_back(d.covariance_dof);
+  std::string line = fmt::format(
+      "\nHealthy records (p = {}, median ν = {:.1f}): each part's statistic (eq. 9.8), "
+      "mean over eq. 9.14's mean, and the directional alarms it raised:",
+      healthy.front().dof, internal::Median(nu));
   for (const std::string& name : model.parts) {
     double mean = 0;
     int alarms = 0;
@@ -235,7 +258,20 @@ int main(int argc, char** argv) {
   const double speed = argc > 3 ? std::atof(argv[3]) : 0.0;
   if (argc > 4) record_seconds = std::atof(argv[4]);
   MonitorOptions monitor = band == "ride" ? RideBandMonitorOptions() : MonitorOptions();
+  if (argc > 7) {
+    monitor.order = std::atoi(argv[5]);
+    monitor.null_vectors = std::atoi(argv[6]);
+    monitor.block_rows = std::atoi(argv[7]);
+  }
+  if (argc > 8) monitor.blocks = std::atoi(argv[8]);
+  MonitorOptions second = monitor;
+  second.order = argc > 9 ? std::atoi(argv[9]) : 0;
   monitor.false_alarm = kFalseAlarm;
+  std::string invalid;
+  if (!monitor.IsValid(&invalid)) {
+    fmt::print(stderr, "monitor_power: {}\n", invalid);
+    return 2;
+  }
   const Vehicle nominal = LoadVehicle("reference");
   const SensorLayout layout = CornerLayout(nominal);
   const RoadOptions road = speed > 0 ? ParseRoad("iso8608:C", speed) : RoadOptions();
@@ -246,15 +282,20 @@ int main(int argc, char** argv) {
   // The healthy case has more records, for its false alarms.
   const int healthy_records = kHealthyFactor * seeds;
   std::vector<MonitorReference> references(healthy_records);
+  std::vector<MonitorReference> second_references(second.order > 0 ? healthy_records : 0);
   internal::ParallelFor(healthy_records, [&](int k) {
     SimulationOptions o = options;
     o.seed = 3000 + k;
     const Eigen::MatrixXd y = problems::SimulatedRecord(nominal, layout, o);
-    references[k] =
-        BuildMonitorReference(y, problems::SimulatedRecordInfo(layout, o, y), monitor);
+    const RecordingInfo info = problems::SimulatedRecordInfo(layout, o, y);
+    references[k] = BuildMonitorReference(y, info, monitor);
+    if (second.order > 0) second_references[k] = BuildMonitorReference(y, info, second);
   });
   // The change model and the projectors depend on a reference only through its geometry.
   const ChangeModel model = MakeChangeModel(references[0], nominal, layout, speed);
+  const ChangeModel second_model =
+      second.order > 0 ? MakeChangeModel(second_references[0], nominal, layout, speed)
+                       : ChangeModel();
   const Eigen::MatrixXd healthy_projector =
       internal::ModelProjector(nominal, layout, road, references[0], monitor.order);
   InformationBoundOptions bound_options;
@@ -268,18 +309,24 @@ int main(int argc, char** argv) {
   const double z_alarm = NormalQuantile(1 - kFalseAlarm);
 
   fmt::print(
-      "{} band, test records {}, {} s, 30 dB, {} per fault and {} healthy, each against "
-      "its own standing reference; false-alarm rate {}. The Neyman-Pearson bound "
-      "reaches {:.0f} % at λ = {:.2f}. Each cell \"predicted / seen\".\n\n",
-      band, speed > 0 ? fmt::format("on ISO 8608 C at {} m/s", speed) : "standing",
+      "{} band (order {}, {} null vectors, {} block rows, {} blocks), test records {}, {} "
+      "s, 30 dB, {} per fault and {} healthy, each against its own standing reference; "
+      "false-alarm rate {}. The Neyman-Pearson bound reaches {:.0f} % at λ = {:.2f}. "
+      "Each cell \"predicted / seen\".\n\n",
+      band, monitor.order, monitor.null_vectors, references[0].block_rows, monitor.blocks,
+      speed > 0 ? fmt::format("on ISO 8608 C at {} m/s", speed) : "standing",
       record_seconds, seeds, healthy_records, kFalseAlarm, 100 * kGoal, bound_lambda);
   fmt::print(
       "| records | median λ (eq. 9.11) | the residual along μ over |μ|, mean | "
       "Neyman-Pearson bound (eq. 9.12), mean | the records' own λ (eq. 9.12b) | record "
       "length for the bound's {:.0f} %, median [s] | omnibus test (eq. 9.5): alarms | "
-      "at the right part | directional alarm (eq. 9.15): alarms | at the right part |\n"
-      "|---|---|---|---|---|---|---|---|---|---|\n",
-      100 * kGoal);
+      "at the right part | directional alarm (eq. 9.15): alarms | at the right part |{}\n"
+      "|---|---|---|---|---|---|---|---|---|---|{}\n",
+      100 * kGoal,
+      second.order > 0
+          ? fmt::format(" with order {} too: alarms | at the right part |", second.order)
+          : "",
+      second.order > 0 ? "---|---|" : "");
   std::vector<Decision> healthy;
   for (const Case& c : Cases()) {
     const int n = c.faults.empty() ? healthy_records : seeds;
@@ -290,6 +337,7 @@ int main(int argc, char** argv) {
     std::vector<double> lambda(n), bound(n), along(n);
     std::vector<std::array<double, 4>> predicted(n);
     std::vector<Decision> seen(n);
+    std::vector<std::array<int, 2>> joint(n);
     internal::ParallelFor(n, [&](int k) {
       SimulationOptions o = options;
       o.seed = 100 + k;
@@ -303,6 +351,16 @@ int main(int argc, char** argv) {
         test = ShiftResidual(test, SpeedShift(reference, nominal, layout, 0, speed));
       }
       const ChangeLocation location = LocateChange(reference, test, model);
+      if (second.order > 0) {
+        MonitorResult test2 = TestRecording(
+            second_references[k], y, problems::SimulatedRecordInfo(layout, o, y), second);
+        if (speed > 0) {
+          test2 = ShiftResidual(
+              test2, SpeedShift(second_references[k], nominal, layout, 0, speed));
+        }
+        joint[k] = JointDirectionalAlarm(
+            {location, LocateChange(second_references[k], test2, second_model)}, part);
+      }
       const double threshold = location.threshold;
       seen[k] = Decide(test, location.parts, part, threshold);
       const Eigen::VectorXd mu =
@@ -316,7 +374,10 @@ int main(int argc, char** argv) {
     std::array<double, 4> predicted_sum{};
     std::array<int, 4> seen_sum{};
     std::vector<double> length;
+    std::array<int, 2> joint_sum{};
     for (int k = 0; k < n; ++k) {
+      joint_sum[0] += joint[k][0];
+      joint_sum[1] += joint[k][1];
       const std::array<int, 4> flags = seen[k].Flags();
       for (int j = 0; j < 4; ++j) {
         predicted_sum[j] += predicted[k][j];
@@ -331,14 +392,18 @@ int main(int argc, char** argv) {
     const auto mean = [n](const std::vector<double>& x) {
       return std::accumulate(x.begin(), x.end(), 0.0) / n;
     };
-    fmt::print("| {} ({}) | {:.2f} | {} | {:.3f} | {} | {} | {} | {} | {} | {} |\n",
+    const std::string joint_cells =
+        second.order == 0   ? ""
+        : part.empty() ? fmt::format(" {} | - |", joint_sum[0])
+                       : fmt::format(" {} | {} |", joint_sum[0], joint_sum[1]);
+    fmt::print("| {} ({}) | {:.2f} | {} | {:.3f} | {} | {} | {} | {} | {} | {} |{}\n",
                c.name, n, internal::Median(lambda),
                part.empty() ? "-" : fmt::format("{:.2f}", mean(along)), mean(bound),
                part.empty()
                    ? "-"
                    : fmt::format("{:.0f}", DataNoncentrality(information, c.faults[0])),
                length.empty() ? "-" : fmt::format("{:.0f}", internal::Median(length)),
-               cell(0), cell(1), cell(2), cell(3));
+               cell(0), cell(1), cell(2), cell(3), joint_cells);
     if (part.empty()) healthy = seen;
   }
   PrintPartsOnHealthyRecords(healthy, model);
