@@ -317,7 +317,7 @@ int main(int argc, char** argv) {
       speed > 0 ? fmt::format("on ISO 8608 C at {} m/s", speed) : "standing",
       record_seconds, seeds, healthy_records, kFalseAlarm, 100 * kGoal, bound_lambda);
   fmt::print(
-      "| records | median λ (eq. 9.11) | the residual along μ over |μ|, mean | "
+      "| records | median λ (eq. 9.11) | the residual along μ over ‖μ‖, mean | "
       "Neyman-Pearson bound (eq. 9.12), mean | the records' own λ (eq. 9.12b) | record "
       "length for the bound's {:.0f} %, median [s] | omnibus test (eq. 9.5): alarms | "
       "at the right part | directional alarm (eq. 9.15): alarms | at the right part |{}\n"
