@@ -12,12 +12,13 @@
 // record (seed 100 + k, the fault's) has a standing healthy reference of its own (seed
 // 3000 + k), so that the records are independent draws. Prints Markdown.
 // Usage: monitor_power [seeds=40 [band=body|ride [speed=0 [SECONDS=600
-//                      [ORDER NULL ROWS [BLOCKS [ORDER2]]]]]]]
+//                      [ORDER NULL ROWS [BLOCKS [ORDERS]]]]]]]
 //        (speed > 0: the test records on ISO 8608 C at that speed, m/s, with the
 //        nominal model's speed shift taken out, eq. 9.9; SECONDS: every record's
 //        duration; ORDER, NULL, ROWS, BLOCKS: the test's order, null vectors, block
-//        rows and data blocks in place of the band's; ORDER2: a second test at that
-//        order, the directional alarm then taken over both tests' sixteen parts)
+//        rows and data blocks in place of the band's; ORDERS, as 10 or 6,10: more
+//        tests at those orders, the directional alarm then taken over all the tests'
+//        parts)
 #include <fmt/format.h>
 
 #include <Eigen/Cholesky>
@@ -264,13 +265,24 @@ int main(int argc, char** argv) {
     monitor.block_rows = std::atoi(argv[7]);
   }
   if (argc > 8) monitor.blocks = std::atoi(argv[8]);
-  MonitorOptions second = monitor;
-  second.order = argc > 9 ? std::atoi(argv[9]) : 0;
+  // The further tests' options: the first's at other orders.
+  std::vector<MonitorOptions> more;
+  for (std::string list = argc > 9 ? argv[9] : ""; !list.empty();) {
+    const size_t comma = list.find(',');
+    more.push_back(monitor);
+    more.back().order = std::atoi(list.substr(0, comma).c_str());
+    list = comma == std::string::npos ? "" : list.substr(comma + 1);
+  }
   monitor.false_alarm = kFalseAlarm;
-  std::string invalid;
-  if (!monitor.IsValid(&invalid)) {
-    fmt::print(stderr, "monitor_power: {}\n", invalid);
-    return 2;
+  for (MonitorOptions& o : more) o.false_alarm = kFalseAlarm;
+  std::vector<MonitorOptions> all = more;
+  all.push_back(monitor);
+  for (const MonitorOptions& o : all) {
+    std::string invalid;
+    if (!o.IsValid(&invalid)) {
+      fmt::print(stderr, "monitor_power: {}\n", invalid);
+      return 2;
+    }
   }
   const Vehicle nominal = LoadVehicle("reference");
   const SensorLayout layout = CornerLayout(nominal);
@@ -282,20 +294,26 @@ int main(int argc, char** argv) {
   // The healthy case has more records, for its false alarms.
   const int healthy_records = kHealthyFactor * seeds;
   std::vector<MonitorReference> references(healthy_records);
-  std::vector<MonitorReference> second_references(second.order > 0 ? healthy_records : 0);
+  // more_references[t][k]: record k's reference for the further test t.
+  std::vector<std::vector<MonitorReference>> more_references(
+      more.size(), std::vector<MonitorReference>(healthy_records));
   internal::ParallelFor(healthy_records, [&](int k) {
     SimulationOptions o = options;
     o.seed = 3000 + k;
     const Eigen::MatrixXd y = problems::SimulatedRecord(nominal, layout, o);
     const RecordingInfo info = problems::SimulatedRecordInfo(layout, o, y);
     references[k] = BuildMonitorReference(y, info, monitor);
-    if (second.order > 0) second_references[k] = BuildMonitorReference(y, info, second);
+    for (size_t t = 0; t < more.size(); ++t)
+      more_references[t][k] = BuildMonitorReference(y, info, more[t]);
   });
   // The change model and the projectors depend on a reference only through its geometry.
   const ChangeModel model = MakeChangeModel(references[0], nominal, layout, speed);
-  const ChangeModel second_model =
-      second.order > 0 ? MakeChangeModel(second_references[0], nominal, layout, speed)
-                       : ChangeModel();
+  std::vector<ChangeModel> more_models;
+  std::string more_orders;
+  for (size_t t = 0; t < more.size(); ++t) {
+    more_models.push_back(MakeChangeModel(more_references[t][0], nominal, layout, speed));
+    more_orders += fmt::format("{}{}", t > 0 ? ", " : "", more[t].order);
+  }
   const Eigen::MatrixXd healthy_projector =
       internal::ModelProjector(nominal, layout, road, references[0], monitor.order);
   InformationBoundOptions bound_options;
@@ -309,9 +327,10 @@ int main(int argc, char** argv) {
   const double z_alarm = NormalQuantile(1 - kFalseAlarm);
 
   fmt::print(
-      "{} band (order {}, {} null vectors, {} block rows, {} blocks), test records {}, {} "
-      "s, 30 dB, {} per fault and {} healthy, each against its own standing reference; "
-      "false-alarm rate {}. The Neyman-Pearson bound reaches {:.0f} % at λ = {:.2f}. "
+      "{} band (order {}, {} null vectors, {} block rows, {} blocks), test records {}, "
+      "{} s, 30 dB, {} per fault and {} healthy, each against its own standing "
+      "reference; false-alarm rate {}. The Neyman-Pearson bound reaches {:.0f} % at "
+      "λ = {:.2f}. "
       "Each cell \"predicted / seen\".\n\n",
       band, monitor.order, monitor.null_vectors, references[0].block_rows, monitor.blocks,
       speed > 0 ? fmt::format("on ISO 8608 C at {} m/s", speed) : "standing",
@@ -323,10 +342,10 @@ int main(int argc, char** argv) {
       "at the right part | directional alarm (eq. 9.15): alarms | at the right part |{}\n"
       "|---|---|---|---|---|---|---|---|---|---|{}\n",
       100 * kGoal,
-      second.order > 0
-          ? fmt::format(" with order {} too: alarms | at the right part |", second.order)
-          : "",
-      second.order > 0 ? "---|---|" : "");
+      more.empty()
+          ? ""
+          : fmt::format(" with order {} too: alarms | at the right part |", more_orders),
+      more.empty() ? "" : "---|---|");
   std::vector<Decision> healthy;
   for (const Case& c : Cases()) {
     const int n = c.faults.empty() ? healthy_records : seeds;
@@ -351,16 +370,17 @@ int main(int argc, char** argv) {
         test = ShiftResidual(test, SpeedShift(reference, nominal, layout, 0, speed));
       }
       const ChangeLocation location = LocateChange(reference, test, model);
-      if (second.order > 0) {
-        MonitorResult test2 = TestRecording(
-            second_references[k], y, problems::SimulatedRecordInfo(layout, o, y), second);
+      std::vector<ChangeLocation> locations = {location};
+      for (size_t t = 0; t < more.size(); ++t) {
+        const MonitorReference& r = more_references[t][k];
+        MonitorResult more_test =
+            TestRecording(r, y, problems::SimulatedRecordInfo(layout, o, y), more[t]);
         if (speed > 0) {
-          test2 = ShiftResidual(
-              test2, SpeedShift(second_references[k], nominal, layout, 0, speed));
+          more_test = ShiftResidual(more_test, SpeedShift(r, nominal, layout, 0, speed));
         }
-        joint[k] = JointDirectionalAlarm(
-            {location, LocateChange(second_references[k], test2, second_model)}, part);
+        locations.push_back(LocateChange(r, more_test, more_models[t]));
       }
+      if (!more.empty()) joint[k] = JointDirectionalAlarm(locations, part);
       const double threshold = location.threshold;
       seen[k] = Decide(test, location.parts, part, threshold);
       const Eigen::VectorXd mu =
@@ -393,7 +413,7 @@ int main(int argc, char** argv) {
       return std::accumulate(x.begin(), x.end(), 0.0) / n;
     };
     const std::string joint_cells =
-        second.order == 0   ? ""
+        more.empty()   ? ""
         : part.empty() ? fmt::format(" {} | - |", joint_sum[0])
                        : fmt::format(" {} | {} |", joint_sum[0], joint_sum[1]);
     fmt::print("| {} ({}) | {:.2f} | {} | {:.3f} | {} | {} | {} | {} | {} | {} |{}\n",
