@@ -330,8 +330,7 @@ int main(int argc, char** argv) {
       "{} band (order {}, {} null vectors, {} block rows, {} blocks), test records {}, "
       "{} s, 30 dB, {} per fault and {} healthy, each against its own standing "
       "reference; false-alarm rate {}. The Neyman-Pearson bound reaches {:.0f} % at "
-      "λ = {:.2f}. "
-      "Each cell \"predicted / seen\".\n\n",
+      "λ = {:.2f}. Each cell \"predicted / seen\".\n\n",
       band, monitor.order, monitor.null_vectors, references[0].block_rows, monitor.blocks,
       speed > 0 ? fmt::format("on ISO 8608 C at {} m/s", speed) : "standing",
       record_seconds, seeds, healthy_records, kFalseAlarm, 100 * kGoal, bound_lambda);
@@ -363,22 +362,21 @@ int main(int argc, char** argv) {
       o.road = road;
       o.faults = c.faults;
       const Eigen::MatrixXd y = problems::SimulatedRecord(nominal, layout, o);
+      const RecordingInfo info = problems::SimulatedRecordInfo(layout, o, y);
+      // The record tested against a standing reference, the speed's shift taken out.
+      const auto test_at_speed = [&](const MonitorReference& r,
+                                     const MonitorOptions& test_options) {
+        const MonitorResult result = TestRecording(r, y, info, test_options);
+        if (speed <= 0) return result;
+        return ShiftResidual(result, SpeedShift(r, nominal, layout, 0, speed));
+      };
       const MonitorReference& reference = references[k];
-      MonitorResult test = TestRecording(
-          reference, y, problems::SimulatedRecordInfo(layout, o, y), monitor);
-      if (speed > 0) {
-        test = ShiftResidual(test, SpeedShift(reference, nominal, layout, 0, speed));
-      }
+      const MonitorResult test = test_at_speed(reference, monitor);
       const ChangeLocation location = LocateChange(reference, test, model);
       std::vector<ChangeLocation> locations = {location};
       for (size_t t = 0; t < more.size(); ++t) {
         const MonitorReference& r = more_references[t][k];
-        MonitorResult more_test =
-            TestRecording(r, y, problems::SimulatedRecordInfo(layout, o, y), more[t]);
-        if (speed > 0) {
-          more_test = ShiftResidual(more_test, SpeedShift(r, nominal, layout, 0, speed));
-        }
-        locations.push_back(LocateChange(r, more_test, more_models[t]));
+        locations.push_back(LocateChange(r, test_at_speed(r, more[t]), more_models[t]));
       }
       if (!more.empty()) joint[k] = JointDirectionalAlarm(locations, part);
       const double threshold = location.threshold;
