@@ -23,6 +23,7 @@ struct MonitorArgs {
   MonitorOptions options;
   std::string band = "body";
   std::string location_test = "sensitivity";
+  std::string directional = "loss";
   std::string covariance;  // the band's when empty
   std::string output;
   std::string save_reference;  // the reference's analysis as a file
@@ -84,8 +85,14 @@ LocationTest LocationTestOf(const std::string& name) {
       fmt::format("--location-test must be sensitivity or min-max, got '{}'", name));
 }
 
+AlarmSide AlarmSideOf(const std::string& name) {
+  AlarmSide side;
+  if (ParseAlarmSide(name, &side)) return side;
+  ThrowBadInput(fmt::format("--directional must be loss or either, got '{}'", name));
+}
+
 // The table of the sensitivity test (eqs. 9.7-9.8) or of the min-max test (eq. 9.10),
-// with each part's separability, and the directional alarm (eq. 9.15).
+// with each part's separability, and the directional alarm (eqs. 9.15, 9.15b).
 std::string LocationReport(const ChangeLocation& location, double false_alarm) {
   const bool min_max = location.test == LocationTest::kMinMax;
   std::string out = fmt::format("  {:<22} {:>9} {:>9} {:>10}{}\n",
@@ -97,10 +104,10 @@ std::string LocationReport(const ChangeLocation& location, double false_alarm) {
     out += min_max ? fmt::format("  {:>12.3g}\n", p.separability) : "\n";
   }
   out += fmt::format(
-      "  Directional alarm (the largest part's chi2 against {:.2f}, the level for the "
+      "  Directional alarm (the largest {}'s chi2 against {:.2f}, the level for the "
       "largest of {} at a false-alarm rate of {:g}): {}\n",
-      location.threshold, location.parts.size(), false_alarm,
-      location.alarm ? "ALARM" : "no alarm");
+      location.side == AlarmSide::kLoss ? "loss" : "part", location.threshold,
+      location.parts.size(), false_alarm, location.alarm ? "ALARM" : "no alarm");
   out += location.points_to.empty()
              ? "  No alarm: the change points nowhere in particular.\n"
              : "  The change points to " + location.points_to + ".\n";
@@ -114,6 +121,7 @@ void Run(MonitorArgs& args, const CLI::App& cmd) {
   std::string error;
   if (!args.options.IsValid(&error)) ThrowBadInput(error);
   const LocationTest location_test = LocationTestOf(args.location_test);
+  const AlarmSide side = AlarmSideOf(args.directional);
   // Read before any work, so a bad vehicle file is refused at once.
   const std::optional<Vehicle> vehicle =
       args.vehicle.empty() ? std::nullopt
@@ -149,7 +157,8 @@ void Run(MonitorArgs& args, const CLI::App& cmd) {
       r = ShiftResidual(
           r, SpeedShift(reference, *vehicle, layout, reference_speed, args.speed));
     }
-    location = LocateChange(reference, r, *vehicle, layout, args.speed, location_test);
+    location =
+        LocateChange(reference, r, *vehicle, layout, args.speed, location_test, side);
   }
   std::cout << fmt::format(
       "Subspace test of {} against {} ({:g}-{:g} Hz analysed at {:g} Hz, {} block "
@@ -198,6 +207,11 @@ void AddMonitorCommand(CLI::App& root) {
                   "model's curve) or min-max (each part with the other seven free to "
                   "change too along their curves, with its separability; "
                   "docs/monitor.md §2)")
+      ->capture_default_str();
+  cmd->add_option("--directional", args->directional,
+                  "with --vehicle: the changes the directional alarm looks for, loss (a "
+                  "part's loss only, as calibrate flags) or either (a loss or a gain; "
+                  "docs/monitor.md eq. 9.15b)")
       ->capture_default_str();
   cmd->add_option("--speed", args->speed,
                   "the tested record's speed on the road, m/s, for the model (needs "
@@ -249,8 +263,8 @@ void AddMonitorCommand(CLI::App& root) {
       ->capture_default_str();
   cmd->add_option("-o,--output", args->output,
                   "write {chi2, dof, covariance_dof, p_value, threshold, alarm} (with "
-                  "--vehicle also directional_threshold, directional_alarm, points_to "
-                  "and sensitivity) as JSON");
+                  "--vehicle also directional_side, directional_threshold, "
+                  "directional_alarm, points_to and sensitivity) as JSON");
   cmd->callback([args, cmd] { Run(*args, *cmd); });
 }
 

@@ -317,12 +317,14 @@ std::vector<std::pair<size_t, size_t>> FaultGroups(
   return groups;
 }
 
-// The directional alarm along the parts' curves (docs/monitor.md eq. 9.15) of each
-// car's test against its own reference.
+// The directional alarm along the parts' curves for losses (docs/monitor.md eqs. 9.15,
+// 9.15b) of each car's test against its own reference, located by the part that
+// raised it.
 void PrintDirectionalAlarms(const std::vector<Run>& tests,
                             const std::vector<std::vector<Fault>>& cases) {
   std::printf(
-      "\nThe directional alarm (docs/monitor.md eq. 9.15), each car's own reference:\n\n"
+      "\nThe directional alarm for losses (docs/monitor.md eqs. 9.15, 9.15b), each car's "
+      "own reference:\n\n"
       "| fault | vehicles tested | directional alarms | pointing to the right part |\n"
       "|---|---|---|---|\n");
   for (const auto& [first, last] : FaultGroups(cases)) {
@@ -419,14 +421,17 @@ int main(int argc, char** argv) {
         with_nominal +=
             Correct(AssessHealth(t.calibration, nominal, HealthOptions()), t.faults);
       }
+      // The test's alarms (eq. 9.5), located by the part that explains the residual
+      // best, as the ROC locates them.
       if (t.tested && t.monitor.alarm) {
         ++alarms;
-        located += !t.faults.empty() && t.location.points_to == PartName(t.faults[0]);
+        located +=
+            !t.faults.empty() && t.location.parts.front().part == PartName(t.faults[0]);
       }
       if (t.self_tested && t.self_monitor.alarm) {
         ++self_alarms;
-        self_located +=
-            !t.faults.empty() && t.self_location.points_to == PartName(t.faults[0]);
+        self_located += !t.faults.empty() &&
+                        t.self_location.parts.front().part == PartName(t.faults[0]);
       }
     }
     const bool healthy = cases[first].empty();

@@ -12,13 +12,13 @@
 // record (seed 100 + k, the fault's) has a standing healthy reference of its own (seed
 // 3000 + k), so that the records are independent draws. Prints Markdown.
 // Usage: monitor_power [seeds=40 [band=body|ride [speed=0 [SECONDS=600
-//                      [ORDER NULL ROWS [BLOCKS [ORDERS]]]]]]]
+//                      [ORDER NULL ROWS [BLOCKS [ORDERS [COVARIANCE]]]]]]]]
 //        (speed > 0: the test records on ISO 8608 C at that speed, m/s, with the
 //        nominal model's speed shift taken out, eq. 9.9; SECONDS: every record's
 //        duration; ORDER, NULL, ROWS, BLOCKS: the test's order, null vectors, block
 //        rows and data blocks in place of the band's; ORDERS, as 10 or 6,10: more
 //        tests at those orders, the directional alarm then taken over all the tests'
-//        parts)
+//        parts, "" for none; COVARIANCE: bootstrap or first-order)
 #include <fmt/format.h>
 
 #include <Eigen/Cholesky>
@@ -101,20 +101,22 @@ double AlongTheLimit(const MonitorResult& test, const Eigen::VectorXd& mu) {
 struct Decision {
   bool omnibus = false, omnibus_located = false;
   bool directional = false, directional_located = false;
+  bool losses = false, losses_located = false;
   std::vector<PartSensitivity> parts;  // the sensitivity tests, largest first
   int dof = 0;                         // p
   double covariance_dof = 0;           // ν
 
-  // The four in the tables' order, to be counted.
-  std::array<int, 4> Flags() const {
-    return {omnibus, omnibus_located, directional, directional_located};
+  // The six in the tables' order, to be counted.
+  std::array<int, 6> Flags() const {
+    return {omnibus, omnibus_located, directional, directional_located,
+            losses,  losses_located};
   }
 };
 
 // From the parts' statistics, largest first, and the directional threshold
 // (eq. 9.15; DirectionalThreshold).
 Decision Decide(const MonitorResult& test, std::vector<PartSensitivity> parts,
-                const std::string& part, double threshold) {
+                const std::string& part, double threshold, double loss_threshold) {
   Decision d;
   d.parts = std::move(parts);
   d.dof = test.dof;
@@ -124,24 +126,35 @@ Decision Decide(const MonitorResult& test, std::vector<PartSensitivity> parts,
   d.omnibus_located = d.omnibus && best.part == part;
   d.directional = best.chi2 > threshold;
   d.directional_located = d.directional && best.part == part;
+  for (const PartSensitivity& p : d.parts) {
+    if (p.change >= 0) continue;
+    d.losses = p.chi2 > loss_threshold;
+    d.losses_located = d.losses && p.part == part;
+    break;
+  }
   return d;
 }
 
 // The directional alarm over the parts of several tests of one record (eq. 9.15 with
 // Šidák's level for all their parts): raised when a part's p-value (eq. 9.14) is below
 // 1 - (1 - α)^(1 / parts), pointing to the part of the smallest.
-std::array<int, 2> JointDirectionalAlarm(const std::vector<ChangeLocation>& locations,
+// Then the same over the parts whose change is a loss, at twice that level.
+std::array<int, 4> JointDirectionalAlarm(const std::vector<ChangeLocation>& locations,
                                          const std::string& part) {
-  const PartSensitivity* best = nullptr;
+  const PartSensitivity *best = nullptr, *best_loss = nullptr;
   int parts = 0;
   for (const ChangeLocation& location : locations) {
     for (const PartSensitivity& p : location.parts) {
       ++parts;
       if (best == nullptr || p.p_value < best->p_value) best = &p;
+      if (p.change < 0 && (best_loss == nullptr || p.p_value < best_loss->p_value))
+        best_loss = &p;
     }
   }
-  const bool alarm = best->p_value < -std::expm1(std::log1p(-kFalseAlarm) / parts);
-  return {alarm, alarm && best->part == part};
+  const double level = -std::expm1(std::log1p(-kFalseAlarm) / parts);
+  const bool alarm = best->p_value < level;
+  const bool loss = best_loss != nullptr && best_loss->p_value < 2 * level;
+  return {alarm, alarm && best->part == part, loss, loss && best_loss->part == part};
 }
 
 // The four rates over draws of the Gaussian-Wishart model of eq. 9.5b (eq. 9.13): the
@@ -149,10 +162,11 @@ std::array<int, 2> JointDirectionalAlarm(const std::vector<ChangeLocation>& loca
 // estimated) and |Σ^(-1/2) μ|² the unbiased λ of Noncentrality. In Σ's whitened
 // coordinates the estimate is A Aᵀ / ν with A Bartlett's lower-triangular factor
 // (A_ii² ~ χ²(ν - i), A_ij ~ N(0, 1) below; Muirhead 1982, Theorem 3.2.14).
-std::array<double, 4> PredictedRates(const MonitorReference& reference,
+std::array<double, 6> PredictedRates(const MonitorReference& reference,
                                      const MonitorResult& test, const Eigen::VectorXd& mu,
                                      const ChangeModel& model, const std::string& part,
-                                     double threshold, std::uint64_t seed) {
+                                     double threshold, double loss_threshold,
+                                     std::uint64_t seed) {
   const double nu = test.covariance_dof;
   const int p = test.dof;
   const double m = nu - p + 1;
@@ -165,7 +179,7 @@ std::array<double, 4> PredictedRates(const MonitorReference& reference,
   std::normal_distribution<double> normal;
   std::vector<std::chi_squared_distribution<double>> diagonal;
   for (int i = 0; i < p; ++i) diagonal.emplace_back(nu - i);
-  std::array<double, 4> rates{};
+  std::array<double, 6> rates{};
   MonitorResult draw = test;
   for (int d = 0; d < kDraws; ++d) {
     Eigen::VectorXd z = mu_w;
@@ -180,13 +194,13 @@ std::array<double, 4> PredictedRates(const MonitorReference& reference,
     draw.residual = l * z;
     draw.chi2 = m * a.triangularView<Eigen::Lower>().solve(z).squaredNorm();
     draw.alarm = draw.chi2 > draw.threshold;
-    const std::array<int, 4> flags =
+    const std::array<int, 6> flags =
         Decide(draw,
                internal::LocationStatistics(reference, draw, model,
                                             LocationTest::kSensitivity),
-               part, threshold)
+               part, threshold, loss_threshold)
             .Flags();
-    for (int j = 0; j < 4; ++j) rates[j] += flags[j];
+    for (int j = 0; j < 6; ++j) rates[j] += flags[j];
   }
   for (double& r : rates) r /= kDraws;
   return rates;
@@ -273,8 +287,15 @@ int main(int argc, char** argv) {
     more.back().order = std::atoi(list.substr(0, comma).c_str());
     list = comma == std::string::npos ? "" : list.substr(comma + 1);
   }
+  if (argc > 10 && !ParseCovarianceMethod(argv[10], &monitor.covariance)) {
+    fmt::print(stderr, "monitor_power: unknown covariance \"{}\"\n", argv[10]);
+    return 2;
+  }
   monitor.false_alarm = kFalseAlarm;
-  for (MonitorOptions& o : more) o.false_alarm = kFalseAlarm;
+  for (MonitorOptions& o : more) {
+    o.false_alarm = kFalseAlarm;
+    o.covariance = monitor.covariance;
+  }
   std::vector<MonitorOptions> all = more;
   all.push_back(monitor);
   for (const MonitorOptions& o : all) {
@@ -327,24 +348,28 @@ int main(int argc, char** argv) {
   const double z_alarm = NormalQuantile(1 - kFalseAlarm);
 
   fmt::print(
-      "{} band (order {}, {} null vectors, {} block rows, {} blocks), test records {}, "
+      "{} band (order {}, {} null vectors, {} block rows, {} blocks, {} covariance), "
+      "test records {}, "
       "{} s, 30 dB, {} per fault and {} healthy, each against its own standing "
       "reference; false-alarm rate {}. The Neyman-Pearson bound reaches {:.0f} % at "
       "λ = {:.2f}. Each cell \"predicted / seen\".\n\n",
       band, monitor.order, monitor.null_vectors, references[0].block_rows, monitor.blocks,
+      CovarianceMethodName(monitor.covariance),
       speed > 0 ? fmt::format("on ISO 8608 C at {} m/s", speed) : "standing",
       record_seconds, seeds, healthy_records, kFalseAlarm, 100 * kGoal, bound_lambda);
   fmt::print(
       "| records | median λ (eq. 9.11) | the residual along μ over ‖μ‖, mean | "
       "Neyman-Pearson bound (eq. 9.12), mean | the records' own λ (eq. 9.12b) | record "
       "length for the bound's {:.0f} %, median [s] | omnibus test (eq. 9.5): alarms | "
-      "at the right part | directional alarm (eq. 9.15): alarms | at the right part |{}\n"
-      "|---|---|---|---|---|---|---|---|---|---|{}\n",
+      "at the right part | directional alarm (eq. 9.15): alarms | at the right part | "
+      "losses only: alarms | at the right part |{}\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|---|{}\n",
       100 * kGoal,
-      more.empty()
-          ? ""
-          : fmt::format(" with order {} too: alarms | at the right part |", more_orders),
-      more.empty() ? "" : "---|---|");
+      more.empty() ? ""
+                   : fmt::format(" with order {} too: alarms | at the right part | "
+                                 "losses only: alarms | at the right part |",
+                                 more_orders),
+      more.empty() ? "" : "---|---|---|---|");
   std::vector<Decision> healthy;
   for (const Case& c : Cases()) {
     const int n = c.faults.empty() ? healthy_records : seeds;
@@ -353,9 +378,9 @@ int main(int argc, char** argv) {
     const Eigen::MatrixXd faulty_projector = internal::ModelProjector(
         ApplyFaults(nominal, c.faults), layout, road, references[0], monitor.order);
     std::vector<double> lambda(n), bound(n), along(n);
-    std::vector<std::array<double, 4>> predicted(n);
+    std::vector<std::array<double, 6>> predicted(n);
     std::vector<Decision> seen(n);
-    std::vector<std::array<int, 2>> joint(n);
+    std::vector<std::array<int, 4>> joint(n);
     internal::ParallelFor(n, [&](int k) {
       SimulationOptions o = options;
       o.seed = 100 + k;
@@ -372,7 +397,8 @@ int main(int argc, char** argv) {
       };
       const MonitorReference& reference = references[k];
       const MonitorResult test = test_at_speed(reference, monitor);
-      const ChangeLocation location = LocateChange(reference, test, model);
+      const ChangeLocation location = LocateChange(
+          reference, test, model, LocationTest::kSensitivity, AlarmSide::kEither);
       std::vector<ChangeLocation> locations = {location};
       for (size_t t = 0; t < more.size(); ++t) {
         const MonitorReference& r = more_references[t][k];
@@ -380,24 +406,25 @@ int main(int argc, char** argv) {
       }
       if (!more.empty()) joint[k] = JointDirectionalAlarm(locations, part);
       const double threshold = location.threshold;
-      seen[k] = Decide(test, location.parts, part, threshold);
+      const double loss_threshold = DirectionalThreshold(
+          test.dof, test.covariance_dof, kFalseAlarm, 8, AlarmSide::kLoss);
+      seen[k] = Decide(test, location.parts, part, threshold, loss_threshold);
       const Eigen::VectorXd mu =
           LimitResidual(reference, faulty_projector, healthy_projector);
       lambda[k] = Noncentrality(test, mu);
       along[k] = c.faults.empty() ? 0 : AlongTheLimit(test, mu);
       bound[k] = NormalCdf(std::sqrt(lambda[k]) - z_alarm);
-      predicted[k] =
-          PredictedRates(reference, test, mu, model, part, threshold, 7000 + k);
+      predicted[k] = PredictedRates(reference, test, mu, model, part, threshold,
+                                    loss_threshold, 7000 + k);
     });
-    std::array<double, 4> predicted_sum{};
-    std::array<int, 4> seen_sum{};
+    std::array<double, 6> predicted_sum{};
+    std::array<int, 6> seen_sum{};
     std::vector<double> length;
-    std::array<int, 2> joint_sum{};
+    std::array<int, 4> joint_sum{};
     for (int k = 0; k < n; ++k) {
-      joint_sum[0] += joint[k][0];
-      joint_sum[1] += joint[k][1];
-      const std::array<int, 4> flags = seen[k].Flags();
-      for (int j = 0; j < 4; ++j) {
+      for (int j = 0; j < 4; ++j) joint_sum[j] += joint[k][j];
+      const std::array<int, 6> flags = seen[k].Flags();
+      for (int j = 0; j < 6; ++j) {
         predicted_sum[j] += predicted[k][j];
         seen_sum[j] += flags[j];
       }
@@ -412,16 +439,17 @@ int main(int argc, char** argv) {
     };
     const std::string joint_cells =
         more.empty()   ? ""
-        : part.empty() ? fmt::format(" {} | - |", joint_sum[0])
-                       : fmt::format(" {} | {} |", joint_sum[0], joint_sum[1]);
-    fmt::print("| {} ({}) | {:.2f} | {} | {:.3f} | {} | {} | {} | {} | {} | {} |{}\n",
-               c.name, n, internal::Median(lambda),
-               part.empty() ? "-" : fmt::format("{:.2f}", mean(along)), mean(bound),
-               part.empty()
-                   ? "-"
-                   : fmt::format("{:.0f}", DataNoncentrality(information, c.faults[0])),
-               length.empty() ? "-" : fmt::format("{:.0f}", internal::Median(length)),
-               cell(0), cell(1), cell(2), cell(3), joint_cells);
+        : part.empty() ? fmt::format(" {} | - | {} | - |", joint_sum[0], joint_sum[2])
+                       : fmt::format(" {} | {} | {} | {} |", joint_sum[0], joint_sum[1],
+                                     joint_sum[2], joint_sum[3]);
+    fmt::print(
+        "| {} ({}) | {:.2f} | {} | {:.3f} | {} | {} | {} | {} | {} | {} | {} | {} |{}\n",
+        c.name, n, internal::Median(lambda),
+        part.empty() ? "-" : fmt::format("{:.2f}", mean(along)), mean(bound),
+        part.empty() ? "-"
+                     : fmt::format("{:.0f}", DataNoncentrality(information, c.faults[0])),
+        length.empty() ? "-" : fmt::format("{:.0f}", internal::Median(length)), cell(0),
+        cell(1), cell(2), cell(3), cell(4), cell(5), joint_cells);
     if (part.empty()) healthy = seen;
   }
   PrintPartsOnHealthyRecords(healthy, model);

@@ -438,13 +438,13 @@ int main(int argc, char** argv) {
       nus.push_back(o.test.covariance_dof);
       if (cases[c].faults.empty()) continue;
       const std::string part = PartOf(cases[c].faults[0]);
-      // points_to is set by the directional alarm (eq. 9.15) too: counted here are the
-      // test's alarms (eq. 9.5).
-      located += o.test.alarm && changed(o.location.points_to);
+      // The test's alarms (eq. 9.5), located by the part that explains the residual
+      // best.
+      located += o.test.alarm && changed(o.location.parts.front().part);
       for (const PartSensitivity& ps : o.location.parts) {
         if (ps.part == part) change.push_back(ps.change);
       }
-      min_max_located += o.test.alarm && changed(o.min_max.points_to);
+      min_max_located += o.test.alarm && changed(o.min_max.parts.front().part);
       for (const PartSensitivity& ps : o.min_max.parts) {
         if (ps.part != part) continue;
         min_max_change.push_back(ps.change);

@@ -647,9 +647,10 @@ ChangeModel MakeChangeModel(const MonitorReference& reference, const Vehicle& no
 
 ChangeLocation LocateChange(const MonitorReference& reference,
                             const MonitorResult& result, const ChangeModel& model,
-                            LocationTest test) {
+                            LocationTest test, AlarmSide side) {
   ChangeLocation location;
   location.test = test;
+  location.side = side;
   location.parts = internal::LocationStatistics(reference, result, model, test);
   // The min-max test fits the other parts' directions too (eq. 9.14).
   const int parts = static_cast<int>(location.parts.size());
@@ -659,19 +660,30 @@ ChangeLocation LocateChange(const MonitorReference& reference,
     part.p_value =
         LocationPValue(part.chi2, result.dof, result.covariance_dof, free_directions);
   }
-  location.threshold = DirectionalThreshold(result.dof, result.covariance_dof,
-                                            result.false_alarm, parts, free_directions);
-  location.alarm = location.parts.front().chi2 > location.threshold;
-  if (result.alarm || location.alarm) location.points_to = location.parts.front().part;
+  location.threshold =
+      DirectionalThreshold(result.dof, result.covariance_dof, result.false_alarm, parts,
+                           side, free_directions);
+  // The parts come by decreasing chi2: the first of the side's is its largest.
+  const auto first = std::find_if(location.parts.begin(), location.parts.end(),
+                                  [side](const PartSensitivity& p) {
+                                    return side == AlarmSide::kEither || p.change < 0;
+                                  });
+  location.alarm = first != location.parts.end() && first->chi2 > location.threshold;
+  if (location.alarm) {
+    location.points_to = first->part;
+  } else if (result.alarm) {
+    location.points_to = location.parts.front().part;
+  }
   return location;
 }
 
 ChangeLocation LocateChange(const MonitorReference& reference,
                             const MonitorResult& result, const Vehicle& nominal,
-                            const SensorLayout& layout, double speed, LocationTest test) {
+                            const SensorLayout& layout, double speed, LocationTest test,
+                            AlarmSide side) {
   CheckResultOf(reference, result);
   return LocateChange(reference, result,
-                      MakeChangeModel(reference, nominal, layout, speed), test);
+                      MakeChangeModel(reference, nominal, layout, speed), test, side);
 }
 
 Eigen::VectorXd SpeedShift(const MonitorReference& reference, const Vehicle& nominal,
@@ -755,6 +767,20 @@ bool ParseCovarianceMethod(const std::string& name, CovarianceMethod* method) {
   return false;
 }
 
+const char* AlarmSideName(AlarmSide side) {
+  return side == AlarmSide::kLoss ? "loss" : "either";
+}
+
+bool ParseAlarmSide(const std::string& name, AlarmSide* side) {
+  for (AlarmSide s : {AlarmSide::kLoss, AlarmSide::kEither}) {
+    if (name == AlarmSideName(s)) {
+      *side = s;
+      return true;
+    }
+  }
+  return false;
+}
+
 double ChiSquareUpperTail(double x, int dof) { return UpperGamma(0.5 * dof, 0.5 * x); }
 
 double MonitorPValue(double chi2, int dof, double covariance_dof) {
@@ -823,14 +849,17 @@ double LocationPValue(double chi2, int dof, double covariance_dof, int free_dire
 }
 
 double DirectionalThreshold(int dof, double covariance_dof, double false_alarm, int parts,
-                            int free_directions) {
+                            AlarmSide side, int free_directions) {
   if (!(false_alarm > 0 && false_alarm < 1) || parts < 1) {
     ThrowBadInput(
         fmt::format("a directional alarm needs a false-alarm rate in (0, 1) and a part, "
                     "got {} and {}",
                     false_alarm, parts));
   }
-  const double per_part = -std::expm1(std::log1p(-false_alarm) / parts);
+  // Šidák's level for each part (eq. 9.15), twice it for losses alone (eq. 9.15b).
+  const double per_part =
+      -std::expm1(std::log1p(-false_alarm) / parts) * (side == AlarmSide::kLoss ? 2 : 1);
+  if (per_part >= 1) return 0;  // every statistic alarms: the rate asked is that high
   // Regula falsi (the Illinois variant) on ln P(x) - ln level, which is nearly linear
   // in x, from a bracket widened until it holds the level.
   auto excess = [&](double x) {
@@ -841,19 +870,19 @@ double DirectionalThreshold(int dof, double covariance_dof, double false_alarm, 
   double f_lo = excess(lo), f_hi = excess(hi);
   while (f_lo <= 0) f_lo = excess(lo *= 0.5);
   while (f_hi > 0) f_hi = excess(hi *= 2);
-  int side = 0;
+  int last_moved = 0;  // the end moved last: 1 lo, -1 hi
   for (int k = 0; k < 100 && hi - lo > 1e-10 * hi; ++k) {
     const double x = hi - f_hi * (hi - lo) / (f_hi - f_lo), f = excess(x);
     if (f > 0) {
       lo = x;
       f_lo = f;
-      if (side == 1) f_hi *= 0.5;
-      side = 1;
+      if (last_moved == 1) f_hi *= 0.5;
+      last_moved = 1;
     } else {
       hi = x;
       f_hi = f;
-      if (side == -1) f_lo *= 0.5;
-      side = -1;
+      if (last_moved == -1) f_lo *= 0.5;
+      last_moved = -1;
     }
     if (f == 0) return x;
   }
@@ -904,6 +933,7 @@ void WriteMonitorJson(const std::string& path, const MonitorResult& result,
   if (location != nullptr) {
     const bool min_max = location->test == LocationTest::kMinMax;
     doc["location_test"] = min_max ? "min-max" : "sensitivity";
+    doc["directional_side"] = AlarmSideName(location->side);
     doc["directional_threshold"] = location->threshold;
     doc["directional_alarm"] = location->alarm;
     doc["points_to"] = location->points_to.empty()

@@ -544,6 +544,7 @@ TEST(Cli, MonitorTestsARecordingAgainstAReference) {
   ASSERT_EQ(located["sensitivity"].size(), 8u);
   EXPECT_LT(located["sensitivity"][0]["change"].get<double>(), 0);
   EXPECT_EQ(located["location_test"], "sensitivity");
+  EXPECT_EQ(located["directional_side"], "loss");
   EXPECT_FALSE(located["sensitivity"][0].contains("separability"));
   // The min-max test: the same part, each with its separability; a test it does not
   // know is refused.
@@ -563,6 +564,19 @@ TEST(Cli, MonitorTestsARecordingAgainstAReference) {
              " --vehicle reference --location-test glr");
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("--location-test"), std::string::npos) << r.err;
+  // The directional alarm for a loss or a gain: a higher threshold (eq. 9.15b).
+  r = RunCli("monitor --reference " + ref + " " + worn +
+             " --vehicle reference --directional either -o " + json);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const nlohmann::json either = nlohmann::json::parse(Slurp(json));
+  EXPECT_EQ(either["directional_side"], "either");
+  EXPECT_GT(either["directional_threshold"].get<double>(),
+            located["directional_threshold"].get<double>());
+  EXPECT_EQ(either["points_to"], "FL.damper_coefficient");
+  r = RunCli("monitor --reference " + ref + " " + worn +
+             " --vehicle reference --directional up");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("--directional"), std::string::npos) << r.err;
   // A bad vehicle file is refused before any work.
   r = RunCli("monitor --reference " + ref + " " + worn + " --vehicle no_such_car.json");
   EXPECT_EQ(r.status, 2);

@@ -436,10 +436,16 @@ TEST(MonitorRideBand, SeesAndLocatesAHalfWornDamper) {
     const ChangeLocation nowhere = LocateChange(reference, quiet, model);
     EXPECT_FALSE(nowhere.alarm) << nowhere.parts.front().chi2;
     EXPECT_EQ(nowhere.points_to, "");
-    // Above chi²(1)'s level for one of eight parts (10.4): 32 residuals on a covariance
-    // of about 97 degrees of freedom (eq. 9.14).
-    EXPECT_GT(nowhere.threshold, 15);
-    EXPECT_LT(nowhere.threshold, 20);
+    // Above chi²(1)'s one-sided level for one of eight parts (9.1): 32 residuals on a
+    // covariance of about 97 degrees of freedom (eq. 9.14). Losses or gains: above
+    // 10.4, and above the losses' level.
+    EXPECT_GT(nowhere.threshold, 13);
+    EXPECT_LT(nowhere.threshold, 17);
+    const ChangeLocation either = LocateChange(
+        reference, quiet, model, LocationTest::kSensitivity, AlarmSide::kEither);
+    EXPECT_GT(either.threshold, nowhere.threshold + 1);
+    EXPECT_LT(either.threshold, 20);
+    EXPECT_FALSE(either.alarm);
     // A 25 % loss: below the test's threshold over all 32 directions (p 0.08 on these
     // seeds), above the directional alarm's along the damper's curve (eq. 9.15).
     const SimulatedTestRecord slightly =
@@ -462,6 +468,35 @@ TEST(MonitorRideBand, SeesAndLocatesAHalfWornDamper) {
       // 24-43 % here; 29-55 % in the median over seeds (bench/monitor_study).
       EXPECT_LT(location.parts.front().change, -0.15) << fault;
       EXPECT_GT(location.parts.front().change, -0.8) << fault;
+    }
+    // A damper 40 % stronger: a gain, which the directional alarm for either side finds
+    // and names. The alarm for losses never names it: on so large a change it is
+    // raised through another part's curve (here the FL spring's), by the residual's
+    // share along it (docs/monitor.md eq. 9.15b).
+    Vehicle stiffer = v;
+    stiffer.corner(Corner::kFL).damper_coefficient *= 1.4;
+    SimulationOptions simulation;
+    simulation.noise_snr_db = 30;
+    simulation.seed = seed;
+    const Eigen::MatrixXd y =
+        problems::SimulatedRecord(stiffer, CornerLayout(v), simulation);
+    const MonitorResult gained = TestRecording(
+        reference, y, problems::SimulatedRecordInfo(CornerLayout(v), simulation, y),
+        options);
+    EXPECT_TRUE(gained.alarm) << gained.chi2;
+    const ChangeLocation gain_either = LocateChange(
+        reference, gained, model, LocationTest::kSensitivity, AlarmSide::kEither);
+    EXPECT_TRUE(gain_either.alarm) << gain_either.parts.front().chi2;
+    EXPECT_EQ(gain_either.points_to, "FL.damper_coefficient");
+    EXPECT_GT(gain_either.parts.front().change, 0.15);
+    const ChangeLocation gain_loss = LocateChange(reference, gained, model);
+    if (gain_loss.alarm) {
+      EXPECT_NE(gain_loss.points_to, "FL.damper_coefficient");
+      for (const PartSensitivity& part : gain_loss.parts) {
+        if (part.part == gain_loss.points_to) {
+          EXPECT_LT(part.change, 0);
+        }
+      }
     }
   }
 }
@@ -567,7 +602,7 @@ TEST(MonitorStatistics, TheLocationTailIsThatOfAnEstimatedCovariance) {
   EXPECT_DOUBLE_EQ(LocationPValue(0, 12, 60), 1.0);
   EXPECT_THROW(LocationPValue(5, 12, 11), Error);      // nu must exceed dof - 1
   EXPECT_THROW(LocationPValue(5, 12, 60, 12), Error);  // a direction must be left
-  EXPECT_THROW(DirectionalThreshold(12, 60, 0.01, 0), Error);
+  EXPECT_THROW(DirectionalThreshold(12, 60, 0.01, 0, AlarmSide::kEither), Error);
   // The tail's integral is the statistic's mean, (m / (m' - 2)) (nu - 1) / (nu - q - 1).
   for (int free : {0, 7}) {
     const int p = 32, q = p - free - 1;
@@ -583,7 +618,7 @@ TEST(MonitorStatistics, TheLocationTailIsThatOfAnEstimatedCovariance) {
   for (int free : {0, 7}) {
     const std::vector<double> stats = SimulatedLocationStatistics(12, 60, free, kDraws);
     for (double level : {0.1, 0.01}) {
-      const double x = DirectionalThreshold(12, 60, level, 1, free);
+      const double x = DirectionalThreshold(12, 60, level, 1, AlarmSide::kEither, free);
       EXPECT_NEAR(LocationPValue(x, 12, 60, free), level, 1e-9);
       const double above =
           std::count_if(stats.begin(), stats.end(), [x](double s) { return s > x; });
@@ -591,9 +626,15 @@ TEST(MonitorStatistics, TheLocationTailIsThatOfAnEstimatedCovariance) {
       EXPECT_NEAR(above / kDraws, level, 4 * sigma) << free << " " << level;
     }
   }
-  const double eight = DirectionalThreshold(12, 60, 0.01, 8);
+  const double eight = DirectionalThreshold(12, 60, 0.01, 8, AlarmSide::kEither);
   EXPECT_NEAR(1 - std::pow(1 - LocationPValue(eight, 12, 60), 8), 0.01, 1e-9);
-  EXPECT_GT(eight, DirectionalThreshold(12, 60, 0.01, 1));
+  EXPECT_GT(eight, DirectionalThreshold(12, 60, 0.01, 1, AlarmSide::kEither));
+  // Losses only (eq. 9.15b): each part's level twice Šidák's, so a lower threshold.
+  const double losses = DirectionalThreshold(12, 60, 0.01, 8, AlarmSide::kLoss);
+  EXPECT_NEAR(LocationPValue(losses, 12, 60), 2 * LocationPValue(eight, 12, 60), 1e-9);
+  EXPECT_LT(losses, eight);
+  // A rate so high that every loss alarms.
+  EXPECT_EQ(DirectionalThreshold(12, 60, 0.999, 8, AlarmSide::kLoss), 0.0);
 }
 
 TEST(MonitorInput, RefusesShortRecordsAndBadOptions) {

@@ -111,18 +111,34 @@ struct PartSensitivity {
   double separability = 1;
 };
 
+// Which changes of a part the directional alarm (eq. 9.15) looks for.
+enum class AlarmSide {
+  // A loss only (a worn damper, a weak spring), as calibrate flags: one-sided, each
+  // part's level twice Šidák's, since on a healthy record half of a part's large
+  // statistics point to a gain (eq. 9.15b).
+  kLoss,
+  // A loss or a gain.
+  kEither,
+};
+
+// "loss", "either"; parsing returns false for another name.
+const char* AlarmSideName(AlarmSide side);
+bool ParseAlarmSide(const std::string& name, AlarmSide* side);
+
 struct ChangeLocation {
   LocationTest test = LocationTest::kSensitivity;
+  AlarmSide side = AlarmSide::kLoss;   // of the directional alarm
   std::vector<PartSensitivity> parts;  // the eight corner parts, by decreasing chi2
-  // The directional alarm (eq. 9.15): the largest part's statistic above `threshold`,
-  // the level that the largest of the eight exceeds on a healthy record at most at the
-  // result's false-alarm rate. It tests the change along the parts' curves only, and
-  // so has more power for a single part's change than the test over all directions
-  // (MonitorResult::alarm); docs/monitor.md §6.
+  // The directional alarm (eqs. 9.15, 9.15b): the largest statistic of the parts whose
+  // change is of `side` above `threshold`, the level that the largest of the eight
+  // exceeds on a healthy record at most at the result's false-alarm rate. It tests the
+  // change along the parts' curves only, and so has more power for a single part's
+  // change than the test over all directions (MonitorResult::alarm); docs/monitor.md §6.
   double threshold = 0;
   bool alarm = false;
-  // The part whose change explains the residual best ("" when neither the test nor
-  // the directional alarm raised one: then the residual points nowhere in particular).
+  // The part that raised the directional alarm; else, when the test raised one, the
+  // part whose change explains the residual best; else "" (the residual points nowhere
+  // in particular).
   std::string points_to;
 };
 
@@ -189,18 +205,21 @@ ChangeModel MakeChangeModel(const MonitorReference& reference, const Vehicle& no
 // Which corner's spring or damper the change points to (eqs. 9.7-9.10): for each part,
 // the change that best explains the residual and the statistic of that explanation, by
 // `test`, with its p-value (eq. 9.14); and the directional alarm over the eight parts
-// at the result's false-alarm rate (eq. 9.15). Throws Error (bad input) when the change
-// model was made for another geometry or the result is not of this reference, and Error
-// (computation) when the result's covariance is not positive definite.
+// for changes of `side` at the result's false-alarm rate (eqs. 9.15, 9.15b). Throws
+// Error (bad input) when the change model was made for another geometry or the result
+// is not of this reference, and Error (computation) when the result's covariance is not
+// positive definite.
 ChangeLocation LocateChange(const MonitorReference& reference,
                             const MonitorResult& result, const ChangeModel& model,
-                            LocationTest test = LocationTest::kSensitivity);
+                            LocationTest test = LocationTest::kSensitivity,
+                            AlarmSide side = AlarmSide::kLoss);
 
 // The same with the change model made for this call.
 ChangeLocation LocateChange(const MonitorReference& reference,
                             const MonitorResult& result, const Vehicle& nominal,
                             const SensorLayout& layout, double speed = 0,
-                            LocationTest test = LocationTest::kSensitivity);
+                            LocationTest test = LocationTest::kSensitivity,
+                            AlarmSide side = AlarmSide::kLoss);
 
 // A test record at another speed than the reference's (eq. 9.9): the residual a healthy
 // car shows for the speed change alone, vec(S' (P(v_test) - P(v_ref)) U1) with P the
@@ -216,7 +235,8 @@ Eigen::VectorXd SpeedShift(const MonitorReference& reference, const Vehicle& nom
 MonitorResult ShiftResidual(const MonitorResult& result, const Eigen::VectorXd& shift);
 
 // {"chi2", "dof", "covariance_dof", "p_value", "threshold", "alarm"} and, when `location`
-// is given, "location_test" ("sensitivity" or "min-max"), "points_to" and "sensitivity":
+// is given, "location_test" ("sensitivity" or "min-max"), "directional_side" ("loss" or
+// "either"), "directional_threshold", "directional_alarm", "points_to" and "sensitivity":
 // [{"part", "chi2", "p_value", "change"}] (with "separability" for the min-max test);
 // whole or not at all.
 void WriteMonitorJson(const std::string& path, const MonitorResult& result,
@@ -245,10 +265,11 @@ double LocationPValue(double chi2, int dof, double covariance_dof,
 
 // The directional alarm's threshold (eq. 9.15): the level at which each of `parts`
 // location statistics alone has LocationPValue 1 - (1 - false_alarm)^(1 / parts), so
-// that the largest exceeds it with probability at most `false_alarm` (Šidák). Both
-// throw Error (bad input) for arguments out of range.
+// that the largest exceeds it with probability at most `false_alarm` (Šidák); for
+// AlarmSide::kLoss twice that p-value (eq. 9.15b). Both throw Error (bad input) for
+// arguments out of range.
 double DirectionalThreshold(int dof, double covariance_dof, double false_alarm, int parts,
-                            int free_directions = 0);
+                            AlarmSide side, int free_directions = 0);
 
 }  // namespace suspcal
 
