@@ -4,6 +4,8 @@
 #include <iostream>
 #include <memory>
 #include <optional>
+#include <utility>
+#include <vector>
 
 #include "apps/commands.h"
 #include "suspcal/error.h"
@@ -27,6 +29,7 @@ struct MonitorArgs {
   std::string covariance;  // the band's when empty
   std::string output;
   std::string save_reference;  // the reference's analysis as a file
+  std::vector<int> orders;     // several tests, one at each (eq. 9.16)
 };
 
 bool IsReferenceFile(const std::string& path) {
@@ -114,66 +117,139 @@ std::string LocationReport(const ChangeLocation& location, double false_alarm) {
   return out;
 }
 
+// One test of the record: its reference, its result with the model's shift for the
+// speed change taken out, and with the vehicle its location (eqs. 9.7-9.10, 9.15).
+struct OrderTest {
+  MonitorReference reference;
+  MonitorResult result;
+  std::optional<ChangeLocation> location;
+  std::string report;  // what the command prints of it
+};
+
+struct ModelArgs {
+  std::optional<Vehicle> vehicle;
+  double reference_speed = 0;
+  LocationTest test = LocationTest::kSensitivity;
+  AlarmSide side = AlarmSide::kLoss;
+};
+
+OrderTest TestOnce(const MonitorArgs& args, const MonitorOptions& options,
+                   MonitorReference reference, const ModelArgs& model) {
+  OrderTest t;
+  t.reference = std::move(reference);
+  t.result = TestRecording(t.reference, args.recording, options);
+  std::string speed_note;
+  if (model.vehicle) {
+    RecordingInfo channels;
+    channels.path = args.reference;
+    channels.channels = t.reference.channels;
+    const SensorLayout layout =
+        LayoutInChannelOrder(LayoutOrCorners(args.layout, *model.vehicle), channels);
+    if (model.reference_speed != args.speed) {
+      speed_note = fmt::format(
+          "  The model's shift from the reference's {:g} m/s to the record's {:g} m/s is "
+          "taken out (eq. 9.9); without it chi2 = {:.2f}.\n",
+          model.reference_speed, args.speed, t.result.chi2);
+      t.result = ShiftResidual(t.result, SpeedShift(t.reference, *model.vehicle, layout,
+                                                    model.reference_speed, args.speed));
+    }
+    t.location = LocateChange(t.reference, t.result, *model.vehicle, layout, args.speed,
+                              model.test, model.side);
+  }
+  const MonitorReference& ref = t.reference;
+  const MonitorResult& r = t.result;
+  t.report = fmt::format(
+      "Subspace test of {} against {} ({:g}-{:g} Hz analysed at {:g} Hz, {} block "
+      "rows from lag {}, order {}, {} covariance):\n"
+      "  chi2 = {:.2f} with {} degrees of freedom and {:.1f} for its covariance, "
+      "p = {:.3g}; threshold {:.2f} at a false-alarm rate of {:g}: {}\n",
+      args.recording, args.reference, ref.band_low_hz, ref.band_high_hz, ref.sample_rate,
+      ref.block_rows, ref.first_lag, ref.subspace.cols(),
+      CovarianceMethodName(ref.covariance_method), r.chi2, r.dof, r.covariance_dof,
+      r.p_value, r.threshold, r.false_alarm,
+      r.alarm ? "ALARM (the structure has changed)" : "no alarm");
+  t.report += speed_note;
+  if (t.location) t.report += LocationReport(*t.location, r.false_alarm);
+  return t;
+}
+
+// --orders: a test at each order, each at the joint rate (eq. 9.16), and their verdict.
+void RunJoint(const MonitorArgs& args, const ModelArgs& model) {
+  if (IsReferenceFile(args.reference) || !args.save_reference.empty()) {
+    ThrowBadInput(
+        "--orders needs the reference recording: a reference file holds one order");
+  }
+  if (args.recording.empty()) ThrowBadInput("monitor needs a recording to test");
+  const int n = static_cast<int>(args.orders.size());
+  std::vector<MonitorResult> results;
+  std::vector<ChangeLocation> locations;
+  std::vector<MonitorOptions> options(n, args.options);
+  for (int t = 0; t < n; ++t) {
+    options[t].order = args.orders[t];
+    options[t].false_alarm = JointFalseAlarm(args.options.false_alarm, n);
+    std::string error;
+    if (!options[t].IsValid(&error)) {
+      ThrowBadInput(fmt::format("--orders {}: {}", args.orders[t], error));
+    }
+  }
+  for (int t = 0; t < n; ++t) {
+    OrderTest test = TestOnce(args, options[t],
+                              BuildMonitorReference(args.reference, options[t]), model);
+    std::cout << test.report;
+    results.push_back(test.result);
+    if (test.location) locations.push_back(*test.location);
+  }
+  const JointMonitorResult joint = CombineTests(args.orders, results, locations);
+  std::cout << fmt::format(
+      "Joint verdict of the {} orders (each test at {:.3g}, so at most {:g} for any): "
+      "{}{}\n",
+      n, options[0].false_alarm, args.options.false_alarm,
+      joint.alarm ? "ALARM (the structure has changed)" : "no alarm",
+      locations.empty() ? ""
+                        : fmt::format("; directional alarm: {}; {}",
+                                      joint.directional_alarm ? "ALARM" : "no alarm",
+                                      joint.points_to.empty()
+                                          ? "the change points nowhere in particular"
+                                          : "the change points to " + joint.points_to));
+  if (!args.output.empty()) {
+    WriteJointMonitorJson(args.output, joint);
+    std::cout << "wrote " << args.output << "\n";
+  }
+}
+
 void Run(MonitorArgs& args, const CLI::App& cmd) {
   args.options = OptionsOf(args, cmd);
   if (!args.layout.empty())
     args.options.recording.channels = LoadLayout(args.layout).names();
   std::string error;
   if (!args.options.IsValid(&error)) ThrowBadInput(error);
-  const LocationTest location_test = LocationTestOf(args.location_test);
-  const AlarmSide side = AlarmSideOf(args.directional);
+  ModelArgs model;
+  model.test = LocationTestOf(args.location_test);
+  model.side = AlarmSideOf(args.directional);
   // Read before any work, so a bad vehicle file is refused at once.
-  const std::optional<Vehicle> vehicle =
-      args.vehicle.empty() ? std::nullopt
-                           : std::optional<Vehicle>(LoadVehicle(args.vehicle));
-  const double reference_speed =
-      args.reference_speed < 0 ? args.speed : args.reference_speed;
-  if ((args.speed != 0 || reference_speed != 0) && !vehicle) {
+  if (!args.vehicle.empty()) model.vehicle = LoadVehicle(args.vehicle);
+  model.reference_speed = args.reference_speed < 0 ? args.speed : args.reference_speed;
+  if ((args.speed != 0 || model.reference_speed != 0) && !model.vehicle) {
     ThrowBadInput("--speed and --reference-speed are the model's: they need --vehicle");
   }
+  if (cmd.count("--orders") > 0 && cmd.count("--order") > 0) {
+    ThrowBadInput("--order and --orders: give one of them");
+  }
+  if (args.orders.size() > 1) return RunJoint(args, model);
+  if (args.orders.size() == 1) args.options.order = args.orders[0];
   if (args.recording.empty() && args.save_reference.empty()) {
     ThrowBadInput("monitor needs a recording to test, or --save-reference");
   }
-  const MonitorReference reference = LoadReference(args, cmd);
+  MonitorReference reference = LoadReference(args, cmd);
   if (!args.save_reference.empty()) {
     WriteMonitorReference(args.save_reference, reference);
     std::cout << "wrote " << args.save_reference << "\n";
   }
   if (args.recording.empty()) return;
-  MonitorResult r = TestRecording(reference, args.recording, args.options);
-  std::optional<ChangeLocation> location;
-  std::string speed_note;
-  if (vehicle) {
-    RecordingInfo channels;
-    channels.path = args.reference;
-    channels.channels = reference.channels;
-    const SensorLayout layout =
-        LayoutInChannelOrder(LayoutOrCorners(args.layout, *vehicle), channels);
-    if (reference_speed != args.speed) {
-      speed_note = fmt::format(
-          "  The model's shift from the reference's {:g} m/s to the record's {:g} m/s is "
-          "taken out (eq. 9.9); without it chi2 = {:.2f}.\n",
-          reference_speed, args.speed, r.chi2);
-      r = ShiftResidual(
-          r, SpeedShift(reference, *vehicle, layout, reference_speed, args.speed));
-    }
-    location =
-        LocateChange(reference, r, *vehicle, layout, args.speed, location_test, side);
-  }
-  std::cout << fmt::format(
-      "Subspace test of {} against {} ({:g}-{:g} Hz analysed at {:g} Hz, {} block "
-      "rows from lag {}, order {}, {} covariance):\n"
-      "  chi2 = {:.2f} with {} degrees of freedom and {:.1f} for its covariance, "
-      "p = {:.3g}; threshold {:.2f} at a false-alarm rate of {:g}: {}\n",
-      args.recording, args.reference, reference.band_low_hz, reference.band_high_hz,
-      reference.sample_rate, reference.block_rows, reference.first_lag,
-      reference.subspace.cols(), CovarianceMethodName(reference.covariance_method),
-      r.chi2, r.dof, r.covariance_dof, r.p_value, r.threshold, args.options.false_alarm,
-      r.alarm ? "ALARM (the structure has changed)" : "no alarm");
-  std::cout << speed_note;
-  if (location) std::cout << LocationReport(*location, r.false_alarm);
+  const OrderTest test = TestOnce(args, args.options, std::move(reference), model);
+  std::cout << test.report;
   if (!args.output.empty()) {
-    WriteMonitorJson(args.output, r, location ? &*location : nullptr);
+    WriteMonitorJson(args.output, test.result, test.location ? &*test.location : nullptr);
     std::cout << "wrote " << args.output << "\n";
   }
 }
@@ -245,6 +321,12 @@ void AddMonitorCommand(CLI::App& root) {
       ->capture_default_str();
   cmd->add_option("--order", o.order,
                   "model order of the reference subspace (default: the band's)");
+  cmd->add_option("--orders", args->orders,
+                  "test at each of these model orders, as 6,10 (in place of --order; "
+                  "needs the reference recording): each test at the rate 1 - (1 - "
+                  "false-alarm)^(1 / tests), the alarms joint; docs/monitor.md eq. 9.16")
+      ->delimiter(',')
+      ->check(CLI::PositiveNumber);
   cmd->add_option("--null-vectors", o.null_vectors,
                   "left singular vectors beyond the order used by the test (default: "
                   "the band's)");

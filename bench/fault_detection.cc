@@ -12,7 +12,10 @@
 // SETTING: free-masses fits each car's masses standing too (calibrate --free-masses),
 // known-masses takes them as the file's at speed too (calibrate --known-masses); by
 // default they are fitted at speed only, as calibrate does. ride-band runs the monitor
-// over the ride band (monitor --band ride); first-order gives the monitor the
+// over the ride band (monitor --band ride); two-orders there at orders 6 and 10, each
+// with 100 blocks and the bootstrap covariance, joint (monitor --band ride --orders
+// 6,10 --blocks 100 --covariance bootstrap; docs/monitor.md eq. 9.16); first-order
+// gives the monitor the
 // first-order covariance of eq. 9.4 in either band (monitor --covariance first-order;
 // by default the band's: the bootstrap of eq. 9.4b for the body band).
 // TEST_ROAD: white (standing) or iso8608:A..H (at 15 m/s; the monitor's references stay
@@ -48,12 +51,10 @@ struct Run {
   std::vector<Fault> faults;
   bool fitted = false;
   CalibrationSummary calibration;
-  bool tested = false;  // by the monitor against the fleet's reference car
-  MonitorResult monitor;
-  ChangeLocation location;
-  bool self_tested = false;  // by the monitor against its own healthy reference record
-  MonitorResult self_monitor;
-  ChangeLocation self_location;
+  bool tested = false;         // by the monitor against the fleet's reference car
+  JointMonitorResult monitor;  // at each of the monitor's orders, joint (eq. 9.16)
+  bool self_tested = false;    // by the monitor against its own healthy reference record
+  JointMonitorResult self_monitor;
 };
 
 struct Recording {
@@ -85,20 +86,65 @@ MassFit masses = MassFit::kFreeAtSpeed;
 // speed (one for the fleet: every reference has the same geometry). The references are
 // recorded standing; at speed the model's shift for the speed change is taken out of
 // each residual (monitor --reference-speed 0 --speed 15, eq. 9.9).
+// With several orders (the setting two-orders) each has its options, references,
+// change model and shift, and the tests are joint (docs/monitor.md eq. 9.16).
 MonitorOptions monitor_options;
-const ChangeModel* change_model = nullptr;
-double test_speed = 0;                         // m/s
-const Eigen::VectorXd* fleet_shift = nullptr;  // the fleet reference's, at speed
+std::vector<int> monitor_orders;            // empty: monitor_options' one order
+std::vector<MonitorOptions> order_options;  // each order's, at the joint rate
+std::vector<ChangeModel> change_models;
+double test_speed = 0;                      // m/s
+std::vector<Eigen::VectorXd> fleet_shifts;  // the fleet reference's, at speed
+constexpr double kMonitorFalseAlarm = 0.01;
 
-// The test of a record at the test speed against a standing reference, whose shift
-// for the speed change is `shift` when already known, else `model`'s.
+// The test of a record at the test speed against a standing reference at order t,
+// whose shift for the speed change is `shift` when already known, else `model`'s.
 MonitorResult TestAtSpeed(const MonitorReference& reference, const Recording& r,
-                          const Vehicle& model, const Eigen::VectorXd* shift) {
-  const MonitorResult result = TestRecording(reference, r.data, r.info, monitor_options);
+                          const Vehicle& model, const Eigen::VectorXd* shift, int t) {
+  const MonitorResult result = TestRecording(reference, r.data, r.info, order_options[t]);
   if (test_speed == 0) return result;
   if (shift != nullptr) return ShiftResidual(result, *shift);
   return ShiftResidual(result,
                        SpeedShift(reference, model, CornerLayout(model), 0, test_speed));
+}
+
+// The record's tests against references at each order, and their joint verdict.
+JointMonitorResult TestAtOrders(const std::vector<MonitorReference>& references,
+                                const Recording& r, const Vehicle& model,
+                                const std::vector<Eigen::VectorXd>* shifts) {
+  std::vector<int> orders;
+  std::vector<MonitorResult> results;
+  std::vector<ChangeLocation> locations;
+  for (size_t t = 0; t < references.size(); ++t) {
+    orders.push_back(order_options[t].order);
+    results.push_back(TestAtSpeed(references[t], r, model,
+                                  shifts != nullptr ? &(*shifts)[t] : nullptr, t));
+    locations.push_back(LocateChange(references[t], results.back(), change_models[t]));
+  }
+  return CombineTests(orders, results, locations);
+}
+
+// The references of a recording at each order.
+std::vector<MonitorReference> ReferencesOf(const Recording& r) {
+  std::vector<MonitorReference> references;
+  for (const MonitorOptions& o : order_options)
+    references.push_back(BuildMonitorReference(r.data, r.info, o));
+  return references;
+}
+
+// The test of the smallest p-value: its part explaining the residual best is where
+// the joint test (eq. 9.5 at each order) points.
+const ChangeLocation& BestLocation(const JointMonitorResult& j) {
+  size_t best = 0;
+  for (size_t t = 1; t < j.tests.size(); ++t) {
+    if (j.tests[t].p_value < j.tests[best].p_value) best = t;
+  }
+  return j.locations[best];
+}
+
+double SmallestPValue(const JointMonitorResult& j) {
+  double p = 1;
+  for (const MonitorResult& t : j.tests) p = std::min(p, t.p_value);
+  return p;
 }
 
 // calibrate's default, with the study's choice of masses.
@@ -111,8 +157,9 @@ CalibrationSummary CalibrateRecord(const Vehicle& nominal, const Recording& r,
                                    spectral);
 }
 
-Run Detect(const Vehicle& nominal, const MonitorReference* reference, std::uint64_t seed,
-           int index, const std::vector<Fault>& faults, const std::string& road) {
+Run Detect(const Vehicle& nominal, const std::vector<MonitorReference>* reference,
+           std::uint64_t seed, int index, const std::vector<Fault>& faults,
+           const std::string& road) {
   Run run;
   run.faults = faults;
   const Recording r = Simulate(nominal, seed, index, faults, road);
@@ -123,8 +170,7 @@ Run Detect(const Vehicle& nominal, const MonitorReference* reference, std::uint6
   }
   if (reference != nullptr) {
     try {
-      run.monitor = TestAtSpeed(*reference, r, nominal, fleet_shift);
-      run.location = LocateChange(*reference, run.monitor, *change_model);
+      run.monitor = TestAtOrders(*reference, r, nominal, &fleet_shifts);
       run.tested = true;
     } catch (const Error&) {
     }
@@ -133,12 +179,10 @@ Run Detect(const Vehicle& nominal, const MonitorReference* reference, std::uint6
     // record (calibrate --write-vehicle, then monitor --vehicle).
     try {
       const Recording own = Simulate(nominal, seed, index, {}, "white", 1);
-      const MonitorReference self =
-          BuildMonitorReference(own.data, own.info, monitor_options);
+      const std::vector<MonitorReference> self = ReferencesOf(own);
       const Vehicle model =
           test_speed > 0 ? CalibrateRecord(nominal, own, "white").fitted : nominal;
-      run.self_monitor = TestAtSpeed(self, r, model, nullptr);
-      run.self_location = LocateChange(self, run.self_monitor, *change_model);
+      run.self_monitor = TestAtOrders(self, r, model, nullptr);
       run.self_tested = true;
     } catch (const Error&) {
     }
@@ -146,7 +190,8 @@ Run Detect(const Vehicle& nominal, const MonitorReference* reference, std::uint6
   return run;
 }
 
-std::vector<Run> DetectAll(const Vehicle& nominal, const MonitorReference* reference,
+std::vector<Run> DetectAll(const Vehicle& nominal,
+                           const std::vector<MonitorReference>* reference,
                            std::uint64_t seed,
                            const std::vector<std::vector<Fault>>& faults,
                            const std::string& road) {
@@ -221,9 +266,10 @@ std::vector<RocPoint> MonitorRoc(const std::vector<Run>& tests, bool own_referen
     int healthy = 0, alarms = 0, faulty = 0, detected = 0;
     for (const Run& t : tests) {
       if (!(own_reference ? t.self_tested : t.tested)) continue;
-      const MonitorResult& m = own_reference ? t.self_monitor : t.monitor;
-      const ChangeLocation& l = own_reference ? t.self_location : t.location;
-      const bool alarm = m.chi2 > MonitorThreshold(m.dof, m.covariance_dof, alpha);
+      const JointMonitorResult& m = own_reference ? t.self_monitor : t.monitor;
+      const ChangeLocation& l = BestLocation(m);
+      const bool alarm =
+          SmallestPValue(m) < JointFalseAlarm(alpha, static_cast<int>(m.tests.size()));
       if (t.faults.empty()) {
         ++healthy;
         alarms += alarm;
@@ -333,9 +379,9 @@ void PrintDirectionalAlarms(const std::vector<Run>& tests,
       const Run& t = tests[k];
       if (!t.self_tested) continue;
       ++tested;
-      alarms += t.self_location.alarm;
-      located += t.self_location.alarm && !t.faults.empty() &&
-                 t.self_location.points_to == PartName(t.faults[0]);
+      alarms += t.self_monitor.directional_alarm;
+      located += t.self_monitor.directional_alarm && !t.faults.empty() &&
+                 t.self_monitor.points_to == PartName(t.faults[0]);
     }
     const bool healthy = cases[first].empty();
     std::printf("| %s | %d | %d | %s |\n",
@@ -359,14 +405,27 @@ int main(int argc, char** argv) {
     if (setting == "free-masses") masses = MassFit::kFree;
     if (setting == "known-masses") masses = MassFit::kKnown;
     if (setting == "ride-band") monitor_options = RideBandMonitorOptions();
+    if (setting == "two-orders") {
+      monitor_options = RideBandMonitorOptions();
+      monitor_options.blocks = 100;
+      monitor_options.covariance = CovarianceMethod::kBootstrap;
+      monitor_orders = {6, 10};
+    }
     if (setting == "first-order") first_order = true;
     if (setting != "free-masses" && setting != "known-masses" && setting != "ride-band" &&
-        setting != "first-order") {
+        setting != "two-orders" && setting != "first-order") {
       std::fprintf(stderr, "unknown setting %s\n", setting.c_str());
       return 2;
     }
   }
   if (first_order) monitor_options.covariance = CovarianceMethod::kFirstOrder;
+  if (monitor_orders.empty()) monitor_orders = {monitor_options.order};
+  for (int order : monitor_orders) {
+    order_options.push_back(monitor_options);
+    order_options.back().order = order;
+    order_options.back().false_alarm =
+        JointFalseAlarm(kMonitorFalseAlarm, static_cast<int>(monitor_orders.size()));
+  }
   const Vehicle nominal = LoadVehicle(vehicle_name);
 
   // The baseline fleet (seed 1, white road standing), without the monitor.
@@ -380,15 +439,13 @@ int main(int argc, char** argv) {
   const Baseline baseline = BuildBaseline(records, BaselineOptions());
   // The monitor's reference: the baseline fleet's first car.
   const Recording reference_record = Simulate(nominal, 1, 1, {}, "white");
-  const MonitorReference reference = BuildMonitorReference(
-      reference_record.data, reference_record.info, monitor_options);
+  const std::vector<MonitorReference> reference = ReferencesOf(reference_record);
   test_speed = test_road == "white" ? 0.0 : 15.0;
-  const ChangeModel model =
-      MakeChangeModel(reference, nominal, CornerLayout(nominal), test_speed);
-  change_model = &model;
-  const Eigen::VectorXd shift =
-      SpeedShift(reference, nominal, CornerLayout(nominal), 0, test_speed);
-  fleet_shift = &shift;
+  for (const MonitorReference& r : reference) {
+    change_models.push_back(
+        MakeChangeModel(r, nominal, CornerLayout(nominal), test_speed));
+    fleet_shifts.push_back(SpeedShift(r, nominal, CornerLayout(nominal), 0, test_speed));
+  }
 
   std::vector<std::vector<Fault>> cases(healthy_count);
   for (Corner c : kAllCorners) {
@@ -425,13 +482,14 @@ int main(int argc, char** argv) {
       // best, as the ROC locates them.
       if (t.tested && t.monitor.alarm) {
         ++alarms;
-        located +=
-            !t.faults.empty() && t.location.parts.front().part == PartName(t.faults[0]);
+        located += !t.faults.empty() &&
+                   BestLocation(t.monitor).parts.front().part == PartName(t.faults[0]);
       }
       if (t.self_tested && t.self_monitor.alarm) {
         ++self_alarms;
-        self_located += !t.faults.empty() &&
-                        t.self_location.parts.front().part == PartName(t.faults[0]);
+        self_located +=
+            !t.faults.empty() &&
+            BestLocation(t.self_monitor).parts.front().part == PartName(t.faults[0]);
       }
     }
     const bool healthy = cases[first].empty();
@@ -453,9 +511,14 @@ int main(int argc, char** argv) {
   const std::vector<RocPoint> own_roc = MonitorRoc(tests, true);
   PrintRoc("ROC of calibrate + baseline (25 % damper losses against healthy vehicles)",
            "z threshold", baseline_roc);
-  const std::string monitor = monitor_options.band_high_hz > MonitorOptions().band_high_hz
-                                  ? "monitor + sensitivity, ride band"
-                                  : "monitor + sensitivity";
+  std::string monitor = monitor_options.band_high_hz > MonitorOptions().band_high_hz
+                            ? "monitor + sensitivity, ride band"
+                            : "monitor + sensitivity";
+  if (monitor_orders.size() > 1) {
+    monitor += ", orders";
+    for (size_t t = 0; t < monitor_orders.size(); ++t)
+      monitor += fmt::format("{}{}", t == 0 ? " " : " and ", monitor_orders[t]);
+  }
   PrintRoc(fmt::format("ROC of {}, fleet reference (25 % damper losses against healthy "
                        "vehicles)",
                        monitor),

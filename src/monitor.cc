@@ -922,8 +922,11 @@ MonitorResult TestRecording(const MonitorReference& reference,
   return Test(reference, info, options, MemoryStream(data));
 }
 
-void WriteMonitorJson(const std::string& path, const MonitorResult& result,
-                      const ChangeLocation* location) {
+namespace {
+
+// The test's JSON object of WriteMonitorJson.
+nlohmann::ordered_json MonitorJson(const MonitorResult& result,
+                                   const ChangeLocation* location) {
   nlohmann::ordered_json doc = {{"chi2", result.chi2},
                                 {"dof", result.dof},
                                 {"covariance_dof", result.covariance_dof},
@@ -948,6 +951,82 @@ void WriteMonitorJson(const std::string& path, const MonitorResult& result,
       if (min_max) entry["separability"] = part.separability;
       doc["sensitivity"].push_back(entry);
     }
+  }
+  return doc;
+}
+
+}  // namespace
+
+void WriteMonitorJson(const std::string& path, const MonitorResult& result,
+                      const ChangeLocation* location) {
+  internal::WriteTextFileAtomically(path, MonitorJson(result, location).dump(2) + "\n");
+}
+
+double JointFalseAlarm(double false_alarm, int tests) {
+  if (!(false_alarm > 0 && false_alarm < 1) || tests < 1) {
+    ThrowBadInput(fmt::format(
+        "joint tests need a false-alarm rate in (0, 1) and a test, got {} and {}",
+        false_alarm, tests));
+  }
+  return -std::expm1(std::log1p(-false_alarm) / tests);
+}
+
+namespace {
+
+// The p-value of the part a location names.
+double NamedPartPValue(const ChangeLocation& location) {
+  for (const PartSensitivity& part : location.parts) {
+    if (part.part == location.points_to) return part.p_value;
+  }
+  return 1;
+}
+
+}  // namespace
+
+JointMonitorResult CombineTests(std::vector<int> orders, std::vector<MonitorResult> tests,
+                                std::vector<ChangeLocation> locations) {
+  if (tests.empty() || orders.size() != tests.size() ||
+      !(locations.empty() || locations.size() == tests.size())) {
+    ThrowBadInput(fmt::format(
+        "joint tests need one order and none or one location per test, got {} tests, {} "
+        "orders and {} locations",
+        tests.size(), orders.size(), locations.size()));
+  }
+  JointMonitorResult joint;
+  joint.orders = std::move(orders);
+  joint.tests = std::move(tests);
+  joint.locations = std::move(locations);
+  size_t smallest_p = 0;
+  for (size_t t = 0; t < joint.tests.size(); ++t) {
+    joint.alarm = joint.alarm || joint.tests[t].alarm;
+    if (joint.tests[t].p_value < joint.tests[smallest_p].p_value) smallest_p = t;
+  }
+  const ChangeLocation* named = nullptr;
+  for (const ChangeLocation& location : joint.locations) {
+    if (!location.alarm) continue;
+    joint.directional_alarm = true;
+    if (named == nullptr || NamedPartPValue(location) < NamedPartPValue(*named))
+      named = &location;
+  }
+  if (named == nullptr && joint.alarm && !joint.locations.empty())
+    named = &joint.locations[smallest_p];
+  if (named != nullptr) joint.points_to = named->points_to;
+  return joint;
+}
+
+void WriteJointMonitorJson(const std::string& path, const JointMonitorResult& joint) {
+  nlohmann::ordered_json doc = {{"alarm", joint.alarm}};
+  if (!joint.locations.empty()) {
+    doc["directional_alarm"] = joint.directional_alarm;
+    doc["points_to"] = joint.points_to.empty() ? nlohmann::ordered_json()
+                                               : nlohmann::ordered_json(joint.points_to);
+  }
+  doc["tests"] = nlohmann::ordered_json::array();
+  for (size_t t = 0; t < joint.tests.size(); ++t) {
+    nlohmann::ordered_json test = {{"order", joint.orders[t]}};
+    test.update(MonitorJson(joint.tests[t],
+                            joint.locations.empty() ? nullptr : &joint.locations[t]));
+    doc["tests"].push_back(test);
   }
   internal::WriteTextFileAtomically(path, doc.dump(2) + "\n");
 }

@@ -573,6 +573,24 @@ TEST(Cli, MonitorTestsARecordingAgainstAReference) {
   EXPECT_GT(either["directional_threshold"].get<double>(),
             located["directional_threshold"].get<double>());
   EXPECT_EQ(either["points_to"], "FL.damper_coefficient");
+  // Two orders (eq. 9.16): each test at the joint rate, the verdict over both.
+  r = RunCli("monitor --reference " + ref + " " + worn +
+             " --vehicle reference --orders 6,8 -o " + json);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("Joint verdict of the 2 orders"), std::string::npos) << r.out;
+  const nlohmann::json joint = nlohmann::json::parse(Slurp(json));
+  ASSERT_EQ(joint["tests"].size(), 2u);
+  EXPECT_EQ(joint["tests"][0]["order"], 6);
+  EXPECT_EQ(joint["tests"][1]["order"], 8);
+  EXPECT_EQ(joint["tests"][0]["chi2"], located["chi2"]);  // order 6 is the body band's
+  EXPECT_TRUE(joint["alarm"].get<bool>());
+  EXPECT_EQ(joint["points_to"], "FL.damper_coefficient");
+  for (const char* bad : {" --orders 6,8 --order 6",
+                          " --orders 6,8 --save-reference x.json", " --orders 6,0"}) {
+    r = RunCli("monitor --reference " + ref + " " + worn + bad);
+    EXPECT_EQ(r.status, 2) << bad;
+    EXPECT_NE(r.err.find("--order"), std::string::npos) << bad << ": " << r.err;
+  }
   r = RunCli("monitor --reference " + ref + " " + worn +
              " --vehicle reference --directional up");
   EXPECT_EQ(r.status, 2);

@@ -637,6 +637,51 @@ TEST(MonitorStatistics, TheLocationTailIsThatOfAnEstimatedCovariance) {
   EXPECT_EQ(DirectionalThreshold(12, 60, 0.999, 8, AlarmSide::kLoss), 0.0);
 }
 
+// Tests at several orders (eq. 9.16): each at Šidák's rate for their number, and the
+// verdict names the directional alarm's part of the smallest p-value.
+TEST(MonitorStatistics, JointTestsKeepTheRateAndNameTheStrongestLoss) {
+  EXPECT_NEAR(JointFalseAlarm(0.01, 2), 1 - std::sqrt(0.99), 1e-15);
+  EXPECT_NEAR(JointFalseAlarm(0.01, 1), 0.01, 1e-15);
+  EXPECT_THROW(JointFalseAlarm(0.01, 0), Error);
+  EXPECT_THROW(JointFalseAlarm(1, 2), Error);
+  auto part = [](const std::string& name, double p_value) {
+    PartSensitivity s;
+    s.part = name;
+    s.p_value = p_value;
+    s.change = -0.2;
+    return s;
+  };
+  MonitorResult quiet, loud;
+  quiet.p_value = 0.3;
+  loud.p_value = 1e-4;
+  loud.alarm = true;
+  ChangeLocation a, b;
+  a.parts = {part("RR.damper_coefficient", 1e-5), part("FL.damper_coefficient", 0.2)};
+  a.alarm = true;
+  a.points_to = "RR.damper_coefficient";
+  b.parts = {part("FL.damper_coefficient", 1e-3), part("RR.damper_coefficient", 0.5)};
+  b.alarm = true;
+  b.points_to = "FL.damper_coefficient";
+  JointMonitorResult joint = CombineTests({6, 10}, {quiet, loud}, {a, b});
+  EXPECT_TRUE(joint.alarm);
+  EXPECT_TRUE(joint.directional_alarm);
+  EXPECT_EQ(joint.points_to, "RR.damper_coefficient");
+  // Without a directional alarm: the best part of the test of the smallest p-value.
+  a.alarm = b.alarm = false;
+  a.points_to = "";
+  joint = CombineTests({6, 10}, {quiet, loud}, {a, b});
+  EXPECT_FALSE(joint.directional_alarm);
+  EXPECT_EQ(joint.points_to, "FL.damper_coefficient");
+  // No alarm: nowhere; no model: no location.
+  joint = CombineTests({6, 10}, {quiet, quiet}, {a, a});
+  EXPECT_FALSE(joint.alarm);
+  EXPECT_EQ(joint.points_to, "");
+  EXPECT_TRUE(CombineTests({6, 10}, {quiet, loud}, {}).points_to.empty());
+  EXPECT_THROW(CombineTests({}, {}, {}), Error);
+  EXPECT_THROW(CombineTests({6}, {quiet, loud}, {}), Error);
+  EXPECT_THROW(CombineTests({6, 10}, {quiet, loud}, {a}), Error);
+}
+
 TEST(MonitorInput, RefusesShortRecordsAndBadOptions) {
   const Vehicle v = LoadVehicle("reference");
   SimulationOptions options;

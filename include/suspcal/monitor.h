@@ -242,6 +242,35 @@ MonitorResult ShiftResidual(const MonitorResult& result, const Eigen::VectorXd& 
 void WriteMonitorJson(const std::string& path, const MonitorResult& result,
                       const ChangeLocation* location = nullptr);
 
+// Tests of one record at several orders, each against a reference of one recording at
+// its order (docs/monitor.md eq. 9.16): each order's null vectors hold other faults.
+// Each test is run at JointFalseAlarm(false_alarm, tests) = 1 - (1 - false_alarm)^(1 /
+// tests), so that on a healthy record any of them alarms with probability at most
+// `false_alarm` (Šidák), for the test of eq. 9.5 and for the directional alarm alike.
+// Throws Error (bad input) for a rate outside (0, 1) or no test.
+double JointFalseAlarm(double false_alarm, int tests);
+
+struct JointMonitorResult {
+  std::vector<int> orders;                // of the tests
+  std::vector<MonitorResult> tests;       // each at JointFalseAlarm
+  std::vector<ChangeLocation> locations;  // each test's, or none without the model
+  bool alarm = false;                     // a test's (eq. 9.5)
+  bool directional_alarm = false;         // a test's directional alarm (eq. 9.15)
+  // The part that raised a directional alarm with the smallest p-value; else, when a
+  // test alarms, the part that explains the residual best in the test of the smallest
+  // p-value; else "".
+  std::string points_to;
+};
+
+// The joint verdict of tests made at JointFalseAlarm. Throws Error (bad input) for no
+// tests, orders not one per test, or locations neither none nor one per test.
+JointMonitorResult CombineTests(std::vector<int> orders, std::vector<MonitorResult> tests,
+                                std::vector<ChangeLocation> locations);
+
+// {"alarm", "directional_alarm" and "points_to" (with locations), "tests": [each test's
+// WriteMonitorJson object with its "order"]}; whole or not at all.
+void WriteJointMonitorJson(const std::string& path, const JointMonitorResult& joint);
+
 // Upper tail of the chi² distribution, P(X >= x) for dof degrees of freedom.
 double ChiSquareUpperTail(double x, int dof);
 
