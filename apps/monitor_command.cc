@@ -36,19 +36,44 @@ bool IsReferenceFile(const std::string& path) {
   return path.size() > 5 && path.compare(path.size() - 5, 5, ".json") == 0;
 }
 
-// The reference: a reference file as written, or a recording analysed with the options.
-MonitorReference LoadReference(const MonitorArgs& args, const CLI::App& cmd) {
-  if (!IsReferenceFile(args.reference))
-    return BuildMonitorReference(args.reference, args.options);
+// Each test's options: the order, or each of --orders, at the joint rate (eq. 9.16).
+std::vector<MonitorOptions> TestOptions(const MonitorArgs& args,
+                                        const std::vector<int>& orders) {
+  std::vector<MonitorOptions> options(orders.size(), args.options);
+  for (size_t t = 0; t < orders.size(); ++t) {
+    options[t].order = orders[t];
+    options[t].false_alarm =
+        JointFalseAlarm(args.options.false_alarm, static_cast<int>(orders.size()));
+    std::string error;
+    if (!options[t].IsValid(&error)) {
+      ThrowBadInput(orders.size() > 1 ? fmt::format("--orders {}: {}", orders[t], error)
+                                      : error);
+    }
+  }
+  return options;
+}
+
+// The references: a reference file as written (of one order or several), or the
+// recording analysed at the order, or at each of --orders.
+std::vector<MonitorReference> LoadReferences(const MonitorArgs& args,
+                                             const CLI::App& cmd) {
+  if (!IsReferenceFile(args.reference)) {
+    std::vector<MonitorReference> references;
+    const std::vector<int> orders =
+        args.orders.empty() ? std::vector<int>{args.options.order} : args.orders;
+    for (const MonitorOptions& o : TestOptions(args, orders))
+      references.push_back(BuildMonitorReference(args.reference, o));
+    return references;
+  }
   for (const char* flag :
-       {"--band", "--band-high", "--block-rows", "--first-lag", "--order",
+       {"--band", "--band-high", "--block-rows", "--first-lag", "--order", "--orders",
         "--null-vectors", "--blocks", "--covariance", "--bootstrap-replicates"}) {
     if (cmd.count(flag) > 0) {
       ThrowBadInput(fmt::format("{}: the reference file {} fixes the analysis", flag,
                                 args.reference));
     }
   }
-  return ReadMonitorReference(args.reference);
+  return ReadMonitorReferences(args.reference);
 }
 
 // The band's preset (body: MonitorOptions' defaults; ride: RideBandMonitorOptions), with
@@ -173,37 +198,22 @@ OrderTest TestOnce(const MonitorArgs& args, const MonitorOptions& options,
   return t;
 }
 
-// --orders: a test at each order, each at the joint rate (eq. 9.16), and their verdict.
-void RunJoint(const MonitorArgs& args, const ModelArgs& model) {
-  if (IsReferenceFile(args.reference) || !args.save_reference.empty()) {
-    ThrowBadInput(
-        "--orders needs the reference recording: a reference file holds one order");
-  }
-  if (args.recording.empty()) ThrowBadInput("monitor needs a recording to test");
-  const int n = static_cast<int>(args.orders.size());
+// The tests at several orders and their joint verdict (eq. 9.16).
+void ReportJoint(const MonitorArgs& args, const std::vector<OrderTest>& tests) {
+  std::vector<int> orders;
   std::vector<MonitorResult> results;
   std::vector<ChangeLocation> locations;
-  std::vector<MonitorOptions> options(n, args.options);
-  for (int t = 0; t < n; ++t) {
-    options[t].order = args.orders[t];
-    options[t].false_alarm = JointFalseAlarm(args.options.false_alarm, n);
-    std::string error;
-    if (!options[t].IsValid(&error)) {
-      ThrowBadInput(fmt::format("--orders {}: {}", args.orders[t], error));
-    }
+  for (const OrderTest& t : tests) {
+    std::cout << t.report;
+    orders.push_back(static_cast<int>(t.reference.subspace.cols()));
+    results.push_back(t.result);
+    if (t.location) locations.push_back(*t.location);
   }
-  for (int t = 0; t < n; ++t) {
-    OrderTest test = TestOnce(args, options[t],
-                              BuildMonitorReference(args.reference, options[t]), model);
-    std::cout << test.report;
-    results.push_back(test.result);
-    if (test.location) locations.push_back(*test.location);
-  }
-  const JointMonitorResult joint = CombineTests(args.orders, results, locations);
+  const JointMonitorResult joint = CombineTests(orders, results, locations);
   std::cout << fmt::format(
       "Joint verdict of the {} orders (each test at {:.3g}, so at most {:g} for any): "
       "{}{}\n",
-      n, options[0].false_alarm, args.options.false_alarm,
+      tests.size(), results[0].false_alarm, args.options.false_alarm,
       joint.alarm ? "ALARM (the structure has changed)" : "no alarm",
       locations.empty() ? ""
                         : fmt::format("; directional alarm: {}; {}",
@@ -235,21 +245,31 @@ void Run(MonitorArgs& args, const CLI::App& cmd) {
   if (cmd.count("--orders") > 0 && cmd.count("--order") > 0) {
     ThrowBadInput("--order and --orders: give one of them");
   }
-  if (args.orders.size() > 1) return RunJoint(args, model);
-  if (args.orders.size() == 1) args.options.order = args.orders[0];
   if (args.recording.empty() && args.save_reference.empty()) {
     ThrowBadInput("monitor needs a recording to test, or --save-reference");
   }
-  MonitorReference reference = LoadReference(args, cmd);
+  std::vector<MonitorReference> references = LoadReferences(args, cmd);
   if (!args.save_reference.empty()) {
-    WriteMonitorReference(args.save_reference, reference);
+    if (references.size() == 1) {
+      WriteMonitorReference(args.save_reference, references[0]);
+    } else {
+      WriteMonitorReferences(args.save_reference, references);
+    }
     std::cout << "wrote " << args.save_reference << "\n";
   }
   if (args.recording.empty()) return;
-  const OrderTest test = TestOnce(args, args.options, std::move(reference), model);
-  std::cout << test.report;
+  std::vector<int> orders;
+  for (const MonitorReference& r : references)
+    orders.push_back(static_cast<int>(r.subspace.cols()));
+  const std::vector<MonitorOptions> options = TestOptions(args, orders);
+  std::vector<OrderTest> tests;
+  for (size_t t = 0; t < references.size(); ++t)
+    tests.push_back(TestOnce(args, options[t], std::move(references[t]), model));
+  if (tests.size() > 1) return ReportJoint(args, tests);
+  std::cout << tests[0].report;
   if (!args.output.empty()) {
-    WriteMonitorJson(args.output, test.result, test.location ? &*test.location : nullptr);
+    WriteMonitorJson(args.output, tests[0].result,
+                     tests[0].location ? &*tests[0].location : nullptr);
     std::cout << "wrote " << args.output << "\n";
   }
 }
@@ -323,7 +343,7 @@ void AddMonitorCommand(CLI::App& root) {
                   "model order of the reference subspace (default: the band's)");
   cmd->add_option("--orders", args->orders,
                   "test at each of these model orders, as 6,10 (in place of --order; "
-                  "needs the reference recording): each test at the rate 1 - (1 - "
+                  "--save-reference keeps them all): each test at the rate 1 - (1 - "
                   "false-alarm)^(1 / tests), the alarms joint; docs/monitor.md eq. 9.16")
       ->delimiter(',')
       ->check(CLI::PositiveNumber);

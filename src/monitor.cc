@@ -968,7 +968,7 @@ double JointFalseAlarm(double false_alarm, int tests) {
         "joint tests need a false-alarm rate in (0, 1) and a test, got {} and {}",
         false_alarm, tests));
   }
-  return -std::expm1(std::log1p(-false_alarm) / tests);
+  return tests == 1 ? false_alarm : -std::expm1(std::log1p(-false_alarm) / tests);
 }
 
 namespace {

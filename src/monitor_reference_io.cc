@@ -14,6 +14,8 @@ namespace {
 
 constexpr int kFormatVersion = 1;
 constexpr const char* kFormatKey = "suspcal_monitor_reference";
+// A file of several references, one per order (eq. 9.16).
+constexpr const char* kReferencesKey = "suspcal_monitor_references";
 
 nlohmann::ordered_json MatrixJson(const Eigen::MatrixXd& m) {
   nlohmann::ordered_json rows = nlohmann::ordered_json::array();
@@ -84,32 +86,28 @@ std::vector<std::string> RequireChannels(const nlohmann::json& doc,
   return channels;
 }
 
-}  // namespace
-
-void WriteMonitorReference(const std::string& path, const MonitorReference& reference) {
-  const nlohmann::ordered_json doc = {
-      {kFormatKey, kFormatVersion},
-      {"source", reference.source},
-      {"channels", reference.channels},
-      {"band_low_hz", reference.band_low_hz},
-      {"band_high_hz", reference.band_high_hz},
-      {"sample_rate_hz", reference.sample_rate},
-      {"recording_rate_hz", reference.recording_rate},
-      {"block_rows", reference.block_rows},
-      {"first_lag", reference.first_lag},
-      {"blocks", reference.blocks},
-      {"covariance_method", CovarianceMethodName(reference.covariance_method)},
-      {"bootstrap_replicates", reference.bootstrap_replicates},
-      {"order", reference.subspace.cols()},
-      {"null_vectors", reference.null_space.cols()},
-      {"subspace", MatrixJson(reference.subspace)},
-      {"null_space", MatrixJson(reference.null_space)},
-      {"covariance", MatrixJson(reference.covariance)}};
-  internal::WriteTextFileAtomically(path, doc.dump(1) + "\n");
+nlohmann::ordered_json ReferenceJson(const MonitorReference& reference) {
+  return {{kFormatKey, kFormatVersion},
+          {"source", reference.source},
+          {"channels", reference.channels},
+          {"band_low_hz", reference.band_low_hz},
+          {"band_high_hz", reference.band_high_hz},
+          {"sample_rate_hz", reference.sample_rate},
+          {"recording_rate_hz", reference.recording_rate},
+          {"block_rows", reference.block_rows},
+          {"first_lag", reference.first_lag},
+          {"blocks", reference.blocks},
+          {"covariance_method", CovarianceMethodName(reference.covariance_method)},
+          {"bootstrap_replicates", reference.bootstrap_replicates},
+          {"order", reference.subspace.cols()},
+          {"null_vectors", reference.null_space.cols()},
+          {"subspace", MatrixJson(reference.subspace)},
+          {"null_space", MatrixJson(reference.null_space)},
+          {"covariance", MatrixJson(reference.covariance)}};
 }
 
-MonitorReference ReadMonitorReference(const std::string& path) {
-  const nlohmann::json doc = internal::ParseJson(internal::ReadTextFile(path), path);
+// A reference from its JSON object; `path` names it in messages.
+MonitorReference ReferenceOf(const nlohmann::json& doc, const std::string& path) {
   internal::RequireObject(doc, "", path);
   internal::RejectUnknownKeys(
       doc,
@@ -170,6 +168,54 @@ MonitorReference ReadMonitorReference(const std::string& path) {
   const Eigen::Index p = static_cast<Eigen::Index>(order) * null_vectors;
   r.covariance = RequireMatrix(doc, "covariance", p, p, path);
   return r;
+}
+
+}  // namespace
+
+void WriteMonitorReference(const std::string& path, const MonitorReference& reference) {
+  internal::WriteTextFileAtomically(path, ReferenceJson(reference).dump(1) + "\n");
+}
+
+MonitorReference ReadMonitorReference(const std::string& path) {
+  return ReferenceOf(internal::ParseJson(internal::ReadTextFile(path), path), path);
+}
+
+void WriteMonitorReferences(const std::string& path,
+                            const std::vector<MonitorReference>& references) {
+  nlohmann::ordered_json doc = {{kReferencesKey, kFormatVersion},
+                                {"references", nlohmann::ordered_json::array()}};
+  for (const MonitorReference& r : references)
+    doc["references"].push_back(ReferenceJson(r));
+  internal::WriteTextFileAtomically(path, doc.dump(1) + "\n");
+}
+
+std::vector<MonitorReference> ReadMonitorReferences(const std::string& path) {
+  const nlohmann::json doc = internal::ParseJson(internal::ReadTextFile(path), path);
+  internal::RequireObject(doc, "", path);
+  if (!doc.contains(kReferencesKey)) return {ReferenceOf(doc, path)};
+  internal::RejectUnknownKeys(doc, {kReferencesKey, "references"}, "", path);
+  if (RequireInt(doc, kReferencesKey, 1, path) != kFormatVersion) {
+    ThrowBadInput(fmt::format("{}: {} {} is not this version's ({})", path,
+                              kReferencesKey, doc[kReferencesKey].dump(),
+                              kFormatVersion));
+  }
+  const auto it = doc.find("references");
+  if (it == doc.end() || !it->is_array() || it->empty()) {
+    ThrowBadInput(fmt::format("{}: references must be a non-empty array", path));
+  }
+  std::vector<MonitorReference> references;
+  for (size_t k = 0; k < it->size(); ++k) {
+    references.push_back(
+        ReferenceOf((*it)[k], fmt::format("{}: references[{}]", path, k)));
+    const MonitorReference& first = references.front();
+    const MonitorReference& r = references.back();
+    if (r.channels != first.channels || r.sample_rate != first.sample_rate ||
+        r.recording_rate != first.recording_rate) {
+      ThrowBadInput(fmt::format(
+          "{}: references[{}] has other channels or rates than references[0]", path, k));
+    }
+  }
+  return references;
 }
 
 }  // namespace suspcal

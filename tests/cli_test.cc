@@ -585,9 +585,23 @@ TEST(Cli, MonitorTestsARecordingAgainstAReference) {
   EXPECT_EQ(joint["tests"][0]["chi2"], located["chi2"]);  // order 6 is the body band's
   EXPECT_TRUE(joint["alarm"].get<bool>());
   EXPECT_EQ(joint["points_to"], "FL.damper_coefficient");
-  for (const char* bad : {" --orders 6,8 --order 6",
-                          " --orders 6,8 --save-reference x.json", " --orders 6,0"}) {
-    r = RunCli("monitor --reference " + ref + " " + worn + bad);
+  // Their references as one file: the same tests from it, and it fixes the orders.
+  const std::string refs_file = Dir() + "/refs.json";
+  r = RunCli("monitor --reference " + ref + " " + worn +
+             " --vehicle reference --orders 6,8 --save-reference " + refs_file);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const Result joint_from_file =
+      RunCli("monitor --reference " + refs_file + " " + worn + " --vehicle reference");
+  ASSERT_EQ(joint_from_file.status, 0) << joint_from_file.err;
+  // The same text, the reference's name apart.
+  std::string from_file_out = joint_from_file.out;
+  for (size_t at; (at = from_file_out.find(refs_file)) != std::string::npos;)
+    from_file_out.replace(at, refs_file.size(), ref);
+  EXPECT_EQ(from_file_out, r.out.substr(r.out.find('\n', r.out.find("wrote")) + 1));
+  for (const std::string& bad :
+       {ref + " " + worn + " --orders 6,8 --order 6", ref + " " + worn + " --orders 6,0",
+        refs_file + " " + worn + " --orders 6,8"}) {
+    r = RunCli("monitor --reference " + bad);
     EXPECT_EQ(r.status, 2) << bad;
     EXPECT_NE(r.err.find("--order"), std::string::npos) << bad << ": " << r.err;
   }

@@ -292,6 +292,33 @@ TEST_F(Monitor, ReferenceFilesRoundTripAndBadOnesAreRefused) {
   std::ofstream(old_path) << old_file;
   EXPECT_EQ(ReadMonitorReference(old_path).covariance_method,
             CovarianceMethod::kFirstOrder);
+  // References at several orders (eq. 9.16) as one file; a one-reference file reads as
+  // one. A damaged one names the reference, and references of other channels are
+  // refused.
+  const std::string several = ::testing::TempDir() + "/suspcal_references.json";
+  MonitorReference other = *reference_;
+  other.source = "another";
+  WriteMonitorReferences(several, {*reference_, other});
+  const std::vector<MonitorReference> both = ReadMonitorReferences(several);
+  ASSERT_EQ(both.size(), 2u);
+  EXPECT_EQ(both[1].source, "another");
+  EXPECT_TRUE(both[1].covariance == reference_->covariance);
+  EXPECT_EQ(ReadMonitorReferences(path).size(), 1u);
+  other.channels[0] = "XX";
+  WriteMonitorReferences(several, {*reference_, other});
+  EXPECT_THROW(ReadMonitorReferences(several), Error);
+  std::ofstream(several) << "{\"suspcal_monitor_references\": 1, \"references\": []}";
+  EXPECT_THROW(ReadMonitorReferences(several), Error);
+  std::string damaged = text;
+  damaged.replace(damaged.find("\"blocks\": 50"), 12, "\"blocks\": \"many\"");
+  std::ofstream(several) << "{\"suspcal_monitor_references\": 1, \"references\": ["
+                         << damaged << "]}";
+  try {
+    ReadMonitorReferences(several);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("references[0]"), std::string::npos) << e.what();
+  }
 }
 
 // Where the gap at the order is wide (the body band standing: singular values 0.55 and

@@ -156,6 +156,15 @@ MonitorReference BuildMonitorReference(const std::string& path,
 void WriteMonitorReference(const std::string& path, const MonitorReference& reference);
 MonitorReference ReadMonitorReference(const std::string& path);
 
+// References of one recording at several orders (eq. 9.16) as one file:
+// {"suspcal_monitor_references", "references": [each as WriteMonitorReference writes
+// it]}, whole or not at all. Reading takes either kind of file (one reference gives
+// one) and throws as ReadMonitorReference, naming the reference, and when the
+// references' channels or rates differ.
+void WriteMonitorReferences(const std::string& path,
+                            const std::vector<MonitorReference>& references);
+std::vector<MonitorReference> ReadMonitorReferences(const std::string& path);
+
 // Tests a recording against the reference, analysed as the reference was (its band,
 // Hankel geometry, order, null vectors and blocks; `options` gives the rest). Throws
 // Error (bad input) when its channels or rate differ from the reference's, or it is too
