@@ -135,26 +135,31 @@ Decision Decide(const MonitorResult& test, std::vector<PartSensitivity> parts,
   return d;
 }
 
-// The directional alarm over the parts of several tests of one record (eq. 9.15 with
-// Šidák's level for all their parts): raised when a part's p-value (eq. 9.14) is below
-// 1 - (1 - α)^(1 / parts), pointing to the part of the smallest.
-// Then the same over the parts whose change is a loss, at twice that level.
-std::array<int, 4> JointDirectionalAlarm(const std::vector<ChangeLocation>& locations,
+// The directional alarm of tests at several orders of one record (eq. 9.16: each at
+// JointFalseAlarm, the alarms joint), for either side and then for losses only: raised,
+// and raised pointing to `part`.
+std::array<int, 4> JointDirectionalAlarm(const std::vector<MonitorReference>& references,
+                                         std::vector<MonitorResult> tests,
+                                         const std::vector<const ChangeModel*>& models,
                                          const std::string& part) {
-  const PartSensitivity *best = nullptr, *best_loss = nullptr;
-  int parts = 0;
-  for (const ChangeLocation& location : locations) {
-    for (const PartSensitivity& p : location.parts) {
-      ++parts;
-      if (best == nullptr || p.p_value < best->p_value) best = &p;
-      if (p.change < 0 && (best_loss == nullptr || p.p_value < best_loss->p_value))
-        best_loss = &p;
-    }
+  std::vector<int> orders;
+  for (size_t t = 0; t < tests.size(); ++t) {
+    tests[t].false_alarm = JointFalseAlarm(kFalseAlarm, static_cast<int>(tests.size()));
+    orders.push_back(static_cast<int>(references[t].subspace.cols()));
   }
-  const double level = -std::expm1(std::log1p(-kFalseAlarm) / parts);
-  const bool alarm = best->p_value < level;
-  const bool loss = best_loss != nullptr && best_loss->p_value < 2 * level;
-  return {alarm, alarm && best->part == part, loss, loss && best_loss->part == part};
+  std::array<int, 4> flags{};
+  for (AlarmSide side : {AlarmSide::kEither, AlarmSide::kLoss}) {
+    std::vector<ChangeLocation> locations;
+    for (size_t t = 0; t < tests.size(); ++t) {
+      locations.push_back(LocateChange(references[t], tests[t], *models[t],
+                                       LocationTest::kSensitivity, side));
+    }
+    const JointMonitorResult joint = CombineTests(orders, tests, locations);
+    const int at = side == AlarmSide::kEither ? 0 : 2;
+    flags[at] = joint.directional_alarm;
+    flags[at + 1] = joint.directional_alarm && joint.points_to == part;
+  }
+  return flags;
 }
 
 // The four rates over draws of the Gaussian-Wishart model of eq. 9.5b (eq. 9.13): the
@@ -399,12 +404,17 @@ int main(int argc, char** argv) {
       const MonitorResult test = test_at_speed(reference, monitor);
       const ChangeLocation location = LocateChange(
           reference, test, model, LocationTest::kSensitivity, AlarmSide::kEither);
-      std::vector<ChangeLocation> locations = {location};
-      for (size_t t = 0; t < more.size(); ++t) {
-        const MonitorReference& r = more_references[t][k];
-        locations.push_back(LocateChange(r, test_at_speed(r, more[t]), more_models[t]));
+      if (!more.empty()) {
+        std::vector<MonitorReference> all_references = {reference};
+        std::vector<MonitorResult> tests = {test};
+        std::vector<const ChangeModel*> models = {&model};
+        for (size_t t = 0; t < more.size(); ++t) {
+          all_references.push_back(more_references[t][k]);
+          tests.push_back(test_at_speed(more_references[t][k], more[t]));
+          models.push_back(&more_models[t]);
+        }
+        joint[k] = JointDirectionalAlarm(all_references, tests, models, part);
       }
-      if (!more.empty()) joint[k] = JointDirectionalAlarm(locations, part);
       const double threshold = location.threshold;
       const double loss_threshold = DirectionalThreshold(
           test.dof, test.covariance_dof, kFalseAlarm, 8, AlarmSide::kLoss);
