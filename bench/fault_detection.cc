@@ -14,9 +14,9 @@
 // default they are fitted at speed only, as calibrate does. ride-band runs the monitor
 // over the ride band (monitor --band ride); two-orders there at orders 6 and 10, each
 // with 100 blocks and the bootstrap covariance, joint (monitor --band ride --orders
-// 6,10 --blocks 100 --covariance bootstrap; docs/monitor.md eq. 9.16); first-order
-// gives the monitor the
-// first-order covariance of eq. 9.4 in either band (monitor --covariance first-order;
+// 6,10 --blocks 100 --covariance bootstrap; docs/monitor.md eq. 9.16), and orders=LIST
+// after it (as orders=6,8,10) at those orders instead; first-order gives the monitor
+// the first-order covariance of eq. 9.4 in either band (monitor --covariance first-order;
 // by default the band's: the bootstrap of eq. 9.4b for the body band).
 // TEST_ROAD: white (standing) or iso8608:A..H (at 15 m/s; the monitor's references stay
 // standing, and the model's shift for the speed change is taken out, eq. 9.9: the
@@ -412,8 +412,17 @@ int main(int argc, char** argv) {
       monitor_orders = {6, 10};
     }
     if (setting == "first-order") first_order = true;
+    const bool orders = setting.rfind("orders=", 0) == 0;
+    if (orders) {
+      monitor_orders.clear();
+      for (std::string list = setting.substr(7); !list.empty();) {
+        const size_t comma = list.find(',');
+        monitor_orders.push_back(std::atoi(list.substr(0, comma).c_str()));
+        list = comma == std::string::npos ? "" : list.substr(comma + 1);
+      }
+    }
     if (setting != "free-masses" && setting != "known-masses" && setting != "ride-band" &&
-        setting != "two-orders" && setting != "first-order") {
+        setting != "two-orders" && setting != "first-order" && !orders) {
       std::fprintf(stderr, "unknown setting %s\n", setting.c_str());
       return 2;
     }
