@@ -525,8 +525,13 @@ int main(int argc, char** argv) {
                             : "monitor + sensitivity";
   if (monitor_orders.size() > 1) {
     monitor += ", orders";
-    for (size_t t = 0; t < monitor_orders.size(); ++t)
-      monitor += fmt::format("{}{}", t == 0 ? " " : " and ", monitor_orders[t]);
+    const size_t last = monitor_orders.size() - 1;
+    for (size_t t = 0; t <= last; ++t)
+      monitor += fmt::format("{}{}",
+                             t == 0      ? " "
+                             : t == last ? " and "
+                                         : ", ",
+                             monitor_orders[t]);
   }
   PrintRoc(fmt::format("ROC of {}, fleet reference (25 % damper losses against healthy "
                        "vehicles)",
