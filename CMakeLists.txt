@@ -37,77 +37,100 @@ if(SUSPCAL_SANITIZE)
   target_link_options(suspcal_warnings INTERFACE -fsanitize=address,undefined)
 endif()
 
-# The shipped vehicles and the calibration problem instances are compiled into the
-# library so that `--vehicle reference` and instance names work from any directory and
-# after installation.
-set(SUSPCAL_GENERATED_SOURCES)
-foreach(embedded IN ITEMS "data/vehicles;ShippedVehicles;shipped_vehicles"
-                          "problems/instances;ProblemInstanceFiles;problem_instances")
-  list(GET embedded 0 folder)
-  list(GET embedded 1 function)
-  list(GET embedded 2 stem)
-  file(GLOB files CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/${folder}/*.json)
-  set(output ${PROJECT_BINARY_DIR}/generated/${stem}.cc)
-  add_custom_command(
-    OUTPUT ${output}
-    COMMAND ${CMAKE_COMMAND} -DOUTPUT=${output} -DINPUT_DIR=${PROJECT_SOURCE_DIR}/${folder}
-            -DFUNCTION=${function} -P ${PROJECT_SOURCE_DIR}/cmake/embed_json.cmake
-    DEPENDS ${files} ${PROJECT_SOURCE_DIR}/cmake/embed_json.cmake
-    COMMENT "Embedding ${folder}" VERBATIM)
-  list(APPEND SUSPCAL_GENERATED_SOURCES ${output})
-endforeach()
+include(cmake/stages.cmake)
+include(cmake/embedded_files.cmake)
 
-add_library(suspcal
-  src/baseline.cc
-  src/calibration.cc
-  src/comfort.cc
-  src/correlation.cc
+# The shipped vehicles are compiled into the library so that `--vehicle reference` works
+# from any directory and after installation.
+suspcal_embed_json(data/vehicles ShippedVehicles shipped_vehicles SHIPPED_VEHICLES_SOURCE)
+
+# The pipeline's stages, from the bottom up (docs/architecture.md).
+suspcal_add_stage(core SOURCES
   src/error.cc
-  src/fault.cc
-  src/fleet.cc
-  src/health.cc
-  src/identification.cc
-  src/information_bound.cc
-  src/layout.cc
-  src/modal.cc
-  src/modal_refinement.cc
-  src/monitor.cc
-  src/monitor_reference_io.cc
-  src/preprocessing.cc
-  src/model.cc
-  src/recording.cc
-  src/recording_reader.cc
-  src/road.cc
-  src/simulation.cc
-  src/spectral_calibration.cc
-  src/spectrum.cc
-  src/ssi.cc
-  src/ssi_core.cc
-  src/vehicle.cc
-  src/joint_calibration.cc
-  src/internal/assignment.cc
   src/internal/atomic_file.cc
-  src/internal/hessenberg_qr.cc
   src/internal/json_io.cc
-  src/internal/model_correlations.cc
-  src/internal/vehicle_spectrum.cc
-  src/internal/whittle.cc
-  problems/modal_residual.cc
-  problems/modal_spectrum_residual.cc
-  problems/problem_instance.cc
-  problems/projected_modal_spectrum_residual.cc
-  problems/random_effect_residual.cc
-  problems/spectral_residual.cc
-  ${SUSPCAL_GENERATED_SOURCES})
+  src/internal/statistics.cc)
+suspcal_add_stage(vehicle SOURCES
+  src/vehicle/fault.cc
+  src/vehicle/layout.cc
+  src/vehicle/modal.cc
+  src/vehicle/mode_pairing.cc
+  src/vehicle/model.cc
+  src/vehicle/parameters.cc
+  src/vehicle/vehicle.cc
+  src/vehicle/internal/assignment.cc
+  ${SHIPPED_VEHICLES_SOURCE})
+suspcal_add_stage(recording DEPENDS vehicle SOURCES
+  src/recording/correlation.cc
+  src/recording/preprocessing.cc
+  src/recording/recording.cc
+  src/recording/recording_reader.cc
+  src/recording/spectrum.cc)
+suspcal_add_stage(simulation DEPENDS recording SOURCES
+  src/simulation/comfort.cc
+  src/simulation/road.cc
+  src/simulation/simulated_record.cc
+  src/simulation/simulation.cc
+  src/simulation/internal/vehicle_spectrum.cc
+  src/simulation/internal/whittle.cc)
+suspcal_add_stage(identification DEPENDS recording SOURCES
+  src/identification/identification.cc
+  src/identification/modal_refinement.cc
+  src/identification/ssi.cc
+  src/identification/internal/hessenberg_qr.cc
+  src/identification/internal/modal_spectrum_residual.cc
+  src/identification/internal/projected_modal_spectrum_residual.cc
+  src/identification/internal/ssi_core.cc)
+suspcal_add_stage(calibration DEPENDS identification simulation SOURCES
+  src/calibration/calibration.cc
+  src/calibration/information_bound.cc
+  src/calibration/spectral_calibration.cc
+  src/calibration/internal/modal_residual.cc
+  src/calibration/internal/spectral_residual.cc)
+suspcal_add_stage(health DEPENDS calibration SOURCES
+  src/health/baseline.cc
+  src/health/health.cc)
+suspcal_add_stage(fleet DEPENDS health SOURCES
+  src/fleet/fleet.cc
+  src/fleet/joint_calibration.cc
+  src/fleet/internal/random_effect_residual.cc)
+suspcal_add_stage(monitor DEPENDS simulation SOURCES
+  src/monitor/change_location.cc
+  src/monitor/distributions.cc
+  src/monitor/monitor.cc
+  src/monitor/monitor_io.cc
+  src/monitor/multi_order.cc
+  src/monitor/speed_shift.cc
+  src/monitor/subspace_test.cc
+  src/monitor/internal/hankel.cc
+  src/monitor/internal/model_correlations.cc
+  src/monitor/internal/model_hankel.cc)
+
+get_property(stages GLOBAL PROPERTY SUSPCAL_STAGES)
+set(stage_objects)
+foreach(stage IN LISTS stages)
+  list(APPEND stage_objects $<TARGET_OBJECTS:suspcal_${stage}>)
+endforeach()
+add_library(suspcal ${stage_objects})
 add_library(suspcal::suspcal ALIAS suspcal)
 target_include_directories(suspcal
-  PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
-  PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR})
+  PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_link_libraries(suspcal
   PUBLIC Eigen3::Eigen
   PRIVATE Ceres::ceres ${NLOPT_LIBRARIES} nlohmann_json::nlohmann_json fmt::fmt
-          $<BUILD_INTERFACE:suspcal_warnings>)
-set_target_properties(suspcal PROPERTIES POSITION_INDEPENDENT_CODE ON)
+          Threads::Threads)
+set_target_properties(suspcal PROPERTIES POSITION_INDEPENDENT_CODE ON LINKER_LANGUAGE CXX)
+
+# The named calibration problems above the library: the problem instances (compiled in,
+# so that `simulate --problem NAME` works anywhere) and the record harnesses of the
+# tests, the benchmarks and the tool. The library never uses them.
+suspcal_embed_json(problems/instances ProblemInstanceFiles problem_instances
+                   PROBLEM_INSTANCES_SOURCE)
+add_library(suspcal_problems STATIC problems/problem_instance.cc ${PROBLEM_INSTANCES_SOURCE})
+target_include_directories(suspcal_problems PUBLIC ${PROJECT_SOURCE_DIR}
+                           PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(suspcal_problems PUBLIC suspcal
+                      PRIVATE nlohmann_json::nlohmann_json fmt::fmt suspcal_warnings)
 
 if(SUSPCAL_BUILD_APPS)
   find_package(CLI11 2.1 REQUIRED)
@@ -121,7 +144,8 @@ if(SUSPCAL_BUILD_APPS)
     apps/simulate_command.cc)
   set_target_properties(suspcal_cli PROPERTIES OUTPUT_NAME suspcal)
   target_include_directories(suspcal_cli PRIVATE ${PROJECT_SOURCE_DIR})
-  target_link_libraries(suspcal_cli PRIVATE suspcal CLI11::CLI11 fmt::fmt suspcal_warnings)
+  target_link_libraries(suspcal_cli PRIVATE suspcal suspcal_problems CLI11::CLI11 fmt::fmt
+                        suspcal_warnings)
 endif()
 
 if(SUSPCAL_BUILD_TESTS)

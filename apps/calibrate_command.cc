@@ -6,13 +6,13 @@
 #include <optional>
 
 #include "apps/commands.h"
-#include "suspcal/baseline.h"
-#include "suspcal/calibration.h"
+#include "suspcal/calibration/calibration.h"
+#include "suspcal/calibration/spectral_calibration.h"
 #include "suspcal/error.h"
-#include "suspcal/health.h"
-#include "suspcal/identification.h"
-#include "suspcal/recording.h"
-#include "suspcal/spectral_calibration.h"
+#include "suspcal/health/baseline.h"
+#include "suspcal/health/health.h"
+#include "suspcal/identification/identification.h"
+#include "suspcal/recording/recording.h"
 
 namespace suspcal::apps {
 namespace {

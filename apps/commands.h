@@ -5,10 +5,10 @@
 
 #include <CLI/CLI.hpp>
 
-#include "suspcal/identification.h"
-#include "suspcal/layout.h"
-#include "suspcal/spectral_calibration.h"
-#include "suspcal/vehicle.h"
+#include "suspcal/calibration/spectral_calibration.h"
+#include "suspcal/identification/identification.h"
+#include "suspcal/vehicle/layout.h"
+#include "suspcal/vehicle/vehicle.h"
 
 namespace suspcal::apps {
 

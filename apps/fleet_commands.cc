@@ -10,10 +10,10 @@
 #include <memory>
 
 #include "apps/commands.h"
-#include "suspcal/baseline.h"
 #include "suspcal/error.h"
-#include "suspcal/fleet.h"
-#include "suspcal/joint_calibration.h"
+#include "suspcal/fleet/fleet.h"
+#include "suspcal/fleet/joint_calibration.h"
+#include "suspcal/health/baseline.h"
 
 namespace suspcal::apps {
 namespace {

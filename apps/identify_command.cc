@@ -8,7 +8,7 @@
 
 #include "apps/commands.h"
 #include "suspcal/error.h"
-#include "suspcal/identification.h"
+#include "suspcal/identification/identification.h"
 
 namespace suspcal::apps {
 namespace {

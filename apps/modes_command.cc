@@ -6,7 +6,7 @@
 #include <memory>
 
 #include "apps/commands.h"
-#include "suspcal/modal.h"
+#include "suspcal/vehicle/modal.h"
 
 namespace suspcal::apps {
 namespace {

@@ -1,6 +1,7 @@
 // suspcal monitor: the model-free subspace test of a recording against a healthy one.
 #include <fmt/format.h>
 
+#include <cmath>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -9,8 +10,7 @@
 
 #include "apps/commands.h"
 #include "suspcal/error.h"
-#include "suspcal/identification.h"
-#include "suspcal/monitor.h"
+#include "suspcal/monitor/monitor.h"
 
 namespace suspcal::apps {
 namespace {
@@ -32,25 +32,22 @@ struct MonitorArgs {
   std::vector<int> orders;     // several tests, one at each (eq. 9.16)
 };
 
-bool IsReferenceFile(const std::string& path) {
-  return path.size() > 5 && path.compare(path.size() - 5, 5, ".json") == 0;
-}
-
-// Each test's options: the order, or each of --orders, at the joint rate (eq. 9.16).
+// Each test's options (the order, or each of --orders, at the joint rate), validated.
 std::vector<MonitorOptions> TestOptions(const MonitorArgs& args,
                                         const std::vector<int>& orders) {
-  std::vector<MonitorOptions> options(orders.size(), args.options);
-  for (size_t t = 0; t < orders.size(); ++t) {
-    options[t].order = orders[t];
-    options[t].false_alarm =
-        JointFalseAlarm(args.options.false_alarm, static_cast<int>(orders.size()));
+  std::vector<MonitorOptions> options = MonitorOptionsAtOrders(args.options, orders);
+  for (const MonitorOptions& o : options) {
     std::string error;
-    if (!options[t].IsValid(&error)) {
-      ThrowBadInput(orders.size() > 1 ? fmt::format("--orders {}: {}", orders[t], error)
-                                      : error);
+    if (!o.IsValid(&error)) {
+      ThrowBadInput(options.size() > 1 ? fmt::format("--orders {}: {}", o.order, error)
+                                       : error);
     }
   }
   return options;
+}
+
+bool IsReferenceFile(const std::string& path) {
+  return path.size() > 5 && path.compare(path.size() - 5, 5, ".json") == 0;
 }
 
 // The references: a reference file as written (of one order or several), or the
@@ -58,12 +55,8 @@ std::vector<MonitorOptions> TestOptions(const MonitorArgs& args,
 std::vector<MonitorReference> LoadReferences(const MonitorArgs& args,
                                              const CLI::App& cmd) {
   if (!IsReferenceFile(args.reference)) {
-    std::vector<MonitorReference> references;
-    const std::vector<int> orders =
-        args.orders.empty() ? std::vector<int>{args.options.order} : args.orders;
-    for (const MonitorOptions& o : TestOptions(args, orders))
-      references.push_back(BuildMonitorReference(args.reference, o));
-    return references;
+    return BuildMonitorReferences(args.reference,
+                                  TestOptions(args, args.orders));
   }
   for (const char* flag :
        {"--band", "--band-high", "--block-rows", "--first-lag", "--order", "--orders",
@@ -142,48 +135,11 @@ std::string LocationReport(const ChangeLocation& location, double false_alarm) {
   return out;
 }
 
-// One test of the record: its reference, its result with the model's shift for the
-// speed change taken out, and with the vehicle its location (eqs. 9.7-9.10, 9.15).
-struct OrderTest {
-  MonitorReference reference;
-  MonitorResult result;
-  std::optional<ChangeLocation> location;
-  std::string report;  // what the command prints of it
-};
-
-struct ModelArgs {
-  std::optional<Vehicle> vehicle;
-  double reference_speed = 0;
-  LocationTest test = LocationTest::kSensitivity;
-  AlarmSide side = AlarmSide::kLoss;
-};
-
-OrderTest TestOnce(const MonitorArgs& args, const MonitorOptions& options,
-                   MonitorReference reference, const ModelArgs& model) {
-  OrderTest t;
-  t.reference = std::move(reference);
-  t.result = TestRecording(t.reference, args.recording, options);
-  std::string speed_note;
-  if (model.vehicle) {
-    RecordingInfo channels;
-    channels.path = args.reference;
-    channels.channels = t.reference.channels;
-    const SensorLayout layout =
-        LayoutInChannelOrder(LayoutOrCorners(args.layout, *model.vehicle), channels);
-    if (model.reference_speed != args.speed) {
-      speed_note = fmt::format(
-          "  The model's shift from the reference's {:g} m/s to the record's {:g} m/s is "
-          "taken out (eq. 9.9); without it chi2 = {:.2f}.\n",
-          model.reference_speed, args.speed, t.result.chi2);
-      t.result = ShiftResidual(t.result, SpeedShift(t.reference, *model.vehicle, layout,
-                                                    model.reference_speed, args.speed));
-    }
-    t.location = LocateChange(t.reference, t.result, *model.vehicle, layout, args.speed,
-                              model.test, model.side);
-  }
-  const MonitorReference& ref = t.reference;
+// What the command prints of one order's test.
+std::string TestReport(const MonitorArgs& args, const MonitorReference& ref,
+                       const OrderTest& t) {
   const MonitorResult& r = t.result;
-  t.report = fmt::format(
+  std::string out = fmt::format(
       "Subspace test of {} against {} ({:g}-{:g} Hz analysed at {:g} Hz, {} block "
       "rows from lag {}, order {}, {} covariance):\n"
       "  chi2 = {:.2f} with {} degrees of freedom and {:.1f} for its covariance, "
@@ -193,38 +149,32 @@ OrderTest TestOnce(const MonitorArgs& args, const MonitorOptions& options,
       CovarianceMethodName(ref.covariance_method), r.chi2, r.dof, r.covariance_dof,
       r.p_value, r.threshold, r.false_alarm,
       r.alarm ? "ALARM (the structure has changed)" : "no alarm");
-  t.report += speed_note;
-  if (t.location) t.report += LocationReport(*t.location, r.false_alarm);
-  return t;
+  if (!std::isnan(t.unshifted_chi2)) {
+    out += fmt::format(
+        "  The model's shift from the reference's {:g} m/s to the record's {:g} m/s is "
+        "taken out (eq. 9.9); without it chi2 = {:.2f}.\n",
+        args.reference_speed < 0 ? args.speed : args.reference_speed, args.speed,
+        t.unshifted_chi2);
+  }
+  if (t.location) out += LocationReport(*t.location, r.false_alarm);
+  return out;
 }
 
-// The tests at several orders and their joint verdict (eq. 9.16).
-void ReportJoint(const MonitorArgs& args, const std::vector<OrderTest>& tests) {
-  std::vector<int> orders;
-  std::vector<MonitorResult> results;
-  std::vector<ChangeLocation> locations;
-  for (const OrderTest& t : tests) {
-    std::cout << t.report;
-    orders.push_back(static_cast<int>(t.reference.subspace.cols()));
-    results.push_back(t.result);
-    if (t.location) locations.push_back(*t.location);
-  }
-  const JointMonitorResult joint = CombineTests(orders, results, locations);
+// The joint verdict of tests at several orders (eq. 9.16).
+void PrintJoint(const MonitorArgs& args, const MonitorSummary& summary) {
+  const JointMonitorResult& joint = summary.joint;
   std::cout << fmt::format(
       "Joint verdict of the {} orders (each test at {:.3g}, so at most {:g} for any): "
       "{}{}\n",
-      tests.size(), results[0].false_alarm, args.options.false_alarm,
+      summary.tests.size(), summary.tests[0].result.false_alarm, args.options.false_alarm,
       joint.alarm ? "ALARM (the structure has changed)" : "no alarm",
-      locations.empty() ? ""
-                        : fmt::format("; directional alarm: {}; {}",
-                                      joint.directional_alarm ? "ALARM" : "no alarm",
-                                      joint.points_to.empty()
-                                          ? "the change points nowhere in particular"
-                                          : "the change points to " + joint.points_to));
-  if (!args.output.empty()) {
-    WriteJointMonitorJson(args.output, joint);
-    std::cout << "wrote " << args.output << "\n";
-  }
+      joint.locations.empty()
+          ? ""
+          : fmt::format("; directional alarm: {}; {}",
+                        joint.directional_alarm ? "ALARM" : "no alarm",
+                        joint.points_to.empty()
+                            ? "the change points nowhere in particular"
+                            : "the change points to " + joint.points_to));
 }
 
 void Run(MonitorArgs& args, const CLI::App& cmd) {
@@ -233,13 +183,22 @@ void Run(MonitorArgs& args, const CLI::App& cmd) {
     args.options.recording.channels = LoadLayout(args.layout).names();
   std::string error;
   if (!args.options.IsValid(&error)) ThrowBadInput(error);
-  ModelArgs model;
-  model.test = LocationTestOf(args.location_test);
-  model.side = AlarmSideOf(args.directional);
+  const LocationTest test = LocationTestOf(args.location_test);
+  const AlarmSide side = AlarmSideOf(args.directional);
+  const double reference_speed =
+      args.reference_speed < 0 ? args.speed : args.reference_speed;
   // Read before any work, so a bad vehicle file is refused at once.
-  if (!args.vehicle.empty()) model.vehicle = LoadVehicle(args.vehicle);
-  model.reference_speed = args.reference_speed < 0 ? args.speed : args.reference_speed;
-  if ((args.speed != 0 || model.reference_speed != 0) && !model.vehicle) {
+  std::optional<MonitorModel> model;
+  if (!args.vehicle.empty()) {
+    model.emplace();
+    model->vehicle = LoadVehicle(args.vehicle);
+    model->layout = LayoutOrCorners(args.layout, model->vehicle);
+    model->speed = args.speed;
+    model->reference_speed = reference_speed;
+    model->test = test;
+    model->side = side;
+  }
+  if ((args.speed != 0 || reference_speed != 0) && !model) {
     ThrowBadInput("--speed and --reference-speed are the model's: they need --vehicle");
   }
   if (cmd.count("--orders") > 0 && cmd.count("--order") > 0) {
@@ -261,17 +220,19 @@ void Run(MonitorArgs& args, const CLI::App& cmd) {
   std::vector<int> orders;
   for (const MonitorReference& r : references)
     orders.push_back(static_cast<int>(r.subspace.cols()));
-  const std::vector<MonitorOptions> options = TestOptions(args, orders);
-  std::vector<OrderTest> tests;
-  for (size_t t = 0; t < references.size(); ++t)
-    tests.push_back(TestOnce(args, options[t], std::move(references[t]), model));
-  if (tests.size() > 1) return ReportJoint(args, tests);
-  std::cout << tests[0].report;
-  if (!args.output.empty()) {
-    WriteMonitorJson(args.output, tests[0].result,
-                     tests[0].location ? &*tests[0].location : nullptr);
-    std::cout << "wrote " << args.output << "\n";
+  const MonitorSummary summary = MonitorRecording(
+      references, args.recording, TestOptions(args, orders),
+      model ? &*model : nullptr, args.options.false_alarm);
+  for (size_t t = 0; t < summary.tests.size(); ++t)
+    std::cout << TestReport(args, references[t], summary.tests[t]);
+  if (summary.tests.size() > 1) {
+    PrintJoint(args, summary);
+    if (!args.output.empty()) WriteJointMonitorJson(args.output, summary.joint);
+  } else if (!args.output.empty()) {
+    const OrderTest& test = summary.tests[0];
+    WriteMonitorJson(args.output, test.result, test.location ? &*test.location : nullptr);
   }
+  if (!args.output.empty()) std::cout << "wrote " << args.output << "\n";
 }
 
 }  // namespace

@@ -8,10 +8,11 @@
 #include "apps/commands.h"
 #include "problems/problem_instance.h"
 #include "suspcal/error.h"
-#include "suspcal/fault.h"
-#include "suspcal/modal.h"
-#include "suspcal/recording.h"
-#include "suspcal/simulation.h"
+#include "suspcal/recording/recording.h"
+#include "suspcal/simulation/simulated_record.h"
+#include "suspcal/simulation/simulation.h"
+#include "suspcal/vehicle/fault.h"
+#include "suspcal/vehicle/modal.h"
 
 namespace suspcal::apps {
 namespace {

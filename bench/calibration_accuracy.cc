@@ -24,15 +24,15 @@
 #include <vector>
 
 #include "internal/parallel.h"
-#include "problems/simulated_record.h"
-#include "suspcal/calibration.h"
+#include "suspcal/calibration/calibration.h"
+#include "suspcal/calibration/information_bound.h"
+#include "suspcal/calibration/spectral_calibration.h"
 #include "suspcal/error.h"
-#include "suspcal/fault.h"
-#include "suspcal/health.h"
-#include "suspcal/identification.h"
-#include "suspcal/information_bound.h"
-#include "suspcal/road.h"
-#include "suspcal/spectral_calibration.h"
+#include "suspcal/health/health.h"
+#include "suspcal/identification/identification.h"
+#include "suspcal/simulation/road.h"
+#include "suspcal/simulation/simulated_record.h"
+#include "suspcal/vehicle/fault.h"
 
 namespace {
 
@@ -104,9 +104,8 @@ Outcome RunOnce(const Case& c, std::uint64_t seed) {
   options.seed = seed;
   options.faults = c.faults;
   options.road = ParseRoad(c.road, c.road == "white" ? 0.0 : 15.0);
-  const Eigen::MatrixXd y = problems::SimulatedRecord(nominal, layout, options);
-  const RecordingInfo info =
-      problems::SimulatedRecordInfo(layout, options, y, "simulated");
+  const Eigen::MatrixXd y = SimulatedRecord(nominal, layout, options);
+  const RecordingInfo info = SimulatedRecordInfo(layout, options, y, "simulated");
   Outcome out;
   try {
     IdentificationOptions identification = settings.identification;

@@ -8,13 +8,13 @@
 
 #include <vector>
 
-#include "problems/modal_residual.h"
+#include "calibration/internal/modal_residual.h"
+#include "calibration/internal/spectral_residual.h"
 #include "problems/problem_instance.h"
-#include "problems/simulated_record.h"
-#include "problems/spectral_residual.h"
-#include "suspcal/calibration.h"
-#include "suspcal/identification.h"
-#include "suspcal/spectral_calibration.h"
+#include "suspcal/calibration/calibration.h"
+#include "suspcal/calibration/spectral_calibration.h"
+#include "suspcal/identification/identification.h"
+#include "suspcal/simulation/simulated_record.h"
 
 namespace {
 
@@ -33,8 +33,7 @@ const Example& TheExample() {
     Example e;
     e.instance = problems::LoadProblemInstance("reference_sedan_FL_damper_50");
     e.layout = CornerLayout(e.instance.nominal);
-    e.record =
-        problems::SimulatedRecord(e.instance.nominal, e.layout, e.instance.simulation);
+    e.record = SimulatedRecord(e.instance.nominal, e.layout, e.instance.simulation);
     e.info.path = "benchmark";
     e.info.channels = e.layout.names();
     e.info.sample_rate = e.instance.simulation.sample_rate;
@@ -62,19 +61,17 @@ void BM_CalibrateFitNominalStartOnly(benchmark::State& state) { Fit(state, 0); }
 
 void Residual(benchmark::State& state, bool jacobian) {
   const Example& e = TheExample();
-  std::vector<problems::FreeParameter> free;
-  for (Corner c : kAllCorners)
-    free.push_back({problems::ParameterKind::kSpringStiffness, c});
-  for (Corner c : kAllCorners)
-    free.push_back({problems::ParameterKind::kDamperCoefficient, c});
-  std::vector<problems::ModeTarget> targets;
+  std::vector<FreeParameter> free;
+  for (Corner c : kAllCorners) free.push_back({ParameterKind::kSpringStiffness, c});
+  for (Corner c : kAllCorners) free.push_back({ParameterKind::kDamperCoefficient, c});
+  std::vector<internal::ModeTarget> targets;
   for (const Mode& m : ComputeModes(e.instance.truth, e.layout)) {
     if (IsBodyMode(m.label)) {
       targets.push_back(
           {m.label, m.frequency_hz, 0.01, m.damping_ratio, 0.01, m.shape, 0.05});
     }
   }
-  const problems::ModalResidual residual(e.instance.nominal, e.layout, free, targets);
+  const internal::ModalResidual residual(e.instance.nominal, e.layout, free, targets);
   std::vector<double> theta(free.size(), 0.0), r(residual.num_residuals()),
       j(residual.num_residuals() * free.size());
   for (auto _ : state) {
@@ -107,7 +104,7 @@ void BM_CrossSpectrum(benchmark::State& state) {
 
 void SpectralResidualCost(benchmark::State& state, bool jacobian) {
   const Example& e = TheExample();
-  const problems::SpectralResidual residual(e.instance.nominal, e.layout, RoadOptions(),
+  const internal::SpectralResidual residual(e.instance.nominal, e.layout, RoadOptions(),
                                             SpectrumOf(e));
   std::vector<double> theta = residual.NominalStart();
   std::vector<double> r(residual.num_residuals()),
@@ -127,10 +124,10 @@ void BM_SpectralResidualWithJacobian(benchmark::State& state) {
 // Eq. 11.9: the information and the score's covariance at the start.
 void BM_SpectralInformation(benchmark::State& state) {
   const Example& e = TheExample();
-  const problems::SpectralResidual residual(e.instance.nominal, e.layout, RoadOptions(),
+  const internal::SpectralResidual residual(e.instance.nominal, e.layout, RoadOptions(),
                                             SpectrumOf(e));
   const std::vector<double> theta = residual.NominalStart();
-  problems::SpectralResidual::Information information;
+  internal::SpectralResidual::Information information;
   for (auto _ : state) {
     benchmark::DoNotOptimize(residual.InformationAt(theta.data(), &information));
   }

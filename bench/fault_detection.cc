@@ -34,14 +34,14 @@
 
 #include "internal/parallel.h"
 #include "problems/calibrated_record.h"
-#include "problems/simulated_record.h"
-#include "suspcal/baseline.h"
+#include "suspcal/calibration/spectral_calibration.h"
 #include "suspcal/error.h"
-#include "suspcal/fleet.h"
-#include "suspcal/health.h"
-#include "suspcal/monitor.h"
-#include "suspcal/road.h"
-#include "suspcal/spectral_calibration.h"
+#include "suspcal/fleet/fleet.h"
+#include "suspcal/health/baseline.h"
+#include "suspcal/health/health.h"
+#include "suspcal/monitor/monitor.h"
+#include "suspcal/simulation/road.h"
+#include "suspcal/simulation/simulated_record.h"
 
 namespace {
 
@@ -75,8 +75,8 @@ Recording Simulate(const Vehicle& nominal, std::uint64_t seed, int index,
   simulation.seed = seed * 100003 + index + 7919 * take;
   simulation.road = ParseRoad(road, road == "white" ? 0.0 : 15.0);
   Recording r;
-  r.data = problems::SimulatedRecord(built, layout, simulation);
-  r.info = problems::SimulatedRecordInfo(layout, simulation, r.data, "simulated");
+  r.data = SimulatedRecord(built, layout, simulation);
+  r.info = SimulatedRecordInfo(layout, simulation, r.data, "simulated");
   return r;
 }
 

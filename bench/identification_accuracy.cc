@@ -37,15 +37,15 @@
 #include <vector>
 
 #include "internal/statistics.h"
-#include "internal/vehicle_spectrum.h"
-#include "problems/simulated_record.h"
-#include "suspcal/fault.h"
-#include "suspcal/fleet.h"
-#include "suspcal/identification.h"
-#include "suspcal/modal.h"
-#include "suspcal/modal_refinement.h"
-#include "suspcal/road.h"
-#include "suspcal/simulation.h"
+#include "simulation/internal/vehicle_spectrum.h"
+#include "suspcal/fleet/fleet.h"
+#include "suspcal/identification/identification.h"
+#include "suspcal/identification/modal_refinement.h"
+#include "suspcal/simulation/road.h"
+#include "suspcal/simulation/simulated_record.h"
+#include "suspcal/simulation/simulation.h"
+#include "suspcal/vehicle/fault.h"
+#include "suspcal/vehicle/modal.h"
 
 namespace {
 
@@ -70,9 +70,8 @@ std::map<std::string, Sample> RunOnce(const Vehicle& vehicle,
                                       bool* converged = nullptr) {
   const SensorLayout layout = CornerLayout(vehicle);
   const Vehicle& car = simulated != nullptr ? *simulated : vehicle;
-  const Eigen::MatrixXd y = problems::SimulatedRecord(car, layout, options);
-  const RecordingInfo info =
-      problems::SimulatedRecordInfo(layout, options, y, "simulated");
+  const Eigen::MatrixXd y = SimulatedRecord(car, layout, options);
+  const RecordingInfo info = SimulatedRecordInfo(layout, options, y, "simulated");
   identification.model = IdentificationOptions::Model{vehicle, layout};
   IdentificationResult r = IdentifyData(y, info, identification);
   const ModalRefinementSummary& refinement = hop_band ? r.hop_refinement : r.refinement;
@@ -245,7 +244,7 @@ std::vector<IdentifiedMode> InformationBound(const Vehicle& vehicle, double dura
   options.noise_snr_db = 30;
   options.seed = 999;
   options.duration = 20 * duration;
-  const Eigen::MatrixXd y = problems::SimulatedRecord(vehicle, layout, options);
+  const Eigen::MatrixXd y = SimulatedRecord(vehicle, layout, options);
   const ModalRefinementOptions refinement;
   CrossSpectrumEstimator estimator =
       RefinementSpectrumEstimator(layout.size(), options.sample_rate,
@@ -306,8 +305,8 @@ int RefinementStudy(int seeds) {
       SimulationOptions options;
       options.noise_snr_db = 30;
       options.seed = seed;
-      const Eigen::MatrixXd y = problems::SimulatedRecord(vehicle, layout, options);
-      const RecordingInfo info = problems::SimulatedRecordInfo(layout, options, y);
+      const Eigen::MatrixXd y = SimulatedRecord(vehicle, layout, options);
+      const RecordingInfo info = SimulatedRecordInfo(layout, options, y);
       IdentificationOptions ssi_only;
       ssi_only.refine = false;
       IdentificationResult r = IdentifyData(y, info, ssi_only);
@@ -563,7 +562,7 @@ void CheckAgainstRecord(const Vehicle& vehicle, const SensorLayout& layout,
   simulation.sample_rate = expected.sample_rate;
   simulation.noise_snr_db = 30;
   simulation.seed = 1;
-  const Eigen::MatrixXd y = problems::SimulatedRecord(vehicle, layout, simulation);
+  const Eigen::MatrixXd y = SimulatedRecord(vehicle, layout, simulation);
   CrossSpectrumEstimator estimator = RefinementSpectrumEstimator(
       layout.size(), simulation.sample_rate, 0.5, ModalRefinementOptions());
   estimator.Consume(y);

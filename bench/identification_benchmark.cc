@@ -10,12 +10,12 @@
 #include <complex>
 #include <vector>
 
-#include "internal/ssi_core.h"
-#include "problems/simulated_record.h"
-#include "suspcal/correlation.h"
-#include "suspcal/identification.h"
-#include "suspcal/simulation.h"
-#include "suspcal/ssi.h"
+#include "identification/internal/ssi_core.h"
+#include "suspcal/identification/identification.h"
+#include "suspcal/identification/ssi.h"
+#include "suspcal/recording/correlation.h"
+#include "suspcal/simulation/simulated_record.h"
+#include "suspcal/simulation/simulation.h"
 
 namespace {
 
@@ -24,7 +24,7 @@ const Eigen::MatrixXd& Record() {
     const suspcal::Vehicle v = suspcal::LoadVehicle("reference");
     suspcal::SimulationOptions options;
     options.noise_snr_db = 30;
-    return suspcal::problems::SimulatedRecord(v, suspcal::CornerLayout(v), options);
+    return suspcal::SimulatedRecord(v, suspcal::CornerLayout(v), options);
   }();
   return data;
 }

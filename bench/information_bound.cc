@@ -3,7 +3,7 @@
 // sets of nuisance parameters; and the smallest damper loss any unbiased calibration
 // could find in 95 % of cars at a per-car false-alarm rate of 1 % over the 8 parts.
 // Usage: information_bound [duration_s=600]
-#include "suspcal/information_bound.h"
+#include "suspcal/calibration/information_bound.h"
 
 #include <fmt/format.h>
 
@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "suspcal/road.h"
+#include "suspcal/simulation/road.h"
 
 namespace {
 

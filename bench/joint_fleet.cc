@@ -14,8 +14,8 @@
 #include <vector>
 
 #include "internal/json_io.h"
-#include "suspcal/baseline.h"
-#include "suspcal/joint_calibration.h"
+#include "suspcal/fleet/joint_calibration.h"
+#include "suspcal/health/baseline.h"
 
 namespace {
 

@@ -32,15 +32,15 @@
 #include <utility>
 #include <vector>
 
-#include "internal/location_statistics.h"
-#include "internal/model_hankel.h"
 #include "internal/parallel.h"
 #include "internal/statistics.h"
-#include "problems/simulated_record.h"
-#include "suspcal/fault.h"
-#include "suspcal/information_bound.h"
-#include "suspcal/monitor.h"
-#include "suspcal/road.h"
+#include "monitor/internal/location_statistics.h"
+#include "monitor/internal/model_hankel.h"
+#include "suspcal/calibration/information_bound.h"
+#include "suspcal/monitor/monitor.h"
+#include "suspcal/simulation/road.h"
+#include "suspcal/simulation/simulated_record.h"
+#include "suspcal/vehicle/fault.h"
 
 namespace {
 
@@ -326,8 +326,8 @@ int main(int argc, char** argv) {
   internal::ParallelFor(healthy_records, [&](int k) {
     SimulationOptions o = options;
     o.seed = 3000 + k;
-    const Eigen::MatrixXd y = problems::SimulatedRecord(nominal, layout, o);
-    const RecordingInfo info = problems::SimulatedRecordInfo(layout, o, y);
+    const Eigen::MatrixXd y = SimulatedRecord(nominal, layout, o);
+    const RecordingInfo info = SimulatedRecordInfo(layout, o, y);
     references[k] = BuildMonitorReference(y, info, monitor);
     for (size_t t = 0; t < more.size(); ++t)
       more_references[t][k] = BuildMonitorReference(y, info, more[t]);
@@ -391,8 +391,8 @@ int main(int argc, char** argv) {
       o.seed = 100 + k;
       o.road = road;
       o.faults = c.faults;
-      const Eigen::MatrixXd y = problems::SimulatedRecord(nominal, layout, o);
-      const RecordingInfo info = problems::SimulatedRecordInfo(layout, o, y);
+      const Eigen::MatrixXd y = SimulatedRecord(nominal, layout, o);
+      const RecordingInfo info = SimulatedRecordInfo(layout, o, y);
       // The record tested against a standing reference, the speed's shift taken out.
       const auto test_at_speed = [&](const MonitorReference& r,
                                      const MonitorOptions& test_options) {

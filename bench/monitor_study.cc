@@ -24,16 +24,16 @@
 #include <string>
 #include <vector>
 
-#include "internal/model_hankel.h"
 #include "internal/parallel.h"
 #include "internal/statistics.h"
+#include "monitor/internal/model_hankel.h"
 #include "problems/calibrated_record.h"
-#include "problems/simulated_record.h"
 #include "suspcal/error.h"
-#include "suspcal/fault.h"
-#include "suspcal/fleet.h"
-#include "suspcal/monitor.h"
-#include "suspcal/road.h"
+#include "suspcal/fleet/fleet.h"
+#include "suspcal/monitor/monitor.h"
+#include "suspcal/simulation/road.h"
+#include "suspcal/simulation/simulated_record.h"
+#include "suspcal/vehicle/fault.h"
 
 namespace {
 
@@ -84,10 +84,10 @@ Outcome RunOnce(const MonitorReference& reference, const ChangeModel& model,
   SimulationOptions options = StudyRecord(seed);
   options.faults = faults;
   options.road = ParseRoad(road, speed);
-  const Eigen::MatrixXd y = problems::SimulatedRecord(v, layout, options);
+  const Eigen::MatrixXd y = SimulatedRecord(v, layout, options);
   Outcome out;
-  out.test = TestRecording(reference, y,
-                           problems::SimulatedRecordInfo(layout, options, y), monitor);
+  out.test =
+      TestRecording(reference, y, SimulatedRecordInfo(layout, options, y), monitor);
   if (shift != nullptr) out.test = ShiftResidual(out.test, *shift);
   out.location = LocateChange(reference, out.test, model);
   out.min_max = LocateChange(reference, out.test, model, LocationTest::kMinMax);
@@ -227,7 +227,7 @@ void PrintWhitenedMean(const std::vector<MonitorResult>& tests) {
       "Their whitened residuals' mean: n |mean|² = %.1f (with no bias about χ²(%d); "
       "P(χ²(%d) >= it) = %.3f)\n",
       statistic, static_cast<int>(p), static_cast<int>(p),
-      ChiSquareUpperTail(statistic, static_cast<int>(p)));
+      internal::ChiSquareUpperTail(statistic, static_cast<int>(p)));
 }
 
 // The reference's own term, ζ_ref = Sᵀ P U1 with P the projector of the exact model
@@ -258,13 +258,13 @@ void PrintIndependentReferences(const MonitorOptions& monitor, int seeds) {
   std::vector<double> test_shares(seeds), reference_ratio(seeds);
   internal::ParallelFor(seeds, [&](int k) {
     SimulationOptions options = StudyRecord(3000 + k);
-    const Eigen::MatrixXd y = problems::SimulatedRecord(v, layout, options);
-    const MonitorReference reference = BuildMonitorReference(
-        y, problems::SimulatedRecordInfo(layout, options, y), monitor);
+    const Eigen::MatrixXd y = SimulatedRecord(v, layout, options);
+    const MonitorReference reference =
+        BuildMonitorReference(y, SimulatedRecordInfo(layout, options, y), monitor);
     options.seed = 100 + k;
-    const Eigen::MatrixXd test = problems::SimulatedRecord(v, layout, options);
-    tests[k] = TestRecording(
-        reference, test, problems::SimulatedRecordInfo(layout, options, test), monitor);
+    const Eigen::MatrixXd test = SimulatedRecord(v, layout, options);
+    tests[k] = TestRecording(reference, test, SimulatedRecordInfo(layout, options, test),
+                             monitor);
     test_shares[k] = TestShare(tests[k], reference);
     reference_ratio[k] = ReferenceTermRatio(reference, v, layout);
   });
@@ -293,8 +293,8 @@ void PrintSpreadCarsAtSpeed(const MonitorOptions& monitor, int cars) {
   internal::ParallelFor(cars, [&](int k) {
     const Vehicle car = SampleVehicle(nominal, ManufacturingSpread(), 7, k + 1);
     SimulationOptions options = StudyRecord(1000 + k);
-    const Eigen::MatrixXd y = problems::SimulatedRecord(car, layout, options);
-    const RecordingInfo info = problems::SimulatedRecordInfo(layout, options, y);
+    const Eigen::MatrixXd y = SimulatedRecord(car, layout, options);
+    const RecordingInfo info = SimulatedRecordInfo(layout, options, y);
     const MonitorReference reference = BuildMonitorReference(y, info, monitor);
     std::optional<Vehicle> calibrated;
     try {
@@ -304,9 +304,9 @@ void PrintSpreadCarsAtSpeed(const MonitorOptions& monitor, int cars) {
     }
     options.seed = 2000 + k;
     options.road = ParseRoad("iso8608:C", 15.0);
-    const Eigen::MatrixXd test = problems::SimulatedRecord(car, layout, options);
+    const Eigen::MatrixXd test = SimulatedRecord(car, layout, options);
     const MonitorResult r = TestRecording(
-        reference, test, problems::SimulatedRecordInfo(layout, options, test), monitor);
+        reference, test, SimulatedRecordInfo(layout, options, test), monitor);
     auto shifted = [&](const Vehicle& model) {
       return ShiftResidual(r, SpeedShift(reference, model, layout, 0, 15)).chi2;
     };
@@ -355,9 +355,9 @@ int main(int argc, char** argv) {
   const Vehicle v = LoadVehicle("reference");
   const SensorLayout layout = CornerLayout(v);
   const SimulationOptions ref_options = StudyRecord(1);
-  const Eigen::MatrixXd y = problems::SimulatedRecord(v, layout, ref_options);
-  const MonitorReference reference = BuildMonitorReference(
-      y, problems::SimulatedRecordInfo(layout, ref_options, y), monitor);
+  const Eigen::MatrixXd y = SimulatedRecord(v, layout, ref_options);
+  const MonitorReference reference =
+      BuildMonitorReference(y, SimulatedRecordInfo(layout, ref_options, y), monitor);
   const ChangeModel model = MakeChangeModel(reference, v, layout);
   PrintAgreement(reference, model);
   PrintGapAtTheOrder(reference, v, layout);

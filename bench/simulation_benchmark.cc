@@ -1,7 +1,7 @@
 // Speed of the simulator: a 10-minute, 100 Hz recording of the reference sedan.
 #include <benchmark/benchmark.h>
 
-#include "suspcal/simulation.h"
+#include "suspcal/simulation/simulation.h"
 
 namespace {
 

@@ -5,13 +5,13 @@
 
 #include <Eigen/Core>
 
-#include "suspcal/calibration.h"
-#include "suspcal/identification.h"
-#include "suspcal/layout.h"
-#include "suspcal/recording.h"
-#include "suspcal/road.h"
-#include "suspcal/spectral_calibration.h"
-#include "suspcal/vehicle.h"
+#include "suspcal/calibration/calibration.h"
+#include "suspcal/calibration/spectral_calibration.h"
+#include "suspcal/identification/identification.h"
+#include "suspcal/recording/recording.h"
+#include "suspcal/simulation/road.h"
+#include "suspcal/vehicle/layout.h"
+#include "suspcal/vehicle/vehicle.h"
 
 namespace suspcal::problems {
 

@@ -7,8 +7,13 @@
 #include "internal/embedded_files.h"
 #include "internal/json_io.h"
 #include "suspcal/error.h"
-#include "suspcal/fault.h"
-#include "suspcal/road.h"
+#include "suspcal/simulation/road.h"
+#include "suspcal/vehicle/fault.h"
+
+namespace suspcal::internal {
+// Generated from problems/instances (cmake/embed_json.cmake).
+const std::vector<EmbeddedFile>& ProblemInstanceFiles();
+}  // namespace suspcal::internal
 
 namespace suspcal::problems {
 namespace {

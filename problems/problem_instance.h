@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "suspcal/simulation.h"
-#include "suspcal/vehicle.h"
+#include "suspcal/simulation/simulation.h"
+#include "suspcal/vehicle/vehicle.h"
 
 namespace suspcal::problems {
 

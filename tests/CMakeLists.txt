@@ -19,7 +19,8 @@ set(SUSPCAL_TESTS
   vehicle_test)
 foreach(test IN LISTS SUSPCAL_TESTS)
   add_executable(${test} ${test}.cc)
-  target_link_libraries(${test} PRIVATE suspcal GTest::gtest_main nlohmann_json::nlohmann_json
+  target_link_libraries(${test} PRIVATE suspcal suspcal_problems GTest::gtest_main
+                        nlohmann_json::nlohmann_json
                         suspcal_warnings)
   target_include_directories(${test} PRIVATE ${PROJECT_SOURCE_DIR}/tests ${PROJECT_SOURCE_DIR}/src
                              ${PROJECT_SOURCE_DIR})
@@ -37,7 +38,7 @@ endforeach()
 # the modal and spectral calibrations and the refinement of identified modes.
 foreach(test modal_residual_test spectral_calibration_test modal_refinement_test)
   add_executable(${test} ${test}.cc)
-  target_link_libraries(${test} PRIVATE suspcal Ceres::ceres GTest::gtest_main
+  target_link_libraries(${test} PRIVATE suspcal suspcal_problems Ceres::ceres GTest::gtest_main
                         suspcal_warnings)
   target_include_directories(${test} PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src
                              ${PROJECT_SOURCE_DIR}/tests)

@@ -1,4 +1,4 @@
-#include "suspcal/baseline.h"
+#include "suspcal/health/baseline.h"
 
 #include <gtest/gtest.h>
 
@@ -8,7 +8,7 @@
 #include <random>
 
 #include "suspcal/error.h"
-#include "suspcal/fleet.h"
+#include "suspcal/fleet/fleet.h"
 
 namespace suspcal {
 namespace {

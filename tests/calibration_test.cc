@@ -1,15 +1,15 @@
-#include "suspcal/calibration.h"
+#include "suspcal/calibration/calibration.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 #include "problems/problem_instance.h"
-#include "problems/simulated_record.h"
 #include "suspcal/error.h"
-#include "suspcal/fault.h"
-#include "suspcal/health.h"
-#include "suspcal/identification.h"
+#include "suspcal/health/health.h"
+#include "suspcal/identification/identification.h"
+#include "suspcal/simulation/simulated_record.h"
+#include "suspcal/vehicle/fault.h"
 
 namespace suspcal {
 namespace {
@@ -235,9 +235,8 @@ TEST(Calibration, FindsTheWornDamperOnSimulatedRecords) {
        {"reference_sedan_FL_damper_50", "reference_sedan_FR_damper_50"}) {
     const problems::ProblemInstance p = problems::LoadProblemInstance(name);
     const SensorLayout layout = CornerLayout(p.nominal);
-    const Eigen::MatrixXd y = problems::SimulatedRecord(p.nominal, layout, p.simulation);
-    const RecordingInfo info =
-        problems::SimulatedRecordInfo(layout, p.simulation, y, name);
+    const Eigen::MatrixXd y = SimulatedRecord(p.nominal, layout, p.simulation);
+    const RecordingInfo info = SimulatedRecordInfo(layout, p.simulation, y, name);
     const IdentificationResult id =
         IdentifyData(y, info, CalibrationIdentificationOptions());
     const CalibrationSummary s =

@@ -1,4 +1,4 @@
-#include "suspcal/comfort.h"
+#include "suspcal/simulation/comfort.h"
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "suspcal/fault.h"
+#include "suspcal/vehicle/fault.h"
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "suspcal/identification.h"
+#include "suspcal/identification/identification.h"
 
 #include <gtest/gtest.h>
 
@@ -7,12 +7,12 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "problems/simulated_record.h"
 #include "suspcal/error.h"
-#include "suspcal/fault.h"
-#include "suspcal/modal.h"
-#include "suspcal/recording.h"
-#include "suspcal/road.h"
+#include "suspcal/recording/recording.h"
+#include "suspcal/simulation/road.h"
+#include "suspcal/simulation/simulated_record.h"
+#include "suspcal/vehicle/fault.h"
+#include "suspcal/vehicle/modal.h"
 
 namespace suspcal {
 namespace {
@@ -190,8 +190,8 @@ TEST(Identification, SkipsTheRoadInputDelay) {
   simulation.noise_snr_db = 30;
   simulation.seed = 3;
   simulation.road = ParseRoad("iso8608:C", 15.0);
-  const Eigen::MatrixXd y = problems::SimulatedRecord(v, layout, simulation);
-  const RecordingInfo info = problems::SimulatedRecordInfo(layout, simulation, y, "iso");
+  const Eigen::MatrixXd y = SimulatedRecord(v, layout, simulation);
+  const RecordingInfo info = SimulatedRecordInfo(layout, simulation, y, "iso");
   IdentificationOptions options;
   options.refine = false;  // SSI's lags are what is tested
   options.input_delay_s = InputDelay(simulation.road, v.wheelbase());
@@ -213,7 +213,7 @@ TEST(Identification, SkipsTheRoadInputDelay) {
   // Gram without a group of blocks does not factor, which must not fail the
   // identification; the modes then have no shape sigma.
   simulation.seed = 1;
-  const Eigen::MatrixXd y1 = problems::SimulatedRecord(v, layout, simulation);
+  const Eigen::MatrixXd y1 = SimulatedRecord(v, layout, simulation);
   IdentificationResult d;
   ASSERT_NO_THROW(d = IdentifyData(y1, info, CalibrationIdentificationOptions()));
   LabelModes(v, layout, &d);
@@ -239,10 +239,9 @@ SuvRecord IdentifySuv(unsigned seed, IdentificationOptions options) {
   SimulationOptions simulation;
   simulation.noise_snr_db = 30;
   simulation.seed = seed;
-  const Eigen::MatrixXd y = problems::SimulatedRecord(v, layout, simulation);
+  const Eigen::MatrixXd y = SimulatedRecord(v, layout, simulation);
   SuvRecord out;
-  out.r = IdentifyData(y, problems::SimulatedRecordInfo(layout, simulation, y, "suv"),
-                       options);
+  out.r = IdentifyData(y, SimulatedRecordInfo(layout, simulation, y, "suv"), options);
   LabelModes(v, layout, &out.r);
   out.truth = ComputeModes(v, layout);
   out.body_modes = (Find(out.r, "bounce") >= 0) + (Find(out.r, "pitch") >= 0) +

@@ -1,4 +1,4 @@
-#include "suspcal/information_bound.h"
+#include "suspcal/calibration/information_bound.h"
 
 #include <gtest/gtest.h>
 
@@ -8,11 +8,11 @@
 #include <unsupported/Eigen/KroneckerProduct>
 #include <vector>
 
-#include "internal/vehicle_spectrum.h"
-#include "internal/whittle.h"
+#include "simulation/internal/vehicle_spectrum.h"
+#include "simulation/internal/whittle.h"
 #include "suspcal/error.h"
-#include "suspcal/model.h"
-#include "suspcal/simulation.h"
+#include "suspcal/simulation/simulation.h"
+#include "suspcal/vehicle/model.h"
 #include "test_util.h"
 
 namespace suspcal {

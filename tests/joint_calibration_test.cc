@@ -1,4 +1,4 @@
-#include "suspcal/joint_calibration.h"
+#include "suspcal/fleet/joint_calibration.h"
 
 #include <gtest/gtest.h>
 
@@ -8,9 +8,9 @@
 #include <random>
 
 #include "suspcal/error.h"
-#include "suspcal/fault.h"
-#include "suspcal/fleet.h"
-#include "suspcal/health.h"
+#include "suspcal/fleet/fleet.h"
+#include "suspcal/health/health.h"
+#include "suspcal/vehicle/fault.h"
 
 namespace suspcal {
 namespace {

@@ -1,19 +1,19 @@
 // The maximum-likelihood refinement of SSI modes (docs/identification.md §6b): its
 // residual's Jacobian, a refinement of a simulated record's body modes, and the
 // likelihood ratio test removing a duplicated and a spurious mode.
-#include "suspcal/modal_refinement.h"
+#include "suspcal/identification/modal_refinement.h"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <random>
 
-#include "problems/modal_spectrum_residual.h"
-#include "problems/projected_modal_spectrum_residual.h"
-#include "problems/simulated_record.h"
+#include "identification/internal/modal_spectrum_residual.h"
+#include "identification/internal/projected_modal_spectrum_residual.h"
 #include "suspcal/error.h"
-#include "suspcal/identification.h"
-#include "suspcal/modal.h"
+#include "suspcal/identification/identification.h"
+#include "suspcal/simulation/simulated_record.h"
+#include "suspcal/vehicle/modal.h"
 #include "test_util.h"
 
 namespace suspcal {
@@ -45,10 +45,10 @@ std::vector<double> TwoModeUnknowns(int size, int first, int second) {
 }
 
 // Checks the residual's Jacobian against central differences at two modes.
-void ExpectJacobianMatchesCentralDifferences(const problems::ModalSpectrumModel& model) {
+void ExpectJacobianMatchesCentralDifferences(const internal::ModalSpectrumModel& model) {
   const std::vector<double> theta =
       TwoModeUnknowns(model.num_parameters(), model.ModeOffset(0), model.ModeOffset(1));
-  problems::ModalSpectrumResidual residual(model, NoiseSpectrum());
+  internal::ModalSpectrumResidual residual(model, NoiseSpectrum());
   const int n = residual.num_residuals(), p = model.num_parameters();
   std::vector<double> r(n), jacobian(static_cast<size_t>(n) * p);
   const double* x[] = {theta.data()};
@@ -79,12 +79,12 @@ class ModalSpectrumResidualDelay : public ::testing::TestWithParam<double> {};
 
 TEST_P(ModalSpectrumResidualDelay, JacobianMatchesCentralDifferences) {
   ExpectJacobianMatchesCentralDifferences(
-      problems::ModalSpectrumModel(3, 50, {0, 2}, 2, 5, GetParam()));
+      internal::ModalSpectrumModel(3, 50, {0, 2}, 2, 5, GetParam()));
 }
 
 // The delay terms tied to two road tracks (eq. 6.21).
 TEST(ModalSpectrumResidualTwoTracks, JacobianMatchesCentralDifferences) {
-  const problems::ModalSpectrumModel model(3, 50, {0, 2}, 2, 5, 0.19, true);
+  const internal::ModalSpectrumModel model(3, 50, {0, 2}, 2, 5, 0.19, true);
   ASSERT_EQ(model.num_parameters(), 2 * (2 * 3 + 8) + 2 * 6 + 2 * 12);
   ExpectJacobianMatchesCentralDifferences(model);
 }
@@ -100,7 +100,7 @@ class ProjectedResidualDelay : public ::testing::TestWithParam<double> {
       Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
   ProjectedResidualDelay()
-      : full_(problems::ModalSpectrumModel(3, 50, {0, 2}, 2, 5, GetParam()),
+      : full_(internal::ModalSpectrumModel(3, 50, {0, 2}, 2, 5, GetParam()),
               NoiseSpectrum()),
         projected_(&full_),
         x_(TwoModeUnknowns(projected_.num_nonlinear(), projected_.ModeOffset(0),
@@ -117,15 +117,15 @@ class ProjectedResidualDelay : public ::testing::TestWithParam<double> {
     return r;
   }
 
-  problems::ModalSpectrumResidual full_;
-  problems::ProjectedModalSpectrumResidual projected_;
+  internal::ModalSpectrumResidual full_;
+  internal::ProjectedModalSpectrumResidual projected_;
   std::vector<double> x_;
 };
 
 // At Full(x) the linear unknowns are at their least squares solution: the full
 // residual equals the projected one and is orthogonal to every linear unknown's column.
 TEST_P(ProjectedResidualDelay, SolvesTheLinearUnknowns) {
-  const problems::ModalSpectrumModel& model = full_.model();
+  const internal::ModalSpectrumModel& model = full_.model();
   ASSERT_EQ(projected_.num_nonlinear(), 2 * 2 * 3);
   const Eigen::VectorXd r = Residual(x_, nullptr);
   const std::vector<double> theta = projected_.Full(x_.data());
@@ -191,12 +191,12 @@ const RefinedRecord& Record() {
     options.duration = 300;
     options.noise_snr_db = 30;
     options.seed = 8;  // SSI finds the body modes, a duplicate of roll and a pole at 3 Hz
-    const Eigen::MatrixXd y = problems::SimulatedRecord(v, layout, options);
+    const Eigen::MatrixXd y = SimulatedRecord(v, layout, options);
     RefinedRecord r;
     r.truth = ComputeModes(v, layout);
     IdentificationOptions ssi_only;
     ssi_only.refine = false;
-    r.ssi = IdentifyData(y, problems::SimulatedRecordInfo(layout, options, y), ssi_only);
+    r.ssi = IdentifyData(y, SimulatedRecordInfo(layout, options, y), ssi_only);
     CrossSpectrumEstimator estimator =
         RefinementSpectrumEstimator(4, options.sample_rate, 0.5, {});
     estimator.Consume(y);

@@ -1,13 +1,13 @@
-#include "problems/modal_residual.h"
+#include "calibration/internal/modal_residual.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 
-#include "suspcal/fault.h"
-#include "suspcal/modal.h"
+#include "suspcal/vehicle/fault.h"
+#include "suspcal/vehicle/modal.h"
 
-namespace suspcal::problems {
+namespace suspcal::internal {
 namespace {
 
 std::vector<FreeParameter> AllParameters() {
@@ -108,4 +108,4 @@ TEST(ModalResidual, RefusesAnInvalidPoint) {
 }
 
 }  // namespace
-}  // namespace suspcal::problems
+}  // namespace suspcal::internal

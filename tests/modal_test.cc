@@ -1,10 +1,10 @@
-#include "suspcal/modal.h"
+#include "suspcal/vehicle/modal.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 
-#include "suspcal/fault.h"
+#include "suspcal/vehicle/fault.h"
 
 namespace suspcal {
 namespace {

@@ -1,4 +1,4 @@
-#include "suspcal/model.h"
+#include "suspcal/vehicle/model.h"
 
 #include <gtest/gtest.h>
 
@@ -8,7 +8,7 @@
 #include <random>
 #include <unsupported/Eigen/Polynomials>
 
-#include "suspcal/modal.h"
+#include "suspcal/vehicle/modal.h"
 
 namespace suspcal {
 namespace {

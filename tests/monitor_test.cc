@@ -1,4 +1,4 @@
-#include "suspcal/monitor.h"
+#include "suspcal/monitor/monitor.h"
 
 #include <gtest/gtest.h>
 
@@ -9,13 +9,14 @@
 #include <iterator>
 #include <random>
 
-#include "internal/model_correlations.h"
-#include "problems/simulated_record.h"
-#include "suspcal/correlation.h"
+#include "internal/statistics.h"
+#include "monitor/internal/model_correlations.h"
 #include "suspcal/error.h"
-#include "suspcal/fault.h"
-#include "suspcal/preprocessing.h"
-#include "suspcal/road.h"
+#include "suspcal/recording/correlation.h"
+#include "suspcal/recording/preprocessing.h"
+#include "suspcal/simulation/road.h"
+#include "suspcal/simulation/simulated_record.h"
+#include "suspcal/vehicle/fault.h"
 
 namespace suspcal {
 namespace {
@@ -36,18 +37,17 @@ class Monitor : public ::testing::Test {
 
   static Eigen::MatrixXd Record(const SimulationOptions& options) {
     const Vehicle v = LoadVehicle("reference");
-    return problems::SimulatedRecord(v, CornerLayout(v), options);
+    return SimulatedRecord(v, CornerLayout(v), options);
   }
   static MonitorReference Build(const Vehicle& v, const SimulationOptions& options) {
-    const Eigen::MatrixXd y = problems::SimulatedRecord(v, CornerLayout(v), options);
-    return BuildMonitorReference(
-        y, problems::SimulatedRecordInfo(CornerLayout(v), options, y), MonitorOptions());
+    const Eigen::MatrixXd y = SimulatedRecord(v, CornerLayout(v), options);
+    return BuildMonitorReference(y, SimulatedRecordInfo(CornerLayout(v), options, y),
+                                 MonitorOptions());
   }
   static MonitorResult Test(const SimulationOptions& options) {
     const Eigen::MatrixXd y = Record(options);
     const SensorLayout layout = CornerLayout(LoadVehicle("reference"));
-    return TestRecording(*reference_, y,
-                         problems::SimulatedRecordInfo(layout, options, y),
+    return TestRecording(*reference_, y, SimulatedRecordInfo(layout, options, y),
                          MonitorOptions());
   }
   static SimulationOptions Healthy(std::uint64_t seed) {
@@ -241,7 +241,7 @@ TEST_F(Monitor, ReferenceFilesRoundTripAndBadOnesAreRefused) {
   faulty.faults = {ParseFault("FL:damper:0.8")};
   const Eigen::MatrixXd y = Record(faulty);
   const RecordingInfo info =
-      problems::SimulatedRecordInfo(CornerLayout(LoadVehicle("reference")), faulty, y);
+      SimulatedRecordInfo(CornerLayout(LoadVehicle("reference")), faulty, y);
   EXPECT_EQ(TestRecording(read, y, info, {}).chi2,
             TestRecording(*reference_, y, info, {}).chi2);
 
@@ -328,7 +328,7 @@ TEST_F(Monitor, TheBootstrapIsTheFirstOrderCovarianceWhereTheGapIsWide) {
   const Vehicle v = LoadVehicle("reference");
   const SimulationOptions options = Healthy(1);
   const Eigen::MatrixXd y = Record(options);
-  const RecordingInfo info = problems::SimulatedRecordInfo(CornerLayout(v), options, y);
+  const RecordingInfo info = SimulatedRecordInfo(CornerLayout(v), options, y);
   MonitorOptions first_order;
   first_order.covariance = CovarianceMethod::kFirstOrder;
   const MonitorReference a = BuildMonitorReference(y, info, first_order);
@@ -347,7 +347,7 @@ TEST_F(Monitor, TheBootstrapIsTheFirstOrderCovarianceWhereTheGapIsWide) {
   // A test record's share is estimated as its reference's was.
   const SimulationOptions test = Healthy(2);
   const Eigen::MatrixXd t = Record(test);
-  const RecordingInfo test_info = problems::SimulatedRecordInfo(CornerLayout(v), test, t);
+  const RecordingInfo test_info = SimulatedRecordInfo(CornerLayout(v), test, t);
   EXPECT_DOUBLE_EQ(TestRecording(a, t, test_info, MonitorOptions()).chi2,
                    TestRecording(a, t, test_info, first_order).chi2);
   EXPECT_NE(TestRecording(a, t, test_info, first_order).chi2,
@@ -372,8 +372,8 @@ SimulatedTestRecord Simulated(const std::string& road, double speed, std::uint64
   simulation.faults = faults;
   simulation.road = ParseRoad(road, speed);
   SimulatedTestRecord r;
-  r.data = problems::SimulatedRecord(v, CornerLayout(v), simulation);
-  r.info = problems::SimulatedRecordInfo(CornerLayout(v), simulation, r.data);
+  r.data = SimulatedRecord(v, CornerLayout(v), simulation);
+  r.info = SimulatedRecordInfo(CornerLayout(v), simulation, r.data);
   return r;
 }
 
@@ -505,11 +505,9 @@ TEST(MonitorRideBand, SeesAndLocatesAHalfWornDamper) {
     SimulationOptions simulation;
     simulation.noise_snr_db = 30;
     simulation.seed = seed;
-    const Eigen::MatrixXd y =
-        problems::SimulatedRecord(stiffer, CornerLayout(v), simulation);
+    const Eigen::MatrixXd y = SimulatedRecord(stiffer, CornerLayout(v), simulation);
     const MonitorResult gained = TestRecording(
-        reference, y, problems::SimulatedRecordInfo(CornerLayout(v), simulation, y),
-        options);
+        reference, y, SimulatedRecordInfo(CornerLayout(v), simulation, y), options);
     EXPECT_TRUE(gained.alarm) << gained.chi2;
     const ChangeLocation gain_either = LocateChange(
         reference, gained, model, LocationTest::kSensitivity, AlarmSide::kEither);
@@ -544,7 +542,7 @@ TEST(MonitorModel, CorrelationsAreALongRecordsStandingAndAtSpeed) {
     SimulationOptions options;
     options.duration = 1200;
     options.road = ParseRoad(road, std::string(road) == "white" ? 0.0 : 15.0);
-    const Eigen::MatrixXd y = problems::SimulatedRecord(v, layout, options);
+    const Eigen::MatrixXd y = SimulatedRecord(v, layout, options);
     Decimator decimator(4, 100, conditioning.cutoff_hz, 8, 2);
     Eigen::MatrixXd decimated;
     decimator.Process(y, &decimated);
@@ -571,10 +569,10 @@ TEST(MonitorModel, CorrelationsAreALongRecordsStandingAndAtSpeed) {
 }
 
 TEST(MonitorStatistics, ChiSquareTailMatchesKnownValues) {
-  EXPECT_NEAR(ChiSquareUpperTail(3.841458820694124, 1), 0.05, 1e-9);
-  EXPECT_NEAR(ChiSquareUpperTail(26.21696730553585, 12), 0.01, 1e-9);
-  EXPECT_NEAR(ChiSquareUpperTail(12.0, 12), 0.4457, 1e-4);
-  EXPECT_DOUBLE_EQ(ChiSquareUpperTail(0.0, 5), 1.0);
+  EXPECT_NEAR(internal::ChiSquareUpperTail(3.841458820694124, 1), 0.05, 1e-9);
+  EXPECT_NEAR(internal::ChiSquareUpperTail(26.21696730553585, 12), 0.01, 1e-9);
+  EXPECT_NEAR(internal::ChiSquareUpperTail(12.0, 12), 0.4457, 1e-4);
+  EXPECT_DOUBLE_EQ(internal::ChiSquareUpperTail(0.0, 5), 1.0);
 }
 
 // The test's tail is p F(p, nu - p + 1) (eq. 9.5): the F quantiles of the tables
@@ -583,7 +581,7 @@ TEST(MonitorStatistics, TheTestsTailIsSnedecorsF) {
   EXPECT_NEAR(MonitorPValue(5 * 3.325834530, 5, 14), 0.05, 1e-7);
   EXPECT_NEAR(MonitorPValue(4 * 4.430690, 4, 23), 0.01, 1e-6);
   EXPECT_NEAR(MonitorPValue(2.228138852 * 2.228138852, 1, 10), 0.05, 1e-7);
-  EXPECT_NEAR(MonitorPValue(40, 32, 1e9), ChiSquareUpperTail(40, 32), 1e-6);
+  EXPECT_NEAR(MonitorPValue(40, 32, 1e9), internal::ChiSquareUpperTail(40, 32), 1e-6);
   EXPECT_DOUBLE_EQ(MonitorPValue(0, 12, 60), 1.0);
   EXPECT_NEAR(MonitorThreshold(5, 14, 0.05), 5 * 3.325834530, 1e-6);
   EXPECT_GT(MonitorThreshold(32, 60, 0.01), MonitorThreshold(32, 200, 0.01));
@@ -713,8 +711,8 @@ TEST(MonitorInput, RefusesShortRecordsAndBadOptions) {
   const Vehicle v = LoadVehicle("reference");
   SimulationOptions options;
   options.duration = 120;
-  const Eigen::MatrixXd y = problems::SimulatedRecord(v, CornerLayout(v), options);
-  const RecordingInfo info = problems::SimulatedRecordInfo(CornerLayout(v), options, y);
+  const Eigen::MatrixXd y = SimulatedRecord(v, CornerLayout(v), options);
+  const RecordingInfo info = SimulatedRecordInfo(CornerLayout(v), options, y);
   try {
     BuildMonitorReference(y, info, MonitorOptions());
     FAIL() << "expected an error";

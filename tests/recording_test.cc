@@ -1,4 +1,4 @@
-#include "suspcal/recording.h"
+#include "suspcal/recording/recording.h"
 
 #include <gtest/gtest.h>
 

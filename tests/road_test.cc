@@ -1,4 +1,4 @@
-#include "suspcal/road.h"
+#include "suspcal/simulation/road.h"
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "suspcal/simulation.h"
+#include "suspcal/simulation/simulation.h"
 
 #include <gtest/gtest.h>
 
@@ -9,10 +9,10 @@
 #include <string>
 #include <unsupported/Eigen/KroneckerProduct>
 
-#include "suspcal/comfort.h"
 #include "suspcal/error.h"
-#include "suspcal/model.h"
-#include "suspcal/recording.h"
+#include "suspcal/recording/recording.h"
+#include "suspcal/simulation/comfort.h"
+#include "suspcal/vehicle/model.h"
 
 namespace suspcal {
 namespace {

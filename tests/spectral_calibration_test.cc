@@ -1,4 +1,4 @@
-#include "suspcal/spectral_calibration.h"
+#include "suspcal/calibration/spectral_calibration.h"
 
 #include <gtest/gtest.h>
 
@@ -6,12 +6,12 @@
 #include <complex>
 #include <random>
 
-#include "problems/simulated_record.h"
-#include "problems/spectral_residual.h"
+#include "calibration/internal/spectral_residual.h"
+#include "suspcal/calibration/information_bound.h"
 #include "suspcal/error.h"
-#include "suspcal/fault.h"
-#include "suspcal/information_bound.h"
-#include "suspcal/spectrum.h"
+#include "suspcal/recording/spectrum.h"
+#include "suspcal/simulation/simulated_record.h"
+#include "suspcal/vehicle/fault.h"
 
 namespace suspcal {
 namespace {
@@ -29,7 +29,7 @@ Eigen::MatrixXd Record(const Vehicle& v, const std::vector<Fault>& faults,
   o.seed = seed;
   o.faults = faults;
   o.road = ParseRoad(road, road == "white" ? 0.0 : 15.0);
-  return problems::SimulatedRecord(v, CornerLayout(v), o);
+  return SimulatedRecord(v, CornerLayout(v), o);
 }
 
 TEST(CrossSpectrum, WhiteNoiseHasItsDensityAndStreamingChangesNothing) {
@@ -122,7 +122,7 @@ TEST(SpectralResidual, JacobianMatchesFiniteDifferences) {
   SpectralCalibrationOptions options;
   options.band_low_hz = 0.8;
   options.band_high_hz = 2.0;
-  problems::SpectralResidual residual(
+  internal::SpectralResidual residual(
       v, layout, road, SpectrumOf(Record(v, {}, "iso8608:C", 120, 1), 100, options));
   std::vector<double> theta = residual.NominalStart();
   theta[1] = 0.1;

@@ -1,4 +1,4 @@
-#include "suspcal/ssi.h"
+#include "suspcal/identification/ssi.h"
 
 #include <gtest/gtest.h>
 
@@ -7,13 +7,13 @@
 #include <random>
 #include <unsupported/Eigen/MatrixFunctions>
 
-#include "internal/assignment.h"
-#include "internal/hessenberg_qr.h"
-#include "internal/ssi_core.h"
-#include "suspcal/correlation.h"
+#include "identification/internal/hessenberg_qr.h"
+#include "identification/internal/ssi_core.h"
 #include "suspcal/error.h"
-#include "suspcal/preprocessing.h"
+#include "suspcal/recording/correlation.h"
+#include "suspcal/recording/preprocessing.h"
 #include "test_util.h"
+#include "vehicle/internal/assignment.h"
 
 namespace suspcal {
 namespace {

@@ -1,4 +1,4 @@
-#include "suspcal/vehicle.h"
+#include "suspcal/vehicle/vehicle.h"
 
 #include <gtest/gtest.h>
 

@@ -14,7 +14,6 @@ struct EmbeddedFile {
 };
 
 const std::vector<EmbeddedFile>& ShippedVehicles();
-const std::vector<EmbeddedFile>& ProblemInstanceFiles();
 
 }  // namespace suspcal::internal
 

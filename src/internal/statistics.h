@@ -18,6 +18,15 @@ inline double Median(std::vector<double> values) {
   return 0.5 * (values[half] + *std::max_element(values.begin(), values.begin() + half));
 }
 
+// Regularised upper incomplete gamma function Q(a, x).
+double UpperGamma(double a, double x);
+
+// Regularised incomplete beta function I_x(a, b).
+double IncompleteBeta(double a, double b, double x);
+
+// Upper tail of the chi² distribution, P(X >= x) for dof degrees of freedom.
+double ChiSquareUpperTail(double x, int dof);
+
 }  // namespace suspcal::internal
 
 #endif  // SUSPCAL_INTERNAL_STATISTICS_H_

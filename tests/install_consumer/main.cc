@@ -1,7 +1,7 @@
 // Prints the bounce frequency of the shipped reference vehicle.
 #include <cstdio>
 
-#include "suspcal/modal.h"
+#include "suspcal/vehicle/modal.h"
 
 int main() {
   const suspcal::Vehicle vehicle = suspcal::LoadVehicle("reference");

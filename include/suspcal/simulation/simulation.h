@@ -1,0 +1,85 @@
+// The simulator: the 7-DOF model driven by a road, sampled exactly, with sensor noise,
+// streamed to a sink in bounded memory. Method: docs/model.md §3, §6, §7.
+#ifndef SUSPCAL_SIMULATION_SIMULATION_H_
+#define SUSPCAL_SIMULATION_SIMULATION_H_
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "suspcal/recording/recording.h"
+#include "suspcal/simulation/road.h"
+#include "suspcal/vehicle/fault.h"
+#include "suspcal/vehicle/layout.h"
+#include "suspcal/vehicle/vehicle.h"
+
+namespace suspcal {
+
+struct SimulationOptions {
+  // Length of the recording, s (> 0).
+  double duration = 600;
+  // Sampling rate of the recording, Hz (> 0, at most 10 kHz).
+  double sample_rate = 100;
+  RoadOptions road;
+  // Faults applied to the vehicle before simulation.
+  std::vector<Fault> faults;
+  // Signal-to-noise ratio of the white sensor noise, dB, per channel: noise RMS =
+  // signal RMS / 10^(snr/20). No noise when empty.
+  std::optional<double> noise_snr_db;
+  // Seed of the road and noise generators: a run is a deterministic function of it.
+  std::uint64_t seed = 1;
+  // The road velocity is held over steps of at most 1 / min_input_rate s (the output
+  // sample is split into equal sub-steps): keeps bumps and wheelbase delays sharp.
+  double min_input_rate = 1000;  // Hz
+  // Time simulated and discarded before the recording starts so that a random road's
+  // response is stationary; s, >= 0. Not used for a bump (the car starts at rest).
+  double settle_time = 20;
+
+  bool IsValid(std::string* error) const;
+};
+
+// The study's ride figures (its figs. 7-8) for one run, from the noise-free response.
+struct CornerRide {
+  double body_acceleration_rms = 0;   // m/s², body above the wheel
+  double peak_wheel_deflection = 0;   // m, max |zu - zr| (tyre deflection, road holding)
+  double peak_suspension_travel = 0;  // m, max |zs_i - zu| (rattle space)
+};
+
+struct RideSummary {
+  double cg_acceleration_rms = 0;           // m/s², body at the CG, unweighted
+  double cg_weighted_acceleration_rms = 0;  // m/s², ISO 2631-1 Wk weighted
+  std::string comfort_band;                 // of the weighted value (ComfortBand)
+  std::array<CornerRide, kNumCorners> corners;
+};
+
+struct SimulationSummary {
+  std::int64_t samples = 0;
+  double sample_rate = 0;          // Hz
+  std::vector<double> signal_rms;  // m/s² per sensor, noise-free
+  std::vector<double> noise_rms;   // m/s² per sensor (0 without noise)
+  RideSummary ride;
+  // A readable multi-line report of the ride figures against the study's limits.
+  std::string Report(const SensorLayout& layout) const;
+};
+
+// Simulates `vehicle` (faults of `options` applied) with accelerometers at `layout` and
+// streams the noisy accelerations to `sink` (may be null: summary only). Memory does not
+// grow with the duration. With noise, the response is computed twice (first for the
+// signal RMS that sets the noise level); both passes are the same deterministic run.
+// Throws Error (bad input) on invalid vehicle, layout or options.
+SimulationSummary Simulate(const Vehicle& vehicle, const SensorLayout& layout,
+                           const SimulationOptions& options, SampleSink* sink);
+
+// The ground truth of a run as JSON text:
+// {"vehicle" (the faulty vehicle simulated, in vehicle-file form), "nominal_vehicle",
+//  "faults", "simulation" (settings), "modes" (the true modes of the faulty vehicle at
+//  the layout), "ride" (the summary)}.
+std::string TruthJson(const Vehicle& nominal, const SensorLayout& layout,
+                      const SimulationOptions& options, const SimulationSummary& summary);
+
+}  // namespace suspcal
+
+#endif  // SUSPCAL_SIMULATION_SIMULATION_H_

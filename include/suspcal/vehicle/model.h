@@ -1,0 +1,87 @@
+// The 7-DOF full-vehicle model: matrices, continuous state space with road inputs, and
+// its exact discretisation. Equations and sign conventions: docs/model.md §2-§4.
+#ifndef SUSPCAL_VEHICLE_MODEL_H_
+#define SUSPCAL_VEHICLE_MODEL_H_
+
+#include <Eigen/Core>
+#include <array>
+
+#include "suspcal/vehicle/layout.h"
+#include "suspcal/vehicle/vehicle.h"
+
+namespace suspcal {
+
+// Number of degrees of freedom: q = [zs, theta, phi, zu_FL, zu_FR, zu_RL, zu_RR].
+inline constexpr int kNumDofs = 7;
+// Index of each coordinate in q.
+inline constexpr int kBounceDof = 0;  // zs, m, body vertical displacement at the CG (up)
+inline constexpr int kPitchDof = 1;  // theta, rad, positive nose down (docs/model.md §2)
+inline constexpr int kRollDof = 2;   // phi, rad, positive left side up
+inline int WheelDof(Corner c) { return 3 + Index(c); }  // zu_i, m (up)
+
+// Row vector r such that the body's vertical displacement at `point` is r * q
+// (eq. 2.1): [1, -x, y, 0, 0, 0, 0].
+Eigen::Matrix<double, 1, kNumDofs> BodyPointRow(const BodyPoint& point);
+
+// g_i with g_i' q = zs_i - zu_i, the suspension extension at a corner (eq. 2.2): the
+// corner's spring adds k_i g_i g_i' to K and its damper c_i g_i g_i' to C.
+Eigen::Matrix<double, kNumDofs, 1> SuspensionDeflectionVector(const Vehicle& vehicle,
+                                                              Corner corner);
+
+// M q'' + C q' + K q = Kt zr + Ct zr' (eq. 2.4), zr = road height under each wheel, m.
+struct FullCarMatrices {
+  Eigen::Matrix<double, kNumDofs, kNumDofs> mass;       // M: kg, kg m²
+  Eigen::Matrix<double, kNumDofs, kNumDofs> damping;    // C: N s/m, N s m/rad, ...
+  Eigen::Matrix<double, kNumDofs, kNumDofs> stiffness;  // K: N/m, N m/rad, ...
+  Eigen::Matrix<double, kNumDofs, kNumCorners> road_stiffness;  // Kt: N/m
+  Eigen::Matrix<double, kNumDofs, kNumCorners> road_damping;    // Ct: N s/m
+};
+
+// Assembles the matrices of eqs. 2.2-2.4. `vehicle` must be valid.
+FullCarMatrices AssembleMatrices(const Vehicle& vehicle);
+
+// Continuous state space (eq. 3.1) driven by the road under each wheel:
+//   x' = A x + B u,  y = C x,
+//   x = [q (7); q' (7); zr (4)] (18), zr' = -wc zr + u, u in m/s,
+//   y = vertical body acceleration at each sensor of the layout (m/s²).
+// wc (`road_cutoff`, rad/s, >= 0) is the road's low-frequency cut-off (eq. 6.5): with
+// wc = 0, u is the road velocity itself. The body rows of Ct are zero, so the
+// accelerations have no direct feed-through.
+struct StateSpaceModel {
+  static constexpr int kNumStates = 2 * kNumDofs + kNumCorners;
+  Eigen::MatrixXd a;  // 18 x 18, 1/s and 1/s²
+  Eigen::MatrixXd b;  // 18 x 4
+  Eigen::MatrixXd c;  // sensors x 18
+};
+
+StateSpaceModel BuildStateSpace(const Vehicle& vehicle, const SensorLayout& layout,
+                                double road_cutoff = 0.0);
+
+// Zero-order-hold discretisation (eq. 3.2): the road velocity is constant over each
+// sample; x[k+1] = Ad x[k] + Bd u[k] is then exact. Ad = exp(A h) and Bd from the
+// exponential of the augmented matrix [[A, B], [0, 0]] h (Van Loan 1978).
+struct DiscreteModel {
+  Eigen::MatrixXd ad;      // 18 x 18
+  Eigen::MatrixXd bd;      // 18 x 4
+  Eigen::MatrixXd c;       // sensors x 18
+  double sample_time = 0;  // h, s
+};
+
+// `sample_time` must be > 0.
+DiscreteModel Discretize(const StateSpaceModel& model, double sample_time);
+
+// Static equilibrium under gravity (eq. 2.5): K q = -g [ms, 0, 0, mu_1..mu_4].
+struct StaticDeflection {
+  Eigen::Matrix<double, kNumDofs, 1> q;                // displacements, m and rad
+  std::array<double, kNumCorners> spring_compression;  // m, > 0 when compressed
+  std::array<double, kNumCorners> tyre_compression;    // m
+  std::array<double, kNumCorners> spring_force;        // N, body weight on each spring
+};
+
+inline constexpr double kGravity = 9.80665;  // m/s²
+
+StaticDeflection ComputeStaticDeflection(const Vehicle& vehicle);
+
+}  // namespace suspcal
+
+#endif  // SUSPCAL_VEHICLE_MODEL_H_

@@ -1,0 +1,413 @@
+#include "suspcal/calibration/spectral_calibration.h"
+
+#include <ceres/ceres.h>
+#include <fmt/format.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+
+#include "calibration/internal/modal_residual.h"
+#include "calibration/internal/spectral_residual.h"
+#include "suspcal/error.h"
+
+namespace suspcal {
+namespace {
+
+using internal::SpectralResidual;
+
+constexpr int kCornerParameters = 2 * kNumCorners;
+// Bounds of the masses when freed (eq. 11.8), factors of nominal.
+constexpr double kMassLower = 0.5;
+constexpr double kMassUpper = 2.0;
+
+internal::SpectralModelOptions ModelOptions(const SpectralCalibrationOptions& options,
+                                            const RoadOptions& road) {
+  internal::SpectralModelOptions model;
+  model.rear_inputs = options.rear_inputs;
+  model.masses = FitsMasses(options, road);
+  model.aliasing = options.aliasing;
+  return model;
+}
+
+void CheckInputs(const Vehicle& nominal, const SensorLayout& layout,
+                 const CrossSpectrum& spectrum, const RoadOptions& road,
+                 const SpectralCalibrationOptions& options) {
+  std::string error;
+  if (!options.IsValid(&error)) {
+    ThrowBadInput("invalid spectral calibration options: " + error);
+  }
+  if (!nominal.IsValid(&error)) ThrowBadInput("invalid vehicle: " + error);
+  if (!layout.IsValid(&error)) ThrowBadInput("invalid sensor layout: " + error);
+  if (!road.IsValid(&error)) ThrowBadInput("invalid road: " + error);
+  if (road.type == RoadType::kBump) {
+    ThrowBadInput("the spectral calibration needs a random road, not a bump");
+  }
+  if (spectrum.frequencies.empty()) {
+    ThrowBadInput(fmt::format("the band {}:{} Hz holds no frequency bin of {} s segments",
+                              options.band_low_hz, options.band_high_hz,
+                              options.segment_duration));
+  }
+  if (spectrum.matrices[0].rows() != layout.size()) {
+    ThrowBadInput(fmt::format("the spectrum has {} channels, the layout {} sensors",
+                              spectrum.matrices[0].rows(), layout.size()));
+  }
+  if (spectrum.segments < 2) {
+    ThrowBadInput(fmt::format(
+        "the record has {} samples; the spectral calibration needs at least {} (two "
+        "half-overlapping segments of {} s)",
+        spectrum.samples, spectrum.segment + spectrum.segment / 2,
+        options.segment_duration));
+  }
+}
+
+// ln(lower), ln(upper) of a vehicle value: the options' factors for the springs and
+// dampers, 0.5-2 for the masses (eq. 11.8).
+std::pair<double, double> LogBounds(const FreeParameter& p,
+                                    const SpectralCalibrationOptions& options) {
+  const bool mass =
+      p.kind == ParameterKind::kSprungMass || p.kind == ParameterKind::kPitchInertia ||
+      p.kind == ParameterKind::kRollInertia || p.kind == ParameterKind::kUnsprungMass;
+  return mass ? std::pair(std::log(kMassLower), std::log(kMassUpper))
+              : std::pair(std::log(options.lower_factor), std::log(options.upper_factor));
+}
+
+// The start: the record's input and noise levels, and the vehicle values of `start`
+// within their bounds.
+std::vector<double> StartOf(const SpectralResidual& residual, const Vehicle& nominal,
+                            const Vehicle& start,
+                            const SpectralCalibrationOptions& options) {
+  std::vector<double> theta = residual.NominalStart();
+  const std::vector<FreeParameter>& free = residual.vehicle_parameters();
+  for (size_t k = 0; k < free.size(); ++k) {
+    const auto [lower, upper] = LogBounds(free[k], options);
+    theta[k] =
+        std::clamp(std::log(free[k].Get(start) / free[k].Get(nominal)), lower, upper);
+  }
+  return theta;
+}
+
+// The covariance of theta (eq. 11.6): the sandwich H⁺ V H⁺ of Whittle's information H
+// and the score's covariance V (eq. 11.9), or H⁺ alone. By a pseudo-inverse: a channel's
+// noise far below the signal in the band is not determined (it drifts to its bound),
+// and must not spoil the rest.
+Eigen::MatrixXd Covariance(const SpectralResidual::Information& at,
+                           const SpectralCalibrationOptions& options) {
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(at.information);
+  const Eigen::VectorXd& values = eigen.eigenvalues();
+  // Eigenvalues below 1e-14 of the largest are left out, as ceres::Covariance would.
+  constexpr double kRankTolerance = 1e-14;
+  const Eigen::Index n = values.size();
+  Eigen::MatrixXd inverse = Eigen::MatrixXd::Zero(n, n);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    if (!(values(k) > kRankTolerance * values(n - 1))) continue;
+    inverse +=
+        eigen.eigenvectors().col(k) * eigen.eigenvectors().col(k).transpose() / values(k);
+  }
+  const Eigen::MatrixXd covariance =
+      options.covariance == SpectralCovariance::kSandwich
+          ? Eigen::MatrixXd(inverse * at.score_covariance * inverse)
+          : inverse;
+  if (!covariance.allFinite()) {
+    ThrowComputation("the spectral fit's covariance could not be computed");
+  }
+  return covariance;
+}
+
+struct Minimum {
+  std::vector<double> theta;
+  double cost = 0;
+  int iterations = 0;
+  int reweightings = 0;
+  std::string termination;
+};
+
+// Reweighted least squares from `theta` (eq. 11.4): each round whitens by the model
+// spectrum at the current estimate and solves; a fixed point is Whittle's estimate.
+Minimum FitFrom(SpectralResidual* residual, std::vector<double> theta,
+                const SpectralCalibrationOptions& options) {
+  ceres::Problem::Options po;
+  po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(po);
+  problem.AddResidualBlock(residual, nullptr, theta.data());
+  const std::vector<FreeParameter>& free = residual->vehicle_parameters();
+  for (size_t k = 0; k < free.size(); ++k) {
+    const auto [lower, upper] = LogBounds(free[k], options);
+    problem.SetParameterLowerBound(theta.data(), k, lower);
+    problem.SetParameterUpperBound(theta.data(), k, upper);
+  }
+  // The input levels and noise densities within e^-20 .. e^10 of their start, so that no
+  // trial step leaves floating point.
+  for (size_t k = residual->first_nuisance(); k < theta.size(); ++k) {
+    problem.SetParameterLowerBound(theta.data(), k, theta[k] - 20);
+    problem.SetParameterUpperBound(theta.data(), k, theta[k] + 10);
+  }
+  ceres::Solver::Options so;
+  so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  so.linear_solver_type = ceres::DENSE_QR;
+  so.max_num_iterations = options.max_iterations;
+  so.logging_type = ceres::SILENT;
+  Minimum out;
+  ceres::Solver::Summary solved;
+  for (int round = 0; round < options.max_reweightings; ++round) {
+    const std::vector<double> before = theta;
+    if (!residual->Reweight(theta.data())) {
+      ThrowComputation("the spectral fit reached a model spectrum that is not positive");
+    }
+    ceres::Solve(so, &problem, &solved);
+    if (!solved.IsSolutionUsable()) {
+      ThrowComputation("the spectral fit did not converge: " + solved.message);
+    }
+    out.iterations += static_cast<int>(solved.iterations.size());
+    out.reweightings = round + 1;
+    double moved = 0;
+    for (size_t k = 0; k < theta.size(); ++k) {
+      moved = std::max(moved, std::abs(theta[k] - before[k]));
+    }
+    if (moved < options.tolerance) break;
+  }
+  out.cost = solved.final_cost;
+  out.termination = std::string(ceres::TerminationTypeToString(solved.termination_type)) +
+                    ": " + solved.message;
+  out.theta = theta;
+  return out;
+}
+
+// The values of `free` in `v`, in order.
+std::vector<double> ValuesOf(const std::vector<FreeParameter>& free, const Vehicle& v) {
+  std::vector<double> values;
+  for (const FreeParameter& p : free) values.push_back(p.Get(v));
+  return values;
+}
+
+// The estimates of the vehicle values `free` (the head of theta) and their correlation.
+void FillEstimates(const Vehicle& nominal, const Minimum& minimum,
+                   const Eigen::MatrixXd& theta_covariance,
+                   const std::vector<FreeParameter>& free,
+                   const SpectralCalibrationOptions& options,
+                   CalibrationSummary* summary) {
+  const int n = static_cast<int>(free.size());
+  const Eigen::MatrixXd covariance =
+      summary->covariance_scale * theta_covariance.topLeftCorner(n, n);
+  const Eigen::VectorXd log_std = covariance.diagonal().cwiseMax(0).cwiseSqrt();
+  for (int k = 0; k < n; ++k) {
+    ParameterEstimate p;
+    p.name = free[k].Name();
+    p.nominal = free[k].Get(nominal);
+    p.value = free[k].Get(summary->fitted);
+    p.log_std = log_std(k);
+    p.std_dev = p.value * p.log_std;
+    p.determined = p.log_std <= options.max_determined_log_std;
+    constexpr double kAtBound = 1e-6;
+    const auto [lower, upper] = LogBounds(free[k], options);
+    p.at_lower_bound = minimum.theta[k] <= lower + kAtBound;
+    p.at_bound = p.at_lower_bound || minimum.theta[k] >= upper - kAtBound;
+    summary->parameters.push_back(p);
+  }
+  summary->correlation = Eigen::MatrixXd::Identity(n, n);
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) {
+      const double d = log_std(i) * log_std(j);
+      if (i != j && d > 0) summary->correlation(i, j) = covariance(i, j) / d;
+    }
+  }
+}
+
+// The summary of `minimum`, with its covariance (eq. 11.6) and the chi² over its
+// expectation (eq. 11.7), both at its own weights.
+CalibrationSummary SummaryOf(const Vehicle& nominal, const SensorLayout& layout,
+                             SpectralResidual* residual, const Minimum& minimum,
+                             const SpectralCalibrationOptions& options) {
+  SpectralResidual::Information information;
+  if (!residual->Reweight(minimum.theta.data()) ||
+      !residual->InformationAt(minimum.theta.data(), &information)) {
+    ThrowComputation("the spectral fit's covariance could not be computed");
+  }
+  const double mismatch = 2 * minimum.cost / information.expected_chi2;
+  if (!(mismatch <= options.max_mismatch)) {
+    ThrowComputation(fmt::format(
+        "the vehicle model does not explain the record's spectrum: chi² is {:.1f} times "
+        "its expected value (at most {:g} accepted); the fit is not made",
+        mismatch, options.max_mismatch));
+  }
+  CalibrationSummary summary;
+  summary.method = "spectral";
+  summary.covariance_scale = std::max(1.0, mismatch);
+  summary.reweightings = minimum.reweightings;
+  summary.fitted = residual->VehicleAt(minimum.theta.data());
+  summary.layout = layout;
+  summary.cost = minimum.cost;
+  summary.residuals = residual->num_residuals();
+  summary.iterations = minimum.iterations;
+  summary.termination = minimum.termination;
+  FillEstimates(nominal, minimum, Covariance(information, options),
+                residual->vehicle_parameters(), options, &summary);
+  return summary;
+}
+
+}  // namespace
+
+bool FitsMasses(const SpectralCalibrationOptions& options, const RoadOptions& road) {
+  return options.masses == MassFit::kFree ||
+         (options.masses == MassFit::kFreeAtSpeed && road.speed > 0);
+}
+
+bool SpectralCalibrationOptions::IsValid(std::string* error) const {
+  auto fail = [error](const std::string& message) {
+    if (error) *error = message;
+    return false;
+  };
+  if (!(segment_duration > 0 && std::isfinite(segment_duration))) {
+    return fail(fmt::format("segment duration must be > 0 s, got {}", segment_duration));
+  }
+  if (!(band_low_hz > 0 && band_low_hz < band_high_hz && std::isfinite(band_high_hz))) {
+    return fail(fmt::format("band must satisfy 0 < low < high, got {}:{} Hz", band_low_hz,
+                            band_high_hz));
+  }
+  if (!(lower_factor > 0 && lower_factor < 1 && upper_factor > 1 &&
+        std::isfinite(upper_factor))) {
+    return fail(fmt::format("bounds must satisfy 0 < lower < 1 < upper, got {} and {}",
+                            lower_factor, upper_factor));
+  }
+  if (max_reweightings < 1 || max_iterations < 1) {
+    return fail(fmt::format("reweightings and iterations must be >= 1, got {} and {}",
+                            max_reweightings, max_iterations));
+  }
+  if (!(tolerance > 0))
+    return fail(fmt::format("tolerance must be > 0, got {}", tolerance));
+  if (!(max_determined_log_std > 0)) {
+    return fail(fmt::format("max determined log std must be > 0, got {}",
+                            max_determined_log_std));
+  }
+  if (!(max_mismatch > 1)) {
+    return fail(fmt::format("max mismatch must be > 1, got {}", max_mismatch));
+  }
+  if (!(ambiguity_chi2 >= 0)) {
+    return fail(fmt::format("ambiguity chi2 must be >= 0, got {}", ambiguity_chi2));
+  }
+  return true;
+}
+
+CrossSpectrumEstimator SpectrumEstimatorFor(int channels, double sample_rate,
+                                            const SpectralCalibrationOptions& options) {
+  std::string error;
+  if (!options.IsValid(&error)) {
+    ThrowBadInput("invalid spectral calibration options: " + error);
+  }
+  if (!(sample_rate > 0 && options.band_high_hz <= sample_rate / 2)) {
+    ThrowBadInput(fmt::format("band {}:{} Hz reaches beyond the Nyquist frequency {} Hz",
+                              options.band_low_hz, options.band_high_hz,
+                              sample_rate / 2));
+  }
+  const long segment = std::lround(options.segment_duration * sample_rate);
+  if (segment < 8 || segment > 1 << 24) {
+    ThrowBadInput(fmt::format("a segment of {} s at {} Hz has {} samples (8 .. 2^24)",
+                              options.segment_duration, sample_rate, segment));
+  }
+  return CrossSpectrumEstimator(channels, sample_rate, static_cast<int>(segment),
+                                options.band_low_hz, options.band_high_hz);
+}
+
+CrossSpectrum RecordSpectrum(const Eigen::Ref<const Eigen::MatrixXd>& data,
+                             double sample_rate,
+                             const SpectralCalibrationOptions& options) {
+  CrossSpectrumEstimator estimator =
+      SpectrumEstimatorFor(static_cast<int>(data.rows()), sample_rate, options);
+  estimator.Consume(data);
+  return estimator.Result();
+}
+
+CalibrationSummary CalibrateFromSpectrum(const Vehicle& nominal,
+                                         const SensorLayout& layout,
+                                         const CrossSpectrum& spectrum,
+                                         const RoadOptions& road, const Vehicle& start,
+                                         const SpectralCalibrationOptions& options) {
+  CheckInputs(nominal, layout, spectrum, road, options);
+  SpectralResidual residual(nominal, layout, road, spectrum, ModelOptions(options, road));
+  const Minimum minimum =
+      FitFrom(&residual, StartOf(residual, nominal, start, options), options);
+  return SummaryOf(nominal, layout, &residual, minimum, options);
+}
+
+CalibrationSummary RefineBySpectrum(const CalibrationSummary& modal,
+                                    const Vehicle& nominal, const CrossSpectrum& spectrum,
+                                    const RoadOptions& road,
+                                    const SpectralCalibrationOptions& options) {
+  CheckInputs(nominal, modal.layout, spectrum, road, options);
+  if (modal.parameters.size() != kCornerParameters) {
+    ThrowBadInput(
+        "the spectral refinement fits the springs and dampers only; a modal fit that "
+        "also frees tyres or inertias cannot be refined");
+  }
+  SpectralResidual residual(nominal, modal.layout, road, spectrum,
+                            ModelOptions(options, road));
+  // The modal fit's values are the springs and dampers, the head of the residual's.
+  const std::vector<FreeParameter>& free = residual.vehicle_parameters();
+  std::vector<Vehicle> starts = {modal.fitted};
+  for (const Ambiguity& a : modal.ambiguities) {
+    Vehicle v = modal.fitted;
+    for (size_t k = 0; k < a.values.size(); ++k) free[k].Set(a.values[k], &v);
+    starts.push_back(v);
+  }
+  std::vector<Minimum> minima;
+  for (const Vehicle& start : starts) {
+    minima.push_back(
+        FitFrom(&residual, StartOf(residual, nominal, start, options), options));
+  }
+  std::sort(minima.begin(), minima.end(),
+            [](const Minimum& a, const Minimum& b) { return a.cost < b.cost; });
+  CalibrationSummary summary =
+      SummaryOf(nominal, modal.layout, &residual, minima[0], options);
+  constexpr double kSameMinimum = 0.05;  // in every ln(value)
+  for (size_t k = 1; k < minima.size(); ++k) {
+    double distance = 0;
+    for (int i = 0; i < kCornerParameters; ++i) {
+      distance = std::max(distance, std::abs(minima[k].theta[i] - minima[0].theta[i]));
+    }
+    if (distance < kSameMinimum ||
+        2 * (minima[k].cost - minima[0].cost) >= options.ambiguity_chi2) {
+      continue;
+    }
+    summary.ambiguities.push_back(
+        {minima[k].cost, ValuesOf(free, residual.VehicleAt(minima[k].theta.data()))});
+  }
+  summary.global_starts = modal.global_starts;
+  summary.modes = modal.modes;
+  const std::vector<Mode> model = ComputeModes(summary.fitted, modal.layout);
+  for (ModeFit& fit : summary.modes) {
+    ModeLabel label;
+    if (!ParseModeLabel(fit.label, &label)) continue;
+    fit.model_frequency_hz = model[static_cast<int>(label)].frequency_hz;
+    fit.model_damping_ratio = model[static_cast<int>(label)].damping_ratio;
+  }
+  return summary;
+}
+
+CalibrationSummary CalibrateModalThenSpectral(
+    const Vehicle& nominal, const SensorLayout& layout,
+    const std::vector<IdentifiedMode>& modes, const CrossSpectrum& spectrum,
+    const RoadOptions& road, const CalibrationOptions& modal_options,
+    const SpectralCalibrationOptions& options, std::string* note) {
+  CalibrationSummary modal;
+  try {
+    modal = Calibrate(nominal, layout, modes, modal_options);
+  } catch (const Error& e) {
+    if (e.kind() != ErrorKind::kComputation) throw;
+    const std::string why = fmt::format(
+        "The modal fit could not be made ({}); the spectral fit starts from the nominal "
+        "values.",
+        e.what());
+    try {
+      CalibrationSummary summary =
+          CalibrateFromSpectrum(nominal, layout, spectrum, road, nominal, options);
+      if (note) *note = why;
+      return summary;
+    } catch (const Error& spectral) {
+      if (spectral.kind() != ErrorKind::kComputation) throw;
+      ThrowComputation(why + " " + spectral.what());
+    }
+  }
+  return RefineBySpectrum(modal, nominal, spectrum, road, options);
+}
+
+}  // namespace suspcal

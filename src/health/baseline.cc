@@ -1,0 +1,555 @@
+#include "suspcal/health/baseline.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "internal/json_io.h"
+#include "internal/statistics.h"
+#include "suspcal/error.h"
+#include "suspcal/vehicle/fault.h"
+
+namespace suspcal {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr int kNumParts = 2 * kNumCorners;  // damper and spring of each corner
+
+// Part p: the damper (p < 4) or the spring (p >= 4) of corner p % 4.
+Corner PartCorner(int p) { return kAllCorners[p % kNumCorners]; }
+bool IsDamper(int p) { return p < kNumCorners; }
+std::string PartLabel(int p) {
+  return fmt::format("{} {}", CornerName(PartCorner(p)),
+                     IsDamper(p) ? "damper" : "spring");
+}
+double ValueOf(const CalibrationRecord& r, int p) {
+  const int c = Index(PartCorner(p));
+  return IsDamper(p) ? r.damper_coefficient[c] : r.spring_stiffness[c];
+}
+double StdOf(const CalibrationRecord& r, int p) {
+  const int c = Index(PartCorner(p));
+  return IsDamper(p) ? r.damper_coefficient_std[c] : r.spring_stiffness_std[c];
+}
+PartBaseline& PartOf(Baseline& b, int p) {
+  return IsDamper(p) ? b.dampers[Index(PartCorner(p))] : b.springs[Index(PartCorner(p))];
+}
+const PartBaseline& PartOf(const Baseline& b, int p) {
+  return IsDamper(p) ? b.dampers[Index(PartCorner(p))] : b.springs[Index(PartCorner(p))];
+}
+
+using internal::Median;
+
+// Robust standard deviation: 1.4826 x the median absolute deviation (eq. 8.1), which
+// equals the standard deviation for normal data (Rousseeuw & Croux, JASA 88(424), 1993).
+double RobustStd(const std::vector<double>& v, double centre) {
+  std::vector<double> deviation;
+  for (double x : v) deviation.push_back(std::abs(x - centre));
+  return 1.4826 * Median(deviation);
+}
+
+// Root mean square deviation from `centre` (eq. 8.1b).
+double RmsDeviation(const std::vector<double>& v, double centre) {
+  double sum = 0;
+  for (double x : v) sum += (x - centre) * (x - centre);
+  return std::sqrt(sum / static_cast<double>(v.size()));
+}
+
+// z with P(Z > z) = p for a standard normal Z, by bisection on erfc (exact to 1e-12).
+double UpperNormalQuantile(double p) {
+  double lo = -40, hi = 40;
+  for (int k = 0; k < 200; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (0.5 * std::erfc(mid / std::sqrt(2.0)) > p ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+// How the observed spread of a part is measured: robustly, on all calibrations, to find
+// the outliers (eq. 8.1); as a standard deviation, on those kept (eq. 8.1b).
+enum class SpreadMeasure { kRobust, kStandardDeviation };
+
+// The part statistics of the calibrations `used` (eqs. 8.1-8.3).
+void ComputeParts(const std::vector<const CalibrationRecord*>& used,
+                  SpreadMeasure measure, Baseline* b) {
+  for (int p = 0; p < kNumParts; ++p) {
+    std::vector<double> values, sigmas;
+    for (const CalibrationRecord* r : used) values.push_back(ValueOf(*r, p));
+    PartBaseline& part = PartOf(*b, p);
+    part.median = Median(values);
+    std::vector<double> relative;
+    for (const CalibrationRecord* r : used) {
+      relative.push_back(ValueOf(*r, p) / part.median - 1);
+      sigmas.push_back(StdOf(*r, p) / part.median);
+    }
+    part.observed_spread = measure == SpreadMeasure::kRobust
+                               ? RobustStd(relative, 0.0)
+                               : RmsDeviation(relative, 0.0);
+    part.calibration_std = Median(sigmas);
+    part.part_spread =
+        std::sqrt(std::max(0.0, part.observed_spread * part.observed_spread -
+                                    part.calibration_std * part.calibration_std));
+  }
+}
+
+// The reason a calibration is an outlier of the fleet statistics `b` (eq. 8.2), or "".
+std::string OutlierReason(const CalibrationRecord& r, const Baseline& b,
+                          double outlier_z) {
+  for (int p = 0; p < kNumParts; ++p) {
+    if (!std::isfinite(StdOf(r, p))) return PartLabel(p) + " was not determined";
+  }
+  for (int p = 0; p < kNumParts; ++p) {
+    const PartBaseline& part = PartOf(b, p);
+    if (part.observed_spread <= 0) continue;
+    const double change = ValueOf(r, p) / part.median - 1;
+    const double z = change / part.observed_spread;
+    if (std::abs(z) > outlier_z) {
+      return fmt::format("{} {:+.1f} % from the fleet median (robust z = {:.1f})",
+                         PartLabel(p), 100 * change, z);
+    }
+  }
+  return "";
+}
+
+void ReadPart(const nlohmann::json& corner, const char* key, const std::string& where,
+              const std::string& source, double* value, double* std_dev) {
+  *value = internal::RequirePositive(corner, key, where, source);
+  const std::string std_key = std::string(key) + "_std";
+  if (corner.contains(std_key) && corner[std_key].is_null()) {
+    *std_dev = kInf;  // the calibration did not determine it
+  } else {
+    *std_dev = internal::RequirePositive(corner, std_key, where, source);
+  }
+}
+
+// A sigma that may be null (not computed): NaN then.
+double OptionalStd(const nlohmann::json& object, const char* key,
+                   const std::string& where, const std::string& source) {
+  if (object.contains(key) && object[key].is_null()) return std::nan("");
+  return internal::RequirePositive(object, key, where, source);
+}
+
+SensorLayout ReadSensors(const nlohmann::json& sensors, const std::string& source) {
+  if (!sensors.is_array()) ThrowBadInput(source + ": sensors must be an array");
+  SensorLayout layout;
+  for (size_t k = 0; k < sensors.size(); ++k) {
+    const std::string where = fmt::format("sensors[{}]", k);
+    internal::RequireObject(sensors[k], where, source);
+    layout.sensors.push_back({internal::RequireString(sensors[k], "name", where, source),
+                              {internal::RequireFinite(sensors[k], "x", where, source),
+                               internal::RequireFinite(sensors[k], "y", where, source)}});
+  }
+  std::string error;
+  if (!layout.IsValid(&error)) ThrowBadInput(source + ": sensors: " + error);
+  return layout;
+}
+
+Eigen::VectorXcd ReadShape(const nlohmann::json& mode, const std::string& where,
+                           int sensors, const std::string& source) {
+  if (!mode.contains("shape") || !mode["shape"].is_array() ||
+      static_cast<int>(mode["shape"].size()) != sensors) {
+    ThrowBadInput(
+        fmt::format("{}: {}.shape must be an array of {} [re, im] pairs, one "
+                    "per sensor",
+                    source, where, sensors));
+  }
+  Eigen::VectorXcd shape(sensors);
+  for (int s = 0; s < sensors; ++s) {
+    const nlohmann::json& z = mode["shape"][s];
+    if (!z.is_array() || z.size() != 2 || !z[0].is_number() || !z[1].is_number() ||
+        !std::isfinite(z[0].get<double>()) || !std::isfinite(z[1].get<double>())) {
+      ThrowBadInput(fmt::format("{}: {}.shape[{}] must be a finite [re, im] pair", source,
+                                where, s));
+    }
+    shape(s) = {z[0].get<double>(), z[1].get<double>()};
+  }
+  return shape;
+}
+
+std::vector<ModeFit> ReadModes(const nlohmann::json& modes, int sensors,
+                               const std::string& source) {
+  if (!modes.is_array()) ThrowBadInput(source + ": modes must be an array");
+  std::vector<ModeFit> out;
+  for (size_t k = 0; k < modes.size(); ++k) {
+    const std::string where = fmt::format("modes[{}]", k);
+    const nlohmann::json& m = modes[k];
+    internal::RequireObject(m, where, source);
+    ModeFit fit;
+    if (m.contains("label") && !m["label"].is_null())
+      fit.label = internal::RequireString(m, "label", where, source);
+    fit.identified.frequency_hz =
+        internal::RequirePositive(m, "frequency_hz", where, source);
+    fit.identified.frequency_std = OptionalStd(m, "frequency_std", where, source);
+    fit.identified.damping_ratio =
+        internal::RequirePositive(m, "damping_ratio", where, source);
+    fit.identified.damping_ratio_std = OptionalStd(m, "damping_ratio_std", where, source);
+    fit.identified.shape = ReadShape(m, where, sensors, source);
+    if (!m.contains("used") || !m["used"].is_boolean())
+      ThrowBadInput(fmt::format("{}: {}.used must be true or false", source, where));
+    fit.used = m["used"].get<bool>();
+    out.push_back(std::move(fit));
+  }
+  return out;
+}
+
+PartHealth AssessPart(double estimate, double sigma, bool determined, bool at_lower_bound,
+                      const PartBaseline& part, double z_threshold,
+                      const HealthOptions& options) {
+  PartHealth h;
+  h.change = estimate / part.median - 1;
+  const double relative_sigma = sigma / part.median;
+  h.change_std =
+      std::sqrt(part.part_spread * part.part_spread + relative_sigma * relative_sigma);
+  h.determined = determined;
+  h.at_lower_bound = at_lower_bound;
+  const double loss = -h.change;
+  h.flagged = determined && loss >= options.min_loss &&
+              (at_lower_bound || loss >= z_threshold * h.change_std);
+  if (h.flagged) h.severity_percent = NearestSeverityPercent(loss);
+  return h;
+}
+
+// The largest loss z of a calibration over its determined parts, against `b` (eq. 8.5
+// without min_loss): how far its worst part lies below the fleet.
+double LargestLossZ(const CalibrationRecord& r, const Baseline& b) {
+  double largest = -kInf;
+  for (int p = 0; p < kNumParts; ++p) {
+    if (!std::isfinite(StdOf(r, p))) continue;
+    const PartBaseline& part = PartOf(b, p);
+    const double relative_sigma = StdOf(r, p) / part.median;
+    const double change_std =
+        std::sqrt(part.part_spread * part.part_spread + relative_sigma * relative_sigma);
+    largest = std::max(largest, -(ValueOf(r, p) / part.median - 1) / change_std);
+  }
+  return largest;
+}
+
+// eq. 8.4b: the (1 - false_alarm) quantile of the fleet's own largest loss z, the order
+// statistic of rank ceil((1 - false_alarm)(N + 1)) (at most N, given N >= 1 /
+// false_alarm).
+double FleetQuantileThreshold(const std::vector<const CalibrationRecord*>& used,
+                              const Baseline& b, double false_alarm) {
+  std::vector<double> largest;
+  for (const CalibrationRecord* r : used) largest.push_back(LargestLossZ(*r, b));
+  std::sort(largest.begin(), largest.end());
+  const int n = static_cast<int>(largest.size());
+  const int rank =
+      std::min(n, static_cast<int>(std::ceil((1 - false_alarm) * (n + 1) - 1e-9)));
+  return largest[rank - 1];
+}
+
+}  // namespace
+
+bool BaselineOptions::IsValid(std::string* error) const {
+  if (false_alarm > 0 && false_alarm < 0.5 && outlier_z > 0 && min_vehicles >= 3)
+    return true;
+  if (error != nullptr) {
+    *error = fmt::format(
+        "false_alarm must be in (0, 0.5), outlier_z > 0 and min_vehicles >= 3, got {:g}, "
+        "{:g} "
+        "and {}",
+        false_alarm, outlier_z, min_vehicles);
+  }
+  return false;
+}
+
+namespace {
+
+// The position of `name` among the 8 corner values (springs FL..RR, then dampers), -1
+// for another value.
+int CornerValueIndex(const std::string& name) {
+  for (Corner c : kAllCorners) {
+    if (name == ParameterName(c, Part::kSpring)) return Index(c);
+    if (name == ParameterName(c, Part::kDamper)) return kNumCorners + Index(c);
+  }
+  return -1;
+}
+
+// The correlation of the 8 corner values from the names of `parameters` and the rows of
+// `correlation` (an n x n matrix in their order): the block of those 8 when there are
+// more (the masses a spectral fit freed), which is the correlation of their marginal
+// distribution; empty when one of the 8 is missing.
+Eigen::MatrixXd CornerCorrelation(const std::vector<std::string>& names,
+                                  const Eigen::MatrixXd& correlation) {
+  constexpr int kValues = 2 * kNumCorners;
+  if (correlation.rows() != static_cast<Eigen::Index>(names.size())) return {};
+  std::vector<int> row_of(kValues, -1);  // each corner value's row in `correlation`
+  for (size_t i = 0; i < names.size(); ++i) {
+    const int at = CornerValueIndex(names[i]);
+    if (at >= 0) row_of[at] = static_cast<int>(i);
+  }
+  if (std::find(row_of.begin(), row_of.end(), -1) != row_of.end()) return {};
+  Eigen::MatrixXd out(kValues, kValues);
+  for (int i = 0; i < kValues; ++i)
+    for (int j = 0; j < kValues; ++j) out(i, j) = correlation(row_of[i], row_of[j]);
+  return out;
+}
+
+Eigen::MatrixXd ReadCornerCorrelation(const nlohmann::json& doc,
+                                      const std::string& path) {
+  const nlohmann::json& parameters = doc["parameters"];
+  const nlohmann::json& rows = doc["correlation"];
+  if (!parameters.is_array() || !rows.is_array() || rows.size() != parameters.size()) {
+    ThrowBadInput(path + ": parameters and correlation must be arrays of one size");
+  }
+  std::vector<std::string> names;
+  for (size_t i = 0; i < parameters.size(); ++i) {
+    names.push_back(internal::RequireString(parameters[i], "name",
+                                            fmt::format("parameters[{}]", i), path));
+  }
+  const Eigen::Index n = static_cast<Eigen::Index>(names.size());
+  Eigen::MatrixXd correlation(n, n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const nlohmann::json& row = rows[i];
+    if (!row.is_array() || static_cast<Eigen::Index>(row.size()) != n) {
+      ThrowBadInput(fmt::format("{}: correlation[{}] must hold {} numbers", path, i, n));
+    }
+    for (Eigen::Index j = 0; j < n; ++j) {
+      if (!row[j].is_number() || !(std::abs(row[j].get<double>()) <= 1 + 1e-9)) {
+        ThrowBadInput(fmt::format("{}: correlation[{}][{}] must be a number in [-1, 1]",
+                                  path, i, j));
+      }
+      correlation(i, j) = row[j].get<double>();
+    }
+  }
+  return CornerCorrelation(names, correlation);
+}
+
+}  // namespace
+
+CalibrationRecord ReadCalibrationJson(const std::string& path) {
+  const nlohmann::json doc = internal::ParseJson(internal::ReadTextFile(path), path);
+  internal::RequireObject(doc, "", path);
+  CalibrationRecord r;
+  r.source = path;
+  r.vehicle = internal::RequireString(doc, "vehicle", "", path);
+  if (doc.contains("recording"))
+    r.recording = internal::RequireString(doc, "recording", "", path);
+  if (!doc.contains("corners")) ThrowBadInput(path + ": corners is missing");
+  const nlohmann::json& corners = doc["corners"];
+  internal::RequireObject(corners, "corners", path);
+  for (Corner c : kAllCorners) {
+    const std::string where = std::string("corners.") + CornerName(c);
+    if (!corners.contains(CornerName(c)))
+      ThrowBadInput(fmt::format("{}: {} is missing", path, where));
+    const nlohmann::json& corner = corners[CornerName(c)];
+    internal::RequireObject(corner, where, path);
+    const int i = Index(c);
+    ReadPart(corner, "spring_stiffness", where, path, &r.spring_stiffness[i],
+             &r.spring_stiffness_std[i]);
+    ReadPart(corner, "damper_coefficient", where, path, &r.damper_coefficient[i],
+             &r.damper_coefficient_std[i]);
+  }
+  if (doc.contains("sensors")) r.layout = ReadSensors(doc["sensors"], path);
+  if (doc.contains("modes")) {
+    if (r.layout.size() == 0 && !doc["modes"].empty())
+      ThrowBadInput(path + ": modes are given without their sensors");
+    r.modes = ReadModes(doc["modes"], r.layout.size(), path);
+  }
+  if (doc.contains("fit")) {
+    internal::RequireObject(doc["fit"], "fit", path);
+    r.covariance_scale =
+        internal::RequirePositive(doc["fit"], "covariance_scale", "fit", path);
+    if (doc["fit"].contains("method"))
+      r.method = internal::RequireString(doc["fit"], "method", "fit", path);
+  }
+  if (doc.contains("parameters") && doc.contains("correlation"))
+    r.correlation = ReadCornerCorrelation(doc, path);
+  return r;
+}
+
+CalibrationRecord RecordOf(const CalibrationSummary& calibration,
+                           const std::string& source) {
+  CalibrationRecord r;
+  r.source = source;
+  r.vehicle = calibration.fitted.name;
+  for (Corner c : kAllCorners) {
+    const ParameterEstimate* k = calibration.Find(ParameterName(c, Part::kSpring));
+    const ParameterEstimate* d = calibration.Find(ParameterName(c, Part::kDamper));
+    if (k == nullptr || d == nullptr)
+      ThrowBadInput(source + ": a corner's estimate is missing");
+    r.spring_stiffness[Index(c)] = k->value;
+    r.spring_stiffness_std[Index(c)] = k->determined ? k->std_dev : kInf;
+    r.damper_coefficient[Index(c)] = d->value;
+    r.damper_coefficient_std[Index(c)] = d->determined ? d->std_dev : kInf;
+  }
+  r.layout = calibration.layout;
+  r.modes = calibration.modes;
+  r.covariance_scale = calibration.covariance_scale;
+  r.method = calibration.method;
+  std::vector<std::string> names;
+  for (const ParameterEstimate& p : calibration.parameters) names.push_back(p.name);
+  r.correlation = CornerCorrelation(names, calibration.correlation);
+  return r;
+}
+
+Baseline BuildBaseline(const std::vector<CalibrationRecord>& calibrations,
+                       const BaselineOptions& options) {
+  std::string error;
+  if (!options.IsValid(&error)) ThrowBadInput("invalid baseline options: " + error);
+  if (calibrations.empty()) ThrowBadInput("a baseline needs calibrations, got none");
+  Baseline b;
+  b.vehicle = calibrations.front().vehicle;
+  for (const CalibrationRecord& r : calibrations) {
+    if (r.vehicle != b.vehicle) {
+      ThrowBadInput(
+          fmt::format("{} is a calibration of {}, {} one of {}: a baseline is for one "
+                      "vehicle model",
+                      r.source, r.vehicle, calibrations.front().source, b.vehicle));
+    }
+  }
+  // One pass (eq. 8.2): the median and MAD of all calibrations are robust to the
+  // outliers themselves; repeating the pass on the remainder would shrink the spread and
+  // cut into healthy vehicles.
+  std::vector<const CalibrationRecord*> all;
+  for (const CalibrationRecord& r : calibrations) all.push_back(&r);
+  ComputeParts(all, SpreadMeasure::kRobust, &b);
+  std::vector<bool> excluded(calibrations.size(), false);
+  std::vector<std::string> reasons(calibrations.size());
+  std::vector<const CalibrationRecord*> used;
+  for (size_t k = 0; k < calibrations.size(); ++k) {
+    reasons[k] = OutlierReason(calibrations[k], b, options.outlier_z);
+    excluded[k] = !reasons[k].empty();
+    if (!excluded[k]) used.push_back(&calibrations[k]);
+  }
+  if (!used.empty()) ComputeParts(used, SpreadMeasure::kStandardDeviation, &b);
+  for (size_t k = 0; k < calibrations.size(); ++k) {
+    if (excluded[k]) {
+      b.excluded.push_back({calibrations[k].source, reasons[k]});
+    } else {
+      b.sources.push_back(calibrations[k].source);
+    }
+  }
+  b.vehicles = static_cast<int>(b.sources.size());
+  const int needed = std::max(
+      options.min_vehicles, static_cast<int>(std::ceil(1 / options.false_alarm - 1e-9)));
+  if (b.vehicles < needed) {
+    ThrowBadInput(fmt::format(
+        "{} healthy vehicles remain ({} given, {} left out as outliers); a "
+        "false-alarm rate of {:g} needs at least {}",
+        b.vehicles, calibrations.size(), b.excluded.size(), options.false_alarm, needed));
+  }
+  b.false_alarm = options.false_alarm;
+  b.part_false_alarm = 1 - std::pow(1 - options.false_alarm, 1.0 / kNumParts);
+  b.normal_z_threshold = UpperNormalQuantile(b.part_false_alarm);
+  if (options.fleet_quantile) {
+    b.z_threshold = FleetQuantileThreshold(used, b, options.false_alarm);
+    b.threshold_rule = "fleet quantile";
+    if (!(b.z_threshold > 0)) {
+      ThrowComputation(fmt::format(
+          "the fleet's {:g} quantile of its largest loss z is {:.2f}, not a usable "
+          "threshold; use the normal threshold",
+          1 - options.false_alarm, b.z_threshold));
+    }
+  } else {
+    b.z_threshold = b.normal_z_threshold;
+    b.threshold_rule = "normal";
+  }
+  return b;
+}
+
+std::string Baseline::Report() const {
+  std::string out = fmt::format(
+      "Baseline of {} from {} vehicles: false-alarm rate {:g} per vehicle, threshold z = "
+      "{:.2f} ({}; the normal one for {:.4g} per part: {:.2f})\n  {:<10} {:>12} {:>10} "
+      "{:>10} {:>10}\n",
+      vehicle, vehicles, false_alarm, z_threshold, threshold_rule, part_false_alarm,
+      normal_z_threshold, "part", "median", "observed", "calib.", "parts");
+  for (int p = 0; p < kNumParts; ++p) {
+    const PartBaseline& part = PartOf(*this, p);
+    out += fmt::format("  {:<10} {:>12.1f} {:>9.1f}% {:>9.1f}% {:>9.1f}%\n", PartLabel(p),
+                       part.median, 100 * part.observed_spread,
+                       100 * part.calibration_std, 100 * part.part_spread);
+  }
+  for (const Excluded& e : excluded)
+    out += "  left out " + e.source + ": " + e.reason + "\n";
+  return out;
+}
+
+void WriteBaselineJson(const std::string& path, const Baseline& b) {
+  nlohmann::ordered_json doc;
+  doc["vehicle"] = b.vehicle;
+  doc["vehicles"] = b.vehicles;
+  doc["false_alarm"] = b.false_alarm;
+  doc["part_false_alarm"] = b.part_false_alarm;
+  doc["z_threshold"] = b.z_threshold;
+  doc["threshold_rule"] = b.threshold_rule;
+  doc["normal_z_threshold"] = b.normal_z_threshold;
+  for (int p = 0; p < kNumParts; ++p) {
+    const PartBaseline& part = PartOf(b, p);
+    doc["corners"][CornerName(PartCorner(p))][IsDamper(p) ? "damper" : "spring"] = {
+        {"median", part.median},
+        {"observed_spread", part.observed_spread},
+        {"calibration_std", part.calibration_std},
+        {"part_spread", part.part_spread}};
+  }
+  doc["sources"] = b.sources;
+  doc["excluded"] = nlohmann::ordered_json::array();
+  for (const Baseline::Excluded& e : b.excluded) {
+    doc["excluded"].push_back({{"source", e.source}, {"reason", e.reason}});
+  }
+  internal::WriteTextFileAtomically(path, doc.dump(2) + "\n");
+}
+
+Baseline LoadBaseline(const std::string& path) {
+  const nlohmann::json doc = internal::ParseJson(internal::ReadTextFile(path), path);
+  internal::RequireObject(doc, "", path);
+  Baseline b;
+  b.vehicle = internal::RequireString(doc, "vehicle", "", path);
+  b.vehicles = static_cast<int>(internal::RequirePositive(doc, "vehicles", "", path));
+  b.false_alarm = internal::RequirePositive(doc, "false_alarm", "", path);
+  b.part_false_alarm = internal::RequirePositive(doc, "part_false_alarm", "", path);
+  b.z_threshold = internal::RequirePositive(doc, "z_threshold", "", path);
+  b.threshold_rule = doc.contains("threshold_rule")
+                         ? internal::RequireString(doc, "threshold_rule", "", path)
+                         : "normal";
+  b.normal_z_threshold =
+      doc.contains("normal_z_threshold")
+          ? internal::RequirePositive(doc, "normal_z_threshold", "", path)
+          : b.z_threshold;
+  if (!doc.contains("corners")) ThrowBadInput(path + ": corners is missing");
+  for (int p = 0; p < kNumParts; ++p) {
+    const std::string corner = CornerName(PartCorner(p));
+    const char* kind = IsDamper(p) ? "damper" : "spring";
+    const std::string where = fmt::format("corners.{}.{}", corner, kind);
+    if (!doc["corners"].contains(corner) || !doc["corners"][corner].contains(kind)) {
+      ThrowBadInput(fmt::format("{}: {} is missing", path, where));
+    }
+    const nlohmann::json& j = doc["corners"][corner][kind];
+    PartBaseline& part = PartOf(b, p);
+    part.median = internal::RequirePositive(j, "median", where, path);
+    part.observed_spread = internal::RequireFinite(j, "observed_spread", where, path);
+    part.calibration_std = internal::RequireFinite(j, "calibration_std", where, path);
+    part.part_spread = internal::RequireFinite(j, "part_spread", where, path);
+    if (part.observed_spread < 0 || part.calibration_std < 0 || part.part_spread < 0) {
+      ThrowBadInput(fmt::format("{}: {} spreads must be >= 0", path, where));
+    }
+  }
+  return b;
+}
+
+HealthAssessment AssessHealthAgainstBaseline(const CalibrationSummary& calibration,
+                                             const Baseline& baseline,
+                                             const HealthOptions& options) {
+  std::string error;
+  if (!options.IsValid(&error)) ThrowBadInput("invalid health options: " + error);
+  if (calibration.fitted.name != baseline.vehicle) {
+    ThrowBadInput(fmt::format("the baseline is of {}, the calibration of {}",
+                              baseline.vehicle, calibration.fitted.name));
+  }
+  HealthAssessment out;
+  for (int p = 0; p < kNumParts; ++p) {
+    const Corner c = PartCorner(p);
+    const ParameterEstimate* e =
+        calibration.Find(ParameterName(c, IsDamper(p) ? Part::kDamper : Part::kSpring));
+    if (e == nullptr) ThrowBadInput("the calibration has no " + PartLabel(p));
+    PartHealth& h =
+        IsDamper(p) ? out.corners[Index(c)].damper : out.corners[Index(c)].spring;
+    h = AssessPart(e->value, e->std_dev, e->determined, e->at_lower_bound,
+                   PartOf(baseline, p), baseline.z_threshold, options);
+  }
+  return out;
+}
+
+}  // namespace suspcal

@@ -1,0 +1,480 @@
+#include "suspcal/identification/identification.h"
+
+#include <fmt/format.h>
+
+#include <Eigen/QR>
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <optional>
+
+#include "internal/atomic_file.h"
+#include "internal/json_io.h"
+#include "suspcal/error.h"
+#include "suspcal/recording/correlation.h"
+#include "suspcal/recording/preprocessing.h"
+#include "suspcal/vehicle/modal.h"
+#include "suspcal/vehicle/mode_pairing.h"
+
+namespace suspcal {
+namespace {
+
+constexpr int kMinBlockRows = 12;
+constexpr int kSamplesPerBlockRow = 40;  // a band needs at least 40 i samples
+constexpr int kBlockSamplesPerRow = 20;  // an uncertainty block at least 20 i
+constexpr int kMinUncertaintyBlocks = 10;
+constexpr int kFilterOrder = 8;
+
+struct BandPlan {
+  double low = 0, high = 0;
+  int factor = 1;
+  double cutoff = 0;  // Hz, 0 = no filter
+  double rate = 0;    // Hz after decimation
+  std::int64_t samples = 0;
+  int block_rows = 0;
+  int first_lag = 1;
+  int blocks = 1;
+
+  int MaxLag() const { return 2 * block_rows + first_lag - 2; }
+};
+
+// The first lag past an input delay (eq. 3.7): a delay of d samples adds to lags up to
+// ceil(d); lag floor(d) + 2 is clear of it.
+int FirstLag(double delay_s, double rate) {
+  return delay_s > 0 ? static_cast<int>(std::floor(delay_s * rate)) + 2 : 1;
+}
+
+std::vector<BandPlan> PlanBands(const IdentificationOptions& options,
+                                const RecordingInfo& info) {
+  std::vector<std::pair<double, double>> limits = {
+      {options.band_low_hz, options.band_high_hz}};
+  if (options.split_hz > 0) {
+    limits = {{options.band_low_hz, options.split_hz},
+              {options.split_hz, options.band_high_hz}};
+  }
+  const double fs = info.sample_rate;
+  std::vector<BandPlan> plans;
+  for (const auto& [low, high] : limits) {
+    BandPlan p;
+    p.low = low;
+    p.high = high;
+    if (high >= 0.5 * fs) {
+      ThrowBadInput(
+          fmt::format("{}: band {:g}-{:g} Hz reaches the Nyquist frequency {:g} Hz "
+                      "of the recording ({:g} Hz sampling)",
+                      info.path, low, high, 0.5 * fs, fs));
+    }
+    p.factor = options.decimation > 0 ? options.decimation : DecimationFactor(fs, high);
+    p.rate = fs / p.factor;
+    if (high >= 0.45 * p.rate) {
+      ThrowBadInput(
+          fmt::format("decimation by {} leaves {:g} Hz, too low for a band up to "
+                      "{:g} Hz",
+                      p.factor, p.rate, high));
+    }
+    p.cutoff = p.factor > 1 ? AntiAliasCutoff(fs, high, p.factor) : 0.0;
+    p.samples = (info.samples - 1) / p.factor + 1;
+    p.block_rows =
+        options.block_rows > 0
+            ? options.block_rows
+            : std::max(kMinBlockRows, static_cast<int>(std::ceil(p.rate / (2 * low))));
+    p.first_lag = FirstLag(options.input_delay_s, p.rate);
+    const std::int64_t needed =
+        static_cast<std::int64_t>(kSamplesPerBlockRow) * p.block_rows + p.first_lag;
+    if (p.samples < needed) {
+      ThrowBadInput(
+          fmt::format("{}: too short for the analysis: {} samples ({:.1f} s) at "
+                      "{:g} Hz for {} block rows in the {:g}-{:g} Hz band need at "
+                      "least {} ({:.1f} s)",
+                      info.path, p.samples, p.samples / p.rate, p.rate, p.block_rows, low,
+                      high, needed, needed / p.rate));
+    }
+    const std::int64_t fit =
+        p.samples / std::max<std::int64_t>(
+                        static_cast<std::int64_t>(kBlockSamplesPerRow) * p.block_rows,
+                        2 * (p.MaxLag() + 1));
+    p.blocks = static_cast<int>(std::min<std::int64_t>(options.uncertainty_blocks, fit));
+    if (p.blocks < kMinUncertaintyBlocks) p.blocks = 1;
+    plans.push_back(p);
+  }
+  return plans;
+}
+
+// Feeds one band: filter, decimate, accumulate.
+struct BandPipeline {
+  BandPipeline(const BandPlan& plan, int channels, double fs)
+      : decimator(channels, fs, plan.cutoff, kFilterOrder, plan.factor),
+        correlations(channels, plan.MaxLag(), plan.samples, plan.blocks) {}
+
+  void Add(const Eigen::Ref<const Eigen::MatrixXd>& chunk) {
+    decimator.Process(chunk, &decimated);
+    correlations.Add(decimated);
+  }
+
+  Decimator decimator;
+  CorrelationAccumulator correlations;
+  Eigen::MatrixXd decimated;
+};
+
+void CheckOptions(const IdentificationOptions& options) {
+  std::string error;
+  if (!options.IsValid(&error)) ThrowBadInput("identification options: " + error);
+}
+
+// The model's modes at the recording's channels as refinement starts (not overdamped).
+std::vector<IdentifiedMode> PredictedModes(const IdentificationOptions::Model& model,
+                                           const RecordingInfo& info) {
+  std::vector<IdentifiedMode> predicted;
+  for (const Mode& m :
+       ComputeModes(model.vehicle, LayoutInChannelOrder(model.layout, info))) {
+    if (!(m.damping_ratio < 1)) continue;
+    IdentifiedMode start;
+    start.frequency_hz = m.frequency_hz;
+    start.damping_ratio = m.damping_ratio;
+    start.eigenvalue = m.eigenvalue;
+    start.shape = m.shape;
+    predicted.push_back(start);
+  }
+  return predicted;
+}
+
+double RefinedBandLow(const ModalRefinementOptions& refinement,
+                      const IdentificationOptions& options) {
+  return refinement.band_low_hz > 0 ? refinement.band_low_hz : options.band_low_hz;
+}
+
+// The hop band's refinement, clipped to the analysis band above the refined body band;
+// none when not asked or when nothing is left of it.
+std::optional<ModalRefinementOptions> HopBand(const IdentificationOptions& options) {
+  if (!options.refine || !options.refine_hops) return std::nullopt;
+  ModalRefinementOptions hops = options.hop_refinement;
+  hops.band_low_hz = std::max(hops.band_low_hz, options.refinement.band_high_hz);
+  hops.band_high_hz = std::min(hops.band_high_hz, options.band_high_hz);
+  hops.input_delay_s = options.input_delay_s;
+  if (!(hops.band_high_hz > hops.band_low_hz)) return std::nullopt;
+  return hops;
+}
+
+IdentificationResult Identify(
+    const RecordingInfo& info, const IdentificationOptions& options,
+    const std::function<void(
+        const std::function<void(const Eigen::Ref<const Eigen::MatrixXd>&)>&)>& stream) {
+  const std::vector<BandPlan> plans = PlanBands(options, info);
+  const int channels = static_cast<int>(info.channels.size());
+  std::vector<BandPipeline> pipelines;
+  pipelines.reserve(plans.size());
+  for (const BandPlan& plan : plans)
+    pipelines.emplace_back(plan, channels, info.sample_rate);
+  std::optional<CrossSpectrumEstimator> spectrum, hop_spectrum;
+  if (options.refine) {
+    spectrum.emplace(RefinementSpectrumEstimator(
+        channels, info.sample_rate, RefinedBandLow(options.refinement, options),
+        options.refinement));
+  }
+  const std::optional<ModalRefinementOptions> hops = HopBand(options);
+  if (hops) {
+    hop_spectrum.emplace(RefinementSpectrumEstimator(channels, info.sample_rate,
+                                                     hops->band_low_hz, *hops));
+  }
+  stream([&](const Eigen::Ref<const Eigen::MatrixXd>& chunk) {
+    for (BandPipeline& p : pipelines) p.Add(chunk);
+    if (spectrum) spectrum->Consume(chunk);
+    if (hop_spectrum) hop_spectrum->Consume(chunk);
+  });
+  IdentificationResult result;
+  result.recording = info;
+  for (size_t b = 0; b < plans.size(); ++b) {
+    SsiOptions ssi = options.ssi;
+    ssi.block_rows = plans[b].block_rows;
+    ssi.first_lag = plans[b].first_lag;
+    ssi.band_low_hz = plans[b].low;
+    ssi.band_high_hz = plans[b].high;
+    ssi.uncertainty = ssi.uncertainty && plans[b].blocks >= kMinUncertaintyBlocks;
+    // Only the refinement uses the relaxed selection's modes.
+    if (!options.refine) ssi.candidate_min_mpc = ssi.min_mpc;
+    if (ssi.max_order > 0)
+      ssi.max_order = std::min(ssi.max_order, (plans[b].block_rows - 1) * channels);
+    BandResult band;
+    band.low_hz = plans[b].low;
+    band.high_hz = plans[b].high;
+    band.decimation = plans[b].factor;
+    band.ssi = IdentifyModes(pipelines[b].correlations.Finish(plans[b].rate), ssi);
+    result.modes.insert(result.modes.end(), band.ssi.modes.begin(), band.ssi.modes.end());
+    result.bands.push_back(std::move(band));
+  }
+  // Each band's modes lie inside it and come by frequency, and the bands follow each
+  // other: the concatenation is ordered by frequency.
+  assert(std::is_sorted(result.modes.begin(), result.modes.end(),
+                        [](const IdentifiedMode& a, const IdentifiedMode& b) {
+                          return a.frequency_hz < b.frequency_hz;
+                        }));
+  if (spectrum) {
+    RefinementStarts starts;
+    for (const BandResult& band : result.bands) {
+      starts.candidates.insert(starts.candidates.end(), band.ssi.candidates.begin(),
+                               band.ssi.candidates.end());
+    }
+    if (options.model) starts.predicted = PredictedModes(*options.model, info);
+    ModalRefinementOptions refinement = options.refinement;
+    refinement.band_low_hz = RefinedBandLow(refinement, options);
+    refinement.input_delay_s = options.input_delay_s;
+    result.refinement =
+        RefineModes(spectrum->Result(), refinement, &result.modes, starts);
+    if (hop_spectrum) {
+      result.hop_refinement =
+          RefineModes(hop_spectrum->Result(), *hops, &result.modes, starts);
+    }
+  }
+  result.labels.assign(result.modes.size(), "");
+  return result;
+}
+
+// What the refinement line says of a fit that stopped at its iteration limit, and how
+// to go on: variable projection reaches the likelihood's maximum where the direct fit
+// stops (docs/identification.md §6b, "The limit at speed").
+std::string NotConvergedText(bool projected) {
+  return fmt::format(
+      "; NOT CONVERGED: the fit stopped at its iteration limit, so the modes and sigmas "
+      "are where it stopped ({})",
+      projected ? "--refine-iterations raises the limit"
+                : "--refine-projected reaches the likelihood's maximum");
+}
+
+// One line on a refinement, or "" when none ran.
+std::string RefinementText(const ModalRefinementSummary& summary) {
+  if (!summary.refined) {
+    return summary.message.empty()
+               ? ""
+               : fmt::format("  not refined {:g}-{:g} Hz: {}\n", summary.band_low_hz,
+                             summary.band_high_hz, summary.message);
+  }
+  return fmt::format(
+      "  refined {:g}-{:g} Hz by maximum likelihood{} from {}: {} modes ({} spurious "
+      "removed, {} weak SSI modes and {} others added), chi2 per residual {:.2f}{}\n",
+      summary.band_low_hz, summary.band_high_hz,
+      summary.projected    ? " (variable projection)"
+      : summary.two_tracks ? " (two tracks' inputs)"
+                           : "",
+      summary.model_start ? "the vehicle model's modes" : "SSI's modes", summary.modes,
+      summary.dropped, summary.candidates, summary.added, summary.chi2_per_residual,
+      summary.converged ? "" : NotConvergedText(summary.projected));
+}
+
+// x, or null when it is not finite.
+nlohmann::ordered_json FiniteOrNull(double x) {
+  return std::isfinite(x) ? nlohmann::ordered_json(x) : nlohmann::ordered_json(nullptr);
+}
+
+nlohmann::ordered_json RefinementJson(const ModalRefinementSummary& r) {
+  return {{"refined", r.refined},
+          {"message", r.message},
+          {"band_low_hz", r.band_low_hz},
+          {"band_high_hz", r.band_high_hz},
+          {"start", r.model_start ? "model" : "ssi"},
+          {"projected", r.projected},
+          {"two_tracks", r.two_tracks},
+          {"modes", r.modes},
+          {"spurious_removed", r.dropped},
+          {"weak_ssi_modes_added", r.candidates},
+          {"added", r.added},
+          {"bins", r.bins},
+          {"parameters", r.parameters},
+          {"iterations", r.iterations},
+          {"converged", r.converged},
+          {"chi2_per_residual", r.chi2_per_residual},
+          {"deviance", r.refined ? FiniteOrNull(r.deviance) : nullptr}};
+}
+
+std::string ShapeText(const Eigen::VectorXcd& shape) {
+  std::string text;
+  for (Eigen::Index s = 0; s < shape.size(); ++s) {
+    text += fmt::format(" {:5.2f}/{:4.0f}", std::abs(shape(s)),
+                        std::arg(shape(s)) * 57.29577951308232);
+  }
+  return text;
+}
+
+}  // namespace
+
+ModalRefinementOptions HopRefinementOptions() {
+  ModalRefinementOptions options;
+  options.segment_s = 5.12;
+  options.band_low_hz = 5;
+  options.band_high_hz = 20;
+  options.repeated_poles = true;
+  return options;
+}
+
+IdentificationOptions CalibrationIdentificationOptions() {
+  IdentificationOptions options;
+  options.ssi.method = SsiMethod::kData;
+  // The calibration uses the shapes' sigmas only when asked
+  // (CalibrationOptions::identified_shape_std), and their jackknife doubles the time.
+  options.ssi.shape_jackknife_groups = 0;
+  // The modal fit's timings and studies (docs/calibration.md) are of SSI's modes.
+  options.refine = false;
+  return options;
+}
+
+bool IdentificationOptions::IsValid(std::string* error) const {
+  auto fail = [error](const std::string& reason) {
+    if (error != nullptr) *error = reason;
+    return false;
+  };
+  if (!IsValidBand(band_low_hz, band_high_hz, error)) return false;
+  if (split_hz != 0 && !(split_hz > band_low_hz && split_hz < band_high_hz)) {
+    return fail(
+        fmt::format("split {:g} Hz must lie inside the band {:g}:{:g} Hz (or be 0)",
+                    split_hz, band_low_hz, band_high_hz));
+  }
+  if (refine && !refinement.IsValid(error)) return false;
+  if (refine && !(refinement.band_high_hz > band_low_hz &&
+                  refinement.band_high_hz <= band_high_hz)) {
+    return fail(
+        fmt::format("the refined band's end {:g} Hz must lie in the band {:g}:{:g} Hz",
+                    refinement.band_high_hz, band_low_hz, band_high_hz));
+  }
+  if (refine && refine_hops && !hop_refinement.IsValid(error)) return false;
+  if (!(input_delay_s >= 0 && input_delay_s < 10)) {
+    return fail(
+        fmt::format("input delay must be 0 <= delay < 10 s, got {:g}", input_delay_s));
+  }
+  if (refine && input_delay_s == 0 &&
+      (refinement.two_track_inputs || hop_refinement.two_track_inputs)) {
+    return fail("the two tracks' inputs of the refinement need an input delay (a speed)");
+  }
+  if (block_rows < 0 || (block_rows > 0 && block_rows < 2) || decimation < 0 ||
+      uncertainty_blocks < 0) {
+    return fail(
+        "block rows (>= 2 or 0 = auto), decimation (>= 1 or 0 = auto) and "
+        "uncertainty blocks (>= 0) out of range");
+  }
+  return true;
+}
+
+IdentificationResult IdentifyRecording(const std::string& path,
+                                       const IdentificationOptions& options) {
+  CheckOptions(options);  // before the long read
+  const RecordingInfo info = ScanRecording(path, options.recording);
+  return Identify(info, options, [&](const auto& consume) {
+    StreamRecording(info, kStreamChunkSamples, consume);
+  });
+}
+
+IdentificationResult IdentifyData(const Eigen::Ref<const Eigen::MatrixXd>& data,
+                                  const RecordingInfo& info,
+                                  const IdentificationOptions& options) {
+  CheckOptions(options);
+  return Identify(info, options, [&](const auto& consume) {
+    StreamMatrix(data, kStreamChunkSamples, consume);
+  });
+}
+
+void LabelModes(const Vehicle& vehicle, const SensorLayout& layout,
+                IdentificationResult* result, double max_cost,
+                double max_frequency_offset) {
+  std::vector<ObservedMode> observed;
+  for (const IdentifiedMode& m : result->modes)
+    observed.push_back({m.frequency_hz, m.shape});
+  result->labels = PairModes(vehicle, LayoutInChannelOrder(layout, result->recording),
+                             observed, max_cost, max_frequency_offset);
+}
+
+std::string IdentificationResult::Report() const {
+  std::string out = fmt::format(
+      "Identified modes of {} ({} channels, {} samples at {:g} Hz)\n", recording.path,
+      recording.channels.size(), recording.samples, recording.sample_rate);
+  std::string header =
+      fmt::format("  {:<8} {:>8} {:>7} {:>7} {:>7} {:>5} {:>5}  shape |a|/deg:", "mode",
+                  "f [Hz]", "sigma_f", "zeta", "sigma_z", "MPC", "poles");
+  for (const std::string& c : recording.channels) header += fmt::format(" {:>10}", c);
+  out += header + "\n";
+  for (size_t k = 0; k < modes.size(); ++k) {
+    const IdentifiedMode& m = modes[k];
+    out += fmt::format("  {:<8} {:>8.3f} {:>7.3f} {:>7.3f} {:>7.3f} {:>5.2f} {:>5} {}\n",
+                       labels[k].empty() ? "-" : labels[k], m.frequency_hz,
+                       m.frequency_std, m.damping_ratio, m.damping_ratio_std, m.mpc,
+                       m.poles_in_cluster, ShapeText(m.shape));
+  }
+  for (const BandResult& b : bands) {
+    out += fmt::format(
+        "  band {:g}-{:g} Hz: decimated by {} to {:g} Hz, {} block rows from lag {}, "
+        "orders {}-{}, {} modes, uncertainty from {} blocks\n",
+        b.low_hz, b.high_hz, b.decimation, b.ssi.sample_rate, b.ssi.block_rows,
+        b.ssi.first_lag, b.ssi.min_order, b.ssi.max_order, b.ssi.modes.size(),
+        b.ssi.uncertainty_blocks);
+  }
+  out += RefinementText(refinement);
+  out += RefinementText(hop_refinement);
+  return out;
+}
+
+void WriteIdentificationJson(const std::string& path,
+                             const IdentificationResult& result) {
+  nlohmann::ordered_json doc;
+  doc["recording"] = result.recording.path;
+  doc["sampling_rate_hz"] = result.recording.sample_rate;
+  doc["channels"] = result.recording.channels;
+  doc["samples"] = result.recording.samples;
+  doc["block_rows"] = result.bands.front().ssi.block_rows;
+  doc["method"] = SsiMethodName(result.bands.front().ssi.method);
+  doc["bands"] = nlohmann::ordered_json::array();
+  for (const BandResult& b : result.bands) {
+    doc["bands"].push_back({{"low_hz", b.low_hz},
+                            {"high_hz", b.high_hz},
+                            {"decimation", b.decimation},
+                            {"sampling_rate_hz", b.ssi.sample_rate},
+                            {"block_rows", b.ssi.block_rows},
+                            {"first_lag", b.ssi.first_lag},
+                            {"min_order", b.ssi.min_order},
+                            {"max_order", b.ssi.max_order},
+                            {"uncertainty_blocks", b.ssi.uncertainty_blocks}});
+  }
+  for (const auto& [key, r] : {std::pair{"refinement", &result.refinement},
+                               std::pair{"hop_refinement", &result.hop_refinement}}) {
+    if (r->refined || !r->message.empty()) doc[key] = RefinementJson(*r);
+  }
+  doc["modes"] = nlohmann::ordered_json::array();
+  for (size_t k = 0; k < result.modes.size(); ++k) {
+    const IdentifiedMode& m = result.modes[k];
+    nlohmann::ordered_json entry;
+    entry["label"] = result.labels[k].empty() ? nlohmann::ordered_json(nullptr)
+                                              : nlohmann::ordered_json(result.labels[k]);
+    entry["frequency_hz"] = m.frequency_hz;
+    entry["frequency_std"] = FiniteOrNull(m.frequency_std);
+    entry["damping_ratio"] = m.damping_ratio;
+    entry["damping_ratio_std"] = FiniteOrNull(m.damping_ratio_std);
+    entry["shape_std"] = FiniteOrNull(m.shape_std);
+    for (size_t s = 0; s < result.recording.channels.size(); ++s) {
+      entry["shape"][result.recording.channels[s]] = internal::ComplexToJson(m.shape(s));
+    }
+    entry["mpc"] = m.mpc;
+    entry["mpd_deg"] = m.mpd;
+    entry["poles_in_cluster"] = m.poles_in_cluster;
+    entry["model_order"] = m.order;
+    entry["frequency_spread"] = m.frequency_spread;
+    entry["damping_spread"] = m.damping_spread;
+    doc["modes"].push_back(entry);
+  }
+  internal::WriteTextFileAtomically(path, doc.dump(2) + "\n");
+}
+
+void WriteStabilizationCsv(const std::string& path, const IdentificationResult& result) {
+  // Diagram mode indices are per band; the merged list is the bands' modes in turn.
+  std::string text =
+      "band,order,frequency_hz,damping_ratio,mpc,mac_to_previous,physical,stable,mode\n";
+  int offset = 0;
+  for (size_t b = 0; b < result.bands.size(); ++b) {
+    const SsiResult& ssi = result.bands[b].ssi;
+    for (const StabilizationPole& p : ssi.poles) {
+      const int mode = p.cluster >= 0 ? offset + p.cluster : -1;
+      text += fmt::format("{},{},{:.6g},{:.6g},{:.4f},{:.4f},{},{},{}\n", b, p.order,
+                          p.frequency_hz, p.damping_ratio, p.mpc, p.mac_to_previous,
+                          p.physical ? 1 : 0, p.stable ? 1 : 0, mode);
+    }
+    offset += static_cast<int>(ssi.modes.size());
+  }
+  internal::WriteTextFileAtomically(path, text);
+}
+
+}  // namespace suspcal

@@ -1,0 +1,730 @@
+// Maximum-likelihood refinement of the SSI modes (docs/identification.md §6b).
+#include "suspcal/identification/modal_refinement.h"
+
+#include <ceres/ceres.h>
+#include <fmt/format.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <iterator>
+
+#include "identification/internal/modal_spectrum_residual.h"
+#include "identification/internal/projected_modal_spectrum_residual.h"
+#include "internal/statistics.h"
+#include "suspcal/error.h"
+#include "suspcal/vehicle/modal.h"
+
+namespace suspcal {
+namespace {
+
+constexpr double kTwoPi = 6.283185307179586;
+// Damping range of a refined pole, and the closest two poles may come (relative
+// eigenvalue distance) before the fit counts as having merged them.
+constexpr double kMinDamping = 1e-3, kMaxDamping = 0.99;
+constexpr double kMergedPoles = 1e-3;
+// An added mode must leave every two poles at least this far apart (relative eigenvalue
+// distance): closer, a heavily damped pair (bandwidth 2 zeta f, 40-90 % of f for body
+// modes) fits one peak twice.
+constexpr double kDistinctPoles = 0.02;
+// With ModalRefinementOptions::repeated_poles, two modes whose shapes' MAC is below this
+// may come arbitrarily close: the hop pair of a symmetric axle.
+constexpr double kRepeatedPairMac = 0.8;
+// A mode whose removal the likelihood ratio test does not reject at this level is
+// spurious (eq. 6.16).
+constexpr double kSpuriousLevel = 1e-3;
+// Iterations of the removal test's refits (one round each).
+constexpr int kTestIterations = 20;
+// Modes the refinement may add where the fit falls short (eq. 6.17), and the bins each
+// side over which it smooths the misfit to find where.
+constexpr int kMaxAddedModes = 2;
+constexpr int kCandidateBins = 3;
+// Welch segments below which the likelihood is not used: on records of 2 minutes
+// (10 segments of 20.48 s) the refinement was less accurate than SSI, from 5 minutes on
+// about as accurate or better (docs/identification.md §7).
+constexpr int kMinSegments = 25;
+// Iterations of the first stage with two tracks' participations, a nonlinear fit.
+constexpr int kTwoTrackStartIterations = 50;
+
+// Whether the delay terms are those of two tracks (eq. 6.21): standing there are none.
+bool TwoTracks(const ModalRefinementOptions& options) {
+  return options.two_track_inputs && options.input_delay_s > 0;
+}
+
+// Unknowns of one mode of l channels (eq. 6.12, and 6.19 or 6.21 with the delay).
+int UnknownsPerMode(const ModalRefinementOptions& options, int l) {
+  return internal::ModalSpectrumModel::ParametersPerMode(l, options.input_delay_s,
+                                                         TwoTracks(options));
+}
+
+std::vector<int> References(const std::vector<IdentifiedMode>& modes) {
+  std::vector<int> references;
+  for (const IdentifiedMode& m : modes) {
+    Eigen::Index largest = 0;
+    m.shape.cwiseAbs().maxCoeff(&largest);
+    references.push_back(static_cast<int>(largest));
+  }
+  return references;
+}
+
+// θ of the SSI modes: their f, zeta and shapes (scaled to 1 at the reference); zero
+// participation and constant term, which the first, linear stage fits.
+std::vector<double> Start(const internal::ModalSpectrumModel& model,
+                          const std::vector<IdentifiedMode>& modes,
+                          const std::vector<int>& references) {
+  std::vector<double> theta(model.num_parameters(), 0.0);
+  for (int r = 0; r < model.modes(); ++r) {
+    double* p = theta.data() + model.ModeOffset(r);
+    p[0] = modes[r].frequency_hz;
+    p[1] = std::clamp(modes[r].damping_ratio, 2 * kMinDamping, 0.5 * (1 + kMaxDamping));
+    const Eigen::VectorXcd phi = modes[r].shape / modes[r].shape(references[r]);
+    for (int c = 0, j = 0; c < model.channels(); ++c) {
+      if (c == references[r]) continue;
+      p[2 + 2 * j] = phi(c).real();
+      p[3 + 2 * j] = phi(c).imag();
+      ++j;
+    }
+  }
+  return theta;
+}
+
+ceres::Solver::Options SolverOptions(int max_iterations) {
+  ceres::Solver::Options so;
+  so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+  so.max_num_iterations = max_iterations;
+  so.logging_type = ceres::SILENT;
+  return so;
+}
+
+// Starts the two tracks' participations of each mode of θ (eq. 6.21) where the model's
+// peak at the mode's reference channel is about half the measured one: u = s (1, 1/2)
+// for the front wheels and v = s (-1/2, 1) for the rear ones. H Hᴴ is quadratic in
+// them, so zero would be a stationary point; two orthogonal directions let H have
+// rank 2 from the start.
+void StartTrackInputs(const internal::ModalSpectrumModel& model,
+                      const CrossSpectrum& measured, std::vector<double>* theta) {
+  const int l = model.channels();
+  for (int r = 0; r < model.modes(); ++r) {
+    double* p = theta->data() + model.ModeOffset(r);
+    const auto nearest =
+        std::lower_bound(measured.frequencies.begin(), measured.frequencies.end(), p[0]);
+    const size_t k = std::min<size_t>(nearest - measured.frequencies.begin(),
+                                      measured.frequencies.size() - 1);
+    Eigen::Index reference = 0;
+    model.Shape(theta->data(), r).cwiseAbs().maxCoeff(&reference);
+    const double peak = measured.matrices[k](reference, reference).real();
+    const std::complex<double> mu =
+        std::exp(std::polar(kTwoPi * p[0], std::acos(-p[1])) / measured.sample_rate);
+    const double gain =
+        1 / std::abs(std::polar(1.0, kTwoPi * p[0] / measured.sample_rate) - mu);
+    // |β|² ≈ |u|² + |v|² = 2.5 s²; the model's peak |β|² gain² is half the measured.
+    const double scale = std::sqrt(0.5 * std::max(peak, 0.0) / 2.5) / gain;
+    const double start[8] = {scale, 0, 0.5 * scale, 0, -0.5 * scale, 0, scale, 0};
+    std::copy(start, start + 8, p + 2 * l);
+  }
+}
+
+// The unknowns held to fix the model's gauge: with two tracks, (H Q)(H Q)ᴴ = H Hᴴ for
+// any rotation Q of the tracks (eq. 6.21), which holding Re u of mode 0's second track at
+// its start fixes. Left free, that exact null direction tripled the fit's iterations on
+// ModalRefinement.TiesTheDelayTermsToTwoTracks's record (the limits raised to 1000).
+// Its Jacobian column is left out of the information.
+std::vector<int> GaugeHeld(const internal::ModalSpectrumModel& model) {
+  if (!model.two_tracks() || model.modes() == 0) return {};
+  return {model.ModeOffset(0) + 2 * model.channels() + 2};
+}
+
+// The first stage: with the poles and shapes held, the model is linear in the
+// participation vectors and the constant term, whitened by the measured spectrum (with
+// two tracks, quadratic in the participations: from StartTrackInputs).
+bool FitLinearPart(internal::ModalSpectrumResidual* residual, std::vector<double>* theta,
+                   int* iterations) {
+  const internal::ModalSpectrumModel& model = residual->model();
+  if (model.two_tracks()) StartTrackInputs(model, residual->measured(), theta);
+  std::vector<int> held = GaugeHeld(model);
+  for (int r = 0; r < model.modes(); ++r) {
+    for (int a = 0; a < 2 * model.channels(); ++a)
+      held.push_back(model.ModeOffset(r) + a);
+  }
+  ceres::Problem::Options po;
+  po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  po.manifold_ownership = ceres::TAKE_OWNERSHIP;
+  ceres::Problem problem(po);
+  problem.AddResidualBlock(residual, nullptr, theta->data());
+  problem.SetManifold(theta->data(),
+                      new ceres::SubsetManifold(model.num_parameters(), held));
+  ceres::Solver::Summary solved;
+  ceres::Solve(SolverOptions(model.two_tracks() ? kTwoTrackStartIterations : 10),
+               &problem, &solved);
+  *iterations += static_cast<int>(solved.iterations.size());
+  return solved.IsSolutionUsable();
+}
+
+// The second stage: every unknown, reweighted (eq. 6.14); with
+// `project_linear_unknowns`, the solver moves the poles and shapes alone and the linear
+// unknowns are solved for at each step (eq. 6.20). False when a model spectrum stops
+// being positive definite; `converged` false when a round stopped at its iteration
+// limit.
+bool FitAll(internal::ModalSpectrumResidual* residual, double low, double high,
+            const ModalRefinementOptions& options, std::vector<double>* theta,
+            bool* converged, ModalRefinementSummary* summary) {
+  const internal::ModalSpectrumModel& model = residual->model();
+  internal::ProjectedModalSpectrumResidual projected(residual);
+  const bool project = options.project_linear_unknowns;
+  std::vector<double> nonlinear = projected.Nonlinear(*theta);
+  double* x = project ? nonlinear.data() : theta->data();
+  ceres::Problem::Options po;
+  po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(po);
+  problem.AddResidualBlock(
+      project ? static_cast<ceres::CostFunction*>(&projected) : residual, nullptr, x);
+  if (const std::vector<int> gauge = GaugeHeld(model); !gauge.empty())
+    problem.SetManifold(x, new ceres::SubsetManifold(model.num_parameters(), gauge));
+  for (int r = 0; r < model.modes(); ++r) {
+    const int o = project ? projected.ModeOffset(r) : model.ModeOffset(r);
+    problem.SetParameterLowerBound(x, o, 0.5 * low);
+    problem.SetParameterUpperBound(x, o, 1.5 * high);
+    problem.SetParameterLowerBound(x, o + 1, kMinDamping);
+    problem.SetParameterUpperBound(x, o + 1, kMaxDamping);
+  }
+  *converged = true;
+  for (int round = 0; round < options.reweightings; ++round) {
+    if (project) *theta = projected.Full(x);
+    // The linear start may leave the model indefinite at a bin; the measured spectrum's
+    // whitening then stays for the first round.
+    if (!residual->Reweight(theta->data()) && round > 0) {
+      summary->message = "a model spectrum is not positive definite";
+      return false;
+    }
+    ceres::Solver::Summary solved;
+    ceres::Solve(SolverOptions(options.max_iterations), &problem, &solved);
+    summary->iterations += static_cast<int>(solved.iterations.size());
+    *converged = *converged && solved.termination_type == ceres::CONVERGENCE;
+    if (!solved.IsSolutionUsable()) {
+      summary->message = "the fit did not converge: " + solved.message;
+      return false;
+    }
+    summary->chi2_per_residual = 2 * solved.final_cost / residual->num_residuals();
+  }
+  if (project) *theta = projected.Full(x);
+  return true;
+}
+
+// The continuous poles of θ, 1/s.
+std::vector<std::complex<double>> Poles(const internal::ModalSpectrumModel& model,
+                                        const std::vector<double>& theta) {
+  std::vector<std::complex<double>> poles;
+  for (int r = 0; r < model.modes(); ++r) {
+    const double f = theta[model.ModeOffset(r)], zeta = theta[model.ModeOffset(r) + 1];
+    poles.push_back(std::polar(kTwoPi * f, std::acos(-zeta)));
+  }
+  return poles;
+}
+
+// The least relative distance |λa - λb| / max(|λa|, |λb|) of two poles of θ, and their
+// frequency (Hz) in `where`; infinite with one mode. With `repeated_poles`, pairs whose
+// shapes differ (MAC < kRepeatedPairMac) are not counted: they may share a pole.
+double ClosestPoles(const internal::ModalSpectrumModel& model,
+                    const std::vector<double>& theta, bool repeated_poles,
+                    double* where = nullptr) {
+  const std::vector<std::complex<double>> poles = Poles(model, theta);
+  double closest = INFINITY;
+  for (size_t a = 0; a < poles.size(); ++a) {
+    for (size_t b = 0; b < a; ++b) {
+      const int ra = static_cast<int>(a), rb = static_cast<int>(b);
+      if (repeated_poles && Mac(model.Shape(theta.data(), ra),
+                                model.Shape(theta.data(), rb)) < kRepeatedPairMac) {
+        continue;
+      }
+      const double d = std::abs(poles[a] - poles[b]) /
+                       std::max(std::abs(poles[a]), std::abs(poles[b]));
+      if (d < closest) {
+        closest = d;
+        if (where != nullptr) *where = std::abs(poles[a]) / kTwoPi;
+      }
+    }
+  }
+  return closest;
+}
+
+// Why the refined poles cannot be reported, or "" when they can; `culprit` is the mode
+// to blame when one is (it left the band or reached a damping limit), else -1.
+std::string Implausible(const internal::ModalSpectrumModel& model,
+                        const std::vector<double>& theta, double low, double high,
+                        bool repeated_poles, int* culprit) {
+  *culprit = -1;
+  for (int r = 0; r < model.modes(); ++r) {
+    const double f = theta[model.ModeOffset(r)], zeta = theta[model.ModeOffset(r) + 1];
+    *culprit = r;
+    if (f < low || f > high) {
+      return fmt::format("a mode moved to {:.3f} Hz, outside the band", f);
+    }
+    if (zeta <= 1.01 * kMinDamping || zeta >= 0.99 * kMaxDamping) {
+      return fmt::format("the mode at {:.3f} Hz reached the damping limit", f);
+    }
+  }
+  *culprit = -1;
+  double where = 0;
+  if (ClosestPoles(model, theta, repeated_poles, &where) < kMergedPoles)
+    return fmt::format("two modes merged at {:.3f} Hz", where);
+  return "";
+}
+
+// Whittle's information JᵀJ at θ (whitened there) and its pseudo-inverse, taken with
+// Jacobi scaling: the unknowns' scales differ by up to 10¹⁷ in their information
+// (participations against frequencies), and an eigenvalue floor relative to the largest
+// would otherwise drop the frequencies' own directions. With `project`, of the poles and
+// shapes alone, the linear unknowns profiled out (eq. 6.20); otherwise of every unknown.
+Eigen::MatrixXd Covariance(internal::ModalSpectrumResidual* residual,
+                           const std::vector<double>& theta, bool project) {
+  residual->Reweight(theta.data());  // kept as it was when not positive definite
+  const internal::ProjectedModalSpectrumResidual projected(residual);
+  const std::vector<double> x = project ? projected.Nonlinear(theta) : theta;
+  const ceres::CostFunction& cost =
+      project ? static_cast<const ceres::CostFunction&>(projected) : *residual;
+  const int p = static_cast<int>(x.size()), n = residual->num_residuals();
+  Eigen::VectorXd r(n);
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> j(n, p);
+  const double* parameters[] = {x.data()};
+  double* jacobians[] = {j.data()};
+  cost.Evaluate(parameters, r.data(), jacobians);
+  if (!project) {
+    for (int held : GaugeHeld(residual->model())) j.col(held).setZero();
+  }
+  const Eigen::MatrixXd information = j.transpose() * j;
+  const Eigen::VectorXd scale = information.diagonal().unaryExpr(
+      [](double d) { return d > 0 ? 1 / std::sqrt(d) : 0.0; });
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(
+      scale.asDiagonal() * information * scale.asDiagonal());
+  const Eigen::VectorXd values = eig.eigenvalues();
+  const double floor = 1e-12 * values.cwiseAbs().maxCoeff();
+  const Eigen::VectorXd inverse =
+      values.unaryExpr([floor](double v) { return v > floor ? 1 / v : 0.0; });
+  return scale.asDiagonal() *
+         (eig.eigenvectors() * inverse.asDiagonal() * eig.eigenvectors().transpose()) *
+         scale.asDiagonal();
+}
+
+// The standard deviation of one real component of the unit-norm shape outside itself
+// (the definition of IdentifiedMode::shape_std), from the covariance of the free shape
+// entries (the reference entry is exact).
+double ShapeStd(const Eigen::VectorXcd& phi, int reference,
+                const Eigen::MatrixXd& covariance) {
+  const int l = static_cast<int>(phi.size());
+  const Eigen::VectorXcd q = phi / phi.norm();
+  const Eigen::MatrixXcd outside =
+      Eigen::MatrixXcd::Identity(l, l) - q * q.adjoint();  // projector
+  // d(unit shape outside q) = outside dφ / |φ|, dφ from the 2(l - 1) reals.
+  Eigen::MatrixXcd map(l, 2 * (l - 1));
+  map.setZero();
+  for (int c = 0, j = 0; c < l; ++c) {
+    if (c == reference) continue;
+    map(c, 2 * j) = 1;
+    map(c, 2 * j + 1) = std::complex<double>(0, 1);
+    ++j;
+  }
+  const Eigen::MatrixXcd d = outside * map / phi.norm();
+  const double total = (d * covariance * d.adjoint()).trace().real();
+  return std::sqrt(std::max(0.0, total) / (2 * (l - 1)));
+}
+
+// `covariance`: Covariance's, mode r's f at row `stride` r.
+void Report(const internal::ModalSpectrumModel& model, const std::vector<double>& theta,
+            const Eigen::MatrixXd& covariance, int stride,
+            const std::vector<int>& references, std::vector<IdentifiedMode>* modes) {
+  for (int r = 0; r < model.modes(); ++r) {
+    IdentifiedMode& m = (*modes)[r];
+    const int o = stride * r;
+    m.frequency_hz = theta[model.ModeOffset(r)];
+    m.damping_ratio = theta[model.ModeOffset(r) + 1];
+    m.frequency_std = std::sqrt(std::max(0.0, covariance(o, o)));
+    m.damping_ratio_std = std::sqrt(std::max(0.0, covariance(o + 1, o + 1)));
+    const double omega = kTwoPi * m.frequency_hz;
+    m.eigenvalue = {-m.damping_ratio * omega,
+                    omega * std::sqrt(1 - m.damping_ratio * m.damping_ratio)};
+    const Eigen::VectorXcd phi = model.Shape(theta.data(), r);
+    const int l = model.channels();
+    m.shape_std = ShapeStd(phi, references[r],
+                           covariance.block(o + 2, o + 2, 2 * l - 2, 2 * l - 2));
+    Eigen::Index largest = 0;
+    phi.cwiseAbs().maxCoeff(&largest);
+    m.shape = phi / phi(largest);
+    m.mpc = ModalPhaseCollinearity(m.shape);
+    m.mpd = MeanPhaseDeviation(m.shape);
+  }
+}
+
+// One fit of `modes` (their SSI values the start).
+struct Fit {
+  std::vector<int> references;
+  std::vector<double> theta;
+  bool converged = false;     // every round met Ceres' tolerances within its iterations
+  double deviance = 0;        // -2 ln L (eq. 6.15)
+  double closest_poles = 0;   // ClosestPoles
+  int implausible_mode = -1;  // the mode that made the fit implausible (Implausible)
+};
+
+// The residual of `spectrum` under the model of modes scaled at `references`.
+internal::ModalSpectrumResidual ResidualFor(const CrossSpectrum& spectrum,
+                                            const ModalRefinementOptions& options,
+                                            const std::vector<int>& references) {
+  const int l = static_cast<int>(spectrum.matrices[0].rows());
+  return internal::ModalSpectrumResidual(
+      internal::ModalSpectrumModel(l, spectrum.sample_rate, references,
+                                   options.background_terms, spectrum.frequencies.back(),
+                                   options.input_delay_s, TwoTracks(options)),
+      spectrum);
+}
+
+// A mode to add where the whitened misfit of `residual` at θ, smoothed over a few
+// bins, is largest (eq. 6.17): there, with the misfit's principal direction as its
+// shape and the median damping of `modes`.
+IdentifiedMode Candidate(const internal::ModalSpectrumResidual& residual,
+                         const std::vector<double>& theta,
+                         const std::vector<IdentifiedMode>& modes) {
+  const std::vector<Eigen::MatrixXcd> misfit = residual.Misfit(theta.data());
+  const CrossSpectrum& measured = residual.measured();
+  const int bins = static_cast<int>(misfit.size());
+  std::vector<double> energy(bins);
+  for (int k = 0; k < bins; ++k) {
+    // ||Ŝ⁻½ (Ŝ - S̄) Ŝ⁻½||²: the measured spectrum's whitening, defined at every bin.
+    const Eigen::LLT<Eigen::MatrixXcd> factor(measured.matrices[k]);
+    const Eigen::MatrixXcd w = factor.matrixL().solve(
+        Eigen::MatrixXcd::Identity(misfit[k].rows(), misfit[k].cols()));
+    energy[k] = (w * misfit[k] * w.adjoint()).squaredNorm();
+  }
+  int peak = 0;
+  double best = -1;
+  for (int k = 0; k < bins; ++k) {
+    double sum = 0;
+    for (int j = std::max(0, k - kCandidateBins);
+         j <= std::min(bins - 1, k + kCandidateBins); ++j) {
+      sum += energy[j];
+    }
+    if (sum > best) {
+      best = sum;
+      peak = k;
+    }
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXcd> eig(misfit[peak]);
+  Eigen::Index principal = 0;
+  eig.eigenvalues().cwiseAbs().maxCoeff(&principal);
+  std::vector<double> damping;
+  for (const IdentifiedMode& m : modes) damping.push_back(m.damping_ratio);
+  std::nth_element(damping.begin(), damping.begin() + damping.size() / 2, damping.end());
+  IdentifiedMode candidate;
+  candidate.frequency_hz = measured.frequencies[peak];
+  candidate.damping_ratio = damping[damping.size() / 2];
+  Eigen::Index largest = 0;
+  const Eigen::VectorXcd shape = eig.eigenvectors().col(principal);
+  shape.cwiseAbs().maxCoeff(&largest);
+  candidate.shape = shape / shape(largest);
+  return candidate;
+}
+
+// Fits `modes` to `spectrum`; false (and the reason in summary->message) when the fit
+// fails or gives implausible poles.
+bool FitModes(const CrossSpectrum& spectrum, const ModalRefinementOptions& options,
+              const std::vector<IdentifiedMode>& modes, Fit* fit,
+              ModalRefinementSummary* summary) {
+  const double low = spectrum.frequencies.front(), high = spectrum.frequencies.back();
+  fit->implausible_mode = -1;
+  fit->references = References(modes);
+  internal::ModalSpectrumResidual residual =
+      ResidualFor(spectrum, options, fit->references);
+  const internal::ModalSpectrumModel& model = residual.model();
+  fit->theta = Start(model, modes, fit->references);
+  summary->bins = residual.bins();
+  summary->parameters = model.num_parameters();
+  if (!options.project_linear_unknowns &&
+      !FitLinearPart(&residual, &fit->theta, &summary->iterations)) {
+    summary->message = "the linear start did not converge";
+    return false;
+  }
+  if (!FitAll(&residual, low, high, options, &fit->theta, &fit->converged, summary))
+    return false;
+  summary->message = Implausible(model, fit->theta, low, high, options.repeated_poles,
+                                 &fit->implausible_mode);
+  if (!summary->message.empty()) return false;
+  fit->deviance = residual.Deviance(fit->theta.data());
+  fit->closest_poles = ClosestPoles(model, fit->theta, options.repeated_poles);
+  return std::isfinite(fit->deviance);
+}
+
+// The mode of `modes` whose removal the likelihood ratio test (eq. 6.16) finds least
+// significant, with its refit, or -1 when every mode is significant at kSpuriousLevel.
+int LeastSignificantMode(const CrossSpectrum& spectrum,
+                         const ModalRefinementOptions& options,
+                         const std::vector<IdentifiedMode>& modes, const Fit& full,
+                         Fit* without, ModalRefinementSummary* summary) {
+  const int dof = UnknownsPerMode(options, static_cast<int>(modes[0].shape.size()));
+  int least = -1;
+  double largest_p = kSpuriousLevel;
+  for (size_t r = 0; r < modes.size() && modes.size() > 1; ++r) {
+    std::vector<IdentifiedMode> others = modes;
+    others.erase(others.begin() + r);
+    // Only the deviance is wanted: one shorter round is enough for the test.
+    ModalRefinementOptions quick = options;
+    quick.reweightings = 1;
+    quick.max_iterations = std::min(options.max_iterations, kTestIterations);
+    ModalRefinementSummary trial_summary;
+    Fit trial;
+    if (!FitModes(spectrum, quick, others, &trial, &trial_summary)) continue;
+    summary->iterations += trial_summary.iterations;
+    const double p =
+        internal::ChiSquareUpperTail(std::max(0.0, trial.deviance - full.deviance), dof);
+    if (p > largest_p) {
+      largest_p = p;
+      least = static_cast<int>(r);
+      *without = std::move(trial);
+    }
+  }
+  return least;
+}
+
+// Removes the modes of `modes` the likelihood ratio test finds spurious (eq. 6.16),
+// and refits the rest; false when that refit fails.
+bool RemoveSpuriousModes(const CrossSpectrum& spectrum,
+                         const ModalRefinementOptions& options,
+                         std::vector<IdentifiedMode>* modes, Fit* fit,
+                         ModalRefinementSummary* summary) {
+  for (;;) {
+    Fit without;
+    const int spurious =
+        LeastSignificantMode(spectrum, options, *modes, *fit, &without, summary);
+    if (spurious < 0) break;
+    modes->erase(modes->begin() + spurious);
+    *fit = std::move(without);
+    ++summary->dropped;
+  }
+  // The tests' refits were reweighted once; the final one fully.
+  return summary->dropped == 0 || FitModes(spectrum, options, *modes, fit, summary);
+}
+
+// Adds `more` to `modes` when the likelihood ratio test finds it significant (eq. 6.17):
+// true when it did, with `fit` the new one.
+bool AddIfSignificant(const CrossSpectrum& spectrum,
+                      const ModalRefinementOptions& options, const IdentifiedMode& more,
+                      bool distinct, std::vector<IdentifiedMode>* modes, Fit* fit,
+                      ModalRefinementSummary* summary) {
+  const int dof = UnknownsPerMode(options, static_cast<int>(more.shape.size()));
+  std::vector<IdentifiedMode> with_more = *modes;
+  with_more.push_back(more);
+  std::sort(with_more.begin(), with_more.end(),
+            [](const auto& a, const auto& b) { return a.frequency_hz < b.frequency_hz; });
+  ModalRefinementSummary trial_summary;
+  Fit with;
+  if (!FitModes(spectrum, options, with_more, &with, &trial_summary)) return false;
+  summary->iterations += trial_summary.iterations;
+  // Two poles this close are one peak fitted twice (a rank-2 residue), not a new mode.
+  if (distinct && with.closest_poles < kDistinctPoles) return false;
+  if (internal::ChiSquareUpperTail(std::max(0.0, fit->deviance - with.deviance), dof) >
+      kSpuriousLevel) {
+    return false;
+  }
+  *modes = std::move(with_more);
+  *fit = std::move(with);
+  summary->chi2_per_residual = trial_summary.chi2_per_residual;
+  return true;
+}
+
+// Adds modes SSI's selection missed while the likelihood ratio test finds them
+// significant (eq. 6.17): first the relaxed selection's `candidates`, each tried once,
+// then modes started where the fit falls short.
+void AddMissedModes(const CrossSpectrum& spectrum, const ModalRefinementOptions& options,
+                    const std::vector<IdentifiedMode>& candidates,
+                    std::vector<IdentifiedMode>* modes, Fit* fit,
+                    ModalRefinementSummary* summary) {
+  for (const IdentifiedMode& candidate : candidates) {
+    if (AddIfSignificant(spectrum, options, candidate, true, modes, fit, summary))
+      ++summary->candidates;
+  }
+  while (summary->added < kMaxAddedModes &&
+         AddIfSignificant(spectrum, options,
+                          Candidate(ResidualFor(spectrum, options, fit->references),
+                                    fit->theta, *modes),
+                          false, modes, fit, summary)) {
+    ++summary->added;
+  }
+}
+
+// One refinement from `start` (SSI's modes in the band, or a model's): fit, removal of
+// spurious modes, addition of `candidates` and of missed modes; false (the reason in
+// summary->message) when it fails. With `start` empty it starts from the candidates.
+bool RefineFrom(const CrossSpectrum& spectrum, const ModalRefinementOptions& options,
+                std::vector<IdentifiedMode> start, std::vector<IdentifiedMode> candidates,
+                std::vector<IdentifiedMode>* refined, Fit* fit,
+                ModalRefinementSummary* summary) {
+  const bool from_candidates = start.empty();
+  if (from_candidates) start.swap(candidates);
+  if (start.empty()) {
+    summary->message = "no modes in the refined band";
+    return false;
+  }
+  std::sort(start.begin(), start.end(),
+            [](const auto& a, const auto& b) { return a.frequency_hz < b.frequency_hz; });
+  // A start mode the fit moves out of the band or to a damping limit is not there: it
+  // is dropped and the rest refitted.
+  while (!FitModes(spectrum, options, start, fit, summary)) {
+    if (fit->implausible_mode < 0 || start.size() < 2) return false;
+    start.erase(start.begin() + fit->implausible_mode);
+    ++summary->dropped;
+  }
+  if (!RemoveSpuriousModes(spectrum, options, &start, fit, summary)) return false;
+  if (from_candidates) summary->candidates = static_cast<int>(start.size());
+  AddMissedModes(spectrum, options, candidates, &start, fit, summary);
+  *refined = std::move(start);
+  return true;
+}
+
+// Whether fit `b` of `modes_b` modes is preferred to fit `a` of `modes_a` (eq. 6.18): of
+// equal size the one of lower deviance; else the larger when the likelihood ratio test
+// finds its extra modes significant, the smaller otherwise.
+bool Preferred(const Fit& b, size_t modes_b, const Fit& a, size_t modes_a,
+               int unknowns_per_mode) {
+  if (modes_b == modes_a) return b.deviance < a.deviance;
+  const bool b_larger = modes_b > modes_a;
+  const int dof = unknowns_per_mode *
+                  static_cast<int>(b_larger ? modes_b - modes_a : modes_a - modes_b);
+  const double rise = b_larger ? a.deviance - b.deviance : b.deviance - a.deviance;
+  const bool larger_significant =
+      internal::ChiSquareUpperTail(std::max(0.0, rise), dof) <= kSpuriousLevel;
+  return b_larger == larger_significant;
+}
+
+}  // namespace
+
+bool ModalRefinementOptions::IsValid(std::string* error) const {
+  if (two_track_inputs && project_linear_unknowns) {
+    if (error != nullptr) {
+      *error =
+          "the two tracks' inputs (eq. 6.21) are not linear unknowns: not with variable "
+          "projection";
+    }
+    return false;
+  }
+  if (segment_s > 0 && band_low_hz >= 0 && band_high_hz > band_low_hz &&
+      background_terms >= 1 && reweightings >= 1 && max_iterations >= 1 &&
+      input_delay_s >= 0 && input_delay_s < 10) {
+    return true;
+  }
+  if (error != nullptr) {
+    *error = fmt::format(
+        "refinement segment ({:g} s) must be > 0, band {:g}-{:g} Hz a band (low >= 0), "
+        "background terms ({}), reweightings ({}) and iterations ({}) >= 1, input delay "
+        "({:g} s) in [0, 10)",
+        segment_s, band_low_hz, band_high_hz, background_terms, reweightings,
+        max_iterations, input_delay_s);
+  }
+  return false;
+}
+
+CrossSpectrumEstimator RefinementSpectrumEstimator(
+    int channels, double sample_rate, double low, const ModalRefinementOptions& options) {
+  std::string error;
+  if (!options.IsValid(&error)) ThrowBadInput("modal refinement options: " + error);
+  if (!(options.band_high_hz > low && options.band_high_hz < 0.5 * sample_rate)) {
+    ThrowBadInput(fmt::format(
+        "the refined band {:g}-{:g} Hz must be a band below the Nyquist frequency "
+        "{:g} Hz",
+        low, options.band_high_hz, 0.5 * sample_rate));
+  }
+  const int segment =
+      std::max(8, static_cast<int>(std::lround(options.segment_s * sample_rate)));
+  return CrossSpectrumEstimator(channels, sample_rate, segment, low,
+                                options.band_high_hz);
+}
+
+ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
+                                   const ModalRefinementOptions& options,
+                                   std::vector<IdentifiedMode>* modes,
+                                   const RefinementStarts& starts) {
+  std::string error;
+  if (!options.IsValid(&error)) ThrowBadInput("modal refinement options: " + error);
+  ModalRefinementSummary summary;
+  summary.band_low_hz = options.band_low_hz > 0 || spectrum.frequencies.empty()
+                            ? options.band_low_hz
+                            : spectrum.frequencies.front();
+  summary.band_high_hz = options.band_high_hz;
+  if (modes->empty() && starts.candidates.empty() && starts.predicted.empty()) {
+    summary.message = "no modes to refine";
+    return summary;
+  }
+  const int l =
+      spectrum.matrices.empty() ? 0 : static_cast<int>(spectrum.matrices[0].rows());
+  const std::vector<IdentifiedMode>* lists[] = {modes, &starts.candidates,
+                                                &starts.predicted};
+  for (const auto* list : lists) {
+    for (const IdentifiedMode& m : *list) {
+      if (m.shape.size() != l) {
+        ThrowBadInput(fmt::format(
+            "the spectrum for the refinement has {} channels, a mode's shape {}", l,
+            m.shape.size()));
+      }
+    }
+  }
+  if (spectrum.segments < kMinSegments) {
+    summary.message = fmt::format(
+        "the record holds {} Welch segments, fewer than the {} the refinement needs",
+        spectrum.segments, kMinSegments);
+    return summary;
+  }
+  const double low = spectrum.frequencies.front(), high = spectrum.frequencies.back();
+  auto in_band = [&](const IdentifiedMode& m) {
+    return m.frequency_hz >= low && m.frequency_hz <= high;
+  };
+  std::vector<IdentifiedMode> inside, outside, proposed, predicted;
+  for (const IdentifiedMode& m : *modes) (in_band(m) ? inside : outside).push_back(m);
+  std::copy_if(starts.candidates.begin(), starts.candidates.end(),
+               std::back_inserter(proposed), in_band);
+  std::copy_if(starts.predicted.begin(), starts.predicted.end(),
+               std::back_inserter(predicted), in_band);
+  Fit fit;
+  bool fitted = RefineFrom(spectrum, options, inside, proposed, &inside, &fit, &summary);
+  // A second start from the model's modes (eq. 6.18): Whittle's deviance has local
+  // minima, and the likelihood chooses between the two fits.
+  if (!predicted.empty()) {
+    ModalRefinementSummary second;
+    second.band_low_hz = summary.band_low_hz;
+    second.band_high_hz = summary.band_high_hz;
+    std::vector<IdentifiedMode> refined;
+    Fit other;
+    if (RefineFrom(spectrum, options, predicted, {}, &refined, &other, &second) &&
+        (!fitted || Preferred(other, refined.size(), fit, inside.size(),
+                              UnknownsPerMode(options, l)))) {
+      second.iterations += summary.iterations;
+      second.model_start = true;
+      summary = std::move(second);
+      inside = std::move(refined);
+      fit = std::move(other);
+      fitted = true;
+    } else {
+      summary.iterations += second.iterations;
+      if (!fitted) summary.message += "; from the model's modes: " + second.message;
+    }
+  }
+  if (!fitted) return summary;
+  // The covariance of the kept fit only; the tests' refits need their deviance alone.
+  internal::ModalSpectrumResidual residual =
+      ResidualFor(spectrum, options, fit.references);
+  const bool project = options.project_linear_unknowns;
+  Report(residual.model(), fit.theta, Covariance(&residual, fit.theta, project),
+         project ? 2 * l : residual.model().parameters_per_mode(), fit.references,
+         &inside);
+  summary.modes = static_cast<int>(inside.size());
+  summary.converged = fit.converged;
+  summary.deviance = fit.deviance;
+  *modes = std::move(outside);
+  modes->insert(modes->end(), inside.begin(), inside.end());
+  std::sort(modes->begin(), modes->end(),
+            [](const IdentifiedMode& a, const IdentifiedMode& b) {
+              return a.frequency_hz < b.frequency_hz;
+            });
+  summary.projected = options.project_linear_unknowns;
+  summary.two_tracks = TwoTracks(options);
+  summary.refined = true;
+  return summary;
+}
+
+}  // namespace suspcal

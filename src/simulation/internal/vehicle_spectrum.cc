@@ -1,0 +1,206 @@
+#include "simulation/internal/vehicle_spectrum.h"
+
+#include <Eigen/LU>
+#include <array>
+#include <cassert>
+#include <cmath>
+#include <complex>
+
+#include "suspcal/vehicle/model.h"
+
+namespace suspcal::internal {
+namespace {
+
+using Complex = std::complex<double>;
+using Matrix7c = Eigen::Matrix<Complex, kNumDofs, kNumDofs>;
+constexpr double kPi = 3.14159265358979323846;
+constexpr int kCornerParameters = 2 * kNumCorners;
+// Points of the midpoint rule for the signal variance over 0 .. Nyquist.
+constexpr int kVariancePoints = 20000;
+
+// What the spectrum needs of the vehicle, assembled once.
+struct FrequencyModel {
+  FullCarMatrices matrices;
+  Eigen::Matrix<double, kNumDofs, kNumCorners>
+      deflection;             // g_i by column (docs/model.md eq. 2.2)
+  Eigen::MatrixXd body_rows;  // P: sensors x 7
+  std::array<double, kNumCorners> spring{}, damper{};  // k_i, N/m; c_i, N s/m
+  double cutoff = 0;                                   // wc, rad/s
+  double delay = 0;                                    // s, 0 standing
+  int inputs = 0;
+};
+
+FrequencyModel MakeFrequencyModel(const Vehicle& vehicle, const SensorLayout& layout,
+                                  const RoadOptions& road, const InputModel& inputs) {
+  FrequencyModel m;
+  m.matrices = AssembleMatrices(vehicle);
+  for (Corner c : kAllCorners) {
+    m.deflection.col(Index(c)) = SuspensionDeflectionVector(vehicle, c);
+    m.spring[Index(c)] = vehicle.corner(c).spring_stiffness;
+    m.damper[Index(c)] = vehicle.corner(c).damper_coefficient;
+  }
+  m.body_rows.resize(layout.size(), kNumDofs);
+  for (int s = 0; s < layout.size(); ++s) {
+    m.body_rows.row(s) = BodyPointRow(layout.sensors[s].position);
+  }
+  m.cutoff = RoadCutoff(road);
+  m.delay = InputDelay(road, vehicle.wheelbase());
+  m.inputs = RoadInputs(road, inputs);
+  return m;
+}
+
+// E(f), wheels x inputs: the road's inputs under each wheel (eq. 10.2).
+Eigen::Matrix<Complex, kNumCorners, Eigen::Dynamic> InputToWheel(int inputs, double delay,
+                                                                 double f) {
+  Eigen::Matrix<Complex, kNumCorners, Eigen::Dynamic> e =
+      Eigen::Matrix<Complex, kNumCorners, Eigen::Dynamic>::Zero(kNumCorners, inputs);
+  if (delay == 0) return e.setIdentity();
+  const Complex lag = std::polar(1.0, -2 * kPi * f * delay);
+  e(Index(Corner::kFL), 0) = 1.0;
+  e(Index(Corner::kFR), 1) = 1.0;
+  e(Index(Corner::kRL), 0) = lag;
+  e(Index(Corner::kRR), 1) = lag;
+  if (inputs == kNumCorners) {  // the rear wheels' own inputs
+    e(Index(Corner::kRL), 2) = 1.0;
+    e(Index(Corner::kRR), 3) = 1.0;
+  }
+  return e;
+}
+
+// At one frequency: H (sensors x inputs) and, for the derivatives (eq. 10.3),
+// a = P Z⁻¹ G (sensors x corners) and b = Gᵀ Z⁻¹ F (corners x inputs), so that
+// dH / d ln k_i = w² k_i a_i b_i and dH / d ln c_i = w² (i w c_i) a_i b_i; for each
+// DOF j, a_mass = P Z⁻¹ e_j and b_mass = e_jᵀ Z⁻¹ F, with
+// dH / d ln M_jj = w² (-w² M_jj) a_mass_j b_mass_j.
+struct Response {
+  Eigen::MatrixXcd h, a, b, a_mass, b_mass;
+};
+
+Response Respond(const FrequencyModel& m, double f, bool derivatives, bool masses) {
+  const double w = 2 * kPi * f;
+  const FullCarMatrices& x = m.matrices;
+  const Matrix7c z = x.stiffness.cast<Complex>() - w * w * x.mass.cast<Complex>() +
+                     Complex(0, w) * x.damping.cast<Complex>();
+  const Eigen::PartialPivLU<Matrix7c> lu(z);
+  // Tyre force per unit road velocity: (Kt + i w Ct) / (i w + wc), times E.
+  const Eigen::Matrix<Complex, kNumDofs, Eigen::Dynamic> force =
+      (x.road_stiffness.cast<Complex>() +
+       Complex(0, w) * x.road_damping.cast<Complex>()) *
+      InputToWheel(m.inputs, m.delay, f) / Complex(m.cutoff, w);
+  const Eigen::Matrix<Complex, kNumDofs, Eigen::Dynamic> displacement = lu.solve(force);
+  Response r;
+  r.h = -w * w * m.body_rows.cast<Complex>() * displacement;
+  if (derivatives) {
+    const Eigen::Matrix<Complex, kNumDofs, kNumCorners> g = m.deflection.cast<Complex>();
+    // Z is symmetric, so Gᵀ Z⁻¹ = (Z⁻¹ G)ᵀ.
+    const Eigen::Matrix<Complex, kNumDofs, kNumCorners> zg = lu.solve(g);
+    r.a = m.body_rows.cast<Complex>() * zg;
+    r.b = zg.transpose() * force;
+  }
+  if (derivatives && masses) {
+    r.a_mass = m.body_rows.cast<Complex>() * lu.inverse();
+    r.b_mass = displacement;
+  }
+  return r;
+}
+
+// d <- d + dᴴ, in place (the Hermitian part of a derivative term, twice).
+void AddAdjointInPlace(Eigen::MatrixXcd* d) {
+  for (Eigen::Index i = 0; i < d->rows(); ++i) {
+    for (Eigen::Index j = i; j < d->cols(); ++j) {
+      const Complex v = (*d)(i, j) + std::conj((*d)(j, i));
+      (*d)(i, j) = v;
+      (*d)(j, i) = std::conj(v);
+    }
+  }
+}
+
+}  // namespace
+
+int RoadInputs(const RoadOptions& road, const InputModel& inputs) {
+  if (road.speed <= 0) return kNumCorners;
+  return inputs.independent_rear ? kNumCorners : 2;
+}
+
+double InputDensity(const RoadOptions& road) {
+  const double one_sided = road.type == RoadType::kIso8608
+                               ? Iso8608VelocityPsd(road.iso_class, road.speed)
+                               : road.white_velocity_psd;
+  return one_sided / 2;
+}
+
+Eigen::VectorXd SignalVariance(const Vehicle& vehicle, const SensorLayout& layout,
+                               const RoadOptions& road, double nyquist) {
+  const FrequencyModel model = MakeFrequencyModel(vehicle, layout, road, InputModel());
+  const double step = nyquist / kVariancePoints;
+  Eigen::VectorXd variance = Eigen::VectorXd::Zero(layout.size());
+  for (int k = 0; k < kVariancePoints; ++k) {
+    variance += Respond(model, (k + 0.5) * step, false, false).h.rowwise().squaredNorm();
+  }
+  // Both signs of f: 2 ∫_0^nyquist q |H|² df.
+  return 2 * InputDensity(road) * step * variance;
+}
+
+VehicleSpectrum MakeVehicleSpectrum(const Vehicle& vehicle, const SensorLayout& layout,
+                                    const RoadOptions& road,
+                                    const Eigen::VectorXd& input_density,
+                                    const Eigen::VectorXd& noise_density,
+                                    const InputModel& inputs, bool masses) {
+  const int count = RoadInputs(road, inputs);
+  assert(input_density.size() == count);
+  assert(noise_density.size() == layout.size());
+  const int correlations = inputs.unknown_correlation ? count * (count - 1) / 2 : 0;
+  VehicleSpectrum spectrum;
+  spectrum.nuisance = count + correlations + layout.size();
+  spectrum.parameters =
+      kCornerParameters + (masses ? kMassParameters : 0) + spectrum.nuisance;
+  spectrum.model = [m = MakeFrequencyModel(vehicle, layout, road, inputs),
+                    q = input_density, noise = noise_density, count, correlations,
+                    masses](double f, Eigen::MatrixXcd* s,
+                            std::vector<Eigen::MatrixXcd>* derivatives) {
+    const Response r = Respond(m, f, derivatives != nullptr, masses);
+    const Eigen::MatrixXcd hq = r.h * q.cast<Complex>().asDiagonal();
+    *s = hq * r.h.adjoint();
+    s->diagonal() += noise.cast<Complex>();
+    if (!derivatives) return;
+    const double w = 2 * kPi * f;
+    const Eigen::MatrixXcd bqh = r.b * hq.adjoint();  // corners x sensors
+    int p = 0;
+    for (int part = 0; part < 2; ++part) {  // springs, then dampers
+      for (int i = 0; i < kNumCorners; ++i) {
+        const Complex scale =
+            w * w * (part == 0 ? Complex(m.spring[i]) : Complex(0, w * m.damper[i]));
+        Eigen::MatrixXcd& d = (*derivatives)[p++];
+        d.noalias() = (scale * r.a.col(i)) * bqh.row(i);
+        AddAdjointInPlace(&d);
+      }
+    }
+    if (masses) {
+      const Eigen::MatrixXcd bqh_mass = r.b_mass * hq.adjoint();  // 7 x sensors
+      for (int j = 0; j < kMassParameters; ++j) {
+        const Complex scale = w * w * (-w * w * m.matrices.mass(j, j));
+        Eigen::MatrixXcd& d = (*derivatives)[p++];
+        d.noalias() = (scale * r.a_mass.col(j)) * bqh_mass.row(j);
+        AddAdjointInPlace(&d);
+      }
+    }
+    for (int t = 0; t < count; ++t) {  // log level of input t
+      (*derivatives)[p++].noalias() = (q(t) * r.h.col(t)) * r.h.col(t).adjoint();
+    }
+    for (int t = 0; t < count && correlations > 0; ++t) {
+      for (int u = t + 1; u < count; ++u) {  // covariance of inputs t and u, scaled
+        Eigen::MatrixXcd& d = (*derivatives)[p++];
+        d.noalias() = (std::sqrt(q(t) * q(u)) * r.h.col(t)) * r.h.col(u).adjoint();
+        AddAdjointInPlace(&d);
+      }
+    }
+    for (Eigen::Index j = 0; j < noise.size(); ++j) {  // log noise of channel j
+      Eigen::MatrixXcd& d = (*derivatives)[p++];
+      d.setZero(s->rows(), s->cols());
+      d(j, j) = noise(j);
+    }
+  };
+  return spectrum;
+}
+
+}  // namespace suspcal::internal

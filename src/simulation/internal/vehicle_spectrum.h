@@ -1,0 +1,69 @@
+// The spectral matrix of the body accelerations of the 7-DOF model on a random road,
+// with its derivatives with respect to the per-corner parameters and the nuisance
+// parameters (docs/spectral_fit.md eqs. 10.2-10.3).
+#ifndef SUSPCAL_SIMULATION_INTERNAL_VEHICLE_SPECTRUM_H_
+#define SUSPCAL_SIMULATION_INTERNAL_VEHICLE_SPECTRUM_H_
+
+#include <Eigen/Core>
+
+#include "simulation/internal/whittle.h"
+#include "suspcal/simulation/road.h"
+#include "suspcal/vehicle/layout.h"
+#include "suspcal/vehicle/vehicle.h"
+
+namespace suspcal::internal {
+
+// How the road drives the wheels.
+struct InputModel {
+  // At speed, the rear wheels also get an input of their own beside the delayed front
+  // track (two more inputs): real rear tyres do not run in the front ones' tracks
+  // exactly (docs/spectral_fit.md eq. 11.5).
+  bool independent_rear = false;
+  // The inputs' covariances are nuisance parameters too (the bound only).
+  bool unknown_correlation = false;
+};
+
+// Parameters of the spectrum beyond the per-corner springs and dampers, with `masses`:
+// the ln of each DOF's mass, M_jj: sprung mass, pitch and roll inertia, the unsprung
+// masses FL..RR.
+inline constexpr int kMassParameters = 7;
+
+// Independent inputs of a random road: one per wheel standing; at speed the left and
+// right tracks (the rear wheels follow the front ones after wheelbase / speed), and the
+// rear wheels' own inputs with `independent_rear`.
+int RoadInputs(const RoadOptions& road, const InputModel& inputs);
+
+// Two-sided density of the road velocity, (m/s)²/Hz (eq. 6.2 of docs/model.md).
+double InputDensity(const RoadOptions& road);
+
+// The two-sided spectral matrix, (m/s²)²/Hz, of the noise-free accelerations at
+// frequency f (Hz) is H(f) Q H(f)ᴴ with Q = diag(input_density) (eq. 10.2):
+//   H = -w² P Z⁻¹ (Kt + i w Ct) E(f) / (i w + wc),  Z = K - w² M + i w C,  w = 2 pi f,
+// P the sensors' body rows, E(f) the inputs under each wheel, wc the road's cut-off.
+// Adding the noise density diag(noise_density) gives S(f).
+struct VehicleSpectrum {
+  // `derivatives` may be null when only S is wanted.
+  SpectralModel model;
+  // The parameters, in order: log k FL..RR, log c FL..RR, with `masses` the log of the
+  // 7 masses (kMassParameters), then the nuisance ones: the log level of each input,
+  // the inputs' covariances when asked, and the log noise density of each channel.
+  int parameters = 0;
+  int nuisance = 0;
+};
+
+// The noise-free variance of each channel, (m/s²)², over 0 .. `nyquist` Hz, every input
+// at the road's density.
+Eigen::VectorXd SignalVariance(const Vehicle& vehicle, const SensorLayout& layout,
+                               const RoadOptions& road, double nyquist);
+
+// `input_density`: two-sided density of each input, (m/s)²/Hz (RoadInputs entries);
+// `noise_density`: two-sided density of each channel's white noise, (m/s²)²/Hz.
+VehicleSpectrum MakeVehicleSpectrum(const Vehicle& vehicle, const SensorLayout& layout,
+                                    const RoadOptions& road,
+                                    const Eigen::VectorXd& input_density,
+                                    const Eigen::VectorXd& noise_density,
+                                    const InputModel& inputs, bool masses = false);
+
+}  // namespace suspcal::internal
+
+#endif  // SUSPCAL_SIMULATION_INTERNAL_VEHICLE_SPECTRUM_H_

@@ -1,0 +1,70 @@
+#include "suspcal/simulation/simulated_record.h"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <memory>
+
+#include "internal/atomic_file.h"
+#include "suspcal/simulation/road.h"
+
+namespace suspcal {
+
+SimulationSummary SimulateToCsv(const Vehicle& vehicle, const SensorLayout& layout,
+                                const SimulationOptions& options,
+                                const std::string& csv_path,
+                                const std::string& truth_path) {
+  std::vector<std::string> comments = {
+      "suspcal simulated recording; accelerations in m/s^2, time in s",
+      fmt::format("vehicle: {}", vehicle.name),
+      fmt::format("sampling_rate_hz: {:g}", options.sample_rate),
+      fmt::format("road: {}", DescribeRoad(options.road)),
+      fmt::format("noise_snr_db: {}", options.noise_snr_db
+                                          ? fmt::format("{:g}", *options.noise_snr_db)
+                                          : "none"),
+      fmt::format("seed: {}", options.seed)};
+  for (const Fault& fault : options.faults) {
+    comments.push_back("fault: " + FaultToString(fault));
+  }
+  std::unique_ptr<internal::AtomicFile> truth;
+  if (!truth_path.empty()) truth = std::make_unique<internal::AtomicFile>(truth_path);
+  CsvRecordingWriter writer(csv_path, layout.names(), comments);
+  const SimulationSummary summary = Simulate(vehicle, layout, options, &writer);
+  if (truth) truth->Write(TruthJson(vehicle, layout, options, summary));
+  writer.Commit();
+  if (truth) truth->Commit();
+  return summary;
+}
+
+Eigen::MatrixXd SimulatedRecord(const Vehicle& vehicle, const SensorLayout& layout,
+                                const SimulationOptions& options) {
+  class Collector : public SampleSink {
+   public:
+    explicit Collector(Eigen::MatrixXd* data) : data_(data) {}
+    void Consume(double, const Eigen::Ref<const Eigen::VectorXd>& a) override {
+      data_->col(next_++) = a;
+    }
+
+   private:
+    Eigen::MatrixXd* data_;
+    Eigen::Index next_ = 0;
+  };
+  Eigen::MatrixXd y(layout.size(), std::llround(options.duration * options.sample_rate));
+  Collector sink(&y);
+  Simulate(vehicle, layout, options, &sink);
+  return y;
+}
+
+RecordingInfo SimulatedRecordInfo(const SensorLayout& layout,
+                                  const SimulationOptions& options,
+                                  const Eigen::MatrixXd& record,
+                                  const std::string& name) {
+  RecordingInfo info;
+  info.path = name;
+  info.channels = layout.names();
+  info.sample_rate = options.sample_rate;
+  info.samples = record.cols();
+  return info;
+}
+
+}  // namespace suspcal

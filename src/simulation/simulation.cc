@@ -1,0 +1,302 @@
+#include "suspcal/simulation/simulation.h"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <random>
+
+#include "suspcal/error.h"
+#include "suspcal/simulation/comfort.h"
+#include "suspcal/vehicle/modal.h"
+#include "suspcal/vehicle/model.h"
+#include "vehicle/internal/serialize.h"
+
+namespace suspcal {
+namespace {
+
+// Rows of the ride-figure output matrix (eq. 7.3), after the sensor rows.
+constexpr int kCgRow = 0;
+constexpr int kCgWeightedRow = 1;
+inline int CornerAccelerationRow(Corner c) { return 2 + Index(c); }
+inline int WheelDeflectionRow(Corner c) { return 6 + Index(c); }
+inline int SuspensionTravelRow(Corner c) { return 10 + Index(c); }
+constexpr int kNumRideRows = 14;
+
+// SplitMix64 (Steele, Lea, Flood 2014): independent seeds for the road and noise streams.
+std::uint64_t DeriveSeed(std::uint64_t seed, std::uint64_t stream) {
+  std::uint64_t z = seed + 0x9E3779B97F4A7C15ULL * (stream + 1);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return z ^ (z >> 31);
+}
+
+// The vehicle with the Wk filter driven by its CG acceleration (eq. 7.2), lifted to
+// one output sample: x[k+1] = transition x[k] + input [u_0; ...; u_{m-1}].
+struct LiftedModel {
+  Eigen::MatrixXd transition;  // 26 x 26
+  Eigen::MatrixXd input;       // 26 x 4m
+  Eigen::MatrixXd sensors;     // sensors x 26: body accelerations, m/s²
+  Eigen::MatrixXd ride;        // kNumRideRows x 26
+  int substeps = 1;
+};
+
+LiftedModel BuildLiftedModel(const Vehicle& vehicle, const SensorLayout& layout,
+                             const SimulationOptions& options) {
+  constexpr int n = kNumDofs;
+  const StateSpaceModel car = BuildStateSpace(vehicle, layout, RoadCutoff(options.road));
+  const WeightingFilter wk = WkWeightingFilter();
+  const int nc = StateSpaceModel::kNumStates;
+  const int nw = static_cast<int>(wk.a.rows());
+  const Eigen::MatrixXd accelerations = car.a.middleRows(n, n);  // q'' = this * x
+  const Eigen::RowVectorXd cg = BodyPointRow({0.0, 0.0}) * accelerations;
+
+  StateSpaceModel extended;
+  extended.a.setZero(nc + nw, nc + nw);
+  extended.a.topLeftCorner(nc, nc) = car.a;
+  extended.a.bottomLeftCorner(nw, nc) = wk.b * cg;
+  extended.a.bottomRightCorner(nw, nw) = wk.a;
+  extended.b.setZero(nc + nw, kNumCorners);
+  extended.b.topRows(nc) = car.b;
+
+  LiftedModel lifted;
+  lifted.substeps = std::max(
+      1, static_cast<int>(std::ceil(options.min_input_rate / options.sample_rate)));
+  const int m = lifted.substeps;
+  const DiscreteModel step = Discretize(extended, 1.0 / (options.sample_rate * m));
+  lifted.input.resize(nc + nw, kNumCorners * m);
+  Eigen::MatrixXd power = Eigen::MatrixXd::Identity(nc + nw, nc + nw);
+  for (int j = m - 1; j >= 0; --j) {  // the input of sub-step j sees Ad^(m-1-j)
+    lifted.input.middleCols(kNumCorners * j, kNumCorners) = power * step.bd;
+    power = step.ad * power;
+  }
+  lifted.transition = power;
+  lifted.sensors.setZero(layout.size(), nc + nw);
+  lifted.sensors.leftCols(nc) = car.c;
+  lifted.ride.setZero(kNumRideRows, nc + nw);
+  lifted.ride.block(kCgRow, 0, 1, nc) = cg;
+  lifted.ride.block(kCgWeightedRow, 0, 1, nc) = wk.d * cg;
+  lifted.ride.block(kCgWeightedRow, nc, 1, nw) = wk.c;
+  for (Corner c : kAllCorners) {
+    const auto body = BodyPointRow(vehicle.CornerPosition(c));
+    lifted.ride.block(CornerAccelerationRow(c), 0, 1, nc) = body * accelerations;
+    lifted.ride(WheelDeflectionRow(c), WheelDof(c)) = 1.0;        // zu
+    lifted.ride(WheelDeflectionRow(c), 2 * n + Index(c)) = -1.0;  // - zr
+    lifted.ride.block(SuspensionTravelRow(c), 0, 1, n) = body;    // zs_i
+    lifted.ride(SuspensionTravelRow(c), WheelDof(c)) -= 1.0;      // - zu
+  }
+  return lifted;
+}
+
+// Accumulates the ride figures of the recorded samples.
+class RideAccumulator {
+ public:
+  explicit RideAccumulator(int sensors)
+      : sensor_squares_(Eigen::VectorXd::Zero(sensors)),
+        ride_squares_(Eigen::VectorXd::Zero(kNumRideRows)),
+        ride_peaks_(Eigen::VectorXd::Zero(kNumRideRows)) {}
+
+  void Add(const Eigen::VectorXd& sensors, const Eigen::VectorXd& ride) {
+    sensor_squares_ += sensors.cwiseAbs2();
+    ride_squares_ += ride.cwiseAbs2();
+    ride_peaks_ = ride_peaks_.cwiseMax(ride.cwiseAbs());
+    ++count_;
+  }
+
+  Eigen::VectorXd SensorRms() const { return (sensor_squares_ / count_).cwiseSqrt(); }
+
+  RideSummary Summary() const {
+    const Eigen::VectorXd rms = (ride_squares_ / count_).cwiseSqrt();
+    RideSummary s;
+    s.cg_acceleration_rms = rms(kCgRow);
+    s.cg_weighted_acceleration_rms = rms(kCgWeightedRow);
+    s.comfort_band = ComfortBand(s.cg_weighted_acceleration_rms);
+    for (Corner c : kAllCorners) {
+      CornerRide& r = s.corners[Index(c)];
+      r.body_acceleration_rms = rms(CornerAccelerationRow(c));
+      r.peak_wheel_deflection = ride_peaks_(WheelDeflectionRow(c));
+      r.peak_suspension_travel = ride_peaks_(SuspensionTravelRow(c));
+    }
+    return s;
+  }
+
+ private:
+  Eigen::VectorXd sensor_squares_, ride_squares_, ride_peaks_;
+  std::int64_t count_ = 0;
+};
+
+// One deterministic run. `noise_sigma` (per sensor, m/s²) may be empty: no noise.
+SimulationSummary Run(const LiftedModel& model, const Vehicle& vehicle,
+                      const SimulationOptions& options,
+                      const Eigen::VectorXd& noise_sigma, SampleSink* sink) {
+  const double fs = options.sample_rate;
+  const std::int64_t samples = std::llround(options.duration * fs);
+  const std::int64_t settle =
+      options.road.type == RoadType::kBump ? 0 : std::llround(options.settle_time * fs);
+  const int m = model.substeps;
+  RoadGenerator road(options.road, vehicle.wheelbase(), 1.0 / (fs * m),
+                     DeriveSeed(options.seed, 0), -static_cast<double>(settle) / fs);
+  std::mt19937_64 noise_random(DeriveSeed(options.seed, 1));
+  std::normal_distribution<double> normal;
+
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(model.transition.rows());
+  Eigen::MatrixXd u(kNumCorners, m);
+  Eigen::VectorXd next(x.size()), y(model.sensors.rows()), ride(kNumRideRows);
+  RideAccumulator accumulator(static_cast<int>(model.sensors.rows()));
+  for (std::int64_t k = -settle; k < samples; ++k) {
+    if (k >= 0) {
+      y.noalias() = model.sensors * x;
+      ride.noalias() = model.ride * x;
+      accumulator.Add(y, ride);
+      if (noise_sigma.size() > 0) {
+        for (Eigen::Index s = 0; s < y.size(); ++s)
+          y(s) += noise_sigma(s) * normal(noise_random);
+      }
+      if (sink != nullptr) sink->Consume(static_cast<double>(k) / fs, y);
+    }
+    road.Next(u);
+    next.noalias() = model.transition * x;
+    next.noalias() += model.input * Eigen::Map<const Eigen::VectorXd>(u.data(), u.size());
+    x.swap(next);
+  }
+  SimulationSummary summary;
+  summary.samples = samples;
+  summary.sample_rate = fs;
+  const Eigen::VectorXd rms = accumulator.SensorRms();
+  summary.signal_rms.assign(rms.data(), rms.data() + rms.size());
+  summary.noise_rms.assign(rms.size(), 0.0);
+  for (Eigen::Index s = 0; s < noise_sigma.size(); ++s)
+    summary.noise_rms[s] = noise_sigma(s);
+  summary.ride = accumulator.Summary();
+  return summary;
+}
+
+}  // namespace
+
+bool SimulationOptions::IsValid(std::string* error) const {
+  auto fail = [error](const std::string& reason) {
+    if (error != nullptr) *error = reason;
+    return false;
+  };
+  if (!(std::isfinite(sample_rate) && sample_rate > 0 && sample_rate <= 10000)) {
+    return fail(fmt::format("sample rate must be in (0, 10000] Hz, got {}", sample_rate));
+  }
+  if (!(std::isfinite(duration) && duration > 0)) {
+    return fail(fmt::format("duration must be > 0 s, got {}", duration));
+  }
+  if (duration * sample_rate < 1) {
+    return fail(
+        fmt::format("duration {} s at {} Hz gives no sample", duration, sample_rate));
+  }
+  if (duration * sample_rate > 1e10) {
+    return fail(fmt::format("duration {} s at {} Hz gives more than 1e10 samples",
+                            duration, sample_rate));
+  }
+  if (noise_snr_db && !std::isfinite(*noise_snr_db)) {
+    return fail(fmt::format("noise SNR must be finite dB, got {}", *noise_snr_db));
+  }
+  if (!(std::isfinite(min_input_rate) && min_input_rate > 0 && min_input_rate <= 1e5)) {
+    return fail(
+        fmt::format("min input rate must be in (0, 1e5] Hz, got {}", min_input_rate));
+  }
+  if (!(std::isfinite(settle_time) && settle_time >= 0)) {
+    return fail(fmt::format("settle time must be >= 0 s, got {}", settle_time));
+  }
+  for (const Fault& fault : faults) {
+    if (!(fault.reduction >= 0 && fault.reduction < 1)) {
+      return fail(
+          fmt::format("fault {} must have a reduction in [0, 1)", FaultToString(fault)));
+    }
+  }
+  std::string road_error;
+  if (!road.IsValid(&road_error)) return fail("road: " + road_error);
+  return true;
+}
+
+SimulationSummary Simulate(const Vehicle& vehicle, const SensorLayout& layout,
+                           const SimulationOptions& options, SampleSink* sink) {
+  std::string error;
+  if (!options.IsValid(&error)) ThrowBadInput("simulation options: " + error);
+  if (!layout.IsValid(&error)) ThrowBadInput("sensor layout: " + error);
+  if (!vehicle.IsValid(&error))
+    ThrowBadInput(fmt::format("vehicle {}: {}", vehicle.name, error));
+  const Vehicle faulty = ApplyFaults(vehicle, options.faults);
+  const LiftedModel model = BuildLiftedModel(faulty, layout, options);
+  if (!options.noise_snr_db) return Run(model, faulty, options, Eigen::VectorXd(), sink);
+  // First pass: the noise-free signal RMS of each channel sets its noise level.
+  const SimulationSummary clean = Run(model, faulty, options, Eigen::VectorXd(), nullptr);
+  const double ratio = std::pow(10.0, -*options.noise_snr_db / 20.0);
+  Eigen::VectorXd sigma(layout.size());
+  for (int s = 0; s < layout.size(); ++s) sigma(s) = clean.signal_rms[s] * ratio;
+  return Run(model, faulty, options, sigma, sink);
+}
+
+std::string SimulationSummary::Report(const SensorLayout& layout) const {
+  std::string out = fmt::format(
+      "Ride (noise-free response, {} samples at {:g} Hz)\n"
+      "  body acceleration at CG: {:.3f} m/s² RMS, {:.3f} m/s² Wk-weighted: {}{}\n",
+      samples, sample_rate, ride.cg_acceleration_rms, ride.cg_weighted_acceleration_rms,
+      ride.comfort_band,
+      ride.cg_weighted_acceleration_rms > kComfortLimit ? " (above 0.315)" : "");
+  out += fmt::format("  {:<6} {:>14} {:>18} {:>18}\n", "corner", "body acc RMS",
+                     "peak wheel defl.", "peak susp. travel");
+  for (Corner c : kAllCorners) {
+    const CornerRide& r = ride.corners[Index(c)];
+    out +=
+        fmt::format("  {:<6} {:>10.3f} m/s² {:>13.1f} mm{} {:>13.1f} mm{}\n",
+                    CornerName(c), r.body_acceleration_rms, 1e3 * r.peak_wheel_deflection,
+                    r.peak_wheel_deflection > kWheelDeflectionLimit ? "!" : " ",
+                    1e3 * r.peak_suspension_travel,
+                    r.peak_suspension_travel > kSuspensionTravelLimit ? "!" : " ");
+  }
+  out += fmt::format(
+      "  limits: wheel deflection {:.1f} mm, suspension travel {:.1f} mm "
+      "(! = exceeded)\n",
+      1e3 * kWheelDeflectionLimit, 1e3 * kSuspensionTravelLimit);
+  out += "  sensor signal RMS / noise RMS (m/s²):";
+  for (int s = 0; s < layout.size(); ++s) {
+    out += fmt::format(" {} {:.3f}/{:.3f}", layout.sensors[s].name, signal_rms[s],
+                       noise_rms[s]);
+  }
+  return out + "\n";
+}
+
+std::string TruthJson(const Vehicle& nominal, const SensorLayout& layout,
+                      const SimulationOptions& options,
+                      const SimulationSummary& summary) {
+  const Vehicle faulty = ApplyFaults(nominal, options.faults);
+  nlohmann::ordered_json doc;
+  doc["vehicle"] = internal::VehicleJson(faulty);
+  doc["nominal_vehicle"] = internal::VehicleJson(nominal);
+  doc["faults"] = nlohmann::ordered_json::array();
+  for (const Fault& fault : options.faults) {
+    doc["faults"].push_back({{"corner", CornerName(fault.corner)},
+                             {"part", PartName(fault.part)},
+                             {"reduction", fault.reduction}});
+  }
+  auto& sim = doc["simulation"];
+  sim["duration_s"] = options.duration;
+  sim["sampling_rate_hz"] = options.sample_rate;
+  sim["road"] = DescribeRoad(options.road);
+  sim["speed_m_per_s"] = options.road.speed;
+  sim["noise_snr_db"] = options.noise_snr_db
+                            ? nlohmann::ordered_json(*options.noise_snr_db)
+                            : nlohmann::ordered_json(nullptr);
+  sim["seed"] = options.seed;
+  sim["samples"] = summary.samples;
+  doc["sensors"] = internal::LayoutJson(layout);
+  doc["modes"] = internal::ModesJson(layout, ComputeModes(faulty, layout));
+  auto& ride = doc["ride"];
+  ride["cg_acceleration_rms"] = summary.ride.cg_acceleration_rms;
+  ride["cg_weighted_acceleration_rms"] = summary.ride.cg_weighted_acceleration_rms;
+  ride["comfort_band"] = summary.ride.comfort_band;
+  for (Corner c : kAllCorners) {
+    const CornerRide& r = summary.ride.corners[Index(c)];
+    ride["corners"][CornerName(c)] = {
+        {"body_acceleration_rms", r.body_acceleration_rms},
+        {"peak_wheel_deflection", r.peak_wheel_deflection},
+        {"peak_suspension_travel", r.peak_suspension_travel}};
+  }
+  return doc.dump(2) + "\n";
+}
+
+}  // namespace suspcal

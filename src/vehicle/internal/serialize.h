@@ -1,0 +1,23 @@
+// JSON forms of suspcal's values, shared by the writers of src/.
+#ifndef SUSPCAL_VEHICLE_INTERNAL_SERIALIZE_H_
+#define SUSPCAL_VEHICLE_INTERNAL_SERIALIZE_H_
+
+#include <nlohmann/json.hpp>
+#include <vector>
+
+#include "suspcal/vehicle/layout.h"
+#include "suspcal/vehicle/modal.h"
+#include "suspcal/vehicle/vehicle.h"
+
+namespace suspcal::internal {
+
+nlohmann::ordered_json VehicleJson(const Vehicle& vehicle);
+// [{"label", "frequency_hz", "damping_ratio", "shape": {"FL": [re, im], ...}}, ...]
+nlohmann::ordered_json ModesJson(const SensorLayout& layout,
+                                 const std::vector<Mode>& modes);
+// [{"name", "x", "y"}, ...]
+nlohmann::ordered_json LayoutJson(const SensorLayout& layout);
+
+}  // namespace suspcal::internal
+
+#endif  // SUSPCAL_VEHICLE_INTERNAL_SERIALIZE_H_
