@@ -82,6 +82,7 @@ suspcal_add_stage(identification DEPENDS recording SOURCES
   src/identification/internal/projected_modal_spectrum_residual.cc
   src/identification/internal/ssi_core.cc)
 suspcal_add_stage(calibration DEPENDS identification simulation SOURCES
+  src/calibration/calibrate_recording.cc
   src/calibration/calibration.cc
   src/calibration/information_bound.cc
   src/calibration/spectral_calibration.cc

@@ -6,7 +6,7 @@
 #include <optional>
 
 #include "apps/commands.h"
-#include "suspcal/calibration/calibration.h"
+#include "suspcal/calibration/calibrate_recording.h"
 #include "suspcal/calibration/spectral_calibration.h"
 #include "suspcal/error.h"
 #include "suspcal/health/baseline.h"
@@ -24,10 +24,7 @@ struct CalibrateArgs {
   std::string method = "data";
   std::string fit = "spectral";
   std::string band = "0.5:20";
-  IdentificationOptions identification = CalibrationIdentificationOptions();
-  double speed = 0;
-  CalibrationOptions calibration;
-  SpectralCalibrationOptions spectral;
+  RecordingCalibrationOptions options;
   HealthOptions health;
   std::string output;
   std::string fitted_vehicle;
@@ -47,71 +44,17 @@ std::string CorrelationText(const CalibrationSummary& s) {
   return out;
 }
 
-// The record's cross-spectrum, streamed from the file in the channels' order of
-// `channels`.
-CrossSpectrum FileSpectrum(const CalibrateArgs& args,
-                           const std::vector<std::string>& channels) {
-  RecordingOptions reading = args.identification.recording;
-  reading.channels = channels;
-  const RecordingInfo info = ScanRecording(args.recording, reading);
-  CrossSpectrumEstimator estimator = SpectrumEstimatorFor(
-      static_cast<int>(info.channels.size()), info.sample_rate, args.spectral);
-  StreamRecording(
-      info, kStreamChunkSamples,
-      [&](const Eigen::Ref<const Eigen::MatrixXd>& chunk) { estimator.Consume(chunk); });
-  if (estimator.segments() < 2) {
-    ThrowBadInput(fmt::format(
-        "{}: {} samples are too few for the spectral fit, which needs two "
-        "half-overlapping segments of {} s; use a longer recording, a shorter "
-        "--segment or --fit modal",
-        args.recording, info.samples, args.spectral.segment_duration));
-  }
-  return estimator.Result();
-}
-
-// The modal fit refined by the record's spectrum (or the spectral fit alone when the
-// modal fit cannot be made).
-CalibrationSummary SpectralFit(const CalibrateArgs& args, const Vehicle& vehicle,
-                               const SensorLayout& layout,
-                               const IdentificationResult& identified) {
-  RoadOptions road;  // how the wheels are driven: independently standing
-  road.speed = args.speed;
-  if (road.speed == 0 && args.identification.input_delay_s > 0) {
-    road.speed = vehicle.wheelbase() / args.identification.input_delay_s;
-  }
-  std::string note;
-  CalibrationSummary summary = CalibrateModalThenSpectral(
-      vehicle, LayoutInChannelOrder(layout, identified.recording), identified.modes,
-      FileSpectrum(args, identified.recording.channels), road, args.calibration,
-      args.spectral, &note);
-  if (!note.empty()) std::cout << note << "\n";
-  return summary;
-}
-
 void Run(CalibrateArgs& args) {
-  if (!ParseSsiMethod(args.method, &args.identification.ssi.method)) {
+  RecordingCalibrationOptions& options = args.options;
+  if (!ParseSsiMethod(args.method, &options.identification.ssi.method)) {
     ThrowBadInput(fmt::format("--method must be cov or data, got '{}'", args.method));
   }
-  if (args.fit != "spectral" && args.fit != "modal") {
+  if (!ParseCalibrationFit(args.fit, &options.fit)) {
     ThrowBadInput(fmt::format("--fit must be spectral or modal, got '{}'", args.fit));
   }
-  ParseBand(args.band, &args.identification);
-  args.spectral.band_low_hz = args.identification.band_low_hz;
-  args.spectral.band_high_hz = args.identification.band_high_hz;
-  args.spectral.lower_factor = args.calibration.lower_factor;
-  args.spectral.upper_factor = args.calibration.upper_factor;
+  ParseBand(args.band, &options.identification);
   std::string error;
-  if (!args.calibration.IsValid(&error)) ThrowBadInput(error);
-  if (!args.spectral.IsValid(&error)) ThrowBadInput(error);
-  if (args.fit == "modal" && args.spectral.masses == MassFit::kFree) {
-    ThrowBadInput("--free-masses needs --fit spectral");
-  }
-  if (args.fit == "spectral" &&
-      (args.calibration.free_tyre_stiffness || args.calibration.free_inertias)) {
-    ThrowBadInput(
-        "--free-tyres and --free-inertias need --fit modal: the spectral fit frees the "
-        "springs and dampers only");
-  }
+  if (!options.IsValid(&error)) ThrowBadInput(error);
   if (!args.health.IsValid(&error)) ThrowBadInput(error);
   const Vehicle vehicle = LoadVehicle(args.vehicle);
   // Read the baseline before the long work so that a bad file fails at once.
@@ -123,24 +66,17 @@ void Run(CalibrateArgs& args) {
                                 baseline->vehicle, vehicle.name));
     }
   }
-  ApplySpeed(args.speed, &vehicle, &args.identification);
-  if (args.calibration.identified_shape_std) {
-    args.identification.ssi.shape_jackknife_groups = SsiOptions().shape_jackknife_groups;
-  }
+  ApplySpeed(options.speed, &vehicle, &options.identification);
   const SensorLayout layout = LayoutOrCorners(args.layout, vehicle);
-  args.identification.recording.channels = layout.names();
-  IdentificationResult identified =
-      IdentifyRecording(args.recording, args.identification);
+  RecordingCalibration result =
+      CalibrateRecording(args.recording, vehicle, layout, options);
   // Calibrate pairs the modes itself; the labels here are for the printed table only.
   if (args.report) {
-    LabelModes(vehicle, layout, &identified);
-    std::cout << identified.Report() << "\n";
+    LabelModes(vehicle, layout, &result.identified);
+    std::cout << result.identified.Report() << "\n";
   }
-  const CalibrationSummary calibration =
-      args.fit == "spectral"
-          ? SpectralFit(args, vehicle, layout, identified)
-          : Calibrate(vehicle, LayoutInChannelOrder(layout, identified.recording),
-                      identified.modes, args.calibration);
+  if (!result.note.empty()) std::cout << result.note << "\n";
+  const CalibrationSummary& calibration = result.summary;
   const HealthAssessment health =
       baseline ? AssessHealthAgainstBaseline(calibration, *baseline, args.health)
                : AssessHealth(calibration, vehicle, args.health);
@@ -180,7 +116,7 @@ void AddMassFitOptions(CLI::App* cmd, MassFit* masses) {
 
 void AddCalibrateCommand(CLI::App& root) {
   auto args = std::make_shared<CalibrateArgs>();
-  CalibrationOptions& c = args->calibration;
+  CalibrationOptions& c = args->options.calibration;
   CLI::App* cmd = root.add_subcommand(
       "calibrate",
       "Estimate each corner's spring stiffness and damper coefficient from a recording "
@@ -194,7 +130,7 @@ void AddCalibrateCommand(CLI::App& root) {
   cmd->add_option("--layout", args->layout,
                   "sensor layout JSON naming the channels and their body positions (m); "
                   "default: channels FL, FR, RL, RR above the wheels");
-  cmd->add_option("--fs", args->identification.recording.sample_rate,
+  cmd->add_option("--fs", args->options.identification.recording.sample_rate,
                   "sampling rate, Hz, for a recording without a time column");
   cmd->add_option("--method", args->method,
                   "SSI method: data (data-driven) or cov (covariance-driven)")
@@ -206,16 +142,16 @@ void AddCalibrateCommand(CLI::App& root) {
                   "(Whittle likelihood, docs/spectral_fit.md §2); modal: the fit to the "
                   "identified modes alone")
       ->capture_default_str();
-  cmd->add_option("--segment", args->spectral.segment_duration,
+  cmd->add_option("--segment", args->options.spectral.segment_duration,
                   "Welch segment of the spectral fit, s")
       ->capture_default_str();
-  AddMassFitOptions(cmd, &args->spectral.masses);
-  cmd->add_flag("!--anti-aliased", args->spectral.aliasing,
+  AddMassFitOptions(cmd, &args->options.spectral.masses);
+  cmd->add_flag("!--anti-aliased", args->options.spectral.aliasing,
                 "the record was low-pass filtered before sampling (a data logger's "
                 "anti-alias filter): the spectral fit does not model content folded "
                 "from above the Nyquist frequency, as it does by default for records "
                 "sampled at instants, like the simulator's");
-  AddInputDelayOptions(cmd, &args->speed, &args->identification);
+  AddInputDelayOptions(cmd, &args->options.speed, &args->options.identification);
   cmd->add_flag("--free-tyres", c.free_tyre_stiffness,
                 "also fit the tyre stiffness of each axle");
   cmd->add_flag("--free-inertias", c.free_inertias,

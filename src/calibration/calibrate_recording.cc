@@ -1,0 +1,126 @@
+#include "suspcal/calibration/calibrate_recording.h"
+
+#include <fmt/format.h>
+
+#include <cmath>
+
+#include "suspcal/error.h"
+#include "suspcal/recording/recording.h"
+#include "suspcal/simulation/road.h"
+
+namespace suspcal {
+namespace {
+
+// The record's cross-spectrum, streamed from the file in the order of `channels`.
+CrossSpectrum FileSpectrum(const std::string& path, const RecordingOptions& recording,
+                           const std::vector<std::string>& channels,
+                           const SpectralCalibrationOptions& spectral) {
+  RecordingOptions reading = recording;
+  reading.channels = channels;
+  const RecordingInfo info = ScanRecording(path, reading);
+  CrossSpectrumEstimator estimator = SpectrumEstimatorFor(
+      static_cast<int>(info.channels.size()), info.sample_rate, spectral);
+  StreamRecording(
+      info, kStreamChunkSamples,
+      [&](const Eigen::Ref<const Eigen::MatrixXd>& chunk) { estimator.Consume(chunk); });
+  if (estimator.segments() < 2) {
+    ThrowBadInput(fmt::format(
+        "{}: {} samples are too few for the spectral fit, which needs two "
+        "half-overlapping segments of {} s; use a longer recording, a shorter "
+        "--segment or --fit modal",
+        path, info.samples, spectral.segment_duration));
+  }
+  return estimator.Result();
+}
+
+// How the wheels are driven: independently standing, by two tracks at speed.
+RoadOptions RoadOf(const RecordingCalibrationOptions& options, const Vehicle& vehicle) {
+  RoadOptions road;
+  road.speed = options.speed;
+  if (road.speed == 0 && options.identification.input_delay_s > 0) {
+    road.speed = vehicle.wheelbase() / options.identification.input_delay_s;
+  }
+  return road;
+}
+
+// The spectral fit's options: its own, with the identification's band and the modal
+// fit's bounds.
+SpectralCalibrationOptions SpectralOptionsOf(const RecordingCalibrationOptions& options) {
+  SpectralCalibrationOptions spectral = options.spectral;
+  spectral.band_low_hz = options.identification.band_low_hz;
+  spectral.band_high_hz = options.identification.band_high_hz;
+  spectral.lower_factor = options.calibration.lower_factor;
+  spectral.upper_factor = options.calibration.upper_factor;
+  return spectral;
+}
+
+}  // namespace
+
+const char* CalibrationFitName(CalibrationFit fit) {
+  return fit == CalibrationFit::kSpectral ? "spectral" : "modal";
+}
+
+bool ParseCalibrationFit(const std::string& name, CalibrationFit* fit) {
+  for (CalibrationFit f : {CalibrationFit::kSpectral, CalibrationFit::kModal}) {
+    if (name == CalibrationFitName(f)) {
+      *fit = f;
+      return true;
+    }
+  }
+  return false;
+}
+
+bool RecordingCalibrationOptions::IsValid(std::string* error) const {
+  auto fail = [error](const std::string& reason) {
+    if (error != nullptr) *error = reason;
+    return false;
+  };
+  if (!calibration.IsValid(error) || !SpectralOptionsOf(*this).IsValid(error)) {
+    return false;
+  }
+  if (fit == CalibrationFit::kModal && spectral.masses == MassFit::kFree) {
+    return fail("--free-masses needs --fit spectral");
+  }
+  if (fit == CalibrationFit::kSpectral &&
+      (calibration.free_tyre_stiffness || calibration.free_inertias)) {
+    return fail(
+        "--free-tyres and --free-inertias need --fit modal: the spectral fit frees the "
+        "springs and dampers only");
+  }
+  return true;
+}
+
+RecordingCalibration CalibrateRecording(const std::string& path, const Vehicle& vehicle,
+                                        const SensorLayout& layout,
+                                        RecordingCalibrationOptions options) {
+  std::string error;
+  if (!options.IsValid(&error)) ThrowBadInput(error);
+  if (!(options.speed >= 0 && std::isfinite(options.speed))) {
+    ThrowBadInput(
+        fmt::format("speed must be a finite speed >= 0 m/s, got {}", options.speed));
+  }
+  options.spectral = SpectralOptionsOf(options);
+  if (options.speed > 0 && options.identification.input_delay_s == 0) {
+    options.identification.input_delay_s = vehicle.wheelbase() / options.speed;
+  }
+  if (options.calibration.identified_shape_std) {
+    options.identification.ssi.shape_jackknife_groups =
+        SsiOptions().shape_jackknife_groups;
+  }
+  options.identification.recording.channels = layout.names();
+  RecordingCalibration out;
+  out.identified = IdentifyRecording(path, options.identification);
+  const SensorLayout ordered = LayoutInChannelOrder(layout, out.identified.recording);
+  out.summary =
+      options.fit == CalibrationFit::kSpectral
+          ? CalibrateModalThenSpectral(
+                vehicle, ordered, out.identified.modes,
+                FileSpectrum(path, options.identification.recording,
+                             out.identified.recording.channels, options.spectral),
+                RoadOf(options, vehicle), options.calibration, options.spectral,
+                &out.note)
+          : Calibrate(vehicle, ordered, out.identified.modes, options.calibration);
+  return out;
+}
+
+}  // namespace suspcal
