@@ -1,19 +1,17 @@
 #!/usr/bin/env bash
-# Set up, build and run the whole test suite: once in Release, once under
-# AddressSanitizer and UndefinedBehaviorSanitizer.
+# Set up, build and run the test suite: the unit and long tests in Release, then the
+# unit tests again under AddressSanitizer and UndefinedBehaviorSanitizer (built with
+# clang, whose sanitized build takes two thirds of g++'s). The Monte Carlo studies are
+# left to scripts/run_studies.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 jobs=$(nproc)
+start=$SECONDS
 scripts/setup.sh build
-(cd build && ctest -j"$jobs" --output-on-failure)
+(cd build && ctest -j"$jobs" --output-on-failure -LE study)
+release=$SECONDS
 # -O1 without NDEBUG: assertions stay on, and the build stays short.
-scripts/setup.sh build-sanitize -DSUSPCAL_SANITIZE=ON -DSUSPCAL_BUILD_BENCHMARKS=OFF \
-  -DCMAKE_CXX_FLAGS_RELEASE=-O1
-# Two numerical studies are left to the Release pass, where they take 12-15 s against
-# 180-200 s here: the spread of sigma over records at speed and the refinement's second
-# start (the code they run is run under the sanitizers by
-# SpectralCalibration.ModelsTheWheelbaseDelayAtSpeed, Cli.CalibrateAtSpeed* and
-# Identification.TheVehicleModelStartsTheRefinementWhereSsiFallsShort). Together they
-# took about 380 of the sanitizer pass's 2000 CPU seconds.
-(cd build-sanitize && ctest -j"$jobs" --output-on-failure \
-  -E 'SigmaAtSpeedIsTheScatterOverRecords|StartsFromTheModelsModesWhenSsiHasNone')
+SUSPCAL_SETUP_PACKAGES="clang libclang-rt-14-dev" scripts/setup.sh build-sanitize -DSUSPCAL_SANITIZE=ON \
+  -DSUSPCAL_BUILD_BENCHMARKS=OFF -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_CXX_FLAGS_RELEASE=-O1
+(cd build-sanitize && ctest -j"$jobs" --output-on-failure -L unit)
+echo "Release pass $((release - start)) s, sanitizer pass $((SECONDS - release)) s"

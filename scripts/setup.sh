@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # Installs the Debian packages suspcal needs (when missing), then configures and builds.
-# Usage: scripts/setup.sh [BUILD_DIR [extra cmake arguments...]]
+# Usage: scripts/setup.sh [BUILD_DIR [extra cmake arguments...]]; SUSPCAL_SETUP_PACKAGES
+# names further packages (clang for the sanitizer build).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 packages=(cmake g++ make libeigen3-dev libceres-dev libsuitesparse-dev libnlopt-cxx-dev
-          libgtest-dev libbenchmark-dev libcli11-dev nlohmann-json3-dev libfmt-dev)
+          libgtest-dev libbenchmark-dev libcli11-dev nlohmann-json3-dev libfmt-dev
+          ${SUSPCAL_SETUP_PACKAGES:-})
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -1,59 +1,83 @@
 find_package(GTest REQUIRED)
-include(GoogleTest)
 
-set(SUSPCAL_TESTS
-  baseline_test
-  calibration_test
-  comfort_test
-  fault_test
-  joint_calibration_test
-  identification_test
-  information_bound_test
-  modal_test
-  model_test
-  monitor_test
-  recording_test
-  road_test
-  simulation_test
-  ssi_test
-  vehicle_test)
-foreach(test IN LISTS SUSPCAL_TESTS)
-  add_executable(${test} ${test}.cc)
-  target_link_libraries(${test} PRIVATE suspcal suspcal_problems GTest::gtest_main
-                        nlohmann_json::nlohmann_json
-                        suspcal_warnings)
-  target_include_directories(${test} PRIVATE ${PROJECT_SOURCE_DIR}/tests ${PROJECT_SOURCE_DIR}/src
-                             ${PROJECT_SOURCE_DIR})
-  if(test STREQUAL identification_test)
-    # The SimulatedRecording tests share one identification of one record (a static in
-    # the fixture): one process for them all computes it once, not three times.
-    gtest_discover_tests(${test} DISCOVERY_TIMEOUT 60 TEST_FILTER "-SimulatedRecording.*")
-    add_test(NAME SimulatedRecording.All COMMAND ${test} --gtest_filter=SimulatedRecording.*)
-  else()
-    gtest_discover_tests(${test} DISCOVERY_TIMEOUT 60)
+# suspcal_add_test(NAME [PRIVATE_CERES] [LONG test...] [STUDY test...] [LINK lib...])
+#
+# NAME.cc as one test program, run by ctest as one process per label so that a file's
+# shared fixtures are built once:
+#   NAME        its unit tests (label unit): fast and focused, run in both passes;
+#   NAME.long   the tests named LONG (label long): whole 10-minute records or several
+#               fits, run in the Release pass only;
+#   NAME.study  the tests named STUDY (label study): Monte Carlo over many records, not
+#               in CI; scripts/run_studies.sh runs them.
+# Test names are gtest patterns ("Suite.Name" or "Suite.*").
+function(suspcal_add_test name)
+  cmake_parse_arguments(PARSE_ARGV 1 arg "PRIVATE_CERES" "" "LONG;STUDY;LINK")
+  add_executable(${name} ${name}.cc)
+  target_link_libraries(${name} PRIVATE suspcal suspcal_problems GTest::gtest_main
+                        nlohmann_json::nlohmann_json suspcal_warnings ${arg_LINK})
+  if(arg_PRIVATE_CERES)
+    # Residuals and fits of the library's private headers, which include Ceres.
+    target_link_libraries(${name} PRIVATE Ceres::ceres)
   endif()
-endforeach()
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests
+                             ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR})
+  set(excluded ${arg_LONG} ${arg_STUDY})
+  list(JOIN excluded ":" excluded)
+  add_test(NAME ${name} COMMAND ${name} --gtest_filter=-${excluded})
+  set_tests_properties(${name} PROPERTIES LABELS unit TIMEOUT 900)
+  foreach(label IN ITEMS LONG STUDY)
+    if(arg_${label})
+      string(TOLOWER ${label} lower)
+      list(JOIN arg_${label} ":" filter)
+      add_test(NAME ${name}.${lower} COMMAND ${name} --gtest_filter=${filter})
+      set_tests_properties(${name}.${lower} PROPERTIES LABELS ${lower} TIMEOUT 1800)
+    endif()
+  endforeach()
+endfunction()
 
-# The residuals of problems/ and what fits them (private headers that include Ceres):
-# the modal and spectral calibrations and the refinement of identified modes.
-foreach(test modal_residual_test spectral_calibration_test modal_refinement_test)
-  add_executable(${test} ${test}.cc)
-  target_link_libraries(${test} PRIVATE suspcal suspcal_problems Ceres::ceres GTest::gtest_main
-                        suspcal_warnings)
-  target_include_directories(${test} PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src
-                             ${PROJECT_SOURCE_DIR}/tests)
-  gtest_discover_tests(${test} DISCOVERY_TIMEOUT 60)
-endforeach()
+suspcal_add_test(baseline_test LONG Fleet.GeneratesCalibrationsAndABaselineAndResumes)
+suspcal_add_test(calibration_test)
+suspcal_add_test(comfort_test)
+suspcal_add_test(fault_test)
+suspcal_add_test(identification_test
+  LONG SimulatedRecording.*
+       Identification.TheVehicleModelStartsTheRefinementWhereSsiFallsShort
+       Identification.TheRefinementStartsFromSsisWeakModes)
+suspcal_add_test(information_bound_test)
+suspcal_add_test(joint_calibration_test)
+suspcal_add_test(modal_test)
+suspcal_add_test(model_test)
+suspcal_add_test(monitor_test
+  LONG MonitorRideBand.SeesAndLocatesAHalfWornDamper MonitorAtSpeed.*
+       Monitor.PointsToTheWornCornerAndEstimatesTheLoss
+  STUDY Monitor.HealthyRecordsFollowTheirChiSquareDistribution)
+suspcal_add_test(recording_test)
+suspcal_add_test(road_test)
+suspcal_add_test(simulation_test)
+suspcal_add_test(ssi_test)
+suspcal_add_test(vehicle_test)
+suspcal_add_test(modal_residual_test PRIVATE_CERES)
+suspcal_add_test(spectral_calibration_test PRIVATE_CERES
+  LONG SpectralCalibration.ModelsTheWheelbaseDelayAtSpeed
+  STUDY SpectralCalibration.SigmaAtSpeedIsTheScatterOverRecords)
+suspcal_add_test(modal_refinement_test PRIVATE_CERES
+  LONG ModalRefinement.StartsFromTheModelsModesWhenSsiHasNone
+       ModalRefinement.TiesTheDelayTermsToTwoTracks
+       ModalRefinement.RefinesTheBodyModesAndRemovesSpuriousOnes
+       ModalRefinement.KeepsARepeatedPairOfDistinctShapes
+       ModalRefinement.DropsAStartModeTheFitMovesOutOfTheBand
+       ModalRefinement.ProjectingTheLinearUnknownsGivesTheSameFit)
 
 if(SUSPCAL_BUILD_APPS)
   # The command line end to end: exit statuses, messages, and no half-written files.
-  add_executable(cli_test cli_test.cc)
-  target_link_libraries(cli_test PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json
-                        suspcal_warnings)
+  suspcal_add_test(cli_test
+    LONG Cli.MonitorTestsARecordingAgainstAReference Cli.IdentifyPrintsModesAndWritesJson
+         Cli.CalibrateAtSpeedFreesTheMassesByDefault
+         Cli.CalibratePrintsTheCornerTableAndWritesJson
+         Cli.FleetBaselineAndCalibrateAgainstIt)
   target_compile_definitions(cli_test PRIVATE SUSPCAL_CLI="$<TARGET_FILE:suspcal_cli>"
                              SUSPCAL_DATA="${PROJECT_SOURCE_DIR}/data")
   add_dependencies(cli_test suspcal_cli)
-  gtest_discover_tests(cli_test DISCOVERY_TIMEOUT 60)
 endif()
 
 # The installed package works with find_package(suspcal). (Not under the sanitizers: the
@@ -64,4 +88,26 @@ add_test(NAME install_consumer
                  -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/install_consumer
                  -DWORK=${CMAKE_CURRENT_BINARY_DIR}/install_consumer_work
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/install_consumer/run.cmake)
+set_tests_properties(install_consumer PROPERTIES LABELS unit)
 endif()
+
+# The stages' layering (cmake/stages.cmake): compiled in the vehicle stage's view, its
+# own and the core's headers are found and a header of the calibration stage above it
+# is not.
+get_target_property(eigen_includes Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
+get_target_property(json_includes nlohmann_json::nlohmann_json INTERFACE_INCLUDE_DIRECTORIES)
+set(vehicle_view ${PROJECT_BINARY_DIR}/stages/vehicle)
+set(view_flags -fsyntax-only -std=c++17 -I${vehicle_view}/include -I${vehicle_view}/src)
+foreach(dir IN LISTS eigen_includes json_includes)
+  if(NOT dir IN_LIST CMAKE_CXX_IMPLICIT_INCLUDE_DIRECTORIES)
+    list(APPEND view_flags -isystem ${dir})
+  endif()
+endforeach()
+foreach(check IN ITEMS own_include upward_include)
+  add_test(NAME layering.${check}
+           COMMAND ${CMAKE_CXX_COMPILER} ${view_flags}
+                   ${CMAKE_CURRENT_SOURCE_DIR}/layering/${check}.cc)
+  set_tests_properties(layering.${check} PROPERTIES LABELS unit)
+endforeach()
+set_tests_properties(layering.upward_include PROPERTIES
+  PASS_REGULAR_EXPRESSION "suspcal/calibration/calibration.h'?:? ?(No such file|file not found)")
