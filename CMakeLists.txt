@@ -86,6 +86,7 @@ suspcal_add_stage(calibration DEPENDS identification simulation SOURCES
   src/calibration/calibration.cc
   src/calibration/information_bound.cc
   src/calibration/spectral_calibration.cc
+  src/calibration/internal/estimates.cc
   src/calibration/internal/modal_residual.cc
   src/calibration/internal/spectral_residual.cc)
 suspcal_add_stage(health DEPENDS calibration SOURCES

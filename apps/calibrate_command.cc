@@ -56,17 +56,17 @@ void Run(CalibrateArgs& args) {
   std::string error;
   if (!options.IsValid(&error)) ThrowBadInput(error);
   if (!args.health.IsValid(&error)) ThrowBadInput(error);
-  const Vehicle vehicle = LoadVehicle(args.vehicle);
+  const Vehicle vehicle = ReadVehicle(args.vehicle);
   // Read the baseline before the long work so that a bad file fails at once.
   std::optional<Baseline> baseline;
   if (!args.baseline.empty()) {
-    baseline = LoadBaseline(args.baseline);
+    baseline = ReadBaseline(args.baseline);
     if (baseline->vehicle != vehicle.name) {
       ThrowBadInput(fmt::format("{} is a baseline of {}, not of {}", args.baseline,
                                 baseline->vehicle, vehicle.name));
     }
   }
-  ApplySpeed(options.speed, &vehicle, &options.identification);
+  ApplySpeed(options.speed_m_s, &vehicle, &options.identification);
   const SensorLayout layout = LayoutOrCorners(args.layout, vehicle);
   RecordingCalibration result =
       CalibrateRecording(args.recording, vehicle, layout, options);
@@ -91,11 +91,11 @@ void Run(CalibrateArgs& args) {
   std::cout << (health.AnyFlagged() ? "Fault flags raised (see the table above).\n"
                                     : "No fault flagged.\n");
   if (!args.output.empty()) {
-    WriteCalibrationJson(args.output, args.recording, calibration, health);
+    WriteCalibration(args.output, args.recording, calibration, health);
     std::cout << "wrote " << args.output << "\n";
   }
   if (!args.fitted_vehicle.empty()) {
-    SaveVehicle(args.fitted_vehicle, calibration.fitted);
+    WriteVehicle(args.fitted_vehicle, calibration.fitted);
     std::cout << "wrote " << args.fitted_vehicle << "\n";
   }
 }
@@ -130,7 +130,7 @@ void AddCalibrateCommand(CLI::App& root) {
   cmd->add_option("--layout", args->layout,
                   "sensor layout JSON naming the channels and their body positions (m); "
                   "default: channels FL, FR, RL, RR above the wheels");
-  cmd->add_option("--fs", args->options.identification.recording.sample_rate,
+  cmd->add_option("--fs", args->options.identification.recording.sample_rate_hz,
                   "sampling rate, Hz, for a recording without a time column");
   cmd->add_option("--method", args->method,
                   "SSI method: data (data-driven) or cov (covariance-driven)")
@@ -142,7 +142,7 @@ void AddCalibrateCommand(CLI::App& root) {
                   "(Whittle likelihood, docs/spectral_fit.md §2); modal: the fit to the "
                   "identified modes alone")
       ->capture_default_str();
-  cmd->add_option("--segment", args->options.spectral.segment_duration,
+  cmd->add_option("--segment", args->options.spectral.segment_s,
                   "Welch segment of the spectral fit, s")
       ->capture_default_str();
   AddMassFitOptions(cmd, &args->options.spectral.masses);
@@ -151,7 +151,7 @@ void AddCalibrateCommand(CLI::App& root) {
                 "anti-alias filter): the spectral fit does not model content folded "
                 "from above the Nyquist frequency, as it does by default for records "
                 "sampled at instants, like the simulator's");
-  AddInputDelayOptions(cmd, &args->options.speed, &args->options.identification);
+  AddInputDelayOptions(cmd, &args->options.speed_m_s, &args->options.identification);
   cmd->add_flag("--free-tyres", c.free_tyre_stiffness,
                 "also fit the tyre stiffness of each axle");
   cmd->add_flag("--free-inertias", c.free_inertias,

@@ -27,10 +27,10 @@ struct BaselineArgs {
 void RunBaseline(const BaselineArgs& args) {
   std::vector<CalibrationRecord> records;
   for (const std::string& path : args.calibrations)
-    records.push_back(ReadCalibrationJson(path));
+    records.push_back(ReadCalibration(path));
   const Baseline baseline = BuildBaseline(records, args.options);
   std::cout << baseline.Report();
-  WriteBaselineJson(args.output, baseline);
+  WriteBaseline(args.output, baseline);
   std::cout << "wrote " << args.output << "\n";
 }
 
@@ -54,11 +54,11 @@ std::string Stem(const std::string& path) {
 }
 
 void RunJoint(const JointArgs& args) {
-  const Vehicle vehicle = LoadVehicle(args.vehicle);
+  const Vehicle vehicle = ReadVehicle(args.vehicle);
   std::vector<CalibrationRecord> records;
   std::vector<std::string> names;
   for (const std::string& path : args.calibrations) {
-    records.push_back(ReadCalibrationJson(path));
+    records.push_back(ReadCalibration(path));
     names.push_back(Stem(path));
     for (size_t k = 0; k + 1 < names.size(); ++k) {
       if (names[k] == names.back()) {
@@ -109,8 +109,8 @@ class ProgressBar {
 };
 
 void RunFleet(FleetArgs& args) {
-  const Vehicle vehicle = LoadVehicle(args.vehicle);
-  if (!args.spread.empty()) args.options.spread = LoadSpread(args.spread);
+  const Vehicle vehicle = ReadVehicle(args.vehicle);
+  if (!args.spread.empty()) args.options.spread = ReadSpread(args.spread);
   args.options.simulation.road = ParseRoad(args.road, std::nullopt);
   const ProgressBar bar;
   const FleetSummary summary =
@@ -156,7 +156,7 @@ void AddFleetCommand(CLI::App& root) {
   cmd->add_option("--spread", args->spread,
                   "spread JSON {\"spring\": 0.05, \"damper\": 0.10, \"mass\": 0.03, "
                   "\"distribution\": \"uniform\"|\"normal\"} (these are the defaults)");
-  cmd->add_option("--duration", o.simulation.duration, "recording length per vehicle, s")
+  cmd->add_option("--duration", o.simulation.duration_s, "recording length per vehicle, s")
       ->capture_default_str();
   cmd->add_option("--road", args->road, "white or iso8608:A..H (15 m/s)")
       ->capture_default_str();

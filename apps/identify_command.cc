@@ -21,7 +21,7 @@ struct IdentifyArgs {
   std::string band = "0.5:20";
   std::string hop_band;  // "" = the default hop band
   IdentificationOptions options;
-  double speed = 0;
+  double speed_m_s = 0;
   std::string output;
   std::string stabilization;
 };
@@ -38,27 +38,27 @@ void Run(IdentifyArgs& args) {
   }
   SensorLayout layout;
   if (!args.layout.empty()) {
-    layout = LoadLayout(args.layout);
+    layout = ReadLayout(args.layout);
     options.recording.channels = layout.names();
   }
   // Load the vehicle before the long work so that a bad file fails at once.
   Vehicle vehicle;
   if (!args.vehicle.empty()) {
-    vehicle = LoadVehicle(args.vehicle);
+    vehicle = ReadVehicle(args.vehicle);
     if (args.layout.empty()) layout = CornerLayout(vehicle);
   }
-  ApplySpeed(args.speed, args.vehicle.empty() ? nullptr : &vehicle, &options);
+  ApplySpeed(args.speed_m_s, args.vehicle.empty() ? nullptr : &vehicle, &options);
   if (!args.vehicle.empty())
     options.model = IdentificationOptions::Model{vehicle, layout};
   IdentificationResult result = IdentifyRecording(args.recording, options);
   if (!args.vehicle.empty()) LabelModes(vehicle, layout, &result);
   std::cout << result.Report();
   if (!args.output.empty()) {
-    WriteIdentificationJson(args.output, result);
+    WriteIdentification(args.output, result);
     std::cout << "wrote " << args.output << "\n";
   }
   if (!args.stabilization.empty()) {
-    WriteStabilizationCsv(args.stabilization, result);
+    WriteStabilization(args.stabilization, result);
     std::cout << "wrote " << args.stabilization << "\n";
   }
 }
@@ -126,7 +126,7 @@ void AddIdentifyCommand(CLI::App& root) {
   cmd->add_option("--layout", args->layout,
                   "sensor layout JSON naming the channels and their body positions (m); "
                   "default: channels FL, FR, RL, RR above the wheels");
-  cmd->add_option("--fs", o.recording.sample_rate,
+  cmd->add_option("--fs", o.recording.sample_rate_hz,
                   "sampling rate, Hz, for a recording without a time column");
   cmd->add_option("--method", args->method,
                   "cov (covariance-driven) or data (data-driven)")
@@ -142,7 +142,7 @@ void AddIdentifyCommand(CLI::App& root) {
          "--block-rows", o.block_rows,
          "block rows i of the Toeplitz matrix; 0 = per band max(fs/(2 f_low), 12)")
       ->capture_default_str();
-  AddInputDelayOptions(cmd, &args->speed, &o);
+  AddInputDelayOptions(cmd, &args->speed_m_s, &o);
   cmd->add_option("--decimate", o.decimation,
                   "decimation factor; 0 = per band the largest keeping fs >= 2.5 f_high")
       ->capture_default_str();

@@ -17,7 +17,7 @@ std::string VehicleOptionHelp() {
 }
 
 SensorLayout LayoutOrCorners(const std::string& layout_path, const Vehicle& vehicle) {
-  return layout_path.empty() ? CornerLayout(vehicle) : LoadLayout(layout_path);
+  return layout_path.empty() ? CornerLayout(vehicle) : ReadLayout(layout_path);
 }
 
 }  // namespace suspcal::apps

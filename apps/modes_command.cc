@@ -51,12 +51,12 @@ void AddModesCommand(CLI::App& root) {
       "of the CG, y left); default: one sensor above each wheel");
   cmd->add_option("-o,--output", args->output, "write the modes as JSON to this file");
   cmd->callback([args] {
-    const Vehicle vehicle = LoadVehicle(args->vehicle);
+    const Vehicle vehicle = ReadVehicle(args->vehicle);
     const SensorLayout layout = LayoutOrCorners(args->layout, vehicle);
     const std::vector<Mode> modes = ComputeModes(vehicle, layout);
     PrintModes(vehicle, layout, modes);
     if (!args->output.empty()) {
-      WriteModesJson(args->output, vehicle.name, layout, modes);
+      WriteModes(args->output, vehicle.name, layout, modes);
       std::cout << "wrote " << args->output << "\n";
     }
   });

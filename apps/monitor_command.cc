@@ -20,8 +20,8 @@ struct MonitorArgs {
   std::string recording;
   std::string layout;
   std::string vehicle;
-  double speed = 0;             // of the tested record, m/s, for the model
-  double reference_speed = -1;  // of the reference, m/s; < 0: the record's
+  double speed_m_s = 0;             // of the tested record, m/s, for the model
+  double reference_speed_m_s = -1;  // of the reference, m/s; < 0: the record's
   MonitorOptions options;
   std::string band = "body";
   std::string location_test = "sensitivity";
@@ -144,7 +144,7 @@ std::string TestReport(const MonitorArgs& args, const MonitorReference& ref,
       "rows from lag {}, order {}, {} covariance):\n"
       "  chi2 = {:.2f} with {} degrees of freedom and {:.1f} for its covariance, "
       "p = {:.3g}; threshold {:.2f} at a false-alarm rate of {:g}: {}\n",
-      args.recording, args.reference, ref.band_low_hz, ref.band_high_hz, ref.sample_rate,
+      args.recording, args.reference, ref.band_low_hz, ref.band_high_hz, ref.sample_rate_hz,
       ref.block_rows, ref.first_lag, ref.subspace.cols(),
       CovarianceMethodName(ref.covariance_method), r.chi2, r.dof, r.covariance_dof,
       r.p_value, r.threshold, r.false_alarm,
@@ -153,7 +153,7 @@ std::string TestReport(const MonitorArgs& args, const MonitorReference& ref,
     out += fmt::format(
         "  The model's shift from the reference's {:g} m/s to the record's {:g} m/s is "
         "taken out (eq. 9.9); without it chi2 = {:.2f}.\n",
-        args.reference_speed < 0 ? args.speed : args.reference_speed, args.speed,
+        args.reference_speed_m_s < 0 ? args.speed_m_s : args.reference_speed_m_s, args.speed_m_s,
         t.unshifted_chi2);
   }
   if (t.location) out += LocationReport(*t.location, r.false_alarm);
@@ -180,25 +180,25 @@ void PrintJoint(const MonitorArgs& args, const MonitorSummary& summary) {
 void Run(MonitorArgs& args, const CLI::App& cmd) {
   args.options = OptionsOf(args, cmd);
   if (!args.layout.empty())
-    args.options.recording.channels = LoadLayout(args.layout).names();
+    args.options.recording.channels = ReadLayout(args.layout).names();
   std::string error;
   if (!args.options.IsValid(&error)) ThrowBadInput(error);
   const LocationTest test = LocationTestOf(args.location_test);
   const AlarmSide side = AlarmSideOf(args.directional);
   const double reference_speed =
-      args.reference_speed < 0 ? args.speed : args.reference_speed;
+      args.reference_speed_m_s < 0 ? args.speed_m_s : args.reference_speed_m_s;
   // Read before any work, so a bad vehicle file is refused at once.
   std::optional<MonitorModel> model;
   if (!args.vehicle.empty()) {
     model.emplace();
-    model->vehicle = LoadVehicle(args.vehicle);
+    model->vehicle = ReadVehicle(args.vehicle);
     model->layout = LayoutOrCorners(args.layout, model->vehicle);
-    model->speed = args.speed;
-    model->reference_speed = reference_speed;
+    model->speed_m_s = args.speed_m_s;
+    model->reference_speed_m_s = reference_speed;
     model->test = test;
     model->side = side;
   }
-  if ((args.speed != 0 || reference_speed != 0) && !model) {
+  if ((args.speed_m_s != 0 || reference_speed != 0) && !model) {
     ThrowBadInput("--speed and --reference-speed are the model's: they need --vehicle");
   }
   if (cmd.count("--orders") > 0 && cmd.count("--order") > 0) {
@@ -227,10 +227,10 @@ void Run(MonitorArgs& args, const CLI::App& cmd) {
     std::cout << TestReport(args, references[t], summary.tests[t]);
   if (summary.tests.size() > 1) {
     PrintJoint(args, summary);
-    if (!args.output.empty()) WriteJointMonitorJson(args.output, summary.joint);
+    if (!args.output.empty()) WriteJointMonitorResult(args.output, summary.joint);
   } else if (!args.output.empty()) {
-    const OrderTest& test = summary.tests[0];
-    WriteMonitorJson(args.output, test.result, test.location ? &*test.location : nullptr);
+    const OrderTest& only = summary.tests[0];
+    WriteMonitorResult(args.output, only.result, only.location ? &*only.location : nullptr);
   }
   if (!args.output.empty()) std::cout << "wrote " << args.output << "\n";
 }
@@ -270,19 +270,19 @@ void AddMonitorCommand(CLI::App& root) {
                   "part's loss only, as calibrate flags) or either (a loss or a gain; "
                   "docs/monitor.md eq. 9.15b)")
       ->capture_default_str();
-  cmd->add_option("--speed", args->speed,
+  cmd->add_option("--speed", args->speed_m_s,
                   "the tested record's speed on the road, m/s, for the model (needs "
                   "--vehicle): its rear wheels follow the front ones' tracks by "
                   "wheelbase / speed; 0 = standing (default)")
       ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--reference-speed", args->reference_speed,
+  cmd->add_option("--reference-speed", args->reference_speed_m_s,
                   "the reference's speed, m/s (default: --speed's); when it differs, "
                   "the model's shift of the residual for the speed change is taken out "
                   "before the test (needs --vehicle; the nominal vehicle's shift leaves "
                   "many false alarms on cars with manufacturing spread: docs/monitor.md "
                   "§4)")
       ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--fs", o.recording.sample_rate,
+  cmd->add_option("--fs", o.recording.sample_rate_hz,
                   "sampling rate, Hz, for recordings without a time column");
   cmd->add_option(
          "--band", args->band,

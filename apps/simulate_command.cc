@@ -22,7 +22,7 @@ struct SimulateArgs {
   std::string layout;
   SimulationOptions options;
   std::string road = "white";
-  std::optional<double> speed;
+  std::optional<double> speed_m_s;
   std::vector<std::string> faults;
   std::string output;
   std::string truth;
@@ -50,13 +50,13 @@ void Run(SimulateArgs& args) {
   SimulationOptions& options = args.options;
   Vehicle vehicle;
   if (!args.problem.empty()) {
-    const problems::ProblemInstance problem = problems::LoadProblemInstance(args.problem);
+    const problems::ProblemInstance problem = problems::ReadProblemInstance(args.problem);
     vehicle = problem.nominal;
     options = problem.simulation;
   } else {
-    vehicle = LoadVehicle(args.vehicle);
+    vehicle = ReadVehicle(args.vehicle);
     const double psd = options.road.white_velocity_psd;  // --road-psd
-    options.road = ParseRoad(args.road, args.speed);
+    options.road = ParseRoad(args.road, args.speed_m_s);
     options.road.white_velocity_psd = psd;
     for (const std::string& text : args.faults)
       options.faults.push_back(ParseFault(text));
@@ -67,8 +67,8 @@ void Run(SimulateArgs& args) {
   const SimulationSummary summary =
       SimulateToCsv(vehicle, layout, options, args.output, args.truth);
   std::cout << fmt::format("Simulated {} on {} road for {:g} s at {:g} Hz", vehicle.name,
-                           DescribeRoad(options.road), options.duration,
-                           options.sample_rate);
+                           DescribeRoad(options.road), options.duration_s,
+                           options.sample_rate_hz);
   for (const Fault& fault : options.faults)
     std::cout << ", fault " << FaultToString(fault);
   std::cout << "\n" << summary.Report(layout);
@@ -103,15 +103,15 @@ void AddSimulateCommand(CLI::App& root) {
   cmd->add_option("--layout", args->layout,
                   "sensor layout JSON (see `suspcal modes --help`); default: one sensor "
                   "above each wheel, channels FL, FR, RL, RR");
-  cmd->add_option("--duration", o.duration, "recording length, s")->capture_default_str();
-  cmd->add_option("--fs", o.sample_rate, "sampling rate, Hz")->capture_default_str();
+  cmd->add_option("--duration", o.duration_s, "recording length, s")->capture_default_str();
+  cmd->add_option("--fs", o.sample_rate_hz, "sampling rate, Hz")->capture_default_str();
   cmd->add_option("--road", args->road,
                   "white (road velocity, each wheel independent at zero speed), "
                   "iso8608:A..H (random profile at speed, rear wheels delayed by "
                   "wheelbase/speed), or bump (50 mm x 0.5 m raised cosine)")
       ->capture_default_str();
   cmd->add_option(
-      "--speed", args->speed,
+      "--speed", args->speed_m_s,
       "vehicle speed, m/s (default: 0 for white, 15 for iso8608, 2.22 = 8 km/h "
       "for bump)");
   cmd->add_option(
@@ -126,7 +126,7 @@ void AddSimulateCommand(CLI::App& root) {
                   "white sensor noise at this signal-to-noise ratio, dB (default: none)");
   cmd->add_option("--seed", o.seed, "seed of the road and noise generators")
       ->capture_default_str();
-  cmd->add_option("--settle", o.settle_time,
+  cmd->add_option("--settle", o.settle_time_s,
                   "time simulated and discarded before recording, s")
       ->capture_default_str();
   cmd->add_option("-o,--output", args->output, "recording CSV to write")->required();

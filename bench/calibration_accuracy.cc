@@ -42,7 +42,7 @@ struct Case {
   std::string vehicle;
   std::string road;  // "white" (standing) or "iso8608:C" (15 m/s)
   std::vector<Fault> faults;
-  double duration = 600;
+  double duration_s = 600;
 
   std::string FaultText() const {
     return faults.empty() ? "healthy" : FaultToString(faults[0]);
@@ -95,11 +95,11 @@ double ShapeScatter(const Eigen::VectorXcd& identified, const Eigen::VectorXcd& 
 }
 
 Outcome RunOnce(const Case& c, std::uint64_t seed) {
-  const Vehicle nominal = LoadVehicle(c.vehicle);
+  const Vehicle nominal = ReadVehicle(c.vehicle);
   const Vehicle truth = ApplyFaults(nominal, c.faults);
   const SensorLayout layout = CornerLayout(nominal);
   SimulationOptions options;
-  options.duration = c.duration;
+  options.duration_s = c.duration_s;
   options.noise_snr_db = 30;
   options.seed = seed;
   options.faults = c.faults;
@@ -127,7 +127,7 @@ Outcome RunOnce(const Case& c, std::uint64_t seed) {
       std::string note;
       s = CalibrateModalThenSpectral(
           nominal, layout, id.modes,
-          RecordSpectrum(y, options.sample_rate, settings.spectral_options), options.road,
+          RecordSpectrum(y, options.sample_rate_hz, settings.spectral_options), options.road,
           settings.calibration, settings.spectral_options, &note);
       if (!note.empty()) ++modal_fallbacks;
     } else {
@@ -347,7 +347,7 @@ void PrintLengthStudy(int seeds) {
       flagged += o.c_flag[0];
     }
     std::printf("| %.0f | %d/%d | %.1f | %.1f | %.1f | %.1f | %.1f | %d/%d |\n",
-                cases[ci].duration, fits, seeds, 100 * c.MeanAbs(), 100 * c.Std(),
+                cases[ci].duration_s, fits, seeds, 100 * c.MeanAbs(), 100 * c.Std(),
                 100 * cs.Median(), 100 * k.MeanAbs(), 100 * k.Std(), flagged, seeds);
   }
   std::printf("\n");
@@ -369,7 +369,7 @@ void PrintBoundStudy(int seeds) {
       "RR "
       "|\n|---|---|---|---|---|---|---|---|\n");
   for (size_t ci = 0; ci < cases.size(); ++ci) {
-    const Vehicle v = LoadVehicle(cases[ci].vehicle);
+    const Vehicle v = ReadVehicle(cases[ci].vehicle);
     InformationBoundOptions bound_options;
     const InformationBound bound = ComputeInformationBound(
         v, CornerLayout(v),
@@ -456,8 +456,8 @@ bool ApplySetting(const std::string& text) {
     return value == "known" || value == "free" || value == "at_speed";
   }
   if (key == "segment") {  // the Welch segment, s
-    settings.spectral_options.segment_duration = std::atof(value.c_str());
-    return settings.spectral_options.segment_duration > 0;
+    settings.spectral_options.segment_s = std::atof(value.c_str());
+    return settings.spectral_options.segment_s > 0;
   }
   if (key == "covariance") {  // sandwich (default) or information
     settings.spectral_options.covariance = value == "information"

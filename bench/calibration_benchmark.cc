@@ -31,12 +31,12 @@ struct Example {
 const Example& TheExample() {
   static const Example example = [] {
     Example e;
-    e.instance = problems::LoadProblemInstance("reference_sedan_FL_damper_50");
+    e.instance = problems::ReadProblemInstance("reference_sedan_FL_damper_50");
     e.layout = CornerLayout(e.instance.nominal);
     e.record = SimulatedRecord(e.instance.nominal, e.layout, e.instance.simulation);
     e.info.path = "benchmark";
     e.info.channels = e.layout.names();
-    e.info.sample_rate = e.instance.simulation.sample_rate;
+    e.info.sample_rate_hz = e.instance.simulation.sample_rate_hz;
     e.info.samples = e.record.cols();
     e.identified = IdentifyData(e.record, e.info, CalibrationIdentificationOptions());
     return e;
@@ -94,7 +94,7 @@ void BM_IdentifyAndCalibrate(benchmark::State& state) {
 }
 
 CrossSpectrum SpectrumOf(const Example& e) {
-  return RecordSpectrum(e.record, e.info.sample_rate, SpectralCalibrationOptions());
+  return RecordSpectrum(e.record, e.info.sample_rate_hz, SpectralCalibrationOptions());
 }
 
 void BM_CrossSpectrum(benchmark::State& state) {

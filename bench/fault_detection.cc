@@ -202,7 +202,6 @@ std::vector<Run> DetectAll(const Vehicle& nominal,
   return runs;
 }
 
-std::string PartName(const Fault& f) { return ParameterName(f.corner, f.part); }
 
 // Right part flagged and no other (healthy: no flag at all).
 bool Correct(const HealthAssessment& h, const std::vector<Fault>& faults) {
@@ -275,7 +274,7 @@ std::vector<RocPoint> MonitorRoc(const std::vector<Run>& tests, bool own_referen
         alarms += alarm;
       } else if (IsQuarterDamperLoss(t.faults)) {
         ++faulty;
-        detected += alarm && l.parts.front().part == PartName(t.faults[0]);
+        detected += alarm && l.parts.front().part == ParameterName(t.faults[0]);
       }
     }
     roc.push_back({alpha, static_cast<double>(alarms) / healthy,
@@ -381,7 +380,7 @@ void PrintDirectionalAlarms(const std::vector<Run>& tests,
       ++tested;
       alarms += t.self_monitor.directional_alarm;
       located += t.self_monitor.directional_alarm && !t.faults.empty() &&
-                 t.self_monitor.points_to == PartName(t.faults[0]);
+                 t.self_monitor.points_to == ParameterName(t.faults[0]);
     }
     const bool healthy = cases[first].empty();
     std::printf("| %s | %d | %d | %s |\n",
@@ -435,7 +434,7 @@ int main(int argc, char** argv) {
     order_options.back().false_alarm =
         JointFalseAlarm(kMonitorFalseAlarm, static_cast<int>(monitor_orders.size()));
   }
-  const Vehicle nominal = LoadVehicle(vehicle_name);
+  const Vehicle nominal = ReadVehicle(vehicle_name);
 
   // The baseline fleet (seed 1, white road standing), without the monitor.
   const std::vector<Run> fleet = DetectAll(
@@ -492,13 +491,13 @@ int main(int argc, char** argv) {
       if (t.tested && t.monitor.alarm) {
         ++alarms;
         located += !t.faults.empty() &&
-                   BestLocation(t.monitor).parts.front().part == PartName(t.faults[0]);
+                   BestLocation(t.monitor).parts.front().part == ParameterName(t.faults[0]);
       }
       if (t.self_tested && t.self_monitor.alarm) {
         ++self_alarms;
         self_located +=
             !t.faults.empty() &&
-            BestLocation(t.self_monitor).parts.front().part == PartName(t.faults[0]);
+            BestLocation(t.self_monitor).parts.front().part == ParameterName(t.faults[0]);
       }
     }
     const bool healthy = cases[first].empty();

@@ -162,7 +162,7 @@ std::map<std::string, Stats> RunSeeds(const Vehicle& vehicle, SimulationOptions 
 // Signed mean errors on long, nearly noise-free records: what remains is bias. One band
 // (the default) and two bands split at 5 Hz.
 int LongRecordBias() {
-  const Vehicle vehicle = LoadVehicle("reference");
+  const Vehicle vehicle = ReadVehicle("reference");
   std::printf(
       "| analysis | mode | found of 3 | mean signed f error %% | mean signed zeta "
       "error %% |\n|---|---|---|---|---|\n");
@@ -173,7 +173,7 @@ int LongRecordBias() {
     std::map<std::string, Stats> stats;
     for (int seed = 1; seed <= 3; ++seed) {
       SimulationOptions options;
-      options.duration = 6000;
+      options.duration_s = 6000;
       options.noise_snr_db = 100;
       options.seed = seed;
       for (const auto& [label, sample] : RunOnce(vehicle, options, identification)) {
@@ -202,7 +202,7 @@ int DelayStudy(int seeds) {
       "mean abs f error %% | mean signed zeta error %% | mean abs zeta error %% "
       "|\n|---|---|---|---|---|---|---|---|---|\n");
   for (const char* name : {"reference", "midsize_suv"}) {
-    const Vehicle vehicle = LoadVehicle(name);
+    const Vehicle vehicle = ReadVehicle(name);
     for (SsiMethod method : {SsiMethod::kCovariance, SsiMethod::kData}) {
       for (bool skip : {false, true}) {
         SimulationOptions options;
@@ -243,11 +243,11 @@ std::vector<IdentifiedMode> InformationBound(const Vehicle& vehicle, double dura
   SimulationOptions options;
   options.noise_snr_db = 30;
   options.seed = 999;
-  options.duration = 20 * duration;
+  options.duration_s = 20 * duration;
   const Eigen::MatrixXd y = SimulatedRecord(vehicle, layout, options);
   const ModalRefinementOptions refinement;
   CrossSpectrumEstimator estimator =
-      RefinementSpectrumEstimator(layout.size(), options.sample_rate,
+      RefinementSpectrumEstimator(layout.size(), options.sample_rate_hz,
                                   IdentificationOptions().band_low_hz, refinement);
   estimator.Consume(y);
   std::vector<IdentifiedMode> modes;
@@ -297,7 +297,7 @@ int RefinementStudy(int seeds) {
       "mean sigma zeta / zeta %% | single-mode bound zeta %% |\n"
       "|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const char* name : {"reference", "midsize_suv"}) {
-    const Vehicle vehicle = LoadVehicle(name);
+    const Vehicle vehicle = ReadVehicle(name);
     const SensorLayout layout = CornerLayout(vehicle);
     const std::vector<Mode> truth = ComputeModes(vehicle, layout);
     std::map<std::string, Stats> ssi, ml;
@@ -409,12 +409,12 @@ int SigmaStudy(int seeds, const std::string& variant, double duration) {
   const char* labels[] = {"bounce", "pitch", "roll"};
   int converged_fits = 0, fits = 0;
   for (const char* name : {"reference", "midsize_suv"}) {
-    const Vehicle vehicle = LoadVehicle(name);
+    const Vehicle vehicle = ReadVehicle(name);
     for (bool spread : {false, true}) {
       SimulationOptions options;
       options.road = ParseRoad("iso8608:C", 15.0);
       options.noise_snr_db = 30;
-      options.duration = duration;
+      options.duration_s = duration;
       IdentificationOptions identification;
       identification.input_delay_s = InputDelay(options.road, vehicle.wheelbase());
       identification.refine_hops = false;
@@ -476,7 +476,7 @@ int HopStudy(int seeds) {
   PrintHeader("vehicle / FL damper / hop band",
               "runs whose hop fit started from the model");
   for (const char* name : {"reference", "midsize_suv"}) {
-    const Vehicle vehicle = LoadVehicle(name);
+    const Vehicle vehicle = ReadVehicle(name);
     for (double reduction : {0.0, 0.5}) {
       SimulationOptions options;
       if (reduction > 0) options.faults = {{Corner::kFL, Part::kDamper, reduction}};
@@ -559,12 +559,12 @@ void CheckAgainstRecord(const Vehicle& vehicle, const SensorLayout& layout,
                         const RoadOptions& road, const CrossSpectrum& expected) {
   SimulationOptions simulation;
   simulation.road = road;
-  simulation.sample_rate = expected.sample_rate;
+  simulation.sample_rate_hz = expected.sample_rate_hz;
   simulation.noise_snr_db = 30;
   simulation.seed = 1;
   const Eigen::MatrixXd y = SimulatedRecord(vehicle, layout, simulation);
   CrossSpectrumEstimator estimator = RefinementSpectrumEstimator(
-      layout.size(), simulation.sample_rate, 0.5, ModalRefinementOptions());
+      layout.size(), simulation.sample_rate_hz, 0.5, ModalRefinementOptions());
   estimator.Consume(y);
   const CrossSpectrum record = estimator.Result();
   double trace = 0, weakest = 0;
@@ -577,7 +577,7 @@ void CheckAgainstRecord(const Vehicle& vehicle, const SensorLayout& layout,
     weakest += (v.dot(record.matrices[k] * v)).real() / eig.eigenvalues()(0) / bins;
   }
   std::printf("| %s | %s | %.3f | %.3f |\n", vehicle.name.c_str(),
-              road.speed > 0 ? "ISO C, 15 m/s" : "white, standing", trace, weakest);
+              road.speed_m_s > 0 ? "ISO C, 15 m/s" : "white, standing", trace, weakest);
 }
 
 struct LimitVariant {
@@ -666,7 +666,7 @@ int ExpectedSpectrumStudy() {
       "|---|---|---|---|---|---|---|---|---|---|\n");
   std::vector<std::function<void()>> checks;
   for (const char* name : {"reference", "midsize_suv"}) {
-    const Vehicle vehicle = LoadVehicle(name);
+    const Vehicle vehicle = ReadVehicle(name);
     const SensorLayout layout = CornerLayout(vehicle);
     const std::vector<Mode> truth = ComputeModes(vehicle, layout);
     for (bool at_speed : {false, true}) {
@@ -708,7 +708,7 @@ int SpreadLimitStudy() {
       "|---|---|---|---|---|---|---|---|---|\n");
   const RoadOptions road = ParseRoad("iso8608:C", 15.0);
   for (const char* name : {"midsize_suv", "reference"}) {
-    const Vehicle nominal = LoadVehicle(name);
+    const Vehicle nominal = ReadVehicle(name);
     const SensorLayout layout = CornerLayout(nominal);
     for (int seed = 1; seed <= 3; ++seed) {
       const Vehicle car = SampleVehicle(nominal, ManufacturingSpread(), 1, seed);
@@ -753,7 +753,7 @@ int main(int argc, char** argv) {
   std::printf("### Accuracy over %d seeds per case (10 min, 100 Hz, 30 dB)\n\n", seeds);
   PrintHeader("vehicle / road / FL damper", "runs refined from the model");
   for (const char* name : {"reference", "midsize_suv"}) {
-    const Vehicle vehicle = LoadVehicle(name);
+    const Vehicle vehicle = ReadVehicle(name);
     for (const char* road : {"white", "iso8608:C"}) {
       for (double reduction : {0.0, 0.25, 0.5, 0.8}) {
         SimulationOptions options;
@@ -783,7 +783,7 @@ int LengthStudy(int seeds) {
       "| duration [s] | bounce found | bounce mean abs zeta error %% | bounce std "
       "zeta / zeta %% | single-mode bound CoV(zeta) %% | roll found | roll mean abs zeta "
       "error %% |\n|---|---|---|---|---|---|---|\n");
-  const Vehicle reference = LoadVehicle("reference");
+  const Vehicle reference = ReadVehicle("reference");
   const Mode bounce = ComputeModes(reference, CornerLayout(reference))[0];
   for (double duration : {60.0, 120.0, 300.0, 600.0, 1200.0}) {
     Stats b, r;
@@ -791,7 +791,7 @@ int LengthStudy(int seeds) {
       SimulationOptions options;
       options.noise_snr_db = 30;
       options.seed = 1000 + seed;
-      options.duration = duration;
+      options.duration_s = duration;
       const auto found = RunOnce(reference, options);
       ++b.runs;
       ++r.runs;

@@ -21,7 +21,7 @@ namespace {
 
 const Eigen::MatrixXd& Record() {
   static const Eigen::MatrixXd data = [] {
-    const suspcal::Vehicle v = suspcal::LoadVehicle("reference");
+    const suspcal::Vehicle v = suspcal::ReadVehicle("reference");
     suspcal::SimulationOptions options;
     options.noise_snr_db = 30;
     return suspcal::SimulatedRecord(v, suspcal::CornerLayout(v), options);
@@ -157,7 +157,7 @@ void Identify(benchmark::State& state, double split_hz, bool refine,
   suspcal::RecordingInfo info;
   info.path = "benchmark";
   info.channels = {"FL", "FR", "RL", "RR"};
-  info.sample_rate = 100;
+  info.sample_rate_hz = 100;
   info.samples = y.cols();
   suspcal::IdentificationOptions options;
   options.split_hz = split_hz;

@@ -30,7 +30,7 @@ std::string Percent(const std::array<double, kNumCorners>& values) {
 }
 
 void PrintVehicle(const std::string& name, double duration) {
-  const Vehicle vehicle = LoadVehicle(name);
+  const Vehicle vehicle = ReadVehicle(name);
   const SensorLayout layout = CornerLayout(vehicle);
   fmt::print("\n### {} ({:g} s, 100 Hz, 30 dB)\n\n", name, duration);
   fmt::print(
@@ -42,7 +42,7 @@ void PrintVehicle(const std::string& name, double duration) {
     for (auto [low, high] : {std::pair{0.5, 20.0}, {0.5, 4.0}, {0.0, 50.0}}) {
       for (bool unknown : {false, true}) {
         InformationBoundOptions options;
-        options.duration = duration;
+        options.duration_s = duration;
         options.band_low_hz = low;
         options.band_high_hz = high;
         options.unknown_input_correlation = unknown;

@@ -38,7 +38,7 @@ std::vector<FleetMember> ReadFleet(const std::string& dir) {
     FleetMember m;
     m.truth = ParseVehicleJson(truth["vehicle"].dump(), stem + ".truth.json");
     m.healthy = truth["faults"].empty();
-    m.record = ReadCalibrationJson(stem + ".calibration.json");
+    m.record = ReadCalibration(stem + ".calibration.json");
     fleet.push_back(std::move(m));
   }
   return fleet;
@@ -74,7 +74,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "usage: joint_fleet DIR VEHICLE [REPEATS=3]\n");
     return 2;
   }
-  const Vehicle nominal = LoadVehicle(argv[2]);
+  const Vehicle nominal = ReadVehicle(argv[2]);
   const int repeats = argc > 3 ? std::atoi(argv[3]) : 3;
   const std::vector<FleetMember> fleet = ReadFleet(argv[1]);
   std::vector<CalibrationRecord> records;

@@ -52,22 +52,12 @@ double record_seconds = 600;       // every record's duration, s; set before any
 constexpr int kDraws = 2000;       // Monte Carlo draws of the residual per record
 constexpr int kHealthyFactor = 4;  // healthy records per faulty case's
 
-// Standard normal quantile by bisection on erfc (the bench needs two of them).
-double NormalQuantile(double p) {
-  double lo = -10, hi = 10;
-  for (int k = 0; k < 100; ++k) {
-    const double mid = 0.5 * (lo + hi);
-    (0.5 * std::erfc(-mid / std::sqrt(2.0)) < p ? lo : hi) = mid;
-  }
-  return 0.5 * (lo + hi);
-}
-
 double NormalCdf(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
 
 // The noncentrality at which the Neyman-Pearson test of μ against 0 reaches the goal at
 // the false-alarm rate: (z_{1-α} + z_goal)² (eq. 9.12).
 double BoundNoncentralityForGoal() {
-  const double z = NormalQuantile(1 - kFalseAlarm) + NormalQuantile(kGoal);
+  const double z = internal::UpperNormalQuantile(kFalseAlarm) + internal::UpperNormalQuantile(1 - kGoal);
   return z * z;
 }
 
@@ -310,13 +300,13 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  const Vehicle nominal = LoadVehicle("reference");
+  const Vehicle nominal = ReadVehicle("reference");
   const SensorLayout layout = CornerLayout(nominal);
   const RoadOptions road = speed > 0 ? ParseRoad("iso8608:C", speed) : RoadOptions();
 
   SimulationOptions options;
   options.noise_snr_db = 30;
-  options.duration = record_seconds;
+  options.duration_s = record_seconds;
   // The healthy case has more records, for its false alarms.
   const int healthy_records = kHealthyFactor * seeds;
   std::vector<MonitorReference> references(healthy_records);
@@ -343,14 +333,14 @@ int main(int argc, char** argv) {
   const Eigen::MatrixXd healthy_projector =
       internal::ModelProjector(nominal, layout, road, references[0], monitor.order);
   InformationBoundOptions bound_options;
-  bound_options.duration = record_seconds;
+  bound_options.duration_s = record_seconds;
   bound_options.band_low_hz = monitor.band_low_hz;
   bound_options.band_high_hz = monitor.band_high_hz;
   bound_options.unknown_input_correlation = true;
   const Eigen::MatrixXd information =
       ComputeInformationBound(nominal, layout, road, bound_options).covariance.inverse();
   const double bound_lambda = BoundNoncentralityForGoal();
-  const double z_alarm = NormalQuantile(1 - kFalseAlarm);
+  const double z_alarm = internal::UpperNormalQuantile(kFalseAlarm);
 
   fmt::print(
       "{} band (order {}, {} null vectors, {} block rows, {} blocks, {} covariance), "

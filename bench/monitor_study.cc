@@ -62,7 +62,7 @@ double record_seconds = 600;
 SimulationOptions StudyRecord(std::uint64_t seed) {
   SimulationOptions options;
   options.noise_snr_db = 30;
-  options.duration = record_seconds;
+  options.duration_s = record_seconds;
   options.seed = seed;
   return options;
 }
@@ -79,7 +79,7 @@ Outcome RunOnce(const MonitorReference& reference, const ChangeModel& model,
                 const Eigen::VectorXd* shift, const MonitorOptions& monitor,
                 const std::string& road, double speed, const std::vector<Fault>& faults,
                 std::uint64_t seed) {
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   const SensorLayout layout = CornerLayout(v);
   SimulationOptions options = StudyRecord(seed);
   options.faults = faults;
@@ -94,7 +94,6 @@ Outcome RunOnce(const MonitorReference& reference, const ChangeModel& model,
   return out;
 }
 
-std::string PartOf(const Fault& f) { return ParameterName(f.corner, f.part); }
 
 // How close the model's subspace (eq. 9.6) is to the reference's: the squared cosines of
 // their principal angles, and the largest share of P in a null vector.
@@ -252,7 +251,7 @@ double ReferenceTermRatio(const MonitorReference& reference, const Vehicle& exac
 // its own (seed 3000 + k): the references' errors are then independent, as eq. 9.5
 // assumes, while against the one reference of the table they are one shared draw.
 void PrintIndependentReferences(const MonitorOptions& monitor, int seeds) {
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   const SensorLayout layout = CornerLayout(v);
   std::vector<MonitorResult> tests(seeds);
   std::vector<double> test_shares(seeds), reference_ratio(seeds);
@@ -283,7 +282,7 @@ void PrintIndependentReferences(const MonitorOptions& monitor, int seeds) {
 // model, from the car's own (its true parts) and from the car's calibration of its
 // reference record (monitor --vehicle with calibrate --write-vehicle's file).
 void PrintSpreadCarsAtSpeed(const MonitorOptions& monitor, int cars) {
-  const Vehicle nominal = LoadVehicle("reference");
+  const Vehicle nominal = ReadVehicle("reference");
   const SensorLayout layout = CornerLayout(nominal);
   // Per car: raw, with the nominal model's shift, with its own, with its calibrated
   // model's; the threshold.
@@ -352,7 +351,7 @@ int main(int argc, char** argv) {
   const int seeds = std::max(5, std::atoi(argc > 1 ? argv[1] : "40"));
   const MonitorOptions monitor = StudyOptions(argc, argv);
   if (argc > 7) record_seconds = std::atof(argv[7]);
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   const SensorLayout layout = CornerLayout(v);
   const SimulationOptions ref_options = StudyRecord(1);
   const Eigen::MatrixXd y = SimulatedRecord(v, layout, ref_options);
@@ -373,7 +372,7 @@ int main(int argc, char** argv) {
 
   struct Case {
     std::string road;
-    double speed;  // m/s
+    double speed_m_s;  // m/s
     std::vector<Fault> faults;
     std::string name;
     bool shifted = false;  // the model's speed shift taken out
@@ -405,9 +404,9 @@ int main(int argc, char** argv) {
   std::vector<Outcome> results(cases.size() * seeds);
   internal::ParallelFor(static_cast<int>(results.size()), [&](int k) {
     const Case& c = cases[k / seeds];
-    results[k] = c.shifted ? RunOnce(reference, models.at(c.speed), &shifts.at(c.speed),
-                                     monitor, c.road, c.speed, c.faults, 100 + k % seeds)
-                           : RunOnce(reference, model, nullptr, monitor, c.road, c.speed,
+    results[k] = c.shifted ? RunOnce(reference, models.at(c.speed_m_s), &shifts.at(c.speed_m_s),
+                                     monitor, c.road, c.speed_m_s, c.faults, 100 + k % seeds)
+                           : RunOnce(reference, model, nullptr, monitor, c.road, c.speed_m_s,
                                      c.faults, 100 + k % seeds);
   });
 
@@ -429,7 +428,7 @@ int main(int argc, char** argv) {
     std::vector<double> p, change, nus, min_max_change, separability;
     auto changed = [&](const std::string& name) {
       return std::any_of(cases[c].faults.begin(), cases[c].faults.end(),
-                         [&](const Fault& f) { return PartOf(f) == name; });
+                         [&](const Fault& f) { return ParameterName(f) == name; });
     };
     for (int s = 0; s < seeds; ++s) {
       const Outcome& o = results[c * seeds + s];
@@ -437,7 +436,7 @@ int main(int argc, char** argv) {
       p.push_back(o.test.p_value);
       nus.push_back(o.test.covariance_dof);
       if (cases[c].faults.empty()) continue;
-      const std::string part = PartOf(cases[c].faults[0]);
+      const std::string part = ParameterName(cases[c].faults[0]);
       // The test's alarms (eq. 9.5), located by the part that explains the residual
       // best.
       located += o.test.alarm && changed(o.location.parts.front().part);

@@ -6,7 +6,7 @@
 namespace {
 
 void BM_SimulateTenMinutes(benchmark::State& state) {
-  const suspcal::Vehicle vehicle = suspcal::LoadVehicle("reference");
+  const suspcal::Vehicle vehicle = suspcal::ReadVehicle("reference");
   const suspcal::SensorLayout layout = suspcal::CornerLayout(vehicle);
   suspcal::SimulationOptions options;
   options.noise_snr_db = 30;

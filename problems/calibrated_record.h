@@ -25,7 +25,7 @@ inline CalibrationSummary CalibrateRecord(
   const IdentificationResult id =
       IdentifyData(data, info, CalibrationIdentificationOptions());
   return CalibrateModalThenSpectral(nominal, layout, id.modes,
-                                    RecordSpectrum(data, info.sample_rate, spectral),
+                                    RecordSpectrum(data, info.sample_rate_hz, spectral),
                                     road, CalibrationOptions(), spectral);
 }
 

@@ -60,12 +60,12 @@ ProblemInstance ParseInstance(const std::string& text, const std::string& source
   ProblemInstance p;
   p.name = text_field("name");
   p.description = text_field("description");
-  p.nominal = LoadVehicle(text_field("vehicle"));
+  p.nominal = ReadVehicle(text_field("vehicle"));
   SimulationOptions& s = p.simulation;
   s.road = ParseRoad(text_field("road"),
                      internal::RequireFinite(doc, "speed_m_s", "", source));
-  s.duration = internal::RequirePositive(doc, "duration_s", "", source);
-  s.sample_rate = internal::RequirePositive(doc, "sample_rate_hz", "", source);
+  s.duration_s = internal::RequirePositive(doc, "duration_s", "", source);
+  s.sample_rate_hz = internal::RequirePositive(doc, "sample_rate_hz", "", source);
   s.noise_snr_db = internal::RequireFinite(doc, "snr_db", "", source);
   if (!doc.contains("seed") || !doc["seed"].is_number_unsigned()) {
     ThrowBadInput(fmt::format("{}: seed must be a non-negative integer", source));
@@ -90,7 +90,7 @@ ProblemInstance ParseInstance(const std::string& text, const std::string& source
 
 }  // namespace
 
-ProblemInstance LoadProblemInstance(const std::string& name) {
+ProblemInstance ReadProblemInstance(const std::string& name) {
   for (const internal::EmbeddedFile& file : internal::ProblemInstanceFiles()) {
     if (name == file.name) {
       ProblemInstance p =

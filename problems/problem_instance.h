@@ -22,7 +22,7 @@ struct ProblemInstance {
 
 // The instance called `name`. Throws Error (bad input) for an unknown name, and for a
 // malformed file or one whose "truth" disagrees with its vehicle and faults.
-ProblemInstance LoadProblemInstance(const std::string& name);
+ProblemInstance ReadProblemInstance(const std::string& name);
 
 std::vector<std::string> ProblemInstanceNames();
 

@@ -213,15 +213,15 @@ TEST(Baseline, JsonRoundTripsAndBadFilesAreRefusedByName) {
   const std::string dir = ::testing::TempDir() + "/suspcal_baseline_test";
   std::filesystem::create_directories(dir);
   const Baseline b = BuildBaseline(Fleet(100, 0.05, 0.04, 6), BaselineOptions());
-  WriteBaselineJson(dir + "/b.json", b);
-  const Baseline back = LoadBaseline(dir + "/b.json");
+  WriteBaseline(dir + "/b.json", b);
+  const Baseline back = ReadBaseline(dir + "/b.json");
   EXPECT_EQ(back.vehicle, b.vehicle);
   EXPECT_DOUBLE_EQ(back.z_threshold, b.z_threshold);
   EXPECT_DOUBLE_EQ(back.springs[3].part_spread, b.springs[3].part_spread);
   std::ofstream(dir + "/calib.json")
       << R"({"vehicle": "reference_sedan", "corners": {"FL": {}}})";
   try {
-    ReadCalibrationJson(dir + "/calib.json");
+    ReadCalibration(dir + "/calib.json");
     FAIL() << "expected an error";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("calib.json"), std::string::npos) << e.what();
@@ -238,7 +238,7 @@ TEST(Baseline, JsonRoundTripsAndBadFilesAreRefusedByName) {
       << R"(}, "parameters": [{"name": "FL.spring_stiffness"}, )"
       << R"({"name": "FL.damper_coefficient"}], "correlation": [[1, 0.2], [0.2]]})";
   try {
-    ReadCalibrationJson(dir + "/corr.json");
+    ReadCalibration(dir + "/corr.json");
     FAIL() << "expected an error";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("corr.json: correlation[1]"), std::string::npos)
@@ -247,7 +247,7 @@ TEST(Baseline, JsonRoundTripsAndBadFilesAreRefusedByName) {
 }
 
 TEST(Fleet, SampledVehiclesStayWithinTheSpreadAndAreDeterministic) {
-  const Vehicle nominal = LoadVehicle("reference");
+  const Vehicle nominal = ReadVehicle("reference");
   const ManufacturingSpread spread;
   for (int index = 1; index <= 50; ++index) {
     const Vehicle v = SampleVehicle(nominal, spread, 7, index);
@@ -271,10 +271,10 @@ TEST(Fleet, SampledVehiclesStayWithinTheSpreadAndAreDeterministic) {
 TEST(Fleet, GeneratesCalibrationsAndABaselineAndResumes) {
   const std::string dir = ::testing::TempDir() + "/suspcal_fleet_test";
   std::filesystem::remove_all(dir);
-  const Vehicle nominal = LoadVehicle("reference");
+  const Vehicle nominal = ReadVehicle("reference");
   FleetOptions options;
   options.count = 14;
-  options.simulation.duration = 300;
+  options.simulation.duration_s = 300;
   options.simulation.noise_snr_db = 30;
   options.baseline.false_alarm = 0.1;
   int calls = 0;

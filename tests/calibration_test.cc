@@ -50,7 +50,7 @@ void ExpectCornersNear(const CalibrationSummary& s, const Vehicle& truth,
 }
 
 TEST(Calibration, ReachesTheTruthFromNominalAndFarStarts) {
-  const Vehicle nominal = LoadVehicle("reference");
+  const Vehicle nominal = ReadVehicle("reference");
   const Vehicle truth =
       ApplyFaults(nominal, {ParseFault("FL:damper:0.5"), ParseFault("RR:spring:0.2")});
   for (double start : {1.0, 0.4, 2.5}) {
@@ -78,7 +78,7 @@ double WorstCornerError(const CalibrationSummary& s, const Vehicle& truth) {
 }
 
 TEST(Calibration, WeighsEachShapeByItsIdentifiedSigma) {
-  const Vehicle nominal = LoadVehicle("reference");
+  const Vehicle nominal = ReadVehicle("reference");
   const Vehicle truth = ApplyFaults(nominal, {ParseFault("FL:damper:0.5")});
   std::vector<IdentifiedMode> modes = ExactModes(truth);
   for (IdentifiedMode& m : modes) m.shape_std = 0.01;
@@ -99,7 +99,7 @@ TEST(Calibration, WeighsEachShapeByItsIdentifiedSigma) {
 }
 
 TEST(Calibration, GlobalStartsFindTheTruthOfTheSuv) {
-  const Vehicle nominal = LoadVehicle("midsize_suv");
+  const Vehicle nominal = ReadVehicle("midsize_suv");
   const Vehicle truth =
       ApplyFaults(nominal, {ParseFault("RL:damper:0.8"), ParseFault("FR:spring:0.2")});
   const CalibrationSummary s =
@@ -109,7 +109,7 @@ TEST(Calibration, GlobalStartsFindTheTruthOfTheSuv) {
 }
 
 TEST(Calibration, DoesNotConfuseAMirroredFaultPair) {
-  const Vehicle nominal = LoadVehicle("reference");
+  const Vehicle nominal = ReadVehicle("reference");
   for (Corner faulty : {Corner::kFL, Corner::kFR}) {
     const Vehicle truth = ApplyFaults(nominal, {{faulty, Part::kDamper, 0.5}});
     const CalibrationSummary s = Calibrate(nominal, CornerLayout(nominal),
@@ -124,7 +124,7 @@ TEST(Calibration, DoesNotConfuseAMirroredFaultPair) {
 TEST(Calibration, ReportsTheMirrorAmbiguityWhenShapesCarryNoInformation) {
   // Frequencies and damping ratios alone cannot tell left from right (METHOD_NOTES §2):
   // with shapes given no weight the mirrored fault fits as well.
-  const Vehicle nominal = LoadVehicle("reference");
+  const Vehicle nominal = ReadVehicle("reference");
   const Vehicle truth = ApplyFaults(nominal, {ParseFault("FL:damper:0.5")});
   CalibrationOptions options;
   options.shape_std = 1e6;
@@ -136,7 +136,7 @@ TEST(Calibration, ReportsTheMirrorAmbiguityWhenShapesCarryNoInformation) {
 
 TEST(Calibration, ReportsAValueTheDataCannotDetermine) {
   // Body modes only, with the tyre stiffness freed: the body modes barely depend on it.
-  const Vehicle nominal = LoadVehicle("reference");
+  const Vehicle nominal = ReadVehicle("reference");
   std::vector<IdentifiedMode> body = ExactModes(nominal);
   body.resize(3);
   CalibrationOptions options;
@@ -149,7 +149,7 @@ TEST(Calibration, ReportsAValueTheDataCannotDetermine) {
 }
 
 TEST(Calibration, RefusesWhenNoBodyModePairs) {
-  const Vehicle nominal = LoadVehicle("reference");
+  const Vehicle nominal = ReadVehicle("reference");
   std::vector<IdentifiedMode> hops = ExactModes(nominal);
   hops.erase(hops.begin(), hops.begin() + 3);
   try {
@@ -162,7 +162,7 @@ TEST(Calibration, RefusesWhenNoBodyModePairs) {
 }
 
 TEST(Calibration, RefusesTooFewResidualsAndBadOptions) {
-  const Vehicle nominal = LoadVehicle("reference");
+  const Vehicle nominal = ReadVehicle("reference");
   std::vector<IdentifiedMode> one = ExactModes(nominal);
   one.resize(1);
   CalibrationOptions options;
@@ -186,7 +186,7 @@ TEST(Calibration, RefusesTooFewResidualsAndBadOptions) {
 }
 
 TEST(Health, FlagsTheWornDamperAndNothingElse) {
-  const Vehicle nominal = LoadVehicle("reference");
+  const Vehicle nominal = ReadVehicle("reference");
   const Vehicle truth = ApplyFaults(nominal, {ParseFault("RL:damper:0.5")});
   const CalibrationSummary s =
       Calibrate(nominal, CornerLayout(nominal), ExactModes(truth), CalibrationOptions());
@@ -210,7 +210,7 @@ TEST(Health, NeedsBothSignificanceAndTheMinimumLoss) {
       s.parameters.push_back(p);
     }
   }
-  Vehicle reference = LoadVehicle("reference");
+  Vehicle reference = ReadVehicle("reference");
   for (Corner c : kAllCorners) {
     reference.corner(c).damper_coefficient = 1000;
     reference.corner(c).spring_stiffness = 1000;
@@ -233,7 +233,7 @@ TEST(Health, NeedsBothSignificanceAndTheMinimumLoss) {
 TEST(Calibration, FindsTheWornDamperOnSimulatedRecords) {
   for (const char* name :
        {"reference_sedan_FL_damper_50", "reference_sedan_FR_damper_50"}) {
-    const problems::ProblemInstance p = problems::LoadProblemInstance(name);
+    const problems::ProblemInstance p = problems::ReadProblemInstance(name);
     const SensorLayout layout = CornerLayout(p.nominal);
     const Eigen::MatrixXd y = SimulatedRecord(p.nominal, layout, p.simulation);
     const RecordingInfo info = SimulatedRecordInfo(layout, p.simulation, y, name);
@@ -256,11 +256,11 @@ TEST(Calibration, FindsTheWornDamperOnSimulatedRecords) {
 TEST(ProblemInstance, TruthAgreesWithTheVehicleAndFaults) {
   ASSERT_GE(problems::ProblemInstanceNames().size(), 6u);
   for (const std::string& name : problems::ProblemInstanceNames()) {
-    const problems::ProblemInstance p = problems::LoadProblemInstance(name);
+    const problems::ProblemInstance p = problems::ReadProblemInstance(name);
     EXPECT_EQ(p.name, name);
     EXPECT_TRUE(p.truth.IsValid(nullptr));
   }
-  EXPECT_THROW(problems::LoadProblemInstance("no_such_instance"), Error);
+  EXPECT_THROW(problems::ReadProblemInstance("no_such_instance"), Error);
 }
 
 }  // namespace

@@ -25,7 +25,7 @@ TEST(Fault, RefusesMalformedText) {
 }
 
 TEST(Fault, ApplyScalesTheRightPart) {
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   const Vehicle f =
       ApplyFaults(v, {ParseFault("FL:damper:0.5"), ParseFault("RR:spring:0.2")});
   EXPECT_DOUBLE_EQ(f.corner(Corner::kFL).damper_coefficient, 645);

@@ -27,7 +27,7 @@ class SimulatedRecording : public ::testing::Test {
     options.noise_snr_db = 30;
     options.seed = 11;
     options.faults = {ParseFault("FL:damper:0.5")};
-    const Vehicle v = LoadVehicle("reference");
+    const Vehicle v = ReadVehicle("reference");
     SimulateToCsv(v, CornerLayout(v), options, path_, "");
     truth_ = ComputeModes(ApplyFaults(v, options.faults), CornerLayout(v));
   }
@@ -36,7 +36,7 @@ class SimulatedRecording : public ::testing::Test {
   // refinements, the model's modes a second start), labelled.
   static const IdentificationResult& Identified() {
     static const IdentificationResult r = [] {
-      const Vehicle v = LoadVehicle("reference");
+      const Vehicle v = ReadVehicle("reference");
       IdentificationOptions options;
       options.model = IdentificationOptions::Model{v, CornerLayout(v)};
       IdentificationResult result = IdentifyRecording(path_, options);
@@ -140,7 +140,7 @@ TEST_F(SimulatedRecording, StreamingGivesTheSameModesAsInMemory) {
   options.refine = false;
   const IdentificationResult streamed = IdentifyRecording(path_, options);
   RecordingInfo info;
-  const Eigen::MatrixXd data = LoadRecording(path_, {}, &info);
+  const Eigen::MatrixXd data = ReadRecording(path_, {}, &info);
   const IdentificationResult in_memory = IdentifyData(data, info, options);
   ASSERT_EQ(streamed.modes.size(), in_memory.modes.size());
   for (size_t k = 0; k < streamed.modes.size(); ++k) {
@@ -153,8 +153,8 @@ TEST_F(SimulatedRecording, WritesModesJsonAndStabilizationCsv) {
   const IdentificationResult& r = Identified();
   const std::string json = ::testing::TempDir() + "/suspcal_id.json";
   const std::string csv = ::testing::TempDir() + "/suspcal_stab.csv";
-  WriteIdentificationJson(json, r);
-  WriteStabilizationCsv(csv, r);
+  WriteIdentification(json, r);
+  WriteStabilization(csv, r);
   std::ifstream in(json);
   const nlohmann::json doc = nlohmann::json::parse(in);
   EXPECT_NEAR(doc["sampling_rate_hz"].get<double>(), 100, 1e-6);
@@ -184,7 +184,7 @@ TEST_F(SimulatedRecording, WritesModesJsonAndStabilizationCsv) {
 // without the delay's bias (pitch +6 %, roll +1.6 % over seeds without it,
 // docs/identification.md §7).
 TEST(Identification, SkipsTheRoadInputDelay) {
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   const SensorLayout layout = CornerLayout(v);
   SimulationOptions simulation;
   simulation.noise_snr_db = 30;
@@ -234,7 +234,7 @@ struct SuvRecord {
 };
 SuvRecord IdentifySuv(unsigned seed, IdentificationOptions options) {
   options.refine_hops = false;
-  const Vehicle v = LoadVehicle("midsize_suv");
+  const Vehicle v = ReadVehicle("midsize_suv");
   const SensorLayout layout = CornerLayout(v);
   SimulationOptions simulation;
   simulation.noise_snr_db = 30;
@@ -301,7 +301,7 @@ TEST(Identification, TheVehicleModelStartsTheRefinementWhereSsiFallsShort) {
   ASSERT_LT(without.body_modes, 3) << "the premise: SSI's start falls short\n"
                                    << without.r.Report();
   IdentificationOptions options;
-  const Vehicle v = LoadVehicle("midsize_suv");
+  const Vehicle v = ReadVehicle("midsize_suv");
   options.model = IdentificationOptions::Model{v, CornerLayout(v)};
   const SuvRecord with = IdentifySuv(4, options);
   ASSERT_TRUE(with.r.refinement.refined) << with.r.refinement.message;
@@ -313,8 +313,8 @@ TEST(Identification, TheVehicleModelStartsTheRefinementWhereSsiFallsShort) {
 TEST(Identification, RecordTooShortForTheBlockRowsIsBadInput) {
   const std::string path = ::testing::TempDir() + "/suspcal_short.csv";
   SimulationOptions options;
-  options.duration = 20;  // 50 block rows at 50 Hz need 40 x 50 samples = 40 s
-  const Vehicle v = LoadVehicle("reference");
+  options.duration_s = 20;  // 50 block rows at 50 Hz need 40 x 50 samples = 40 s
+  const Vehicle v = ReadVehicle("reference");
   SimulateToCsv(v, CornerLayout(v), options, path, "");
   try {
     IdentifyRecording(path, {});
@@ -329,9 +329,9 @@ TEST(Identification, RecordTooShortForTheBlockRowsIsBadInput) {
 TEST(Identification, RefusesBandsBeyondNyquistAndBadSplits) {
   const std::string path = ::testing::TempDir() + "/suspcal_band.csv";
   SimulationOptions options;
-  options.duration = 60;
-  options.sample_rate = 30;
-  const Vehicle v = LoadVehicle("reference");
+  options.duration_s = 60;
+  options.sample_rate_hz = 30;
+  const Vehicle v = ReadVehicle("reference");
   SimulateToCsv(v, CornerLayout(v), options, path, "");
   EXPECT_THROW(IdentifyRecording(path, {}), Error);  // 20 Hz > 15 Hz Nyquist
   IdentificationOptions bad;

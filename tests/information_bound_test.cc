@@ -38,7 +38,7 @@ TEST(WhittleInformation, MatchesTheOrnsteinUhlenbeckProcess) {
 
 // Over all frequencies the spectrum's variance is the stationary covariance C P C'.
 TEST(VehicleSpectrum, VarianceMatchesTheLyapunovSolution) {
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   const SensorLayout layout = CornerLayout(v);
   const RoadOptions road;
   const StateSpaceModel m = BuildStateSpace(v, layout, RoadCutoff(road));
@@ -70,10 +70,10 @@ class Keep : public SampleSink {
 // At speed the rear wheels repeat the front input: the model spectrum matches the
 // Welch spectrum of a simulated record, body and hop bands.
 TEST(VehicleSpectrum, MatchesASimulatedRecordAtSpeed) {
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   const SensorLayout layout = CornerLayout(v);
   SimulationOptions options;
-  options.duration = 1200;
+  options.duration_s = 1200;
   options.road = ParseRoad("iso8608:C", 15.0);
   Keep keep(layout.size());
   Simulate(v, layout, options, &keep);
@@ -86,7 +86,7 @@ TEST(VehicleSpectrum, MatchesASimulatedRecordAtSpeed) {
   const int segment = 1024;
   for (int c : {0, 2}) {
     const std::vector<double> psd =
-        testing::WelchPsd(keep.samples[c], options.sample_rate, segment);
+        testing::WelchPsd(keep.samples[c], options.sample_rate_hz, segment);
     for (double f : {1.0, 1.5, 10.0}) {
       SCOPED_TRACE(::testing::Message()
                    << layout.sensors[c].name << " at " << f << " Hz");
@@ -98,7 +98,7 @@ TEST(VehicleSpectrum, MatchesASimulatedRecordAtSpeed) {
         model += 2 * s(c, c).real() / bins;  // one-sided
       }
       const double measured =
-          testing::BandMean(psd, options.sample_rate, segment, f - 0.4, f + 0.4);
+          testing::BandMean(psd, options.sample_rate_hz, segment, f - 0.4, f + 0.4);
       EXPECT_NEAR(measured / model, 1.0, 0.1);
     }
   }
@@ -106,7 +106,7 @@ TEST(VehicleSpectrum, MatchesASimulatedRecordAtSpeed) {
 
 // The damper derivative is the difference of two neighbouring vehicles' spectra.
 TEST(VehicleSpectrum, CornerDerivativeMatchesAFiniteDifference) {
-  const Vehicle v = LoadVehicle("reference_sedan");
+  const Vehicle v = ReadVehicle("reference_sedan");
   const SensorLayout layout = CornerLayout(v);
   const RoadOptions road = ParseRoad("iso8608:C", 15.0);
   const Eigen::VectorXd noise = Eigen::VectorXd::Constant(layout.size(), 1e-6);
@@ -148,7 +148,7 @@ TEST(VehicleSpectrum, CornerDerivativeMatchesAFiniteDifference) {
 }
 
 TEST(InformationBound, IsSymmetricAndGrowsWithNoiseAndNuisance) {
-  const Vehicle v = LoadVehicle("reference_sedan");
+  const Vehicle v = ReadVehicle("reference_sedan");
   const SensorLayout layout = CornerLayout(v);
   const RoadOptions road;
   InformationBoundOptions options;
@@ -173,13 +173,13 @@ TEST(InformationBound, IsSymmetricAndGrowsWithNoiseAndNuisance) {
     EXPECT_GE(wider.damper_std[c], bound.damper_std[c] * (1 - 1e-9));
   }
   InformationBoundOptions longer = options;
-  longer.duration = 4 * options.duration;
+  longer.duration_s = 4 * options.duration_s;
   EXPECT_NEAR(ComputeInformationBound(v, layout, road, longer).damper_std[0],
               bound.damper_std[0] / 2, 1e-9);
 }
 
 TEST(InformationBound, RefusesABumpAndABandBeyondNyquist) {
-  const Vehicle v = LoadVehicle("reference_sedan");
+  const Vehicle v = ReadVehicle("reference_sedan");
   const SensorLayout layout = CornerLayout(v);
   InformationBoundOptions options;
   EXPECT_THROW(

@@ -81,7 +81,7 @@ double TrueValue(const Vehicle& v, Corner c, bool damper) {
 }
 
 TEST(JointCalibration, IsMoreAccurateThanSeparateFitsAndEstimatesTheFleet) {
-  const Vehicle nominal = LoadVehicle("reference");
+  const Vehicle nominal = ReadVehicle("reference");
   const TestFleet fleet = MakeFleet(nominal, 40, {});
   const JointCalibrationSummary joint =
       CalibrateJointly(nominal, fleet.records, FastOptions(), JointCalibrationOptions());
@@ -163,7 +163,7 @@ CalibrationSummary SpectralCalibration(const Vehicle& nominal, const Vehicle& tr
 // the joint estimates are more accurate than the separate ones, from memory and from
 // the calibration files alike.
 TEST(JointCalibration, TiesSpectralCalibrationsByTheirCovariance) {
-  const Vehicle nominal = LoadVehicle("reference");
+  const Vehicle nominal = ReadVehicle("reference");
   std::mt19937 engine(5);
   std::vector<Vehicle> truths;
   std::vector<CalibrationRecord> records, read;
@@ -174,8 +174,8 @@ TEST(JointCalibration, TiesSpectralCalibrationsByTheirCovariance) {
     const CalibrationSummary s = SpectralCalibration(nominal, truths.back(), &engine);
     records.push_back(RecordOf(s, "vehicle " + std::to_string(k + 1)));
     const std::string path = dir + "/v" + std::to_string(k) + ".json";
-    WriteCalibrationJson(path, "rec.csv", s, AssessHealth(s, nominal, HealthOptions()));
-    read.push_back(ReadCalibrationJson(path));
+    WriteCalibration(path, "rec.csv", s, AssessHealth(s, nominal, HealthOptions()));
+    read.push_back(ReadCalibration(path));
   }
   EXPECT_EQ(read[0].method, "spectral");
   ASSERT_EQ(read[0].correlation.rows(), 8);
@@ -213,7 +213,7 @@ TEST(JointCalibration, TiesSpectralCalibrationsByTheirCovariance) {
 // joint fit takes the block of the 8 corner values, their marginal correlation, from
 // memory and from the file alike.
 TEST(JointCalibration, TakesTheCornerBlockOfACalibrationThatFreedTheMasses) {
-  const Vehicle nominal = LoadVehicle("reference");
+  const Vehicle nominal = ReadVehicle("reference");
   std::mt19937 engine(3);
   CalibrationSummary s = SpectralCalibration(nominal, nominal, &engine);
   ParameterEstimate mass;
@@ -227,8 +227,8 @@ TEST(JointCalibration, TakesTheCornerBlockOfACalibrationThatFreedTheMasses) {
   correlation(0, 1) = correlation(1, 0) = 0.7;  // the mass with the FL spring
   s.correlation = correlation;
   const std::string path = ::testing::TempDir() + "/joint_masses.json";
-  WriteCalibrationJson(path, "rec.csv", s, AssessHealth(s, nominal, HealthOptions()));
-  for (const CalibrationRecord& r : {RecordOf(s, "memory"), ReadCalibrationJson(path)}) {
+  WriteCalibration(path, "rec.csv", s, AssessHealth(s, nominal, HealthOptions()));
+  for (const CalibrationRecord& r : {RecordOf(s, "memory"), ReadCalibration(path)}) {
     SCOPED_TRACE(r.source);
     ASSERT_EQ(r.correlation.rows(), 8);
     EXPECT_NEAR(r.correlation(0, 4), 0.4, 1e-12);  // FL spring with FL damper
@@ -237,7 +237,7 @@ TEST(JointCalibration, TakesTheCornerBlockOfACalibrationThatFreedTheMasses) {
 }
 
 TEST(JointCalibration, LeavesAWornPartUntiedWithItsOwnEstimate) {
-  const Vehicle nominal = LoadVehicle("reference");
+  const Vehicle nominal = ReadVehicle("reference");
   const TestFleet fleet = MakeFleet(nominal, 30, {ParseFault("FL:spring:0.35")});
   const JointCalibrationSummary joint =
       CalibrateJointly(nominal, fleet.records, FastOptions(), JointCalibrationOptions());
@@ -255,7 +255,7 @@ TEST(JointCalibration, LeavesAWornPartUntiedWithItsOwnEstimate) {
 }
 
 TEST(JointCalibration, StartsAsWellFromTheCalibrationFiles) {
-  const Vehicle nominal = LoadVehicle("reference");
+  const Vehicle nominal = ReadVehicle("reference");
   TestFleet fleet = MakeFleet(nominal, 6, {});
   const std::string dir = ::testing::TempDir() + "/joint_files";
   std::filesystem::create_directories(dir);
@@ -266,8 +266,8 @@ TEST(JointCalibration, StartsAsWellFromTheCalibrationFiles) {
         Calibrate(nominal, CornerLayout(nominal), NoisyModes(fleet.truths[k], &engine),
                   FastOptions());
     const std::string path = dir + "/v" + std::to_string(k) + ".json";
-    WriteCalibrationJson(path, "rec.csv", s, AssessHealth(s, nominal, HealthOptions()));
-    read.push_back(ReadCalibrationJson(path));
+    WriteCalibration(path, "rec.csv", s, AssessHealth(s, nominal, HealthOptions()));
+    read.push_back(ReadCalibration(path));
     fleet.records[k] = RecordOf(s, path);
     EXPECT_EQ(read.back().recording, "rec.csv");
     ASSERT_EQ(read.back().layout.size(), 4);
@@ -290,7 +290,7 @@ TEST(JointCalibration, StartsAsWellFromTheCalibrationFiles) {
 }
 
 TEST(JointCalibration, RefusesBadInput) {
-  const Vehicle nominal = LoadVehicle("reference");
+  const Vehicle nominal = ReadVehicle("reference");
   const TestFleet fleet = MakeFleet(nominal, 4, {});
   auto expect_bad = [&](std::vector<CalibrationRecord> records, CalibrationOptions c,
                         JointCalibrationOptions j, const std::string& words) {

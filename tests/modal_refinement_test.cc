@@ -185,10 +185,10 @@ struct RefinedRecord {
 // Five minutes of the reference sedan, standing on a white road, 30 dB, and its SSI.
 const RefinedRecord& Record() {
   static const RefinedRecord record = [] {
-    const Vehicle v = LoadVehicle("reference");
+    const Vehicle v = ReadVehicle("reference");
     const SensorLayout layout = CornerLayout(v);
     SimulationOptions options;
-    options.duration = 300;
+    options.duration_s = 300;
     options.noise_snr_db = 30;
     options.seed = 8;  // SSI finds the body modes, a duplicate of roll and a pole at 3 Hz
     const Eigen::MatrixXd y = SimulatedRecord(v, layout, options);
@@ -198,7 +198,7 @@ const RefinedRecord& Record() {
     ssi_only.refine = false;
     r.ssi = IdentifyData(y, SimulatedRecordInfo(layout, options, y), ssi_only);
     CrossSpectrumEstimator estimator =
-        RefinementSpectrumEstimator(4, options.sample_rate, 0.5, {});
+        RefinementSpectrumEstimator(4, options.sample_rate_hz, 0.5, {});
     estimator.Consume(y);
     r.spectrum = estimator.Result();
     return r;
@@ -208,7 +208,7 @@ const RefinedRecord& Record() {
 
 // The labelled body modes of `modes`.
 std::vector<IdentifiedMode> BodyModes(std::vector<IdentifiedMode> modes) {
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   IdentificationResult r = Record().ssi;
   r.modes = std::move(modes);
   r.labels.assign(r.modes.size(), "");

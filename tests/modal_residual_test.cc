@@ -58,7 +58,7 @@ double WorstColumnError(const ModalResidual& residual, const std::vector<double>
 }
 
 TEST(ModalResidual, VanishesAtTheTruth) {
-  const Vehicle nominal = LoadVehicle("reference");
+  const Vehicle nominal = ReadVehicle("reference");
   const Vehicle truth =
       ApplyFaults(nominal, {ParseFault("FL:damper:0.5"), ParseFault("RR:spring:0.2")});
   const std::vector<FreeParameter> free = AllParameters();
@@ -73,7 +73,7 @@ TEST(ModalResidual, VanishesAtTheTruth) {
 }
 
 TEST(ModalResidual, JacobianMatchesCentralDifferencesOnAnAsymmetricVehicle) {
-  const Vehicle nominal = LoadVehicle("reference");
+  const Vehicle nominal = ReadVehicle("reference");
   const Vehicle truth = ApplyFaults(nominal, {ParseFault("FR:damper:0.3")});
   const ModalResidual residual(nominal, CornerLayout(nominal), AllParameters(),
                                TargetsOf(truth));
@@ -88,7 +88,7 @@ TEST(ModalResidual, JacobianMatchesCentralDifferencesOnNearlyRepeatedHops) {
   // span (not each eigenvector) must have a smooth, exact derivative. The computed
   // eigenvectors of the pair carry rounding amplified by 1 / gap (about 1e-9 in the
   // residuals), so the difference step is larger than above.
-  const Vehicle nominal = LoadVehicle("reference");
+  const Vehicle nominal = ReadVehicle("reference");
   const Vehicle truth = ApplyFaults(nominal, {ParseFault("RL:spring:0.1")});
   const ModalResidual residual(nominal, CornerLayout(nominal), AllParameters(),
                                TargetsOf(truth));
@@ -97,7 +97,7 @@ TEST(ModalResidual, JacobianMatchesCentralDifferencesOnNearlyRepeatedHops) {
 }
 
 TEST(ModalResidual, RefusesAnInvalidPoint) {
-  const Vehicle nominal = LoadVehicle("reference");
+  const Vehicle nominal = ReadVehicle("reference");
   const ModalResidual residual(nominal, CornerLayout(nominal), AllParameters(),
                                TargetsOf(nominal));
   std::vector<double> theta(12, 0.0), r(residual.num_residuals());

@@ -20,7 +20,7 @@ TEST(ModalAnalysis, ReferenceSedanMatchesPublishedEigenAnalysis) {
   // METHOD_NOTES §2 (no tyre damping): bounce 1.0 Hz / 0.18, pitch 1.3 / 0.34,
   // roll 1.5 / 0.33, front hop 11.0 Hz, rear hop 11.5 Hz. Our tyre damping (100 N s/m)
   // moves the body modes by far less than these tolerances.
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   const std::vector<Mode> modes = ComputeModes(v, CornerLayout(v));
   ASSERT_EQ(modes.size(), 7u);
   EXPECT_NEAR(Find(modes, ModeLabel::kBounce).frequency_hz, 1.0, 0.02);
@@ -42,7 +42,7 @@ TEST(ModalAnalysis, ReferenceSedanMatchesPublishedEigenAnalysis) {
 TEST(ModalAnalysis, SymmetricVehicleHasLeftRightSymmetricShapes) {
   for (const char* name : {"reference", "midsize_suv"}) {
     SCOPED_TRACE(name);
-    const Vehicle v = LoadVehicle(name);
+    const Vehicle v = ReadVehicle(name);
     for (const Mode& m : ComputeModes(v, CornerLayout(v))) {
       SCOPED_TRACE(ModeLabelName(m.label));
       // Left = +right (symmetric) or -right (antisymmetric), at both axles alike.
@@ -62,7 +62,7 @@ TEST(ModalAnalysis, SymmetricVehicleHasLeftRightSymmetricShapes) {
 }
 
 TEST(ModalAnalysis, EnergyLabelsMatchTheDominantCoordinate) {
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   for (const Mode& m : ComputeModes(v, CornerLayout(v))) {
     SCOPED_TRACE(ModeLabelName(m.label));
     EXPECT_NEAR(m.energy_fraction.sum(), 1.0, 1e-12);
@@ -81,7 +81,7 @@ TEST(ModalAnalysis, EnergyLabelsMatchTheDominantCoordinate) {
 
 TEST(ModalAnalysis, HopLabelsStableForNearlyRepeatedPair) {
   // Tiny asymmetries either way must not swap the labels of the front hop pair.
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   const SensorLayout layout = CornerLayout(v);
   const std::vector<Mode> base = ComputeModes(v, layout);
   for (double scale : {1 - 1e-6, 1 + 1e-6, 1 - 1e-3, 1 + 1e-3}) {
@@ -100,7 +100,7 @@ TEST(ModalAnalysis, HopLabelsStableForNearlyRepeatedPair) {
 TEST(ModalAnalysis, FrontLeftDamperFaultLowersFrontLeftHopDamping) {
   // METHOD_NOTES §2: FL hop zeta 0.24 -> 0.18 / 0.12 / 0.05 at -25/-50/-80 %, body
   // frequencies move < 1.5 %. Our model has tyre damping, hence slightly higher values.
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   const SensorLayout layout = CornerLayout(v);
   const std::vector<Mode> healthy = ComputeModes(v, layout);
   const double expected[] = {0.18, 0.12, 0.05};
@@ -121,7 +121,7 @@ TEST(ModalAnalysis, FrontLeftDamperFaultLowersFrontLeftHopDamping) {
 }
 
 TEST(ModalAnalysis, ShapesAtArbitrarySensorPositions) {
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   SensorLayout layout;
   layout.sensors = {{"front", {1.0, 0.0}}, {"rear", {-1.5, 0.0}}, {"left", {0.0, 0.7}}};
   const std::vector<Mode> modes = ComputeModes(v, layout);
@@ -132,7 +132,7 @@ TEST(ModalAnalysis, ShapesAtArbitrarySensorPositions) {
 }
 
 TEST(ModalAnalysis, OverdampedModeIsReported) {
-  Vehicle v = LoadVehicle("reference");
+  Vehicle v = ReadVehicle("reference");
   for (auto& c : v.corners) c.damper_coefficient *= 3;  // pitch and roll overdamped
   const std::vector<Mode> modes = ComputeModes(v, CornerLayout(v));
   ASSERT_EQ(modes.size(), 7u);

@@ -32,7 +32,7 @@ Vehicle QuarterCarEquivalent(double damper, double tyre_damping) {
 }
 
 TEST(FullCarModel, MatricesAreSymmetricAndStiffnessPositiveDefinite) {
-  const FullCarMatrices m = AssembleMatrices(LoadVehicle("reference"));
+  const FullCarMatrices m = AssembleMatrices(ReadVehicle("reference"));
   EXPECT_TRUE(m.stiffness.isApprox(m.stiffness.transpose()));
   EXPECT_TRUE(m.damping.isApprox(m.damping.transpose()));
   EXPECT_EQ(m.stiffness.llt().info(), Eigen::Success);
@@ -96,7 +96,7 @@ TEST(FullCarModel, QuarterCarReductionMatchesDampedCharacteristicPolynomial) {
 }
 
 TEST(FullCarModel, StaticDeflectionCarriesTheAxleLoads) {
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   const StaticDeflection s = ComputeStaticDeflection(v);
   const double l1 = v.cg_to_front_axle, l2 = v.cg_to_rear_axle, L = v.wheelbase();
   const double front_load = v.sprung_mass * kGravity * l2 / L / 2;  // N per front spring
@@ -128,7 +128,7 @@ Eigen::VectorXd Rk4(const StateSpaceModel& m, Eigen::VectorXd x, const Eigen::Ve
 }
 
 TEST(FullCarModel, ZeroOrderHoldDiscretisationMatchesFineIntegration) {
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   const StateSpaceModel model = BuildStateSpace(v, CornerLayout(v), 0.3);
   const double h = 0.01;
   const DiscreteModel d = Discretize(model, h);

@@ -24,7 +24,7 @@ namespace {
 class Monitor : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    const Vehicle v = LoadVehicle("reference");
+    const Vehicle v = ReadVehicle("reference");
     SimulationOptions options;
     options.noise_snr_db = 30;
     reference_ = new MonitorReference(Build(v, options));
@@ -36,7 +36,7 @@ class Monitor : public ::testing::Test {
   }
 
   static Eigen::MatrixXd Record(const SimulationOptions& options) {
-    const Vehicle v = LoadVehicle("reference");
+    const Vehicle v = ReadVehicle("reference");
     return SimulatedRecord(v, CornerLayout(v), options);
   }
   static MonitorReference Build(const Vehicle& v, const SimulationOptions& options) {
@@ -46,7 +46,7 @@ class Monitor : public ::testing::Test {
   }
   static MonitorResult Test(const SimulationOptions& options) {
     const Eigen::MatrixXd y = Record(options);
-    const SensorLayout layout = CornerLayout(LoadVehicle("reference"));
+    const SensorLayout layout = CornerLayout(ReadVehicle("reference"));
     return TestRecording(*reference_, y, SimulatedRecordInfo(layout, options, y),
                          MonitorOptions());
   }
@@ -91,7 +91,7 @@ TEST_F(Monitor, SeesAStronglyWornDamper) {
 }
 
 TEST_F(Monitor, PointsToTheWornCornerAndEstimatesTheLoss) {
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   for (const char* fault : {"FL:damper:0.8", "RR:damper:0.8"}) {
     SimulationOptions faulty = Healthy(3);
     faulty.faults = {ParseFault(fault)};
@@ -199,14 +199,14 @@ TEST_F(Monitor, TheModelsSubspaceIsTheReferences) {
 }
 
 TEST_F(Monitor, LocatingNeedsTheSensorsAndTheReferencesGeometry) {
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   const MonitorResult r = Test(Healthy(3));
   SensorLayout three = CornerLayout(v);
   three.sensors.pop_back();
   EXPECT_THROW(LocateChange(*reference_, r, v, three), Error);
   EXPECT_THROW(LocateChange(*reference_, MonitorResult(), v, CornerLayout(v)), Error);
   MonitorReference no_rate = *reference_;
-  no_rate.recording_rate = 0;
+  no_rate.recording_rate_hz = 0;
   EXPECT_THROW(MakeChangeModel(no_rate, v, CornerLayout(v)), Error);
   // A change model made for other block rows.
   ChangeModel other = *model_;
@@ -231,7 +231,7 @@ TEST_F(Monitor, ReferenceFilesRoundTripAndBadOnesAreRefused) {
   EXPECT_EQ(read.channels, reference_->channels);
   EXPECT_EQ(read.block_rows, reference_->block_rows);
   EXPECT_EQ(read.blocks, 50);
-  EXPECT_EQ(read.recording_rate, 100.0);
+  EXPECT_EQ(read.recording_rate_hz, 100.0);
   EXPECT_TRUE(read.subspace == reference_->subspace);
   EXPECT_TRUE(read.null_space == reference_->null_space);
   EXPECT_TRUE(read.covariance == reference_->covariance);
@@ -241,7 +241,7 @@ TEST_F(Monitor, ReferenceFilesRoundTripAndBadOnesAreRefused) {
   faulty.faults = {ParseFault("FL:damper:0.8")};
   const Eigen::MatrixXd y = Record(faulty);
   const RecordingInfo info =
-      SimulatedRecordInfo(CornerLayout(LoadVehicle("reference")), faulty, y);
+      SimulatedRecordInfo(CornerLayout(ReadVehicle("reference")), faulty, y);
   EXPECT_EQ(TestRecording(read, y, info, {}).chi2,
             TestRecording(*reference_, y, info, {}).chi2);
 
@@ -325,7 +325,7 @@ TEST_F(Monitor, ReferenceFilesRoundTripAndBadOnesAreRefused) {
 // 0.15 of the first), the subspace is nearly linear in the data and the bootstrap of
 // eq. 9.4b gives eq. 9.4's covariance. It repeats exactly (a fixed seed).
 TEST_F(Monitor, TheBootstrapIsTheFirstOrderCovarianceWhereTheGapIsWide) {
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   const SimulationOptions options = Healthy(1);
   const Eigen::MatrixXd y = Record(options);
   const RecordingInfo info = SimulatedRecordInfo(CornerLayout(v), options, y);
@@ -365,7 +365,7 @@ struct SimulatedTestRecord {
 };
 SimulatedTestRecord Simulated(const std::string& road, double speed, std::uint64_t seed,
                               const std::vector<Fault>& faults) {
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   SimulationOptions simulation;
   simulation.noise_snr_db = 30;
   simulation.seed = seed;
@@ -395,7 +395,7 @@ TEST(MonitorAtSpeed, ToleratesAnotherRoadAtTheReferencesSpeed) {
   const MonitorResult faulty = TestRecording(reference, worn.data, worn.info, options);
   EXPECT_TRUE(faulty.alarm) << faulty.chi2;
   // The sensitivity test's model at the records' speed names the part and its loss.
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   const ChangeLocation location = LocateChange(reference, faulty, v, CornerLayout(v), 15);
   EXPECT_EQ(location.points_to, "FL.damper_coefficient");
   EXPECT_LT(location.parts.front().change, -0.3) << location.parts.front().change;
@@ -407,7 +407,7 @@ TEST(MonitorAtSpeed, ToleratesAnotherRoadAtTheReferencesSpeed) {
 // model's shift for the speed change taken out (eq. 9.9) it does not, while a 50 %
 // damper loss at that speed still alarms and is located (docs/monitor.md §4).
 TEST(MonitorAtSpeed, TheModelsShiftTakesOutAnotherSpeed) {
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   const MonitorOptions options = RideBandMonitorOptions();
   const SimulatedTestRecord ref = Simulated("white", 0, 1, {});
   const MonitorReference reference = BuildMonitorReference(ref.data, ref.info, options);
@@ -442,12 +442,12 @@ TEST(MonitorAtSpeed, TheModelsShiftTakesOutAnotherSpeed) {
 // finds in under half the records (docs/monitor.md §3), stays quiet on healthy records,
 // and names the worn damper; its directional alarm (eq. 9.15) sees a 25 % loss too.
 TEST(MonitorRideBand, SeesAndLocatesAHalfWornDamper) {
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   const MonitorOptions options = RideBandMonitorOptions();
   const SimulatedTestRecord ref = Simulated("white", 0, 1, {});
   const MonitorReference reference = BuildMonitorReference(ref.data, ref.info, options);
-  EXPECT_DOUBLE_EQ(reference.sample_rate, 50.0);
-  EXPECT_DOUBLE_EQ(reference.recording_rate, 100.0);
+  EXPECT_DOUBLE_EQ(reference.sample_rate_hz, 50.0);
+  EXPECT_DOUBLE_EQ(reference.recording_rate_hz, 100.0);
   // The bootstrap would overstate the scatter at this band's order (docs/monitor.md §5).
   EXPECT_EQ(reference.covariance_method, CovarianceMethod::kFirstOrder);
   const ChangeModel model = MakeChangeModel(reference, v, CornerLayout(v));
@@ -530,17 +530,17 @@ TEST(MonitorRideBand, SeesAndLocatesAHalfWornDamper) {
 // band conditions it, standing and at 15 m/s, where the rear wheels' delayed input makes
 // the rear-front correlations far from symmetric (so a transposed R_k would fail).
 TEST(MonitorModel, CorrelationsAreALongRecordsStandingAndAtSpeed) {
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   const SensorLayout layout = CornerLayout(v);
   internal::Conditioning conditioning;
-  conditioning.recording_rate = 100;
+  conditioning.recording_rate_hz = 100;
   conditioning.factor = 2;
   conditioning.cutoff_hz = AntiAliasCutoff(100, 20, 2);
   constexpr int kMaxLag = 19;
   for (const char* road : {"white", "iso8608:C"}) {
     SCOPED_TRACE(road);
     SimulationOptions options;
-    options.duration = 1200;
+    options.duration_s = 1200;
     options.road = ParseRoad(road, std::string(road) == "white" ? 0.0 : 15.0);
     const Eigen::MatrixXd y = SimulatedRecord(v, layout, options);
     Decimator decimator(4, 100, conditioning.cutoff_hz, 8, 2);
@@ -708,9 +708,9 @@ TEST(MonitorStatistics, JointTestsKeepTheRateAndNameTheStrongestLoss) {
 }
 
 TEST(MonitorInput, RefusesShortRecordsAndBadOptions) {
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   SimulationOptions options;
-  options.duration = 120;
+  options.duration_s = 120;
   const Eigen::MatrixXd y = SimulatedRecord(v, CornerLayout(v), options);
   const RecordingInfo info = SimulatedRecordInfo(CornerLayout(v), options, y);
   try {

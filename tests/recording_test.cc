@@ -46,9 +46,9 @@ void ExpectRefused(const std::string& name, const std::string& text,
 TEST(Recording, ReadsTimeColumnAndChannels) {
   const std::string path = Write("valid.csv", Valid(500));
   RecordingInfo info;
-  const Eigen::MatrixXd data = LoadRecording(path, {}, &info);
+  const Eigen::MatrixXd data = ReadRecording(path, {}, &info);
   EXPECT_EQ(info.samples, 500);
-  EXPECT_NEAR(info.sample_rate, 100.0, 1e-3);
+  EXPECT_NEAR(info.sample_rate_hz, 100.0, 1e-3);
   ASSERT_EQ(info.channels.size(), 4u);
   EXPECT_EQ(info.channels[3], "RR");
   EXPECT_EQ(data.cols(), 500);
@@ -60,11 +60,11 @@ TEST(Recording, ChannelsByNameInAnyOrderAndExtraColumnsIgnored) {
   const std::string path = Write(
       "order.csv", "RR,extra,FL,RL,FR\n1,5,2,3,4\n2,5,1,4,3\n0,5,3,2,1\n4,5,2,1,0\n");
   RecordingOptions options;
-  options.sample_rate = 50;
+  options.sample_rate_hz = 50;
   RecordingInfo info;
-  const Eigen::MatrixXd data = LoadRecording(path, options, &info);
+  const Eigen::MatrixXd data = ReadRecording(path, options, &info);
   EXPECT_EQ(info.channels, (std::vector<std::string>{"FL", "FR", "RL", "RR"}));
-  EXPECT_DOUBLE_EQ(info.sample_rate, 50);
+  EXPECT_DOUBLE_EQ(info.sample_rate_hz, 50);
   // First FL value back from the detrended one: y = mean + slope (k - (n - 1) / 2).
   EXPECT_NEAR(data(0, 0) + info.mean(0) + info.slope(0) * (0 - 1.5), 2.0, 1e-12);
 }
@@ -89,7 +89,7 @@ TEST(Recording, RefusesEachBadInputByName) {
   ExpectRefused("notime.csv", "FL,FR,RL,RR\n1,2,3,4\n2,3,4,5\n",
                 "give the sampling rate");
   RecordingOptions fs;
-  fs.sample_rate = 200;
+  fs.sample_rate_hz = 200;
   ExpectRefused("disagree.csv", Valid(50), "disagrees with the time column", fs);
 }
 
@@ -118,7 +118,7 @@ TEST(Recording, MissingFileIsBadInput) {
 TEST(Recording, StreamingChunksGiveTheWholeRecord) {
   const std::string path = Write("chunks.csv", Valid(1000));
   RecordingInfo info;
-  const Eigen::MatrixXd whole = LoadRecording(path, {}, &info);
+  const Eigen::MatrixXd whole = ReadRecording(path, {}, &info);
   Eigen::MatrixXd pieces(4, 0);
   StreamRecording(info, 77, [&](const Eigen::Ref<const Eigen::MatrixXd>& chunk) {
     pieces.conservativeResize(4, pieces.cols() + chunk.cols());

@@ -42,7 +42,7 @@ TEST(Iso8608, ClassReferencePsdIsTheGeometricMean) {
 
 TEST(Iso8608, GeneratedProfilePsdFollowsGdOfN) {
   RoadOptions road = ParseRoad("iso8608:C", 15.0);
-  const double step = 1e-3, fs = 1 / step, v = road.speed;
+  const double step = 1e-3, fs = 1 / step, v = road.speed_m_s;
   const int segment = 1 << 14;
   const auto z = RoadHeights(road, 2.814, step, 400 * 1000, 3);
   const std::vector<double> psd = testing::WelchPsd(z[0], fs, segment);  // m²/Hz
@@ -143,12 +143,12 @@ TEST(Road, SameSeedSameRoadOtherSeedOtherRoad) {
 
 TEST(Bump, ProfileRisesToItsHeightUnderFrontThenRearWheels) {
   const RoadOptions road = ParseRoad("bump", std::nullopt);
-  EXPECT_NEAR(road.speed, 8 / 3.6, 1e-12);
+  EXPECT_NEAR(road.speed_m_s, 8 / 3.6, 1e-12);
   const double wheelbase = 2.814, step = 1e-3;
   const auto z = RoadHeights(road, wheelbase, step, 3000, 1);
   // Front wheels: top of the bump (50 mm) when half its length is passed.
-  const double front_top = road.bump_time + 0.5 * road.bump_length / road.speed;
-  const double rear_top = front_top + wheelbase / road.speed;
+  const double front_top = road.bump_time + 0.5 * road.bump_length / road.speed_m_s;
+  const double rear_top = front_top + wheelbase / road.speed_m_s;
   EXPECT_NEAR(z[0][static_cast<int>(std::lround(front_top / step))], 0.05, 1e-4);
   EXPECT_NEAR(z[1][static_cast<int>(std::lround(front_top / step))], 0.05, 1e-4);
   EXPECT_NEAR(z[2][static_cast<int>(std::lround(rear_top / step))], 0.05, 1e-4);

@@ -37,10 +37,10 @@ double Rms(const std::vector<Eigen::VectorXd>& samples, int channel) {
 TEST(Simulation, AccelerationRmsMatchesTheStationaryCovariance) {
   // A P + P A' + B W B' = 0 with W = S/2 I, the two-sided intensity of a white road
   // velocity of one-sided PSD S: the body-acceleration variance is C P C'.
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   const SensorLayout layout = CornerLayout(v);
   SimulationOptions options;
-  options.duration = 1200;
+  options.duration_s = 1200;
   const StateSpaceModel m = BuildStateSpace(v, layout, RoadCutoff(options.road));
   const int n = StateSpaceModel::kNumStates;
   const Eigen::MatrixXd identity = Eigen::MatrixXd::Identity(n, n);
@@ -60,10 +60,10 @@ TEST(Simulation, AccelerationRmsMatchesTheStationaryCovariance) {
 }
 
 TEST(Simulation, DeterministicForASeed) {
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   const SensorLayout layout = CornerLayout(v);
   SimulationOptions options;
-  options.duration = 5;
+  options.duration_s = 5;
   options.noise_snr_db = 20;
   options.road = ParseRoad("iso8608:C", std::nullopt);
   Collector a, b, c;
@@ -77,10 +77,10 @@ TEST(Simulation, DeterministicForASeed) {
 }
 
 TEST(Simulation, SinkReceivesEverySampleAtItsTime) {
-  const Vehicle v = LoadVehicle("midsize_suv");
+  const Vehicle v = ReadVehicle("midsize_suv");
   SimulationOptions options;
-  options.duration = 3;
-  options.sample_rate = 200;
+  options.duration_s = 3;
+  options.sample_rate_hz = 200;
   Collector sink;
   const SimulationSummary s = Simulate(v, CornerLayout(v), options, &sink);
   ASSERT_EQ(sink.samples.size(), 600u);
@@ -90,10 +90,10 @@ TEST(Simulation, SinkReceivesEverySampleAtItsTime) {
 }
 
 TEST(Simulation, NoiseHasTheRequestedSnr) {
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   const SensorLayout layout = CornerLayout(v);
   SimulationOptions options;
-  options.duration = 300;
+  options.duration_s = 300;
   Collector clean, noisy;
   Simulate(v, layout, options, &clean);
   options.noise_snr_db = 30;
@@ -111,13 +111,13 @@ TEST(Simulation, NoiseHasTheRequestedSnr) {
 }
 
 TEST(Simulation, BumpStartsFromRestAndExcitesFrontThenRear) {
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   SimulationOptions options;
-  options.duration = 4;
+  options.duration_s = 4;
   options.road = ParseRoad("bump", std::nullopt);
   Collector sink;
   const SimulationSummary s = Simulate(v, CornerLayout(v), options, &sink);
-  const int bump = static_cast<int>(options.road.bump_time * options.sample_rate);
+  const int bump = static_cast<int>(options.road.bump_time * options.sample_rate_hz);
   for (int k = 0; k < bump; ++k) ASSERT_EQ(sink.samples[k].norm(), 0.0) << k;
   EXPECT_GT(sink.samples[bump + 10].head(2).norm(), 0.5);
   // The rear wheels reach the bump (l1 + l2) / v = 1.27 s later.
@@ -128,9 +128,9 @@ TEST(Simulation, BumpStartsFromRestAndExcitesFrontThenRear) {
 }
 
 TEST(Simulation, WeakerDampersWorsenRoadHolding) {
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   SimulationOptions options;
-  options.duration = 300;
+  options.duration_s = 300;
   const SimulationSummary healthy = Simulate(v, CornerLayout(v), options, nullptr);
   options.faults = {{Corner::kFL, Part::kDamper, 0.8}};
   const SimulationSummary faulty = Simulate(v, CornerLayout(v), options, nullptr);
@@ -140,14 +140,14 @@ TEST(Simulation, WeakerDampersWorsenRoadHolding) {
 }
 
 TEST(Simulation, RefusesImpossibleOptions) {
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   SimulationOptions options;
   std::string error;
-  options.sample_rate = 0;
+  options.sample_rate_hz = 0;
   EXPECT_FALSE(options.IsValid(&error));
   EXPECT_NE(error.find("sample rate"), std::string::npos);
   options = SimulationOptions();
-  options.duration = -1;
+  options.duration_s = -1;
   EXPECT_THROW(Simulate(v, CornerLayout(v), options, nullptr), Error);
   options = SimulationOptions();
   options.noise_snr_db = std::nan("");

@@ -24,7 +24,7 @@ CrossSpectrum SpectrumOf(const Eigen::MatrixXd& y, double fs,
 Eigen::MatrixXd Record(const Vehicle& v, const std::vector<Fault>& faults,
                        const std::string& road, double duration, std::uint64_t seed) {
   SimulationOptions o;
-  o.duration = duration;
+  o.duration_s = duration;
   o.noise_snr_db = 30;
   o.seed = seed;
   o.faults = faults;
@@ -116,7 +116,7 @@ TEST(CrossSpectrum, CrossKernelsMatchTheWindowsInTime) {
 
 // The residual's Jacobian against central differences of its residuals.
 TEST(SpectralResidual, JacobianMatchesFiniteDifferences) {
-  const Vehicle v = LoadVehicle("reference_sedan");
+  const Vehicle v = ReadVehicle("reference_sedan");
   const SensorLayout layout = CornerLayout(v);
   const RoadOptions road = ParseRoad("iso8608:C", 15.0);
   SpectralCalibrationOptions options;
@@ -155,7 +155,7 @@ TEST(SpectralResidual, JacobianMatchesFiniteDifferences) {
 // From the nominal values the fit finds a worn damper, and its sigmas are those of the
 // Cramér-Rao bound.
 TEST(SpectralCalibration, FindsAWornDamperAtTheBound) {
-  const Vehicle v = LoadVehicle("reference_sedan");
+  const Vehicle v = ReadVehicle("reference_sedan");
   const SensorLayout layout = CornerLayout(v);
   const std::vector<Fault> faults = {ParseFault("FR:damper:0.5")};
   const Vehicle truth = ApplyFaults(v, faults);
@@ -182,7 +182,7 @@ TEST(SpectralCalibration, FindsAWornDamperAtTheBound) {
 
 // At speed the rear wheels repeat the front tracks: the fit models the delay.
 TEST(SpectralCalibration, ModelsTheWheelbaseDelayAtSpeed) {
-  const Vehicle v = LoadVehicle("reference_sedan");
+  const Vehicle v = ReadVehicle("reference_sedan");
   const std::vector<Fault> faults = {ParseFault("RL:spring:0.2")};
   const Vehicle truth = ApplyFaults(v, faults);
   const CalibrationSummary s = CalibrateFromSpectrum(
@@ -216,11 +216,11 @@ TEST(SpectralCalibration, ModelsTheWheelbaseDelayAtSpeed) {
 // masses are known here: freed, they take part of that information, and the
 // overstatement is smaller (1.3 times at most).
 TEST(SpectralCalibration, SigmaAtSpeedIsTheScatterOverRecords) {
-  const Vehicle v = LoadVehicle("reference_sedan");
+  const Vehicle v = ReadVehicle("reference_sedan");
   const RoadOptions road = ParseRoad("iso8608:C", 15.0);
   SpectralCalibrationOptions sandwich;
   sandwich.band_high_hz = 6;
-  sandwich.segment_duration = 10.24;
+  sandwich.segment_s = 10.24;
   sandwich.masses = MassFit::kKnown;
   SpectralCalibrationOptions information = sandwich;
   information.covariance = SpectralCovariance::kInformation;
@@ -264,7 +264,7 @@ TEST(SpectralCalibration, SigmaAtSpeedIsTheScatterOverRecords) {
 // combinations the road does not drive, and unless it is modelled (eq. 11.10) the SUV's
 // chi² on 10 minutes is a third above its expectation.
 TEST(SpectralCalibration, ModelsTheAliasingOfARecordSampledAtInstants) {
-  const Vehicle v = LoadVehicle("midsize_suv");
+  const Vehicle v = ReadVehicle("midsize_suv");
   const RoadOptions road = ParseRoad("iso8608:C", 15.0);
   const CrossSpectrum spectrum = SpectrumOf(Record(v, {}, "iso8608:C", 600, 5), 100);
   const CalibrationSummary aliased =
@@ -280,7 +280,7 @@ TEST(SpectralCalibration, ModelsTheAliasingOfARecordSampledAtInstants) {
 // From far starts (every spring and damper at 0.4x or 2.5x nominal) the fit reaches the
 // same minimum as from the nominal values, and the mirrored corner is not confused.
 TEST(SpectralCalibration, ReachesTheSameMinimumFromFarStarts) {
-  const Vehicle v = LoadVehicle("reference_sedan");
+  const Vehicle v = ReadVehicle("reference_sedan");
   const SensorLayout layout = CornerLayout(v);
   const std::vector<Fault> faults = {ParseFault("FL:damper:0.5")};
   const CrossSpectrum spectrum = SpectrumOf(Record(v, faults, "white", 300, 4), 100);
@@ -310,7 +310,7 @@ TEST(SpectralCalibration, ReachesTheSameMinimumFromFarStarts) {
 // masses fixed at the file's values the dampers come out biased; freed, as they are by
 // default at speed, they do not.
 TEST(SpectralCalibration, FreesTheMassesOfACarWhoseLoadIsNotKnown) {
-  const Vehicle v = LoadVehicle("reference_sedan");
+  const Vehicle v = ReadVehicle("reference_sedan");
   Vehicle loaded = v;
   loaded.sprung_mass *= 1.03;
   loaded.pitch_inertia *= 0.97;
@@ -358,7 +358,7 @@ TEST(SpectralCalibration, FreesTheMassesByDefaultAtSpeedOnly) {
 }
 
 TEST(SpectralCalibration, RefusesBadInputByName) {
-  const Vehicle v = LoadVehicle("reference_sedan");
+  const Vehicle v = ReadVehicle("reference_sedan");
   const SensorLayout layout = CornerLayout(v);
   const SpectralCalibrationOptions options;
   auto kind = [](const auto& call) {
@@ -388,7 +388,7 @@ TEST(SpectralCalibration, RefusesBadInputByName) {
   EXPECT_EQ(k3, ErrorKind::kBadInput);
   EXPECT_NE(m3.find("bump"), std::string::npos) << m3;
   SpectralCalibrationOptions bad = options;
-  bad.segment_duration = -1;
+  bad.segment_s = -1;
   std::string error;
   EXPECT_FALSE(bad.IsValid(&error));
   EXPECT_NE(error.find("segment"), std::string::npos);
@@ -396,7 +396,7 @@ TEST(SpectralCalibration, RefusesBadInputByName) {
 
 // A record the model cannot explain (two tones in noise) is refused, not fitted.
 TEST(SpectralCalibration, RefusesARecordTheModelDoesNotExplain) {
-  const Vehicle v = LoadVehicle("reference_sedan");
+  const Vehicle v = ReadVehicle("reference_sedan");
   std::mt19937_64 random(5);
   std::normal_distribution<double> normal;
   Eigen::MatrixXd y(4, 30000);

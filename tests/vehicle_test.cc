@@ -24,11 +24,11 @@ void ExpectRefused(const nlohmann::json& doc, const std::string& expected) {
 }
 
 nlohmann::json ReferenceDoc() {
-  return nlohmann::json::parse(VehicleToJson(LoadVehicle("reference")));
+  return nlohmann::json::parse(VehicleToJson(ReadVehicle("reference")));
 }
 
 TEST(Vehicle, LoadsShippedReferenceSedan) {
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   EXPECT_EQ(v.name, "reference_sedan");
   EXPECT_DOUBLE_EQ(v.sprung_mass, 1460);
   EXPECT_DOUBLE_EQ(v.pitch_inertia, 2460);
@@ -37,18 +37,18 @@ TEST(Vehicle, LoadsShippedReferenceSedan) {
   EXPECT_DOUBLE_EQ(v.corner(Corner::kFL).spring_stiffness, 19960);
   EXPECT_DOUBLE_EQ(v.corner(Corner::kRR).damper_coefficient, 1620);
   EXPECT_DOUBLE_EQ(v.corner(Corner::kRL).unsprung_mass, 35.5);
-  EXPECT_EQ(LoadVehicle("reference_sedan").name, "reference_sedan");
+  EXPECT_EQ(ReadVehicle("reference_sedan").name, "reference_sedan");
 }
 
 TEST(Vehicle, ShipsASecondVehicleOfAnotherClass) {
   const std::vector<std::string> names = ShippedVehicleNames();
   EXPECT_NE(std::find(names.begin(), names.end(), "midsize_suv"), names.end());
-  const Vehicle suv = LoadVehicle("midsize_suv");
-  EXPECT_GT(suv.sprung_mass, LoadVehicle("reference").sprung_mass * 1.2);
+  const Vehicle suv = ReadVehicle("midsize_suv");
+  EXPECT_GT(suv.sprung_mass, ReadVehicle("reference").sprung_mass * 1.2);
 }
 
 TEST(Vehicle, CornerPositionsFollowTheConvention) {
-  const Vehicle v = LoadVehicle("reference");
+  const Vehicle v = ReadVehicle("reference");
   EXPECT_DOUBLE_EQ(v.CornerPosition(Corner::kFL).x, 1.011);
   EXPECT_DOUBLE_EQ(v.CornerPosition(Corner::kFL).y, 0.761);
   EXPECT_DOUBLE_EQ(v.CornerPosition(Corner::kRR).x, -1.803);
@@ -56,7 +56,7 @@ TEST(Vehicle, CornerPositionsFollowTheConvention) {
 }
 
 TEST(Vehicle, JsonRoundTrip) {
-  const Vehicle v = LoadVehicle("midsize_suv");
+  const Vehicle v = ReadVehicle("midsize_suv");
   const Vehicle back = ParseVehicleJson(VehicleToJson(v), "round trip");
   EXPECT_EQ(back.name, v.name);
   EXPECT_DOUBLE_EQ(back.rear_track, v.rear_track);
@@ -145,7 +145,7 @@ TEST(Vehicle, SyntaxErrorNamesTheLine) {
 
 TEST(Vehicle, MissingFileIsBadInput) {
   try {
-    LoadVehicle("/nonexistent/car.json");
+    ReadVehicle("/nonexistent/car.json");
     ADD_FAILURE();
   } catch (const Error& e) {
     EXPECT_EQ(e.kind(), ErrorKind::kBadInput);
@@ -157,7 +157,7 @@ TEST(Vehicle, MissingFileIsBadInput) {
 // the names there are.
 TEST(Vehicle, UnknownNameListsTheShippedVehicles) {
   try {
-    LoadVehicle("midsize_SUV");
+    ReadVehicle("midsize_SUV");
     ADD_FAILURE();
   } catch (const Error& e) {
     EXPECT_EQ(e.kind(), ErrorKind::kBadInput);

@@ -19,7 +19,7 @@ CrossSpectrum FileSpectrum(const std::string& path, const RecordingOptions& reco
   reading.channels = channels;
   const RecordingInfo info = ScanRecording(path, reading);
   CrossSpectrumEstimator estimator = SpectrumEstimatorFor(
-      static_cast<int>(info.channels.size()), info.sample_rate, spectral);
+      static_cast<int>(info.channels.size()), info.sample_rate_hz, spectral);
   StreamRecording(
       info, kStreamChunkSamples,
       [&](const Eigen::Ref<const Eigen::MatrixXd>& chunk) { estimator.Consume(chunk); });
@@ -28,7 +28,7 @@ CrossSpectrum FileSpectrum(const std::string& path, const RecordingOptions& reco
         "{}: {} samples are too few for the spectral fit, which needs two "
         "half-overlapping segments of {} s; use a longer recording, a shorter "
         "--segment or --fit modal",
-        path, info.samples, spectral.segment_duration));
+        path, info.samples, spectral.segment_s));
   }
   return estimator.Result();
 }
@@ -36,9 +36,9 @@ CrossSpectrum FileSpectrum(const std::string& path, const RecordingOptions& reco
 // How the wheels are driven: independently standing, by two tracks at speed.
 RoadOptions RoadOf(const RecordingCalibrationOptions& options, const Vehicle& vehicle) {
   RoadOptions road;
-  road.speed = options.speed;
-  if (road.speed == 0 && options.identification.input_delay_s > 0) {
-    road.speed = vehicle.wheelbase() / options.identification.input_delay_s;
+  road.speed_m_s = options.speed_m_s;
+  if (road.speed_m_s == 0 && options.identification.input_delay_s > 0) {
+    road.speed_m_s = vehicle.wheelbase() / options.identification.input_delay_s;
   }
   return road;
 }
@@ -95,13 +95,13 @@ RecordingCalibration CalibrateRecording(const std::string& path, const Vehicle& 
                                         RecordingCalibrationOptions options) {
   std::string error;
   if (!options.IsValid(&error)) ThrowBadInput(error);
-  if (!(options.speed >= 0 && std::isfinite(options.speed))) {
+  if (!(options.speed_m_s >= 0 && std::isfinite(options.speed_m_s))) {
     ThrowBadInput(
-        fmt::format("speed must be a finite speed >= 0 m/s, got {}", options.speed));
+        fmt::format("speed must be a finite speed >= 0 m/s, got {}", options.speed_m_s));
   }
   options.spectral = SpectralOptionsOf(options);
-  if (options.speed > 0 && options.identification.input_delay_s == 0) {
-    options.identification.input_delay_s = vehicle.wheelbase() / options.speed;
+  if (options.speed_m_s > 0 && options.identification.input_delay_s == 0) {
+    options.identification.input_delay_s = vehicle.wheelbase() / options.speed_m_s;
   }
   if (options.calibration.identified_shape_std) {
     options.identification.ssi.shape_jackknife_groups =

@@ -11,6 +11,7 @@
 #include <memory>
 
 #include "calibration/internal/calibration_setup.h"
+#include "calibration/internal/estimates.h"
 #include "calibration/internal/modal_residual.h"
 #include "suspcal/error.h"
 #include "suspcal/vehicle/mode_pairing.h"
@@ -428,30 +429,14 @@ CalibrationSummary Calibrate(const Vehicle& nominal, const SensorLayout& layout,
   summary.termination = best.termination;
   const int dof = summary.residuals - n;
   summary.covariance_scale = dof > 0 ? std::max(1.0, 2 * best.cost / dof) : 1.0;
-  const Eigen::VectorXd log_std =
-      (summary.covariance_scale * cov.covariance.diagonal()).cwiseMax(0).cwiseSqrt();
-  for (int k = 0; k < n; ++k) {
-    ParameterEstimate p;
-    p.name = free[k].Name();
-    p.nominal = free[k].Get(nominal);
-    p.value = free[k].Get(summary.fitted);
-    p.log_std =
-        cov.in_null_space[k] ? std::numeric_limits<double>::infinity() : log_std(k);
-    p.std_dev = p.value * p.log_std;
-    p.determined = !cov.in_null_space[k] && p.log_std <= options.max_determined_log_std;
-    constexpr double kAtBound = 1e-6;
-    p.at_lower_bound = best.theta[k] <= std::log(options.lower_factor) + kAtBound;
-    p.at_bound =
-        p.at_lower_bound || best.theta[k] >= std::log(options.upper_factor) - kAtBound;
-    summary.parameters.push_back(p);
-  }
-  summary.correlation = Eigen::MatrixXd::Identity(n, n);
-  for (int i = 0; i < n; ++i) {
-    for (int j = 0; j < n; ++j) {
-      const double d = log_std(i) * log_std(j);
-      if (i != j && d > 0) summary.correlation(i, j) = cov.covariance(i, j) / d;
-    }
-  }
+  internal::EstimateRules rules;
+  rules.log_bounds = [&options](const FreeParameter&) {
+    return std::pair{std::log(options.lower_factor), std::log(options.upper_factor)};
+  };
+  rules.max_determined_log_std = options.max_determined_log_std;
+  rules.in_null_space = cov.in_null_space;
+  internal::FillEstimates(nominal, free, best.theta.data(),
+                          summary.covariance_scale * cov.covariance, rules, &summary);
   for (size_t k = 1; k < minima.size(); ++k) {
     if (2 * (minima[k].cost - best.cost) < options.ambiguity_chi2) {
       Ambiguity a;

@@ -16,19 +16,19 @@ bool InformationBoundOptions::IsValid(std::string* error) const {
     if (error) *error = message;
     return false;
   };
-  if (!(std::isfinite(duration) && duration > 0)) {
-    return fail(fmt::format("duration must be > 0 s, got {}", duration));
+  if (!(std::isfinite(duration_s) && duration_s > 0)) {
+    return fail(fmt::format("duration must be > 0 s, got {}", duration_s));
   }
-  if (!(std::isfinite(sample_rate) && sample_rate > 0)) {
-    return fail(fmt::format("sample rate must be > 0 Hz, got {}", sample_rate));
+  if (!(std::isfinite(sample_rate_hz) && sample_rate_hz > 0)) {
+    return fail(fmt::format("sample rate must be > 0 Hz, got {}", sample_rate_hz));
   }
   if (!std::isfinite(noise_snr_db)) {
     return fail(fmt::format("noise SNR must be finite dB, got {}", noise_snr_db));
   }
   if (!(band_low_hz >= 0 && band_low_hz < band_high_hz &&
-        band_high_hz <= sample_rate / 2)) {
+        band_high_hz <= sample_rate_hz / 2)) {
     return fail(fmt::format("band must satisfy 0 <= low < high <= {} Hz, got {}:{}",
-                            sample_rate / 2, band_low_hz, band_high_hz));
+                            sample_rate_hz / 2, band_low_hz, band_high_hz));
   }
   if (!(frequency_points >= 100 && frequency_points <= 10000000)) {
     return fail(
@@ -51,8 +51,8 @@ InformationBound ComputeInformationBound(const Vehicle& vehicle,
     ThrowBadInput("road: the bound needs a stationary random road, not a bump");
   }
   const Eigen::VectorXd noise_density =
-      internal::SignalVariance(vehicle, layout, road, options.sample_rate / 2) *
-      std::pow(10.0, -options.noise_snr_db / 10) / options.sample_rate;
+      internal::SignalVariance(vehicle, layout, road, options.sample_rate_hz / 2) *
+      std::pow(10.0, -options.noise_snr_db / 10) / options.sample_rate_hz;
   internal::InputModel inputs;
   inputs.unknown_correlation = options.unknown_input_correlation;
   const Eigen::VectorXd input_density = Eigen::VectorXd::Constant(
@@ -60,7 +60,7 @@ InformationBound ComputeInformationBound(const Vehicle& vehicle,
   const internal::VehicleSpectrum spectrum = internal::MakeVehicleSpectrum(
       vehicle, layout, road, input_density, noise_density, inputs);
   const Eigen::MatrixXd information = internal::WhittleInformation(
-      spectrum.model, spectrum.parameters, options.duration, options.band_low_hz,
+      spectrum.model, spectrum.parameters, options.duration_s, options.band_low_hz,
       options.band_high_hz, options.frequency_points);
   // Scaled to unit diagonal, the information must be well conditioned to be inverted.
   const Eigen::VectorXd scale = information.diagonal().cwiseSqrt().cwiseInverse();

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "calibration/internal/estimates.h"
 #include "calibration/internal/modal_residual.h"
 #include "calibration/internal/spectral_residual.h"
 #include "suspcal/error.h"
@@ -46,7 +47,7 @@ void CheckInputs(const Vehicle& nominal, const SensorLayout& layout,
   if (spectrum.frequencies.empty()) {
     ThrowBadInput(fmt::format("the band {}:{} Hz holds no frequency bin of {} s segments",
                               options.band_low_hz, options.band_high_hz,
-                              options.segment_duration));
+                              options.segment_s));
   }
   if (spectrum.matrices[0].rows() != layout.size()) {
     ThrowBadInput(fmt::format("the spectrum has {} channels, the layout {} sensors",
@@ -57,7 +58,7 @@ void CheckInputs(const Vehicle& nominal, const SensorLayout& layout,
         "the record has {} samples; the spectral calibration needs at least {} (two "
         "half-overlapping segments of {} s)",
         spectrum.samples, spectrum.segment + spectrum.segment / 2,
-        options.segment_duration));
+        options.segment_s));
   }
 }
 
@@ -187,30 +188,12 @@ void FillEstimates(const Vehicle& nominal, const Minimum& minimum,
                    const SpectralCalibrationOptions& options,
                    CalibrationSummary* summary) {
   const int n = static_cast<int>(free.size());
-  const Eigen::MatrixXd covariance =
-      summary->covariance_scale * theta_covariance.topLeftCorner(n, n);
-  const Eigen::VectorXd log_std = covariance.diagonal().cwiseMax(0).cwiseSqrt();
-  for (int k = 0; k < n; ++k) {
-    ParameterEstimate p;
-    p.name = free[k].Name();
-    p.nominal = free[k].Get(nominal);
-    p.value = free[k].Get(summary->fitted);
-    p.log_std = log_std(k);
-    p.std_dev = p.value * p.log_std;
-    p.determined = p.log_std <= options.max_determined_log_std;
-    constexpr double kAtBound = 1e-6;
-    const auto [lower, upper] = LogBounds(free[k], options);
-    p.at_lower_bound = minimum.theta[k] <= lower + kAtBound;
-    p.at_bound = p.at_lower_bound || minimum.theta[k] >= upper - kAtBound;
-    summary->parameters.push_back(p);
-  }
-  summary->correlation = Eigen::MatrixXd::Identity(n, n);
-  for (int i = 0; i < n; ++i) {
-    for (int j = 0; j < n; ++j) {
-      const double d = log_std(i) * log_std(j);
-      if (i != j && d > 0) summary->correlation(i, j) = covariance(i, j) / d;
-    }
-  }
+  internal::EstimateRules rules;
+  rules.log_bounds = [&options](const FreeParameter& p) { return LogBounds(p, options); };
+  rules.max_determined_log_std = options.max_determined_log_std;
+  internal::FillEstimates(
+      nominal, free, minimum.theta.data(),
+      summary->covariance_scale * theta_covariance.topLeftCorner(n, n), rules, summary);
 }
 
 // The summary of `minimum`, with its covariance (eq. 11.6) and the chi² over its
@@ -249,7 +232,7 @@ CalibrationSummary SummaryOf(const Vehicle& nominal, const SensorLayout& layout,
 
 bool FitsMasses(const SpectralCalibrationOptions& options, const RoadOptions& road) {
   return options.masses == MassFit::kFree ||
-         (options.masses == MassFit::kFreeAtSpeed && road.speed > 0);
+         (options.masses == MassFit::kFreeAtSpeed && road.speed_m_s > 0);
 }
 
 bool SpectralCalibrationOptions::IsValid(std::string* error) const {
@@ -257,8 +240,8 @@ bool SpectralCalibrationOptions::IsValid(std::string* error) const {
     if (error) *error = message;
     return false;
   };
-  if (!(segment_duration > 0 && std::isfinite(segment_duration))) {
-    return fail(fmt::format("segment duration must be > 0 s, got {}", segment_duration));
+  if (!(segment_s > 0 && std::isfinite(segment_s))) {
+    return fail(fmt::format("segment duration must be > 0 s, got {}", segment_s));
   }
   if (!(band_low_hz > 0 && band_low_hz < band_high_hz && std::isfinite(band_high_hz))) {
     return fail(fmt::format("band must satisfy 0 < low < high, got {}:{} Hz", band_low_hz,
@@ -288,31 +271,31 @@ bool SpectralCalibrationOptions::IsValid(std::string* error) const {
   return true;
 }
 
-CrossSpectrumEstimator SpectrumEstimatorFor(int channels, double sample_rate,
+CrossSpectrumEstimator SpectrumEstimatorFor(int channels, double sample_rate_hz,
                                             const SpectralCalibrationOptions& options) {
   std::string error;
   if (!options.IsValid(&error)) {
     ThrowBadInput("invalid spectral calibration options: " + error);
   }
-  if (!(sample_rate > 0 && options.band_high_hz <= sample_rate / 2)) {
+  if (!(sample_rate_hz > 0 && options.band_high_hz <= sample_rate_hz / 2)) {
     ThrowBadInput(fmt::format("band {}:{} Hz reaches beyond the Nyquist frequency {} Hz",
                               options.band_low_hz, options.band_high_hz,
-                              sample_rate / 2));
+                              sample_rate_hz / 2));
   }
-  const long segment = std::lround(options.segment_duration * sample_rate);
+  const long segment = std::lround(options.segment_s * sample_rate_hz);
   if (segment < 8 || segment > 1 << 24) {
     ThrowBadInput(fmt::format("a segment of {} s at {} Hz has {} samples (8 .. 2^24)",
-                              options.segment_duration, sample_rate, segment));
+                              options.segment_s, sample_rate_hz, segment));
   }
-  return CrossSpectrumEstimator(channels, sample_rate, static_cast<int>(segment),
+  return CrossSpectrumEstimator(channels, sample_rate_hz, static_cast<int>(segment),
                                 options.band_low_hz, options.band_high_hz);
 }
 
 CrossSpectrum RecordSpectrum(const Eigen::Ref<const Eigen::MatrixXd>& data,
-                             double sample_rate,
+                             double sample_rate_hz,
                              const SpectralCalibrationOptions& options) {
   CrossSpectrumEstimator estimator =
-      SpectrumEstimatorFor(static_cast<int>(data.rows()), sample_rate, options);
+      SpectrumEstimatorFor(static_cast<int>(data.rows()), sample_rate_hz, options);
   estimator.Consume(data);
   return estimator.Result();
 }

@@ -101,17 +101,17 @@ void CalibrateVehicle(const Vehicle& nominal, const FleetOptions& options,
       options.spectral
           ? CalibrateModalThenSpectral(
                 nominal, layout, id.modes,
-                RecordSpectrum(y, simulation.sample_rate, options.spectral_fit),
+                RecordSpectrum(y, simulation.sample_rate_hz, options.spectral_fit),
                 simulation.road, options.calibration, options.spectral_fit)
           : Calibrate(nominal, layout, id.modes, options.calibration);
   const HealthAssessment health = AssessHealth(calibration, nominal, HealthOptions());
-  WriteCalibrationJson(v->calibration_path, info.path, calibration, health);
+  WriteCalibration(v->calibration_path, info.path, calibration, health);
 }
 
 bool AlreadyCalibrated(const std::string& path) {
   if (!std::filesystem::exists(path)) return false;
   try {
-    ReadCalibrationJson(path);
+    ReadCalibration(path);
     return true;
   } catch (const Error&) {
     return false;  // a damaged file is redone
@@ -154,7 +154,7 @@ bool ManufacturingSpread::IsValid(std::string* error) const {
   return true;
 }
 
-ManufacturingSpread LoadSpread(const std::string& path) {
+ManufacturingSpread ReadSpread(const std::string& path) {
   const nlohmann::json doc = internal::ParseJson(internal::ReadTextFile(path), path);
   internal::RequireObject(doc, "", path);
   internal::RejectUnknownKeys(doc, {"spring", "damper", "mass", "distribution"}, "",
@@ -204,12 +204,12 @@ bool FleetOptions::IsValid(std::string* error) const {
     return fail(
         fmt::format("faulty fraction must be in [0, 1], got {:g}", faulty_fraction));
   }
-  if (spectral && simulation.duration < 1.5 * spectral_fit.segment_duration) {
+  if (spectral && simulation.duration_s < 1.5 * spectral_fit.segment_s) {
     return fail(
         fmt::format("duration {:g} s is too short for the spectral fit: it needs two "
                     "half-overlapping "
                     "segments of {:g} s",
-                    simulation.duration, spectral_fit.segment_duration));
+                    simulation.duration_s, spectral_fit.segment_s));
   }
   std::string reason;
   if (!spread.IsValid(&reason) || !simulation.IsValid(&reason) ||
@@ -257,7 +257,7 @@ FleetSummary GenerateFleet(const Vehicle& nominal, const FleetOptions& options,
   });
   std::vector<CalibrationRecord> records;
   for (const FleetVehicle& v : summary.vehicles) {
-    if (v.error.empty()) records.push_back(ReadCalibrationJson(v.calibration_path));
+    if (v.error.empty()) records.push_back(ReadCalibration(v.calibration_path));
   }
   if (records.empty()) {
     ThrowComputation("no vehicle of the fleet could be calibrated; vehicle 1: " +
@@ -273,7 +273,7 @@ FleetSummary GenerateFleet(const Vehicle& nominal, const FleetOptions& options,
                     e.what(), dir));
   }
   summary.baseline_path = dir + "/baseline.json";
-  WriteBaselineJson(summary.baseline_path, summary.baseline);
+  WriteBaseline(summary.baseline_path, summary.baseline);
   if (options.joint) FitJointly(nominal, options, dir, records, &summary);
   summary.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

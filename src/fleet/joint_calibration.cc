@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "calibration/internal/calibration_setup.h"
+#include "calibration/internal/estimates.h"
 #include "calibration/internal/modal_residual.h"
 #include "fleet/internal/random_effect_residual.h"
 #include "internal/json_io.h"
@@ -317,29 +318,14 @@ CalibrationSummary VehicleSummary(const Vehicle& nominal, const CalibrationRecor
   CalibrationSummary s;
   s.fitted = ApplyParameters(nominal, free, v.theta.data());
   s.layout = record.layout;
-  const double lower = std::log(calibration.lower_factor);
-  const double upper = std::log(calibration.upper_factor);
-  constexpr double kAtBound = 1e-6;
-  for (int j = 0; j < n; ++j) {
-    ParameterEstimate p;
-    p.name = free[j].Name();
-    p.nominal = free[j].Get(nominal);
-    p.value = free[j].Get(s.fitted);
-    p.log_std = std::sqrt(std::max(0.0, v.posterior(j, j)));
-    p.std_dev = p.value * p.log_std;
-    p.determined = p.log_std <= calibration.max_determined_log_std;
-    p.at_lower_bound = v.theta[j] <= lower + kAtBound;
-    p.at_bound = p.at_lower_bound || v.theta[j] >= upper - kAtBound;
-    s.parameters.push_back(p);
-  }
-  s.correlation = Eigen::MatrixXd::Identity(n, n);
-  for (int i = 0; i < n; ++i) {
-    for (int j = 0; j < n; ++j) {
-      const double d = s.parameters[i].log_std * s.parameters[j].log_std;
-      if (i != j && d > 0 && std::isfinite(d))
-        s.correlation(i, j) = v.posterior(i, j) / d;
-    }
-  }
+  internal::EstimateRules rules;
+  rules.log_bounds = [&calibration](const FreeParameter&) {
+    return std::pair{std::log(calibration.lower_factor),
+                     std::log(calibration.upper_factor)};
+  };
+  rules.max_determined_log_std = calibration.max_determined_log_std;
+  internal::FillEstimates(nominal, free, v.theta.data(), v.posterior.topLeftCorner(n, n),
+                          rules, &s);
   std::vector<double> r(v.residual->num_residuals());
   if (EvaluateData(*v.residual, v.theta.data(), r.data(), nullptr)) {
     for (double x : r) s.cost += 0.5 * x * x;
@@ -487,7 +473,7 @@ std::string JointCalibrationSummary::Report() const {
   return out;
 }
 
-void WriteJointJson(const std::string& path, const JointCalibrationSummary& summary) {
+void WriteJointCalibration(const std::string& path, const JointCalibrationSummary& summary) {
   nlohmann::ordered_json doc;
   doc["vehicle"] = summary.vehicle;
   doc["vehicles"] = summary.vehicles.size();
@@ -519,10 +505,10 @@ void WriteJointFit(const std::string& dir, const std::vector<std::string>& names
     ThrowBadInput(fmt::format("cannot create the folder {}: {}", dir, ec.message()));
   for (size_t k = 0; k < names.size(); ++k) {
     const CalibrationSummary& fitted = summary.vehicles[k];
-    WriteCalibrationJson(dir + "/" + names[k] + ".joint.json", summary.recordings[k],
+    WriteCalibration(dir + "/" + names[k] + ".joint.json", summary.recordings[k],
                          fitted, AssessHealth(fitted, nominal, HealthOptions()));
   }
-  WriteJointJson(dir + "/joint.json", summary);
+  WriteJointCalibration(dir + "/joint.json", summary);
 }
 
 }  // namespace suspcal

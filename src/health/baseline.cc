@@ -56,16 +56,6 @@ double RmsDeviation(const std::vector<double>& v, double centre) {
   return std::sqrt(sum / static_cast<double>(v.size()));
 }
 
-// z with P(Z > z) = p for a standard normal Z, by bisection on erfc (exact to 1e-12).
-double UpperNormalQuantile(double p) {
-  double lo = -40, hi = 40;
-  for (int k = 0; k < 200; ++k) {
-    const double mid = 0.5 * (lo + hi);
-    (0.5 * std::erfc(mid / std::sqrt(2.0)) > p ? lo : hi) = mid;
-  }
-  return 0.5 * (lo + hi);
-}
-
 // How the observed spread of a part is measured: robustly, on all calibrations, to find
 // the outliers (eq. 8.1); as a standard deviation, on those kept (eq. 8.1b).
 enum class SpreadMeasure { kRobust, kStandardDeviation };
@@ -318,7 +308,7 @@ Eigen::MatrixXd ReadCornerCorrelation(const nlohmann::json& doc,
 
 }  // namespace
 
-CalibrationRecord ReadCalibrationJson(const std::string& path) {
+CalibrationRecord ReadCalibration(const std::string& path) {
   const nlohmann::json doc = internal::ParseJson(internal::ReadTextFile(path), path);
   internal::RequireObject(doc, "", path);
   CalibrationRecord r;
@@ -432,7 +422,7 @@ Baseline BuildBaseline(const std::vector<CalibrationRecord>& calibrations,
   }
   b.false_alarm = options.false_alarm;
   b.part_false_alarm = 1 - std::pow(1 - options.false_alarm, 1.0 / kNumParts);
-  b.normal_z_threshold = UpperNormalQuantile(b.part_false_alarm);
+  b.normal_z_threshold = internal::UpperNormalQuantile(b.part_false_alarm);
   if (options.fleet_quantile) {
     b.z_threshold = FleetQuantileThreshold(used, b, options.false_alarm);
     b.threshold_rule = "fleet quantile";
@@ -467,7 +457,7 @@ std::string Baseline::Report() const {
   return out;
 }
 
-void WriteBaselineJson(const std::string& path, const Baseline& b) {
+void WriteBaseline(const std::string& path, const Baseline& b) {
   nlohmann::ordered_json doc;
   doc["vehicle"] = b.vehicle;
   doc["vehicles"] = b.vehicles;
@@ -492,7 +482,7 @@ void WriteBaselineJson(const std::string& path, const Baseline& b) {
   internal::WriteTextFileAtomically(path, doc.dump(2) + "\n");
 }
 
-Baseline LoadBaseline(const std::string& path) {
+Baseline ReadBaseline(const std::string& path) {
   const nlohmann::json doc = internal::ParseJson(internal::ReadTextFile(path), path);
   internal::RequireObject(doc, "", path);
   Baseline b;

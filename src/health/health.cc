@@ -80,7 +80,7 @@ nlohmann::ordered_json ModeFitJson(const ModeFit& m) {
 
 }  // namespace
 
-void WriteCalibrationJson(const std::string& path, const std::string& recording,
+void WriteCalibration(const std::string& path, const std::string& recording,
                           const CalibrationSummary& calibration,
                           const HealthAssessment& health) {
   nlohmann::ordered_json doc;

@@ -52,7 +52,7 @@ std::vector<BandPlan> PlanBands(const IdentificationOptions& options,
     limits = {{options.band_low_hz, options.split_hz},
               {options.split_hz, options.band_high_hz}};
   }
-  const double fs = info.sample_rate;
+  const double fs = info.sample_rate_hz;
   std::vector<BandPlan> plans;
   for (const auto& [low, high] : limits) {
     BandPlan p;
@@ -164,16 +164,16 @@ IdentificationResult Identify(
   std::vector<BandPipeline> pipelines;
   pipelines.reserve(plans.size());
   for (const BandPlan& plan : plans)
-    pipelines.emplace_back(plan, channels, info.sample_rate);
+    pipelines.emplace_back(plan, channels, info.sample_rate_hz);
   std::optional<CrossSpectrumEstimator> spectrum, hop_spectrum;
   if (options.refine) {
     spectrum.emplace(RefinementSpectrumEstimator(
-        channels, info.sample_rate, RefinedBandLow(options.refinement, options),
+        channels, info.sample_rate_hz, RefinedBandLow(options.refinement, options),
         options.refinement));
   }
   const std::optional<ModalRefinementOptions> hops = HopBand(options);
   if (hops) {
-    hop_spectrum.emplace(RefinementSpectrumEstimator(channels, info.sample_rate,
+    hop_spectrum.emplace(RefinementSpectrumEstimator(channels, info.sample_rate_hz,
                                                      hops->band_low_hz, *hops));
   }
   stream([&](const Eigen::Ref<const Eigen::MatrixXd>& chunk) {
@@ -383,7 +383,7 @@ void LabelModes(const Vehicle& vehicle, const SensorLayout& layout,
 std::string IdentificationResult::Report() const {
   std::string out = fmt::format(
       "Identified modes of {} ({} channels, {} samples at {:g} Hz)\n", recording.path,
-      recording.channels.size(), recording.samples, recording.sample_rate);
+      recording.channels.size(), recording.samples, recording.sample_rate_hz);
   std::string header =
       fmt::format("  {:<8} {:>8} {:>7} {:>7} {:>7} {:>5} {:>5}  shape |a|/deg:", "mode",
                   "f [Hz]", "sigma_f", "zeta", "sigma_z", "MPC", "poles");
@@ -400,7 +400,7 @@ std::string IdentificationResult::Report() const {
     out += fmt::format(
         "  band {:g}-{:g} Hz: decimated by {} to {:g} Hz, {} block rows from lag {}, "
         "orders {}-{}, {} modes, uncertainty from {} blocks\n",
-        b.low_hz, b.high_hz, b.decimation, b.ssi.sample_rate, b.ssi.block_rows,
+        b.low_hz, b.high_hz, b.decimation, b.ssi.sample_rate_hz, b.ssi.block_rows,
         b.ssi.first_lag, b.ssi.min_order, b.ssi.max_order, b.ssi.modes.size(),
         b.ssi.uncertainty_blocks);
   }
@@ -409,11 +409,11 @@ std::string IdentificationResult::Report() const {
   return out;
 }
 
-void WriteIdentificationJson(const std::string& path,
+void WriteIdentification(const std::string& path,
                              const IdentificationResult& result) {
   nlohmann::ordered_json doc;
   doc["recording"] = result.recording.path;
-  doc["sampling_rate_hz"] = result.recording.sample_rate;
+  doc["sampling_rate_hz"] = result.recording.sample_rate_hz;
   doc["channels"] = result.recording.channels;
   doc["samples"] = result.recording.samples;
   doc["block_rows"] = result.bands.front().ssi.block_rows;
@@ -423,7 +423,7 @@ void WriteIdentificationJson(const std::string& path,
     doc["bands"].push_back({{"low_hz", b.low_hz},
                             {"high_hz", b.high_hz},
                             {"decimation", b.decimation},
-                            {"sampling_rate_hz", b.ssi.sample_rate},
+                            {"sampling_rate_hz", b.ssi.sample_rate_hz},
                             {"block_rows", b.ssi.block_rows},
                             {"first_lag", b.ssi.first_lag},
                             {"min_order", b.ssi.min_order},
@@ -459,7 +459,7 @@ void WriteIdentificationJson(const std::string& path,
   internal::WriteTextFileAtomically(path, doc.dump(2) + "\n");
 }
 
-void WriteStabilizationCsv(const std::string& path, const IdentificationResult& result) {
+void WriteStabilization(const std::string& path, const IdentificationResult& result) {
   // Diagram mode indices are per band; the merged list is the bands' modes in turn.
   std::string text =
       "band,order,frequency_hz,damping_ratio,mpc,mac_to_previous,physical,stable,mode\n";

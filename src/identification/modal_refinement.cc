@@ -115,9 +115,9 @@ void StartTrackInputs(const internal::ModalSpectrumModel& model,
     model.Shape(theta->data(), r).cwiseAbs().maxCoeff(&reference);
     const double peak = measured.matrices[k](reference, reference).real();
     const std::complex<double> mu =
-        std::exp(std::polar(kTwoPi * p[0], std::acos(-p[1])) / measured.sample_rate);
+        std::exp(std::polar(kTwoPi * p[0], std::acos(-p[1])) / measured.sample_rate_hz);
     const double gain =
-        1 / std::abs(std::polar(1.0, kTwoPi * p[0] / measured.sample_rate) - mu);
+        1 / std::abs(std::polar(1.0, kTwoPi * p[0] / measured.sample_rate_hz) - mu);
     // |β|² ≈ |u|² + |v|² = 2.5 s²; the model's peak |β|² gain² is half the measured.
     const double scale = std::sqrt(0.5 * std::max(peak, 0.0) / 2.5) / gain;
     const double start[8] = {scale, 0, 0.5 * scale, 0, -0.5 * scale, 0, scale, 0};
@@ -371,7 +371,7 @@ internal::ModalSpectrumResidual ResidualFor(const CrossSpectrum& spectrum,
                                             const std::vector<int>& references) {
   const int l = static_cast<int>(spectrum.matrices[0].rows());
   return internal::ModalSpectrumResidual(
-      internal::ModalSpectrumModel(l, spectrum.sample_rate, references,
+      internal::ModalSpectrumModel(l, spectrum.sample_rate_hz, references,
                                    options.background_terms, spectrum.frequencies.back(),
                                    options.input_delay_s, TwoTracks(options)),
       spectrum);
@@ -621,18 +621,18 @@ bool ModalRefinementOptions::IsValid(std::string* error) const {
 }
 
 CrossSpectrumEstimator RefinementSpectrumEstimator(
-    int channels, double sample_rate, double low, const ModalRefinementOptions& options) {
+    int channels, double sample_rate_hz, double low, const ModalRefinementOptions& options) {
   std::string error;
   if (!options.IsValid(&error)) ThrowBadInput("modal refinement options: " + error);
-  if (!(options.band_high_hz > low && options.band_high_hz < 0.5 * sample_rate)) {
+  if (!(options.band_high_hz > low && options.band_high_hz < 0.5 * sample_rate_hz)) {
     ThrowBadInput(fmt::format(
         "the refined band {:g}-{:g} Hz must be a band below the Nyquist frequency "
         "{:g} Hz",
-        low, options.band_high_hz, 0.5 * sample_rate));
+        low, options.band_high_hz, 0.5 * sample_rate_hz));
   }
   const int segment =
-      std::max(8, static_cast<int>(std::lround(options.segment_s * sample_rate)));
-  return CrossSpectrumEstimator(channels, sample_rate, segment, low,
+      std::max(8, static_cast<int>(std::lround(options.segment_s * sample_rate_hz)));
+  return CrossSpectrumEstimator(channels, sample_rate_hz, segment, low,
                                 options.band_high_hz);
 }
 

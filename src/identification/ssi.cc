@@ -364,7 +364,7 @@ void AddUncertainty(const Correlations& c, const internal::SubspaceSvd& svd,
   internal::ParallelFor(static_cast<int>(modes->size()), [&](int m) {
     IdentifiedMode& mode = (*modes)[m];
     const internal::PoleSensitivity s = internal::PoleGradient(
-        subspace.h, svd, l, at[m].first, c.sample_rate, at[m].second);
+        subspace.h, svd, l, at[m].first, c.sample_rate_hz, at[m].second);
     // SSI-data: H = T W, so dq/dT = dq/dH W' (the weight held fixed, eq. 6.9).
     auto through_weight = [&](const Eigen::MatrixXd& g) -> Eigen::MatrixXd {
       return subspace.weight.size() == 0 ? g : g * subspace.weight.transpose();
@@ -441,7 +441,7 @@ void AddShapeUncertainty(const Correlations& c, const SsiOptions& options,
       double best_distance = INFINITY;
       for (Eigen::Index k = 0; k < mode.order; ++k) {
         const double d =
-            std::abs(internal::ContinuousPole(eig.eigenvalues()(k), c.sample_rate) -
+            std::abs(internal::ContinuousPole(eig.eigenvalues()(k), c.sample_rate_hz) -
                      mode.eigenvalue);
         if (d < best_distance) {
           best_distance = d;
@@ -568,7 +568,7 @@ SsiResult IdentifyModes(const Correlations& correlations, const SsiOptions& opti
     ThrowBadInput(fmt::format("max order {} exceeds (block rows - 1) x channels = {}",
                               max_order, largest));
   }
-  const double fs = correlations.sample_rate;
+  const double fs = correlations.sample_rate_hz;
   const internal::SubspaceMatrix subspace =
       internal::BuildSubspaceMatrix(correlations, options.method, i, options.first_lag);
   const internal::SubspaceSvd svd = internal::DecomposeSubspace(subspace.h);
@@ -593,7 +593,7 @@ SsiResult IdentifyModes(const Correlations& correlations, const SsiOptions& opti
   result.min_order = options.min_order;
   result.max_order = max_order;
   result.order_step = options.order_step;
-  result.sample_rate = fs;
+  result.sample_rate_hz = fs;
   const double min_size = std::max<double>(options.min_cluster_size,
                                            options.min_cluster_fraction * orders.size());
   std::vector<std::vector<int>> selected =

@@ -1,7 +1,8 @@
-// Packing of Hermitian residual matrices into reals for least squares.
+// Whitening and packing of Hermitian residual matrices into reals for least squares.
 #ifndef SUSPCAL_INTERNAL_HERMITIAN_H_
 #define SUSPCAL_INTERNAL_HERMITIAN_H_
 
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <cmath>
 #include <complex>
@@ -48,6 +49,15 @@ inline void PackHermitian(const Eigen::MatrixXcd& e, double scale, double* out,
   ForEachPackedEntry(e.rows(), [&](Eigen::Index k, Eigen::Index i, Eigen::Index j) {
     WritePackedEntry(k, e.rows(), e(i, j), scale, out, stride);
   });
+}
+
+// The whitening W = L⁻¹ of a Hermitian positive definite S = L Lᴴ (Cholesky), so that
+// W S Wᴴ = I; false, with *w untouched, when S is not positive definite.
+inline bool Whitening(const Eigen::MatrixXcd& s, Eigen::MatrixXcd* w) {
+  const Eigen::LLT<Eigen::MatrixXcd> factor(s);
+  if (factor.info() != Eigen::Success) return false;
+  *w = factor.matrixL().solve(Eigen::MatrixXcd::Identity(s.rows(), s.cols()));
+  return true;
 }
 
 // The map vec(X) -> the packed entries of W X Wᴴ, as an m(m + 1)/2 x m² matrix: the

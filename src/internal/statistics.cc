@@ -75,4 +75,14 @@ double IncompleteBeta(double a, double b, double x) {
 
 double ChiSquareUpperTail(double x, int dof) { return UpperGamma(0.5 * dof, 0.5 * x); }
 
+// By bisection on erfc (exact to 1e-12).
+double UpperNormalQuantile(double p) {
+  double lo = -40, hi = 40;
+  for (int k = 0; k < 200; ++k) {
+    const double mid = 0.5 * (lo + hi);
+    (0.5 * std::erfc(mid / std::sqrt(2.0)) > p ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
 }  // namespace suspcal::internal

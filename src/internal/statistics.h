@@ -24,6 +24,9 @@ double UpperGamma(double a, double x);
 // Regularised incomplete beta function I_x(a, b).
 double IncompleteBeta(double a, double b, double x);
 
+// z with P(Z > z) = p for a standard normal Z.
+double UpperNormalQuantile(double p);
+
 // Upper tail of the chi² distribution, P(X >= x) for dof degrees of freedom.
 double ChiSquareUpperTail(double x, int dof);
 

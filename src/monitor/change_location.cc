@@ -31,8 +31,8 @@ std::vector<double> LogChangeGrid() {
 bool SameGeometry(const MonitorReference& reference, const ChangeModel& model) {
   return reference.block_rows == model.block_rows &&
          reference.first_lag == model.first_lag &&
-         reference.sample_rate == model.sample_rate &&
-         reference.recording_rate == model.recording_rate &&
+         reference.sample_rate_hz == model.sample_rate_hz &&
+         reference.recording_rate_hz == model.recording_rate_hz &&
          reference.band_low_hz == model.band_low_hz &&
          reference.band_high_hz == model.band_high_hz &&
          static_cast<int>(reference.channels.size()) == model.channels &&
@@ -219,9 +219,9 @@ ChangeModel MakeChangeModel(const MonitorReference& reference, const Vehicle& no
   CheckModelInputs(reference, nominal, layout);
   const RoadOptions road = RoadAt(speed);
   ChangeModel model;
-  model.speed = speed;
-  model.sample_rate = reference.sample_rate;
-  model.recording_rate = reference.recording_rate;
+  model.speed_m_s = speed;
+  model.sample_rate_hz = reference.sample_rate_hz;
+  model.recording_rate_hz = reference.recording_rate_hz;
   model.band_low_hz = reference.band_low_hz;
   model.band_high_hz = reference.band_high_hz;
   model.block_rows = reference.block_rows;

@@ -28,12 +28,12 @@ OrderTest TestOnce(const MonitorReference& reference, const std::string& path,
   t.unshifted_chi2 = std::numeric_limits<double>::quiet_NaN();
   if (model == nullptr) return t;
   const SensorLayout layout = ModelLayout(*model, reference);
-  if (model->reference_speed != model->speed) {
+  if (model->reference_speed_m_s != model->speed_m_s) {
     t.unshifted_chi2 = t.result.chi2;
     t.result = ShiftResidual(t.result, SpeedShift(reference, model->vehicle, layout,
-                                                  model->reference_speed, model->speed));
+                                                  model->reference_speed_m_s, model->speed_m_s));
   }
-  t.location = LocateChange(reference, t.result, model->vehicle, layout, model->speed,
+  t.location = LocateChange(reference, t.result, model->vehicle, layout, model->speed_m_s,
                             model->test, model->side);
   return t;
 }
@@ -62,11 +62,11 @@ std::vector<MonitorReference> BuildMonitorReferences(
 
 bool MonitorModel::IsValid(std::string* error) const {
   if (!vehicle.IsValid(error)) return false;
-  if (!(speed >= 0 && std::isfinite(speed) && reference_speed >= 0 &&
-        std::isfinite(reference_speed))) {
+  if (!(speed_m_s >= 0 && std::isfinite(speed_m_s) && reference_speed_m_s >= 0 &&
+        std::isfinite(reference_speed_m_s))) {
     if (error != nullptr) {
-      *error = fmt::format("speeds must be finite and >= 0 m/s, got {:g} and {:g}", speed,
-                           reference_speed);
+      *error = fmt::format("speeds must be finite and >= 0 m/s, got {:g} and {:g}", speed_m_s,
+                           reference_speed_m_s);
     }
     return false;
   }

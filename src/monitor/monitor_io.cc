@@ -92,8 +92,8 @@ nlohmann::ordered_json ReferenceJson(const MonitorReference& reference) {
           {"channels", reference.channels},
           {"band_low_hz", reference.band_low_hz},
           {"band_high_hz", reference.band_high_hz},
-          {"sample_rate_hz", reference.sample_rate},
-          {"recording_rate_hz", reference.recording_rate},
+          {"sample_rate_hz", reference.sample_rate_hz},
+          {"recording_rate_hz", reference.recording_rate_hz},
           {"block_rows", reference.block_rows},
           {"first_lag", reference.first_lag},
           {"blocks", reference.blocks},
@@ -129,11 +129,11 @@ MonitorReference ReferenceOf(const nlohmann::json& doc, const std::string& path)
   if (!IsValidBand(r.band_low_hz, r.band_high_hz, &error)) {
     ThrowBadInput(path + ": " + error);
   }
-  r.sample_rate = internal::RequirePositive(doc, "sample_rate_hz", "", path);
-  r.recording_rate = internal::RequirePositive(doc, "recording_rate_hz", "", path);
-  if (r.recording_rate < r.sample_rate) {
+  r.sample_rate_hz = internal::RequirePositive(doc, "sample_rate_hz", "", path);
+  r.recording_rate_hz = internal::RequirePositive(doc, "recording_rate_hz", "", path);
+  if (r.recording_rate_hz < r.sample_rate_hz) {
     ThrowBadInput(fmt::format("{}: recording_rate_hz {} is below sample_rate_hz {}", path,
-                              r.recording_rate, r.sample_rate));
+                              r.recording_rate_hz, r.sample_rate_hz));
   }
   r.block_rows = RequireInt(doc, "block_rows", 1, path);
   r.first_lag = RequireInt(doc, "first_lag", 1, path);
@@ -209,8 +209,8 @@ std::vector<MonitorReference> ReadMonitorReferences(const std::string& path) {
         ReferenceOf((*it)[k], fmt::format("{}: references[{}]", path, k)));
     const MonitorReference& first = references.front();
     const MonitorReference& r = references.back();
-    if (r.channels != first.channels || r.sample_rate != first.sample_rate ||
-        r.recording_rate != first.recording_rate) {
+    if (r.channels != first.channels || r.sample_rate_hz != first.sample_rate_hz ||
+        r.recording_rate_hz != first.recording_rate_hz) {
       ThrowBadInput(fmt::format(
           "{}: references[{}] has other channels or rates than references[0]", path, k));
     }
@@ -220,7 +220,7 @@ std::vector<MonitorReference> ReadMonitorReferences(const std::string& path) {
 
 namespace {
 
-// The test's JSON object of WriteMonitorJson.
+// The test's JSON object of WriteMonitorResult.
 nlohmann::ordered_json MonitorJson(const MonitorResult& result,
                                    const ChangeLocation* location) {
   nlohmann::ordered_json doc = {{"chi2", result.chi2},
@@ -253,12 +253,12 @@ nlohmann::ordered_json MonitorJson(const MonitorResult& result,
 
 }  // namespace
 
-void WriteMonitorJson(const std::string& path, const MonitorResult& result,
+void WriteMonitorResult(const std::string& path, const MonitorResult& result,
                       const ChangeLocation* location) {
   internal::WriteTextFileAtomically(path, MonitorJson(result, location).dump(2) + "\n");
 }
 
-void WriteJointMonitorJson(const std::string& path, const JointMonitorResult& joint) {
+void WriteJointMonitorResult(const std::string& path, const JointMonitorResult& joint) {
   nlohmann::ordered_json doc = {{"alarm", joint.alarm}};
   if (!joint.locations.empty()) {
     doc["directional_alarm"] = joint.directional_alarm;

@@ -49,8 +49,8 @@ Analysis Analyse(
   std::string error;
   if (!options.IsValid(&error)) ThrowBadInput("monitor options: " + error);
   const int channels = static_cast<int>(info.channels.size());
-  const int factor = DecimationFactor(info.sample_rate, options.band_high_hz);
-  const double rate = info.sample_rate / factor;
+  const int factor = DecimationFactor(info.sample_rate_hz, options.band_high_hz);
+  const double rate = info.sample_rate_hz / factor;
   Analysis a;
   a.rate = rate;
   a.block_rows = options.block_rows > 0
@@ -72,8 +72,8 @@ Analysis Analyse(
         info.path, samples, rate, options.blocks, a.block_rows, needed, needed / rate));
   }
   Decimator decimator(
-      channels, info.sample_rate,
-      factor > 1 ? AntiAliasCutoff(info.sample_rate, options.band_high_hz, factor) : 0.0,
+      channels, info.sample_rate_hz,
+      factor > 1 ? AntiAliasCutoff(info.sample_rate_hz, options.band_high_hz, factor) : 0.0,
       kFilterOrder, factor);
   CorrelationAccumulator accumulator(channels, 2 * a.block_rows - 2 + options.first_lag,
                                      samples, options.blocks);
@@ -212,9 +212,9 @@ void CheckCompatible(const MonitorReference& reference, const RecordingInfo& inf
     ThrowBadInput(fmt::format("{} has other channels than the reference {}", info.path,
                               reference.source));
   }
-  if (std::abs(rate - reference.sample_rate) > 1e-9 * rate) {
+  if (std::abs(rate - reference.sample_rate_hz) > 1e-9 * rate) {
     ThrowBadInput(fmt::format("{} is analysed at {:g} Hz, the reference {} at {:g} Hz",
-                              info.path, rate, reference.source, reference.sample_rate));
+                              info.path, rate, reference.source, reference.sample_rate_hz));
   }
 }
 
@@ -240,8 +240,8 @@ MonitorReference Reference(const RecordingInfo& info, const MonitorOptions& opti
   MonitorReference r;
   r.source = info.path;
   r.channels = info.channels;
-  r.sample_rate = a.rate;
-  r.recording_rate = info.sample_rate;
+  r.sample_rate_hz = a.rate;
+  r.recording_rate_hz = info.sample_rate_hz;
   r.band_low_hz = options.band_low_hz;
   r.band_high_hz = options.band_high_hz;
   r.block_rows = a.block_rows;

@@ -258,14 +258,14 @@ void CorrelationAccumulator::Add(const Eigen::Ref<const Eigen::MatrixXd>& chunk)
   seen_ += m;
 }
 
-Correlations CorrelationAccumulator::Finish(double sample_rate) {
+Correlations CorrelationAccumulator::Finish(double sample_rate_hz) {
   if (seen_ != c_.samples) ThrowBadInput("fewer samples than announced");
-  c_.sample_rate = sample_rate;
+  c_.sample_rate_hz = sample_rate_hz;
   return c_;
 }
 
 Correlations ComputeCorrelations(const Eigen::Ref<const Eigen::MatrixXd>& data,
-                                 double sample_rate, int max_lag, int num_blocks,
+                                 double sample_rate_hz, int max_lag, int num_blocks,
                                  CorrelationMethod method) {
   CorrelationAccumulator accumulator(static_cast<int>(data.rows()), max_lag, data.cols(),
                                      num_blocks, method);
@@ -273,7 +273,7 @@ Correlations ComputeCorrelations(const Eigen::Ref<const Eigen::MatrixXd>& data,
   for (Eigen::Index at = 0; at < data.cols(); at += kChunk) {
     accumulator.Add(data.middleCols(at, std::min(kChunk, data.cols() - at)));
   }
-  return accumulator.Finish(sample_rate);
+  return accumulator.Finish(sample_rate_hz);
 }
 
 }  // namespace suspcal

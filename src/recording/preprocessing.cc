@@ -21,25 +21,25 @@ bool IsValidBand(double low_hz, double high_hz, std::string* error) {
   return false;
 }
 
-int DecimationFactor(double sample_rate, double band_high_hz) {
-  return std::max(1, static_cast<int>(std::floor(sample_rate / (2.5 * band_high_hz))));
+int DecimationFactor(double sample_rate_hz, double band_high_hz) {
+  return std::max(1, static_cast<int>(std::floor(sample_rate_hz / (2.5 * band_high_hz))));
 }
 
-double AntiAliasCutoff(double sample_rate, double band_high_hz, int factor) {
-  return std::min(1.12 * band_high_hz, 0.45 * sample_rate / factor);
+double AntiAliasCutoff(double sample_rate_hz, double band_high_hz, int factor) {
+  return std::min(1.12 * band_high_hz, 0.45 * sample_rate_hz / factor);
 }
 
-Decimator::Decimator(int channels, double sample_rate, double cutoff_hz, int order,
+Decimator::Decimator(int channels, double sample_rate_hz, double cutoff_hz, int order,
                      int factor)
-    : sample_rate_(sample_rate), factor_(factor) {
+    : sample_rate_(sample_rate_hz), factor_(factor) {
   if (factor < 1 || (cutoff_hz <= 0 && factor != 1) || order % 2 != 0 ||
-      cutoff_hz >= 0.5 * sample_rate) {
+      cutoff_hz >= 0.5 * sample_rate_hz) {
     ThrowBadInput("decimator: need factor >= 1, an even order and 0 < cut-off < fs/2");
   }
   if (cutoff_hz > 0) {
     // Analog prototype pairs at angle theta_k, pre-warped cut-off, bilinear transform.
-    const double k = 2.0 * sample_rate;
-    const double wa = k * std::tan(kPi * cutoff_hz / sample_rate);
+    const double k = 2.0 * sample_rate_hz;
+    const double wa = k * std::tan(kPi * cutoff_hz / sample_rate_hz);
     for (int pair = 0; pair < order / 2; ++pair) {
       const double theta = kPi * (2.0 * pair + 1.0) / (2.0 * order);
       const double a = 2.0 * wa * std::sin(theta);  // -2 Re(p)

@@ -220,11 +220,11 @@ bool RecordingOptions::IsValid(std::string* error) const {
     if (error != nullptr) *error = reason;
     return false;
   };
-  if (!std::isfinite(sample_rate) || sample_rate < 0) {
+  if (!std::isfinite(sample_rate_hz) || sample_rate_hz < 0) {
     return fail(
         fmt::format("sampling rate must be > 0 Hz (or 0 = from the time column), "
                     "got {}",
-                    sample_rate));
+                    sample_rate_hz));
   }
   if (!(time_tolerance > 0 && time_tolerance < 0.5)) {
     return fail(
@@ -279,15 +279,15 @@ RecordingInfo ScanRecording(const std::string& path, const RecordingOptions& opt
   }
   if (rows.has_time()) {
     const double from_time = (info.samples - 1) / (previous_time - first_time);
-    if (options.sample_rate > 0 &&
-        std::abs(options.sample_rate - from_time) > options.time_tolerance * from_time) {
+    if (options.sample_rate_hz > 0 &&
+        std::abs(options.sample_rate_hz - from_time) > options.time_tolerance * from_time) {
       ThrowBadInput(
           fmt::format("{}: --fs {:g} Hz disagrees with the time column ({:g} Hz)", path,
-                      options.sample_rate, from_time));
+                      options.sample_rate_hz, from_time));
     }
-    info.sample_rate = from_time;
-  } else if (options.sample_rate > 0) {
-    info.sample_rate = options.sample_rate;
+    info.sample_rate_hz = from_time;
+  } else if (options.sample_rate_hz > 0) {
+    info.sample_rate_hz = options.sample_rate_hz;
   } else {
     ThrowBadInput(
         fmt::format("{}: no time column: give the sampling rate with --fs", path));
@@ -329,7 +329,7 @@ void StreamRecording(
   if (filled > 0) consume(chunk.leftCols(filled));
 }
 
-Eigen::MatrixXd LoadRecording(const std::string& path, const RecordingOptions& options,
+Eigen::MatrixXd ReadRecording(const std::string& path, const RecordingOptions& options,
                               RecordingInfo* info) {
   *info = ScanRecording(path, options);
   Eigen::MatrixXd data(info->channels.size(), info->samples);

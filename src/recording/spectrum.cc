@@ -74,13 +74,13 @@ CrossKernels HannCrossKernels(int segment) {
   return kernels;
 }
 
-CrossSpectrumEstimator::CrossSpectrumEstimator(int channels, double sample_rate,
+CrossSpectrumEstimator::CrossSpectrumEstimator(int channels, double sample_rate_hz,
                                                int segment, double low, double high) {
-  assert(channels > 0 && sample_rate > 0 && segment >= 8);
-  spectrum_.sample_rate = sample_rate;
+  assert(channels > 0 && sample_rate_hz > 0 && segment >= 8);
+  spectrum_.sample_rate_hz = sample_rate_hz;
   spectrum_.segment = segment;
   for (int k = 1; k <= segment / 2; ++k) {
-    const double f = k * sample_rate / segment;
+    const double f = k * sample_rate_hz / segment;
     if (f >= low && f <= high) {
       bins_.push_back(k);
       spectrum_.frequencies.push_back(f);
@@ -134,7 +134,7 @@ CrossSpectrum CrossSpectrumEstimator::Result() const {
   CrossSpectrum out = spectrum_;
   if (out.segments == 0) return out;  // zeros: too short a record
   // Two-sided density: |X|² / (fs sum w²), averaged over the segments.
-  const double scale = 1.0 / (out.sample_rate * window_power_ * out.segments);
+  const double scale = 1.0 / (out.sample_rate_hz * window_power_ * out.segments);
   for (Eigen::MatrixXcd& m : out.matrices) m *= scale;
   return out;
 }

@@ -48,10 +48,10 @@ bool RoadOptions::IsValid(std::string* error) const {
     if (error != nullptr) *error = reason;
     return false;
   };
-  if (!std::isfinite(speed) || speed < 0) {
-    return fail(fmt::format("speed must be >= 0 m/s, got {}", speed));
+  if (!std::isfinite(speed_m_s) || speed_m_s < 0) {
+    return fail(fmt::format("speed must be >= 0 m/s, got {}", speed_m_s));
   }
-  if (type != RoadType::kWhite && !(speed > 0)) {
+  if (type != RoadType::kWhite && !(speed_m_s > 0)) {
     return fail("an iso8608 or bump road needs a speed > 0 m/s");
   }
   if (type == RoadType::kIso8608 && (iso_class < 'A' || iso_class > 'H')) {
@@ -74,16 +74,16 @@ RoadOptions ParseRoad(const std::string& spec, std::optional<double> speed) {
     road.type = RoadType::kWhite;
   } else if (spec == "bump") {
     road.type = RoadType::kBump;
-    road.speed = kDefaultBumpSpeed;
+    road.speed_m_s = kDefaultBumpSpeed;
   } else if (spec.rfind("iso8608:", 0) == 0 && spec.size() == 9) {
     road.type = RoadType::kIso8608;
     road.iso_class = spec[8];
-    road.speed = kDefaultIsoSpeed;
+    road.speed_m_s = kDefaultIsoSpeed;
   } else {
     ThrowBadInput(fmt::format(
         "--road must be white, iso8608:A .. iso8608:H or bump, got '{}'", spec));
   }
-  if (speed) road.speed = *speed;
+  if (speed) road.speed_m_s = *speed;
   std::string error;
   if (!road.IsValid(&error)) ThrowBadInput("--road/--speed: " + error);
   return road;
@@ -92,12 +92,12 @@ RoadOptions ParseRoad(const std::string& spec, std::optional<double> speed) {
 std::string DescribeRoad(const RoadOptions& road) {
   switch (road.type) {
     case RoadType::kWhite:
-      return road.speed > 0 ? fmt::format("white @ {:g} m/s", road.speed) : "white";
+      return road.speed_m_s > 0 ? fmt::format("white @ {:g} m/s", road.speed_m_s) : "white";
     case RoadType::kIso8608:
-      return fmt::format("iso8608:{} @ {:g} m/s", road.iso_class, road.speed);
+      return fmt::format("iso8608:{} @ {:g} m/s", road.iso_class, road.speed_m_s);
     case RoadType::kBump:
       return fmt::format("bump {:g} x {:g} m @ {:.3g} m/s", road.bump_height,
-                         road.bump_length, road.speed);
+                         road.bump_length, road.speed_m_s);
   }
   return "";
 }
@@ -121,14 +121,14 @@ double Iso8608VelocityPsd(char iso_class, double speed) {
 }
 
 double InputDelay(const RoadOptions& road, double wheelbase) {
-  return road.speed > 0 ? wheelbase / road.speed : 0.0;
+  return road.speed_m_s > 0 ? wheelbase / road.speed_m_s : 0.0;
 }
 
 double RoadCutoff(const RoadOptions& road) {
   constexpr double kSpatialCutoff = 0.011;  // cycles/m
   constexpr double kStandingCutoff = 0.05;  // Hz
   if (road.type == RoadType::kBump) return 0.0;
-  return 2.0 * kPi * (road.speed > 0 ? kSpatialCutoff * road.speed : kStandingCutoff);
+  return 2.0 * kPi * (road.speed_m_s > 0 ? kSpatialCutoff * road.speed_m_s : kStandingCutoff);
 }
 
 RoadGenerator::RoadGenerator(const RoadOptions& options, double wheelbase, double step,
@@ -142,12 +142,12 @@ RoadGenerator::RoadGenerator(const RoadOptions& options, double wheelbase, doubl
   if (!options_.IsValid(&error)) ThrowBadInput(error);
   if (!(step > 0)) ThrowBadInput("road step must be > 0 s");
   const double psd = options_.type == RoadType::kIso8608
-                         ? Iso8608VelocityPsd(options_.iso_class, options_.speed)
+                         ? Iso8608VelocityPsd(options_.iso_class, options_.speed_m_s)
                          : options_.white_velocity_psd;
   // A held sequence of variance s² has one-sided PSD 2 s² h: s = sqrt(psd / (2 h)).
   sigma_ = std::sqrt(psd / (2.0 * step_));
-  if (!IsRandom(options_) || options_.speed == 0) return;
-  const double delay = wheelbase_ / options_.speed / step_;  // steps
+  if (!IsRandom(options_) || options_.speed_m_s == 0) return;
+  const double delay = wheelbase_ / options_.speed_m_s / step_;  // steps
   integer_delay_ = static_cast<int>(std::floor(delay));
   taps_ = FractionalDelayTaps(delay - integer_delay_);
   // Buffer positions 0 .. n + J + lead hold x[k - n - J] .. x[k + lead]; the front wheel
@@ -162,7 +162,7 @@ RoadGenerator::RoadGenerator(const RoadOptions& options, double wheelbase, doubl
 
 double RoadGenerator::DeterministicVelocity(double distance_at_start) const {
   const double s0 = distance_at_start;
-  const double s1 = s0 + options_.speed * step_;
+  const double s1 = s0 + options_.speed_m_s * step_;
   return (BumpHeight(options_, s1) - BumpHeight(options_, s0)) / step_;
 }
 
@@ -184,11 +184,11 @@ void RoadGenerator::Next(Eigen::Ref<Eigen::MatrixXd> velocities) {
   for (Eigen::Index k = 0; k < velocities.cols(); ++k, time_ += step_) {
     auto u = velocities.col(k);
     if (!IsRandom(options_)) {
-      const double s = options_.speed * (time_ - options_.bump_time);
+      const double s = options_.speed_m_s * (time_ - options_.bump_time);
       u(Index(Corner::kFL)) = u(Index(Corner::kFR)) = DeterministicVelocity(s);
       u(Index(Corner::kRL)) = u(Index(Corner::kRR)) =
           DeterministicVelocity(s - wheelbase_);
-    } else if (options_.speed == 0) {
+    } else if (options_.speed_m_s == 0) {
       for (int i = 0; i < kNumCorners; ++i) u(i) = sigma_ * normal_(random_);
     } else {
       u(Index(Corner::kRL)) = DelayedTrackSample(0);

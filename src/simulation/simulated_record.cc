@@ -17,7 +17,7 @@ SimulationSummary SimulateToCsv(const Vehicle& vehicle, const SensorLayout& layo
   std::vector<std::string> comments = {
       "suspcal simulated recording; accelerations in m/s^2, time in s",
       fmt::format("vehicle: {}", vehicle.name),
-      fmt::format("sampling_rate_hz: {:g}", options.sample_rate),
+      fmt::format("sampling_rate_hz: {:g}", options.sample_rate_hz),
       fmt::format("road: {}", DescribeRoad(options.road)),
       fmt::format("noise_snr_db: {}", options.noise_snr_db
                                           ? fmt::format("{:g}", *options.noise_snr_db)
@@ -49,7 +49,7 @@ Eigen::MatrixXd SimulatedRecord(const Vehicle& vehicle, const SensorLayout& layo
     Eigen::MatrixXd* data_;
     Eigen::Index next_ = 0;
   };
-  Eigen::MatrixXd y(layout.size(), std::llround(options.duration * options.sample_rate));
+  Eigen::MatrixXd y(layout.size(), std::llround(options.duration_s * options.sample_rate_hz));
   Collector sink(&y);
   Simulate(vehicle, layout, options, &sink);
   return y;
@@ -62,7 +62,7 @@ RecordingInfo SimulatedRecordInfo(const SensorLayout& layout,
   RecordingInfo info;
   info.path = name;
   info.channels = layout.names();
-  info.sample_rate = options.sample_rate;
+  info.sample_rate_hz = options.sample_rate_hz;
   info.samples = record.cols();
   return info;
 }

@@ -60,9 +60,9 @@ LiftedModel BuildLiftedModel(const Vehicle& vehicle, const SensorLayout& layout,
 
   LiftedModel lifted;
   lifted.substeps = std::max(
-      1, static_cast<int>(std::ceil(options.min_input_rate / options.sample_rate)));
+      1, static_cast<int>(std::ceil(options.min_input_rate_hz / options.sample_rate_hz)));
   const int m = lifted.substeps;
-  const DiscreteModel step = Discretize(extended, 1.0 / (options.sample_rate * m));
+  const DiscreteModel step = Discretize(extended, 1.0 / (options.sample_rate_hz * m));
   lifted.input.resize(nc + nw, kNumCorners * m);
   Eigen::MatrixXd power = Eigen::MatrixXd::Identity(nc + nw, nc + nw);
   for (int j = m - 1; j >= 0; --j) {  // the input of sub-step j sees Ad^(m-1-j)
@@ -128,10 +128,10 @@ class RideAccumulator {
 SimulationSummary Run(const LiftedModel& model, const Vehicle& vehicle,
                       const SimulationOptions& options,
                       const Eigen::VectorXd& noise_sigma, SampleSink* sink) {
-  const double fs = options.sample_rate;
-  const std::int64_t samples = std::llround(options.duration * fs);
+  const double fs = options.sample_rate_hz;
+  const std::int64_t samples = std::llround(options.duration_s * fs);
   const std::int64_t settle =
-      options.road.type == RoadType::kBump ? 0 : std::llround(options.settle_time * fs);
+      options.road.type == RoadType::kBump ? 0 : std::llround(options.settle_time_s * fs);
   const int m = model.substeps;
   RoadGenerator road(options.road, vehicle.wheelbase(), 1.0 / (fs * m),
                      DeriveSeed(options.seed, 0), -static_cast<double>(settle) / fs);
@@ -160,7 +160,7 @@ SimulationSummary Run(const LiftedModel& model, const Vehicle& vehicle,
   }
   SimulationSummary summary;
   summary.samples = samples;
-  summary.sample_rate = fs;
+  summary.sample_rate_hz = fs;
   const Eigen::VectorXd rms = accumulator.SensorRms();
   summary.signal_rms.assign(rms.data(), rms.data() + rms.size());
   summary.noise_rms.assign(rms.size(), 0.0);
@@ -177,29 +177,29 @@ bool SimulationOptions::IsValid(std::string* error) const {
     if (error != nullptr) *error = reason;
     return false;
   };
-  if (!(std::isfinite(sample_rate) && sample_rate > 0 && sample_rate <= 10000)) {
-    return fail(fmt::format("sample rate must be in (0, 10000] Hz, got {}", sample_rate));
+  if (!(std::isfinite(sample_rate_hz) && sample_rate_hz > 0 && sample_rate_hz <= 10000)) {
+    return fail(fmt::format("sample rate must be in (0, 10000] Hz, got {}", sample_rate_hz));
   }
-  if (!(std::isfinite(duration) && duration > 0)) {
-    return fail(fmt::format("duration must be > 0 s, got {}", duration));
+  if (!(std::isfinite(duration_s) && duration_s > 0)) {
+    return fail(fmt::format("duration must be > 0 s, got {}", duration_s));
   }
-  if (duration * sample_rate < 1) {
+  if (duration_s * sample_rate_hz < 1) {
     return fail(
-        fmt::format("duration {} s at {} Hz gives no sample", duration, sample_rate));
+        fmt::format("duration {} s at {} Hz gives no sample", duration_s, sample_rate_hz));
   }
-  if (duration * sample_rate > 1e10) {
+  if (duration_s * sample_rate_hz > 1e10) {
     return fail(fmt::format("duration {} s at {} Hz gives more than 1e10 samples",
-                            duration, sample_rate));
+                            duration_s, sample_rate_hz));
   }
   if (noise_snr_db && !std::isfinite(*noise_snr_db)) {
     return fail(fmt::format("noise SNR must be finite dB, got {}", *noise_snr_db));
   }
-  if (!(std::isfinite(min_input_rate) && min_input_rate > 0 && min_input_rate <= 1e5)) {
+  if (!(std::isfinite(min_input_rate_hz) && min_input_rate_hz > 0 && min_input_rate_hz <= 1e5)) {
     return fail(
-        fmt::format("min input rate must be in (0, 1e5] Hz, got {}", min_input_rate));
+        fmt::format("min input rate must be in (0, 1e5] Hz, got {}", min_input_rate_hz));
   }
-  if (!(std::isfinite(settle_time) && settle_time >= 0)) {
-    return fail(fmt::format("settle time must be >= 0 s, got {}", settle_time));
+  if (!(std::isfinite(settle_time_s) && settle_time_s >= 0)) {
+    return fail(fmt::format("settle time must be >= 0 s, got {}", settle_time_s));
   }
   for (const Fault& fault : faults) {
     if (!(fault.reduction >= 0 && fault.reduction < 1)) {
@@ -234,7 +234,7 @@ std::string SimulationSummary::Report(const SensorLayout& layout) const {
   std::string out = fmt::format(
       "Ride (noise-free response, {} samples at {:g} Hz)\n"
       "  body acceleration at CG: {:.3f} m/s² RMS, {:.3f} m/s² Wk-weighted: {}{}\n",
-      samples, sample_rate, ride.cg_acceleration_rms, ride.cg_weighted_acceleration_rms,
+      samples, sample_rate_hz, ride.cg_acceleration_rms, ride.cg_weighted_acceleration_rms,
       ride.comfort_band,
       ride.cg_weighted_acceleration_rms > kComfortLimit ? " (above 0.315)" : "");
   out += fmt::format("  {:<6} {:>14} {:>18} {:>18}\n", "corner", "body acc RMS",
@@ -274,10 +274,10 @@ std::string TruthJson(const Vehicle& nominal, const SensorLayout& layout,
                              {"reduction", fault.reduction}});
   }
   auto& sim = doc["simulation"];
-  sim["duration_s"] = options.duration;
-  sim["sampling_rate_hz"] = options.sample_rate;
+  sim["duration_s"] = options.duration_s;
+  sim["sampling_rate_hz"] = options.sample_rate_hz;
   sim["road"] = DescribeRoad(options.road);
-  sim["speed_m_per_s"] = options.road.speed;
+  sim["speed_m_per_s"] = options.road.speed_m_s;
   sim["noise_snr_db"] = options.noise_snr_db
                             ? nlohmann::ordered_json(*options.noise_snr_db)
                             : nlohmann::ordered_json(nullptr);

@@ -66,4 +66,8 @@ Vehicle ApplyFaults(const Vehicle& vehicle, const std::vector<Fault>& faults) {
   return faulty;
 }
 
+std::string ParameterName(const Fault& fault) {
+  return ParameterName(fault.corner, fault.part);
+}
+
 }  // namespace suspcal

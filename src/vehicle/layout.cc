@@ -43,7 +43,7 @@ SensorLayout CornerLayout(const Vehicle& vehicle) {
   return layout;
 }
 
-SensorLayout LoadLayout(const std::string& path) {
+SensorLayout ReadLayout(const std::string& path) {
   const nlohmann::json doc = internal::ParseJson(internal::ReadTextFile(path), path);
   internal::RequireObject(doc, "", path);
   internal::RejectUnknownKeys(doc, {"sensors", "description"}, "", path);

@@ -313,7 +313,7 @@ nlohmann::ordered_json LayoutJson(const SensorLayout& layout) {
 
 }  // namespace internal
 
-void WriteModesJson(const std::string& path, const std::string& vehicle_name,
+void WriteModes(const std::string& path, const std::string& vehicle_name,
                     const SensorLayout& layout, const std::vector<Mode>& modes) {
   nlohmann::ordered_json doc;
   doc["vehicle"] = vehicle_name;

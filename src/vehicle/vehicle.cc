@@ -147,7 +147,7 @@ Vehicle ParseVehicleJson(const std::string& text, const std::string& source) {
   return vehicle;
 }
 
-Vehicle LoadVehicle(const std::string& name_or_path) {
+Vehicle ReadVehicle(const std::string& name_or_path) {
   if (const auto* shipped = FindShipped(name_or_path)) {
     return ParseVehicleJson(shipped->text,
                             fmt::format("shipped vehicle {}", shipped->name));
@@ -183,7 +183,7 @@ std::string VehicleToJson(const Vehicle& vehicle) {
   return internal::VehicleJson(vehicle).dump(2);
 }
 
-void SaveVehicle(const std::string& path, const Vehicle& vehicle) {
+void WriteVehicle(const std::string& path, const Vehicle& vehicle) {
   internal::WriteTextFileAtomically(path, VehicleToJson(vehicle) + "\n");
 }
 

@@ -4,7 +4,7 @@
 #include "suspcal/vehicle/modal.h"
 
 int main() {
-  const suspcal::Vehicle vehicle = suspcal::LoadVehicle("reference");
+  const suspcal::Vehicle vehicle = suspcal::ReadVehicle("reference");
   const auto modes = suspcal::ComputeModes(vehicle, suspcal::CornerLayout(vehicle));
   std::printf("bounce %.3f Hz\n", modes.front().frequency_hz);
   return modes.size() == 7 ? 0 : 1;

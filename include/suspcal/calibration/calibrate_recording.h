@@ -34,7 +34,7 @@ struct RecordingCalibrationOptions {
   // The car's speed on the road, m/s: the rear wheels repeat the front ones' input
   // after wheelbase / speed. 0 stands, unless identification.input_delay_s gives the
   // delay (then speed = wheelbase / delay).
-  double speed = 0;
+  double speed_m_s = 0;
 
   // The modal and spectral fits' options and how they go together (the identification's
   // and the speed are checked when the calibration runs).

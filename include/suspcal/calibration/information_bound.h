@@ -17,12 +17,12 @@ namespace suspcal {
 
 struct InformationBoundOptions {
   // Length of the recording, s (> 0). The bound falls like 1 / sqrt(duration).
-  double duration = 600;
+  double duration_s = 600;
   // Sampling rate, Hz (> 0); sets the band of the sensor noise (0 .. rate / 2).
-  double sample_rate = 100;
+  double sample_rate_hz = 100;
   // White sensor noise per channel: noise RMS = signal RMS / 10^(snr / 20), dB (finite).
   double noise_snr_db = 30;
-  // The band whose information is counted, Hz: 0 <= low < high <= sample_rate / 2.
+  // The band whose information is counted, Hz: 0 <= low < high <= sample_rate_hz / 2.
   double band_low_hz = 0.5;
   double band_high_hz = 20;
   // Midpoint-rule points over the band (>= 100).

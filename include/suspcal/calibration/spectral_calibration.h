@@ -42,7 +42,7 @@ enum class MassFit {
 
 struct SpectralCalibrationOptions {
   // Welch segments (Hann window, 50 % overlap), s; the resolution is 1 / segment.
-  double segment_duration = 20.48;
+  double segment_s = 20.48;
   // The band fitted, Hz (0 < low < high <= Nyquist).
   double band_low_hz = 0.5;
   double band_high_hz = 20;
@@ -83,14 +83,14 @@ struct SpectralCalibrationOptions {
 bool FitsMasses(const SpectralCalibrationOptions& options, const RoadOptions& road);
 
 // The estimator of the record's spectrum with `options`' segment and band, for a record
-// of `channels` channels at `sample_rate` Hz. Throws Error (bad input) for invalid
+// of `channels` channels at `sample_rate_hz` Hz. Throws Error (bad input) for invalid
 // options or a band beyond the Nyquist frequency.
-CrossSpectrumEstimator SpectrumEstimatorFor(int channels, double sample_rate,
+CrossSpectrumEstimator SpectrumEstimatorFor(int channels, double sample_rate_hz,
                                             const SpectralCalibrationOptions& options);
 
 // The same estimator run over a record in memory (channels x samples, m/s²).
 CrossSpectrum RecordSpectrum(const Eigen::Ref<const Eigen::MatrixXd>& data,
-                             double sample_rate,
+                             double sample_rate_hz,
                              const SpectralCalibrationOptions& options);
 
 // Fits `nominal`'s per-corner springs and dampers to `spectrum` (from

@@ -38,7 +38,7 @@ struct ManufacturingSpread {
 // Reads {"spring": 0.05, "damper": 0.10, "mass": 0.03, "distribution":
 // "uniform"|"normal"} (every field optional). Throws Error (bad input) naming the file
 // and field.
-ManufacturingSpread LoadSpread(const std::string& path);
+ManufacturingSpread ReadSpread(const std::string& path);
 
 // Vehicle `index` of a fleet: `nominal` with every spread value drawn independently, a
 // deterministic function of (seed, index).

@@ -78,7 +78,7 @@ struct JointCalibrationSummary {
 
 // Fits the corner springs and dampers of every vehicle of `separate` (calibrations of
 // vehicles of `nominal`'s model, each with its identified modes, their labels and
-// sensors, as written by WriteCalibrationJson) jointly, starting from the separate
+// sensors, as written by WriteCalibration) jointly, starting from the separate
 // estimates. `calibration` gives the bounds, sigma floors, shape sigma and loss, as for
 // one vehicle; it must free no more than the corner springs and dampers. Throws Error
 // (bad input) for invalid options, calibrations of another model or without their
@@ -91,11 +91,11 @@ JointCalibrationSummary CalibrateJointly(const Vehicle& nominal,
 // {"vehicle", "vehicles", "parameters", "residuals", "rounds", "iterations", "converged",
 // "seconds", "linear_solver", "fleet": {"FL.spring_stiffness": {"nominal", "mean",
 // "spread", "tied"}, ...}, "untied": [{"source", "part", "z"}]}, whole or not at all.
-void WriteJointJson(const std::string& path, const JointCalibrationSummary& summary);
+void WriteJointCalibration(const std::string& path, const JointCalibrationSummary& summary);
 
 // Writes DIR/NAME.joint.json for each vehicle (names[k] for summary.vehicles[k]; the
 // format of calibrate's JSON, with its health against `nominal`'s values) and then
-// DIR/joint.json (WriteJointJson); each file whole or not at all. Creates DIR. Throws
+// DIR/joint.json (WriteJointCalibration); each file whole or not at all. Creates DIR. Throws
 // Error (bad input) when it cannot be written.
 void WriteJointFit(const std::string& dir, const std::vector<std::string>& names,
                    const Vehicle& nominal, const JointCalibrationSummary& summary);

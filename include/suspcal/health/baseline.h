@@ -15,7 +15,7 @@
 
 namespace suspcal {
 
-// One calibration as read back from its JSON (WriteCalibrationJson).
+// One calibration as read back from its JSON (WriteCalibration).
 struct CalibrationRecord {
   std::string source;     // the file
   std::string vehicle;    // the vehicle model's name
@@ -42,7 +42,7 @@ struct CalibrationRecord {
 // Reads a calibration JSON. Throws Error (bad input) naming the file and the missing or
 // malformed field ("sensors", "modes" and "fit" are optional, but checked when
 // present).
-CalibrationRecord ReadCalibrationJson(const std::string& path);
+CalibrationRecord ReadCalibration(const std::string& path);
 
 // The record of a calibration in memory.
 CalibrationRecord RecordOf(const CalibrationSummary& calibration,
@@ -106,9 +106,9 @@ Baseline BuildBaseline(const std::vector<CalibrationRecord>& calibrations,
 // {"FL": {"damper": {"median", "observed_spread", "calibration_std", "part_spread"},
 // "spring": {...}}, ...}, "sources": [...], "excluded": [{"source", "reason"}]}, whole or
 // not at all.
-void WriteBaselineJson(const std::string& path, const Baseline& baseline);
+void WriteBaseline(const std::string& path, const Baseline& baseline);
 // Reads it back; throws Error (bad input) naming the file and field.
-Baseline LoadBaseline(const std::string& path);
+Baseline ReadBaseline(const std::string& path);
 
 // Health against a baseline (eq. 8.5): change = estimate / median - 1 and
 // z = change / sqrt(part_spread² + (sigma / median)²); a part is flagged when

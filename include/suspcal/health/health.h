@@ -62,7 +62,7 @@ HealthAssessment AssessHealth(const CalibrationSummary& calibration,
 // [...], "fit": {"cost", "residuals", "iterations", "termination", "global_starts",
 // "pairing_rounds", "ambiguities"}, "parameters": [...], "correlation": [[...]]}.
 // A value the data did not determine has a null standard deviation.
-void WriteCalibrationJson(const std::string& path, const std::string& recording,
+void WriteCalibration(const std::string& path, const std::string& recording,
                           const CalibrationSummary& calibration,
                           const HealthAssessment& health);
 

@@ -122,11 +122,11 @@ void LabelModes(const Vehicle& vehicle, const SensorLayout& layout,
 // "frequency_hz", "frequency_std", "damping_ratio", "damping_ratio_std", "shape_std",
 // "shape",
 // "mpc", "mpd", "poles_in_cluster", ...}]}, whole or not at all.
-void WriteIdentificationJson(const std::string& path, const IdentificationResult& result);
+void WriteIdentification(const std::string& path, const IdentificationResult& result);
 
 // Every pole of every band: band,order,frequency_hz,damping_ratio,mpc,mac_to_previous,
 // physical,stable,mode (index into modes, -1 if none); whole or not at all.
-void WriteStabilizationCsv(const std::string& path, const IdentificationResult& result);
+void WriteStabilization(const std::string& path, const IdentificationResult& result);
 
 }  // namespace suspcal
 

@@ -87,9 +87,9 @@ struct ModalRefinementSummary {
 };
 
 // The Welch estimator the refinement of a record of `channels` channels at
-// `sample_rate` Hz needs, over [low, options.band_high_hz] Hz. Throws Error (bad input)
+// `sample_rate_hz` Hz needs, over [low, options.band_high_hz] Hz. Throws Error (bad input)
 // for invalid options or a band beyond the Nyquist frequency.
-CrossSpectrumEstimator RefinementSpectrumEstimator(int channels, double sample_rate,
+CrossSpectrumEstimator RefinementSpectrumEstimator(int channels, double sample_rate_hz,
                                                    double low,
                                                    const ModalRefinementOptions& options);
 

@@ -113,7 +113,7 @@ struct SsiResult {
   int block_rows = 0;
   int first_lag = 1;
   int min_order = 0, max_order = 0, order_step = 0;
-  double sample_rate = 0;
+  double sample_rate_hz = 0;
   int uncertainty_blocks = 0;         // 0 when no uncertainty was computed
   std::vector<IdentifiedMode> modes;  // by frequency
   // The relaxed selection's other modes (SsiOptions::candidate_min_mpc), largest

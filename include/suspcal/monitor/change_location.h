@@ -82,9 +82,9 @@ struct ChangeModel {
   Eigen::MatrixXd nominal;          // P of the nominal vehicle
   // projectors[part][k]: P with the part changed by log_changes[k].
   std::vector<std::vector<Eigen::MatrixXd>> projectors;
-  double speed = 0;  // of the model's road, m/s
+  double speed_m_s = 0;  // of the model's road, m/s
   // The geometry it is made for.
-  double sample_rate = 0, recording_rate = 0, band_low_hz = 0, band_high_hz = 0;
+  double sample_rate_hz = 0, recording_rate_hz = 0, band_low_hz = 0, band_high_hz = 0;
   int block_rows = 0, first_lag = 0, channels = 0, order = 0;
 };
 

@@ -35,8 +35,8 @@ std::vector<MonitorReference> BuildMonitorReferences(
 struct MonitorModel {
   Vehicle vehicle;
   SensorLayout layout;         // names and places the recordings' channels, in any order
-  double speed = 0;            // of the tested record, m/s
-  double reference_speed = 0;  // of the reference, m/s; the shift is taken out when
+  double speed_m_s = 0;            // of the tested record, m/s
+  double reference_speed_m_s = 0;  // of the reference, m/s; the shift is taken out when
                                // it differs from `speed`
   LocationTest test = LocationTest::kSensitivity;
   AlarmSide side = AlarmSide::kLoss;

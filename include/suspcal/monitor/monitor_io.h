@@ -34,12 +34,12 @@ std::vector<MonitorReference> ReadMonitorReferences(const std::string& path);
 // "either"), "directional_threshold", "directional_alarm", "points_to" and "sensitivity":
 // [{"part", "chi2", "p_value", "change"}] (with "separability" for the min-max test);
 // whole or not at all.
-void WriteMonitorJson(const std::string& path, const MonitorResult& result,
+void WriteMonitorResult(const std::string& path, const MonitorResult& result,
                       const ChangeLocation* location = nullptr);
 
 // {"alarm", "directional_alarm" and "points_to" (with locations), "tests": [each test's
-// WriteMonitorJson object with its "order"]}; whole or not at all.
-void WriteJointMonitorJson(const std::string& path, const JointMonitorResult& joint);
+// WriteMonitorResult object with its "order"]}; whole or not at all.
+void WriteJointMonitorResult(const std::string& path, const JointMonitorResult& joint);
 
 }  // namespace suspcal
 

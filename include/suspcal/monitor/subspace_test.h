@@ -61,8 +61,8 @@ struct MonitorReference {
   std::vector<std::string> channels;
   double band_low_hz = 0;  // the band tested, Hz
   double band_high_hz = 0;
-  double sample_rate = 0;     // of the analysed (decimated) signal, Hz
-  double recording_rate = 0;  // of the recording, Hz
+  double sample_rate_hz = 0;     // of the analysed (decimated) signal, Hz
+  double recording_rate_hz = 0;  // of the recording, Hz
   int block_rows = 0;
   int first_lag = 1;
   int blocks = 0;  // data blocks of its covariance (0: the options')

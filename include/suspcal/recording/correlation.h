@@ -17,7 +17,7 @@ struct Correlations {
   int channels = 0;
   int max_lag = 0;
   std::int64_t samples = 0;
-  double sample_rate = 0;  // Hz
+  double sample_rate_hz = 0;  // Hz
   // block_sums[b][k]: sum over the products whose later sample lies in block b.
   std::vector<std::vector<Eigen::MatrixXd>> block_sums;
   // block_counts[b][k]: the number of those products.
@@ -57,7 +57,7 @@ class CorrelationAccumulator {
   void Add(const Eigen::Ref<const Eigen::MatrixXd>& chunk);
 
   // The accumulated sums; every sample must have been added.
-  Correlations Finish(double sample_rate);
+  Correlations Finish(double sample_rate_hz);
 
  private:
   struct FftWork;  // transforms and spectra, kept between chunks
@@ -77,7 +77,7 @@ class CorrelationAccumulator {
 
 // Convenience: the correlations of an in-memory record (channels x samples).
 Correlations ComputeCorrelations(const Eigen::Ref<const Eigen::MatrixXd>& data,
-                                 double sample_rate, int max_lag, int num_blocks,
+                                 double sample_rate_hz, int max_lag, int num_blocks,
                                  CorrelationMethod method = CorrelationMethod::kAuto);
 
 }  // namespace suspcal

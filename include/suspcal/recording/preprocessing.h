@@ -15,8 +15,8 @@ bool IsValidBand(double low_hz, double high_hz, std::string* error);
 
 // The largest decimation factor q that keeps fs / q >= 2.5 f_high (at least 1), and the
 // anti-alias cut-off for it: min(1.12 f_high, 0.45 fs / q), Hz.
-int DecimationFactor(double sample_rate, double band_high_hz);
-double AntiAliasCutoff(double sample_rate, double band_high_hz, int factor);
+int DecimationFactor(double sample_rate_hz, double band_high_hz);
+double AntiAliasCutoff(double sample_rate_hz, double band_high_hz, int factor);
 
 // A digital Butterworth low-pass (bilinear transform with pre-warping, eq. 1.1) of even
 // order as a cascade of biquads, applied to every channel, followed by keeping every
@@ -25,7 +25,7 @@ double AntiAliasCutoff(double sample_rate, double band_high_hz, int factor);
 class Decimator {
  public:
   // `cutoff_hz` <= 0: no filter (factor must then be 1).
-  Decimator(int channels, double sample_rate, double cutoff_hz, int order, int factor);
+  Decimator(int channels, double sample_rate_hz, double cutoff_hz, int order, int factor);
 
   // Filters `in` (channels x m) and appends the kept samples to `out` (resized).
   void Process(const Eigen::Ref<const Eigen::MatrixXd>& in, Eigen::MatrixXd* out);

@@ -47,7 +47,7 @@ class CsvRecordingWriter : public SampleSink {
 struct RecordingOptions {
   // Sampling rate, Hz, for a file without a time column; 0 = take it from the time
   // column. With a time column it must agree with it (to `time_tolerance`) or be 0.
-  double sample_rate = 0;
+  double sample_rate_hz = 0;
   // The channels to use, in order. Empty = FL, FR, RL, RR. Other columns are ignored.
   std::vector<std::string> channels;
   // Largest allowed deviation of a time step from the first step, as a fraction of it.
@@ -63,7 +63,7 @@ struct RecordingOptions {
 struct RecordingInfo {
   std::string path;
   std::vector<std::string> channels;  // the channels used, in order
-  double sample_rate = 0;             // Hz
+  double sample_rate_hz = 0;             // Hz
   std::int64_t samples = 0;
   Eigen::VectorXd mean;   // m/s², per channel
   Eigen::VectorXd slope;  // m/s² per sample, least-squares linear trend per channel
@@ -95,7 +95,7 @@ void StreamMatrix(
 inline constexpr int kStreamChunkSamples = 8192;
 
 // Both passes into memory: channels x samples, detrended.
-Eigen::MatrixXd LoadRecording(const std::string& path, const RecordingOptions& options,
+Eigen::MatrixXd ReadRecording(const std::string& path, const RecordingOptions& options,
                               RecordingInfo* info);
 
 // The layout's sensors in the recording's channel order, the order of the identified

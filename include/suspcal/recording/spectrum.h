@@ -16,11 +16,11 @@ namespace suspcal {
 struct CrossSpectrum {
   std::vector<double> frequencies;         // Hz, bin k at k fs / segment
   std::vector<Eigen::MatrixXcd> matrices;  // one per frequency
-  double sample_rate = 0;                  // Hz
+  double sample_rate_hz = 0;                  // Hz
   int segment = 0;                         // samples per segment
   int segments = 0;                        // averaged, Hann windowed, 50 % overlap
   std::int64_t samples = 0;                // of the record
-  double bin_width() const { return sample_rate / segment; }  // Hz
+  double bin_width() const { return sample_rate_hz / segment; }  // Hz
   // The window's spectral kernel |W(nu)|² at nu = j bin_width / 2, j = -J .. J, summing
   // to 1: the expected estimate is the true spectrum smoothed by it (eq. 11.3).
   std::vector<double> kernel;
@@ -50,7 +50,7 @@ CrossKernels HannCrossKernels(int segment);
 class CrossSpectrumEstimator {
  public:
   // `segment` >= 8 samples; the bins with frequency in [low, high] Hz are kept.
-  CrossSpectrumEstimator(int channels, double sample_rate, int segment, double low,
+  CrossSpectrumEstimator(int channels, double sample_rate_hz, int segment, double low,
                          double high);
 
   // The next samples (channels x m).

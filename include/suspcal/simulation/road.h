@@ -28,7 +28,7 @@ struct RoadOptions {
   // Vehicle speed, m/s. kWhite: 0 (default) excites each wheel independently; > 0 gives
   // left/right tracks with the rear wheels following the front ones. kIso8608 and kBump
   // need a speed > 0.
-  double speed = 0;
+  double speed_m_s = 0;
   // One-sided PSD of the road velocity for kWhite, (m/s)²/Hz. The default equals an
   // ISO 8608 class C road at 15 m/s: (2 pi n0)² Gd(n0) v (eq. 6.2).
   double white_velocity_psd = 1.5159712360073253e-3;

@@ -20,9 +20,9 @@ namespace suspcal {
 
 struct SimulationOptions {
   // Length of the recording, s (> 0).
-  double duration = 600;
+  double duration_s = 600;
   // Sampling rate of the recording, Hz (> 0, at most 10 kHz).
-  double sample_rate = 100;
+  double sample_rate_hz = 100;
   RoadOptions road;
   // Faults applied to the vehicle before simulation.
   std::vector<Fault> faults;
@@ -33,10 +33,10 @@ struct SimulationOptions {
   std::uint64_t seed = 1;
   // The road velocity is held over steps of at most 1 / min_input_rate s (the output
   // sample is split into equal sub-steps): keeps bumps and wheelbase delays sharp.
-  double min_input_rate = 1000;  // Hz
+  double min_input_rate_hz = 1000;  // Hz
   // Time simulated and discarded before the recording starts so that a random road's
   // response is stationary; s, >= 0. Not used for a bump (the car starts at rest).
-  double settle_time = 20;
+  double settle_time_s = 20;
 
   bool IsValid(std::string* error) const;
 };
@@ -57,7 +57,7 @@ struct RideSummary {
 
 struct SimulationSummary {
   std::int64_t samples = 0;
-  double sample_rate = 0;          // Hz
+  double sample_rate_hz = 0;          // Hz
   std::vector<double> signal_rms;  // m/s² per sensor, noise-free
   std::vector<double> noise_rms;   // m/s² per sensor (0 without noise)
   RideSummary ride;

@@ -33,6 +33,10 @@ Fault ParseFault(const std::string& text);
 // "FL:damper:0.5".
 std::string FaultToString(const Fault& fault);
 
+// The calibration's name of the faulty part's value (ParameterName of its corner and
+// part).
+std::string ParameterName(const Fault& fault);
+
 // The vehicle with the faults applied; two faults on the same part multiply.
 Vehicle ApplyFaults(const Vehicle& vehicle, const std::vector<Fault>& faults);
 

@@ -32,7 +32,7 @@ SensorLayout CornerLayout(const Vehicle& vehicle);
 // Reads a layout file: {"sensors": [{"name": "S1", "x": 1.0, "y": 0.7}, ...]}
 // (x forward of the CG, y left, metres). Throws Error (bad input) naming the file and
 // the field on a malformed entry, a duplicate name or a non-finite position.
-SensorLayout LoadLayout(const std::string& path);
+SensorLayout ReadLayout(const std::string& path);
 
 }  // namespace suspcal
 

@@ -60,7 +60,7 @@ double Mac(const Eigen::Ref<const Eigen::VectorXcd>& a,
 
 // Writes {"vehicle", "sensors", "modes": [{"label", "frequency_hz", "damping_ratio",
 // "shape": {"FL": [re, im], ...}}]} to `path`, whole or not at all.
-void WriteModesJson(const std::string& path, const std::string& vehicle_name,
+void WriteModes(const std::string& path, const std::string& vehicle_name,
                     const SensorLayout& layout, const std::vector<Mode>& modes);
 
 }  // namespace suspcal

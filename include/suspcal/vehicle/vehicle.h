@@ -66,17 +66,17 @@ struct Vehicle {
 // is the name of a shipped vehicle ("reference", "reference_sedan", ...), from the copy
 // compiled into the library. Throws Error (bad input) naming the file and the field for
 // a missing, non-numeric, non-finite, zero or negative value, or an unknown field.
-Vehicle LoadVehicle(const std::string& name_or_path);
+Vehicle ReadVehicle(const std::string& name_or_path);
 
 // Parses vehicle JSON text; `source` names it in error messages.
 Vehicle ParseVehicleJson(const std::string& text, const std::string& source);
 
-// The vehicle as JSON text in the format LoadVehicle reads.
+// The vehicle as JSON text in the format ReadVehicle reads.
 std::string VehicleToJson(const Vehicle& vehicle);
 
 // Writes VehicleToJson(vehicle) to `path`, whole or not at all. Throws Error naming the
 // file when it cannot be written.
-void SaveVehicle(const std::string& path, const Vehicle& vehicle);
+void WriteVehicle(const std::string& path, const Vehicle& vehicle);
 
 // Names of the vehicles compiled into the library; "reference" is an alias of
 // "reference_sedan".

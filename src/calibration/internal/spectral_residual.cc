@@ -96,7 +96,7 @@ void SpectralResidual::AddAliases(const internal::VehicleSpectrum& spectrum,
   const int n = static_cast<int>(grid_.size());
   const int nodes = (n - 1 + kAliasStride - 1) / kAliasStride + 1;
   const double step = measured_.bin_width() / 2;
-  const double fs = measured_.sample_rate;
+  const double fs = measured_.sample_rate_hz;
   // The noise-free parameters: the vehicle values and the input levels.
   const int signal_parameters = first_nuisance() + inputs_;
   std::vector<Eigen::MatrixXcd> folded(nodes);
@@ -143,10 +143,7 @@ bool SpectralResidual::Reweight(const double* theta) {
   Eigen::MatrixXcd expected;
   for (size_t k = 0; k < whitening_.size(); ++k) {
     ExpectedAt(static_cast<int>(k), -1, &expected);
-    const Eigen::LLT<Eigen::MatrixXcd> factor(expected);
-    if (factor.info() != Eigen::Success) return false;
-    whitening_[k] = factor.matrixL().solve(
-        Eigen::MatrixXcd::Identity(expected.rows(), expected.cols()));
+    if (!internal::Whitening(expected, &whitening_[k])) return false;
     packed_whitening_[k] = internal::PackedWhitening(whitening_[k]);
   }
   return true;

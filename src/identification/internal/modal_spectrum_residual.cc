@@ -16,18 +16,18 @@ const Complex kI(0, 1);
 
 }  // namespace
 
-ModalSpectrumModel::ModalSpectrumModel(int channels, double sample_rate,
+ModalSpectrumModel::ModalSpectrumModel(int channels, double sample_rate_hz,
                                        std::vector<int> references, int background_terms,
                                        double reference_hz, double delay_s,
                                        bool two_tracks)
     : channels_(channels),
-      sample_rate_(sample_rate),
+      sample_rate_(sample_rate_hz),
       references_(std::move(references)),
       background_terms_(background_terms),
       reference_hz_(reference_hz),
       delay_s_(delay_s),
       two_tracks_(two_tracks) {
-  assert(channels > 0 && sample_rate > 0 && background_terms >= 1 && reference_hz > 0 &&
+  assert(channels > 0 && sample_rate_hz > 0 && background_terms >= 1 && reference_hz > 0 &&
          delay_s >= 0 && (!two_tracks || delay_s > 0));
 }
 
@@ -359,11 +359,9 @@ ModalSpectrumResidual::ModalSpectrumResidual(ModalSpectrumModel model,
   mutable_parameter_block_sizes()->push_back(model_.num_parameters());
   whitening_.resize(bins());
   for (int k = 0; k < bins(); ++k) {
-    const Eigen::LLT<Eigen::MatrixXcd> factor(measured_.matrices[k]);
-    whitening_[k] = internal::PackedWhitening(
-        factor.info() == Eigen::Success
-            ? Eigen::MatrixXcd(factor.matrixL().solve(Eigen::MatrixXcd::Identity(l, l)))
-            : Eigen::MatrixXcd::Identity(l, l));
+    Eigen::MatrixXcd w = Eigen::MatrixXcd::Identity(l, l);
+    internal::Whitening(measured_.matrices[k], &w);
+    whitening_[k] = internal::PackedWhitening(w);
   }
 }
 
@@ -386,14 +384,12 @@ std::vector<Eigen::MatrixXcd> ModalSpectrumResidual::ExpectedAll(
 }
 
 bool ModalSpectrumResidual::Reweight(const double* theta) {
-  const int l = model_.channels();
   const std::vector<Eigen::MatrixXcd> expected = ExpectedAll(theta);
   std::vector<Eigen::MatrixXcd> whitening(bins());
   for (int k = 0; k < bins(); ++k) {
-    const Eigen::LLT<Eigen::MatrixXcd> factor(expected[k]);
-    if (factor.info() != Eigen::Success) return false;
-    whitening[k] = internal::PackedWhitening(
-        factor.matrixL().solve(Eigen::MatrixXcd::Identity(l, l)));
+    Eigen::MatrixXcd w;
+    if (!internal::Whitening(expected[k], &w)) return false;
+    whitening[k] = internal::PackedWhitening(w);
   }
   whitening_ = std::move(whitening);
   ++whitening_count_;

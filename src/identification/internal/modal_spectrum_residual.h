@@ -50,7 +50,7 @@ class ModalSpectrumModel {
  public:
   // `references`: per mode, the channel whose shape entry is 1. `reference_hz`: f_ref.
   // `delay_s`: τ, s (0: no delay terms). `two_tracks` (with τ > 0): eq. 6.21.
-  ModalSpectrumModel(int channels, double sample_rate, std::vector<int> references,
+  ModalSpectrumModel(int channels, double sample_rate_hz, std::vector<int> references,
                      int background_terms, double reference_hz, double delay_s = 0,
                      bool two_tracks = false);
 

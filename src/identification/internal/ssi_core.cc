@@ -290,12 +290,12 @@ Eigen::VectorXcd SystemEigenSolver::Shape(Eigen::Index k) const {
   return shape;
 }
 
-std::complex<double> ContinuousPole(std::complex<double> mu, double sample_rate) {
-  return std::log(mu) * sample_rate;
+std::complex<double> ContinuousPole(std::complex<double> mu, double sample_rate_hz) {
+  return std::log(mu) * sample_rate_hz;
 }
 
 PoleSensitivity PoleGradient(const Eigen::MatrixXd& h, const SubspaceSvd& svd,
-                             int channels, int order, double sample_rate,
+                             int channels, int order, double sample_rate_hz,
                              std::complex<double> target) {
   using Complex = std::complex<double>;
   const int n = order, l = channels;
@@ -316,14 +316,14 @@ PoleSensitivity PoleGradient(const Eigen::MatrixXd& h, const SubspaceSvd& svd,
   Eigen::Index best = 0;
   double best_distance = INFINITY;
   for (Eigen::Index k = 0; k < n; ++k) {
-    const double d = std::abs(ContinuousPole(eig.eigenvalues()(k), sample_rate) - target);
+    const double d = std::abs(ContinuousPole(eig.eigenvalues()(k), sample_rate_hz) - target);
     if (d < best_distance) {
       best_distance = d;
       best = k;
     }
   }
   const Complex mu = eig.eigenvalues()(best);
-  const Complex lambda = ContinuousPole(mu, sample_rate);
+  const Complex lambda = ContinuousPole(mu, sample_rate_hz);
   const double w = std::abs(lambda);
   PoleSensitivity result;
   result.lambda = lambda;
@@ -332,7 +332,7 @@ PoleSensitivity PoleGradient(const Eigen::MatrixXd& h, const SubspaceSvd& svd,
   // d mu = b' dA a; d lambda = fs d mu / mu; df = Re(alpha_f d mu), dzeta = Re(alpha_z d
   // mu) (eq. 6.1).
   const Eigen::MatrixXcd outer = left.row(best).transpose() * right.col(best).transpose();
-  const Complex to_lambda = sample_rate / mu;
+  const Complex to_lambda = sample_rate_hz / mu;
   const Complex alpha_f = std::conj(lambda) / (kTwoPi * w) * to_lambda;
   const Complex alpha_z =
       (-1.0 / w + lambda.real() * std::conj(lambda) / (w * w * w)) * to_lambda;

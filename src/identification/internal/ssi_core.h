@@ -89,8 +89,8 @@ inline double SquaredModulus(std::complex<double> z) {
 }
 inline double Modulus(std::complex<double> z) { return std::sqrt(SquaredModulus(z)); }
 
-// Continuous pole and (f, zeta) of a discrete eigenvalue mu at `sample_rate` (eq. 3.4).
-std::complex<double> ContinuousPole(std::complex<double> mu, double sample_rate);
+// Continuous pole and (f, zeta) of a discrete eigenvalue mu at `sample_rate_hz` (eq. 3.4).
+std::complex<double> ContinuousPole(std::complex<double> mu, double sample_rate_hz);
 
 // The pole of order n nearest to `target` (continuous, 1/s): its (f, zeta) and the
 // gradients dF/dH, dZeta/dH (il x il) such that df = <grad_f, dH> to first order
@@ -103,7 +103,7 @@ struct PoleSensitivity {
   Eigen::MatrixXd grad_damping;
 };
 PoleSensitivity PoleGradient(const Eigen::MatrixXd& h, const SubspaceSvd& svd,
-                             int channels, int order, double sample_rate,
+                             int channels, int order, double sample_rate_hz,
                              std::complex<double> target);
 
 }  // namespace suspcal::internal

@@ -20,8 +20,8 @@ constexpr double kFilterReach = 4;
 // docs/identification.md eq. 1.1).
 double FilterGain(double f, const Conditioning& c) {
   if (c.cutoff_hz <= 0) return 1.0;
-  const double ratio = std::tan(kPi * f / c.recording_rate) /
-                       std::tan(kPi * c.cutoff_hz / c.recording_rate);
+  const double ratio = std::tan(kPi * f / c.recording_rate_hz) /
+                       std::tan(kPi * c.cutoff_hz / c.recording_rate_hz);
   return 1 / (1 + std::pow(ratio, 2 * c.filter_order));
 }
 
@@ -36,7 +36,7 @@ std::vector<Eigen::MatrixXd> ModelLagCorrelations(const Vehicle& vehicle,
   const VehicleSpectrum spectrum = MakeVehicleSpectrum(
       vehicle, layout, road, Eigen::VectorXd::Ones(RoadInputs(road, {})),
       Eigen::VectorXd::Zero(l), {});
-  const double fs = conditioning.recording_rate;
+  const double fs = conditioning.recording_rate_hz;
   // Above 4 cut-offs the filter's gain is below 4^-16 = 2.3e-10: the grid stops there.
   const double top = conditioning.cutoff_hz > 0
                          ? std::min(fs / 2, kFilterReach * conditioning.cutoff_hz)

@@ -15,7 +15,7 @@ namespace suspcal::internal {
 // How the recording is conditioned: its rate, the decimation factor q, and the
 // Butterworth anti-alias low-pass (Decimator's; cut-off 0: none, with q = 1).
 struct Conditioning {
-  double recording_rate = 0;  // Hz
+  double recording_rate_hz = 0;  // Hz
   int factor = 1;
   double cutoff_hz = 0;
   int filter_order = 8;

@@ -17,7 +17,7 @@ RoadOptions RoadAt(double speed) {
     ThrowBadInput(fmt::format("speed must be a finite speed >= 0 m/s, got {}", speed));
   }
   RoadOptions road;
-  road.speed = speed;
+  road.speed_m_s = speed;
   return road;
 }
 
@@ -29,7 +29,7 @@ void CheckModelInputs(const MonitorReference& reference, const Vehicle& nominal,
     ThrowBadInput(fmt::format("the layout has {} sensors, the reference {} channels",
                               layout.size(), reference.channels.size()));
   }
-  if (!(reference.recording_rate >= reference.sample_rate && reference.sample_rate > 0)) {
+  if (!(reference.recording_rate_hz >= reference.sample_rate_hz && reference.sample_rate_hz > 0)) {
     ThrowBadInput(fmt::format("the reference {} has no recording and analysed rates",
                               reference.source));
   }
@@ -38,12 +38,12 @@ void CheckModelInputs(const MonitorReference& reference, const Vehicle& nominal,
 Eigen::MatrixXd ModelHankel(const Vehicle& vehicle, const SensorLayout& layout,
                             const RoadOptions& road, const MonitorReference& reference) {
   Conditioning conditioning;
-  conditioning.recording_rate = reference.recording_rate;
+  conditioning.recording_rate_hz = reference.recording_rate_hz;
   conditioning.filter_order = kFilterOrder;
   conditioning.factor =
-      static_cast<int>(std::lround(reference.recording_rate / reference.sample_rate));
+      static_cast<int>(std::lround(reference.recording_rate_hz / reference.sample_rate_hz));
   if (conditioning.factor > 1) {
-    conditioning.cutoff_hz = AntiAliasCutoff(reference.recording_rate,
+    conditioning.cutoff_hz = AntiAliasCutoff(reference.recording_rate_hz,
                                              reference.band_high_hz, conditioning.factor);
   }
   const std::vector<Eigen::MatrixXd> lags =

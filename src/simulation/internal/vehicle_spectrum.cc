@@ -118,13 +118,13 @@ void AddAdjointInPlace(Eigen::MatrixXcd* d) {
 }  // namespace
 
 int RoadInputs(const RoadOptions& road, const InputModel& inputs) {
-  if (road.speed <= 0) return kNumCorners;
+  if (road.speed_m_s <= 0) return kNumCorners;
   return inputs.independent_rear ? kNumCorners : 2;
 }
 
 double InputDensity(const RoadOptions& road) {
   const double one_sided = road.type == RoadType::kIso8608
-                               ? Iso8608VelocityPsd(road.iso_class, road.speed)
+                               ? Iso8608VelocityPsd(road.iso_class, road.speed_m_s)
                                : road.white_velocity_psd;
   return one_sided / 2;
 }
