@@ -69,10 +69,6 @@ double IncompleteBeta(double a, double b, double x) {
   return 1 - front * BetaFraction(b, a, 1 - x) / b;
 }
 
-// Effective degrees of freedom of v1 + v2, the covariances of two independent means whose
-// sample covariances have n1 and n2 degrees of freedom (eq. 9.5b; Krishnamoorthy & Yu,
-// Statist. Probab. Lett. 66, 2004, the modified Nel-Van der Merwe solution).
-
 double ChiSquareUpperTail(double x, int dof) { return UpperGamma(0.5 * dof, 0.5 * x); }
 
 // By bisection on erfc (exact to 1e-12).

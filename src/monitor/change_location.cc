@@ -22,6 +22,8 @@ namespace {
 using internal::CheckModelInputs;
 using internal::RoadAt;
 
+// The changes ln(1 + change) of one part on which ChangeModel holds the model's
+// subspace: -2.3 (-90 %) to 0.4 (+49 %) in steps of 0.1 (eq. 9.8).
 std::vector<double> LogChangeGrid() {
   std::vector<double> grid;
   for (int k = -23; k <= 4; ++k) grid.push_back(0.1 * k);

@@ -39,9 +39,8 @@ struct Analysis {
   int block_rows = 0;
 };
 
-// H(r, c) = R_{r + c + 1}, r, c = 0 .. i-1 (eq. 9.1): lags 1 .. 2i - 1, lag 0 (which
-// carries the sensor noise) left out.
-
+// Conditions the record like identification (docs/identification.md §1) for the
+// monitor's band and accumulates the block correlations.
 Analysis Analyse(
     const RecordingInfo& info, const MonitorOptions& options,
     const std::function<void(
@@ -191,9 +190,9 @@ double ShareDof(CovarianceMethod method, int blocks, int replicates) {
                                                 : nu;
 }
 
-// Regularised upper incomplete gamma Q(a, x) (Numerical Recipes, 3rd ed., §6.2: series
-// below a + 1, continued fraction above).
-
+// Effective degrees of freedom of v1 + v2, the covariances of two independent means whose
+// sample covariances have n1 and n2 degrees of freedom (eq. 9.5b; Krishnamoorthy & Yu,
+// Statist. Probab. Lett. 66, 2004, the modified Nel-Van der Merwe solution).
 double EffectiveDof(const Eigen::MatrixXd& v1, double n1, const Eigen::MatrixXd& v2,
                     double n2) {
   const Eigen::LDLT<Eigen::MatrixXd> sum(v1 + v2);
@@ -309,9 +308,6 @@ MonitorResult Test(const MonitorReference& reference, const RecordingInfo& info,
   result.false_alarm = options.false_alarm;
   return result;
 }
-
-// The changes ln(1 + change) of one part on which ChangeModel holds the model's
-// subspace: -2.3 (-90 %) to 0.4 (+49 %) in steps of 0.1 (eq. 9.8).
 
 }  // namespace
 

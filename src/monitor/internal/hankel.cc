@@ -15,7 +15,4 @@ Eigen::MatrixXd Hankel(const std::function<Eigen::MatrixXd(int)>& lag, int chann
   return h;
 }
 
-// Conditions the record like identification (docs/identification.md §1) for the
-// monitor's band and accumulates the block correlations.
-
 }  // namespace suspcal::internal
