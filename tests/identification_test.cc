@@ -182,7 +182,7 @@ TEST_F(SimulatedRecording, WritesModesJsonAndStabilizationCsv) {
 // On an ISO 8608 road at speed the rear wheels repeat the front input after wheelbase /
 // speed; told that delay, the SSI starts past it (eq. 3.7) and finds the body modes
 // without the delay's bias (pitch +6 %, roll +1.6 % over seeds without it,
-// docs/identification.md §7).
+// docs/results/identification.md §7).
 TEST(Identification, SkipsTheRoadInputDelay) {
   const Vehicle v = ReadVehicle("reference");
   const SensorLayout layout = CornerLayout(v);

@@ -439,7 +439,7 @@ TEST(MonitorAtSpeed, TheModelsShiftTakesOutAnotherSpeed) {
 }
 
 // The ride band (RideBandMonitorOptions) sees a 50 % damper loss, which the body band
-// finds in under half the records (docs/monitor.md §3), stays quiet on healthy records,
+// finds in under half the records (docs/results/monitor.md), stays quiet on healthy records,
 // and names the worn damper; its directional alarm (eq. 9.15) sees a 25 % loss too.
 TEST(MonitorRideBand, SeesAndLocatesAHalfWornDamper) {
   const Vehicle v = ReadVehicle("reference");

@@ -41,7 +41,7 @@ constexpr int kMaxAddedModes = 2;
 constexpr int kCandidateBins = 3;
 // Welch segments below which the likelihood is not used: on records of 2 minutes
 // (10 segments of 20.48 s) the refinement was less accurate than SSI, from 5 minutes on
-// about as accurate or better (docs/identification.md §7).
+// about as accurate or better (docs/results/identification.md §7).
 constexpr int kMinSegments = 25;
 // Iterations of the first stage with two tracks' participations, a nonlinear fit.
 constexpr int kTwoTrackStartIterations = 50;

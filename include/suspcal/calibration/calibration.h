@@ -26,7 +26,7 @@ struct CalibrationOptions {
   bool free_inertias = false;
 
   // Fit the wheel-hop modes too. With sensors on the body only they are identified far
-  // less reliably than the body modes (docs/identification.md §7).
+  // less reliably than the body modes (docs/results/identification.md §7).
   bool use_hop_modes = false;
 
   // Uncertainty of one component of an identified mode's unit-norm shape at the

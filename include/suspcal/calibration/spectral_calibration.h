@@ -3,7 +3,7 @@
 // the road's input level and each channel's noise estimated alongside. It uses the whole
 // band, not only the identified modes: standing, its scatter is the Cramér-Rao bound's
 // of information_bound.h, where the modal fit's errors are 4-25 times it
-// (docs/spectral_fit.md §2, docs/calibration.md §7).
+// (docs/spectral_fit.md §2, docs/results/calibration.md §7).
 #ifndef SUSPCAL_CALIBRATION_SPECTRAL_CALIBRATION_H_
 #define SUSPCAL_CALIBRATION_SPECTRAL_CALIBRATION_H_
 

@@ -31,7 +31,7 @@ struct IdentificationOptions {
   // Optionally analyse the band in two parts split here, Hz, each with its own
   // decimation and block rows (body modes below, wheel hops above). Faster, but the
   // hop modes' low-frequency response then biases the body modes by about 1 %
-  // (docs/identification.md §7). 0 = one band (default).
+  // (docs/results/identification.md §7). 0 = one band (default).
   double split_hz = 0;
   // Block rows i; 0 = per band max(ceil(fs_b / (2 f_low_b)), 12), the rule
   // i >= fs / (2 f0) (METHOD_NOTES §4) with a floor for the short hop correlations.

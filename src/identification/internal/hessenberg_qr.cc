@@ -94,7 +94,7 @@ int SweepStart(const Eigen::MatrixXd& h, int low, int i, const Shifts& shifts,
 // (beta, 0, 0): returns tau, overwrites x with (beta, v1, v2). `length` 2 or 3. The norm
 // is taken of x scaled by its 1-norm, which cannot overflow or underflow; with
 // std::hypot the eigenvalue stage of the speed benchmark took 39-40 instead of 32-33 ms
-// (docs/identification.md §8).
+// (docs/results/identification.md §8).
 double Reflector(int length, double x[3]) {
   const double tail = length == 3 ? x[2] : 0;
   if (x[1] == 0 && tail == 0) return 0;

@@ -11,7 +11,7 @@ namespace suspcal::internal {
 // subdiagonal are ignored), as LAPACK's dlahqr computes eigenvalues only (wantt =
 // false): each sweep updates only the active, not yet deflated block, not the whole
 // Schur form. With the Hessenberg forms, 0.64 of the time of Eigen's RealSchur on the
-// SSI benchmark's system matrices (docs/identification.md §8). Deflation by the
+// SSI benchmark's system matrices (docs/results/identification.md §8). Deflation by the
 // criterion of Ahues & Tisseur (LAPACK Working Note 122, 1997). Overwrites `h`. Returns
 // false, leaving `values` unspecified, when an eigenvalue has not converged in
 // 30 max(10, n) sweeps. A complex pair is stored +Im first; the eigenvalues are in the

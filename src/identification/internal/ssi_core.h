@@ -61,7 +61,7 @@ class MultiOrderSystems {
 // A's Hessenberg form H = Q' A Q, its eigenvalues by double-shift QR without the Schur
 // form (HessenbergEigenvalues), then an eigenvector only where it is asked for, by
 // inverse iteration on H. A stabilisation diagram needs the shapes of the poles in the
-// band only, about half of them (docs/identification.md §8).
+// band only, about half of them (docs/results/identification.md §8).
 class SystemEigenSolver {
  public:
   explicit SystemEigenSolver(const SystemMatrices& m);
@@ -83,7 +83,7 @@ class SystemEigenSolver {
 // |z|² and |z| of eigenvalues, poles and pivots in the inner loops: libstdc++'s
 // std::norm and std::abs of a complex double go through hypot, which guards against
 // overflow that these values (at most a few thousand) cannot reach; with them SSI-cov's
-// speed benchmark took 50 instead of 47-48 ms (docs/identification.md §8).
+// speed benchmark took 50 instead of 47-48 ms (docs/results/identification.md §8).
 inline double SquaredModulus(std::complex<double> z) {
   return z.real() * z.real() + z.imag() * z.imag();
 }
