@@ -71,7 +71,7 @@ suspcal_add_test(modal_refinement_test PRIVATE_CERES
 if(SUSPCAL_BUILD_APPS)
   # The command line end to end: exit statuses, messages, and no half-written files.
   suspcal_add_test(cli_test
-    LONG Cli.MonitorTestsARecordingAgainstAReference Cli.IdentifyPrintsModesAndWritesJson
+    LONG CliMonitor.* Cli.IdentifyPrintsModesAndWritesJson
          Cli.CalibrateAtSpeedFreesTheMassesByDefault
          Cli.CalibratePrintsTheCornerTableAndWritesJson
          Cli.FleetBaselineAndCalibrateAgainstIt)

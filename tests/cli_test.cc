@@ -30,10 +30,14 @@ std::string Slurp(const std::string& path) {
 
 bool Exists(const std::string& path) { return std::ifstream(path).good(); }
 
-// A directory of this test's own: ctest runs the tests in parallel.
+// A directory of this test's own (of its suite's, outside a test): ctest runs the test
+// programs in parallel.
 std::string Dir() {
-  const std::string dir = ::testing::TempDir() + "/suspcal_cli_" +
-                          ::testing::UnitTest::GetInstance()->current_test_info()->name();
+  const ::testing::UnitTest& unit = *::testing::UnitTest::GetInstance();
+  const std::string dir =
+      ::testing::TempDir() + "/suspcal_cli_" +
+      (unit.current_test_info() != nullptr ? unit.current_test_info()->name()
+                                           : unit.current_test_suite()->name());
   std::system(("mkdir -p " + dir).c_str());
   return dir;
 }
@@ -512,44 +516,72 @@ TEST(Cli, BaselineRefusesBadCalibrationsByName) {
   EXPECT_NE(r.err.find("dampers"), std::string::npos) << r.err;
 }
 
-TEST(Cli, MonitorTestsARecordingAgainstAReference) {
-  const std::string ref = Dir() + "/ref.csv", same = Dir() + "/same.csv",
-                    worn = Dir() + "/worn.csv", json = Dir() + "/monitor.json";
-  ASSERT_EQ(RunCli("simulate --noise-snr 30 --seed 1 -o " + ref).status, 0);
-  ASSERT_EQ(RunCli("simulate --noise-snr 30 --seed 2 -o " + same).status, 0);
-  ASSERT_EQ(
-      RunCli("simulate --noise-snr 30 --seed 2 --fault FL:damper:0.8 -o " + worn).status,
-      0);
-  Result r = RunCli("monitor --reference " + ref + " " + same + " -o " + json);
+// The monitor's records, simulated once for the suite: a healthy reference, another
+// healthy record and one with its FL damper 80 % worn, and the worn record's test with
+// the vehicle's location (sensitivity test, losses).
+class CliMonitor : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    ref_ = Dir() + "/ref.csv";
+    same_ = Dir() + "/same.csv";
+    worn_ = Dir() + "/worn.csv";
+    ASSERT_EQ(RunCli("simulate --noise-snr 30 --seed 1 -o " + ref_).status, 0);
+    ASSERT_EQ(RunCli("simulate --noise-snr 30 --seed 2 -o " + same_).status, 0);
+    ASSERT_EQ(RunCli("simulate --noise-snr 30 --seed 2 --fault FL:damper:0.8 -o " + worn_)
+                  .status,
+              0);
+    const std::string json = Dir() + "/located.json";
+    located_run_ = RunCli("monitor --reference " + ref_ + " " + worn_ +
+                          " --vehicle reference -o " + json);
+    ASSERT_EQ(located_run_.status, 0) << located_run_.err;
+    located_ = nlohmann::json::parse(Slurp(json));
+  }
+
+  static std::string ref_, same_, worn_;
+  static Result located_run_;
+  static nlohmann::json located_;
+};
+
+std::string CliMonitor::ref_, CliMonitor::same_, CliMonitor::worn_;
+Result CliMonitor::located_run_;
+nlohmann::json CliMonitor::located_;
+
+TEST_F(CliMonitor, FindsNoChangeInAHealthyRecord) {
+  const std::string json = Dir() + "/monitor.json";
+  const Result r = RunCli("monitor --reference " + ref_ + " " + same_ + " -o " + json);
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.out.find("no alarm"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("bootstrap covariance"), std::string::npos) << r.out;
   const nlohmann::json doc = nlohmann::json::parse(Slurp(json));
   for (const char* field :
        {"chi2", "dof", "covariance_dof", "p_value", "threshold", "alarm"}) {
     EXPECT_TRUE(doc.contains(field)) << field;
   }
   EXPECT_FALSE(doc["alarm"].get<bool>());
-  r = RunCli("monitor --reference " + ref + " " + worn + " --vehicle reference -o " +
-             json);
-  ASSERT_EQ(r.status, 0) << r.err;
+}
+
+TEST_F(CliMonitor, PointsToTheWornDamper) {
+  const Result& r = located_run_;
   EXPECT_NE(r.out.find("ALARM"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("The change points to FL.damper_coefficient"), std::string::npos)
       << r.out;
   EXPECT_NE(r.out.find("Directional alarm"), std::string::npos) << r.out;
-  const nlohmann::json located = nlohmann::json::parse(Slurp(json));
-  EXPECT_EQ(located["points_to"], "FL.damper_coefficient");
-  EXPECT_TRUE(located["directional_alarm"].get<bool>());
-  EXPECT_LT(located["directional_threshold"].get<double>(),
-            located["sensitivity"][0]["chi2"].get<double>());
-  ASSERT_EQ(located["sensitivity"].size(), 8u);
-  EXPECT_LT(located["sensitivity"][0]["change"].get<double>(), 0);
-  EXPECT_EQ(located["location_test"], "sensitivity");
-  EXPECT_EQ(located["directional_side"], "loss");
-  EXPECT_FALSE(located["sensitivity"][0].contains("separability"));
-  // The min-max test: the same part, each with its separability; a test it does not
-  // know is refused.
-  r = RunCli("monitor --reference " + ref + " " + worn +
-             " --vehicle reference --location-test min-max -o " + json);
+  EXPECT_EQ(located_["points_to"], "FL.damper_coefficient");
+  EXPECT_TRUE(located_["directional_alarm"].get<bool>());
+  EXPECT_LT(located_["directional_threshold"].get<double>(),
+            located_["sensitivity"][0]["chi2"].get<double>());
+  ASSERT_EQ(located_["sensitivity"].size(), 8u);
+  EXPECT_LT(located_["sensitivity"][0]["change"].get<double>(), 0);
+  EXPECT_EQ(located_["location_test"], "sensitivity");
+  EXPECT_EQ(located_["directional_side"], "loss");
+  EXPECT_FALSE(located_["sensitivity"][0].contains("separability"));
+}
+
+// The min-max test names the same part, each part with its separability.
+TEST_F(CliMonitor, MinMaxTestGivesEachPartsSeparability) {
+  const std::string json = Dir() + "/monitor.json";
+  const Result r = RunCli("monitor --reference " + ref_ + " " + worn_ +
+                          " --vehicle reference --location-test min-max -o " + json);
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.out.find("others free"), std::string::npos) << r.out;
   const nlohmann::json min_max = nlohmann::json::parse(Slurp(json));
@@ -560,119 +592,118 @@ TEST(Cli, MonitorTestsARecordingAgainstAReference) {
     EXPECT_GT(part["separability"].get<double>(), 0);
     EXPECT_LE(part["separability"].get<double>(), 1);
   }
-  r = RunCli("monitor --reference " + ref + " " + worn +
-             " --vehicle reference --location-test glr");
-  EXPECT_EQ(r.status, 2);
-  EXPECT_NE(r.err.find("--location-test"), std::string::npos) << r.err;
-  // The directional alarm for a loss or a gain: a higher threshold (eq. 9.15b).
-  r = RunCli("monitor --reference " + ref + " " + worn +
-             " --vehicle reference --directional either -o " + json);
+}
+
+// The directional alarm for a loss or a gain: a higher threshold (eq. 9.15b).
+TEST_F(CliMonitor, LooksForGainsTooOnRequest) {
+  const std::string json = Dir() + "/monitor.json";
+  const Result r = RunCli("monitor --reference " + ref_ + " " + worn_ +
+                          " --vehicle reference --directional either -o " + json);
   ASSERT_EQ(r.status, 0) << r.err;
   const nlohmann::json either = nlohmann::json::parse(Slurp(json));
   EXPECT_EQ(either["directional_side"], "either");
   EXPECT_GT(either["directional_threshold"].get<double>(),
-            located["directional_threshold"].get<double>());
+            located_["directional_threshold"].get<double>());
   EXPECT_EQ(either["points_to"], "FL.damper_coefficient");
-  // Two orders (eq. 9.16): each test at the joint rate, the verdict over both.
-  r = RunCli("monitor --reference " + ref + " " + worn +
-             " --vehicle reference --orders 6,8 -o " + json);
+}
+
+// Two orders (eq. 9.16): each test at the joint rate, the verdict over both; their
+// references as one file give the same tests and fix the orders.
+TEST_F(CliMonitor, TestsAtSeveralOrders) {
+  const std::string json = Dir() + "/monitor.json";
+  Result r = RunCli("monitor --reference " + ref_ + " " + worn_ +
+                    " --vehicle reference --orders 6,8 -o " + json);
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.out.find("Joint verdict of the 2 orders"), std::string::npos) << r.out;
   const nlohmann::json joint = nlohmann::json::parse(Slurp(json));
   ASSERT_EQ(joint["tests"].size(), 2u);
   EXPECT_EQ(joint["tests"][0]["order"], 6);
   EXPECT_EQ(joint["tests"][1]["order"], 8);
-  EXPECT_EQ(joint["tests"][0]["chi2"], located["chi2"]);  // order 6 is the body band's
+  EXPECT_EQ(joint["tests"][0]["chi2"], located_["chi2"]);  // order 6 is the body band's
   EXPECT_TRUE(joint["alarm"].get<bool>());
   EXPECT_EQ(joint["points_to"], "FL.damper_coefficient");
-  // Their references as one file: the same tests from it, and it fixes the orders.
   const std::string refs_file = Dir() + "/refs.json";
-  r = RunCli("monitor --reference " + ref + " " + worn +
+  r = RunCli("monitor --reference " + ref_ + " " + worn_ +
              " --vehicle reference --orders 6,8 --save-reference " + refs_file);
   ASSERT_EQ(r.status, 0) << r.err;
-  const Result joint_from_file =
-      RunCli("monitor --reference " + refs_file + " " + worn + " --vehicle reference");
-  ASSERT_EQ(joint_from_file.status, 0) << joint_from_file.err;
+  const Result from_file =
+      RunCli("monitor --reference " + refs_file + " " + worn_ + " --vehicle reference");
+  ASSERT_EQ(from_file.status, 0) << from_file.err;
   // The same text, the reference's name apart.
-  std::string from_file_out = joint_from_file.out;
+  std::string from_file_out = from_file.out;
   for (size_t at; (at = from_file_out.find(refs_file)) != std::string::npos;)
-    from_file_out.replace(at, refs_file.size(), ref);
+    from_file_out.replace(at, refs_file.size(), ref_);
   EXPECT_EQ(from_file_out, r.out.substr(r.out.find('\n', r.out.find("wrote")) + 1));
-  for (const std::string& bad :
-       {ref + " " + worn + " --orders 6,8 --order 6", ref + " " + worn + " --orders 6,0",
-        refs_file + " " + worn + " --orders 6,8"}) {
-    r = RunCli("monitor --reference " + bad);
-    EXPECT_EQ(r.status, 2) << bad;
-    EXPECT_NE(r.err.find("--order"), std::string::npos) << bad << ": " << r.err;
-  }
-  r = RunCli("monitor --reference " + ref + " " + worn +
-             " --vehicle reference --directional up");
+  r = RunCli("monitor --reference " + refs_file + " " + worn_ + " --orders 6,8");
   EXPECT_EQ(r.status, 2);
-  EXPECT_NE(r.err.find("--directional"), std::string::npos) << r.err;
-  // A bad vehicle file is refused before any work.
-  r = RunCli("monitor --reference " + ref + " " + worn + " --vehicle no_such_car.json");
-  EXPECT_EQ(r.status, 2);
-  EXPECT_NE(r.err.find("no_such_car.json"), std::string::npos) << r.err;
-  // A reference file: written alone, then the same test as from the recording; the
-  // analysis is the file's, so options that would change it are refused.
+  EXPECT_NE(r.err.find("--order"), std::string::npos) << r.err;
+}
+
+// A reference file, written alone, gives the same test as the recording; the analysis
+// is the file's, so options that would change it (the order, the covariance's method or
+// replicates, eq. 9.4 or 9.4b) are refused over it.
+TEST_F(CliMonitor, AReferenceFileGivesTheSameTest) {
   const std::string ref_file = Dir() + "/ref.json";
-  r = RunCli("monitor --reference " + ref + " --save-reference " + ref_file);
+  Result r = RunCli("monitor --reference " + ref_ + " --save-reference " + ref_file);
   ASSERT_EQ(r.status, 0) << r.err;
-  const Result from_csv = RunCli("monitor --reference " + ref + " " + worn);
-  const Result from_file = RunCli("monitor --reference " + ref_file + " " + worn);
+  const Result from_csv = RunCli("monitor --reference " + ref_ + " " + worn_);
+  const Result from_file = RunCli("monitor --reference " + ref_file + " " + worn_);
   ASSERT_EQ(from_file.status, 0) << from_file.err;
   EXPECT_EQ(from_file.out.substr(from_file.out.find("chi2")),
             from_csv.out.substr(from_csv.out.find("chi2")));
-  // The analysis is the file's: --order, and the covariance's method or replicates
-  // (eq. 9.4 or 9.4b), are refused over it.
   for (const char* flag :
        {"--order 4", "--covariance first-order", "--bootstrap-replicates 200"}) {
-    r = RunCli(std::string("monitor ") + flag + " --reference " + ref_file + " " + worn);
+    r = RunCli(std::string("monitor ") + flag + " --reference " + ref_file + " " + worn_);
     EXPECT_EQ(r.status, 2) << flag;
     EXPECT_NE(r.err.find("fixes the analysis"), std::string::npos) << r.err;
   }
-  r = RunCli("monitor --reference " + ref);
-  EXPECT_EQ(r.status, 2);
-  EXPECT_NE(r.err.find("--save-reference"), std::string::npos) << r.err;
-  // --speed and --reference-speed are the model's; without a vehicle they are refused.
-  for (const char* flag : {"--speed 15", "--reference-speed 15"}) {
-    r = RunCli(std::string("monitor ") + flag + " --reference " + ref + " " + same);
-    EXPECT_EQ(r.status, 2) << flag;
-    EXPECT_NE(r.err.find("need --vehicle"), std::string::npos) << r.err;
-  }
-  // A reference too short for the blocks is refused by name.
-  const std::string short_ref = Dir() + "/short.csv";
-  ASSERT_EQ(RunCli("simulate --duration 60 -o " + short_ref).status, 0);
-  r = RunCli("monitor --reference " + short_ref + " " + same);
-  EXPECT_EQ(r.status, 2);
-  EXPECT_NE(r.err.find("short.csv"), std::string::npos) << r.err;
-  // The ride band: its preset's order and its sensitivity test, an order given over it,
-  // a band it does not know.
-  r = RunCli("monitor --band ride --vehicle reference --reference " + ref + " " + worn);
+}
+
+// The ride band: its preset's order and its sensitivity test, an order given over it;
+// the covariance's method named in the output.
+TEST_F(CliMonitor, TestsTheRideBand) {
+  Result r =
+      RunCli("monitor --band ride --vehicle reference --reference " + ref_ + " " + worn_);
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.out.find("order 8"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("ALARM"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("The change points to FL.damper_coefficient"), std::string::npos)
       << r.out;
-  r = RunCli("monitor --band ride --order 6 --reference " + ref + " " + same);
+  r = RunCli("monitor --band ride --order 6 --reference " + ref_ + " " + same_);
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.out.find("order 6"), std::string::npos) << r.out;
-  r = RunCli("monitor --band wheels --reference " + ref + " " + same);
-  EXPECT_EQ(r.status, 2);
-  EXPECT_NE(r.err.find("--band"), std::string::npos) << r.err;
-  // The covariance's method (eq. 9.4 or 9.4b): named in the output; a method it does not
-  // know, too few replicates, or replicates without the bootstrap, refused by name.
-  EXPECT_NE(from_csv.out.find("bootstrap covariance"), std::string::npos) << from_csv.out;
-  r = RunCli("monitor --covariance first-order --reference " + ref + " " + same);
+  r = RunCli("monitor --covariance first-order --reference " + ref_ + " " + same_);
   ASSERT_EQ(r.status, 0) << r.err;
   EXPECT_NE(r.out.find("first-order covariance"), std::string::npos) << r.out;
+}
+
+// Bad options and files are refused by name before any analysis (short records do).
+TEST(Cli, MonitorRefusesBadInputByName) {
+  const std::string ref = Dir() + "/ref.csv", same = Dir() + "/same.csv",
+                    short_ref = Dir() + "/short.csv";
+  ASSERT_EQ(RunCli("simulate --duration 100 --seed 1 -o " + ref).status, 0);
+  ASSERT_EQ(RunCli("simulate --duration 100 --seed 2 -o " + same).status, 0);
+  ASSERT_EQ(RunCli("simulate --duration 60 -o " + short_ref).status, 0);
+  const std::string both = ref + " " + same;
   const std::vector<std::pair<std::string, std::string>> refused = {
-      {"--covariance jackknife", "--covariance"},
-      {"--bootstrap-replicates 10", "replicates"},
-      {"--band ride --bootstrap-replicates 200", "needs the bootstrap"}};
-  for (const auto& [flags, named] : refused) {
-    r = RunCli("monitor " + flags + " --reference " + ref + " " + same);
-    EXPECT_EQ(r.status, 2) << flags;
-    EXPECT_NE(r.err.find(named), std::string::npos) << r.err;
+      {"--reference " + both + " --vehicle reference --location-test glr",
+       "--location-test"},
+      {"--reference " + both + " --vehicle reference --directional up", "--directional"},
+      {"--reference " + both + " --vehicle no_such_car.json", "no_such_car.json"},
+      {"--reference " + both + " --orders 6,8 --order 6", "--order"},
+      {"--reference " + both + " --orders 6,0", "--order"},
+      {"--reference " + ref, "--save-reference"},
+      {"--speed 15 --reference " + both, "need --vehicle"},
+      {"--reference-speed 15 --reference " + both, "need --vehicle"},
+      {"--reference " + short_ref + " " + same, "short.csv"},
+      {"--band wheels --reference " + both, "--band"},
+      {"--covariance jackknife --reference " + both, "--covariance"},
+      {"--bootstrap-replicates 10 --reference " + both, "replicates"},
+      {"--band ride --bootstrap-replicates 200 --reference " + both,
+       "needs the bootstrap"}};
+  for (const auto& [args, named] : refused) {
+    const Result r = RunCli("monitor " + args);
+    EXPECT_EQ(r.status, 2) << args;
+    EXPECT_NE(r.err.find(named), std::string::npos) << args << ": " << r.err;
   }
 }
