@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "internal/parallel.h"
+#include "internal/statistics.h"
 #include "suspcal/calibration/calibration.h"
 #include "suspcal/calibration/information_bound.h"
 #include "suspcal/calibration/spectral_calibration.h"
@@ -127,8 +128,8 @@ Outcome RunOnce(const Case& c, std::uint64_t seed) {
       std::string note;
       s = CalibrateModalThenSpectral(
           nominal, layout, id.modes,
-          RecordSpectrum(y, options.sample_rate_hz, settings.spectral_options), options.road,
-          settings.calibration, settings.spectral_options, &note);
+          RecordSpectrum(y, options.sample_rate_hz, settings.spectral_options),
+          options.road, settings.calibration, settings.spectral_options, &note);
       if (!note.empty()) ++modal_fallbacks;
     } else {
       s = Calibrate(nominal, layout, id.modes, settings.calibration);
@@ -172,12 +173,7 @@ struct Moments {
     for (double v : values) s += (v - m) * (v - m);
     return std::sqrt(s / (values.size() - 1));
   }
-  double Median() const {
-    if (values.empty()) return NAN;
-    std::vector<double> v = values;
-    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-    return v[v.size() / 2];
-  }
+  double Median() const { return internal::HighMedian(values); }
 };
 
 std::vector<Case> StudyCases(const std::string& only_vehicle,

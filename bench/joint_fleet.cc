@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "internal/json_io.h"
+#include "internal/statistics.h"
 #include "suspcal/fleet/joint_calibration.h"
 #include "suspcal/health/baseline.h"
 
@@ -44,11 +45,6 @@ std::vector<FleetMember> ReadFleet(const std::string& dir) {
   return fleet;
 }
 
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? NAN : v[v.size() / 2];
-}
-
 double Rms(const std::vector<double>& v) {
   double s = 0;
   for (double x : v) s += x * x;
@@ -64,7 +60,7 @@ double Seconds(const Vehicle& nominal, const std::vector<CalibrationRecord>& rec
     times.push_back(
         CalibrateJointly(nominal, records, CalibrationOptions(), options).seconds);
   }
-  return Median(times);
+  return internal::HighMedian(times);
 }
 
 }  // namespace
@@ -104,8 +100,9 @@ int main(int argc, char** argv) {
       abs_together.push_back(std::abs(together.back()));
     }
     std::printf("| %s | %zu | %.2f | %.2f | %.2f | %.2f | %.2f |\n",
-                joint.fleet[j].name.c_str(), separate.size(), 100 * Median(abs_separate),
-                100 * Rms(separate), 100 * Median(abs_together), 100 * Rms(together),
+                joint.fleet[j].name.c_str(), separate.size(),
+                100 * internal::HighMedian(abs_separate), 100 * Rms(separate),
+                100 * internal::HighMedian(abs_together), 100 * Rms(together),
                 Rms(together) / Rms(separate));
   }
 

@@ -30,6 +30,15 @@ double UpperNormalQuantile(double p);
 // Upper tail of the chi² distribution, P(X >= x) for dof degrees of freedom.
 double ChiSquareUpperTail(double x, int dof);
 
+// The high median: the value of rank n / 2 (from 0) in ascending order, the median for an
+// odd count and the upper of the two middle values for an even one; NaN for none. The
+// benchmarks' tables are of it.
+inline double HighMedian(std::vector<double> values) {
+  if (values.empty()) return NAN;
+  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+  return values[values.size() / 2];
+}
+
 }  // namespace suspcal::internal
 
 #endif  // SUSPCAL_INTERNAL_STATISTICS_H_
