@@ -285,7 +285,7 @@ std::vector<IdentifiedMode> InformationBound(const Vehicle& vehicle, double dura
 // The body modes of healthy vehicles standing on a white road: SSI-cov (the default)
 // against its maximum-likelihood refinement as `identify --vehicle` runs it
 // (docs/identification.md §6b). Beside them
-// the single-mode Cramér-Rao figure of METHOD_NOTES §4 and the refinement's mean
+// the single-mode Cramér-Rao figure (docs/results/identification.md §7) and the refinement's mean
 // predicted sigma, Whittle's information of the multi-mode model: the bound for a
 // model-free estimate of these modes from these four channels.
 int RefinementStudy(int seeds) {
@@ -775,7 +775,7 @@ int main(int argc, char** argv) {
 }
 
 // Record length: reference sedan, healthy, white road; Cramer-Rao CoV(zeta) of the
-// bounce mode (METHOD_NOTES §4) beside the empirical spread.
+// bounce mode (docs/results/identification.md §7) beside the empirical spread.
 int LengthStudy(int seeds) {
   std::printf("\n### Record length (reference sedan, healthy, white road, %d seeds)\n\n",
               seeds);

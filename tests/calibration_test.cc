@@ -122,7 +122,7 @@ TEST(Calibration, DoesNotConfuseAMirroredFaultPair) {
 }
 
 TEST(Calibration, ReportsTheMirrorAmbiguityWhenShapesCarryNoInformation) {
-  // Frequencies and damping ratios alone cannot tell left from right (METHOD_NOTES §2):
+  // Frequencies and damping ratios alone cannot tell left from right (the car is symmetric):
   // with shapes given no weight the mirrored fault fits as well.
   const Vehicle nominal = ReadVehicle("reference");
   const Vehicle truth = ApplyFaults(nominal, {ParseFault("FL:damper:0.5")});

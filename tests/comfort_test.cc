@@ -8,7 +8,7 @@ namespace suspcal {
 namespace {
 
 TEST(Comfort, WkGainsAtTheCheckFrequencies) {
-  // METHOD_NOTES §3 (ISO 2631-1 Annex A values).
+  // ISO 2631-1 Annex A values.
   const std::pair<double, double> checks[] = {{0.5, 0.418}, {1.0, 0.482},  {4.0, 0.967},
                                               {6.3, 1.054}, {12.5, 0.902}, {80.0, 0.132}};
   for (const auto& [f, gain] : checks) {

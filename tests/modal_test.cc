@@ -17,7 +17,7 @@ const Mode& Find(const std::vector<Mode>& modes, ModeLabel label) {
 }
 
 TEST(ModalAnalysis, ReferenceSedanMatchesPublishedEigenAnalysis) {
-  // METHOD_NOTES §2 (no tyre damping): bounce 1.0 Hz / 0.18, pitch 1.3 / 0.34,
+  // The study this project follows (no tyre damping, docs/model.md §5): bounce 1.0 Hz / 0.18, pitch 1.3 / 0.34,
   // roll 1.5 / 0.33, front hop 11.0 Hz, rear hop 11.5 Hz. Our tyre damping (100 N s/m)
   // moves the body modes by far less than these tolerances.
   const Vehicle v = ReadVehicle("reference");
@@ -98,7 +98,7 @@ TEST(ModalAnalysis, HopLabelsStableForNearlyRepeatedPair) {
 }
 
 TEST(ModalAnalysis, FrontLeftDamperFaultLowersFrontLeftHopDamping) {
-  // METHOD_NOTES §2: FL hop zeta 0.24 -> 0.18 / 0.12 / 0.05 at -25/-50/-80 %, body
+  // The study this project follows: FL hop zeta 0.24 -> 0.18 / 0.12 / 0.05 at -25/-50/-80 %, body
   // frequencies move < 1.5 %. Our model has tyre damping, hence slightly higher values.
   const Vehicle v = ReadVehicle("reference");
   const SensorLayout layout = CornerLayout(v);

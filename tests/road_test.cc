@@ -30,7 +30,7 @@ std::vector<std::vector<double>> RoadHeights(const RoadOptions& road, double whe
 }
 
 TEST(Iso8608, ClassReferencePsdIsTheGeometricMean) {
-  // 16e-6 m³ for A ... 262144e-6 m³ for H, not 1..256e-6 (METHOD_NOTES §3 pitfall).
+  // 16e-6 m³ for A ... 262144e-6 m³ for H, not 1..256e-6 (a common slip).
   EXPECT_DOUBLE_EQ(Iso8608ReferencePsd('A'), 16e-6);
   EXPECT_DOUBLE_EQ(Iso8608ReferencePsd('C'), 256e-6);
   EXPECT_DOUBLE_EQ(Iso8608ReferencePsd('H'), 262144e-6);

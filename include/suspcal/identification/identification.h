@@ -34,7 +34,8 @@ struct IdentificationOptions {
   // (docs/results/identification.md §7). 0 = one band (default).
   double split_hz = 0;
   // Block rows i; 0 = per band max(ceil(fs_b / (2 f_low_b)), 12), the rule
-  // i >= fs / (2 f0) (METHOD_NOTES §4) with a floor for the short hop correlations.
+  // i >= fs / (2 f0) (f0 the lowest frequency of interest) with a floor for the short
+  // hop correlations.
   int block_rows = 0;
   // Decimation factor; 0 = per band the largest keeping fs_b >= 2.5 f_high_b.
   int decimation = 0;
