@@ -58,6 +58,7 @@ suspcal_add_stage(vehicle SOURCES
   src/vehicle/model.cc
   src/vehicle/parameters.cc
   src/vehicle/vehicle.cc
+  src/vehicle/vehicle_io.cc
   src/vehicle/internal/assignment.cc
   ${SHIPPED_VEHICLES_SOURCE})
 suspcal_add_stage(recording DEPENDS vehicle SOURCES
@@ -91,6 +92,7 @@ suspcal_add_stage(calibration DEPENDS identification simulation SOURCES
   src/calibration/internal/spectral_residual.cc)
 suspcal_add_stage(health DEPENDS calibration SOURCES
   src/health/baseline.cc
+  src/health/calibration_io.cc
   src/health/health.cc)
 suspcal_add_stage(fleet DEPENDS health SOURCES
   src/fleet/fleet.cc

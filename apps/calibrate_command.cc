@@ -13,6 +13,7 @@
 #include "suspcal/health/health.h"
 #include "suspcal/identification/identification.h"
 #include "suspcal/recording/recording.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace suspcal::apps {
 namespace {

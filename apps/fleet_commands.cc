@@ -14,6 +14,7 @@
 #include "suspcal/fleet/fleet.h"
 #include "suspcal/fleet/joint_calibration.h"
 #include "suspcal/health/baseline.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace suspcal::apps {
 namespace {
@@ -156,7 +157,8 @@ void AddFleetCommand(CLI::App& root) {
   cmd->add_option("--spread", args->spread,
                   "spread JSON {\"spring\": 0.05, \"damper\": 0.10, \"mass\": 0.03, "
                   "\"distribution\": \"uniform\"|\"normal\"} (these are the defaults)");
-  cmd->add_option("--duration", o.simulation.duration_s, "recording length per vehicle, s")
+  cmd->add_option("--duration", o.simulation.duration_s,
+                  "recording length per vehicle, s")
       ->capture_default_str();
   cmd->add_option("--road", args->road, "white or iso8608:A..H (15 m/s)")
       ->capture_default_str();

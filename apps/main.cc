@@ -6,6 +6,7 @@
 
 #include "apps/commands.h"
 #include "suspcal/error.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace suspcal::apps {
 

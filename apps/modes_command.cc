@@ -7,6 +7,7 @@
 
 #include "apps/commands.h"
 #include "suspcal/vehicle/modal.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace suspcal::apps {
 namespace {

@@ -11,6 +11,7 @@
 #include "apps/commands.h"
 #include "suspcal/error.h"
 #include "suspcal/monitor/monitor.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace suspcal::apps {
 namespace {
@@ -55,8 +56,7 @@ bool IsReferenceFile(const std::string& path) {
 std::vector<MonitorReference> LoadReferences(const MonitorArgs& args,
                                              const CLI::App& cmd) {
   if (!IsReferenceFile(args.reference)) {
-    return BuildMonitorReferences(args.reference,
-                                  TestOptions(args, args.orders));
+    return BuildMonitorReferences(args.reference, TestOptions(args, args.orders));
   }
   for (const char* flag :
        {"--band", "--band-high", "--block-rows", "--first-lag", "--order", "--orders",
@@ -137,24 +137,23 @@ std::string LocationReport(const ChangeLocation& location, double false_alarm) {
 
 // What the command prints of one order's test.
 std::string TestReport(const MonitorArgs& args, const MonitorReference& ref,
-                       const OrderTest& t) {
+                       const OrderTest& t, const MonitorModel* model) {
   const MonitorResult& r = t.result;
   std::string out = fmt::format(
       "Subspace test of {} against {} ({:g}-{:g} Hz analysed at {:g} Hz, {} block "
       "rows from lag {}, order {}, {} covariance):\n"
       "  chi2 = {:.2f} with {} degrees of freedom and {:.1f} for its covariance, "
       "p = {:.3g}; threshold {:.2f} at a false-alarm rate of {:g}: {}\n",
-      args.recording, args.reference, ref.band_low_hz, ref.band_high_hz, ref.sample_rate_hz,
-      ref.block_rows, ref.first_lag, ref.subspace.cols(),
+      args.recording, args.reference, ref.band_low_hz, ref.band_high_hz,
+      ref.sample_rate_hz, ref.block_rows, ref.first_lag, ref.subspace.cols(),
       CovarianceMethodName(ref.covariance_method), r.chi2, r.dof, r.covariance_dof,
       r.p_value, r.threshold, r.false_alarm,
       r.alarm ? "ALARM (the structure has changed)" : "no alarm");
-  if (!std::isnan(t.unshifted_chi2)) {
+  if (model != nullptr && !std::isnan(t.unshifted_chi2)) {
     out += fmt::format(
         "  The model's shift from the reference's {:g} m/s to the record's {:g} m/s is "
         "taken out (eq. 9.9); without it chi2 = {:.2f}.\n",
-        args.reference_speed_m_s < 0 ? args.speed_m_s : args.reference_speed_m_s, args.speed_m_s,
-        t.unshifted_chi2);
+        model->reference_speed_m_s, model->speed_m_s, t.unshifted_chi2);
   }
   if (t.location) out += LocationReport(*t.location, r.false_alarm);
   return out;
@@ -220,17 +219,19 @@ void Run(MonitorArgs& args, const CLI::App& cmd) {
   std::vector<int> orders;
   for (const MonitorReference& r : references)
     orders.push_back(static_cast<int>(r.subspace.cols()));
-  const MonitorSummary summary = MonitorRecording(
-      references, args.recording, TestOptions(args, orders),
-      model ? &*model : nullptr, args.options.false_alarm);
+  const MonitorSummary summary =
+      MonitorRecording(references, args.recording, TestOptions(args, orders),
+                       model ? &*model : nullptr, args.options.false_alarm);
   for (size_t t = 0; t < summary.tests.size(); ++t)
-    std::cout << TestReport(args, references[t], summary.tests[t]);
+    std::cout << TestReport(args, references[t], summary.tests[t],
+                            model ? &*model : nullptr);
   if (summary.tests.size() > 1) {
     PrintJoint(args, summary);
     if (!args.output.empty()) WriteJointMonitorResult(args.output, summary.joint);
   } else if (!args.output.empty()) {
     const OrderTest& only = summary.tests[0];
-    WriteMonitorResult(args.output, only.result, only.location ? &*only.location : nullptr);
+    WriteMonitorResult(args.output, only.result,
+                       only.location ? &*only.location : nullptr);
   }
   if (!args.output.empty()) std::cout << "wrote " << args.output << "\n";
 }

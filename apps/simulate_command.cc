@@ -13,6 +13,7 @@
 #include "suspcal/simulation/simulation.h"
 #include "suspcal/vehicle/fault.h"
 #include "suspcal/vehicle/modal.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace suspcal::apps {
 namespace {
@@ -103,7 +104,8 @@ void AddSimulateCommand(CLI::App& root) {
   cmd->add_option("--layout", args->layout,
                   "sensor layout JSON (see `suspcal modes --help`); default: one sensor "
                   "above each wheel, channels FL, FR, RL, RR");
-  cmd->add_option("--duration", o.duration_s, "recording length, s")->capture_default_str();
+  cmd->add_option("--duration", o.duration_s, "recording length, s")
+      ->capture_default_str();
   cmd->add_option("--fs", o.sample_rate_hz, "sampling rate, Hz")->capture_default_str();
   cmd->add_option("--road", args->road,
                   "white (road velocity, each wheel independent at zero speed), "

@@ -34,6 +34,7 @@
 #include "suspcal/simulation/road.h"
 #include "suspcal/simulation/simulated_record.h"
 #include "suspcal/vehicle/fault.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace {
 

@@ -42,6 +42,7 @@
 #include "suspcal/monitor/monitor.h"
 #include "suspcal/simulation/road.h"
 #include "suspcal/simulation/simulated_record.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace {
 
@@ -201,7 +202,6 @@ std::vector<Run> DetectAll(const Vehicle& nominal,
   });
   return runs;
 }
-
 
 // Right part flagged and no other (healthy: no flag at all).
 bool Correct(const HealthAssessment& h, const std::vector<Fault>& faults) {
@@ -490,8 +490,8 @@ int main(int argc, char** argv) {
       // best, as the ROC locates them.
       if (t.tested && t.monitor.alarm) {
         ++alarms;
-        located += !t.faults.empty() &&
-                   BestLocation(t.monitor).parts.front().part == ParameterName(t.faults[0]);
+        located += !t.faults.empty() && BestLocation(t.monitor).parts.front().part ==
+                                            ParameterName(t.faults[0]);
       }
       if (t.self_tested && t.self_monitor.alarm) {
         ++self_alarms;

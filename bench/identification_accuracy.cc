@@ -46,6 +46,7 @@
 #include "suspcal/simulation/simulation.h"
 #include "suspcal/vehicle/fault.h"
 #include "suspcal/vehicle/modal.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace {
 
@@ -285,9 +286,9 @@ std::vector<IdentifiedMode> InformationBound(const Vehicle& vehicle, double dura
 // The body modes of healthy vehicles standing on a white road: SSI-cov (the default)
 // against its maximum-likelihood refinement as `identify --vehicle` runs it
 // (docs/identification.md §6b). Beside them
-// the single-mode Cramér-Rao figure (docs/results/identification.md §7) and the refinement's mean
-// predicted sigma, Whittle's information of the multi-mode model: the bound for a
-// model-free estimate of these modes from these four channels.
+// the single-mode Cramér-Rao figure (docs/results/identification.md §7) and the
+// refinement's mean predicted sigma, Whittle's information of the multi-mode model: the
+// bound for a model-free estimate of these modes from these four channels.
 int RefinementStudy(int seeds) {
   std::printf(
       "| vehicle | mode | estimate | found | mean abs f error %% | mean abs zeta error "

@@ -16,6 +16,7 @@
 #include "suspcal/recording/correlation.h"
 #include "suspcal/simulation/simulated_record.h"
 #include "suspcal/simulation/simulation.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace {
 

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "suspcal/simulation/road.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace {
 

@@ -17,6 +17,7 @@
 #include "internal/statistics.h"
 #include "suspcal/fleet/joint_calibration.h"
 #include "suspcal/health/baseline.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace {
 

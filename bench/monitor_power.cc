@@ -41,6 +41,7 @@
 #include "suspcal/simulation/road.h"
 #include "suspcal/simulation/simulated_record.h"
 #include "suspcal/vehicle/fault.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace {
 
@@ -57,7 +58,8 @@ double NormalCdf(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
 // The noncentrality at which the Neyman-Pearson test of μ against 0 reaches the goal at
 // the false-alarm rate: (z_{1-α} + z_goal)² (eq. 9.12).
 double BoundNoncentralityForGoal() {
-  const double z = internal::UpperNormalQuantile(kFalseAlarm) + internal::UpperNormalQuantile(1 - kGoal);
+  const double z = internal::UpperNormalQuantile(kFalseAlarm) +
+                   internal::UpperNormalQuantile(1 - kGoal);
   return z * z;
 }
 

@@ -34,6 +34,7 @@
 #include "suspcal/simulation/road.h"
 #include "suspcal/simulation/simulated_record.h"
 #include "suspcal/vehicle/fault.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace {
 
@@ -93,7 +94,6 @@ Outcome RunOnce(const MonitorReference& reference, const ChangeModel& model,
   out.min_max = LocateChange(reference, out.test, model, LocationTest::kMinMax);
   return out;
 }
-
 
 // How close the model's subspace (eq. 9.6) is to the reference's: the squared cosines of
 // their principal angles, and the largest share of P in a null vector.
@@ -404,10 +404,11 @@ int main(int argc, char** argv) {
   std::vector<Outcome> results(cases.size() * seeds);
   internal::ParallelFor(static_cast<int>(results.size()), [&](int k) {
     const Case& c = cases[k / seeds];
-    results[k] = c.shifted ? RunOnce(reference, models.at(c.speed_m_s), &shifts.at(c.speed_m_s),
-                                     monitor, c.road, c.speed_m_s, c.faults, 100 + k % seeds)
-                           : RunOnce(reference, model, nullptr, monitor, c.road, c.speed_m_s,
-                                     c.faults, 100 + k % seeds);
+    results[k] = c.shifted
+                     ? RunOnce(reference, models.at(c.speed_m_s), &shifts.at(c.speed_m_s),
+                               monitor, c.road, c.speed_m_s, c.faults, 100 + k % seeds)
+                     : RunOnce(reference, model, nullptr, monitor, c.road, c.speed_m_s,
+                               c.faults, 100 + k % seeds);
   });
 
   // Healthy, white road: the chi2 distribution against the one reference, and against

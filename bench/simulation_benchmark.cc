@@ -2,6 +2,7 @@
 #include <benchmark/benchmark.h>
 
 #include "suspcal/simulation/simulation.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace {
 

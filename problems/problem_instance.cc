@@ -9,6 +9,7 @@
 #include "suspcal/error.h"
 #include "suspcal/simulation/road.h"
 #include "suspcal/vehicle/fault.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace suspcal::internal {
 // Generated from problems/instances (cmake/embed_json.cmake).

@@ -9,6 +9,7 @@
 
 #include "suspcal/error.h"
 #include "suspcal/fleet/fleet.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace suspcal {
 namespace {

@@ -10,6 +10,7 @@
 #include "suspcal/identification/identification.h"
 #include "suspcal/simulation/simulated_record.h"
 #include "suspcal/vehicle/fault.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace suspcal {
 namespace {
@@ -122,8 +123,8 @@ TEST(Calibration, DoesNotConfuseAMirroredFaultPair) {
 }
 
 TEST(Calibration, ReportsTheMirrorAmbiguityWhenShapesCarryNoInformation) {
-  // Frequencies and damping ratios alone cannot tell left from right (the car is symmetric):
-  // with shapes given no weight the mirrored fault fits as well.
+  // Frequencies and damping ratios alone cannot tell left from right (the car is
+  // symmetric): with shapes given no weight the mirrored fault fits as well.
   const Vehicle nominal = ReadVehicle("reference");
   const Vehicle truth = ApplyFaults(nominal, {ParseFault("FL:damper:0.5")});
   CalibrationOptions options;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "suspcal/error.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace suspcal {
 namespace {

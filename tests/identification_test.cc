@@ -13,6 +13,7 @@
 #include "suspcal/simulation/simulated_record.h"
 #include "suspcal/vehicle/fault.h"
 #include "suspcal/vehicle/modal.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace suspcal {
 namespace {

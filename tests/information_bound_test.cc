@@ -13,6 +13,7 @@
 #include "suspcal/error.h"
 #include "suspcal/simulation/simulation.h"
 #include "suspcal/vehicle/model.h"
+#include "suspcal/vehicle/vehicle_io.h"
 #include "test_util.h"
 
 namespace suspcal {

@@ -11,6 +11,7 @@
 #include "suspcal/fleet/fleet.h"
 #include "suspcal/health/health.h"
 #include "suspcal/vehicle/fault.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace suspcal {
 namespace {

@@ -14,6 +14,7 @@
 #include "suspcal/identification/identification.h"
 #include "suspcal/simulation/simulated_record.h"
 #include "suspcal/vehicle/modal.h"
+#include "suspcal/vehicle/vehicle_io.h"
 #include "test_util.h"
 
 namespace suspcal {

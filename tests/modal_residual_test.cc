@@ -6,6 +6,7 @@
 
 #include "suspcal/vehicle/fault.h"
 #include "suspcal/vehicle/modal.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace suspcal::internal {
 namespace {

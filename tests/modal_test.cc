@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "suspcal/vehicle/fault.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace suspcal {
 namespace {
@@ -17,9 +18,9 @@ const Mode& Find(const std::vector<Mode>& modes, ModeLabel label) {
 }
 
 TEST(ModalAnalysis, ReferenceSedanMatchesPublishedEigenAnalysis) {
-  // The study this project follows (no tyre damping, docs/model.md §5): bounce 1.0 Hz / 0.18, pitch 1.3 / 0.34,
-  // roll 1.5 / 0.33, front hop 11.0 Hz, rear hop 11.5 Hz. Our tyre damping (100 N s/m)
-  // moves the body modes by far less than these tolerances.
+  // The study this project follows (no tyre damping, docs/model.md §5): bounce 1.0 Hz /
+  // 0.18, pitch 1.3 / 0.34, roll 1.5 / 0.33, front hop 11.0 Hz, rear hop 11.5 Hz. Our
+  // tyre damping (100 N s/m) moves the body modes by far less than these tolerances.
   const Vehicle v = ReadVehicle("reference");
   const std::vector<Mode> modes = ComputeModes(v, CornerLayout(v));
   ASSERT_EQ(modes.size(), 7u);
@@ -98,8 +99,9 @@ TEST(ModalAnalysis, HopLabelsStableForNearlyRepeatedPair) {
 }
 
 TEST(ModalAnalysis, FrontLeftDamperFaultLowersFrontLeftHopDamping) {
-  // The study this project follows: FL hop zeta 0.24 -> 0.18 / 0.12 / 0.05 at -25/-50/-80 %, body
-  // frequencies move < 1.5 %. Our model has tyre damping, hence slightly higher values.
+  // The study this project follows: FL hop zeta 0.24 -> 0.18 / 0.12 / 0.05 at -25/-50/-80
+  // %, body frequencies move < 1.5 %. Our model has tyre damping, hence slightly higher
+  // values.
   const Vehicle v = ReadVehicle("reference");
   const SensorLayout layout = CornerLayout(v);
   const std::vector<Mode> healthy = ComputeModes(v, layout);

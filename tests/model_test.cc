@@ -9,6 +9,7 @@
 #include <unsupported/Eigen/Polynomials>
 
 #include "suspcal/vehicle/modal.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace suspcal {
 namespace {

@@ -17,6 +17,7 @@
 #include "suspcal/simulation/road.h"
 #include "suspcal/simulation/simulated_record.h"
 #include "suspcal/vehicle/fault.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace suspcal {
 namespace {
@@ -439,8 +440,9 @@ TEST(MonitorAtSpeed, TheModelsShiftTakesOutAnotherSpeed) {
 }
 
 // The ride band (RideBandMonitorOptions) sees a 50 % damper loss, which the body band
-// finds in under half the records (docs/results/monitor.md), stays quiet on healthy records,
-// and names the worn damper; its directional alarm (eq. 9.15) sees a 25 % loss too.
+// finds in under half the records (docs/results/monitor.md), stays quiet on healthy
+// records, and names the worn damper; its directional alarm (eq. 9.15) sees a 25 % loss
+// too.
 TEST(MonitorRideBand, SeesAndLocatesAHalfWornDamper) {
   const Vehicle v = ReadVehicle("reference");
   const MonitorOptions options = RideBandMonitorOptions();

@@ -13,6 +13,7 @@
 #include "suspcal/recording/recording.h"
 #include "suspcal/simulation/comfort.h"
 #include "suspcal/vehicle/model.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace suspcal {
 namespace {

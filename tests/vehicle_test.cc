@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "suspcal/error.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace suspcal {
 namespace {

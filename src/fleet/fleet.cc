@@ -14,6 +14,7 @@
 #include "suspcal/error.h"
 #include "suspcal/health/health.h"
 #include "suspcal/simulation/simulated_record.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 namespace suspcal {
 namespace {

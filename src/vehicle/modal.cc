@@ -7,10 +7,8 @@
 #include <cmath>
 #include <limits>
 
-#include "internal/json_io.h"
 #include "suspcal/error.h"
 #include "vehicle/internal/modal_decomposition.h"
-#include "vehicle/internal/serialize.h"
 
 namespace suspcal {
 namespace {
@@ -287,39 +285,6 @@ ModalDecomposition DecomposeModes(const FullCarMatrices& m) {
   return d;
 }
 
-nlohmann::ordered_json ModesJson(const SensorLayout& layout,
-                                 const std::vector<Mode>& modes) {
-  nlohmann::ordered_json array = nlohmann::ordered_json::array();
-  for (const Mode& mode : modes) {
-    nlohmann::ordered_json entry;
-    entry["label"] = ModeLabelName(mode.label);
-    entry["frequency_hz"] = mode.frequency_hz;
-    entry["damping_ratio"] = mode.damping_ratio;
-    for (int s = 0; s < layout.size(); ++s) {
-      entry["shape"][layout.sensors[s].name] = ComplexToJson(mode.shape(s));
-    }
-    array.push_back(entry);
-  }
-  return array;
-}
-
-nlohmann::ordered_json LayoutJson(const SensorLayout& layout) {
-  nlohmann::ordered_json array = nlohmann::ordered_json::array();
-  for (const Sensor& s : layout.sensors) {
-    array.push_back({{"name", s.name}, {"x", s.position.x}, {"y", s.position.y}});
-  }
-  return array;
-}
-
 }  // namespace internal
-
-void WriteModes(const std::string& path, const std::string& vehicle_name,
-                    const SensorLayout& layout, const std::vector<Mode>& modes) {
-  nlohmann::ordered_json doc;
-  doc["vehicle"] = vehicle_name;
-  doc["sensors"] = internal::LayoutJson(layout);
-  doc["modes"] = internal::ModesJson(layout, modes);
-  internal::WriteTextFileAtomically(path, doc.dump(2) + "\n");
-}
 
 }  // namespace suspcal

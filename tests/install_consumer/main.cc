@@ -2,6 +2,7 @@
 #include <cstdio>
 
 #include "suspcal/vehicle/modal.h"
+#include "suspcal/vehicle/vehicle_io.h"
 
 int main() {
   const suspcal::Vehicle vehicle = suspcal::ReadVehicle("reference");

@@ -10,43 +10,11 @@
 #include <vector>
 
 #include "suspcal/calibration/calibration.h"
+#include "suspcal/health/calibration_io.h"
 #include "suspcal/health/health.h"
 #include "suspcal/vehicle/vehicle.h"
 
 namespace suspcal {
-
-// One calibration as read back from its JSON (WriteCalibration).
-struct CalibrationRecord {
-  std::string source;     // the file
-  std::string vehicle;    // the vehicle model's name
-  std::string recording;  // the recording it was fitted to ("" if not stated)
-  // Per corner: k, sigma_k (N/m), c, sigma_c (N s/m). A sigma the calibration could not
-  // determine is +inf.
-  std::array<double, kNumCorners> spring_stiffness{}, spring_stiffness_std{};
-  std::array<double, kNumCorners> damper_coefficient{}, damper_coefficient_std{};
-  // What a joint fleet fit needs (joint_calibration.h): the sensors, every identified
-  // mode with its label and shape (ModeFit::identified's frequency, damping, their
-  // sigmas and shape; the model fields are not read back), and the fit's covariance
-  // scale. Empty when the file predates them.
-  SensorLayout layout;
-  std::vector<ModeFit> modes;
-  double covariance_scale = 1;
-  // The fit's method ("modal", "spectral"; "" when the file does not say) and the
-  // correlation of its 8 corner values (springs FL..RR, then dampers FL..RR), which the
-  // joint fit of spectral calibrations needs (their block, when the fit freed the
-  // masses too); empty when the file has none.
-  std::string method;
-  Eigen::MatrixXd correlation;
-};
-
-// Reads a calibration JSON. Throws Error (bad input) naming the file and the missing or
-// malformed field ("sensors", "modes" and "fit" are optional, but checked when
-// present).
-CalibrationRecord ReadCalibration(const std::string& path);
-
-// The record of a calibration in memory.
-CalibrationRecord RecordOf(const CalibrationSummary& calibration,
-                           const std::string& source);
 
 struct BaselineOptions {
   // Probability that a healthy vehicle gets at least one flag (eq. 8.4): each of its

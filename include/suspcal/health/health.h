@@ -55,17 +55,6 @@ struct HealthAssessment {
 HealthAssessment AssessHealth(const CalibrationSummary& calibration,
                               const Vehicle& reference, const HealthOptions& options);
 
-// Writes the calibration and its health assessment as JSON, whole or not at all:
-// {"vehicle", "recording", "corners": {"FL": {"spring_stiffness", "spring_stiffness_std",
-// "damper_coefficient", "damper_coefficient_std"}, ...}, "health": {"FL": {"damper":
-// {"change", "change_std", "flagged", "severity"}, "spring": {...}}, ...}, "modes":
-// [...], "fit": {"cost", "residuals", "iterations", "termination", "global_starts",
-// "pairing_rounds", "ambiguities"}, "parameters": [...], "correlation": [[...]]}.
-// A value the data did not determine has a null standard deviation.
-void WriteCalibration(const std::string& path, const std::string& recording,
-                          const CalibrationSummary& calibration,
-                          const HealthAssessment& health);
-
 }  // namespace suspcal
 
 #endif  // SUSPCAL_HEALTH_HEALTH_H_

@@ -29,11 +29,6 @@ struct SensorLayout {
 // One sensor above each wheel centre, named FL, FR, RL, RR: the default layout.
 SensorLayout CornerLayout(const Vehicle& vehicle);
 
-// Reads a layout file: {"sensors": [{"name": "S1", "x": 1.0, "y": 0.7}, ...]}
-// (x forward of the CG, y left, metres). Throws Error (bad input) naming the file and
-// the field on a malformed entry, a duplicate name or a non-finite position.
-SensorLayout ReadLayout(const std::string& path);
-
 }  // namespace suspcal
 
 #endif  // SUSPCAL_VEHICLE_LAYOUT_H_

@@ -58,11 +58,6 @@ std::vector<Mode> ComputeModes(const Vehicle& vehicle, const SensorLayout& layou
 double Mac(const Eigen::Ref<const Eigen::VectorXcd>& a,
            const Eigen::Ref<const Eigen::VectorXcd>& b);
 
-// Writes {"vehicle", "sensors", "modes": [{"label", "frequency_hz", "damping_ratio",
-// "shape": {"FL": [re, im], ...}}]} to `path`, whole or not at all.
-void WriteModes(const std::string& path, const std::string& vehicle_name,
-                    const SensorLayout& layout, const std::vector<Mode>& modes);
-
 }  // namespace suspcal
 
 #endif  // SUSPCAL_VEHICLE_MODAL_H_

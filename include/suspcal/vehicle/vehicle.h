@@ -62,26 +62,6 @@ struct Vehicle {
   bool IsValid(std::string* error) const;
 };
 
-// Reads a vehicle from a JSON file (format in docs/model.md §1), or, when `name_or_path`
-// is the name of a shipped vehicle ("reference", "reference_sedan", ...), from the copy
-// compiled into the library. Throws Error (bad input) naming the file and the field for
-// a missing, non-numeric, non-finite, zero or negative value, or an unknown field.
-Vehicle ReadVehicle(const std::string& name_or_path);
-
-// Parses vehicle JSON text; `source` names it in error messages.
-Vehicle ParseVehicleJson(const std::string& text, const std::string& source);
-
-// The vehicle as JSON text in the format ReadVehicle reads.
-std::string VehicleToJson(const Vehicle& vehicle);
-
-// Writes VehicleToJson(vehicle) to `path`, whole or not at all. Throws Error naming the
-// file when it cannot be written.
-void WriteVehicle(const std::string& path, const Vehicle& vehicle);
-
-// Names of the vehicles compiled into the library; "reference" is an alias of
-// "reference_sedan".
-std::vector<std::string> ShippedVehicleNames();
-
 }  // namespace suspcal
 
 #endif  // SUSPCAL_VEHICLE_VEHICLE_H_

@@ -1,0 +1,64 @@
+// The calibration file: a calibration and its health assessment as JSON, and the record
+// read back from it that baselines and the joint fleet fit take.
+#ifndef SUSPCAL_HEALTH_CALIBRATION_IO_H_
+#define SUSPCAL_HEALTH_CALIBRATION_IO_H_
+
+#include <Eigen/Core>
+#include <array>
+#include <string>
+#include <vector>
+
+#include "suspcal/calibration/calibration.h"
+#include "suspcal/health/health.h"
+#include "suspcal/vehicle/layout.h"
+#include "suspcal/vehicle/vehicle.h"
+
+namespace suspcal {
+
+// Writes the calibration and its health assessment as JSON, whole or not at all:
+// {"vehicle", "recording", "corners": {"FL": {"spring_stiffness", "spring_stiffness_std",
+// "damper_coefficient", "damper_coefficient_std"}, ...}, "health": {"FL": {"damper":
+// {"change", "change_std", "flagged", "severity"}, "spring": {...}}, ...}, "modes":
+// [...], "fit": {"cost", "residuals", "iterations", "termination", "global_starts",
+// "pairing_rounds", "ambiguities"}, "parameters": [...], "correlation": [[...]]}.
+// A value the data did not determine has a null standard deviation.
+void WriteCalibration(const std::string& path, const std::string& recording,
+                      const CalibrationSummary& calibration,
+                      const HealthAssessment& health);
+
+// One calibration as read back from its JSON (WriteCalibration).
+struct CalibrationRecord {
+  std::string source;     // the file
+  std::string vehicle;    // the vehicle model's name
+  std::string recording;  // the recording it was fitted to ("" if not stated)
+  // Per corner: k, sigma_k (N/m), c, sigma_c (N s/m). A sigma the calibration could not
+  // determine is +inf.
+  std::array<double, kNumCorners> spring_stiffness{}, spring_stiffness_std{};
+  std::array<double, kNumCorners> damper_coefficient{}, damper_coefficient_std{};
+  // What a joint fleet fit needs (joint_calibration.h): the sensors, every identified
+  // mode with its label and shape (ModeFit::identified's frequency, damping, their
+  // sigmas and shape; the model fields are not read back), and the fit's covariance
+  // scale. Empty when the file predates them.
+  SensorLayout layout;
+  std::vector<ModeFit> modes;
+  double covariance_scale = 1;
+  // The fit's method ("modal", "spectral"; "" when the file does not say) and the
+  // correlation of its 8 corner values (springs FL..RR, then dampers FL..RR), which the
+  // joint fit of spectral calibrations needs (their block, when the fit freed the
+  // masses too); empty when the file has none.
+  std::string method;
+  Eigen::MatrixXd correlation;
+};
+
+// Reads a calibration JSON. Throws Error (bad input) naming the file and the missing or
+// malformed field ("sensors", "modes" and "fit" are optional, but checked when
+// present).
+CalibrationRecord ReadCalibration(const std::string& path);
+
+// The record of a calibration in memory.
+CalibrationRecord RecordOf(const CalibrationSummary& calibration,
+                           const std::string& source);
+
+}  // namespace suspcal
+
+#endif  // SUSPCAL_HEALTH_CALIBRATION_IO_H_
