@@ -76,6 +76,7 @@ suspcal_add_stage(simulation DEPENDS recording SOURCES
   src/simulation/internal/whittle.cc)
 suspcal_add_stage(identification DEPENDS recording SOURCES
   src/identification/identification.cc
+  src/identification/identification_io.cc
   src/identification/modal_refinement.cc
   src/identification/ssi.cc
   src/identification/internal/hessenberg_qr.cc
@@ -92,10 +93,12 @@ suspcal_add_stage(calibration DEPENDS identification simulation SOURCES
   src/calibration/internal/spectral_residual.cc)
 suspcal_add_stage(health DEPENDS calibration SOURCES
   src/health/baseline.cc
+  src/health/baseline_io.cc
   src/health/calibration_io.cc
   src/health/health.cc)
 suspcal_add_stage(fleet DEPENDS health SOURCES
   src/fleet/fleet.cc
+  src/fleet/fleet_io.cc
   src/fleet/joint_calibration.cc
   src/fleet/internal/random_effect_residual.cc)
 suspcal_add_stage(monitor DEPENDS simulation SOURCES

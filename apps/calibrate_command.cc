@@ -10,6 +10,7 @@
 #include "suspcal/calibration/spectral_calibration.h"
 #include "suspcal/error.h"
 #include "suspcal/health/baseline.h"
+#include "suspcal/health/baseline_io.h"
 #include "suspcal/health/health.h"
 #include "suspcal/identification/identification.h"
 #include "suspcal/recording/recording.h"

@@ -12,8 +12,10 @@
 #include "apps/commands.h"
 #include "suspcal/error.h"
 #include "suspcal/fleet/fleet.h"
+#include "suspcal/fleet/fleet_io.h"
 #include "suspcal/fleet/joint_calibration.h"
 #include "suspcal/health/baseline.h"
+#include "suspcal/health/baseline_io.h"
 #include "suspcal/vehicle/vehicle_io.h"
 
 namespace suspcal::apps {

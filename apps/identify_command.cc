@@ -9,6 +9,7 @@
 #include "apps/commands.h"
 #include "suspcal/error.h"
 #include "suspcal/identification/identification.h"
+#include "suspcal/identification/identification_io.h"
 #include "suspcal/vehicle/vehicle_io.h"
 
 namespace suspcal::apps {

@@ -9,6 +9,7 @@
 
 #include "suspcal/error.h"
 #include "suspcal/fleet/fleet.h"
+#include "suspcal/health/baseline_io.h"
 #include "suspcal/vehicle/vehicle_io.h"
 
 namespace suspcal {

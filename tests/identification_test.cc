@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "suspcal/error.h"
+#include "suspcal/identification/identification_io.h"
 #include "suspcal/recording/recording.h"
 #include "suspcal/simulation/road.h"
 #include "suspcal/simulation/simulated_record.h"

@@ -12,6 +12,8 @@
 #include "internal/json_io.h"
 #include "internal/parallel.h"
 #include "suspcal/error.h"
+#include "suspcal/fleet/fleet_io.h"
+#include "suspcal/health/baseline_io.h"
 #include "suspcal/health/health.h"
 #include "suspcal/simulation/simulated_record.h"
 #include "suspcal/vehicle/vehicle_io.h"
@@ -134,11 +136,6 @@ void FitJointly(const Vehicle& nominal, const FleetOptions& options,
   summary->joint_path = dir + "/joint.json";
 }
 
-double SpreadField(const nlohmann::json& doc, const char* key, double fallback,
-                   const std::string& path) {
-  return doc.contains(key) ? internal::RequireFinite(doc, key, "", path) : fallback;
-}
-
 }  // namespace
 
 bool ManufacturingSpread::IsValid(std::string* error) const {
@@ -153,31 +150,6 @@ bool ManufacturingSpread::IsValid(std::string* error) const {
     }
   }
   return true;
-}
-
-ManufacturingSpread ReadSpread(const std::string& path) {
-  const nlohmann::json doc = internal::ParseJson(internal::ReadTextFile(path), path);
-  internal::RequireObject(doc, "", path);
-  internal::RejectUnknownKeys(doc, {"spring", "damper", "mass", "distribution"}, "",
-                              path);
-  ManufacturingSpread s;
-  s.spring = SpreadField(doc, "spring", s.spring, path);
-  s.damper = SpreadField(doc, "damper", s.damper, path);
-  s.mass = SpreadField(doc, "mass", s.mass, path);
-  if (doc.contains("distribution")) {
-    const nlohmann::json& d = doc["distribution"];
-    if (d == "uniform") {
-      s.distribution = SpreadDistribution::kUniform;
-    } else if (d == "normal") {
-      s.distribution = SpreadDistribution::kNormal;
-    } else {
-      ThrowBadInput(fmt::format(
-          "{}: distribution must be \"uniform\" or \"normal\", got {}", path, d.dump()));
-    }
-  }
-  std::string error;
-  if (!s.IsValid(&error)) ThrowBadInput(path + ": " + error);
-  return s;
 }
 
 Vehicle SampleVehicle(const Vehicle& nominal, const ManufacturingSpread& spread,

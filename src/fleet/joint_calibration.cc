@@ -473,42 +473,4 @@ std::string JointCalibrationSummary::Report() const {
   return out;
 }
 
-void WriteJointCalibration(const std::string& path, const JointCalibrationSummary& summary) {
-  nlohmann::ordered_json doc;
-  doc["vehicle"] = summary.vehicle;
-  doc["vehicles"] = summary.vehicles.size();
-  doc["parameters"] = summary.parameters;
-  doc["residuals"] = summary.residuals;
-  doc["rounds"] = summary.rounds;
-  doc["iterations"] = summary.iterations;
-  doc["converged"] = summary.converged;
-  doc["seconds"] = summary.seconds;
-  doc["linear_solver"] = summary.linear_solver;
-  for (const FleetPartEstimate& p : summary.fleet) {
-    doc["fleet"][p.name] = {
-        {"nominal", p.nominal}, {"mean", p.mean}, {"spread", p.spread}, {"tied", p.tied}};
-  }
-  doc["untied"] = nlohmann::ordered_json::array();
-  for (const JointCalibrationSummary::Untied& u : summary.untied) {
-    doc["untied"].push_back({{"source", u.source}, {"part", u.part}, {"z", u.z}});
-  }
-  internal::WriteTextFileAtomically(path, doc.dump(2) + "\n");
-}
-
-void WriteJointFit(const std::string& dir, const std::vector<std::string>& names,
-                   const Vehicle& nominal, const JointCalibrationSummary& summary) {
-  if (names.size() != summary.vehicles.size())
-    ThrowBadInput("WriteJointFit: one name per vehicle is needed");
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec)
-    ThrowBadInput(fmt::format("cannot create the folder {}: {}", dir, ec.message()));
-  for (size_t k = 0; k < names.size(); ++k) {
-    const CalibrationSummary& fitted = summary.vehicles[k];
-    WriteCalibration(dir + "/" + names[k] + ".joint.json", summary.recordings[k],
-                         fitted, AssessHealth(fitted, nominal, HealthOptions()));
-  }
-  WriteJointCalibration(dir + "/joint.json", summary);
-}
-
 }  // namespace suspcal

@@ -254,7 +254,7 @@ nlohmann::ordered_json MonitorJson(const MonitorResult& result,
 }  // namespace
 
 void WriteMonitorResult(const std::string& path, const MonitorResult& result,
-                      const ChangeLocation* location) {
+                        const ChangeLocation* location) {
   internal::WriteTextFileAtomically(path, MonitorJson(result, location).dump(2) + "\n");
 }
 

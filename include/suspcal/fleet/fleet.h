@@ -35,11 +35,6 @@ struct ManufacturingSpread {
   bool IsValid(std::string* error) const;  // each spread in [0, 0.3]
 };
 
-// Reads {"spring": 0.05, "damper": 0.10, "mass": 0.03, "distribution":
-// "uniform"|"normal"} (every field optional). Throws Error (bad input) naming the file
-// and field.
-ManufacturingSpread ReadSpread(const std::string& path);
-
 // Vehicle `index` of a fleet: `nominal` with every spread value drawn independently, a
 // deterministic function of (seed, index).
 Vehicle SampleVehicle(const Vehicle& nominal, const ManufacturingSpread& spread,

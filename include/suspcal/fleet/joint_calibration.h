@@ -88,18 +88,6 @@ JointCalibrationSummary CalibrateJointly(const Vehicle& nominal,
                                          const CalibrationOptions& calibration,
                                          const JointCalibrationOptions& options);
 
-// {"vehicle", "vehicles", "parameters", "residuals", "rounds", "iterations", "converged",
-// "seconds", "linear_solver", "fleet": {"FL.spring_stiffness": {"nominal", "mean",
-// "spread", "tied"}, ...}, "untied": [{"source", "part", "z"}]}, whole or not at all.
-void WriteJointCalibration(const std::string& path, const JointCalibrationSummary& summary);
-
-// Writes DIR/NAME.joint.json for each vehicle (names[k] for summary.vehicles[k]; the
-// format of calibrate's JSON, with its health against `nominal`'s values) and then
-// DIR/joint.json (WriteJointCalibration); each file whole or not at all. Creates DIR. Throws
-// Error (bad input) when it cannot be written.
-void WriteJointFit(const std::string& dir, const std::vector<std::string>& names,
-                   const Vehicle& nominal, const JointCalibrationSummary& summary);
-
 }  // namespace suspcal
 
 #endif  // SUSPCAL_FLEET_JOINT_CALIBRATION_H_

@@ -70,14 +70,6 @@ struct Baseline {
 Baseline BuildBaseline(const std::vector<CalibrationRecord>& calibrations,
                        const BaselineOptions& options);
 
-// {"vehicle", "vehicles", "false_alarm", "part_false_alarm", "z_threshold", "corners":
-// {"FL": {"damper": {"median", "observed_spread", "calibration_std", "part_spread"},
-// "spring": {...}}, ...}, "sources": [...], "excluded": [{"source", "reason"}]}, whole or
-// not at all.
-void WriteBaseline(const std::string& path, const Baseline& baseline);
-// Reads it back; throws Error (bad input) naming the file and field.
-Baseline ReadBaseline(const std::string& path);
-
 // Health against a baseline (eq. 8.5): change = estimate / median - 1 and
 // z = change / sqrt(part_spread² + (sigma / median)²); a part is flagged when
 // z < -z_threshold and its loss is at least options.min_loss (options.significance is

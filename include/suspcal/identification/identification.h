@@ -119,16 +119,6 @@ void LabelModes(const Vehicle& vehicle, const SensorLayout& layout,
                 IdentificationResult* result, double max_cost = 0.6,
                 double max_frequency_offset = 0.15);
 
-// {"sampling_rate_hz", "channels", "block_rows", "bands", "modes": [{"label",
-// "frequency_hz", "frequency_std", "damping_ratio", "damping_ratio_std", "shape_std",
-// "shape",
-// "mpc", "mpd", "poles_in_cluster", ...}]}, whole or not at all.
-void WriteIdentification(const std::string& path, const IdentificationResult& result);
-
-// Every pole of every band: band,order,frequency_hz,damping_ratio,mpc,mac_to_previous,
-// physical,stable,mode (index into modes, -1 if none); whole or not at all.
-void WriteStabilization(const std::string& path, const IdentificationResult& result);
-
 }  // namespace suspcal
 
 #endif  // SUSPCAL_IDENTIFICATION_IDENTIFICATION_H_

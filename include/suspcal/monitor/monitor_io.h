@@ -35,7 +35,7 @@ std::vector<MonitorReference> ReadMonitorReferences(const std::string& path);
 // [{"part", "chi2", "p_value", "change"}] (with "separability" for the min-max test);
 // whole or not at all.
 void WriteMonitorResult(const std::string& path, const MonitorResult& result,
-                      const ChangeLocation* location = nullptr);
+                        const ChangeLocation* location = nullptr);
 
 // {"alarm", "directional_alarm" and "points_to" (with locations), "tests": [each test's
 // WriteMonitorResult object with its "order"]}; whole or not at all.
