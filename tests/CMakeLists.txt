@@ -36,7 +36,9 @@ function(suspcal_add_test name)
 endfunction()
 
 suspcal_add_test(baseline_test LONG Fleet.GeneratesCalibrationsAndABaselineAndResumes)
-suspcal_add_test(calibration_test)
+suspcal_add_test(calibration_test
+  LONG Calibration.FindsTheWornDamperOnSimulatedRecords
+       Calibration.ReportsTheMirrorAmbiguityWhenShapesCarryNoInformation)
 suspcal_add_test(comfort_test)
 suspcal_add_test(fault_test)
 suspcal_add_test(identification_test
@@ -44,12 +46,14 @@ suspcal_add_test(identification_test
        Identification.TheVehicleModelStartsTheRefinementWhereSsiFallsShort
        Identification.TheRefinementStartsFromSsisWeakModes)
 suspcal_add_test(information_bound_test)
-suspcal_add_test(joint_calibration_test)
+suspcal_add_test(joint_calibration_test
+  LONG JointCalibration.LeavesAWornPartUntiedWithItsOwnEstimate
+       JointCalibration.IsMoreAccurateThanSeparateFitsAndEstimatesTheFleet)
 suspcal_add_test(modal_test)
 suspcal_add_test(model_test)
 suspcal_add_test(monitor_test
   LONG MonitorRideBand.SeesAndLocatesAHalfWornDamper MonitorAtSpeed.*
-       Monitor.PointsToTheWornCornerAndEstimatesTheLoss
+       Monitor.PointsToTheWornCornerAndEstimatesTheLoss Monitor.MinMaxPointsToTheWornCorner
   STUDY Monitor.HealthyRecordsFollowTheirChiSquareDistribution)
 suspcal_add_test(recording_test)
 suspcal_add_test(road_test)
