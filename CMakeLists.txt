@@ -84,6 +84,7 @@ suspcal_add_stage(identification DEPENDS recording SOURCES
   src/identification/internal/projected_modal_spectrum_residual.cc
   src/identification/internal/ssi_core.cc)
 suspcal_add_stage(calibration DEPENDS identification simulation SOURCES
+  src/calibration/adequacy.cc
   src/calibration/calibrate_recording.cc
   src/calibration/calibration.cc
   src/calibration/information_bound.cc
@@ -95,7 +96,8 @@ suspcal_add_stage(health DEPENDS calibration SOURCES
   src/health/baseline.cc
   src/health/baseline_io.cc
   src/health/calibration_io.cc
-  src/health/health.cc)
+  src/health/health.cc
+  src/health/internal/verdict.cc)
 suspcal_add_stage(fleet DEPENDS health SOURCES
   src/fleet/fleet.cc
   src/fleet/fleet_io.cc

@@ -90,8 +90,7 @@ void Run(CalibrateArgs& args) {
                : std::string("the vehicle file's nominal values"));
   std::cout << health.Report(calibration) << "\n" << calibration.Report();
   if (args.report) std::cout << "\n" << CorrelationText(calibration);
-  std::cout << (health.AnyFlagged() ? "Fault flags raised (see the table above).\n"
-                                    : "No fault flagged.\n");
+  std::cout << health.VerdictReport();
   if (!args.output.empty()) {
     WriteCalibration(args.output, args.recording, calibration, health);
     std::cout << "wrote " << args.output << "\n";
@@ -100,6 +99,7 @@ void Run(CalibrateArgs& args) {
     WriteVehicle(args.fitted_vehicle, calibration.fitted);
     std::cout << "wrote " << args.fitted_vehicle << "\n";
   }
+  if (health.verdict == Verdict::kNoVerdict) SetExitStatus(kNoVerdictStatus);
 }
 
 }  // namespace

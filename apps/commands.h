@@ -38,6 +38,12 @@ void ApplySpeed(double speed, const Vehicle* vehicle, IdentificationOptions* opt
 // default (free at speed).
 void AddMassFitOptions(CLI::App* cmd, MassFit* masses);
 
+// The exit status of a command whose result is not an error: 0, or kNoVerdictStatus
+// when a calibration could not reach a verdict on the car.
+inline constexpr int kNoVerdictStatus = 3;
+void SetExitStatus(int status);
+int ExitStatus();
+
 // Help text for --vehicle, listing the shipped names.
 std::string VehicleOptionHelp();
 // The layout file if given, else one sensor above each wheel.

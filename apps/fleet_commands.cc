@@ -59,15 +59,21 @@ std::string Stem(const std::string& path) {
 void RunJoint(const JointArgs& args) {
   const Vehicle vehicle = ReadVehicle(args.vehicle);
   std::vector<CalibrationRecord> records;
-  std::vector<std::string> names;
+  std::vector<std::string> names, paths;
   for (const std::string& path : args.calibrations) {
-    records.push_back(ReadCalibration(path));
+    CalibrationRecord record = ReadCalibration(path);
+    if (record.verdict == "no_verdict") {
+      std::cout << "left out " << path << ": its calibration reached no verdict\n";
+      continue;
+    }
+    records.push_back(std::move(record));
+    paths.push_back(path);
     names.push_back(Stem(path));
     for (size_t k = 0; k + 1 < names.size(); ++k) {
       if (names[k] == names.back()) {
         throw Error(ErrorKind::kBadInput,
                     fmt::format("{} and {} would both write {}.joint.json",
-                                args.calibrations[k], path, names.back()));
+                                paths[k], path, names.back()));
       }
     }
   }

@@ -9,6 +9,12 @@
 #include "suspcal/vehicle/vehicle_io.h"
 
 namespace suspcal::apps {
+namespace {
+int exit_status = 0;
+}  // namespace
+
+void SetExitStatus(int status) { exit_status = status; }
+int ExitStatus() { return exit_status; }
 
 std::string VehicleOptionHelp() {
   std::string names;
@@ -48,5 +54,5 @@ int main(int argc, char** argv) {
     std::cerr << "suspcal: internal error: " << e.what() << "\n";
     return 1;
   }
-  return 0;
+  return suspcal::apps::ExitStatus();
 }

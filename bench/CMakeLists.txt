@@ -43,3 +43,8 @@ target_link_libraries(information_bound PRIVATE suspcal suspcal_problems fmt::fm
 add_executable(monitor_power monitor_power.cc)
 target_link_libraries(monitor_power PRIVATE suspcal suspcal_problems fmt::fmt Threads::Threads suspcal_warnings)
 target_include_directories(monitor_power PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
+
+# The verdict's adequacy test and verdicts over seeds (a plain program).
+add_executable(verdict_study verdict_study.cc)
+target_link_libraries(verdict_study PRIVATE suspcal suspcal_problems fmt::fmt Threads::Threads suspcal_warnings)
+target_include_directories(verdict_study PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)

@@ -354,8 +354,9 @@ TEST(Cli, CalibrateAtSpeedFreesTheMassesByDefault) {
   EXPECT_NE(both.err.find("--known-masses"), std::string::npos) << both.err;
 }
 
-TEST(Cli, CalibrateWithoutBodyModesIsAComputationFailure) {
-  // Two pure tones in a little noise: SSI finds no physical mode, so no fit can be made.
+TEST(Cli, CalibrateWithoutBodyModesGivesNoVerdict) {
+  // Two pure tones in a little noise: SSI finds no physical mode, so no modal fit can be
+  // made.
   std::string text = "time,FL,FR,RL,RR\n";
   unsigned state = 1;
   auto noise = [&] {
@@ -373,12 +374,13 @@ TEST(Cli, CalibrateWithoutBodyModesIsAComputationFailure) {
   }
   const std::string csv = WriteFile("tones.csv", text), json = Dir() + "/never.json";
   const Result r = RunCli("calibrate " + csv + " --vehicle reference -o " + json);
-  EXPECT_EQ(r.status, 1) << r.out << r.err;
   // The modal fit finds no body mode; the spectral fit from the nominal values finds
-  // that the model does not explain the record.
-  EXPECT_NE(r.err.find("body mode"), std::string::npos) << r.err;
-  EXPECT_NE(r.err.find("does not explain"), std::string::npos) << r.err;
-  EXPECT_FALSE(Exists(json));
+  // that the model misses the record: no verdict, its own exit status, nothing flagged.
+  EXPECT_EQ(r.status, 3) << r.out << r.err;
+  EXPECT_NE(r.out.find("body mode"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Verdict: none"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("FLAGGED"), std::string::npos) << r.out;
+  EXPECT_EQ(nlohmann::json::parse(Slurp(json))["verdict"], "no_verdict");
   const Result modal = RunCli("calibrate " + csv + " --vehicle reference --fit modal");
   EXPECT_EQ(modal.status, 1);
   EXPECT_NE(modal.err.find("body mode"), std::string::npos) << modal.err;

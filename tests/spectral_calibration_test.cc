@@ -395,8 +395,9 @@ TEST(SpectralCalibration, RefusesBadInputByName) {
   EXPECT_NE(error.find("segment"), std::string::npos);
 }
 
-// A record the model cannot explain (two tones in noise) is refused, not fitted.
-TEST(SpectralCalibration, RefusesARecordTheModelDoesNotExplain) {
+// A record the model cannot explain (two tones in noise) fails the adequacy test: the
+// model's misfit, overall and in the band of the tone, is far beyond its bound.
+TEST(SpectralCalibration, FindsThatTheModelDoesNotExplainTwoTones) {
   const Vehicle v = ReadVehicle("reference_sedan");
   std::mt19937_64 random(5);
   std::normal_distribution<double> normal;
@@ -406,15 +407,14 @@ TEST(SpectralCalibration, RefusesARecordTheModelDoesNotExplain) {
       y(c, i) = std::sin(2 * M_PI * 3.1 * i / 100.0 + c) + 1e-3 * normal(random);
     }
   }
-  try {
-    CalibrateFromSpectrum(v, CornerLayout(v), SpectrumOf(y, 100), RoadOptions(), v,
-                          SpectralCalibrationOptions());
-    FAIL() << "fitted";
-  } catch (const Error& e) {
-    EXPECT_EQ(e.kind(), ErrorKind::kComputation);
-    EXPECT_NE(std::string(e.what()).find("does not explain"), std::string::npos)
-        << e.what();
-  }
+  const CalibrationSummary s = CalibrateFromSpectrum(
+      v, CornerLayout(v), SpectrumOf(y, 100), RoadOptions(), v, SpectralCalibrationOptions());
+  EXPECT_FALSE(s.adequacy.adequate());
+  EXPECT_GT(s.adequacy.mismatch, 10 * s.adequacy.mismatch_limit);
+  bool tone_band = false;
+  for (const AdequacyFinding& f : s.adequacy.findings)
+    tone_band |= f.reason == "band_misfit" && f.message.find("2-4 Hz") != std::string::npos;
+  EXPECT_TRUE(tone_band);
 }
 
 }  // namespace

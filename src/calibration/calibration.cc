@@ -10,6 +10,7 @@
 #include <limits>
 #include <memory>
 
+#include "calibration/internal/adequacy_tests.h"
 #include "calibration/internal/calibration_setup.h"
 #include "calibration/internal/estimates.h"
 #include "calibration/internal/modal_residual.h"
@@ -356,7 +357,7 @@ bool CalibrationOptions::IsValid(std::string* error) const {
         "ambiguity_chi2 must be >= 0, distinct_log_distance and "
         "max_determined_log_std > 0");
   }
-  return true;
+  return adequacy.IsValid(error);
 }
 
 const ParameterEstimate* CalibrationSummary::Find(const std::string& name) const {
@@ -428,6 +429,8 @@ CalibrationSummary Calibrate(const Vehicle& nominal, const SensorLayout& layout,
   summary.iterations = best.iterations;
   summary.termination = best.termination;
   const int dof = summary.residuals - n;
+  summary.adequacy = internal::ModalAdequacy(2 * best.cost, dof, options.adequacy);
+  summary.adequacy.converged = best.termination.rfind("CONVERGENCE", 0) == 0;
   summary.covariance_scale = dof > 0 ? std::max(1.0, 2 * best.cost / dof) : 1.0;
   internal::EstimateRules rules;
   rules.log_bounds = [&options](const FreeParameter&) {
@@ -447,6 +450,7 @@ CalibrationSummary Calibrate(const Vehicle& nominal, const SensorLayout& layout,
     }
   }
   summary.modes = ModeFits(summary.fitted, layout, modes, labels, targets);
+  internal::AddValueFindings(&summary);
   return summary;
 }
 

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "calibration/internal/adequacy_tests.h"
 #include "calibration/internal/estimates.h"
 #include "calibration/internal/modal_residual.h"
 #include "calibration/internal/spectral_residual.h"
@@ -120,6 +121,7 @@ struct Minimum {
   double cost = 0;
   int iterations = 0;
   int reweightings = 0;
+  bool converged = false;  // the reweightings settled (within the tolerance)
   std::string termination;
 };
 
@@ -165,7 +167,10 @@ Minimum FitFrom(SpectralResidual* residual, std::vector<double> theta,
     for (size_t k = 0; k < theta.size(); ++k) {
       moved = std::max(moved, std::abs(theta[k] - before[k]));
     }
-    if (moved < options.tolerance) break;
+    if (moved < options.tolerance) {
+      out.converged = true;
+      break;
+    }
   }
   out.cost = solved.final_cost;
   out.termination = std::string(ceres::TerminationTypeToString(solved.termination_type)) +
@@ -196,27 +201,29 @@ void FillEstimates(const Vehicle& nominal, const Minimum& minimum,
       summary->covariance_scale * theta_covariance.topLeftCorner(n, n), rules, summary);
 }
 
-// The summary of `minimum`, with its covariance (eq. 11.6) and the chi² over its
-// expectation (eq. 11.7), both at its own weights.
+// The summary of `minimum`, with its covariance (eq. 11.6) and its adequacy tests
+// (docs/verdict.md), all at its own weights.
 CalibrationSummary SummaryOf(const Vehicle& nominal, const SensorLayout& layout,
-                             SpectralResidual* residual, const Minimum& minimum,
+                             SpectralResidual* residual, const CrossSpectrum& spectrum,
+                             const Minimum& minimum,
                              const SpectralCalibrationOptions& options) {
   SpectralResidual::Information information;
+  internal::SpectralBinFit bins;
   if (!residual->Reweight(minimum.theta.data()) ||
-      !residual->InformationAt(minimum.theta.data(), &information)) {
+      !residual->InformationAt(minimum.theta.data(), &information) ||
+      !residual->BinFitAt(minimum.theta.data(), &bins.chi2, &bins.model_power)) {
     ThrowComputation("the spectral fit's covariance could not be computed");
   }
-  const double mismatch = 2 * minimum.cost / information.expected_chi2;
-  if (!(mismatch <= options.max_mismatch)) {
-    ThrowComputation(fmt::format(
-        "the vehicle model does not explain the record's spectrum: chi² is {:.1f} times "
-        "its expected value (at most {:g} accepted); the fit is not made",
-        mismatch, options.max_mismatch));
-  }
+  bins.expected_chi2 = information.expected_chi2_by_bin;
   CalibrationSummary summary;
   summary.method = "spectral";
-  summary.covariance_scale = std::max(1.0, mismatch);
+  summary.adequacy = internal::SpectralAdequacy(spectrum, bins, layout,
+                                                options.band_low_hz, options.band_high_hz,
+                                                options.adequacy);
+  summary.adequacy.converged = minimum.converged;
+  summary.covariance_scale = std::max(1.0, summary.adequacy.mismatch);
   summary.reweightings = minimum.reweightings;
+  summary.record_duration_s = spectrum.samples / spectrum.sample_rate_hz;
   summary.fitted = residual->VehicleAt(minimum.theta.data());
   summary.layout = layout;
   summary.cost = minimum.cost;
@@ -225,6 +232,7 @@ CalibrationSummary SummaryOf(const Vehicle& nominal, const SensorLayout& layout,
   summary.termination = minimum.termination;
   FillEstimates(nominal, minimum, Covariance(information, options),
                 residual->vehicle_parameters(), options, &summary);
+  internal::AddValueFindings(&summary);
   return summary;
 }
 
@@ -262,13 +270,10 @@ bool SpectralCalibrationOptions::IsValid(std::string* error) const {
     return fail(fmt::format("max determined log std must be > 0, got {}",
                             max_determined_log_std));
   }
-  if (!(max_mismatch > 1)) {
-    return fail(fmt::format("max mismatch must be > 1, got {}", max_mismatch));
-  }
   if (!(ambiguity_chi2 >= 0)) {
     return fail(fmt::format("ambiguity chi2 must be >= 0, got {}", ambiguity_chi2));
   }
-  return true;
+  return adequacy.IsValid(error);
 }
 
 CrossSpectrumEstimator SpectrumEstimatorFor(int channels, double sample_rate_hz,
@@ -309,7 +314,7 @@ CalibrationSummary CalibrateFromSpectrum(const Vehicle& nominal,
   SpectralResidual residual(nominal, layout, road, spectrum, ModelOptions(options, road));
   const Minimum minimum =
       FitFrom(&residual, StartOf(residual, nominal, start, options), options);
-  return SummaryOf(nominal, layout, &residual, minimum, options);
+  return SummaryOf(nominal, layout, &residual, spectrum, minimum, options);
 }
 
 CalibrationSummary RefineBySpectrum(const CalibrationSummary& modal,
@@ -340,7 +345,7 @@ CalibrationSummary RefineBySpectrum(const CalibrationSummary& modal,
   std::sort(minima.begin(), minima.end(),
             [](const Minimum& a, const Minimum& b) { return a.cost < b.cost; });
   CalibrationSummary summary =
-      SummaryOf(nominal, modal.layout, &residual, minima[0], options);
+      SummaryOf(nominal, modal.layout, &residual, spectrum, minima[0], options);
   constexpr double kSameMinimum = 0.05;  // in every ln(value)
   for (size_t k = 1; k < minima.size(); ++k) {
     double distance = 0;

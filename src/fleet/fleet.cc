@@ -130,7 +130,7 @@ void FitJointly(const Vehicle& nominal, const FleetOptions& options,
   summary->joint = true;
   std::vector<std::string> names;
   for (const FleetVehicle& v : summary->vehicles) {
-    if (v.error.empty()) names.push_back(VehicleStem(v.index));
+    if (v.error.empty() && v.verdict != "no_verdict") names.push_back(VehicleStem(v.index));
   }
   WriteJointFit(dir, names, nominal, summary->joint_fit);
   summary->joint_path = dir + "/joint.json";
@@ -229,8 +229,10 @@ FleetSummary GenerateFleet(const Vehicle& nominal, const FleetOptions& options,
     if (progress) progress(done, options.count);
   });
   std::vector<CalibrationRecord> records;
-  for (const FleetVehicle& v : summary.vehicles) {
-    if (v.error.empty()) records.push_back(ReadCalibration(v.calibration_path));
+  for (FleetVehicle& v : summary.vehicles) {
+    if (!v.error.empty()) continue;
+    records.push_back(ReadCalibration(v.calibration_path));
+    v.verdict = records.back().verdict;
   }
   if (records.empty()) {
     ThrowComputation("no vehicle of the fleet could be calibrated; vehicle 1: " +
@@ -247,18 +249,27 @@ FleetSummary GenerateFleet(const Vehicle& nominal, const FleetOptions& options,
   }
   summary.baseline_path = dir + "/baseline.json";
   WriteBaseline(summary.baseline_path, summary.baseline);
-  if (options.joint) FitJointly(nominal, options, dir, records, &summary);
+  if (options.joint) {
+    std::vector<CalibrationRecord> judged;
+    for (CalibrationRecord& r : records) {
+      if (r.verdict != "no_verdict") judged.push_back(std::move(r));
+    }
+    FitJointly(nominal, options, dir, judged, &summary);
+  }
   summary.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return summary;
 }
 
 std::string FleetSummary::Report() const {
-  int reused = 0, failed = 0, faulty = 0;
+  int reused = 0, failed = 0, faulty = 0, healthy = 0, faults = 0, open = 0;
   for (const FleetVehicle& v : vehicles) {
     reused += v.reused;
     failed += !v.error.empty();
     faulty += !v.faults.empty();
+    healthy += v.verdict == "healthy";
+    faults += v.verdict == "faults";
+    open += v.verdict == "no_verdict";
   }
   std::string out = fmt::format(
       "Fleet of {} vehicles ({} with an injected fault) in {:.1f} s: {} calibrated now, "
@@ -266,8 +277,14 @@ std::string FleetSummary::Report() const {
       "already done, {} could not be calibrated\n",
       vehicles.size(), faulty, seconds, vehicles.size() - reused - failed, reused,
       failed);
+  out += fmt::format(
+      "Verdicts against the nominal values: {} healthy, {} with faults, {} without a "
+      "verdict (left out of the baseline{})\n",
+      healthy, faults, open, joint ? " and the joint fit" : "");
   for (const FleetVehicle& v : vehicles) {
     if (!v.error.empty()) out += fmt::format("  vehicle {}: {}\n", v.index, v.error);
+    if (v.verdict == "no_verdict")
+      out += fmt::format("  vehicle {}: no verdict\n", v.index);
   }
   out += baseline.Report() + "wrote " + baseline_path + "\n";
   if (joint) out += joint_fit.Report() + "wrote " + joint_path + "\n";

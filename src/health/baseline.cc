@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "health/internal/parts.h"
+#include "health/internal/verdict.h"
 #include "internal/json_io.h"
 #include "internal/statistics.h"
 #include "suspcal/error.h"
@@ -87,21 +88,10 @@ std::string OutlierReason(const CalibrationRecord& r, const Baseline& b,
   return "";
 }
 
-PartHealth AssessPart(double estimate, double sigma, bool determined, bool at_lower_bound,
-                      const PartBaseline& part, double z_threshold,
-                      const HealthOptions& options) {
-  PartHealth h;
-  h.change = estimate / part.median - 1;
-  const double relative_sigma = sigma / part.median;
-  h.change_std =
-      std::sqrt(part.part_spread * part.part_spread + relative_sigma * relative_sigma);
-  h.determined = determined;
-  h.at_lower_bound = at_lower_bound;
-  const double loss = -h.change;
-  h.flagged = determined && loss >= options.min_loss &&
-              (at_lower_bound || loss >= z_threshold * h.change_std);
-  if (h.flagged) h.severity_percent = NearestSeverityPercent(loss);
-  return h;
+// Why a calibration reached no verdict ("" when it did, or predates verdicts).
+std::string NoVerdictReason(const CalibrationRecord& r) {
+  if (r.verdict != "no_verdict") return "";
+  return "no verdict" + (r.reasons.empty() ? std::string() : ": " + r.reasons[0].message);
 }
 
 // The largest loss z of a calibration over its determined parts, against `b` (eq. 8.5
@@ -166,14 +156,24 @@ Baseline BuildBaseline(const std::vector<CalibrationRecord>& calibrations,
   // One pass (eq. 8.2): the median and MAD of all calibrations are robust to the
   // outliers themselves; repeating the pass on the remainder would shrink the spread and
   // cut into healthy vehicles.
+  // A calibration that reached no verdict says nothing of the fleet.
+  std::vector<std::string> reasons(calibrations.size());
   std::vector<const CalibrationRecord*> all;
-  for (const CalibrationRecord& r : calibrations) all.push_back(&r);
+  for (size_t k = 0; k < calibrations.size(); ++k) {
+    reasons[k] = NoVerdictReason(calibrations[k]);
+    if (reasons[k].empty()) all.push_back(&calibrations[k]);
+  }
+  if (all.empty()) {
+    ThrowBadInput(fmt::format("none of the {} calibrations reached a verdict; {}: {}",
+                              calibrations.size(), calibrations.front().source,
+                              reasons.front()));
+  }
   ComputeParts(all, SpreadMeasure::kRobust, &b);
   std::vector<bool> excluded(calibrations.size(), false);
-  std::vector<std::string> reasons(calibrations.size());
   std::vector<const CalibrationRecord*> used;
   for (size_t k = 0; k < calibrations.size(); ++k) {
-    reasons[k] = OutlierReason(calibrations[k], b, options.outlier_z);
+    if (reasons[k].empty())
+      reasons[k] = OutlierReason(calibrations[k], b, options.outlier_z);
     excluded[k] = !reasons[k].empty();
     if (!excluded[k]) used.push_back(&calibrations[k]);
   }
@@ -190,7 +190,8 @@ Baseline BuildBaseline(const std::vector<CalibrationRecord>& calibrations,
       options.min_vehicles, static_cast<int>(std::ceil(1 / options.false_alarm - 1e-9)));
   if (b.vehicles < needed) {
     ThrowBadInput(fmt::format(
-        "{} healthy vehicles remain ({} given, {} left out as outliers); a "
+        "{} healthy vehicles remain ({} given, {} left out as outliers or without a "
+        "verdict); a "
         "false-alarm rate of {:g} needs at least {}",
         b.vehicles, calibrations.size(), b.excluded.size(), options.false_alarm, needed));
   }
@@ -240,18 +241,12 @@ HealthAssessment AssessHealthAgainstBaseline(const CalibrationSummary& calibrati
     ThrowBadInput(fmt::format("the baseline is of {}, the calibration of {}",
                               baseline.vehicle, calibration.fitted.name));
   }
-  HealthAssessment out;
+  std::array<internal::PartReference, kNumParts> references;
   for (int p = 0; p < kNumParts; ++p) {
-    const Corner c = PartCorner(p);
-    const ParameterEstimate* e =
-        calibration.Find(ParameterName(c, IsDamper(p) ? Part::kDamper : Part::kSpring));
-    if (e == nullptr) ThrowBadInput("the calibration has no " + PartLabel(p));
-    PartHealth& h =
-        IsDamper(p) ? out.corners[Index(c)].damper : out.corners[Index(c)].spring;
-    h = AssessPart(e->value, e->std_dev, e->determined, e->at_lower_bound,
-                   PartOf(baseline, p), baseline.z_threshold, options);
+    const PartBaseline& part = PartOf(baseline, p);
+    references[p] = {part.median, part.part_spread, baseline.z_threshold};
   }
-  return out;
+  return internal::AssessAgainst(calibration, references, options);
 }
 
 }  // namespace suspcal

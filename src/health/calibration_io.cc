@@ -23,6 +23,8 @@ nlohmann::ordered_json PartJson(const PartHealth& h) {
           {"change_std", Number(h.change_std)},
           {"determined", h.determined},
           {"at_lower_bound", h.at_lower_bound},
+          {"at_upper_bound", h.at_upper_bound},
+          {"unresolved", h.unresolved},
           {"flagged", h.flagged},
           {"severity", h.flagged ? nlohmann::ordered_json(h.severity_percent)
                                  : nlohmann::ordered_json()}};
@@ -191,6 +193,49 @@ Eigen::MatrixXd ReadCornerCorrelation(const nlohmann::json& doc,
   return CornerCorrelation(names, correlation);
 }
 
+std::vector<AdequacyFinding> ReadFindings(const nlohmann::json& findings,
+                                          const std::string& source) {
+  if (!findings.is_array()) ThrowBadInput(source + ": reasons must be an array");
+  std::vector<AdequacyFinding> out;
+  for (size_t k = 0; k < findings.size(); ++k) {
+    const std::string where = fmt::format("reasons[{}]", k);
+    internal::RequireObject(findings[k], where, source);
+    out.push_back({internal::RequireString(findings[k], "reason", where, source),
+                   internal::RequireString(findings[k], "message", where, source)});
+  }
+  return out;
+}
+
+nlohmann::ordered_json FindingsJson(const std::vector<AdequacyFinding>& findings) {
+  nlohmann::ordered_json out = nlohmann::ordered_json::array();
+  for (const AdequacyFinding& f : findings)
+    out.push_back({{"reason", f.reason}, {"message", f.message}});
+  return out;
+}
+
+nlohmann::ordered_json AdequacyJson(const Adequacy& a) {
+  nlohmann::ordered_json bands = nlohmann::ordered_json::array();
+  for (const BandAdequacy& b : a.bands) {
+    bands.push_back({{"low_hz", b.low_hz},
+                     {"high_hz", b.high_hz},
+                     {"mismatch", Number(b.mismatch)},
+                     {"mismatch_limit", Number(b.mismatch_limit)},
+                     {"power_db", b.power_db},
+                     {"power_limit_db", Number(b.power_limit_db)}});
+  }
+  return {{"adequate", a.adequate()},
+          {"converged", a.converged},
+          {"mismatch", Number(a.mismatch)},
+          {"mismatch_limit", Number(a.mismatch_limit)},
+          {"bands", bands},
+          {"findings", FindingsJson(a.findings)}};
+}
+
+// A sigma, or null for a value the data did not determine.
+nlohmann::ordered_json StdJson(const ParameterEstimate& e) {
+  return e.determined ? Number(e.std_dev) : nlohmann::ordered_json();
+}
+
 }  // namespace
 
 void WriteCalibration(const std::string& path, const std::string& recording,
@@ -199,13 +244,16 @@ void WriteCalibration(const std::string& path, const std::string& recording,
   nlohmann::ordered_json doc;
   doc["vehicle"] = calibration.fitted.name;
   doc["recording"] = recording;
+  doc["verdict"] = VerdictName(health.verdict);
+  doc["reasons"] = FindingsJson(health.reasons);
+  doc["advice"] = health.advice;
   for (Corner c : kAllCorners) {
     const ParameterEstimate* k = calibration.Find(ParameterName(c, Part::kSpring));
     const ParameterEstimate* d = calibration.Find(ParameterName(c, Part::kDamper));
     doc["corners"][CornerName(c)] = {{"spring_stiffness", k->value},
-                                     {"spring_stiffness_std", Number(k->std_dev)},
+                                     {"spring_stiffness_std", StdJson(*k)},
                                      {"damper_coefficient", d->value},
-                                     {"damper_coefficient_std", Number(d->std_dev)}};
+                                     {"damper_coefficient_std", StdJson(*d)}};
   }
   for (Corner c : kAllCorners) {
     doc["health"][CornerName(c)] = {{"damper", PartJson(health.corner(c).damper)},
@@ -235,7 +283,9 @@ void WriteCalibration(const std::string& path, const std::string& recording,
                 {"global_starts", calibration.global_starts},
                 {"pairing_rounds", calibration.pairing_rounds},
                 {"reweightings", calibration.reweightings},
-                {"ambiguities", ambiguities}};
+                {"record_duration_s", Number(calibration.record_duration_s)},
+                {"ambiguities", ambiguities},
+                {"adequacy", AdequacyJson(calibration.adequacy)}};
   doc["parameters"] = nlohmann::ordered_json::array();
   for (const ParameterEstimate& p : calibration.parameters) {
     doc["parameters"].push_back({{"name", p.name},
@@ -243,7 +293,8 @@ void WriteCalibration(const std::string& path, const std::string& recording,
                                  {"value", p.value},
                                  {"std", Number(p.std_dev)},
                                  {"determined", p.determined},
-                                 {"at_bound", p.at_bound}});
+                                 {"at_bound", p.at_bound},
+                                 {"at_lower_bound", p.at_lower_bound}});
   }
   nlohmann::ordered_json correlation = nlohmann::ordered_json::array();
   for (Eigen::Index i = 0; i < calibration.correlation.rows(); ++i) {
@@ -265,6 +316,14 @@ CalibrationRecord ReadCalibration(const std::string& path) {
   r.vehicle = internal::RequireString(doc, "vehicle", "", path);
   if (doc.contains("recording"))
     r.recording = internal::RequireString(doc, "recording", "", path);
+  if (doc.contains("verdict")) {
+    r.verdict = internal::RequireString(doc, "verdict", "", path);
+    if (r.verdict != "healthy" && r.verdict != "faults" && r.verdict != "no_verdict") {
+      ThrowBadInput(fmt::format(
+          "{}: verdict must be healthy, faults or no_verdict, got '{}'", path, r.verdict));
+    }
+  }
+  if (doc.contains("reasons")) r.reasons = ReadFindings(doc["reasons"], path);
   if (!doc.contains("corners")) ThrowBadInput(path + ": corners is missing");
   const nlohmann::json& corners = doc["corners"];
   internal::RequireObject(corners, "corners", path);

@@ -4,45 +4,66 @@
 
 #include <cmath>
 
-#include "internal/json_io.h"
+#include "health/internal/verdict.h"
 #include "suspcal/error.h"
 #include "suspcal/vehicle/fault.h"
 
 namespace suspcal {
 namespace {
 
-PartHealth Assess(const ParameterEstimate& estimate, double reference,
-                  const HealthOptions& options) {
-  PartHealth h;
-  h.change = estimate.value / reference - 1;
-  h.change_std = estimate.std_dev / reference;
-  h.determined = estimate.determined;
-  h.at_lower_bound = estimate.at_lower_bound;
-  const double loss = -h.change;
-  // Only a determined value is flagged: with the pitch mode missing, say, the rear values
-  // wander to a bound that the data do not ask for. On the lower bound sigma says little
-  // (the bound, not the data, stops the fit), so the loss there suffices (eq. 6.3).
-  h.flagged = h.determined && loss >= options.min_loss &&
-              (h.at_lower_bound || loss >= options.significance * h.change_std);
-  if (h.flagged) h.severity_percent = NearestSeverityPercent(loss);
-  return h;
+// The value column: k or c with its sigma when measured; a bound as an inequality; no
+// sigma for a value the data did not determine or a fit that carries no verdict.
+std::string ValueText(const ParameterEstimate& e, const PartHealth& h, bool verdict) {
+  if (h.at_lower_bound) return fmt::format("<= {:.0f}", e.value);
+  if (h.at_upper_bound) return fmt::format(">= {:.0f}", e.value);
+  if (!h.determined || !verdict) return fmt::format("{:.0f}", e.value);
+  return fmt::format("{:.0f} ± {:.0f}", e.value, e.std_dev);
 }
 
-std::string ChangeText(const PartHealth& h) {
+std::string ChangeText(const PartHealth& h, bool verdict) {
   std::string text;
   if (h.at_lower_bound) {
-    text = fmt::format("{:+.1f} % (lower bound)", 100 * h.change);
+    text = fmt::format("<= {:+.0f} % (lower bound)", 100 * h.change);
+  } else if (h.at_upper_bound) {
+    text = fmt::format(">= {:+.0f} % (upper bound)", 100 * h.change);
   } else if (!h.determined) {
     text = "not determined";
+  } else if (!verdict) {
+    text = fmt::format("{:+.1f} % (no verdict)", 100 * h.change);
   } else {
     text = fmt::format("{:+.1f} % ± {:.1f}", 100 * h.change, 100 * h.change_std);
+    if (h.unresolved) text += " (unresolved)";
   }
   if (h.flagged) text += fmt::format("  FLAGGED (~{} % loss)", h.severity_percent);
   return text;
 }
 
-// A number, or null when it is not finite (an undetermined value's sigma).
+std::string PartsText(const HealthAssessment& a) {
+  std::string out;
+  for (Corner c : kAllCorners) {
+    for (bool damper : {false, true}) {
+      const PartHealth& h = damper ? a.corner(c).damper : a.corner(c).spring;
+      if (!h.flagged) continue;
+      out += fmt::format("{}{} {} (~{} % loss)", out.empty() ? "" : ", ", CornerName(c),
+                         damper ? "damper" : "spring", h.severity_percent);
+    }
+  }
+  return out;
+}
+
 }  // namespace
+
+const char* VerdictName(Verdict verdict) {
+  switch (verdict) {
+    case Verdict::kHealthy:
+      return "healthy";
+    case Verdict::kFaults:
+      return "faults";
+    case Verdict::kNoVerdict:
+      return "no_verdict";
+  }
+  return "no_verdict";
+}
 
 int NearestSeverityPercent(double loss) {
   double best = kSeverityLevels[0];
@@ -73,22 +94,18 @@ HealthAssessment AssessHealth(const CalibrationSummary& calibration,
                               const Vehicle& reference, const HealthOptions& options) {
   std::string error;
   if (!options.IsValid(&error)) ThrowBadInput("invalid health options: " + error);
-  HealthAssessment out;
-  for (Corner c : kAllCorners) {
-    for (bool damper : {true, false}) {
-      const std::string name = ParameterName(c, damper ? Part::kDamper : Part::kSpring);
-      const ParameterEstimate* p = calibration.Find(name);
-      if (p == nullptr) ThrowBadInput("the calibration has no " + name);
-      const CornerParameters& ref = reference.corner(c);
-      PartHealth& h =
-          damper ? out.corners[Index(c)].damper : out.corners[Index(c)].spring;
-      h = Assess(*p, damper ? ref.damper_coefficient : ref.spring_stiffness, options);
-    }
+  std::array<internal::PartReference, internal::kNumParts> references;
+  for (int p = 0; p < internal::kNumParts; ++p) {
+    const CornerParameters& nominal = reference.corner(internal::PartCorner(p));
+    references[p].value = internal::IsDamper(p) ? nominal.damper_coefficient
+                                                : nominal.spring_stiffness;
+    references[p].z = options.significance;
   }
-  return out;
+  return internal::AssessAgainst(calibration, references, options);
 }
 
 std::string HealthAssessment::Report(const CalibrationSummary& calibration) const {
+  const bool carries = calibration.adequacy.adequate();
   std::string out =
       fmt::format("  {:<6} {:>18} {:<34} {:>16} {}\n", "corner", "spring k [N/m]",
                   "  change", "damper c [N s/m]", "  change");
@@ -97,11 +114,30 @@ std::string HealthAssessment::Report(const CalibrationSummary& calibration) cons
     const ParameterEstimate* d = calibration.Find(ParameterName(c, Part::kDamper));
     const CornerHealth& h = corner(c);
     out += fmt::format("  {:<6} {:>18} {:<34} {:>16} {}\n", CornerName(c),
-                       fmt::format("{:.0f} ± {:.0f}", k->value, k->std_dev),
-                       "  " + ChangeText(h.spring),
-                       fmt::format("{:.0f} ± {:.0f}", d->value, d->std_dev),
-                       "  " + ChangeText(h.damper));
+                       ValueText(*k, h.spring, carries), "  " + ChangeText(h.spring, carries),
+                       ValueText(*d, h.damper, carries), "  " + ChangeText(h.damper, carries));
   }
+  return out;
+}
+
+std::string HealthAssessment::VerdictReport() const {
+  std::string out;
+  switch (verdict) {
+    case Verdict::kHealthy:
+      out = "Verdict: healthy: no part flagged, and every part measured well enough to "
+            "tell.\n";
+      break;
+    case Verdict::kFaults:
+      out = "Verdict: faults: " + PartsText(*this) + ".\n";
+      if (!reasons.empty()) out += "Not judged:\n";
+      break;
+    case Verdict::kNoVerdict:
+      out = "Verdict: none (cannot tell): no part is flagged, because\n";
+      break;
+  }
+  for (const AdequacyFinding& r : reasons) out += "  - " + r.message + "\n";
+  if (!advice.empty()) out += "To get a verdict, try:\n";
+  for (const std::string& a : advice) out += "  - " + a + "\n";
   return out;
 }
 

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "suspcal/calibration/adequacy.h"
 #include "suspcal/identification/ssi.h"
 #include "suspcal/vehicle/layout.h"
 #include "suspcal/vehicle/modal.h"
@@ -70,6 +71,8 @@ struct CalibrationOptions {
   // default), or that lies in the null space of the Jacobian, is reported as not
   // determined by the data, and is never flagged.
   double max_determined_log_std = 0.7;
+  // The test of whether the fitted model explains the identified modes.
+  AdequacyOptions adequacy;
 
   bool IsValid(std::string* error) const;
 };
@@ -120,9 +123,13 @@ struct CalibrationSummary {
   std::string termination;  // Ceres' termination type and message
   int global_starts = 0;    // distinct starts refined
   int pairing_rounds = 0;
+  // The record's length, s: the spectral fit's (0 when not known, as from modes alone).
+  double record_duration_s = 0;
   // Reweightings of the spectral fit's least squares (eq. 11.4 of docs/spectral_fit.md).
   int reweightings = 0;
   std::vector<Ambiguity> ambiguities;
+  // Whether the fitted model explains the data; when not, the values carry no verdict.
+  Adequacy adequacy;
 
   const ParameterEstimate* Find(const std::string& name) const;
   // The per-corner table (k +- sigma, c +- sigma) and the mode fit.

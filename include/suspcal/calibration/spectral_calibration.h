@@ -72,9 +72,9 @@ struct SpectralCalibrationOptions {
   // Two refined minima whose chi² (2 x cost) differ by less than this are an ambiguity.
   double ambiguity_chi2 = 4.0;
   SpectralCovariance covariance = SpectralCovariance::kSandwich;
-  // The fit's chi² over its expected value (eq. 11.7) scales the covariance when above 1;
-  // above this the model does not explain the record, and the fit is refused.
-  double max_mismatch = 10;
+  // The fit's chi² over its expected value (eq. 11.7) scales the covariance when above
+  // 1; this tests it, by band and channel too, for a verdict (docs/verdict.md).
+  AdequacyOptions adequacy;
 
   bool IsValid(std::string* error) const;
 };

@@ -71,6 +71,9 @@ struct FleetVehicle {
   std::vector<Fault> faults;  // the injected ones (empty for a healthy vehicle)
   bool reused = false;        // its calibration was already in the folder
   std::string error;          // why it could not be calibrated, "" if it was
+  // Its calibration's verdict against the nominal values: "healthy", "faults" or
+  // "no_verdict" (then left out of the baseline and the joint fit).
+  std::string verdict;
 };
 
 struct FleetSummary {

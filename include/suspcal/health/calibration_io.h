@@ -16,11 +16,14 @@
 namespace suspcal {
 
 // Writes the calibration and its health assessment as JSON, whole or not at all:
-// {"vehicle", "recording", "corners": {"FL": {"spring_stiffness", "spring_stiffness_std",
+// {"vehicle", "recording", "verdict", "reasons": [{"reason", "message"}], "advice",
+// "corners": {"FL": {"spring_stiffness", "spring_stiffness_std",
 // "damper_coefficient", "damper_coefficient_std"}, ...}, "health": {"FL": {"damper":
-// {"change", "change_std", "flagged", "severity"}, "spring": {...}}, ...}, "modes":
-// [...], "fit": {"cost", "residuals", "iterations", "termination", "global_starts",
-// "pairing_rounds", "ambiguities"}, "parameters": [...], "correlation": [[...]]}.
+// {"change", "change_std", "determined", "at_lower_bound", "at_upper_bound",
+// "unresolved", "flagged", "severity"}, "spring": {...}}, ...}, "modes": [...], "fit":
+// {"cost", "residuals", "iterations", "termination", "global_starts", "pairing_rounds",
+// "ambiguities", "adequacy": {"mismatch", "bands", "findings", ...}}, "parameters":
+// [...], "correlation": [[...]]}.
 // A value the data did not determine has a null standard deviation.
 void WriteCalibration(const std::string& path, const std::string& recording,
                       const CalibrationSummary& calibration,
@@ -31,6 +34,10 @@ struct CalibrationRecord {
   std::string source;     // the file
   std::string vehicle;    // the vehicle model's name
   std::string recording;  // the recording it was fitted to ("" if not stated)
+  // "healthy", "faults" or "no_verdict" ("" when the file predates verdicts), and its
+  // reasons.
+  std::string verdict;
+  std::vector<AdequacyFinding> reasons;
   // Per corner: k, sigma_k (N/m), c, sigma_c (N s/m). A sigma the calibration could not
   // determine is +inf.
   std::array<double, kNumCorners> spring_stiffness{}, spring_stiffness_std{};

@@ -241,17 +241,38 @@ bool SpectralResidual::InformationAt(const double* theta, Information* out) cons
   information.setZero(parameters_, parameters_);
   const double w = static_cast<double>(measured_.samples) / measured_.segment;
   const double segments = measured_.segments;
-  out->expected_chi2 = 0;
+  out->expected_chi2_by_bin.resize(bins);
   for (int k = 0; k < bins; ++k) {
     same += sums[k][0];
     next += sums[k][1];
-    out->expected_chi2 += w / (segments * segments) *
-                          (segments * traces[k][0] + 2 * (segments - 1) * traces[k][1]);
+    out->expected_chi2_by_bin(k) =
+        w / (segments * segments) *
+        (segments * traces[k][0] + 2 * (segments - 1) * traces[k][1]);
     // Σ_ij A_a(k)_ij conj(A_b(k)_ij), all (a, b) at once.
     information += w * (whitened[k].adjoint() * whitened[k]).real();
   }
+  out->expected_chi2 = out->expected_chi2_by_bin.sum();
   out->score_covariance = (w / segments) * (w / segments) *
                           (segments * same + (segments - 1) * (next + next.transpose()));
+  return true;
+}
+
+bool SpectralResidual::BinFitAt(const double* theta, Eigen::VectorXd* chi2,
+                                Eigen::MatrixXd* model_power) const {
+  std::vector<double> residuals(num_residuals());
+  const double* parameters[] = {theta};
+  if (!Evaluate(parameters, residuals.data(), nullptr)) return false;
+  const int m = layout_.size();
+  const int bins = static_cast<int>(whitening_.size());
+  chi2->resize(bins);
+  model_power->resize(bins, m);
+  Eigen::MatrixXcd expected;
+  for (int k = 0; k < bins; ++k) {
+    (*chi2)(k) = Eigen::Map<const Eigen::VectorXd>(residuals.data() + k * m * m, m * m)
+                     .squaredNorm();
+    ExpectedAt(k, -1, &expected);
+    model_power->row(k) = expected.diagonal().real().transpose();
+  }
   return true;
 }
 

@@ -62,9 +62,16 @@ class SpectralResidual final : public ceres::CostFunction {
     Eigen::MatrixXd information;
     Eigen::MatrixXd score_covariance;
     double expected_chi2 = 0;
+    Eigen::VectorXd expected_chi2_by_bin;  // its terms, E ||R_k||² per frequency
   };
   // False for an invalid vehicle.
   bool InformationAt(const double* theta, Information* out) const;
+
+  // At theta, with the current whitening, per frequency: ||R_k||² (the bin's squared
+  // residuals) and each channel's model auto-spectrum S̄_ii (bins x channels). False for
+  // an invalid vehicle.
+  bool BinFitAt(const double* theta, Eigen::VectorXd* chi2,
+                Eigen::MatrixXd* model_power) const;
 
   int num_parameters() const { return parameters_; }
   // The vehicle values at the head of theta, in order; the nuisance ones follow.
