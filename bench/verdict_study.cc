@@ -43,7 +43,9 @@ struct Outcome {
   // The adequacy statistics over their bounds' statistical part, and their values.
   double mismatch = 0, mismatch_limit = 0;
   double worst_band = 0;      // the largest band mismatch / its limit
-  double worst_power_db = 0;  // the largest |power_db| - limit + allowance
+  double worst_power_db = 0;  // the largest |power_db| / its limit
+  // Some statistic beyond its bound's statistical part alone (the allowances at 0).
+  bool statistical_rejection = false;
 };
 
 Outcome RunOnce(const Case& c, std::uint64_t seed) {
@@ -85,11 +87,16 @@ Outcome RunOnce(const Case& c, std::uint64_t seed) {
     out.found = faulty_flagged && !out.wrong_flag;
     out.mismatch = s.adequacy.mismatch;
     out.mismatch_limit = s.adequacy.mismatch_limit;
+    const AdequacyOptions a;
+    out.statistical_rejection = out.mismatch > out.mismatch_limit - a.mismatch_allowance;
     for (const BandAdequacy& b : s.adequacy.bands) {
       out.worst_band = std::max(out.worst_band, b.mismatch / b.mismatch_limit);
+      out.statistical_rejection |= b.mismatch > b.mismatch_limit - a.band_allowance;
       for (double p : b.power_db) {
         out.worst_power_db =
             std::max(out.worst_power_db, std::abs(p) / b.power_limit_db);
+        out.statistical_rejection |=
+            std::abs(p) > b.power_limit_db - a.power_allowance_db;
       }
     }
   } catch (const Error& e) {
@@ -105,7 +112,8 @@ double Quantile(std::vector<double> v, double q) {
 }
 
 void Report(const Case& c, const std::vector<Outcome>& outcomes) {
-  int healthy = 0, faults = 0, open = 0, errors = 0, wrong = 0, found = 0;
+  int healthy = 0, faults = 0, open = 0, errors = 0, wrong = 0, found = 0,
+      statistical = 0;
   std::map<std::string, int> reasons;
   std::vector<double> mismatch, band, power;
   double limit = 0;
@@ -119,6 +127,7 @@ void Report(const Case& c, const std::vector<Outcome>& outcomes) {
     open += o.verdict == Verdict::kNoVerdict;
     wrong += o.wrong_flag;
     found += o.found;
+    statistical += o.statistical_rejection;
     for (const std::string& r : o.reasons) ++reasons[r];
     mismatch.push_back(o.mismatch);
     band.push_back(o.worst_band);
@@ -130,12 +139,12 @@ void Report(const Case& c, const std::vector<Outcome>& outcomes) {
     why += fmt::format("{}{} {}", why.empty() ? "" : ", ", reason, count);
   fmt::print(
       "| {} | {} | {} | {:.0f} s | {} | {} | {} | {} | {} | {} | {:.3f} / {:.3f} / {:.3f} "
-      "| {:.2f} | {:.2f} | {} |\n",
+      "| {:.2f} | {:.2f} | {} | {} |\n",
       c.vehicle, c.road, c.faults.empty() ? "healthy" : FaultToString(c.faults[0]),
       c.duration_s, outcomes.size(), healthy, faults, open, wrong,
       c.faults.empty() ? "-" : fmt::format("{}", found), Quantile(mismatch, 0.5),
       Quantile(mismatch, 0.99), limit, Quantile(band, 0.99), Quantile(power, 0.99),
-      why.empty() ? (errors ? fmt::format("{} errors", errors) : "-") : why);
+      statistical, why.empty() ? (errors ? fmt::format("{} errors", errors) : "-") : why);
 }
 
 }  // namespace
@@ -163,8 +172,9 @@ int main(int argc, char** argv) {
   fmt::print(
       "| vehicle | road | fault | length | runs | healthy | faults | no verdict | wrong "
       "part flagged | fault found alone | m median / 99 % / bound | worst band / bound "
-      "(99 %) | worst power / bound (99 %) | no-verdict reasons |\n"
-      "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+      "(99 %) | worst power / bound (99 %) | beyond the statistical bounds alone | "
+      "no-verdict reasons |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const char* vehicle : {"reference_sedan", "midsize_suv"}) {
     for (const char* road : {"white", "iso8608:C"}) {
       const Case c{vehicle, road, faults, duration_s};

@@ -25,6 +25,7 @@ nlohmann::ordered_json PartJson(const PartHealth& h) {
           {"at_lower_bound", h.at_lower_bound},
           {"at_upper_bound", h.at_upper_bound},
           {"unresolved", h.unresolved},
+          {"above_reference", h.above_reference},
           {"flagged", h.flagged},
           {"severity", h.flagged ? nlohmann::ordered_json(h.severity_percent)
                                  : nlohmann::ordered_json()}};

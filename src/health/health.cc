@@ -33,6 +33,7 @@ std::string ChangeText(const PartHealth& h, bool verdict) {
   } else {
     text = fmt::format("{:+.1f} % ± {:.1f}", 100 * h.change, 100 * h.change_std);
     if (h.unresolved) text += " (unresolved)";
+    if (h.above_reference) text += " (above reference)";
   }
   if (h.flagged) text += fmt::format("  FLAGGED (~{} % loss)", h.severity_percent);
   return text;

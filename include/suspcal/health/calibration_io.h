@@ -20,7 +20,7 @@ namespace suspcal {
 // "corners": {"FL": {"spring_stiffness", "spring_stiffness_std",
 // "damper_coefficient", "damper_coefficient_std"}, ...}, "health": {"FL": {"damper":
 // {"change", "change_std", "determined", "at_lower_bound", "at_upper_bound",
-// "unresolved", "flagged", "severity"}, "spring": {...}}, ...}, "modes": [...], "fit":
+// "unresolved", "above_reference", "flagged", "severity"}, "spring": {...}}, ...}, "modes": [...], "fit":
 // {"cost", "residuals", "iterations", "termination", "global_starts", "pairing_rounds",
 // "ambiguities", "adequacy": {"mismatch", "bands", "findings", ...}}, "parameters":
 // [...], "correlation": [[...]]}.

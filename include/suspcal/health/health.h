@@ -42,11 +42,16 @@ struct PartHealth {
   // Determined and free of its upper bound, but too uncertain to tell a loss of
   // min_loss from none.
   bool unresolved = false;
+  // Significantly above its reference by at least min_loss: parts do not gain with
+  // wear, so the reference is not this car's (eq. 12.6).
+  bool above_reference = false;
   bool flagged = false;
   int severity_percent = 0;  // 25, 50 or 80 when flagged, else 0
 
   // Whether this part's state is known: determined, off its upper bound, resolved.
-  bool judged() const { return determined && !at_upper_bound && !unresolved; }
+  bool judged() const {
+    return determined && !at_upper_bound && !unresolved && !above_reference;
+  }
 };
 
 // What the calibration says of the car.
@@ -67,7 +72,8 @@ struct HealthAssessment {
   std::array<CornerHealth, kNumCorners> corners;
   Verdict verdict = Verdict::kHealthy;
   // Why there is no verdict, or which parts a "faults" verdict leaves unjudged: the
-  // fit's adequacy findings, and "undetermined", "unresolved" or "ambiguous" ones.
+  // fit's adequacy findings, and "undetermined", "unresolved", "above_reference" or
+  // "ambiguous" ones.
   std::vector<AdequacyFinding> reasons;
   // What to try for a verdict, one suggestion each.
   std::vector<std::string> advice;

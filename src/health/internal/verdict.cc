@@ -41,6 +41,8 @@ PartHealth Assess(double value, const ParameterEstimate& estimate,
               (h.at_lower_bound || loss >= reference.z * h.change_std);
   h.unresolved = h.determined && !h.flagged && !h.at_lower_bound && !h.at_upper_bound &&
                  reference.z * h.estimate_std > options.min_loss;
+  h.above_reference = h.determined && !h.at_upper_bound && -loss >= options.min_loss &&
+                     -loss >= reference.z * h.change_std;
   if (h.flagged) h.severity_percent = NearestSeverityPercent(loss);
   return h;
 }
@@ -54,7 +56,8 @@ const PartHealth& PartIn(const HealthAssessment& out, int p) {
   return IsDamper(p) ? corner.damper : corner.spring;
 }
 
-// The finding of an unjudged part, naming the record length that would resolve it.
+// The finding of an unjudged part: one the data did not determine, one above its
+// reference, or one too uncertain, naming the record length that would resolve it.
 AdequacyFinding UnjudgedFinding(const PartHealth& h, const PartReference& reference,
                                 const CalibrationSummary& calibration,
                                 const HealthOptions& options, int p) {
@@ -68,6 +71,13 @@ AdequacyFinding UnjudgedFinding(const PartHealth& h, const PartReference& refere
           ? fmt::format("a record of about {:.0f} s would",
                         factor * calibration.record_duration_s)
           : fmt::format("a record about {:.1f} times as long would", factor);
+  if (h.above_reference) {
+    return {"above_reference",
+            fmt::format("{} is {:+.1f} % ± {:.1f} above its reference: parts do not gain "
+                        "with wear, so the reference (the vehicle file, its masses) is "
+                        "not this car's",
+                        PartLabel(p), 100 * h.change, 100 * h.change_std)};
+  }
   return {"unresolved",
           fmt::format("{} is {:+.1f} % ± {:.1f}: too uncertain to tell a {:.0f} % loss "
                       "at {:.1f} σ from none; {}",
@@ -107,6 +117,11 @@ void Advise(HealthAssessment* out) {
           "known) and that the layout names each channel's corner (a channel on the "
           "wrong corner misfits)",
           out);
+    } else if (r.reason == "above_reference") {
+      AddAdvice(
+          "check that the vehicle file is this car's: a load other than its masses moves "
+          "every spring and damper (--free-masses fits the masses)",
+          out);
     } else if (r.reason == "at_bound") {
       AddAdvice(
           "check the vehicle file: the model reached a bound it cannot pass "
@@ -140,7 +155,7 @@ HealthAssessment AssessAgainst(const CalibrationSummary& calibration,
   } else {
     for (int p = 0; p < kNumParts; ++p) {
       const PartHealth& h = PartIn(out, p);
-      if (!h.determined || h.unresolved)
+      if (!h.determined || h.unresolved || h.above_reference)
         out.reasons.push_back(
             UnjudgedFinding(h, references[p], calibration, options, p));
     }
