@@ -4,6 +4,7 @@
 #include <iostream>
 #include <memory>
 #include <optional>
+#include <stdexcept>
 
 #include "apps/commands.h"
 #include "problems/problem_instance.h"
@@ -28,7 +29,29 @@ struct SimulateArgs {
   std::string output;
   std::string truth;
   std::string problem;
+  std::string damper_asymmetry, damper_knee, bump_stop;
 };
+
+// "A:B" into two numbers (nothing for an empty text); bad input naming `flag` and its
+// `form` otherwise.
+void ParsePair(const std::string& text, const std::string& flag, const char* form,
+               double* a, double* b) {
+  if (text.empty()) return;
+  const auto whole_number = [](const std::string& part) {
+    size_t used = 0;
+    const double value = std::stod(part, &used);
+    if (used != part.size()) throw std::invalid_argument(part);
+    return value;
+  };
+  const auto colon = text.find(':');
+  try {
+    if (colon == std::string::npos) throw std::invalid_argument(text);
+    *a = whole_number(text.substr(0, colon));
+    *b = whole_number(text.substr(colon + 1));
+  } catch (const std::exception&) {
+    ThrowBadInput(fmt::format("{} must be {}, got '{}'", flag, form, text));
+  }
+}
 
 // The model's modes of the nominal and of the simulated (faulty) vehicle side by side.
 void PrintTrueModes(const Vehicle& nominal, const Vehicle& simulated,
@@ -62,6 +85,13 @@ void Run(SimulateArgs& args) {
     for (const std::string& text : args.faults)
       options.faults.push_back(ParseFault(text));
   }
+  SuspensionNonlinearity& shape = options.nonlinearity;
+  ParsePair(args.damper_asymmetry, "--damper-asymmetry", "BOUND:REBOUND",
+            &shape.bound_factor, &shape.rebound_factor);
+  ParsePair(args.damper_knee, "--damper-knee", "VELOCITY:SLOPE", &shape.knee_velocity_m_s,
+            &shape.knee_slope);
+  ParsePair(args.bump_stop, "--bump-stop", "CLEARANCE:FACTOR", &shape.bump_clearance_m,
+            &shape.bump_stop_factor);
   const SensorLayout layout = LayoutOrCorners(args.layout, vehicle);
   std::string error;
   if (!options.IsValid(&error)) ThrowBadInput(error);
@@ -131,6 +161,17 @@ void AddSimulateCommand(CLI::App& root) {
   cmd->add_option("--settle", o.settle_time_s,
                   "time simulated and discarded before recording, s")
       ->capture_default_str();
+  cmd->add_option("--damper-asymmetry", args->damper_asymmetry,
+                  "BOUND:REBOUND, the dampers' slopes in bound and rebound as factors of "
+                  "the vehicle file's coefficient (e.g. 0.6:1.4); default 1:1");
+  cmd->add_option("--damper-knee", args->damper_knee,
+                  "V:SLOPE, a digressive damper: beyond V m/s the slope falls to SLOPE "
+                  "times (e.g. 0.15:0.4)");
+  cmd->add_option("--spring-progression", o.nonlinearity.progression,
+                  "P, progressive springs: k x (1 + P (x / 0.05 m)^2)");
+  cmd->add_option("--bump-stop", args->bump_stop,
+                  "CLEARANCE:FACTOR, a bump stop of FACTOR times the spring's stiffness "
+                  "beyond CLEARANCE m of compression (e.g. 0.04:5)");
   cmd->add_option("-o,--output", args->output, "recording CSV to write")->required();
   cmd->add_option("--truth", args->truth,
                   "write the true parameters, modes and ride summary as JSON");

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <array>
 #include <cmath>
 #include <random>
 
@@ -38,6 +39,14 @@ struct LiftedModel {
   Eigen::MatrixXd sensors;     // sensors x 26: body accelerations, m/s²
   Eigen::MatrixXd ride;        // kNumRideRows x 26
   int substeps = 1;
+  // For a nonlinear car (docs/model.md §8): the continuous model x' = a x + b u +
+  // e d, d the suspension forces' departures from the file's linear ones per corner,
+  // which the outputs see through sensors_d and ride_d; extension * q is each corner's
+  // extension.
+  Eigen::MatrixXd a, b, e, sensors_d, ride_d;
+  Eigen::Matrix<double, kNumCorners, kNumDofs> extension;
+  std::array<double, kNumCorners> spring{}, damper{};
+  double step = 0;  // s, one sub-step
 };
 
 LiftedModel BuildLiftedModel(const Vehicle& vehicle, const SensorLayout& layout,
@@ -70,6 +79,36 @@ LiftedModel BuildLiftedModel(const Vehicle& vehicle, const SensorLayout& layout,
     power = step.ad * power;
   }
   lifted.transition = power;
+  lifted.a = extended.a;
+  lifted.b = extended.b;
+  lifted.step = 1.0 / (options.sample_rate_hz * m);
+  // A departure d_i of corner i's force resisting extension accelerates q by M⁻¹ g_i d_i.
+  const FullCarMatrices matrices = AssembleMatrices(vehicle);
+  Eigen::Matrix<double, n, kNumCorners> force_to_acceleration;
+  for (Corner c : kAllCorners) {
+    const auto g = SuspensionDeflectionVector(vehicle, c);
+    lifted.extension.row(Index(c)) = g.transpose();
+    force_to_acceleration.col(Index(c)) =
+        matrices.mass.diagonal().cwiseInverse().cwiseProduct(g);
+    lifted.spring[Index(c)] = vehicle.corner(c).spring_stiffness;
+    lifted.damper[Index(c)] = vehicle.corner(c).damper_coefficient;
+  }
+  const Eigen::RowVectorXd cg_force = BodyPointRow({0.0, 0.0}) * force_to_acceleration;
+  lifted.e.setZero(nc + nw, kNumCorners);
+  lifted.e.middleRows(n, n) = force_to_acceleration;
+  lifted.e.bottomRows(nw) = wk.b * cg_force;
+  lifted.sensors_d.resize(layout.size(), kNumCorners);
+  for (int s = 0; s < layout.size(); ++s) {
+    lifted.sensors_d.row(s) =
+        BodyPointRow(layout.sensors[s].position) * force_to_acceleration;
+  }
+  lifted.ride_d.setZero(kNumRideRows, kNumCorners);
+  lifted.ride_d.row(kCgRow) = cg_force;
+  lifted.ride_d.row(kCgWeightedRow) = wk.d * cg_force;
+  for (Corner c : kAllCorners) {
+    lifted.ride_d.row(CornerAccelerationRow(c)) =
+        BodyPointRow(vehicle.CornerPosition(c)) * force_to_acceleration;
+  }
   lifted.sensors.setZero(layout.size(), nc + nw);
   lifted.sensors.leftCols(nc) = car.c;
   lifted.ride.setZero(kNumRideRows, nc + nw);
@@ -124,6 +163,75 @@ class RideAccumulator {
   std::int64_t count_ = 0;
 };
 
+// The suspension forces of a state: each corner's extension and its velocity, and the
+// forces' departures from the file's linear ones (docs/model.md eq. 8.1).
+class SuspensionForces {
+ public:
+  SuspensionForces(const LiftedModel& model, const SuspensionNonlinearity& shape)
+      : model_(model), shape_(shape) {}
+
+  void Evaluate(const Eigen::VectorXd& x) {
+    extension_ = model_.extension * x.head(kNumDofs);
+    velocity_ = model_.extension * x.segment(kNumDofs, kNumDofs);
+    for (int i = 0; i < kNumCorners; ++i) {
+      spring_(i) = shape_.SpringForce(model_.spring[i], extension_(i));
+      damper_(i) = shape_.DamperForce(model_.damper[i], velocity_(i));
+      departure_(i) = model_.spring[i] * extension_(i) +
+                      model_.damper[i] * velocity_(i) - spring_(i) - damper_(i);
+    }
+  }
+  const Eigen::Vector4d& extension() const { return extension_; }
+  const Eigen::Vector4d& velocity() const { return velocity_; }
+  const Eigen::Vector4d& spring() const { return spring_; }
+  const Eigen::Vector4d& damper() const { return damper_; }
+  const Eigen::Vector4d& departure() const { return departure_; }
+
+ private:
+  const LiftedModel& model_;
+  const SuspensionNonlinearity& shape_;
+  Eigen::Vector4d extension_, velocity_, spring_, damper_, departure_;
+};
+
+// The sums of eq. 8.2 over the recorded samples.
+struct EquivalentLinear {
+  Eigen::Vector4d spring_work = Eigen::Vector4d::Zero(), extension_squares = spring_work;
+  Eigen::Vector4d damper_power = spring_work, velocity_squares = spring_work;
+
+  void Add(const SuspensionForces& f) {
+    spring_work += f.spring().cwiseProduct(f.extension());
+    extension_squares += f.extension().cwiseAbs2();
+    damper_power += f.damper().cwiseProduct(f.velocity());
+    velocity_squares += f.velocity().cwiseAbs2();
+  }
+  void Fill(const LiftedModel& model, SimulationSummary* summary) const {
+    for (int i = 0; i < kNumCorners; ++i) {
+      summary->equivalent_spring_stiffness[i] = extension_squares(i) > 0
+                                                    ? spring_work(i) / extension_squares(i)
+                                                    : model.spring[i];
+      summary->equivalent_damper_coefficient[i] =
+          velocity_squares(i) > 0 ? damper_power(i) / velocity_squares(i)
+                                  : model.damper[i];
+    }
+  }
+};
+
+// One sub-step of the nonlinear car by fourth-order Runge-Kutta, the road velocity u
+// held over it.
+void StepNonlinear(const LiftedModel& model, SuspensionForces* forces,
+                   const Eigen::Ref<const Eigen::VectorXd>& u, Eigen::VectorXd* x) {
+  const Eigen::VectorXd drive = model.b * u;
+  const auto derivative = [&](const Eigen::VectorXd& at) {
+    forces->Evaluate(at);
+    return Eigen::VectorXd(model.a * at + drive + model.e * forces->departure());
+  };
+  const double h = model.step;
+  const Eigen::VectorXd k1 = derivative(*x);
+  const Eigen::VectorXd k2 = derivative(*x + 0.5 * h * k1);
+  const Eigen::VectorXd k3 = derivative(*x + 0.5 * h * k2);
+  const Eigen::VectorXd k4 = derivative(*x + h * k3);
+  *x += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
+}
+
 // One deterministic run. `noise_sigma` (per sensor, m/s²) may be empty: no noise.
 SimulationSummary Run(const LiftedModel& model, const Vehicle& vehicle,
                       const SimulationOptions& options,
@@ -138,14 +246,23 @@ SimulationSummary Run(const LiftedModel& model, const Vehicle& vehicle,
   std::mt19937_64 noise_random(DeriveSeed(options.seed, 1));
   std::normal_distribution<double> normal;
 
+  const bool linear = options.nonlinearity.IsLinear();
+  SuspensionForces forces(model, options.nonlinearity);
+  EquivalentLinear equivalent;
   Eigen::VectorXd x = Eigen::VectorXd::Zero(model.transition.rows());
   Eigen::MatrixXd u(kNumCorners, m);
   Eigen::VectorXd next(x.size()), y(model.sensors.rows()), ride(kNumRideRows);
   RideAccumulator accumulator(static_cast<int>(model.sensors.rows()));
   for (std::int64_t k = -settle; k < samples; ++k) {
     if (k >= 0) {
+      forces.Evaluate(x);
+      equivalent.Add(forces);
       y.noalias() = model.sensors * x;
       ride.noalias() = model.ride * x;
+      if (!linear) {
+        y.noalias() += model.sensors_d * forces.departure();
+        ride.noalias() += model.ride_d * forces.departure();
+      }
       accumulator.Add(y, ride);
       if (noise_sigma.size() > 0) {
         for (Eigen::Index s = 0; s < y.size(); ++s)
@@ -154,9 +271,13 @@ SimulationSummary Run(const LiftedModel& model, const Vehicle& vehicle,
       if (sink != nullptr) sink->Consume(static_cast<double>(k) / fs, y);
     }
     road.Next(u);
-    next.noalias() = model.transition * x;
-    next.noalias() += model.input * Eigen::Map<const Eigen::VectorXd>(u.data(), u.size());
-    x.swap(next);
+    if (linear) {
+      next.noalias() = model.transition * x;
+      next.noalias() += model.input * Eigen::Map<const Eigen::VectorXd>(u.data(), u.size());
+      x.swap(next);
+    } else {
+      for (int j = 0; j < m; ++j) StepNonlinear(model, &forces, u.col(j), &x);
+    }
   }
   SimulationSummary summary;
   summary.samples = samples;
@@ -167,10 +288,57 @@ SimulationSummary Run(const LiftedModel& model, const Vehicle& vehicle,
   for (Eigen::Index s = 0; s < noise_sigma.size(); ++s)
     summary.noise_rms[s] = noise_sigma(s);
   summary.ride = accumulator.Summary();
+  equivalent.Fill(model, &summary);
   return summary;
 }
 
 }  // namespace
+
+bool SuspensionNonlinearity::IsLinear() const {
+  return rebound_factor == 1 && bound_factor == 1 &&
+         (knee_velocity_m_s == 0 || knee_slope == 1) && progression == 0 &&
+         (bump_clearance_m == 0 || bump_stop_factor == 0);
+}
+
+bool SuspensionNonlinearity::IsValid(std::string* error) const {
+  const auto in = [](double v, double low, double high) {
+    return std::isfinite(v) && v >= low && v <= high;
+  };
+  if (in(rebound_factor, 0.1, 10) && in(bound_factor, 0.1, 10) &&
+      in(knee_velocity_m_s, 0, 10) && in(knee_slope, 0, 10) && in(progression, 0, 100) &&
+      in(bump_clearance_m, 0, 1) && in(bump_stop_factor, 0, 1000)) {
+    return true;
+  }
+  if (error != nullptr) {
+    *error = fmt::format(
+        "nonlinearity: rebound and bound factors must be in [0.1, 10], knee velocity in "
+        "[0, 10] m/s, knee slope in [0, 10], progression in [0, 100], bump clearance in "
+        "[0, 1] m and bump-stop factor in [0, 1000]; got {:g}, {:g}, {:g}, {:g}, {:g}, "
+        "{:g}, {:g}",
+        rebound_factor, bound_factor, knee_velocity_m_s, knee_slope, progression,
+        bump_clearance_m, bump_stop_factor);
+  }
+  return false;
+}
+
+double SuspensionNonlinearity::SpringForce(double k, double x) const {
+  constexpr double kProgressionTravel = 0.05;  // m
+  const double r = x / kProgressionTravel;
+  double force = k * x * (1 + progression * r * r);
+  const double compression = -x;
+  if (bump_clearance_m > 0 && compression > bump_clearance_m)
+    force -= bump_stop_factor * k * (compression - bump_clearance_m);
+  return force;
+}
+
+double SuspensionNonlinearity::DamperForce(double c, double v) const {
+  const double slope = c * (v > 0 ? rebound_factor : bound_factor);
+  const double speed = std::abs(v);
+  const double knee = knee_velocity_m_s;
+  const double magnitude =
+      knee > 0 && speed > knee ? slope * (knee + knee_slope * (speed - knee)) : slope * speed;
+  return std::copysign(magnitude, v);
+}
 
 bool SimulationOptions::IsValid(std::string* error) const {
   auto fail = [error](const std::string& reason) {
@@ -209,7 +377,7 @@ bool SimulationOptions::IsValid(std::string* error) const {
   }
   std::string road_error;
   if (!road.IsValid(&road_error)) return fail("road: " + road_error);
-  return true;
+  return nonlinearity.IsValid(error);
 }
 
 SimulationSummary Simulate(const Vehicle& vehicle, const SensorLayout& layout,
@@ -295,6 +463,19 @@ std::string TruthJson(const Vehicle& nominal, const SensorLayout& layout,
         {"body_acceleration_rms", r.body_acceleration_rms},
         {"peak_wheel_deflection", r.peak_wheel_deflection},
         {"peak_suspension_travel", r.peak_suspension_travel}};
+  }
+  const SuspensionNonlinearity& n = options.nonlinearity;
+  doc["nonlinearity"] = {{"rebound_factor", n.rebound_factor},
+                         {"bound_factor", n.bound_factor},
+                         {"knee_velocity_m_s", n.knee_velocity_m_s},
+                         {"knee_slope", n.knee_slope},
+                         {"progression", n.progression},
+                         {"bump_clearance_m", n.bump_clearance_m},
+                         {"bump_stop_factor", n.bump_stop_factor}};
+  for (Corner c : kAllCorners) {
+    doc["equivalent_linear"][CornerName(c)] = {
+        {"spring_stiffness", summary.equivalent_spring_stiffness[Index(c)]},
+        {"damper_coefficient", summary.equivalent_damper_coefficient[Index(c)]}};
   }
   return doc.dump(2) + "\n";
 }

@@ -18,6 +18,32 @@
 
 namespace suspcal {
 
+// How a simulated car departs from the linear model of its vehicle file, which keeps
+// the nominal linear values (docs/model.md §8). Faults scale the whole force curve.
+struct SuspensionNonlinearity {
+  // Each damper's force against its extension velocity v, for the file's coefficient c:
+  // slope c rebound_factor in rebound (v > 0), c bound_factor in bound (v < 0); beyond
+  // |v| = knee_velocity_m_s (0: no knee) the slope falls to knee_slope times that
+  // (a digressive damper).
+  double rebound_factor = 1;
+  double bound_factor = 1;
+  double knee_velocity_m_s = 0;
+  double knee_slope = 1;
+  // Each spring's force k x (1 + progression (x / 0.05 m)²), x its extension from the
+  // static position (progressive), plus a bump stop of stiffness bump_stop_factor k
+  // beyond bump_clearance_m of compression (0: none).
+  double progression = 0;
+  double bump_clearance_m = 0;
+  double bump_stop_factor = 0;
+
+  bool IsLinear() const;
+  bool IsValid(std::string* error) const;
+  // The forces resisting an extension x (m) at velocity v (m/s) of a corner whose file
+  // gives spring k and damper c.
+  double SpringForce(double k, double x) const;
+  double DamperForce(double c, double v) const;
+};
+
 struct SimulationOptions {
   // Length of the recording, s (> 0).
   double duration_s = 600;
@@ -37,6 +63,9 @@ struct SimulationOptions {
   // Time simulated and discarded before the recording starts so that a random road's
   // response is stationary; s, >= 0. Not used for a bump (the car starts at rest).
   double settle_time_s = 20;
+  // Linear by default: the exact discretisation. Otherwise the forces are integrated by
+  // fourth-order Runge-Kutta over the input sub-steps.
+  SuspensionNonlinearity nonlinearity;
 
   bool IsValid(std::string* error) const;
 };
@@ -61,6 +90,12 @@ struct SimulationSummary {
   std::vector<double> signal_rms;  // m/s² per sensor, noise-free
   std::vector<double> noise_rms;   // m/s² per sensor (0 without noise)
   RideSummary ride;
+  // Per corner, the linear values equivalent to the simulated forces over the recorded
+  // samples (docs/model.md eq. 8.2): the damper's E[F v] / E[v²], which dissipates the
+  // same power at the recorded velocities, and the spring's E[F x] / E[x²]. The file's
+  // values (after faults) for a linear car.
+  std::array<double, kNumCorners> equivalent_spring_stiffness{};
+  std::array<double, kNumCorners> equivalent_damper_coefficient{};
   // A readable multi-line report of the ride figures against the study's limits.
   std::string Report(const SensorLayout& layout) const;
 };
