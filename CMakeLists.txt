@@ -66,7 +66,8 @@ suspcal_add_stage(recording DEPENDS vehicle SOURCES
   src/recording/preprocessing.cc
   src/recording/recording.cc
   src/recording/recording_reader.cc
-  src/recording/spectrum.cc)
+  src/recording/spectrum.cc
+  src/recording/transients.cc)
 suspcal_add_stage(simulation DEPENDS recording SOURCES
   src/simulation/comfort.cc
   src/simulation/road.cc

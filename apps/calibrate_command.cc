@@ -78,6 +78,7 @@ void Run(CalibrateArgs& args) {
     std::cout << result.identified.Report() << "\n";
   }
   if (!result.note.empty()) std::cout << result.note << "\n";
+  std::cout << result.identified.recording.transients.Report();
   const CalibrationSummary& calibration = result.summary;
   const HealthAssessment health =
       baseline ? AssessHealthAgainstBaseline(calibration, *baseline, args.health)
@@ -92,7 +93,8 @@ void Run(CalibrateArgs& args) {
   if (args.report) std::cout << "\n" << CorrelationText(calibration);
   std::cout << health.VerdictReport();
   if (!args.output.empty()) {
-    WriteCalibration(args.output, args.recording, calibration, health);
+    WriteCalibration(args.output, args.recording, calibration, health,
+                     &result.identified.recording);
     std::cout << "wrote " << args.output << "\n";
   }
   if (!args.fitted_vehicle.empty()) {
@@ -154,6 +156,11 @@ void AddCalibrateCommand(CLI::App& root) {
                 "from above the Nyquist frequency, as it does by default for records "
                 "sampled at instants, like the simulator's");
   AddInputDelayOptions(cmd, &args->options.speed_m_s, &args->options.identification);
+  cmd->add_flag("!--keep-transients",
+                args->options.identification.recording.transients.enabled,
+                "analyse the whole record: by default stretches far above the record's "
+                "typical level (a pothole, a kerb, a door slam) are left out of the "
+                "correlations and spectra");
   cmd->add_flag("--free-tyres", c.free_tyre_stiffness,
                 "also fit the tyre stiffness of each axle");
   cmd->add_flag("--free-inertias", c.free_inertias,

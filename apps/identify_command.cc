@@ -54,7 +54,7 @@ void Run(IdentifyArgs& args) {
     options.model = IdentificationOptions::Model{vehicle, layout};
   IdentificationResult result = IdentifyRecording(args.recording, options);
   if (!args.vehicle.empty()) LabelModes(vehicle, layout, &result);
-  std::cout << result.Report();
+  std::cout << result.recording.transients.Report() << result.Report();
   if (!args.output.empty()) {
     WriteIdentification(args.output, result);
     std::cout << "wrote " << args.output << "\n";
@@ -160,6 +160,9 @@ void AddIdentifyCommand(CLI::App& root) {
   cmd->add_option("--uncertainty-blocks", o.uncertainty_blocks,
                   "data blocks for the uncertainty of f and zeta; 0 = none")
       ->capture_default_str();
+  cmd->add_flag("!--keep-transients", o.recording.transients.enabled,
+                "analyse the whole record: by default stretches far above the record's "
+                "typical level (a pothole, a kerb, a door slam) are left out");
   cmd->add_flag("--refine,!--no-refine", o.refine,
                 "refine the modes below --refine-below by maximum likelihood on the "
                 "record's cross-spectra (docs/identification.md 6b); on by default, "

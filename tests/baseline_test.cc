@@ -164,6 +164,22 @@ TEST(Baseline, LeavesOutAFaultyVehicleAndSaysWhy) {
   EXPECT_EQ(b.vehicles, 119);
 }
 
+// A calibration without a verdict says nothing of the fleet, however its values look;
+// one whose file predates verdicts is used.
+TEST(Baseline, LeavesOutTheCalibrationsWithoutAVerdict) {
+  std::vector<CalibrationRecord> fleet = Fleet(120, 0.05, 0.03, 2);
+  for (CalibrationRecord& r : fleet) r.verdict = "healthy";
+  fleet[3].verdict = "no_verdict";
+  fleet[3].reasons = {{"model_mismatch", "the model misses the record's spectrum"}};
+  fleet[9].verdict = "";
+  const Baseline b = BuildBaseline(fleet, BaselineOptions());
+  ASSERT_EQ(b.excluded.size(), 1u);
+  EXPECT_EQ(b.excluded[0].source, "vehicle_3");
+  EXPECT_NE(b.excluded[0].reason.find("no verdict: the model misses"), std::string::npos)
+      << b.excluded[0].reason;
+  EXPECT_EQ(b.vehicles, 119);
+}
+
 TEST(Baseline, RefusesMixedModelsAndTooFewVehicles) {
   std::vector<CalibrationRecord> fleet = Fleet(120, 0.05, 0.03, 3);
   fleet[5].vehicle = "midsize_suv";

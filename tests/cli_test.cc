@@ -548,6 +548,21 @@ std::string CliMonitor::ref_, CliMonitor::same_, CliMonitor::worn_;
 Result CliMonitor::located_run_;
 nlohmann::json CliMonitor::located_;
 
+// A record too short for the test's settings: the message gives the length they need
+// and the options that shorten it; impossible settings name their options.
+TEST_F(CliMonitor, SaysHowLongARecordItNeeds) {
+  const std::string short_record = Dir() + "/short.csv";
+  ASSERT_EQ(RunCli("simulate --duration 30 --seed 3 -o " + short_record).status, 0);
+  const Result r = RunCli("monitor --reference " + short_record);
+  EXPECT_EQ(r.status, 2);
+  for (const char* text : {"too short", "--blocks", "--block-rows", " s."})
+    EXPECT_NE(r.err.find(text), std::string::npos) << text << ": " << r.err;
+  const Result bad = RunCli("monitor --reference " + ref_ + " --order 10 --blocks 20");
+  EXPECT_EQ(bad.status, 2);
+  for (const char* text : {"--order", "--null-vectors", "--blocks"})
+    EXPECT_NE(bad.err.find(text), std::string::npos) << text << ": " << bad.err;
+}
+
 TEST_F(CliMonitor, FindsNoChangeInAHealthyRecord) {
   const std::string json = Dir() + "/monitor.json";
   const Result r = RunCli("monitor --reference " + ref_ + " " + same_ + " -o " + json);

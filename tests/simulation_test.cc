@@ -158,6 +158,81 @@ TEST(Simulation, RefusesImpossibleOptions) {
   EXPECT_FALSE(options.IsValid(&error));
 }
 
+// The nonlinear integrator with a curve that is linear after all (every damper at 0.8
+// of its coefficient in bound and rebound) against the exact sampling of the linear car
+// with those dampers: the Runge-Kutta sub-steps of 1 ms agree to 1e-4 of the signal.
+TEST(Simulation, TheNonlinearIntegratorAgreesWithTheExactLinearCar) {
+  const Vehicle v = ReadVehicle("reference_sedan");
+  SimulationOptions o;
+  o.duration_s = 20;
+  o.seed = 3;
+  o.nonlinearity.rebound_factor = o.nonlinearity.bound_factor = 0.8;
+  Collector integrated;
+  const SimulationSummary rk = Simulate(v, CornerLayout(v), o, &integrated);
+  Vehicle softer = v;
+  for (CornerParameters& c : softer.corners) c.damper_coefficient *= 0.8;
+  SimulationOptions linear = o;
+  linear.nonlinearity = SuspensionNonlinearity();
+  Collector exact;
+  Simulate(softer, CornerLayout(v), linear, &exact);
+  double largest = 0;
+  for (size_t k = 0; k < exact.samples.size(); ++k)
+    largest = std::max(largest, (integrated.samples[k] - exact.samples[k]).cwiseAbs().maxCoeff());
+  EXPECT_LT(largest, 1e-4 * Rms(exact.samples, 0));
+  // The equivalent linear values of a linear curve are its own.
+  for (Corner c : kAllCorners) {
+    EXPECT_NEAR(rk.equivalent_damper_coefficient[Index(c)],
+                softer.corner(c).damper_coefficient, 1e-9 * v.corner(c).damper_coefficient);
+    EXPECT_NEAR(rk.equivalent_spring_stiffness[Index(c)], v.corner(c).spring_stiffness,
+                1e-9 * v.corner(c).spring_stiffness);
+  }
+}
+
+// Eq. 10.2 of docs/model.md on curves whose equivalents are known: an asymmetric damper whose bound and
+// rebound slopes average to c dissipates about what c does (a little less: the softer
+// bound sees the larger velocities);
+// a digressive one less, and the less the rougher the road; a progressive spring is
+// stiffer; a bump stop that never engages changes nothing.
+TEST(Simulation, TheEquivalentLinearValuesFollowTheForceCurves) {
+  const Vehicle v = ReadVehicle("reference_sedan");
+  const auto equivalent = [&](const SuspensionNonlinearity& n, double road_scale) {
+    SimulationOptions o;
+    o.duration_s = 120;
+    o.seed = 5;
+    o.road.white_velocity_psd *= road_scale;
+    o.nonlinearity = n;
+    return Simulate(v, CornerLayout(v), o, nullptr);
+  };
+  SuspensionNonlinearity asymmetric;
+  asymmetric.bound_factor = 0.6;
+  asymmetric.rebound_factor = 1.4;
+  SuspensionNonlinearity digressive;
+  digressive.knee_velocity_m_s = 0.1;
+  digressive.knee_slope = 0.4;
+  SuspensionNonlinearity progressive;
+  progressive.progression = 0.5;
+  SuspensionNonlinearity unreached;
+  unreached.bump_clearance_m = 0.9;
+  unreached.bump_stop_factor = 10;
+  const SimulationSummary a = equivalent(asymmetric, 1);
+  const SimulationSummary d = equivalent(digressive, 1);
+  const SimulationSummary rough = equivalent(digressive, 4);
+  const SimulationSummary p = equivalent(progressive, 1);
+  const SimulationSummary u = equivalent(unreached, 1);
+  for (Corner c : kAllCorners) {
+    const int i = Index(c);
+    const double c0 = v.corner(c).damper_coefficient;
+    const double k0 = v.corner(c).spring_stiffness;
+    EXPECT_NEAR(a.equivalent_damper_coefficient[i] / c0, 0.97, 0.03);
+    EXPECT_LT(d.equivalent_damper_coefficient[i], 0.95 * c0);
+    EXPECT_GT(d.equivalent_damper_coefficient[i], 0.4 * c0);
+    EXPECT_LT(rough.equivalent_damper_coefficient[i], 0.95 * d.equivalent_damper_coefficient[i]);
+    EXPECT_GT(p.equivalent_spring_stiffness[i], 1.02 * k0);
+    EXPECT_NEAR(u.equivalent_spring_stiffness[i], k0, 1e-9 * k0);
+    EXPECT_NEAR(u.equivalent_damper_coefficient[i], c0, 1e-9 * c0);
+  }
+}
+
 TEST(Recording, CsvIsWrittenWholeOrNotAtAll) {
   const std::string path = ::testing::TempDir() + "/suspcal_recording_test.csv";
   std::remove(path.c_str());

@@ -9,6 +9,7 @@
 #include "suspcal/calibration/spectral_calibration.h"
 #include "suspcal/health/health.h"
 #include "suspcal/identification/identification.h"
+#include "suspcal/recording/transients.h"
 #include "suspcal/simulation/simulated_record.h"
 #include "suspcal/vehicle/fault.h"
 #include "suspcal/vehicle/vehicle_io.h"
@@ -35,11 +36,14 @@ Eigen::MatrixXd Record(const std::vector<Fault>& faults, double duration_s,
   return SimulatedRecord(v, CornerLayout(v), o);
 }
 
-// calibrate's pipeline on `y` with the vehicle file `file`, told the speed `speed`.
+// calibrate's pipeline on `y` with the vehicle file `file`, told the speed `speed`,
+// leaving out the transients of `screen`.
 Judged Judge(const Eigen::MatrixXd& y, const Vehicle& file, double speed = 0,
-             MassFit masses = MassFit::kFreeAtSpeed) {
+             MassFit masses = MassFit::kFreeAtSpeed,
+             const TransientScreen& screen = TransientScreen()) {
   const SensorLayout layout = CornerLayout(file);
-  const RecordingInfo info = SimulatedRecordInfo(layout, SimulationOptions(), y);
+  RecordingInfo info = SimulatedRecordInfo(layout, SimulationOptions(), y);
+  info.transients = screen;
   IdentificationOptions identification = CalibrationIdentificationOptions();
   RoadOptions road = ParseRoad(speed > 0 ? "iso8608:C" : "white", speed);
   if (speed > 0) identification.input_delay_s = InputDelay(road, file.wheelbase());
@@ -48,8 +52,9 @@ Judged Judge(const Eigen::MatrixXd& y, const Vehicle& file, double speed = 0,
   spectral.masses = masses;
   Judged out;
   out.calibration =
-      CalibrateModalThenSpectral(file, layout, id.modes, RecordSpectrum(y, 100, spectral),
-                                 road, CalibrationOptions(), spectral);
+      CalibrateModalThenSpectral(file, layout, id.modes,
+                                 RecordSpectrum(y, 100, spectral, screen.excluded), road,
+                                 CalibrationOptions(), spectral);
   out.health = AssessHealth(out.calibration, file, HealthOptions());
   return out;
 }
@@ -144,6 +149,37 @@ TEST(Verdict, ChannelsSwappedLeftForRightGetNoVerdict) {
   EXPECT_TRUE(HasReason(swapped.health, "model_mismatch"));
   EXPECT_FALSE(swapped.health.AnyFlagged());
   EXPECT_TRUE(AdviceMentions(swapped.health, "layout"));
+}
+
+// Three potholes in a white-road record (the bump road's response, three times over):
+// the screen finds each and leaves it out, and the fit gives the clean record's answer
+// within its sigma. Whole, the record is not explained by the model.
+TEST(Verdict, PotholesAreLeftOutOfTheFit) {
+  const Eigen::MatrixXd clean = Record({}, 300);
+  SimulationOptions bump;
+  bump.duration_s = 8;
+  bump.road = ParseRoad("bump", std::nullopt);
+  const Eigen::MatrixXd response = SimulatedRecord(Sedan(), CornerLayout(Sedan()), bump);
+  Eigen::MatrixXd y = clean;
+  const std::vector<int> starts = {5000, 15000, 23000};
+  for (int start : starts) y.middleCols(start, response.cols()) += 3 * response;
+  const std::vector<std::string> names = CornerLayout(Sedan()).names();
+  EXPECT_TRUE(ScreenTransients(clean, 100, names, TransientOptions()).excluded.empty());
+  const TransientScreen screen = ScreenTransients(y, 100, names, TransientOptions());
+  ASSERT_EQ(screen.excluded.size(), starts.size()) << screen.Report();
+  for (size_t k = 0; k < starts.size(); ++k) {
+    EXPECT_LE(screen.excluded[k].first, starts[k] + 100);
+    EXPECT_GE(screen.excluded[k].end, starts[k] + 400);
+    EXPECT_LT(screen.excluded[k].end - screen.excluded[k].first, 1200);
+  }
+  const Judged reference = Judge(clean, Sedan());
+  const Judged screened = Judge(y, Sedan(), 0, MassFit::kFreeAtSpeed, screen);
+  EXPECT_TRUE(screened.calibration.adequacy.adequate());
+  for (const ParameterEstimate& e : screened.calibration.parameters) {
+    const ParameterEstimate* r = reference.calibration.Find(e.name);
+    EXPECT_LT(std::abs(e.value - r->value), 1.5 * e.std_dev) << e.name;
+  }
+  EXPECT_FALSE(Judge(y, Sedan()).calibration.adequacy.adequate());
 }
 
 // A calibration built by hand: one part on its lower bound, one not determined, one too

@@ -20,15 +20,21 @@ CrossSpectrum FileSpectrum(const std::string& path, const RecordingOptions& reco
   const RecordingInfo info = ScanRecording(path, reading);
   CrossSpectrumEstimator estimator = SpectrumEstimatorFor(
       static_cast<int>(info.channels.size()), info.sample_rate_hz, spectral);
+  estimator.Exclude(info.transients.excluded);
   StreamRecording(
       info, kStreamChunkSamples,
       [&](const Eigen::Ref<const Eigen::MatrixXd>& chunk) { estimator.Consume(chunk); });
   if (estimator.segments() < 2) {
     ThrowBadInput(fmt::format(
-        "{}: {} samples are too few for the spectral fit, which needs two "
+        "{}: {} samples{} are too few for the spectral fit, which needs two "
         "half-overlapping segments of {} s; use a longer recording, a shorter "
         "--segment or --fit modal",
-        path, info.samples, spectral.segment_s));
+        path, info.samples,
+        info.transients.excluded.empty()
+            ? ""
+            : fmt::format(" (less {} left out as transients)",
+                          info.transients.excluded_samples()),
+        spectral.segment_s));
   }
   return estimator.Result();
 }

@@ -29,6 +29,9 @@ internal::SpectralModelOptions ModelOptions(const SpectralCalibrationOptions& op
   model.rear_inputs = options.rear_inputs;
   model.masses = FitsMasses(options, road);
   model.aliasing = options.aliasing;
+  model.suspension_forces =
+      options.suspension_forces == MassFit::kFree ||
+      (options.suspension_forces == MassFit::kFreeAtSpeed && road.speed_m_s > 0);
   return model;
 }
 
@@ -140,10 +143,14 @@ Minimum FitFrom(SpectralResidual* residual, std::vector<double> theta,
     problem.SetParameterUpperBound(theta.data(), k, upper);
   }
   // The input levels and noise densities within e^-20 .. e^10 of their start, so that no
-  // trial step leaves floating point.
+  // trial step leaves floating point. The suspension forces start at 1e-3 of the
+  // record's power: below e^-8 of that they are nothing, and a linear car's would
+  // otherwise take reweightings to drift down to e^-20.
   for (size_t k = residual->first_nuisance(); k < theta.size(); ++k) {
-    problem.SetParameterLowerBound(theta.data(), k, theta[k] - 20);
-    problem.SetParameterUpperBound(theta.data(), k, theta[k] + 10);
+    const bool force = static_cast<int>(k) >= residual->first_force() &&
+                       static_cast<int>(k) < residual->first_force() + residual->forces();
+    problem.SetParameterLowerBound(theta.data(), k, theta[k] - (force ? 8 : 20));
+    problem.SetParameterUpperBound(theta.data(), k, theta[k] + (force ? 12 : 10));
   }
   ceres::Solver::Options so;
   so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
@@ -298,9 +305,11 @@ CrossSpectrumEstimator SpectrumEstimatorFor(int channels, double sample_rate_hz,
 
 CrossSpectrum RecordSpectrum(const Eigen::Ref<const Eigen::MatrixXd>& data,
                              double sample_rate_hz,
-                             const SpectralCalibrationOptions& options) {
+                             const SpectralCalibrationOptions& options,
+                             const std::vector<SampleRange>& excluded) {
   CrossSpectrumEstimator estimator =
       SpectrumEstimatorFor(static_cast<int>(data.rows()), sample_rate_hz, options);
+  estimator.Exclude(excluded);
   estimator.Consume(data);
   return estimator.Result();
 }

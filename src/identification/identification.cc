@@ -176,6 +176,9 @@ IdentificationResult Identify(
     hop_spectrum.emplace(RefinementSpectrumEstimator(channels, info.sample_rate_hz,
                                                      hops->band_low_hz, *hops));
   }
+  for (auto* estimator : {&spectrum, &hop_spectrum}) {
+    if (*estimator) (*estimator)->Exclude(info.transients.excluded);
+  }
   stream([&](const Eigen::Ref<const Eigen::MatrixXd>& chunk) {
     for (BandPipeline& p : pipelines) p.Add(chunk);
     if (spectrum) spectrum->Consume(chunk);
@@ -340,6 +343,15 @@ IdentificationResult IdentifyData(const Eigen::Ref<const Eigen::MatrixXd>& data,
                                   const RecordingInfo& info,
                                   const IdentificationOptions& options) {
   CheckOptions(options);
+  if (!info.transients.excluded.empty()) {
+    // As StreamRecording does: the transients set to zero.
+    Eigen::MatrixXd gated = data;
+    for (const SampleRange& r : info.transients.excluded)
+      gated.middleCols(r.first, r.end - r.first).setZero();
+    return Identify(info, options, [&](const auto& consume) {
+      StreamMatrix(gated, kStreamChunkSamples, consume);
+    });
+  }
   return Identify(info, options, [&](const auto& consume) {
     StreamMatrix(data, kStreamChunkSamples, consume);
   });

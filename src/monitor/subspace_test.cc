@@ -56,19 +56,24 @@ Analysis Analyse(
                      ? options.block_rows
                      : static_cast<int>(std::ceil(rate / (2 * options.band_low_hz)));
   if (options.order + options.null_vectors > a.block_rows * channels) {
-    ThrowBadInput(
-        fmt::format("order {} plus {} null vectors exceed the {} rows of the Hankel "
-                    "matrix",
-                    options.order, options.null_vectors, a.block_rows * channels));
+    ThrowBadInput(fmt::format(
+        "--order {} plus --null-vectors {} exceed the {} rows of the Hankel matrix "
+        "({} channels x {} block rows): lower them, or raise --block-rows",
+        options.order, options.null_vectors, a.block_rows * channels, channels,
+        a.block_rows));
   }
   const std::int64_t samples = (info.samples - 1) / factor + 1;
   const std::int64_t needed =
       static_cast<std::int64_t>(options.blocks) * kSamplesPerBlockRow * a.block_rows;
   if (samples < needed) {
     ThrowBadInput(fmt::format(
-        "{}: too short for the test: {} samples at {:g} Hz, {} blocks of "
-        "{} block rows need at least {} ({:.0f} s)",
-        info.path, samples, rate, options.blocks, a.block_rows, needed, needed / rate));
+        "{}: too short for the test: {:.0f} s ({} samples at {:g} Hz after decimation); "
+        "--blocks {} of {} block rows need {:.0f} s. Record at least that long, or "
+        "lower --blocks (each block then holds more of the record; at least 10 and "
+        "above --order x --null-vectors = {}) or --block-rows (set by --band's low "
+        "edge otherwise)",
+        info.path, samples / rate, samples, rate, options.blocks, a.block_rows,
+        needed / rate, options.order * options.null_vectors));
   }
   Decimator decimator(
       channels, info.sample_rate_hz,
@@ -331,13 +336,16 @@ bool MonitorOptions::IsValid(std::string* error) const {
   };
   if (!IsValidBand(band_low_hz, band_high_hz, error)) return false;
   if (block_rows < 0 || first_lag < 1 || order < 1 || null_vectors < 1 || blocks < 10) {
-    return fail(
-        "block rows >= 0 (0 = auto), first lag >= 1, order >= 1, null vectors >= 1 and "
-        "blocks >= 10");
+    return fail(fmt::format(
+        "--block-rows must be >= 0 (0 = auto), --first-lag >= 1, --order >= 1, "
+        "--null-vectors >= 1 and --blocks >= 10; got {}, {}, {}, {}, {}",
+        block_rows, first_lag, order, null_vectors, blocks));
   }
   if (order * null_vectors >= blocks) {
-    return fail(fmt::format("order x null vectors ({}) must be below the blocks ({})",
-                            order * null_vectors, blocks));
+    return fail(fmt::format(
+        "--order x --null-vectors ({} x {} = {}) must be below --blocks ({}): the "
+        "residual's covariance is estimated from the blocks",
+        order, null_vectors, order * null_vectors, blocks));
   }
   if (!(false_alarm > 0 && false_alarm < 0.5))
     return fail("false_alarm must be in (0, 0.5)");

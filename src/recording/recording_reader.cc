@@ -233,6 +233,7 @@ bool RecordingOptions::IsValid(std::string* error) const {
   if (!(clip_fraction > 0 && clip_fraction < 1)) {
     return fail(fmt::format("clip fraction must be in (0, 1), got {}", clip_fraction));
   }
+  if (!transients.IsValid(error)) return false;
   std::set<std::string> seen;
   for (const std::string& c : channels) {
     if (c.empty() || !seen.insert(c).second) {
@@ -251,6 +252,7 @@ RecordingInfo ScanRecording(const std::string& path, const RecordingOptions& opt
   info.channels = rows.channels();
   const int n = static_cast<int>(info.channels.size());
   ChannelStats stats(n);
+  TransientDetector transients(n, options.transients);
   Eigen::VectorXd y(n);
   double time = 0, first_time = 0, previous_time = 0, first_step = 0;
   while (rows.Next(&time, y)) {
@@ -271,6 +273,7 @@ RecordingInfo ScanRecording(const std::string& path, const RecordingOptions& opt
       previous_time = time;
     }
     stats.Add(y, info.samples);
+    transients.Add(y);
     ++info.samples;
   }
   if (info.samples < 2) {
@@ -293,6 +296,7 @@ RecordingInfo ScanRecording(const std::string& path, const RecordingOptions& opt
         fmt::format("{}: no time column: give the sampling rate with --fs", path));
   }
   CheckChannels(path, options, stats, &info);
+  info.transients = transients.Finish(info.sample_rate_hz, info.channels);
   return info;
 }
 
@@ -315,8 +319,15 @@ void StreamRecording(
   double time = 0;
   std::int64_t k = 0;
   int filled = 0;
+  const bool screened = !info.transients.excluded.empty();
   while (rows.Next(&time, y)) {
-    chunk.col(filled++) = y - info.mean - info.slope * (static_cast<double>(k++) - k_bar);
+    if (screened && info.transients.Excludes(k)) {
+      chunk.col(filled++).setZero();
+      ++k;
+    } else {
+      chunk.col(filled++) =
+          y - info.mean - info.slope * (static_cast<double>(k++) - k_bar);
+    }
     if (filled == chunk_samples) {
       consume(chunk);
       filled = 0;

@@ -93,13 +93,28 @@ CrossSpectrumEstimator::CrossSpectrumEstimator(int channels, double sample_rate_
   buffer_.setZero(channels, segment);
 }
 
+void CrossSpectrumEstimator::Exclude(std::vector<SampleRange> ranges) {
+  excluded_ = std::move(ranges);
+}
+
 void CrossSpectrumEstimator::Consume(const Eigen::Ref<const Eigen::MatrixXd>& chunk) {
   assert(chunk.rows() == buffer_.rows());
   const int segment = spectrum_.segment;
   for (Eigen::Index i = 0; i < chunk.cols(); ++i) {
+    const std::int64_t at = spectrum_.samples + i;
+    while (next_range_ < excluded_.size() && excluded_[next_range_].end <= at)
+      ++next_range_;
+    if (next_range_ < excluded_.size() && excluded_[next_range_].first <= at) {
+      // Left out: the segments start again after the range.
+      filled_ = 0;
+      new_piece_ = true;
+      continue;
+    }
     buffer_.col(filled_++) = chunk.col(i);
     if (filled_ < segment) continue;
     AddSegment();
+    spanned_ += new_piece_ ? segment : segment / 2;
+    new_piece_ = false;
     // Keep the second half: the next segment overlaps it (the blocks overlap by a
     // column when the segment is odd, hence the copy).
     buffer_.leftCols(segment - segment / 2) =
@@ -133,6 +148,9 @@ void CrossSpectrumEstimator::AddSegment() {
 CrossSpectrum CrossSpectrumEstimator::Result() const {
   CrossSpectrum out = spectrum_;
   if (out.segments == 0) return out;  // zeros: too short a record
+  // With ranges left out, the samples the averaged segments span set each bin's worth
+  // (eq. 11.2).
+  if (!excluded_.empty()) out.samples = spanned_;
   // Two-sided density: |X|² / (fs sum w²), averaged over the segments.
   const double scale = 1.0 / (out.sample_rate_hz * window_power_ * out.segments);
   for (Eigen::MatrixXcd& m : out.matrices) m *= scale;

@@ -39,7 +39,7 @@ struct LiftedModel {
   Eigen::MatrixXd sensors;     // sensors x 26: body accelerations, m/s²
   Eigen::MatrixXd ride;        // kNumRideRows x 26
   int substeps = 1;
-  // For a nonlinear car (docs/model.md §8): the continuous model x' = a x + b u +
+  // For a nonlinear car (docs/model.md §10): the continuous model x' = a x + b u +
   // e d, d the suspension forces' departures from the file's linear ones per corner,
   // which the outputs see through sensors_d and ride_d; extension * q is each corner's
   // extension.
@@ -164,7 +164,7 @@ class RideAccumulator {
 };
 
 // The suspension forces of a state: each corner's extension and its velocity, and the
-// forces' departures from the file's linear ones (docs/model.md eq. 8.1).
+// forces' departures from the file's linear ones (docs/model.md eq. 10.1).
 class SuspensionForces {
  public:
   SuspensionForces(const LiftedModel& model, const SuspensionNonlinearity& shape)
@@ -192,7 +192,7 @@ class SuspensionForces {
   Eigen::Vector4d extension_, velocity_, spring_, damper_, departure_;
 };
 
-// The sums of eq. 8.2 over the recorded samples.
+// The sums of eq. 10.2 of docs/model.md over the recorded samples.
 struct EquivalentLinear {
   Eigen::Vector4d spring_work = Eigen::Vector4d::Zero(), extension_squares = spring_work;
   Eigen::Vector4d damper_power = spring_work, velocity_squares = spring_work;

@@ -49,6 +49,11 @@ struct SpectralCalibrationOptions {
   // At speed, give the rear wheels inputs of their own beside the delayed front tracks
   // (eq. 11.5 of docs/spectral_fit.md).
   bool rear_inputs = true;
+  // A white force across each suspension is fitted too (its density a nuisance value,
+  // eq. 12.7 of docs/verdict.md): what a nonlinear damper's force leaves beside its
+  // equivalent linear one, which at speed fills the channel combinations the road does
+  // not drive. By default at speed.
+  MassFit suspension_forces = MassFit::kFreeAtSpeed;
   // Which masses are fitted too (eq. 11.8): by default at speed, where a mass a few
   // percent off biases the springs and dampers (docs/spectral_fit.md §2).
   MassFit masses = MassFit::kFreeAtSpeed;
@@ -88,10 +93,12 @@ bool FitsMasses(const SpectralCalibrationOptions& options, const RoadOptions& ro
 CrossSpectrumEstimator SpectrumEstimatorFor(int channels, double sample_rate_hz,
                                             const SpectralCalibrationOptions& options);
 
-// The same estimator run over a record in memory (channels x samples, m/s²).
+// The same estimator run over a record in memory (channels x samples, m/s²), the
+// samples of `excluded` (a transient screen's) left out.
 CrossSpectrum RecordSpectrum(const Eigen::Ref<const Eigen::MatrixXd>& data,
                              double sample_rate_hz,
-                             const SpectralCalibrationOptions& options);
+                             const SpectralCalibrationOptions& options,
+                             const std::vector<SampleRange>& excluded = {});
 
 // Fits `nominal`'s per-corner springs and dampers to `spectrum` (from
 // SpectrumEstimatorFor; channels in the order of `layout`, m/s²). `road` says how the

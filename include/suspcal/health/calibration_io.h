@@ -10,6 +10,7 @@
 
 #include "suspcal/calibration/calibration.h"
 #include "suspcal/health/health.h"
+#include "suspcal/recording/recording.h"
 #include "suspcal/vehicle/layout.h"
 #include "suspcal/vehicle/vehicle.h"
 
@@ -24,10 +25,12 @@ namespace suspcal {
 // {"cost", "residuals", "iterations", "termination", "global_starts", "pairing_rounds",
 // "ambiguities", "adequacy": {"mismatch", "bands", "findings", ...}}, "parameters":
 // [...], "correlation": [[...]]}.
-// A value the data did not determine has a null standard deviation.
+// A value the data did not determine has a null standard deviation. With `record`,
+// also "record": {"samples", "sample_rate_hz", "duration_s", "transients": [{"start_s",
+// "end_s", "channel", "level_ratio"}], "non_stationary"}.
 void WriteCalibration(const std::string& path, const std::string& recording,
-                      const CalibrationSummary& calibration,
-                      const HealthAssessment& health);
+                      const CalibrationSummary& calibration, const HealthAssessment& health,
+                      const RecordingInfo* record = nullptr);
 
 // One calibration as read back from its JSON (WriteCalibration).
 struct CalibrationRecord {

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "suspcal/recording/transients.h"
 #include "suspcal/vehicle/layout.h"
 
 namespace suspcal {
@@ -55,6 +56,9 @@ struct RecordingOptions {
   // A channel with at least this fraction of its samples at its maximum or minimum
   // value is clipped (a healthy sensor reaches its extremes once).
   double clip_fraction = 0.005;
+  // Transients found on the first pass are left out of what the second pass streams
+  // (set to zero there, and skipped by the spectrum estimator).
+  TransientOptions transients;
 
   bool IsValid(std::string* error) const;
 };
@@ -68,6 +72,7 @@ struct RecordingInfo {
   Eigen::VectorXd mean;   // m/s², per channel
   Eigen::VectorXd slope;  // m/s² per sample, least-squares linear trend per channel
   Eigen::VectorXd rms;    // m/s², of the detrended channel
+  TransientScreen transients;  // the stretches StreamRecording leaves out
 };
 
 // First pass: checks the whole file and returns what the second pass needs. Throws
@@ -78,8 +83,9 @@ struct RecordingInfo {
 RecordingInfo ScanRecording(const std::string& path, const RecordingOptions& options);
 
 // Second pass: calls `consume` with consecutive chunks of at most `chunk_samples`
-// samples (channels x m, m/s²), mean and linear trend removed. Memory is bounded by the
-// chunk size. `info` must come from ScanRecording of the same file.
+// samples (channels x m, m/s²), mean and linear trend removed, the samples of
+// info.transients set to zero. Memory is bounded by the chunk size. `info` must come
+// from ScanRecording of the same file.
 void StreamRecording(
     const RecordingInfo& info, int chunk_samples,
     const std::function<void(const Eigen::Ref<const Eigen::MatrixXd>&)>& consume);

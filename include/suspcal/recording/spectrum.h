@@ -9,6 +9,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "suspcal/recording/transients.h"
+
 namespace suspcal {
 
 // The two-sided cross-spectral matrix (channels x channels, unit² / Hz) at the
@@ -53,6 +55,10 @@ class CrossSpectrumEstimator {
   CrossSpectrumEstimator(int channels, double sample_rate_hz, int segment, double low,
                          double high);
 
+  // The samples of `ranges` (sorted, disjoint; counted from the first consumed) are left
+  // out: no segment holds one, and the segments start again after each range.
+  void Exclude(std::vector<SampleRange> ranges);
+
   // The next samples (channels x m).
   void Consume(const Eigen::Ref<const Eigen::MatrixXd>& chunk);
 
@@ -69,6 +75,10 @@ class CrossSpectrumEstimator {
   double window_power_ = 0;
   Eigen::MatrixXd buffer_;  // channels x segment, the newest samples
   int filled_ = 0;
+  std::vector<SampleRange> excluded_;
+  size_t next_range_ = 0;       // the first range not yet behind the samples consumed
+  bool new_piece_ = true;       // the next segment starts a piece of the record
+  std::int64_t spanned_ = 0;    // samples the averaged segments cover
 };
 
 }  // namespace suspcal

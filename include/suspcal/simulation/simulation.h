@@ -19,7 +19,7 @@
 namespace suspcal {
 
 // How a simulated car departs from the linear model of its vehicle file, which keeps
-// the nominal linear values (docs/model.md §8). Faults scale the whole force curve.
+// the nominal linear values (docs/model.md §10). Faults scale the whole force curve.
 struct SuspensionNonlinearity {
   // Each damper's force against its extension velocity v, for the file's coefficient c:
   // slope c rebound_factor in rebound (v > 0), c bound_factor in bound (v < 0); beyond
@@ -91,7 +91,7 @@ struct SimulationSummary {
   std::vector<double> noise_rms;   // m/s² per sensor (0 without noise)
   RideSummary ride;
   // Per corner, the linear values equivalent to the simulated forces over the recorded
-  // samples (docs/model.md eq. 8.2): the damper's E[F v] / E[v²], which dissipates the
+  // samples (docs/model.md eq. 10.2): the damper's E[F v] / E[v²], which dissipates the
   // same power at the recorded velocities, and the spring's E[F x] / E[x²]. The file's
   // values (after faults) for a linear car.
   std::array<double, kNumCorners> equivalent_spring_stiffness{};

@@ -44,7 +44,7 @@ SpectralResidual::SpectralResidual(const Vehicle& nominal, const SensorLayout& l
       layout_(layout),
       road_(road),
       measured_(std::move(measured)),
-      input_model_{options.rear_inputs, false},
+      input_model_{options.rear_inputs, false, options.suspension_forces},
       masses_(options.masses),
       aliasing_(options.aliasing),
       free_(VehicleParameters(options.masses)),
@@ -278,24 +278,40 @@ bool SpectralResidual::BinFitAt(const double* theta, Eigen::VectorXd* chi2,
 
 std::vector<double> SpectralResidual::NominalStart() const {
   const int m = layout_.size();
-  std::vector<double> theta(parameters_, 0.0);
-  // Unit input, no noise: the model's power against the record's sets the input level.
-  for (int j = 0; j < m; ++j) theta[first_nuisance() + inputs_ + j] = -700;
-  const bool valid = GridSpectra(theta.data(), false);
-  assert(valid);
-  (void)valid;
-  double model = 0;
+  const int forces = input_model_.suspension_forces ? kNumCorners : 0;
+  const int road = inputs_ - forces;
+  // The model's power in the band with the inputs [from, to) at unit density, the others
+  // and the noise off.
+  const auto power = [&](int from, int to) {
+    std::vector<double> theta(parameters_, -700.0);
+    for (int k = 0; k < first_nuisance(); ++k) theta[k] = 0;
+    for (int t = from; t < to; ++t) theta[first_nuisance() + t] = 0;
+    const bool valid = GridSpectra(theta.data(), false);
+    assert(valid);
+    (void)valid;
+    double sum = 0;
+    Eigen::MatrixXcd expected;
+    for (size_t k = 0; k < measured_.matrices.size(); ++k) {
+      ExpectedAt(static_cast<int>(k), -1, &expected);
+      sum += expected.trace().real();
+    }
+    return sum;
+  };
   double measured = 0;
   Eigen::VectorXd floor = Eigen::VectorXd::Constant(m, INFINITY);
-  Eigen::MatrixXcd expected;
-  for (size_t k = 0; k < measured_.matrices.size(); ++k) {
-    ExpectedAt(static_cast<int>(k), -1, &expected);
-    model += expected.trace().real();
-    measured += measured_.matrices[k].trace().real();
-    floor = floor.cwiseMin(measured_.matrices[k].diagonal().real());
+  for (const Eigen::MatrixXcd& s : measured_.matrices) {
+    measured += s.trace().real();
+    floor = floor.cwiseMin(s.diagonal().real());
   }
-  for (int t = 0; t < inputs_; ++t)
-    theta[first_nuisance() + t] = std::log(measured / model);
+  std::vector<double> theta(parameters_, 0.0);
+  // The road's inputs make the record's power; the suspension forces start at a
+  // thousandth of it.
+  const double road_level = std::log(measured / power(0, road));
+  for (int t = 0; t < road; ++t) theta[first_nuisance() + t] = road_level;
+  if (forces > 0) {
+    const double force_level = std::log(1e-3 * measured / power(road, inputs_));
+    for (int t = road; t < inputs_; ++t) theta[first_nuisance() + t] = force_level;
+  }
   // The noise starts at a third of each channel's lowest density in the band.
   for (int j = 0; j < m; ++j)
     theta[first_nuisance() + inputs_ + j] = std::log(floor(j) / 3);

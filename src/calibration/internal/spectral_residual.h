@@ -30,6 +30,9 @@ struct SpectralModelOptions {
   // The record was sampled at instants, with no anti-alias filter: the spectrum folded
   // from f - fs and f + fs is added to the model's (eq. 11.10).
   bool aliasing = true;
+  // A white force across each suspension is an input too (eq. 12.7), its density a
+  // nuisance parameter.
+  bool suspension_forces = false;
 };
 
 // Residuals (16 per frequency for 4 channels): the entries of
@@ -77,6 +80,10 @@ class SpectralResidual final : public ceres::CostFunction {
   // The vehicle values at the head of theta, in order; the nuisance ones follow.
   const std::vector<FreeParameter>& vehicle_parameters() const { return free_; }
   int first_nuisance() const { return static_cast<int>(free_.size()); }
+  // The suspension forces' log densities, when modelled: theta[first_force() ..
+  // first_force() + forces()).
+  int forces() const { return input_model_.suspension_forces ? kNumCorners : 0; }
+  int first_force() const { return first_nuisance() + inputs_ - forces(); }
   // `nominal` with the vehicle values of theta.
   Vehicle VehicleAt(const double* theta) const {
     return ApplyParameters(nominal_, free_, theta);

@@ -27,7 +27,8 @@ struct FrequencyModel {
   std::array<double, kNumCorners> spring{}, damper{};  // k_i, N/m; c_i, N s/m
   double cutoff = 0;                                   // wc, rad/s
   double delay = 0;                                    // s, 0 standing
-  int inputs = 0;
+  int inputs = 0;           // the road's
+  bool suspension_forces = false;
 };
 
 FrequencyModel MakeFrequencyModel(const Vehicle& vehicle, const SensorLayout& layout,
@@ -45,7 +46,10 @@ FrequencyModel MakeFrequencyModel(const Vehicle& vehicle, const SensorLayout& la
   }
   m.cutoff = RoadCutoff(road);
   m.delay = InputDelay(road, vehicle.wheelbase());
-  m.inputs = RoadInputs(road, inputs);
+  InputModel road_only = inputs;
+  road_only.suspension_forces = false;
+  m.inputs = RoadInputs(road, road_only);
+  m.suspension_forces = inputs.suspension_forces;
   return m;
 }
 
@@ -83,10 +87,13 @@ Response Respond(const FrequencyModel& m, double f, bool derivatives, bool masse
                      Complex(0, w) * x.damping.cast<Complex>();
   const Eigen::PartialPivLU<Matrix7c> lu(z);
   // Tyre force per unit road velocity: (Kt + i w Ct) / (i w + wc), times E.
-  const Eigen::Matrix<Complex, kNumDofs, Eigen::Dynamic> force =
-      (x.road_stiffness.cast<Complex>() +
-       Complex(0, w) * x.road_damping.cast<Complex>()) *
-      InputToWheel(m.inputs, m.delay, f) / Complex(m.cutoff, w);
+  Eigen::Matrix<Complex, kNumDofs, Eigen::Dynamic> force(
+      kNumDofs, m.inputs + (m.suspension_forces ? kNumCorners : 0));
+  force.leftCols(m.inputs) = (x.road_stiffness.cast<Complex>() +
+                              Complex(0, w) * x.road_damping.cast<Complex>()) *
+                             InputToWheel(m.inputs, m.delay, f) / Complex(m.cutoff, w);
+  // A force across suspension i pushes body and wheel apart along g_i.
+  if (m.suspension_forces) force.rightCols(kNumCorners) = m.deflection.cast<Complex>();
   const Eigen::Matrix<Complex, kNumDofs, Eigen::Dynamic> displacement = lu.solve(force);
   Response r;
   r.h = -w * w * m.body_rows.cast<Complex>() * displacement;
@@ -118,8 +125,9 @@ void AddAdjointInPlace(Eigen::MatrixXcd* d) {
 }  // namespace
 
 int RoadInputs(const RoadOptions& road, const InputModel& inputs) {
-  if (road.speed_m_s <= 0) return kNumCorners;
-  return inputs.independent_rear ? kNumCorners : 2;
+  const int forces = inputs.suspension_forces ? kNumCorners : 0;
+  if (road.speed_m_s <= 0) return kNumCorners + forces;
+  return (inputs.independent_rear ? kNumCorners : 2) + forces;
 }
 
 double InputDensity(const RoadOptions& road) {

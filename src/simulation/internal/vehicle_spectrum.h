@@ -21,6 +21,10 @@ struct InputModel {
   bool independent_rear = false;
   // The inputs' covariances are nuisance parameters too (the bound only).
   bool unknown_correlation = false;
+  // Four more inputs after the road's: a white force across each suspension, the part
+  // of a nonlinear damper's or spring's force that its equivalent linear one leaves
+  // (docs/verdict.md eq. 12.7).
+  bool suspension_forces = false;
 };
 
 // Parameters of the spectrum beyond the per-corner springs and dampers, with `masses`:
@@ -30,7 +34,8 @@ inline constexpr int kMassParameters = 7;
 
 // Independent inputs of a random road: one per wheel standing; at speed the left and
 // right tracks (the rear wheels follow the front ones after wheelbase / speed), and the
-// rear wheels' own inputs with `independent_rear`.
+// rear wheels' own inputs with `independent_rear`; then the suspension forces with
+// `suspension_forces` (in N, where the road's are in m/s).
 int RoadInputs(const RoadOptions& road, const InputModel& inputs);
 
 // Two-sided density of the road velocity, (m/s)²/Hz (eq. 6.2 of docs/model.md).
