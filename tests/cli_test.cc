@@ -553,11 +553,12 @@ nlohmann::json CliMonitor::located_;
 TEST_F(CliMonitor, SaysHowLongARecordItNeeds) {
   const std::string short_record = Dir() + "/short.csv";
   ASSERT_EQ(RunCli("simulate --duration 30 --seed 3 -o " + short_record).status, 0);
-  const Result r = RunCli("monitor --reference " + short_record);
+  const Result r = RunCli("monitor --reference " + short_record + " " + same_);
   EXPECT_EQ(r.status, 2);
   for (const char* text : {"too short", "--blocks", "--block-rows", " s."})
     EXPECT_NE(r.err.find(text), std::string::npos) << text << ": " << r.err;
-  const Result bad = RunCli("monitor --reference " + ref_ + " --order 10 --blocks 20");
+  const Result bad =
+      RunCli("monitor --reference " + ref_ + " " + same_ + " --order 10 --blocks 20");
   EXPECT_EQ(bad.status, 2);
   for (const char* text : {"--order", "--null-vectors", "--blocks"})
     EXPECT_NE(bad.err.find(text), std::string::npos) << text << ": " << bad.err;
