@@ -61,7 +61,7 @@ suspcal_add_test(simulation_test)
 suspcal_add_test(ssi_test)
 suspcal_add_test(vehicle_test)
 suspcal_add_test(verdict_test LONG Verdict.ARoadRecordWithoutItsSpeedGetsNoVerdict
-  Verdict.PotholesAreLeftOutOfTheFit
+  Verdict.PotholesAreLeftOutOfTheFit Verdict.TheSuspensionForcesExplainANonlinearCarAtSpeed
   Verdict.AHealthyCarIsHealthyAndAWornDamperIsFoundAlone)
 suspcal_add_test(modal_residual_test PRIVATE_CERES)
 suspcal_add_test(spectral_calibration_test PRIVATE_CERES

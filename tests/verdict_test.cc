@@ -99,12 +99,36 @@ TEST(Verdict, ARoadRecordWithoutItsSpeedGetsNoVerdict) {
   EXPECT_FALSE(standing.health.AnyFlagged());
   EXPECT_TRUE(AdviceMentions(standing.health, "--speed"));
   EXPECT_GT(standing.calibration.adequacy.mismatch, 3);
+  const Judged wrong_speed = Judge(y, Sedan(), 12);
+  EXPECT_EQ(wrong_speed.health.verdict, Verdict::kNoVerdict);
+  EXPECT_TRUE(HasReason(wrong_speed.health, "model_mismatch"));
   const Judged driven = Judge(y, Sedan(), 15);
+  EXPECT_FALSE(driven.calibration.suspension_forces);
   EXPECT_EQ(driven.health.verdict, Verdict::kFaults) << driven.health.VerdictReport();
   for (Corner c : kAllCorners) {
     EXPECT_EQ(driven.health.corner(c).spring.flagged, c == Corner::kFR);
     EXPECT_FALSE(driven.health.corner(c).damper.flagged);
   }
+}
+
+// A car with asymmetric digressive dampers at 15 m/s: the linear model misses it, the
+// fit with the suspension forces explains it (docs/verdict.md eq. 12.7).
+TEST(Verdict, TheSuspensionForcesExplainANonlinearCarAtSpeed) {
+  const Vehicle v = Sedan();
+  SimulationOptions o;
+  o.duration_s = 300;
+  o.noise_snr_db = 30;
+  o.seed = 7;
+  o.road = ParseRoad("iso8608:C", 15);
+  o.nonlinearity.bound_factor = 0.6;
+  o.nonlinearity.rebound_factor = 1.4;
+  o.nonlinearity.knee_velocity_m_s = 0.2;
+  o.nonlinearity.knee_slope = 0.5;
+  const Judged nonlinear = Judge(SimulatedRecord(v, CornerLayout(v), o), v, 15);
+  EXPECT_TRUE(nonlinear.calibration.suspension_forces);
+  EXPECT_TRUE(nonlinear.calibration.adequacy.adequate())
+      << nonlinear.health.VerdictReport();
+  EXPECT_LT(nonlinear.calibration.adequacy.mismatch, 1.2);
 }
 
 // A vehicle file 30 % heavier than the car (sprung mass and inertias), its masses taken

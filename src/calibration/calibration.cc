@@ -458,11 +458,12 @@ std::string CalibrationSummary::Report() const {
   std::string out =
       method == "spectral"
           ? fmt::format(
-                "Fit (spectral): cost {:.4g} from {} residuals, {} iterations in {} "
+                "Fit (spectral{}): cost {:.4g} from {} residuals, {} iterations in {} "
                 "reweightings, from the modal fit of {} global starts, sigmas scaled by "
                 "{:.2f} ({})\n",
-                cost, residuals, iterations, reweightings, global_starts,
-                std::sqrt(covariance_scale), termination)
+                suspension_forces ? ", with suspension forces" : "", cost, residuals,
+                iterations, reweightings, global_starts, std::sqrt(covariance_scale),
+                termination)
           : fmt::format(
                 "Fit: cost {:.4g} from {} residuals, {} iterations, {} starts, {} "
                 "pairing "

@@ -23,15 +23,24 @@ constexpr int kCornerParameters = 2 * kNumCorners;
 constexpr double kMassLower = 0.5;
 constexpr double kMassUpper = 2.0;
 
+// Whether the fit may add the suspension forces (eq. 12.7 of docs/verdict.md) on `road`.
+bool MayAddForces(const SpectralCalibrationOptions& options, const RoadOptions& road) {
+  return options.suspension_forces == MassFit::kFree ||
+         (options.suspension_forces == MassFit::kFreeAtSpeed && road.speed_m_s > 0);
+}
+
 internal::SpectralModelOptions ModelOptions(const SpectralCalibrationOptions& options,
-                                            const RoadOptions& road) {
+                                            const RoadOptions& road, bool forces) {
   internal::SpectralModelOptions model;
   model.rear_inputs = options.rear_inputs;
   model.masses = FitsMasses(options, road);
   model.aliasing = options.aliasing;
-  model.suspension_forces =
-      options.suspension_forces == MassFit::kFree ||
-      (options.suspension_forces == MassFit::kFreeAtSpeed && road.speed_m_s > 0);
+  model.suspension_forces = forces;
+  // The forces' shape, free at the centres of the adequacy test's bands.
+  for (const auto& [low, high] : internal::AdequacyBands(options.band_low_hz,
+                                                          options.band_high_hz)) {
+    model.force_shape_hz.push_back(std::sqrt(low * high));
+  }
   return model;
 }
 
@@ -146,11 +155,15 @@ Minimum FitFrom(SpectralResidual* residual, std::vector<double> theta,
   // trial step leaves floating point. The suspension forces start at 1e-3 of the
   // record's power: below e^-8 of that they are nothing, and a linear car's would
   // otherwise take reweightings to drift down to e^-20.
+  // Their shape stays within e^±6.
   for (size_t k = residual->first_nuisance(); k < theta.size(); ++k) {
-    const bool force = static_cast<int>(k) >= residual->first_force() &&
-                       static_cast<int>(k) < residual->first_force() + residual->forces();
-    problem.SetParameterLowerBound(theta.data(), k, theta[k] - (force ? 8 : 20));
-    problem.SetParameterUpperBound(theta.data(), k, theta[k] + (force ? 12 : 10));
+    const int at = static_cast<int>(k);
+    const bool force = at >= residual->first_force() &&
+                       at < residual->first_force() + residual->forces();
+    const bool shape = at >= residual->first_shape() &&
+                       at < residual->first_shape() + residual->shapes();
+    problem.SetParameterLowerBound(theta.data(), k, theta[k] - (force ? 8 : shape ? 6 : 20));
+    problem.SetParameterUpperBound(theta.data(), k, theta[k] + (force ? 12 : shape ? 6 : 10));
   }
   ceres::Solver::Options so;
   so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
@@ -170,8 +183,13 @@ Minimum FitFrom(SpectralResidual* residual, std::vector<double> theta,
     }
     out.iterations += static_cast<int>(solved.iterations.size());
     out.reweightings = round + 1;
+    // Settled when no value moves, but the suspension forces' levels and shape: on a
+    // car that is the model they are nothing, and wander without changing the weights.
     double moved = 0;
     for (size_t k = 0; k < theta.size(); ++k) {
+      const int at = static_cast<int>(k);
+      if (at >= residual->first_force() && at < residual->first_shape() + residual->shapes())
+        continue;
       moved = std::max(moved, std::abs(theta[k] - before[k]));
     }
     if (moved < options.tolerance) {
@@ -314,38 +332,17 @@ CrossSpectrum RecordSpectrum(const Eigen::Ref<const Eigen::MatrixXd>& data,
   return estimator.Result();
 }
 
-CalibrationSummary CalibrateFromSpectrum(const Vehicle& nominal,
-                                         const SensorLayout& layout,
-                                         const CrossSpectrum& spectrum,
-                                         const RoadOptions& road, const Vehicle& start,
-                                         const SpectralCalibrationOptions& options) {
-  CheckInputs(nominal, layout, spectrum, road, options);
-  SpectralResidual residual(nominal, layout, road, spectrum, ModelOptions(options, road));
-  const Minimum minimum =
-      FitFrom(&residual, StartOf(residual, nominal, start, options), options);
-  return SummaryOf(nominal, layout, &residual, spectrum, minimum, options);
-}
+namespace {
 
-CalibrationSummary RefineBySpectrum(const CalibrationSummary& modal,
-                                    const Vehicle& nominal, const CrossSpectrum& spectrum,
-                                    const RoadOptions& road,
-                                    const SpectralCalibrationOptions& options) {
-  CheckInputs(nominal, modal.layout, spectrum, road, options);
-  if (modal.parameters.size() != kCornerParameters) {
-    ThrowBadInput(
-        "the spectral refinement fits the springs and dampers only; a modal fit that "
-        "also frees tyres or inertias cannot be refined");
-  }
-  SpectralResidual residual(nominal, modal.layout, road, spectrum,
-                            ModelOptions(options, road));
-  // The modal fit's values are the springs and dampers, the head of the residual's.
+// The spectral fit from each of `starts`, with or without the suspension forces: the
+// lowest minimum's summary, and another within options.ambiguity_chi2 as an ambiguity.
+CalibrationSummary FitFromStarts(const Vehicle& nominal, const SensorLayout& layout,
+                                 const CrossSpectrum& spectrum, const RoadOptions& road,
+                                 const std::vector<Vehicle>& starts,
+                                 const SpectralCalibrationOptions& options, bool forces) {
+  SpectralResidual residual(nominal, layout, road, spectrum,
+                            ModelOptions(options, road, forces));
   const std::vector<FreeParameter>& free = residual.vehicle_parameters();
-  std::vector<Vehicle> starts = {modal.fitted};
-  for (const Ambiguity& a : modal.ambiguities) {
-    Vehicle v = modal.fitted;
-    for (size_t k = 0; k < a.values.size(); ++k) free[k].Set(a.values[k], &v);
-    starts.push_back(v);
-  }
   std::vector<Minimum> minima;
   for (const Vehicle& start : starts) {
     minima.push_back(
@@ -354,7 +351,8 @@ CalibrationSummary RefineBySpectrum(const CalibrationSummary& modal,
   std::sort(minima.begin(), minima.end(),
             [](const Minimum& a, const Minimum& b) { return a.cost < b.cost; });
   CalibrationSummary summary =
-      SummaryOf(nominal, modal.layout, &residual, spectrum, minima[0], options);
+      SummaryOf(nominal, layout, &residual, spectrum, minima[0], options);
+  summary.suspension_forces = forces;
   constexpr double kSameMinimum = 0.05;  // in every ln(value)
   for (size_t k = 1; k < minima.size(); ++k) {
     double distance = 0;
@@ -368,6 +366,55 @@ CalibrationSummary RefineBySpectrum(const CalibrationSummary& modal,
     summary.ambiguities.push_back(
         {minima[k].cost, ValuesOf(free, residual.VehicleAt(minima[k].theta.data()))});
   }
+  return summary;
+}
+
+// The linear model's fit; when the record fails its adequacy test and the options allow,
+// the fit again with the suspension forces (eq. 12.7), from its solution: a car that is
+// not the model leaves what its nonlinear forces add beside their linear part.
+CalibrationSummary FitSpectrum(const Vehicle& nominal, const SensorLayout& layout,
+                               const CrossSpectrum& spectrum, const RoadOptions& road,
+                               const std::vector<Vehicle>& starts,
+                               const SpectralCalibrationOptions& options) {
+  CalibrationSummary linear =
+      FitFromStarts(nominal, layout, spectrum, road, starts, options, false);
+  if (linear.adequacy.adequate() || !MayAddForces(options, road)) return linear;
+  return FitFromStarts(nominal, layout, spectrum, road, {linear.fitted}, options, true);
+}
+
+}  // namespace
+
+CalibrationSummary CalibrateFromSpectrum(const Vehicle& nominal,
+                                         const SensorLayout& layout,
+                                         const CrossSpectrum& spectrum,
+                                         const RoadOptions& road, const Vehicle& start,
+                                         const SpectralCalibrationOptions& options) {
+  CheckInputs(nominal, layout, spectrum, road, options);
+  return FitSpectrum(nominal, layout, spectrum, road, {start}, options);
+}
+
+CalibrationSummary RefineBySpectrum(const CalibrationSummary& modal,
+                                    const Vehicle& nominal, const CrossSpectrum& spectrum,
+                                    const RoadOptions& road,
+                                    const SpectralCalibrationOptions& options) {
+  CheckInputs(nominal, modal.layout, spectrum, road, options);
+  if (modal.parameters.size() != kCornerParameters) {
+    ThrowBadInput(
+        "the spectral refinement fits the springs and dampers only; a modal fit that "
+        "also frees tyres or inertias cannot be refined");
+  }
+  // The modal fit's values are the springs and dampers FL..RR.
+  std::vector<FreeParameter> free;
+  for (ParameterKind kind : {ParameterKind::kSpringStiffness, ParameterKind::kDamperCoefficient})
+    for (Corner c : kAllCorners) free.push_back({kind, c});
+  std::vector<Vehicle> starts = {modal.fitted};
+  for (const Ambiguity& a : modal.ambiguities) {
+    Vehicle v = modal.fitted;
+    for (size_t k = 0; k < a.values.size(); ++k) free[k].Set(a.values[k], &v);
+    starts.push_back(v);
+  }
+  CalibrationSummary summary =
+      FitSpectrum(nominal, modal.layout, spectrum, road, starts, options);
   summary.global_starts = modal.global_starts;
   summary.modes = modal.modes;
   const std::vector<Mode> model = ComputeModes(summary.fitted, modal.layout);

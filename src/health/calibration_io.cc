@@ -302,6 +302,7 @@ void WriteCalibration(const std::string& path, const std::string& recording,
                 {"global_starts", calibration.global_starts},
                 {"pairing_rounds", calibration.pairing_rounds},
                 {"reweightings", calibration.reweightings},
+                {"suspension_forces", calibration.suspension_forces},
                 {"record_duration_s", Number(calibration.record_duration_s)},
                 {"ambiguities", ambiguities},
                 {"adequacy", AdequacyJson(calibration.adequacy)}};

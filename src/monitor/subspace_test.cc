@@ -66,14 +66,16 @@ Analysis Analyse(
   const std::int64_t needed =
       static_cast<std::int64_t>(options.blocks) * kSamplesPerBlockRow * a.block_rows;
   if (samples < needed) {
+    const int fewest = std::max(10, options.order * options.null_vectors + 1);
     ThrowBadInput(fmt::format(
         "{}: too short for the test: {:.0f} s ({} samples at {:g} Hz after decimation); "
         "--blocks {} of {} block rows need {:.0f} s. Record at least that long, or "
-        "lower --blocks (each block then holds more of the record; at least 10 and "
-        "above --order x --null-vectors = {}) or --block-rows (set by --band's low "
-        "edge otherwise)",
+        "lower --blocks (at least {}, above --order x --null-vectors: {:.0f} s) or "
+        "--block-rows (set by --band's low edge otherwise), at the cost of a less "
+        "certain covariance",
         info.path, samples / rate, samples, rate, options.blocks, a.block_rows,
-        needed / rate, options.order * options.null_vectors));
+        needed / rate, fewest,
+        static_cast<double>(fewest) * kSamplesPerBlockRow * a.block_rows / rate));
   }
   Decimator decimator(
       channels, info.sample_rate_hz,

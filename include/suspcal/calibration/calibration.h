@@ -125,6 +125,9 @@ struct CalibrationSummary {
   int pairing_rounds = 0;
   // The record's length, s: the spectral fit's (0 when not known, as from modes alone).
   double record_duration_s = 0;
+  // The spectral fit modelled a force across each suspension beside the road's inputs
+  // (eq. 12.7 of docs/verdict.md): the linear model alone missed the record.
+  bool suspension_forces = false;
   // Reweightings of the spectral fit's least squares (eq. 11.4 of docs/spectral_fit.md).
   int reweightings = 0;
   std::vector<Ambiguity> ambiguities;

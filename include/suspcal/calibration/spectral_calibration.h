@@ -49,10 +49,12 @@ struct SpectralCalibrationOptions {
   // At speed, give the rear wheels inputs of their own beside the delayed front tracks
   // (eq. 11.5 of docs/spectral_fit.md).
   bool rear_inputs = true;
-  // A white force across each suspension is fitted too (its density a nuisance value,
-  // eq. 12.7 of docs/verdict.md): what a nonlinear damper's force leaves beside its
-  // equivalent linear one, which at speed fills the channel combinations the road does
-  // not drive. By default at speed.
+  // When the linear model misses the record (its adequacy test fails), the fit is made
+  // again with a force across each suspension beside the road's inputs, of a common
+  // spectral shape (eq. 12.7 of docs/verdict.md): what a nonlinear damper's force leaves
+  // beside its equivalent linear one, which at speed fills the channel combinations the
+  // road does not drive. kFreeAtSpeed (the default): at speed only; kFree: standing
+  // too; kKnown: never.
   MassFit suspension_forces = MassFit::kFreeAtSpeed;
   // Which masses are fitted too (eq. 11.8): by default at speed, where a mass a few
   // percent off biases the springs and dampers (docs/spectral_fit.md §2).

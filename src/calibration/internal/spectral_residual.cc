@@ -44,14 +44,16 @@ SpectralResidual::SpectralResidual(const Vehicle& nominal, const SensorLayout& l
       layout_(layout),
       road_(road),
       measured_(std::move(measured)),
-      input_model_{options.rear_inputs, false, options.suspension_forces},
+      input_model_{options.rear_inputs, false, options.suspension_forces,
+                   options.force_shape_hz},
       masses_(options.masses),
       aliasing_(options.aliasing),
       free_(VehicleParameters(options.masses)),
       inputs_(internal::RoadInputs(road, input_model_)),
+      shapes_(input_model_.ShapeParameters()),
       cross_kernels_(HannCrossKernels(measured_.segment)) {
   const int m = layout.size();
-  parameters_ = first_nuisance() + inputs_ + m;
+  parameters_ = first_nuisance() + inputs_ + shapes_ + m;
   set_num_residuals(m * m * static_cast<int>(measured_.frequencies.size()));
   mutable_parameter_block_sizes()->push_back(parameters_);
   whitening_.assign(measured_.frequencies.size(), Eigen::MatrixXcd::Identity(m, m));
@@ -66,10 +68,11 @@ bool SpectralResidual::GridSpectra(const double* theta, bool derivatives) const 
   const int m = layout_.size();
   Eigen::VectorXd input(inputs_), noise(m);
   for (int t = 0; t < inputs_; ++t) input(t) = std::exp(theta[first_nuisance() + t]);
-  for (int j = 0; j < m; ++j) noise(j) = std::exp(theta[first_nuisance() + inputs_ + j]);
+  for (int j = 0; j < m; ++j) noise(j) = std::exp(theta[first_shape() + shapes_ + j]);
   if (!input.allFinite() || !noise.allFinite()) return false;
+  const Eigen::VectorXd shape = Eigen::Map<const Eigen::VectorXd>(theta + first_shape(), shapes_);
   const internal::VehicleSpectrum spectrum = internal::MakeVehicleSpectrum(
-      v, layout_, road_, input, noise, input_model_, masses_);
+      v, layout_, road_, input, noise, input_model_, masses_, shape);
   assert(spectrum.parameters == parameters_);
   // Half-bin points from J half-bins below the first bin to J above the last.
   const int half_width = static_cast<int>(measured_.kernel.size()) / 2;
@@ -98,7 +101,7 @@ void SpectralResidual::AddAliases(const internal::VehicleSpectrum& spectrum,
   const double step = measured_.bin_width() / 2;
   const double fs = measured_.sample_rate_hz;
   // The noise-free parameters: the vehicle values and the input levels.
-  const int signal_parameters = first_nuisance() + inputs_;
+  const int signal_parameters = first_shape() + shapes_;
   std::vector<Eigen::MatrixXcd> folded(nodes);
   std::vector<std::vector<Eigen::MatrixXcd>> folded_derivatives(
       derivatives ? nodes : 0, std::vector<Eigen::MatrixXcd>(parameters_));
@@ -286,6 +289,7 @@ std::vector<double> SpectralResidual::NominalStart() const {
     std::vector<double> theta(parameters_, -700.0);
     for (int k = 0; k < first_nuisance(); ++k) theta[k] = 0;
     for (int t = from; t < to; ++t) theta[first_nuisance() + t] = 0;
+    for (int j = 0; j < shapes_; ++j) theta[first_shape() + j] = 0;
     const bool valid = GridSpectra(theta.data(), false);
     assert(valid);
     (void)valid;
@@ -303,7 +307,7 @@ std::vector<double> SpectralResidual::NominalStart() const {
     measured += s.trace().real();
     floor = floor.cwiseMin(s.diagonal().real());
   }
-  std::vector<double> theta(parameters_, 0.0);
+  std::vector<double> theta(parameters_, 0.0);  // a flat force shape
   // The road's inputs make the record's power; the suspension forces start at a
   // thousandth of it.
   const double road_level = std::log(measured / power(0, road));
@@ -314,7 +318,7 @@ std::vector<double> SpectralResidual::NominalStart() const {
   }
   // The noise starts at a third of each channel's lowest density in the band.
   for (int j = 0; j < m; ++j)
-    theta[first_nuisance() + inputs_ + j] = std::log(floor(j) / 3);
+    theta[first_shape() + shapes_ + j] = std::log(floor(j) / 3);
   return theta;
 }
 

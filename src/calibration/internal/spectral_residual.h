@@ -33,6 +33,8 @@ struct SpectralModelOptions {
   // A white force across each suspension is an input too (eq. 12.7), its density a
   // nuisance parameter.
   bool suspension_forces = false;
+  // Their common spectral shape's nodes, Hz (InputModel::force_shape_hz).
+  std::vector<double> force_shape_hz;
 };
 
 // Residuals (16 per frequency for 4 channels): the entries of
@@ -42,7 +44,8 @@ struct SpectralModelOptions {
 // (eq. 11.2), diagonal ones as they are, each pair above the diagonal as sqrt(2) Re and
 // sqrt(2) Im. theta = [ln k / k0 (FL..RR), ln c / c0 (FL..RR), with options.masses
 // ln m / m0, ln Iy / Iy0, ln Ix / Ix0, ln mu / mu0 (FL..RR), then ln of each road
-// input's density, ln of each channel's noise density]; theta_w is the last Reweight.
+// input's density (and of each suspension force's), the forces' shape values, ln of
+// each channel's noise density]; theta_w is the last Reweight.
 // One parameter block: theta.
 class SpectralResidual final : public ceres::CostFunction {
  public:
@@ -84,6 +87,9 @@ class SpectralResidual final : public ceres::CostFunction {
   // first_force() + forces()).
   int forces() const { return input_model_.suspension_forces ? kNumCorners : 0; }
   int first_force() const { return first_nuisance() + inputs_ - forces(); }
+  // The forces' shape values: theta[first_shape() .. first_shape() + shapes()).
+  int shapes() const { return shapes_; }
+  int first_shape() const { return first_nuisance() + inputs_; }
   // `nominal` with the vehicle values of theta.
   Vehicle VehicleAt(const double* theta) const {
     return ApplyParameters(nominal_, free_, theta);
@@ -113,6 +119,7 @@ class SpectralResidual final : public ceres::CostFunction {
   bool aliasing_ = true;
   std::vector<FreeParameter> free_;
   int inputs_ = 0;
+  int shapes_ = 0;
   int parameters_ = 0;
   CrossKernels cross_kernels_;               // of measured_.segment
   std::vector<Eigen::MatrixXcd> whitening_;  // L⁻¹ per frequency

@@ -122,6 +122,25 @@ void AddAdjointInPlace(Eigen::MatrixXcd* d) {
   }
 }
 
+// The weights of the shape's nodes at f: linear in ln f between neighbours, the end
+// node's beyond the ends.
+Eigen::VectorXd ShapeWeights(const std::vector<double>& nodes, double f) {
+  Eigen::VectorXd w = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(nodes.size()));
+  const double af = std::abs(f);
+  if (af <= nodes.front()) {
+    w(0) = 1;
+  } else if (af >= nodes.back()) {
+    w(w.size() - 1) = 1;
+  } else {
+    size_t j = 1;
+    while (nodes[j] < af) ++j;
+    const double t = std::log(af / nodes[j - 1]) / std::log(nodes[j] / nodes[j - 1]);
+    w(j - 1) = 1 - t;
+    w(j) = t;
+  }
+  return w;
+}
+
 }  // namespace
 
 int RoadInputs(const RoadOptions& road, const InputModel& inputs) {
@@ -153,20 +172,33 @@ VehicleSpectrum MakeVehicleSpectrum(const Vehicle& vehicle, const SensorLayout& 
                                     const RoadOptions& road,
                                     const Eigen::VectorXd& input_density,
                                     const Eigen::VectorXd& noise_density,
-                                    const InputModel& inputs, bool masses) {
+                                    const InputModel& inputs, bool masses,
+                                    const Eigen::VectorXd& force_shape) {
   const int count = RoadInputs(road, inputs);
   assert(input_density.size() == count);
   assert(noise_density.size() == layout.size());
+  const int shape_parameters = inputs.ShapeParameters();
+  assert(force_shape.size() == shape_parameters);
   const int correlations = inputs.unknown_correlation ? count * (count - 1) / 2 : 0;
   VehicleSpectrum spectrum;
-  spectrum.nuisance = count + correlations + layout.size();
+  spectrum.nuisance = count + shape_parameters + correlations + layout.size();
   spectrum.parameters =
       kCornerParameters + (masses ? kMassParameters : 0) + spectrum.nuisance;
+  Eigen::VectorXd shape_values = Eigen::VectorXd::Zero(shape_parameters + 1);
+  shape_values.tail(shape_parameters) = force_shape;
   spectrum.model = [m = MakeFrequencyModel(vehicle, layout, road, inputs),
-                    q = input_density, noise = noise_density, count, correlations,
-                    masses](double f, Eigen::MatrixXcd* s,
-                            std::vector<Eigen::MatrixXcd>* derivatives) {
+                    q_flat = input_density, noise = noise_density, count, correlations,
+                    masses, nodes = inputs.force_shape_hz, shape_values,
+                    shape_parameters](double f, Eigen::MatrixXcd* s,
+                                      std::vector<Eigen::MatrixXcd>* derivatives) {
     const Response r = Respond(m, f, derivatives != nullptr, masses);
+    // The forces' densities times the shape at f.
+    Eigen::VectorXd q = q_flat;
+    Eigen::VectorXd weights;
+    if (shape_parameters > 0) {
+      weights = ShapeWeights(nodes, f);
+      q.tail(kNumCorners) *= std::exp(weights.dot(shape_values));
+    }
     const Eigen::MatrixXcd hq = r.h * q.cast<Complex>().asDiagonal();
     *s = hq * r.h.adjoint();
     s->diagonal() += noise.cast<Complex>();
@@ -194,6 +226,13 @@ VehicleSpectrum MakeVehicleSpectrum(const Vehicle& vehicle, const SensorLayout& 
     }
     for (int t = 0; t < count; ++t) {  // log level of input t
       (*derivatives)[p++].noalias() = (q(t) * r.h.col(t)) * r.h.col(t).adjoint();
+    }
+    if (shape_parameters > 0) {
+      // The forces' part of S, once; each shape value scales it by its weight at f.
+      const auto forces = r.h.rightCols(kNumCorners);
+      const Eigen::MatrixXcd force_part =
+          forces * q.tail(kNumCorners).cast<Complex>().asDiagonal() * forces.adjoint();
+      for (int j = 1; j <= shape_parameters; ++j) (*derivatives)[p++] = weights(j) * force_part;
     }
     for (int t = 0; t < count && correlations > 0; ++t) {
       for (int u = t + 1; u < count; ++u) {  // covariance of inputs t and u, scaled

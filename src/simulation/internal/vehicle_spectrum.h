@@ -5,6 +5,7 @@
 #define SUSPCAL_SIMULATION_INTERNAL_VEHICLE_SPECTRUM_H_
 
 #include <Eigen/Core>
+#include <vector>
 
 #include "simulation/internal/whittle.h"
 #include "suspcal/simulation/road.h"
@@ -25,6 +26,16 @@ struct InputModel {
   // of a nonlinear damper's or spring's force that its equivalent linear one leaves
   // (docs/verdict.md eq. 12.7).
   bool suspension_forces = false;
+  // The forces' common spectral shape: their densities times exp(s(f)), s linear in
+  // ln f between these frequencies (Hz, increasing), constant beyond, 0 at the first;
+  // its values at the others are nuisance parameters. Empty: white forces.
+  std::vector<double> force_shape_hz;
+
+  int ShapeParameters() const {
+    return suspension_forces && force_shape_hz.size() > 1
+               ? static_cast<int>(force_shape_hz.size()) - 1
+               : 0;
+  }
 };
 
 // Parameters of the spectrum beyond the per-corner springs and dampers, with `masses`:
@@ -51,7 +62,8 @@ struct VehicleSpectrum {
   SpectralModel model;
   // The parameters, in order: log k FL..RR, log c FL..RR, with `masses` the log of the
   // 7 masses (kMassParameters), then the nuisance ones: the log level of each input,
-  // the inputs' covariances when asked, and the log noise density of each channel.
+  // the forces' shape values, the inputs' covariances when asked, and the log noise
+  // density of each channel.
   int parameters = 0;
   int nuisance = 0;
 };
@@ -63,11 +75,13 @@ Eigen::VectorXd SignalVariance(const Vehicle& vehicle, const SensorLayout& layou
 
 // `input_density`: two-sided density of each input, (m/s)²/Hz (RoadInputs entries);
 // `noise_density`: two-sided density of each channel's white noise, (m/s²)²/Hz.
+// `force_shape`: the shape's values at inputs.force_shape_hz[1..] (ShapeParameters()).
 VehicleSpectrum MakeVehicleSpectrum(const Vehicle& vehicle, const SensorLayout& layout,
                                     const RoadOptions& road,
                                     const Eigen::VectorXd& input_density,
                                     const Eigen::VectorXd& noise_density,
-                                    const InputModel& inputs, bool masses = false);
+                                    const InputModel& inputs, bool masses = false,
+                                    const Eigen::VectorXd& force_shape = {});
 
 }  // namespace suspcal::internal
 
