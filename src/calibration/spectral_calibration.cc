@@ -249,6 +249,7 @@ CalibrationSummary SummaryOf(const Vehicle& nominal, const SensorLayout& layout,
   summary.covariance_scale = std::max(1.0, summary.adequacy.mismatch);
   summary.reweightings = minimum.reweightings;
   summary.record_duration_s = spectrum.samples / spectrum.sample_rate_hz;
+  summary.spectrum_segments = spectrum.segments;
   summary.fitted = residual->VehicleAt(minimum.theta.data());
   summary.layout = layout;
   summary.cost = minimum.cost;

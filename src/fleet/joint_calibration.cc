@@ -441,8 +441,16 @@ JointCalibrationSummary CalibrateJointly(const Vehicle& nominal,
   for (size_t k = 0; k < vehicles.size(); ++k) {
     summary.vehicles.push_back(
         VehicleSummary(nominal, separate[k], vehicles[k], free, calibration));
-    summary.vehicles.back().iterations = summary.iterations;
-    summary.vehicles.back().termination = "joint fleet fit";
+    CalibrationSummary& vehicle = summary.vehicles.back();
+    vehicle.iterations = summary.iterations;
+    vehicle.termination = "joint fleet fit";
+    // The joint fit's own test: its spreads settled (docs/verdict.md §1).
+    vehicle.adequacy.converged = summary.converged;
+    if (!summary.converged) {
+      vehicle.adequacy.findings.push_back(
+          {"not_converged", fmt::format("the joint fit's spreads did not settle in {} rounds",
+                                        summary.rounds)});
+    }
   }
   summary.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

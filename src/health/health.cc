@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "health/internal/verdict.h"
+#include "internal/statistics.h"
 #include "suspcal/error.h"
 #include "suspcal/vehicle/fault.h"
 
@@ -50,6 +51,16 @@ std::string PartsText(const HealthAssessment& a) {
     }
   }
   return out;
+}
+
+// The flag threshold for `significance` normal standard deviations on a record of K
+// Welch segments: the same tail of Student's t with the spectra's 2K / 1.056 degrees of
+// freedom (eq. 12.8), so that a short record's heavier-tailed estimates do not flag
+// more often.
+double FlagThreshold(double significance, const CalibrationSummary& calibration) {
+  if (calibration.spectrum_segments <= 0) return significance;
+  const double tail = 0.5 * std::erfc(significance / std::sqrt(2.0));
+  return internal::UpperStudentQuantile(tail, 2 * calibration.spectrum_segments / 1.056);
 }
 
 }  // namespace
@@ -100,7 +111,7 @@ HealthAssessment AssessHealth(const CalibrationSummary& calibration,
     const CornerParameters& nominal = reference.corner(internal::PartCorner(p));
     references[p].value = internal::IsDamper(p) ? nominal.damper_coefficient
                                                 : nominal.spring_stiffness;
-    references[p].z = options.significance;
+    references[p].z = FlagThreshold(options.significance, calibration);
   }
   return internal::AssessAgainst(calibration, references, options);
 }

@@ -81,4 +81,18 @@ double UpperNormalQuantile(double p) {
   return 0.5 * (lo + hi);
 }
 
+double UpperStudentQuantile(double p, double dof) {
+  // P(T > t) = I_{dof / (dof + t²)}(dof / 2, 1/2) / 2 for t > 0, decreasing in t: bisect.
+  const auto tail = [dof](double t) {
+    return 0.5 * IncompleteBeta(dof / 2, 0.5, dof / (dof + t * t));
+  };
+  double low = 0, high = 1;
+  while (tail(high) > p && high < 1e6) high *= 2;
+  for (int k = 0; k < 100; ++k) {
+    const double mid = 0.5 * (low + high);
+    (tail(mid) > p ? low : high) = mid;
+  }
+  return 0.5 * (low + high);
+}
+
 }  // namespace suspcal::internal

@@ -27,6 +27,10 @@ double IncompleteBeta(double a, double b, double x);
 // z with P(Z > z) = p for a standard normal Z.
 double UpperNormalQuantile(double p);
 
+// t with P(T > t) = p for Student's T of `dof` (> 0, not necessarily whole) degrees of
+// freedom.
+double UpperStudentQuantile(double p, double dof);
+
 // Upper tail of the chi² distribution, P(X >= x) for dof degrees of freedom.
 double ChiSquareUpperTail(double x, int dof);
 

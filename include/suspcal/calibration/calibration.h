@@ -123,8 +123,10 @@ struct CalibrationSummary {
   std::string termination;  // Ceres' termination type and message
   int global_starts = 0;    // distinct starts refined
   int pairing_rounds = 0;
-  // The record's length, s: the spectral fit's (0 when not known, as from modes alone).
+  // The record's length, s, and the Welch segments averaged: the spectral fit's (0 when
+  // not known, as from modes alone).
   double record_duration_s = 0;
+  int spectrum_segments = 0;
   // The spectral fit modelled a force across each suspension beside the road's inputs
   // (eq. 12.7 of docs/verdict.md): the linear model alone missed the record.
   bool suspension_forces = false;
