@@ -23,6 +23,10 @@ void AddMonitorCommand(CLI::App& root);
 
 // Parses --band LOW:HIGH (Hz) into the options; throws Error (bad input) otherwise.
 void ParseBand(const std::string& text, IdentificationOptions* options);
+// "A:B" into *first, *second; bad input naming `flag` and the expected `form`
+// otherwise.
+void ParsePair(const std::string& text, const std::string& flag, const std::string& form,
+               double* first, double* second);
 // "LOW:HIGH" in Hz into *low, *high; bad input naming `flag` otherwise.
 void ParseRange(const std::string& text, const std::string& flag, double* low,
                 double* high);

@@ -89,8 +89,8 @@ void ApplySpeed(double speed, const Vehicle* vehicle, IdentificationOptions* opt
   options->input_delay_s = vehicle->wheelbase() / speed;
 }
 
-void ParseRange(const std::string& text, const std::string& flag, double* low,
-                double* high) {
+void ParsePair(const std::string& text, const std::string& flag, const std::string& form,
+               double* first, double* second) {
   // The whole of each part as a number: "0.5x:20" is refused, not read as 0.5.
   auto whole_number = [](const std::string& part) {
     size_t used = 0;
@@ -101,12 +101,16 @@ void ParseRange(const std::string& text, const std::string& flag, double* low,
   const auto colon = text.find(':');
   try {
     if (colon == std::string::npos) throw std::invalid_argument(text);
-    *low = whole_number(text.substr(0, colon));
-    *high = whole_number(text.substr(colon + 1));
+    *first = whole_number(text.substr(0, colon));
+    *second = whole_number(text.substr(colon + 1));
   } catch (const std::exception&) {
-    ThrowBadInput(fmt::format("{} must be LOW:HIGH in Hz, for example 0.5:20, got '{}'",
-                              flag, text));
+    ThrowBadInput(fmt::format("{} must be {}, got '{}'", flag, form, text));
   }
+}
+
+void ParseRange(const std::string& text, const std::string& flag, double* low,
+                double* high) {
+  ParsePair(text, flag, "LOW:HIGH in Hz, for example 0.5:20", low, high);
 }
 
 void ParseBand(const std::string& text, IdentificationOptions* options) {

@@ -4,7 +4,6 @@
 #include <iostream>
 #include <memory>
 #include <optional>
-#include <stdexcept>
 
 #include "apps/commands.h"
 #include "problems/problem_instance.h"
@@ -31,27 +30,6 @@ struct SimulateArgs {
   std::string problem;
   std::string damper_asymmetry, damper_knee, bump_stop;
 };
-
-// "A:B" into two numbers (nothing for an empty text); bad input naming `flag` and its
-// `form` otherwise.
-void ParsePair(const std::string& text, const std::string& flag, const char* form,
-               double* a, double* b) {
-  if (text.empty()) return;
-  const auto whole_number = [](const std::string& part) {
-    size_t used = 0;
-    const double value = std::stod(part, &used);
-    if (used != part.size()) throw std::invalid_argument(part);
-    return value;
-  };
-  const auto colon = text.find(':');
-  try {
-    if (colon == std::string::npos) throw std::invalid_argument(text);
-    *a = whole_number(text.substr(0, colon));
-    *b = whole_number(text.substr(colon + 1));
-  } catch (const std::exception&) {
-    ThrowBadInput(fmt::format("{} must be {}, got '{}'", flag, form, text));
-  }
-}
 
 // The model's modes of the nominal and of the simulated (faulty) vehicle side by side.
 void PrintTrueModes(const Vehicle& nominal, const Vehicle& simulated,
@@ -86,12 +64,18 @@ void Run(SimulateArgs& args) {
       options.faults.push_back(ParseFault(text));
   }
   SuspensionNonlinearity& shape = options.nonlinearity;
-  ParsePair(args.damper_asymmetry, "--damper-asymmetry", "BOUND:REBOUND",
-            &shape.bound_factor, &shape.rebound_factor);
-  ParsePair(args.damper_knee, "--damper-knee", "VELOCITY:SLOPE", &shape.knee_velocity_m_s,
-            &shape.knee_slope);
-  ParsePair(args.bump_stop, "--bump-stop", "CLEARANCE:FACTOR", &shape.bump_clearance_m,
-            &shape.bump_stop_factor);
+  if (!args.damper_asymmetry.empty()) {
+    ParsePair(args.damper_asymmetry, "--damper-asymmetry", "BOUND:REBOUND",
+              &shape.bound_factor, &shape.rebound_factor);
+  }
+  if (!args.damper_knee.empty()) {
+    ParsePair(args.damper_knee, "--damper-knee", "VELOCITY:SLOPE",
+              &shape.knee_velocity_m_s, &shape.knee_slope);
+  }
+  if (!args.bump_stop.empty()) {
+    ParsePair(args.bump_stop, "--bump-stop", "CLEARANCE:FACTOR", &shape.bump_clearance_m,
+              &shape.bump_stop_factor);
+  }
   const SensorLayout layout = LayoutOrCorners(args.layout, vehicle);
   std::string error;
   if (!options.IsValid(&error)) ThrowBadInput(error);

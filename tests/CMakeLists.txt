@@ -57,12 +57,16 @@ suspcal_add_test(monitor_test
   STUDY Monitor.HealthyRecordsFollowTheirChiSquareDistribution)
 suspcal_add_test(recording_test)
 suspcal_add_test(road_test)
-suspcal_add_test(simulation_test)
+suspcal_add_test(simulation_test LONG Simulation.TheEquivalentLinearValuesFollowTheForceCurves)
 suspcal_add_test(ssi_test)
 suspcal_add_test(vehicle_test)
+# The verdict tests that simulate and calibrate records are long (under the sanitizers
+# they took 33 s of CPU); the hand-made ones are unit tests.
 suspcal_add_test(verdict_test LONG Verdict.ARoadRecordWithoutItsSpeedGetsNoVerdict
   Verdict.PotholesAreLeftOutOfTheFit Verdict.TheSuspensionForcesExplainANonlinearCarAtSpeed
-  Verdict.AHealthyCarIsHealthyAndAWornDamperIsFoundAlone)
+  Verdict.AHealthyCarIsHealthyAndAWornDamperIsFoundAlone
+  Verdict.AVehicleFileWithTheWrongMassGetsNoVerdict Verdict.AShortRecordNamesTheLengthItNeeds
+  Verdict.ChannelsSwappedLeftForRightGetNoVerdict)
 suspcal_add_test(modal_residual_test PRIVATE_CERES)
 suspcal_add_test(spectral_calibration_test PRIVATE_CERES
   LONG SpectralCalibration.ModelsTheWheelbaseDelayAtSpeed

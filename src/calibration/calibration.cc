@@ -476,8 +476,12 @@ std::string CalibrationSummary::Report() const {
         p.name.find("damper_coefficient") != std::string::npos) {
       continue;
     }
-    out += fmt::format("  {:<22} {:>12.5g} ± {:<10.3g} {:+.1f} % against nominal\n",
-                       p.name, p.value, p.std_dev, 100 * (p.value / p.nominal - 1));
+    // A value at a bound or not determined is marked so, with no sigma.
+    const std::string sigma = p.at_bound      ? std::string("(at its bound)")
+                              : !p.determined ? std::string("(not determined)")
+                                              : fmt::format("± {:.3g}", p.std_dev);
+    out += fmt::format("  {:<22} {:>12.5g} {:<18} {:+.1f} % against nominal\n", p.name,
+                       p.value, sigma, 100 * (p.value / p.nominal - 1));
   }
   if (modes.empty()) return out;
   out += fmt::format("  {:<8} {:>8} {:>8} {:>7} {:>7} {:>6} {}\n", "mode", "f [Hz]",

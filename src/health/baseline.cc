@@ -26,14 +26,7 @@ using internal::ValueOf;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 using internal::Median;
-
-// Robust standard deviation: 1.4826 x the median absolute deviation (eq. 8.1), which
-// equals the standard deviation for normal data (Rousseeuw & Croux, JASA 88(424), 1993).
-double RobustStd(const std::vector<double>& v, double centre) {
-  std::vector<double> deviation;
-  for (double x : v) deviation.push_back(std::abs(x - centre));
-  return 1.4826 * Median(deviation);
-}
+using internal::RobustStd;  // eq. 8.1
 
 // Root mean square deviation from `centre` (eq. 8.1b).
 double RmsDeviation(const std::vector<double>& v, double centre) {

@@ -18,6 +18,14 @@ inline double Median(std::vector<double> values) {
   return 0.5 * (values[half] + *std::max_element(values.begin(), values.begin() + half));
 }
 
+// 1.4826 x the median absolute deviation from `centre`: the standard deviation for
+// normal data (Rousseeuw & Croux, JASA 88(424), 1993).
+inline double RobustStd(const std::vector<double>& values, double centre) {
+  std::vector<double> deviation;
+  for (double x : values) deviation.push_back(std::abs(x - centre));
+  return 1.4826 * Median(deviation);
+}
+
 // Regularised upper incomplete gamma function Q(a, x).
 double UpperGamma(double a, double x);
 

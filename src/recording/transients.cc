@@ -12,14 +12,6 @@ namespace {
 
 constexpr int kBlock = 64;  // samples per accumulated block
 
-// 1.4826 x the median absolute deviation from `centre`: the standard deviation for
-// normal data (Rousseeuw & Croux, JASA 88(424), 1993).
-double RobustStd(const std::vector<double>& v, double centre) {
-  std::vector<double> deviation;
-  for (double x : v) deviation.push_back(std::abs(x - centre));
-  return 1.4826 * internal::Median(deviation);
-}
-
 // Joins overlapping or touching ranges of a list sorted by start.
 std::vector<SampleRange> Merge(const std::vector<SampleRange>& sorted) {
   std::vector<SampleRange> out;
@@ -128,7 +120,7 @@ TransientScreen TransientDetector::Finish(double sample_rate_hz,
   std::vector<double> median(channels_), spread(channels_);
   for (int c = 0; c < channels_; ++c) {
     median[c] = internal::Median(level[c]);
-    spread[c] = RobustStd(level[c], median[c]);
+    spread[c] = internal::RobustStd(level[c], median[c]);
   }
   std::int64_t flagged = 0;
   for (std::int64_t w = 0; w < windows; ++w) {

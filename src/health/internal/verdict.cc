@@ -169,10 +169,11 @@ HealthAssessment AssessAgainst(const CalibrationSummary& calibration,
       break;
     }
   }
-  const bool open = std::any_of(out.reasons.begin(), out.reasons.end(), [](auto& r) {
+  // Every reason but an unjudged part's leaves the car's state open: nothing is flagged.
+  const bool blocked = std::any_of(out.reasons.begin(), out.reasons.end(), [](auto& r) {
     return r.reason != "undetermined" && r.reason != "unresolved";
   });
-  if (open) {
+  if (blocked) {
     for (int p = 0; p < kNumParts; ++p) {
       PartIn(out, p).flagged = false;
       PartIn(out, p).severity_percent = 0;
