@@ -156,6 +156,9 @@ void AddSimulateCommand(CLI::App& root) {
   cmd->add_option("--bump-stop", args->bump_stop,
                   "CLEARANCE:FACTOR, a bump stop of FACTOR times the spring's stiffness "
                   "beyond CLEARANCE m of compression (e.g. 0.04:5)");
+  cmd->add_option("--body-flex", o.flex.frequency_hz,
+                  "HZ, a twist mode of the body at this frequency (damping ratio 0.05, "
+                  "modal mass the sprung mass), which the rigid model lacks");
   cmd->add_option("-o,--output", args->output, "recording CSV to write")->required();
   cmd->add_option("--truth", args->truth,
                   "write the true parameters, modes and ride summary as JSON");

@@ -233,6 +233,31 @@ TEST(Simulation, TheEquivalentLinearValuesFollowTheForceCurves) {
   }
 }
 
+// The body's twist mode adds to every sensor the same motion times the sensor's twist
+// weight x y (docs/model.md §10), and leaves the rigid car as it was.
+TEST(Simulation, TheBodyFlexModeIsSeenInTheTwistShape) {
+  const Vehicle v = ReadVehicle("reference_sedan");
+  SimulationOptions o;
+  o.duration_s = 20;
+  o.seed = 2;
+  Collector rigid, flexible;
+  Simulate(v, CornerLayout(v), o, &rigid);
+  o.flex.frequency_hz = 30;
+  Simulate(v, CornerLayout(v), o, &flexible);
+  const double lf = v.cg_to_front_axle, lr = v.cg_to_rear_axle;
+  double largest = 0, fl = 0;
+  for (size_t k = 0; k < rigid.samples.size(); ++k) {
+    const Eigen::VectorXd d = flexible.samples[k] - rigid.samples[k];  // FL FR RL RR
+    largest = std::max(largest, std::abs(d(0)));
+    fl += d(0) * d(0);
+    EXPECT_NEAR(d(1), -d(0), 1e-9 + 1e-9 * std::abs(d(0)));
+    EXPECT_NEAR(d(2), -lr / lf * d(0), 1e-9 + 1e-6 * std::abs(d(0)));
+    EXPECT_NEAR(d(3), lr / lf * d(0), 1e-9 + 1e-6 * std::abs(d(0)));
+  }
+  EXPECT_GT(std::sqrt(fl / rigid.samples.size()), 1e-3 * Rms(rigid.samples, 0));
+  EXPECT_GT(largest, 0);
+}
+
 TEST(Recording, CsvIsWrittenWholeOrNotAtAll) {
   const std::string path = ::testing::TempDir() + "/suspcal_recording_test.csv";
   std::remove(path.c_str());

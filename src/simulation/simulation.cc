@@ -15,6 +15,8 @@
 namespace suspcal {
 namespace {
 
+constexpr double kPi = 3.14159265358979323846;
+
 // Rows of the ride-figure output matrix (eq. 7.3), after the sensor rows.
 constexpr int kCgRow = 0;
 constexpr int kCgWeightedRow = 1;
@@ -67,13 +69,47 @@ LiftedModel BuildLiftedModel(const Vehicle& vehicle, const SensorLayout& layout,
   extended.b.setZero(nc + nw, kNumCorners);
   extended.b.topRows(nc) = car.b;
 
+  // The body's twist mode: two more states [φ, φ'], φ'' = −ω² φ − 2ζω φ' + Σ s_i F_i /
+  // m_f with F_i = −(k_i g_iᵀ q + c_i g_iᵀ q') the suspension forces on the body.
+  const BodyFlex& flex = options.flex;
+  const int nf = flex.frequency_hz > 0 ? 2 : 0;
+  const auto twist = [&](const BodyPoint& p) {
+    double mean = 0;
+    for (Corner c : kAllCorners) {
+      const BodyPoint w = vehicle.CornerPosition(c);
+      mean += std::abs(w.x * w.y) / kNumCorners;
+    }
+    return p.x * p.y / mean;
+  };
+  const double flex_mass = flex.mass_fraction * vehicle.sprung_mass;
+  Eigen::RowVectorXd flex_row = Eigen::RowVectorXd::Zero(nc + nw + nf);  // φ'' in x
+  if (nf > 0) {
+    const double w = 2 * kPi * flex.frequency_hz;
+    for (Corner c : kAllCorners) {
+      const auto g = SuspensionDeflectionVector(vehicle, c);
+      const double s = twist(vehicle.CornerPosition(c)) / flex_mass;
+      flex_row.head(n) -= s * vehicle.corner(c).spring_stiffness * g.transpose();
+      flex_row.segment(n, n) -= s * vehicle.corner(c).damper_coefficient * g.transpose();
+    }
+    flex_row(nc + nw) = -w * w;
+    flex_row(nc + nw + 1) = -2 * flex.damping_ratio * w;
+    extended.a.conservativeResize(nc + nw + nf, nc + nw + nf);
+    extended.a.rightCols(nf).setZero();
+    extended.a.bottomRows(nf).setZero();
+    extended.a(nc + nw, nc + nw + 1) = 1;
+    extended.a.row(nc + nw + 1) = flex_row;
+    extended.b.conservativeResize(nc + nw + nf, kNumCorners);
+    extended.b.bottomRows(nf).setZero();
+  }
+  const int ns = nc + nw + nf;
+
   LiftedModel lifted;
   lifted.substeps = std::max(
       1, static_cast<int>(std::ceil(options.min_input_rate_hz / options.sample_rate_hz)));
   const int m = lifted.substeps;
   const DiscreteModel step = Discretize(extended, 1.0 / (options.sample_rate_hz * m));
-  lifted.input.resize(nc + nw, kNumCorners * m);
-  Eigen::MatrixXd power = Eigen::MatrixXd::Identity(nc + nw, nc + nw);
+  lifted.input.resize(ns, kNumCorners * m);
+  Eigen::MatrixXd power = Eigen::MatrixXd::Identity(ns, ns);
   for (int j = m - 1; j >= 0; --j) {  // the input of sub-step j sees Ad^(m-1-j)
     lifted.input.middleCols(kNumCorners * j, kNumCorners) = power * step.bd;
     power = step.ad * power;
@@ -94,13 +130,19 @@ LiftedModel BuildLiftedModel(const Vehicle& vehicle, const SensorLayout& layout,
     lifted.damper[Index(c)] = vehicle.corner(c).damper_coefficient;
   }
   const Eigen::RowVectorXd cg_force = BodyPointRow({0.0, 0.0}) * force_to_acceleration;
-  lifted.e.setZero(nc + nw, kNumCorners);
+  // A departure d_i adds to the force on the body, so to the twist's drive.
+  Eigen::RowVectorXd twist_force = Eigen::RowVectorXd::Zero(kNumCorners);
+  for (Corner c : kAllCorners)
+    twist_force(Index(c)) = twist(vehicle.CornerPosition(c)) / flex_mass;
+  lifted.e.setZero(ns, kNumCorners);
   lifted.e.middleRows(n, n) = force_to_acceleration;
-  lifted.e.bottomRows(nw) = wk.b * cg_force;
+  lifted.e.middleRows(nc, nw) = wk.b * cg_force;
+  if (nf > 0) lifted.e.row(nc + nw + 1) = twist_force;
   lifted.sensors_d.resize(layout.size(), kNumCorners);
   for (int s = 0; s < layout.size(); ++s) {
     lifted.sensors_d.row(s) =
         BodyPointRow(layout.sensors[s].position) * force_to_acceleration;
+    if (nf > 0) lifted.sensors_d.row(s) += twist(layout.sensors[s].position) * twist_force;
   }
   lifted.ride_d.setZero(kNumRideRows, kNumCorners);
   lifted.ride_d.row(kCgRow) = cg_force;
@@ -109,9 +151,11 @@ LiftedModel BuildLiftedModel(const Vehicle& vehicle, const SensorLayout& layout,
     lifted.ride_d.row(CornerAccelerationRow(c)) =
         BodyPointRow(vehicle.CornerPosition(c)) * force_to_acceleration;
   }
-  lifted.sensors.setZero(layout.size(), nc + nw);
+  lifted.sensors.setZero(layout.size(), ns);
   lifted.sensors.leftCols(nc) = car.c;
-  lifted.ride.setZero(kNumRideRows, nc + nw);
+  for (int s = 0; s < layout.size() && nf > 0; ++s)
+    lifted.sensors.row(s) += twist(layout.sensors[s].position) * flex_row;
+  lifted.ride.setZero(kNumRideRows, ns);
   lifted.ride.block(kCgRow, 0, 1, nc) = cg;
   lifted.ride.block(kCgWeightedRow, 0, 1, nc) = wk.d * cg;
   lifted.ride.block(kCgWeightedRow, nc, 1, nw) = wk.c;
@@ -294,6 +338,20 @@ SimulationSummary Run(const LiftedModel& model, const Vehicle& vehicle,
 
 }  // namespace
 
+bool BodyFlex::IsValid(std::string* error) const {
+  if ((frequency_hz == 0 || (frequency_hz > 0 && frequency_hz <= 1000)) &&
+      damping_ratio > 0 && damping_ratio < 1 && mass_fraction > 0 && mass_fraction <= 1) {
+    return true;
+  }
+  if (error != nullptr) {
+    *error = fmt::format(
+        "body flex: frequency must be 0 or in (0, 1000] Hz, damping ratio in (0, 1) and "
+        "mass fraction in (0, 1]; got {:g} Hz, {:g}, {:g}",
+        frequency_hz, damping_ratio, mass_fraction);
+  }
+  return false;
+}
+
 bool SuspensionNonlinearity::IsLinear() const {
   return rebound_factor == 1 && bound_factor == 1 &&
          (knee_velocity_m_s == 0 || knee_slope == 1) && progression == 0 &&
@@ -377,7 +435,7 @@ bool SimulationOptions::IsValid(std::string* error) const {
   }
   std::string road_error;
   if (!road.IsValid(&road_error)) return fail("road: " + road_error);
-  return nonlinearity.IsValid(error);
+  return nonlinearity.IsValid(error) && flex.IsValid(error);
 }
 
 SimulationSummary Simulate(const Vehicle& vehicle, const SensorLayout& layout,
@@ -472,6 +530,9 @@ std::string TruthJson(const Vehicle& nominal, const SensorLayout& layout,
                          {"progression", n.progression},
                          {"bump_clearance_m", n.bump_clearance_m},
                          {"bump_stop_factor", n.bump_stop_factor}};
+  doc["body_flex"] = {{"frequency_hz", options.flex.frequency_hz},
+                      {"damping_ratio", options.flex.damping_ratio},
+                      {"mass_fraction", options.flex.mass_fraction}};
   for (Corner c : kAllCorners) {
     doc["equivalent_linear"][CornerName(c)] = {
         {"spring_stiffness", summary.equivalent_spring_stiffness[Index(c)]},

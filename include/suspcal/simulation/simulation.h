@@ -44,6 +44,18 @@ struct SuspensionNonlinearity {
   double DamperForce(double c, double v) const;
 };
 
+// A twist mode of the body above the ride band, which the rigid 7-DOF model lacks
+// (docs/model.md §10): its shape at a body point (x, y) is x y / mean |x_i y_i| over the
+// wheels, it is driven by the suspension forces' twist and seen by every sensor, and it
+// does not act back on the suspensions (one-way, stated).
+struct BodyFlex {
+  double frequency_hz = 0;  // 0: a rigid body
+  double damping_ratio = 0.05;
+  double mass_fraction = 1.0;  // its modal mass over the sprung mass
+
+  bool IsValid(std::string* error) const;
+};
+
 struct SimulationOptions {
   // Length of the recording, s (> 0).
   double duration_s = 600;
@@ -66,6 +78,7 @@ struct SimulationOptions {
   // Linear by default: the exact discretisation. Otherwise the forces are integrated by
   // fourth-order Runge-Kutta over the input sub-steps.
   SuspensionNonlinearity nonlinearity;
+  BodyFlex flex;
 
   bool IsValid(std::string* error) const;
 };
