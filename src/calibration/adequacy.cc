@@ -8,6 +8,7 @@
 
 #include "calibration/internal/adequacy_tests.h"
 #include "internal/statistics.h"
+#include "suspcal/vehicle/fault.h"
 
 namespace suspcal {
 namespace {
@@ -24,11 +25,6 @@ constexpr double kDecibelsPerLogUnit = 4.3429448190325175;  // 10 / ln 10
 // squares' variance, with Wishart's excess kurtosis 6 / ν for ν = 2K / 1.056 (eq. 12.1).
 double MismatchStd(double reals, double segments) {
   return std::sqrt(kSquaredResidualVariance * (1 + 3.17 / segments) / reals);
-}
-
-bool IsCornerValue(const std::string& name) {
-  return name.find("spring_stiffness") != std::string::npos ||
-         name.find("damper_coefficient") != std::string::npos;
 }
 
 std::string BandText(double low_hz, double high_hz) {
@@ -175,7 +171,7 @@ void AddValueFindings(CalibrationSummary* summary) {
                            summary->termination)});
   }
   for (const ParameterEstimate& p : summary->parameters) {
-    if (!p.at_bound || (p.at_lower_bound && IsCornerValue(p.name))) continue;
+    if (!p.at_bound || (p.at_lower_bound && IsCornerPartName(p.name))) continue;
     adequacy.findings.push_back(
         {"at_bound", fmt::format("{} is pinned to its {} bound ({:+.0f} % against the "
                                  "vehicle file)",

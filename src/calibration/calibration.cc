@@ -15,6 +15,7 @@
 #include "calibration/internal/estimates.h"
 #include "calibration/internal/modal_residual.h"
 #include "suspcal/error.h"
+#include "suspcal/vehicle/fault.h"
 #include "suspcal/vehicle/mode_pairing.h"
 
 namespace suspcal {
@@ -472,10 +473,7 @@ std::string CalibrationSummary::Report() const {
                 std::sqrt(covariance_scale), termination);
   // Values beyond the corners' springs and dampers (tyres, inertias, the body's mass).
   for (const ParameterEstimate& p : parameters) {
-    if (p.name.find("spring_stiffness") != std::string::npos ||
-        p.name.find("damper_coefficient") != std::string::npos) {
-      continue;
-    }
+    if (IsCornerPartName(p.name)) continue;
     // A value at a bound or not determined is marked so, with no sigma.
     const std::string sigma = p.at_bound      ? std::string("(at its bound)")
                               : !p.determined ? std::string("(not determined)")

@@ -16,6 +16,14 @@ std::string ParameterName(Corner corner, Part part) {
          (part == Part::kDamper ? ".damper_coefficient" : ".spring_stiffness");
 }
 
+bool IsCornerPartName(const std::string& name) {
+  for (Corner c : kAllCorners) {
+    for (Part part : {Part::kDamper, Part::kSpring})
+      if (name == ParameterName(c, part)) return true;
+  }
+  return false;
+}
+
 Fault ParseFault(const std::string& text) {
   const auto first = text.find(':');
   const auto second = first == std::string::npos ? first : text.find(':', first + 1);

@@ -17,6 +17,8 @@ const char* PartName(Part part);
 // The calibration's name of a corner part's value: "FL.damper_coefficient",
 // "RR.spring_stiffness", ...
 std::string ParameterName(Corner corner, Part part);
+// Whether `name` is one of those (a corner's spring or damper, not a mass or a tyre).
+bool IsCornerPartName(const std::string& name);
 
 // A part of one corner that has lost a fraction of its coefficient:
 // coefficient = nominal * (1 - reduction).

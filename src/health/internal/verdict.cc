@@ -155,7 +155,7 @@ HealthAssessment AssessAgainst(const CalibrationSummary& calibration,
   } else {
     for (int p = 0; p < kNumParts; ++p) {
       const PartHealth& h = PartIn(out, p);
-      if (!h.determined || h.unresolved || h.above_reference)
+      if (!h.judged())  // at an upper bound it is already an adequacy finding
         out.reasons.push_back(
             UnjudgedFinding(h, references[p], calibration, options, p));
     }
