@@ -5,12 +5,13 @@
 // bounds. Prints Markdown tables.
 // Usage: verdict_study [seeds=50 [DURATION_S=600]] [fault=CORNER:PART:REDUCTION]
 //        verdict_study short [seeds=40]   (healthy records of 60, 120 and 300 s)
-//        verdict_study nonlinear [cars=40] [offset]
+//        verdict_study nonlinear [cars=40] [offset|linear]
 //          cars that are not the model (RealisticCar below; with `offset`, sensors
 //          0.15 m inboard of and 0.1 m nearer the middle than the layout says), judged
 //          against the vehicle file a healthy reference car's 40-minute calibration on
 //          the same test writes (`calibrate --write-vehicle`): `cars` healthy cars and
-//          `cars` with a 25 % damper loss, at each corner in turn.
+//          `cars` with a 25 % damper loss, at each corner in turn; with `linear`, the
+//          spectral fit never adds the suspension forces (eq. 12.7 of docs/verdict.md).
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -96,6 +97,9 @@ struct Calibrated {
   CalibrationSummary calibration;
   SimulationSummary simulated;
 };
+// The spectral fit's options of every run (`linear`: without the suspension forces).
+SpectralCalibrationOptions spectral_options;
+
 Calibrated CalibrateCase(const Case& c, std::uint64_t seed) {
   const Vehicle shipped = ReadVehicle(c.vehicle);
   const Vehicle& file = c.reference ? *c.reference : shipped;
@@ -117,7 +121,7 @@ Calibrated CalibrateCase(const Case& c, std::uint64_t seed) {
   if (simulation.road.speed_m_s > 0)
     identification.input_delay_s = InputDelay(simulation.road, file.wheelbase());
   const IdentificationResult id = IdentifyData(y, info, identification);
-  const SpectralCalibrationOptions spectral;
+  const SpectralCalibrationOptions& spectral = spectral_options;
   out.calibration = CalibrateModalThenSpectral(
       file, layout, id.modes, RecordSpectrum(y, simulation.sample_rate_hz, spectral),
       simulation.road, CalibrationOptions(), spectral);
@@ -329,6 +333,8 @@ int main(int argc, char** argv) {
   if (argc > 1 && std::string(argv[1]) == "nonlinear") {
     const int cars = argc > 2 ? std::atoi(argv[2]) : 40;
     const bool offset = argc > 3 && std::string(argv[3]) == "offset";
+    if (argc > 3 && std::string(argv[3]) == "linear")
+      spectral_options.suspension_forces = MassFit::kKnown;
     NonlinearStudy(cars, offset);
     return 0;
   }
