@@ -64,10 +64,19 @@ suspcal_add_stage(vehicle SOURCES
 suspcal_add_stage(recording DEPENDS vehicle SOURCES
   src/recording/correlation.cc
   src/recording/preprocessing.cc
+  src/recording/mat_recording.cc
   src/recording/recording.cc
+  src/recording/recording_info.cc
   src/recording/recording_reader.cc
   src/recording/spectrum.cc
-  src/recording/transients.cc)
+  src/recording/transients.cc
+  src/recording/internal/columns.cc
+  src/recording/internal/csv_source.cc
+  src/recording/internal/resampler.cc)
+# MATLAB files through libmatio (v7.3 through its HDF5 support).
+find_library(SUSPCAL_MATIO_LIBRARY matio REQUIRED)
+find_path(SUSPCAL_MATIO_INCLUDE matio.h REQUIRED)
+target_include_directories(suspcal_recording SYSTEM PRIVATE ${SUSPCAL_MATIO_INCLUDE})
 suspcal_add_stage(simulation DEPENDS recording SOURCES
   src/simulation/comfort.cc
   src/simulation/road.cc
@@ -128,7 +137,7 @@ target_include_directories(suspcal
 target_link_libraries(suspcal
   PUBLIC Eigen3::Eigen
   PRIVATE Ceres::ceres ${NLOPT_LIBRARIES} nlohmann_json::nlohmann_json fmt::fmt
-          Threads::Threads)
+          ${SUSPCAL_MATIO_LIBRARY} Threads::Threads)
 set_target_properties(suspcal PROPERTIES POSITION_INDEPENDENT_CODE ON LINKER_LANGUAGE CXX)
 
 # The named calibration problems above the library: the problem instances (compiled in,

@@ -78,7 +78,7 @@ void Run(CalibrateArgs& args) {
     std::cout << result.identified.Report() << "\n";
   }
   if (!result.note.empty()) std::cout << result.note << "\n";
-  std::cout << result.identified.recording.transients.Report();
+  std::cout << result.identified.recording.Report();
   const CalibrationSummary& calibration = result.summary;
   const HealthAssessment health =
       baseline ? AssessHealthAgainstBaseline(calibration, *baseline, args.health)

@@ -41,7 +41,7 @@ void Run(IdentifyArgs& args) {
   SensorLayout layout;
   if (!args.layout.empty()) {
     layout = ReadLayout(args.layout);
-    options.recording.channels = layout.names();
+    options.recording.channels = ChannelSpecs(layout);
   }
   // Load the vehicle before the long work so that a bad file fails at once.
   Vehicle vehicle;
@@ -54,7 +54,7 @@ void Run(IdentifyArgs& args) {
     options.model = IdentificationOptions::Model{vehicle, layout};
   IdentificationResult result = IdentifyRecording(args.recording, options);
   if (!args.vehicle.empty()) LabelModes(vehicle, layout, &result);
-  std::cout << result.recording.transients.Report() << result.Report();
+  std::cout << result.recording.Report() << result.Report();
   if (!args.output.empty()) {
     WriteIdentification(args.output, result);
     std::cout << "wrote " << args.output << "\n";

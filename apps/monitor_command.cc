@@ -179,7 +179,7 @@ void PrintJoint(const MonitorArgs& args, const MonitorSummary& summary) {
 void Run(MonitorArgs& args, const CLI::App& cmd) {
   args.options = OptionsOf(args, cmd);
   if (!args.layout.empty())
-    args.options.recording.channels = ReadLayout(args.layout).names();
+    args.options.recording.channels = ChannelSpecs(ReadLayout(args.layout));
   std::string error;
   if (!args.options.IsValid(&error)) ThrowBadInput(error);
   const LocationTest test = LocationTestOf(args.location_test);

@@ -84,8 +84,9 @@ TEST(Recording, RefusesEachBadInputByName) {
                 "column 5 (RR): inf is not a finite");
   ExpectRefused("duplicate.csv", "time,FL,FR,FL,RR\n0,1,2,3,4\n", "FL appears twice");
   ExpectRefused("missing.csv", "time,FL,FR,RL\n0,1,2,3\n", "no channel RR");
-  ExpectRefused("jitter.csv", Valid(5) + "0.0700,1,2,3,4\n", ":8: time step");
-  ExpectRefused("backwards.csv", Valid(5) + "0.01,1,2,3,4\n", "time step");
+  ExpectRefused("gap.csv", Valid(5) + "0.0700,1,2,3,4\n",
+                ":8: a gap of 0.03 s in the time column");
+  ExpectRefused("backwards.csv", Valid(5) + "0.01,1,2,3,4\n", ":8: time step");
   ExpectRefused("notime.csv", "FL,FR,RL,RR\n1,2,3,4\n2,3,4,5\n",
                 "give the sampling rate");
   RecordingOptions fs;

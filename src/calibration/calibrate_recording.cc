@@ -13,14 +13,14 @@ namespace {
 
 // The record's cross-spectrum, streamed from the file in the order of `channels`.
 CrossSpectrum FileSpectrum(const std::string& path, const RecordingOptions& recording,
-                           const std::vector<std::string>& channels,
+                           const std::vector<ChannelSpec>& channels,
                            const SpectralCalibrationOptions& spectral) {
   RecordingOptions reading = recording;
   reading.channels = channels;
   const RecordingInfo info = ScanRecording(path, reading);
   CrossSpectrumEstimator estimator = SpectrumEstimatorFor(
       static_cast<int>(info.channels.size()), info.sample_rate_hz, spectral);
-  estimator.Exclude(info.transients.excluded);
+  estimator.Exclude(info.excluded());
   StreamRecording(
       info, kStreamChunkSamples,
       [&](const Eigen::Ref<const Eigen::MatrixXd>& chunk) { estimator.Consume(chunk); });
@@ -30,10 +30,10 @@ CrossSpectrum FileSpectrum(const std::string& path, const RecordingOptions& reco
         "half-overlapping segments of {} s; use a longer recording, a shorter "
         "--segment or --fit modal",
         path, info.samples,
-        info.transients.excluded.empty()
+        info.excluded().empty()
             ? ""
-            : fmt::format(" (less {} left out as transients)",
-                          info.transients.excluded_samples()),
+            : fmt::format(" (less {} left out as gaps and transients)",
+                          info.samples - info.used_samples()),
         spectral.segment_s));
   }
   return estimator.Result();
@@ -113,7 +113,7 @@ RecordingCalibration CalibrateRecording(const std::string& path, const Vehicle& 
     options.identification.ssi.shape_jackknife_groups =
         SsiOptions().shape_jackknife_groups;
   }
-  options.identification.recording.channels = layout.names();
+  options.identification.recording.channels = ChannelSpecs(layout);
   RecordingCalibration out;
   out.identified = IdentifyRecording(path, options.identification);
   const SensorLayout ordered = LayoutInChannelOrder(layout, out.identified.recording);
@@ -122,7 +122,7 @@ RecordingCalibration CalibrateRecording(const std::string& path, const Vehicle& 
           ? CalibrateModalThenSpectral(
                 vehicle, ordered, out.identified.modes,
                 FileSpectrum(path, options.identification.recording,
-                             out.identified.recording.channels, options.spectral),
+                             out.identified.recording.specs, options.spectral),
                 RoadOf(options, vehicle), options.calibration, options.spectral,
                 &out.note)
           : Calibrate(vehicle, ordered, out.identified.modes, options.calibration);

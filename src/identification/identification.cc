@@ -177,7 +177,7 @@ IdentificationResult Identify(
                                                      hops->band_low_hz, *hops));
   }
   for (auto* estimator : {&spectrum, &hop_spectrum}) {
-    if (*estimator) (*estimator)->Exclude(info.transients.excluded);
+    if (*estimator) (*estimator)->Exclude(info.excluded());
   }
   stream([&](const Eigen::Ref<const Eigen::MatrixXd>& chunk) {
     for (BandPipeline& p : pipelines) p.Add(chunk);
@@ -343,10 +343,10 @@ IdentificationResult IdentifyData(const Eigen::Ref<const Eigen::MatrixXd>& data,
                                   const RecordingInfo& info,
                                   const IdentificationOptions& options) {
   CheckOptions(options);
-  if (!info.transients.excluded.empty()) {
-    // As StreamRecording does: the transients set to zero.
+  if (!info.excluded().empty()) {
+    // As StreamRecording does: the gaps and transients set to zero.
     Eigen::MatrixXd gated = data;
-    for (const SampleRange& r : info.transients.excluded)
+    for (const SampleRange& r : info.excluded())
       gated.middleCols(r.first, r.end - r.first).setZero();
     return Identify(info, options, [&](const auto& consume) {
       StreamMatrix(gated, kStreamChunkSamples, consume);

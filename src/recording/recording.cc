@@ -12,11 +12,12 @@ namespace {
 
 constexpr size_t kFlushBytes = 1 << 20;
 constexpr int kSignificantDigits = 9;
+constexpr int kTimeDigits = 15;  // integer µs stamps of a day's record stay exact
 
-void AppendNumber(double value, std::string* out) {
+void AppendNumber(double value, std::string* out, int digits = kSignificantDigits) {
   char buffer[32];
   const auto result = std::to_chars(buffer, buffer + sizeof(buffer), value,
-                                    std::chars_format::general, kSignificantDigits);
+                                    std::chars_format::general, digits);
   assert(result.ec == std::errc());
   out->append(buffer, result.ptr);
 }
@@ -33,11 +34,12 @@ class CsvRecordingWriter::Impl {
 
 CsvRecordingWriter::CsvRecordingWriter(const std::string& path,
                                        const std::vector<std::string>& channels,
-                                       const std::vector<std::string>& comments)
+                                       const std::vector<std::string>& comments,
+                                       const std::string& time_column)
     : impl_(std::make_unique<Impl>(path)) {
   impl_->channels = channels.size();
   for (const std::string& comment : comments) impl_->buffer += "# " + comment + "\n";
-  impl_->buffer += "time";
+  impl_->buffer += time_column;
   for (const std::string& channel : channels) impl_->buffer += "," + channel;
   impl_->buffer += "\n";
 }
@@ -48,7 +50,7 @@ void CsvRecordingWriter::Consume(double time,
                                  const Eigen::Ref<const Eigen::VectorXd>& accelerations) {
   assert(static_cast<size_t>(accelerations.size()) == impl_->channels);
   std::string& out = impl_->buffer;
-  AppendNumber(time, &out);
+  AppendNumber(time, &out, kTimeDigits);
   for (Eigen::Index i = 0; i < accelerations.size(); ++i) {
     out += ',';
     AppendNumber(accelerations(i), &out);

@@ -1,163 +1,88 @@
-// Reading CSV recordings (docs/identification.md §1): two passes, bounded memory.
+// Reading recordings (docs/identification.md §1, docs/model.md §8): a pass over the
+// clock, a pass over the uniform record for its statistics, then the streaming pass;
+// memory is bounded by the chunk size and one stamp per row.
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <charconv>
 #include <cmath>
-#include <fstream>
 #include <set>
 
+#include "internal/statistics.h"
+#include "recording/internal/resampler.h"
+#include "recording/internal/row_source.h"
 #include "suspcal/error.h"
 #include "suspcal/recording/recording.h"
 
 namespace suspcal {
 namespace {
 
-std::string_view Trim(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) {
-    s.remove_suffix(1);
-  }
-  return s;
+using internal::ClockPlan;
+using internal::Resampler;
+using internal::RowSource;
+
+std::vector<std::string> Names(const std::vector<ChannelSpec>& specs) {
+  std::vector<std::string> names;
+  for (const ChannelSpec& s : specs) names.push_back(s.name);
+  if (names.empty()) names = {"FL", "FR", "RL", "RR"};
+  return names;
 }
 
-std::vector<std::string_view> SplitFields(std::string_view line) {
-  std::vector<std::string_view> fields;
-  size_t start = 0;
-  while (true) {
-    const size_t comma = line.find(',', start);
-    fields.push_back(Trim(line.substr(start, comma - start)));
-    if (comma == std::string_view::npos) return fields;
-    start = comma + 1;
+// The channels with their units resolved against the header and the options, and the
+// factors from the file's numbers to SI.
+std::vector<ChannelSpec> ResolveUnits(const RowSource& source, const std::string& path,
+                                      const RecordingOptions& options,
+                                      Eigen::VectorXd* factors) {
+  const std::vector<std::string> names = Names(options.channels);
+  std::vector<ChannelSpec> specs;
+  factors->resize(static_cast<Eigen::Index>(names.size()));
+  for (size_t c = 0; c < names.size(); ++c) {
+    ChannelSpec spec = c < options.channels.size() ? options.channels[c] : names[c];
+    const std::string& header = source.columns().header_units[c];
+    const std::string given = !spec.unit.empty() ? spec.unit : options.units;
+    double header_factor = 0, given_factor = 0;
+    if (!header.empty() && !internal::UnitFactor(spec.quantity, header, &header_factor)) {
+      ThrowBadInput(fmt::format("{}: channel {} is in {} by the header: it must be in {}",
+                                path, spec.name, header,
+                                internal::KnownUnits(spec.quantity)));
+    }
+    if (!given.empty() && !internal::UnitFactor(spec.quantity, given, &given_factor)) {
+      ThrowBadInput(fmt::format("{}: channel {}: unknown unit {} (known: {})", path,
+                                spec.name, given, internal::KnownUnits(spec.quantity)));
+    }
+    if (!header.empty() && !given.empty() && header_factor != given_factor) {
+      ThrowBadInput(fmt::format("{}: channel {} is given in {}, but its header says {}",
+                                path, spec.name, given, header));
+    }
+    spec.unit = !given.empty() ? given : !header.empty() ? header : "m/s2";
+    double factor = 1;
+    internal::UnitFactor(spec.quantity, spec.unit, &factor);
+    (*factors)(static_cast<Eigen::Index>(c)) = spec.sign * spec.scale * factor;
+    specs.push_back(spec);
   }
+  return specs;
 }
 
-std::vector<std::string> DefaultChannels() { return {"FL", "FR", "RL", "RR"}; }
-
-// Reads the rows of one recording file: comments skipped, header mapped to the wanted
-// channels, every cell checked.
-class CsvRows {
- public:
-  CsvRows(const std::string& path, const std::vector<std::string>& wanted) : path_(path) {
-    in_.open(path, std::ios::binary);
-    if (!in_) ThrowBadInput(fmt::format("cannot open recording {}", path));
-    ReadHeader(wanted.empty() ? DefaultChannels() : wanted);
+TimeUnit ResolveTimeUnit(const RowSource& source, const std::string& path,
+                         const RecordingOptions& options) {
+  const TimeUnit header = source.columns().header_time_unit;
+  if (options.time_unit != TimeUnit::kFromHeader && header != TimeUnit::kFromHeader &&
+      options.time_unit != header) {
+    ThrowBadInput(fmt::format("{}: --time-unit {} contradicts the time column's unit {}",
+                              path, TimeUnitName(options.time_unit), TimeUnitName(header)));
   }
+  if (options.time_unit != TimeUnit::kFromHeader) return options.time_unit;
+  return header == TimeUnit::kFromHeader ? TimeUnit::kSeconds : header;
+}
 
-  bool has_time() const { return time_column_ >= 0; }
-  const std::vector<std::string>& channels() const { return channels_; }
-  long line() const { return line_number_; }
-
-  // Reads the next sample; false at the end of the file.
-  bool Next(double* time, Eigen::Ref<Eigen::VectorXd> values) {
-    while (std::getline(in_, line_)) {
-      ++line_number_;
-      const std::string_view text = Trim(line_);
-      if (text.empty() || text.front() == '#') continue;
-      fields_ = SplitFields(text);
-      if (fields_.size() != columns_) {
-        ThrowBadInput(
-            fmt::format("{}:{}: expected {} comma-separated fields as in the "
-                        "header, got {}",
-                        path_, line_number_, columns_, fields_.size()));
-      }
-      if (has_time()) *time = Cell(time_column_, "time");
-      for (size_t c = 0; c < channel_columns_.size(); ++c) {
-        values(c) = Cell(channel_columns_[c], channels_[c]);
-      }
-      return true;
-    }
-    return false;
-  }
-
- private:
-  void ReadHeader(const std::vector<std::string>& wanted) {
-    std::string_view text;
-    bool found = false;
-    while (!found && std::getline(in_, line_)) {
-      ++line_number_;
-      text = Trim(line_);
-      found = !text.empty() && text.front() != '#';
-    }
-    if (!found) {
-      ThrowBadInput(fmt::format("{}: empty recording: no header line", path_));
-    }
-    const std::vector<std::string_view> names = SplitFields(text);
-    columns_ = names.size();
-    std::set<std::string_view> seen;
-    for (size_t c = 0; c < names.size(); ++c) {
-      if (names[c].empty()) {
-        ThrowBadInput(fmt::format("{}:{}: column {} of the header has no name", path_,
-                                  line_number_, c + 1));
-      }
-      double number;
-      if (std::from_chars(names[c].data(), names[c].data() + names[c].size(), number)
-              .ec == std::errc()) {
-        ThrowBadInput(
-            fmt::format("{}:{}: expected a header (time,FL,FR,RL,RR), got a "
-                        "number in column {}",
-                        path_, line_number_, c + 1));
-      }
-      if (!seen.insert(names[c]).second) {
-        ThrowBadInput(fmt::format("{}:{}: channel name {} appears twice in the header",
-                                  path_, line_number_, names[c]));
-      }
-      if (names[c] == "time") time_column_ = static_cast<int>(c);
-    }
-    for (const std::string& channel : wanted) {
-      const auto at = std::find(names.begin(), names.end(), channel);
-      if (at == names.end()) {
-        ThrowBadInput(
-            fmt::format("{}:{}: no channel {} in the header (have: {}); use "
-                        "--layout to name other channels",
-                        path_, line_number_, channel, text));
-      }
-      channel_columns_.push_back(static_cast<int>(at - names.begin()));
-      channels_.push_back(channel);
-    }
-  }
-
-  double Cell(int column, const std::string& name) const {
-    const std::string_view cell = fields_[column];
-    double value = 0;
-    const auto [end, ec] = std::from_chars(cell.data(), cell.data() + cell.size(), value);
-    if (cell.empty() || ec != std::errc() || end != cell.data() + cell.size()) {
-      ThrowBadInput(fmt::format("{}:{}: column {} ({}): '{}' is not a number", path_,
-                                line_number_, column + 1, name, cell));
-    }
-    if (!std::isfinite(value)) {
-      ThrowBadInput(fmt::format("{}:{}: column {} ({}): {} is not a finite number", path_,
-                                line_number_, column + 1, name, cell));
-    }
-    return value;
-  }
-
-  std::string path_;
-  std::ifstream in_;
-  std::string line_;
-  long line_number_ = 0;
-  size_t columns_ = 0;
-  int time_column_ = -1;
-  std::vector<int> channel_columns_;
-  std::vector<std::string> channels_;
-  std::vector<std::string_view> fields_;
-};
-
-// Running per-channel statistics of the first pass.
-struct ChannelStats {
-  explicit ChannelStats(int n)
-      : sum(Eigen::VectorXd::Zero(n)),
-        index_sum(Eigen::VectorXd::Zero(n)),
-        square_sum(Eigen::VectorXd::Zero(n)),
-        max(Eigen::VectorXd::Constant(n, -INFINITY)),
+// Per channel: the extremes of the raw record and how many samples sit at them.
+struct Extremes {
+  explicit Extremes(int n)
+      : max(Eigen::VectorXd::Constant(n, -INFINITY)),
         min(Eigen::VectorXd::Constant(n, INFINITY)),
         at_max(Eigen::VectorXi::Zero(n)),
         at_min(Eigen::VectorXi::Zero(n)) {}
 
-  void Add(const Eigen::VectorXd& y, std::int64_t k) {
-    sum += y;
-    index_sum += static_cast<double>(k) * y;
-    square_sum += y.cwiseAbs2();
+  void Add(const Eigen::VectorXd& y) {
     for (Eigen::Index c = 0; c < y.size(); ++c) {
       Track(y(c), &max(c), &at_max(c), std::greater<double>());
       Track(y(c), &min(c), &at_min(c), std::less<double>());
@@ -174,46 +99,269 @@ struct ChannelStats {
     }
   }
 
-  Eigen::VectorXd sum, index_sum, square_sum, max, min;
+  Eigen::VectorXd max, min;
   Eigen::VectorXi at_max, at_min;
 };
 
-void CheckChannels(const std::string& path, const RecordingOptions& options,
-                   const ChannelStats& stats, RecordingInfo* info) {
-  const double n = static_cast<double>(info->samples);
-  // Least squares y = mean + slope (k - (n-1)/2): sum of (k - kbar)² = n (n² - 1) / 12.
-  const double k_bar = 0.5 * (n - 1);
-  const double k_spread = n * (n * n - 1) / 12.0;
-  info->mean = stats.sum / n;
-  info->slope = (stats.index_sum - k_bar * stats.sum) / k_spread;
-  const Eigen::VectorXd variance = (stats.square_sum / n - info->mean.cwiseAbs2() -
-                                    info->slope.cwiseAbs2() * k_spread / n)
-                                       .cwiseMax(0.0);
-  info->rms = variance.cwiseSqrt();
-  for (size_t c = 0; c < info->channels.size(); ++c) {
-    const std::string& name = info->channels[c];
-    if (stats.max(c) == stats.min(c) ||
-        !(info->rms(c) > 1e-12 * std::abs(info->mean(c)))) {
-      ThrowBadInput(
-          fmt::format("{}: channel {} is constant ({} m/s²): a dead or "
-                      "disconnected sensor",
-                      path, name, stats.max(c)));
+// The first pass: every row checked, the stamps (s from the first) and their lines kept.
+struct RawPass {
+  std::vector<double> times;
+  std::vector<long> lines;
+  std::int64_t rows = 0;
+};
+
+RawPass ReadRaw(RowSource* source, const std::string& path, double seconds_per_unit,
+                const Eigen::VectorXd& factors, Extremes* extremes) {
+  RawPass pass;
+  Eigen::VectorXd y(factors.size());
+  double time = 0, first = 0;
+  while (source->Next(&time, y)) {
+    if (source->has_time()) {
+      if (pass.rows == 0) first = time;
+      const double t = (time - first) * seconds_per_unit;
+      if (pass.rows > 0 && !(t > pass.times.back())) {
+        ThrowBadInput(fmt::format("{}: time step {:g} s (from {:g} to {:g}): the time "
+                                  "must increase",
+                                  source->Where(source->position()), t - pass.times.back(),
+                                  pass.times.back(), t));
+      }
+      pass.times.push_back(t);
+      pass.lines.push_back(source->position());
+    }
+    extremes->Add(y.cwiseProduct(factors));
+    ++pass.rows;
+  }
+  if (pass.rows < 2) {
+    ThrowBadInput(fmt::format("{}: {} samples: a recording needs many more", path, pass.rows));
+  }
+  return pass;
+}
+
+std::string Seconds(double s) { return fmt::format("{:.4g} s", s); }
+
+// The clock of a time column: its steps, whether it is uniform, and where it has gaps.
+ClockReport ReadClock(const RawPass& raw, const RowSource& source,
+                      const RecordingOptions& options, TimeUnit unit) {
+  ClockReport clock;
+  clock.has_time = true;
+  clock.time_unit = TimeUnitName(unit);
+  clock.stamps = raw.rows;
+  std::vector<double> steps(raw.times.size() - 1);
+  for (size_t k = 1; k < raw.times.size(); ++k) steps[k - 1] = raw.times[k] - raw.times[k - 1];
+  clock.median_step_s = internal::Median(steps);
+  clock.step_spread_s = internal::RobustStd(steps, clock.median_step_s);
+  clock.min_step_s = *std::min_element(steps.begin(), steps.end());
+  clock.max_step_s = *std::max_element(steps.begin(), steps.end());
+  clock.bridged_limit_s =
+      options.max_gap_s > 0 ? options.max_gap_s : 2.5 * clock.median_step_s;
+  const double tolerance = options.time_tolerance * clock.median_step_s;
+  clock.resampled = clock.max_step_s - clock.median_step_s > tolerance ||
+                    clock.median_step_s - clock.min_step_s > tolerance;
+  // Gaps are found among the steps; a record with any is resampled, which leaves the
+  // samples of a uniform clock as they are.
+  for (size_t k = 0; k < steps.size(); ++k) {
+    if (steps[k] > clock.bridged_limit_s) {
+      clock.gaps.push_back({raw.lines[k + 1], static_cast<std::int64_t>(k + 1),
+                            raw.times[k], raw.times[k + 1], {}});
+    }
+  }
+  clock.resampled = clock.resampled || !clock.gaps.empty();
+  // Each piece between gaps must be long enough to analyse.
+  for (size_t g = 0; g <= clock.gaps.size() && !clock.gaps.empty(); ++g) {
+    const double from = g == 0 ? 0.0 : clock.gaps[g - 1].to_s;
+    const double to = g == clock.gaps.size() ? raw.times.back() : clock.gaps[g].from_s;
+    if (to - from >= options.min_piece_s) continue;
+    const ClockGap& gap = clock.gaps[g == clock.gaps.size() ? g - 1 : g];
+    ThrowBadInput(fmt::format(
+        "{}: a gap of {} in the time column (from {} to {}) leaves a piece of {} {} "
+        "it, shorter than the {} each piece must last: bridge the gap with "
+        "--max-gap {:.3g} or cut the record there",
+        source.Where(gap.line), Seconds(gap.to_s - gap.from_s), Seconds(gap.from_s),
+        Seconds(gap.to_s), Seconds(to - from), g == clock.gaps.size() ? "after" : "before",
+        Seconds(options.min_piece_s), 1.01 * (gap.to_s - gap.from_s)));
+  }
+  return clock;
+}
+
+double RateFromClock(const RawPass& raw, const ClockReport& clock, const std::string& path,
+                     const RecordingOptions& options) {
+  const double rate = clock.resampled ? 1.0 / clock.median_step_s
+                                      : (raw.rows - 1) / raw.times.back();
+
+  if (rate < 5 || rate > 1e5) {
+    ThrowBadInput(fmt::format("{}: the time column, read in {}, gives {:.4g} Hz: no "
+                              "vibration logger samples so; is the time in another "
+                              "unit? (--time-unit s|ms|us)",
+                              path, clock.time_unit, rate));
+  }
+  if (options.sample_rate_hz > 0 &&
+      std::abs(options.sample_rate_hz - rate) > options.time_tolerance * rate) {
+    ThrowBadInput(fmt::format("{}: --fs {:g} Hz disagrees with the time column ({:g} Hz)",
+                              path, options.sample_rate_hz, rate));
+  }
+  return rate;
+}
+
+ClockPlan PlanOf(const ClockReport& clock) {
+  ClockPlan plan;
+  plan.resample = clock.resampled;
+  plan.step_s = clock.median_step_s;
+  for (const ClockGap& g : clock.gaps) plan.piece_starts.push_back(g.row);
+  return plan;
+}
+
+// Feeds the uniform record, in SI units, to `emit`: the rows of `source` through the
+// resampler of `plan`.
+void ReadUniform(RowSource* source, const RecordingInfo& info, const Eigen::VectorXd& factors,
+                 double seconds_per_unit, const Resampler::Emit& emit) {
+  Resampler resampler(PlanOf(info.clock), static_cast<int>(factors.size()));
+  Eigen::VectorXd y(factors.size());
+  double time = 0, first = 0;
+  std::int64_t row = 0;
+  while (source->Next(&time, y)) {
+    if (row == 0) first = time;
+    resampler.Add(row++, (time - first) * seconds_per_unit, y.cwiseProduct(factors), emit);
+  }
+  resampler.Finish(emit);
+}
+
+// Least-squares mean and trend of the grid samples outside the gaps.
+struct ChannelStats {
+  explicit ChannelStats(int n)
+      : sum(Eigen::VectorXd::Zero(n)),
+        index_sum(Eigen::VectorXd::Zero(n)),
+        square_sum(Eigen::VectorXd::Zero(n)) {}
+
+  void Add(const Eigen::VectorXd& y, std::int64_t k) {
+    const double kd = static_cast<double>(k);
+    ++count;
+    k_sum += kd;
+    k_square_sum += kd * kd;
+    sum += y;
+    index_sum += kd * y;
+    square_sum += y.cwiseAbs2();
+  }
+
+  // Mean at the record's centre (n - 1) / 2, slope per sample, RMS about the trend.
+  void Finish(std::int64_t samples, RecordingInfo* info) const {
+    const double n = static_cast<double>(count);
+    const double k_mean = k_sum / n;
+    const double k_spread = k_square_sum - n * k_mean * k_mean;
+    const Eigen::VectorXd y_mean = sum / n;
+    info->slope = (index_sum - k_mean * sum) / k_spread;
+    info->mean = y_mean + info->slope * (0.5 * (samples - 1) - k_mean);
+    const Eigen::VectorXd variance =
+        ((square_sum - n * y_mean.cwiseAbs2() - info->slope.cwiseAbs2() * k_spread) / n)
+            .cwiseMax(0.0);
+    info->rms = variance.cwiseSqrt();
+  }
+
+  std::int64_t count = 0;
+  double k_sum = 0, k_square_sum = 0;
+  Eigen::VectorXd sum, index_sum, square_sum;
+};
+
+void CheckConstantAndClipped(const std::string& path, const RecordingOptions& options,
+                             const Extremes& e, std::int64_t rows, const RecordingInfo& info) {
+  const double n = static_cast<double>(rows);
+  for (size_t c = 0; c < info.channels.size(); ++c) {
+    const std::string& name = info.channels[c];
+    if (e.max(c) == e.min(c) || !(info.rms(c) > 1e-12 * std::abs(info.mean(c)))) {
+      ThrowBadInput(fmt::format("{}: channel {} is constant ({} SI): a dead or "
+                                "disconnected sensor",
+                                path, name, e.max(c)));
     }
     const int limit = std::max(3, static_cast<int>(std::ceil(options.clip_fraction * n)));
     for (const auto& [count, value, which] :
-         {std::tuple{stats.at_max(c), stats.max(c), "maximum"},
-          std::tuple{stats.at_min(c), stats.min(c), "minimum"}}) {
+         {std::tuple{e.at_max(c), e.max(c), "maximum"},
+          std::tuple{e.at_min(c), e.min(c), "minimum"}}) {
       if (count >= limit) {
-        ThrowBadInput(
-            fmt::format("{}: channel {} is clipped: {} samples ({:.2f} %) sit at "
-                        "its {} {} m/s²",
-                        path, name, count, 100.0 * count / n, which, value));
+        ThrowBadInput(fmt::format("{}: channel {} is clipped: {} samples ({:.2f} %) sit at "
+                                  "its {} {} SI",
+                                  path, name, count, 100.0 * count / n, which, value));
       }
     }
   }
 }
 
+// A level no car body has is most often a unit mistake: the message names the unit
+// that would put it in range.
+void CheckLevels(const std::string& path, const LevelLimits& limits,
+                 const RecordingInfo& info) {
+  for (size_t c = 0; c < info.channels.size(); ++c) {
+    const ChannelSpec& spec = info.specs[c];
+    const double rms = info.rms(static_cast<Eigen::Index>(c));
+    const double low = limits.acceleration_min, high = limits.acceleration_max;
+    if (rms >= low && rms <= high) continue;
+    double factor = 1;
+    internal::UnitFactor(spec.quantity, spec.unit, &factor);
+    const double raw = rms / (factor * spec.scale);
+    std::string likely;
+    double best = INFINITY;
+    for (const char* unit : {"m/s2", "g", "mg"}) {
+      double f = 1;
+      internal::UnitFactor(spec.quantity, unit, &f);
+      const double level = raw * f * spec.scale;
+      const double distance = std::abs(std::log(level / std::sqrt(low * high)));
+      if (level >= low && level <= high && distance < best) {
+        best = distance;
+        likely = unit;
+      }
+    }
+    const std::string advice =
+        likely.empty()
+            ? "check the sensor, its unit and its scale"
+            : fmt::format("the numbers look like {}: give the unit (--units {}, or "
+                          "\"unit\": \"{}\" in the layout)",
+                          likely, likely, likely);
+    ThrowBadInput(fmt::format(
+        "{}: channel {} read in {} has an RMS of {:.3g} m/s², {} ({:g} m/s²): {}", path,
+        spec.name, spec.unit, rms,
+        rms > high ? "more than any car body's" : "below any accelerometer's noise",
+        rms > high ? high : low, advice));
+  }
+}
+
 }  // namespace
+
+std::vector<ChannelSpec> ChannelSpecs(const SensorLayout& layout) {
+  std::vector<ChannelSpec> specs;
+  for (const Sensor& s : layout.sensors) {
+    ChannelSpec spec(s.name);
+    spec.unit = s.unit;
+    spec.scale = s.scale;
+    spec.sign = s.sign;
+    specs.push_back(spec);
+  }
+  return specs;
+}
+
+const char* TimeUnitName(TimeUnit unit) {
+  switch (unit) {
+    case TimeUnit::kSeconds:
+      return "s";
+    case TimeUnit::kMilliseconds:
+      return "ms";
+    case TimeUnit::kMicroseconds:
+      return "us";
+    default:
+      return "";
+  }
+}
+
+bool ParseTimeUnit(const std::string& text, TimeUnit* unit) {
+  for (TimeUnit u : {TimeUnit::kSeconds, TimeUnit::kMilliseconds, TimeUnit::kMicroseconds}) {
+    if (text == TimeUnitName(u)) {
+      *unit = u;
+      return true;
+    }
+  }
+  if (text == "µs") {
+    *unit = TimeUnit::kMicroseconds;
+    return true;
+  }
+  return false;
+}
 
 bool RecordingOptions::IsValid(std::string* error) const {
   auto fail = [error](const std::string& reason) {
@@ -230,14 +378,35 @@ bool RecordingOptions::IsValid(std::string* error) const {
     return fail(
         fmt::format("time tolerance must be in (0, 0.5), got {}", time_tolerance));
   }
+  if (!(max_gap_s >= 0) || !std::isfinite(max_gap_s)) {
+    return fail(fmt::format("--max-gap must be >= 0 s (0 = 2.5 steps), got {}", max_gap_s));
+  }
+  if (!(min_piece_s >= 0) || !std::isfinite(min_piece_s)) {
+    return fail(fmt::format("the shortest piece must be >= 0 s, got {}", min_piece_s));
+  }
   if (!(clip_fraction > 0 && clip_fraction < 1)) {
     return fail(fmt::format("clip fraction must be in (0, 1), got {}", clip_fraction));
   }
+  if (!(levels.acceleration_min > 0 && levels.acceleration_max > levels.acceleration_min)) {
+    return fail(fmt::format("level limits must be 0 < min < max, got {} and {} m/s²",
+                            levels.acceleration_min, levels.acceleration_max));
+  }
+  double factor;
+  if (!units.empty() && !internal::UnitFactor(Quantity::kAcceleration, units, &factor)) {
+    return fail(fmt::format("--units {}: unknown unit (known: {})", units,
+                            internal::KnownUnits(Quantity::kAcceleration)));
+  }
   if (!transients.IsValid(error)) return false;
   std::set<std::string> seen;
-  for (const std::string& c : channels) {
-    if (c.empty() || !seen.insert(c).second) {
-      return fail(fmt::format("channel names must be unique and non-empty, got '{}'", c));
+  for (const ChannelSpec& c : channels) {
+    if (c.name.empty() || !seen.insert(c.name).second) {
+      return fail(
+          fmt::format("channel names must be unique and non-empty, got '{}'", c.name));
+    }
+    if (!(c.scale > 0) || !std::isfinite(c.scale) || (c.sign != 1 && c.sign != -1)) {
+      return fail(fmt::format("channel {}: scale must be > 0 and sign 1 or -1, got {} "
+                              "and {}",
+                              c.name, c.scale, c.sign));
     }
   }
   return true;
@@ -246,56 +415,52 @@ bool RecordingOptions::IsValid(std::string* error) const {
 RecordingInfo ScanRecording(const std::string& path, const RecordingOptions& options) {
   std::string error;
   if (!options.IsValid(&error)) ThrowBadInput("recording options: " + error);
-  CsvRows rows(path, options.channels);
+  const std::vector<std::string> names = Names(options.channels);
+  std::unique_ptr<RowSource> source = internal::OpenRowSource(path, names);
   RecordingInfo info;
   info.path = path;
-  info.channels = rows.channels();
-  const int n = static_cast<int>(info.channels.size());
-  ChannelStats stats(n);
-  TransientDetector transients(n, options.transients);
-  Eigen::VectorXd y(n);
-  double time = 0, first_time = 0, previous_time = 0, first_step = 0;
-  while (rows.Next(&time, y)) {
-    if (rows.has_time()) {
-      if (info.samples == 0) first_time = time;
-      if (info.samples == 1) first_step = time - first_time;
-      if (info.samples >= 1) {
-        const double step = time - previous_time;
-        if (!(step > 0) ||
-            (info.samples >= 2 &&
-             std::abs(step - first_step) > options.time_tolerance * first_step)) {
-          ThrowBadInput(
-              fmt::format("{}:{}: time step {:g} s (from {:g} to {:g}) differs "
-                          "from the first step {:g} s: sampling must be uniform",
-                          path, rows.line(), step, previous_time, time, first_step));
-        }
-      }
-      previous_time = time;
-    }
-    stats.Add(y, info.samples);
-    transients.Add(y);
-    ++info.samples;
-  }
-  if (info.samples < 2) {
-    ThrowBadInput(
-        fmt::format("{}: {} samples: a recording needs many more", path, info.samples));
-  }
-  if (rows.has_time()) {
-    const double from_time = (info.samples - 1) / (previous_time - first_time);
-    if (options.sample_rate_hz > 0 &&
-        std::abs(options.sample_rate_hz - from_time) > options.time_tolerance * from_time) {
-      ThrowBadInput(
-          fmt::format("{}: --fs {:g} Hz disagrees with the time column ({:g} Hz)", path,
-                      options.sample_rate_hz, from_time));
-    }
-    info.sample_rate_hz = from_time;
+  info.channels = names;
+  info.ignored_columns = source->columns().ignored;
+  Eigen::VectorXd factors;
+  info.specs = ResolveUnits(*source, path, options, &factors);
+  const TimeUnit time_unit = ResolveTimeUnit(*source, path, options);
+  const double seconds_per_unit = internal::SecondsPer(time_unit);
+  const int n = static_cast<int>(names.size());
+  Extremes extremes(n);
+  const RawPass raw = ReadRaw(source.get(), path, seconds_per_unit, factors, &extremes);
+  if (source->has_time()) {
+    info.clock = ReadClock(raw, *source, options, time_unit);
+    info.sample_rate_hz = RateFromClock(raw, info.clock, path, options);
   } else if (options.sample_rate_hz > 0) {
     info.sample_rate_hz = options.sample_rate_hz;
   } else {
-    ThrowBadInput(
-        fmt::format("{}: no time column: give the sampling rate with --fs", path));
+    ThrowBadInput(fmt::format("{}: no time column: give the sampling rate with --fs", path));
   }
-  CheckChannels(path, options, stats, &info);
+  // The uniform record: its statistics, its transients, where its gaps fall.
+  ChannelStats stats(n);
+  TransientDetector transients(n, options.transients);
+  Eigen::VectorXd held = Eigen::VectorXd::Zero(n);
+  size_t gap = 0;
+  source = internal::OpenRowSource(path, names);
+  ReadUniform(source.get(), info, factors, seconds_per_unit,
+              [&](const Eigen::VectorXd& y, bool in_gap) {
+                if (in_gap) {
+                  const double t = info.samples * info.clock.median_step_s;
+                  while (info.clock.gaps[gap].to_s < t) ++gap;
+                  SampleRange& r = info.clock.gaps[gap].samples;
+                  if (r.end == r.first) r.first = info.samples;
+                  r.end = info.samples + 1;
+                  transients.Add(held);  // a gap is no transient
+                } else {
+                  stats.Add(y, info.samples);
+                  transients.Add(y);
+                  held = y;
+                }
+                ++info.samples;
+              });
+  stats.Finish(info.samples, &info);
+  CheckConstantAndClipped(path, options, extremes, raw.rows, info);
+  CheckLevels(path, options.levels, info);
   info.transients = transients.Finish(info.sample_rate_hz, info.channels);
   return info;
 }
@@ -311,28 +476,37 @@ void StreamMatrix(
 void StreamRecording(
     const RecordingInfo& info, int chunk_samples,
     const std::function<void(const Eigen::Ref<const Eigen::MatrixXd>&)>& consume) {
-  CsvRows rows(info.path, info.channels);
+  std::unique_ptr<RowSource> source = internal::OpenRowSource(info.path, info.channels);
+  Eigen::VectorXd factors(static_cast<Eigen::Index>(info.specs.size()));
+  for (size_t c = 0; c < info.specs.size(); ++c) {
+    double unit = 1;
+    internal::UnitFactor(info.specs[c].quantity, info.specs[c].unit, &unit);
+    factors(static_cast<Eigen::Index>(c)) = info.specs[c].sign * info.specs[c].scale * unit;
+  }
+  TimeUnit time_unit = TimeUnit::kSeconds;
+  ParseTimeUnit(info.clock.time_unit, &time_unit);
   const int n = static_cast<int>(info.channels.size());
   const double k_bar = 0.5 * (info.samples - 1);
+  const std::vector<SampleRange> excluded = info.excluded();
   Eigen::MatrixXd chunk(n, chunk_samples);
-  Eigen::VectorXd y(n);
-  double time = 0;
   std::int64_t k = 0;
+  size_t range = 0;
   int filled = 0;
-  const bool screened = !info.transients.excluded.empty();
-  while (rows.Next(&time, y)) {
-    if (screened && info.transients.Excludes(k)) {
-      chunk.col(filled++).setZero();
-      ++k;
-    } else {
-      chunk.col(filled++) =
-          y - info.mean - info.slope * (static_cast<double>(k++) - k_bar);
-    }
-    if (filled == chunk_samples) {
-      consume(chunk);
-      filled = 0;
-    }
-  }
+  ReadUniform(source.get(), info, factors, internal::SecondsPer(time_unit),
+              [&](const Eigen::VectorXd& y, bool) {
+                while (range < excluded.size() && excluded[range].end <= k) ++range;
+                if (range < excluded.size() && excluded[range].first <= k) {
+                  chunk.col(filled++).setZero();
+                } else {
+                  chunk.col(filled++) =
+                      y - info.mean - info.slope * (static_cast<double>(k) - k_bar);
+                }
+                ++k;
+                if (filled == chunk_samples) {
+                  consume(chunk);
+                  filled = 0;
+                }
+              });
   if (k != info.samples) {
     ThrowBadInput(fmt::format("{}: changed while it was read ({} samples, then {})",
                               info.path, info.samples, k));

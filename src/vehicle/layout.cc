@@ -30,6 +30,14 @@ bool SensorLayout::IsValid(std::string* error) const {
     if (!std::isfinite(sensor.position.x) || !std::isfinite(sensor.position.y)) {
       return fail(fmt::format("sensor {} has a non-finite position", sensor.name));
     }
+    if (!(sensor.scale > 0) || !std::isfinite(sensor.scale)) {
+      return fail(fmt::format("sensor {}: scale must be finite and > 0, got {}",
+                              sensor.name, sensor.scale));
+    }
+    if (sensor.sign != 1 && sensor.sign != -1) {
+      return fail(fmt::format("sensor {}: sign must be 1 or -1, got {}", sensor.name,
+                              sensor.sign));
+    }
   }
   return true;
 }

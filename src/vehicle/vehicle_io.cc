@@ -121,7 +121,12 @@ nlohmann::ordered_json ModesJson(const SensorLayout& layout,
 nlohmann::ordered_json LayoutJson(const SensorLayout& layout) {
   nlohmann::ordered_json array = nlohmann::ordered_json::array();
   for (const Sensor& s : layout.sensors) {
-    array.push_back({{"name", s.name}, {"x", s.position.x}, {"y", s.position.y}});
+    nlohmann::ordered_json entry = {
+        {"name", s.name}, {"x", s.position.x}, {"y", s.position.y}};
+    if (!s.unit.empty()) entry["unit"] = s.unit;
+    if (s.scale != 1) entry["scale"] = s.scale;
+    if (s.sign != 1) entry["sign"] = s.sign;
+    array.push_back(entry);
   }
   return array;
 }
@@ -156,14 +161,27 @@ SensorLayout ReadLayout(const std::string& path) {
     const std::string where = fmt::format("sensors[{}]", i);
     const auto& entry = (*sensors)[i];
     internal::RequireObject(entry, where, path);
-    internal::RejectUnknownKeys(entry, {"name", "x", "y"}, where, path);
-    const auto name = entry.find("name");
-    if (name == entry.end() || !name->is_string()) {
-      ThrowBadInput(fmt::format("{}: {}.name must be a string", path, where));
+    internal::RejectUnknownKeys(entry, {"name", "x", "y", "unit", "scale", "sign"}, where,
+                                path);
+    Sensor sensor;
+    sensor.name = internal::RequireString(entry, "name", where, path);
+    sensor.position = {internal::RequireFinite(entry, "x", where, path),
+                       internal::RequireFinite(entry, "y", where, path)};
+    if (entry.contains("unit")) {
+      sensor.unit = internal::RequireString(entry, "unit", where, path);
     }
-    layout.sensors.push_back({name->get<std::string>(),
-                              {internal::RequireFinite(entry, "x", where, path),
-                               internal::RequireFinite(entry, "y", where, path)}});
+    if (entry.contains("scale")) {
+      sensor.scale = internal::RequirePositive(entry, "scale", where, path);
+    }
+    if (entry.contains("sign")) {
+      sensor.sign = internal::RequireFinite(entry, "sign", where, path);
+      if (sensor.sign != 1 && sensor.sign != -1) {
+        ThrowBadInput(fmt::format("{}: {}.sign must be 1 or -1 (-1: mounted upside "
+                                  "down), got {}",
+                                  path, where, sensor.sign));
+      }
+    }
+    layout.sensors.push_back(sensor);
   }
   std::string error;
   if (!layout.IsValid(&error)) ThrowBadInput(fmt::format("{}: {}", path, error));

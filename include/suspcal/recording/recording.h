@@ -24,14 +24,16 @@ class SampleSink {
                        const Eigen::Ref<const Eigen::VectorXd>& accelerations) = 0;
 };
 
-// Writes a recording: optional "# ..." comment lines, the header "time,<channels>", then
-// one row per sample (time in s, accelerations in m/s², 9 significant digits). Nothing
+// Writes a recording: optional "# ..." comment lines, the header "<time>,<channels>",
+// then one row per sample (time in the time column's unit, 15 significant digits; values
+// as given, 9 significant digits). Nothing
 // appears at `path` until Commit(); a writer destroyed without it leaves no file.
 class CsvRecordingWriter : public SampleSink {
  public:
   // Throws Error (bad input) naming `path` when it cannot be created.
   CsvRecordingWriter(const std::string& path, const std::vector<std::string>& channels,
-                     const std::vector<std::string>& comments);
+                     const std::vector<std::string>& comments,
+                     const std::string& time_column = "time");
   ~CsvRecordingWriter() override;
 
   void Consume(double time,
@@ -44,18 +46,92 @@ class CsvRecordingWriter : public SampleSink {
   std::unique_ptr<Impl> impl_;
 };
 
+// Writes a recording as a MATLAB file: one double column vector per channel and one
+// for time (s), the variables named as the channels. Holds the record in memory until
+// Commit(), which writes the file whole (through a temporary file beside it).
+enum class MatVersion { kV5, kV73 };
+class MatRecordingWriter : public SampleSink {
+ public:
+  MatRecordingWriter(std::string path, std::vector<std::string> channels,
+                     MatVersion version = MatVersion::kV5,
+                     std::string time_variable = "time");
+  ~MatRecordingWriter() override;
+
+  void Consume(double time,
+               const Eigen::Ref<const Eigen::VectorXd>& accelerations) override;
+  // Throws Error (bad input) when the file cannot be created, (computation) when it
+  // cannot be completed.
+  void Commit();
+
+ private:
+  std::string path_;
+  std::vector<std::string> channels_;
+  MatVersion version_;
+  std::string time_variable_;
+  std::vector<double> time_;
+  std::vector<std::vector<double>> values_;
+};
+
+// What a channel measures: it sets the units the channel may be in and the levels a
+// car's body can reach.
+enum class Quantity { kAcceleration };
+
+// One channel to read: its column (CSV) or variable (MATLAB) name, and how its numbers
+// become SI: value = sign x scale x (number in `unit`).
+struct ChannelSpec {
+  ChannelSpec() = default;
+  ChannelSpec(std::string channel_name) : name(std::move(channel_name)) {}  // NOLINT
+  ChannelSpec(const char* channel_name) : name(channel_name) {}             // NOLINT
+
+  std::string name;
+  Quantity quantity = Quantity::kAcceleration;
+  // m/s2 (also m/s^2, m/s²), g or mg; "" = the header's unit, else
+  // RecordingOptions::units, else m/s2.
+  std::string unit;
+  double scale = 1;
+  double sign = 1;
+};
+
+// The layout's sensors as channels to read, with their units, scales and signs.
+std::vector<ChannelSpec> ChannelSpecs(const SensorLayout& layout);
+
+// The unit of a time column: from the header (time_ms, Time [us], t(s)) or given.
+enum class TimeUnit { kFromHeader, kSeconds, kMilliseconds, kMicroseconds };
+const char* TimeUnitName(TimeUnit unit);  // "s", "ms", "us"; "" for kFromHeader
+// "s", "ms", "us" (or "µs"); false for anything else.
+bool ParseTimeUnit(const std::string& text, TimeUnit* unit);
+
+// The levels a car body's channel can have, SI units, RMS after the offset and trend
+// are removed: above the maximum no car body moves so, below the minimum the channel
+// is under any accelerometer's noise. Either is most often a unit mistake.
+struct LevelLimits {
+  double acceleration_min = 1e-3;  // m/s²
+  double acceleration_max = 50;    // m/s²
+};
+
 // How to read a recording.
 struct RecordingOptions {
   // Sampling rate, Hz, for a file without a time column; 0 = take it from the time
   // column. With a time column it must agree with it (to `time_tolerance`) or be 0.
   double sample_rate_hz = 0;
   // The channels to use, in order. Empty = FL, FR, RL, RR. Other columns are ignored.
-  std::vector<std::string> channels;
-  // Largest allowed deviation of a time step from the first step, as a fraction of it.
+  std::vector<ChannelSpec> channels;
+  // The unit of acceleration channels whose ChannelSpec names none: "" = the header's
+  // or m/s2.
+  std::string units;
+  TimeUnit time_unit = TimeUnit::kFromHeader;  // kFromHeader: seconds unless it says
+  // Steps within this fraction of the median step are a uniform clock, read as it is;
+  // a clock with larger jitter is resampled onto a uniform grid (docs/model.md §8).
   double time_tolerance = 0.01;
+  // A step longer than this, s, is a gap that is never bridged: the record is split
+  // there. 0 = 2.5 median steps (one lost sample is bridged, two are not).
+  double max_gap_s = 0;
+  // Each piece between gaps must last this long, s; a shorter one is refused.
+  double min_piece_s = 20;
   // A channel with at least this fraction of its samples at its maximum or minimum
   // value is clipped (a healthy sensor reaches its extremes once).
   double clip_fraction = 0.005;
+  LevelLimits levels;
   // Transients found on the first pass are left out of what the second pass streams
   // (set to zero there, and skipped by the spectrum estimator).
   TransientOptions transients;
@@ -63,28 +139,69 @@ struct RecordingOptions {
   bool IsValid(std::string* error) const;
 };
 
-// What a first pass over a recording found. Means and trends are per channel.
+// A step of the time column longer than the largest bridged one: the record is split
+// there, and the grid samples in between are left out.
+struct ClockGap {
+  long line = 0;          // of the row after the gap (its index in a MATLAB file)
+  std::int64_t row = 0;   // 0-based index of that row
+  double from_s = 0;      // time stamps either side, s from the first
+  double to_s = 0;
+  SampleRange samples;  // the grid samples left out
+};
+
+// The time column as read: its steps, and whether the record was resampled.
+struct ClockReport {
+  bool has_time = false;
+  std::string time_unit;           // "s", "ms" or "us", as read
+  std::int64_t stamps = 0;         // rows read
+  double median_step_s = 0;
+  double step_spread_s = 0;        // robust standard deviation of the steps
+  double min_step_s = 0, max_step_s = 0;
+  // True when the steps differ by more than the time tolerance or have gaps: the
+  // record was interpolated onto a uniform grid at the median step (8-point Lagrange
+  // over the stamps, docs/model.md §8).
+  bool resampled = false;
+  std::vector<ClockGap> gaps;
+  double bridged_limit_s = 0;  // the longest step that is not a gap
+
+  // A line on the clock when it was resampled or split, "" for a uniform one.
+  std::string Report() const;
+};
+
+// What a first pass over a recording found. Means and trends are per channel, SI units.
 struct RecordingInfo {
   std::string path;
   std::vector<std::string> channels;  // the channels used, in order
-  double sample_rate_hz = 0;             // Hz
-  std::int64_t samples = 0;
-  Eigen::VectorXd mean;   // m/s², per channel
-  Eigen::VectorXd slope;  // m/s² per sample, least-squares linear trend per channel
-  Eigen::VectorXd rms;    // m/s², of the detrended channel
+  std::vector<ChannelSpec> specs;     // each with the unit it was read in
+  double sample_rate_hz = 0;          // Hz, of the (uniform or resampled) record
+  std::int64_t samples = 0;           // on the uniform grid, gaps included
+  Eigen::VectorXd mean;   // SI, per channel: the offset removed (gravity on a vertical axis)
+  Eigen::VectorXd slope;  // SI per sample, least-squares linear trend per channel
+  Eigen::VectorXd rms;    // SI, of the detrended channel
+  ClockReport clock;
+  std::vector<std::string> ignored_columns;  // in the file, not in the layout
   TransientScreen transients;  // the stretches StreamRecording leaves out
+
+  // The grid samples the analysis leaves out: gaps and transients, sorted, disjoint.
+  std::vector<SampleRange> excluded() const;
+  std::int64_t used_samples() const;
+  // What reading did to the record: clock, offsets, ignored columns, transients.
+  std::string Report() const;
 };
 
-// First pass: checks the whole file and returns what the second pass needs. Throws
-// Error (bad input) naming the file, the line, the column or the channel for: a missing
-// file, no header, duplicate or missing channels, a ragged row, a non-numeric or
-// non-finite cell, a non-uniform or non-increasing time column, fewer than two samples,
-// a constant or clipped channel.
+// First pass: checks the whole file and returns what the second pass needs. A file
+// ending in .mat is read as MATLAB (v5 or v7.3), one numeric vector per channel and an
+// optional time vector; any other as CSV. Throws Error (bad input) naming the file, the
+// line (or variable), the column or the channel for: a missing file, no header,
+// duplicate or missing channels, a ragged row, a non-numeric or non-finite cell, a
+// non-increasing time column, a piece between gaps too short, fewer than two samples, a
+// unit that is unknown or contradicts the header, a constant or clipped channel, a
+// level no car body has.
 RecordingInfo ScanRecording(const std::string& path, const RecordingOptions& options);
 
 // Second pass: calls `consume` with consecutive chunks of at most `chunk_samples`
-// samples (channels x m, m/s²), mean and linear trend removed, the samples of
-// info.transients set to zero. Memory is bounded by the chunk size. `info` must come
+// samples (channels x m, SI) on the uniform grid, mean and linear trend removed, the
+// samples of info.excluded() set to zero. Memory is bounded by the chunk size. `info` must come
 // from ScanRecording of the same file.
 void StreamRecording(
     const RecordingInfo& info, int chunk_samples,

@@ -1,0 +1,155 @@
+#include "recording/internal/columns.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cctype>
+#include <set>
+
+#include "suspcal/error.h"
+
+namespace suspcal::internal {
+namespace {
+
+std::string Lower(std::string_view s) {
+  std::string out(s);
+  std::transform(out.begin(), out.end(), out.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return out;
+}
+
+std::string_view Trim(std::string_view s) {
+  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.front()))) s.remove_prefix(1);
+  while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.remove_suffix(1);
+  return s;
+}
+
+struct NamedUnit {
+  const char* name;
+  double factor;
+};
+
+constexpr NamedUnit kAccelerationUnits[] = {
+    {"m/s2", 1.0}, {"m/s^2", 1.0}, {"m/s²", 1.0}, {"g", 9.80665}, {"mg", 9.80665e-3}};
+
+bool ParseTime(const std::string& unit, TimeUnit* out) {
+  const std::string u = Lower(unit);
+  if (u == "s") *out = TimeUnit::kSeconds;
+  else if (u == "ms") *out = TimeUnit::kMilliseconds;
+  else if (u == "us" || u == "µs") *out = TimeUnit::kMicroseconds;
+  else return false;
+  return true;
+}
+
+}  // namespace
+
+bool UnitFactor(Quantity quantity, const std::string& unit, double* factor) {
+  (void)quantity;
+  const std::string u = Lower(unit);
+  for (const NamedUnit& known : kAccelerationUnits) {
+    if (u == known.name) {
+      *factor = known.factor;
+      return true;
+    }
+  }
+  return false;
+}
+
+std::string KnownUnits(Quantity quantity) {
+  (void)quantity;
+  return "m/s2, g, mg";
+}
+
+double SecondsPer(TimeUnit unit) {
+  switch (unit) {
+    case TimeUnit::kMilliseconds:
+      return 1e-3;
+    case TimeUnit::kMicroseconds:
+      return 1e-6;
+    default:
+      return 1.0;
+  }
+}
+
+ColumnName SplitColumnName(std::string_view header) {
+  header = Trim(header);
+  for (const auto& [open, close] : {std::pair{'[', ']'}, std::pair{'(', ')'}}) {
+    const size_t at = header.find(open);
+    if (at != std::string_view::npos && at > 0 && header.back() == close) {
+      return {std::string(Trim(header.substr(0, at))),
+              std::string(Trim(header.substr(at + 1, header.size() - at - 2)))};
+    }
+  }
+  return {std::string(header), ""};
+}
+
+bool IsTimeColumn(std::string_view header, const std::string& where, TimeUnit* unit) {
+  ColumnName column = SplitColumnName(header);
+  std::string name = Lower(column.name);
+  if (column.unit.empty()) {
+    const size_t underscore = name.rfind('_');
+    if (underscore != std::string::npos) {
+      column.unit = name.substr(underscore + 1);
+      name.resize(underscore);
+    }
+  }
+  if (name != "time" && name != "t" && name != "timestamp") return false;
+  *unit = TimeUnit::kFromHeader;
+  if (!column.unit.empty() && !ParseTime(column.unit, unit)) {
+    ThrowBadInput(fmt::format("{}: time column {} is in {}: the time must be in s, ms or us",
+                              where, header, column.unit));
+  }
+  return true;
+}
+
+ColumnMap MapColumns(const std::vector<std::string>& names,
+                     const std::vector<std::string>& wanted, const std::string& where,
+                     const std::string& noun, const std::string& place) {
+  ColumnMap map;
+  std::set<std::string> seen;
+  std::vector<ColumnName> split;
+  for (size_t c = 0; c < names.size(); ++c) {
+    if (Trim(names[c]).empty()) {
+      ThrowBadInput(
+          fmt::format("{}: {} {} of {} has no name", where, noun, c + 1, place));
+    }
+    if (!seen.insert(names[c]).second) {
+      ThrowBadInput(fmt::format("{}: channel name {} appears twice in {}", where,
+                                names[c], place));
+    }
+    split.push_back(SplitColumnName(names[c]));
+    TimeUnit unit;
+    if (map.time_column < 0 && IsTimeColumn(names[c], where, &unit)) {
+      map.time_column = static_cast<int>(c);
+      map.header_time_unit = unit;
+    }
+  }
+  std::vector<bool> used(names.size(), false);
+  if (map.time_column >= 0) used[map.time_column] = true;
+  for (const std::string& channel : wanted) {
+    auto at = std::find(names.begin(), names.end(), channel);
+    if (at == names.end()) {
+      const auto by_name = std::find_if(split.begin(), split.end(), [&](const ColumnName& n) {
+        return n.name == channel;
+      });
+      at = names.begin() + (by_name - split.begin());
+    }
+    if (at == names.end()) {
+      std::string have;
+      for (const std::string& n : names) have += (have.empty() ? "" : ", ") + n;
+      ThrowBadInput(fmt::format("{}: no channel {} in {} (have: {}); use --layout to "
+                                "name other channels",
+                                where, channel, place, have));
+    }
+    const size_t c = at - names.begin();
+    map.channel_columns.push_back(static_cast<int>(c));
+    map.header_units.push_back(split[c].unit);
+    used[c] = true;
+  }
+  for (size_t c = 0; c < names.size(); ++c) {
+    if (!used[c]) map.ignored.push_back(names[c]);
+  }
+  return map;
+}
+
+}  // namespace suspcal::internal
