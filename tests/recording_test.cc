@@ -2,9 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
+
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <random>
+#include <sstream>
 
 #include "suspcal/error.h"
 
@@ -126,6 +130,232 @@ TEST(Recording, StreamingChunksGiveTheWholeRecord) {
     pieces.rightCols(chunk.cols()) = chunk;
   });
   EXPECT_EQ(pieces, whole);
+}
+
+// Time stamps in integer ms with steps of 9, 10 and 11 ms around 10 ms, each channel a
+// sine at its own frequency sampled at the stamps' exact times.
+std::string JitteredSines(const std::vector<double>& frequencies_hz, int rows,
+                          unsigned seed, const std::string& time_header = "time_ms") {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> jitter(-0.9, 0.9);
+  std::string text = time_header;
+  for (size_t c = 0; c < frequencies_hz.size(); ++c) text += ",S" + std::to_string(c);
+  text += "\n";
+  long previous = -1;
+  for (int k = 0; k < rows; ++k) {
+    const long ms = std::max(previous + 1, std::lround(10.0 * k + jitter(rng)));
+    previous = ms;
+    text += std::to_string(ms);
+    for (double f : frequencies_hz) {
+      char cell[32];
+      std::snprintf(cell, sizeof(cell), ",%.9g", std::sin(2 * M_PI * f * ms * 1e-3 + 0.3));
+      text += cell;
+    }
+    text += "\n";
+  }
+  return text;
+}
+
+// The gain (dB) and phase (degrees) of the resampled row against sin(2π f t + 0.3)
+// on the grid, by least squares.
+std::pair<double, double> GainAndPhase(const Eigen::RowVectorXd& y, double fs, double f) {
+  Eigen::MatrixXd basis(y.size(), 2);
+  for (Eigen::Index j = 0; j < y.size(); ++j) {
+    const double phase = 2 * M_PI * f * j / fs + 0.3;
+    basis(j, 0) = std::sin(phase);
+    basis(j, 1) = std::cos(phase);
+  }
+  const Eigen::Vector2d ab = basis.colPivHouseholderQr().solve(y.transpose());
+  return {20 * std::log10(ab.norm()), std::atan2(ab(1), ab(0)) * 180 / M_PI};
+}
+
+TEST(RecordingClock, JitteredStampsResampleWithinATenthOfADecibelAndHalfADegree) {
+  const std::vector<double> frequencies = {1.03, 5.07, 10.11, 15.13, 19.51};
+  const std::string path = Write("jitter_ms.csv", JitteredSines(frequencies, 6000, 3));
+  RecordingOptions options;
+  options.channels = {"S0", "S1", "S2", "S3", "S4"};
+  options.levels.acceleration_min = 1e-6;
+  RecordingInfo info;
+  const Eigen::MatrixXd data = ReadRecording(path, options, &info);
+  EXPECT_TRUE(info.clock.resampled);
+  EXPECT_EQ(info.clock.time_unit, "ms");
+  EXPECT_NEAR(info.clock.median_step_s, 0.010, 1e-12);
+  EXPECT_NEAR(info.sample_rate_hz, 100.0, 1e-9);
+  EXPECT_GE(info.clock.max_step_s, 0.011 - 1e-12);
+  EXPECT_TRUE(info.clock.gaps.empty());
+  EXPECT_NE(info.Report().find("resampled at 100 Hz"), std::string::npos) << info.Report();
+  for (size_t c = 0; c < frequencies.size(); ++c) {
+    const auto [gain_db, phase_deg] =
+        GainAndPhase(data.row(static_cast<Eigen::Index>(c)), 100.0, frequencies[c]);
+    EXPECT_LT(std::abs(gain_db), 0.1) << frequencies[c] << " Hz";
+    EXPECT_LT(std::abs(phase_deg), 0.5) << frequencies[c] << " Hz";
+  }
+}
+
+
+TEST(RecordingClock, GapsSplitTheRecordAndAreLeftOut) {
+  // 30 s, a 53 ms gap after 12 s, another 60 ms gap at 25 s... the second piece would be
+  // too short with the default 20 s, so the pieces must last 10 s here.
+  std::string text = "time,FL,FR,RL,RR\n";
+  double t = 0;
+  for (int k = 0; t < 40; ++k) {
+    char row[160];
+    std::snprintf(row, sizeof(row), "%.3f,%.9g,%.9g,%.9g,%.9g\n", t, std::sin(7.1 * t),
+                  std::cos(3.3 * t), std::sin(2.2 * t + 1), std::sin(11.7 * t));
+    text += row;
+    t += (k == 1200 || k == 2600) ? 0.053 : 0.010;
+  }
+  const std::string path = Write("gaps.csv", text);
+  RecordingOptions options;
+  options.min_piece_s = 10;
+  RecordingInfo info;
+  const Eigen::MatrixXd data = ReadRecording(path, options, &info);
+  ASSERT_EQ(info.clock.gaps.size(), 2u);
+  EXPECT_EQ(info.clock.gaps[0].line, 1203);  // header on line 1, row k on line k + 2
+  EXPECT_NEAR(info.clock.gaps[0].from_s, 12.0, 1e-9);
+  EXPECT_NEAR(info.clock.gaps[0].to_s, 12.053, 1e-9);
+  // The grid samples strictly inside (12.00, 12.053): 12.01 .. 12.05.
+  EXPECT_EQ(info.clock.gaps[0].samples.first, 1201);
+  EXPECT_EQ(info.clock.gaps[0].samples.end, 1206);
+  EXPECT_EQ(info.excluded().size(), 2u);
+  EXPECT_EQ(info.used_samples(), info.samples - 10);
+  for (Eigen::Index k = 1201; k < 1206; ++k) EXPECT_EQ(data.col(k).norm(), 0.0);
+  // Either side of a gap the record is the signal at its own time.
+  const double after = 12.053 + 0.007;  // grid sample 1206 at 12.06 s
+  EXPECT_NEAR(data(0, 1206) + info.mean(0) + info.slope(0) * (1206 - 0.5 * (info.samples - 1)),
+              std::sin(7.1 * after), 1e-6);
+  EXPECT_NE(info.Report().find("Gap of 0.053 s before row 1203"), std::string::npos)
+      << info.Report();
+  // With the default 20 s, the middle piece (12.05 to 26.05 s) is refused by line.
+  ExpectRefused("gaps_short.csv", text, ":1203: a gap of 0.053 s");
+  // Bridged when allowed: no gap, the clock is resampled.
+  RecordingOptions bridged;
+  bridged.max_gap_s = 0.06;
+  const RecordingInfo whole = ScanRecording(path, bridged);
+  EXPECT_TRUE(whole.clock.gaps.empty());
+  EXPECT_TRUE(whole.clock.resampled);
+}
+
+TEST(RecordingClock, TimeUnitsFromTheHeaderOrTheOption) {
+  std::string ms = "Time_ms,FL,FR,RL,RR\n", us = "t [us],FL,FR,RL,RR\n",
+              plain = "time,FL,FR,RL,RR\n";
+  for (int k = 0; k < 500; ++k) {
+    const std::string values = "," + std::to_string(std::sin(0.7 * k)) + "," +
+                               std::to_string(std::cos(0.3 * k)) + "," +
+                               std::to_string(std::sin(0.2 * k + 1)) + "," +
+                               std::to_string(std::sin(1.1 * k)) + "\n";
+    ms += std::to_string(5 * k) + values;
+    us += std::to_string(5000 * k) + values;
+    plain += std::to_string(5 * k) + values;
+  }
+  for (const auto& [name, text] : {std::pair{"ms.csv", ms}, std::pair{"us.csv", us}}) {
+    const RecordingInfo info = ScanRecording(Write(name, text), {});
+    EXPECT_NEAR(info.sample_rate_hz, 200.0, 1e-9) << name;
+    EXPECT_FALSE(info.clock.resampled) << name;
+  }
+  RecordingOptions in_ms;
+  in_ms.time_unit = TimeUnit::kMilliseconds;
+  EXPECT_NEAR(ScanRecording(Write("plain_ms.csv", plain), in_ms).sample_rate_hz, 200.0,
+              1e-9);
+  // Read in seconds, 5 ms stamps are 0.2 Hz: the message names the option.
+  ExpectRefused("plain_s.csv", plain, "--time-unit s|ms|us");
+  RecordingOptions in_s;
+  in_s.time_unit = TimeUnit::kSeconds;
+  ExpectRefused("contradiction.csv", ms, "--time-unit s contradicts the time column's unit ms",
+                in_s);
+}
+
+// Four channels in `unit`, with the header naming it or not.
+std::string InUnit(double factor, const std::string& header) {
+  std::string text = header + "\n";
+  for (int k = 0; k < 2000; ++k) {
+    char row[160];
+    std::snprintf(row, sizeof(row), "%.4f,%.9g,%.9g,%.9g,%.9g\n", 0.01 * k,
+                  factor * (9.80665 + 0.8 * std::sin(0.7 * k)),
+                  factor * 0.5 * std::cos(0.31 * k), factor * 0.4 * std::sin(0.23 * k),
+                  factor * 0.3 * std::sin(1.13 * k));
+    text += row;
+  }
+  return text;
+}
+
+TEST(RecordingUnits, UnitsScalesAndSignsGiveTheSameRecord) {
+  RecordingInfo reference_info;
+  const Eigen::MatrixXd reference =
+      ReadRecording(Write("si.csv", InUnit(1, "time,FL,FR,RL,RR")), {}, &reference_info);
+  EXPECT_NEAR(reference_info.mean(0), 9.80665, 1e-3);
+  EXPECT_NE(reference_info.Report().find("FL +9.807 m/s² (1 g: the axis is vertical)"),
+            std::string::npos)
+      << reference_info.Report();
+  const double per_mg = 1 / 9.80665e-3;
+  RecordingOptions mg;
+  mg.units = "mg";
+  RecordingInfo info;
+  EXPECT_TRUE(ReadRecording(Write("mg.csv", InUnit(per_mg, "time,FL,FR,RL,RR")), mg, &info)
+                  .isApprox(reference, 1e-7));
+  EXPECT_EQ(info.specs[0].unit, "mg");
+  // The unit from the header's brackets; the channels still named FL..RR.
+  EXPECT_TRUE(ReadRecording(Write("mg_header.csv",
+                                  InUnit(1 / 9.80665, "time,FL [g],FR [g],RL [g],RR [g]")),
+                            {}, &info)
+                  .isApprox(reference, 1e-7));
+  EXPECT_EQ(info.specs[2].unit, "g");
+  // Per channel: FR in mg, RL upside down, RR with a scale of 2 on the reading.
+  RecordingOptions per_channel;
+  per_channel.channels = {"FL", "FR", "RL", "RR"};
+  per_channel.channels[1].unit = "mg";
+  per_channel.channels[2].sign = -1;
+  per_channel.channels[3].scale = 2;
+  std::string text = "time,FL,FR,RL,RR\n";
+  for (int k = 0; k < 2000; ++k) {
+    char row[160];
+    std::snprintf(row, sizeof(row), "%.4f,%.9g,%.9g,%.9g,%.9g\n", 0.01 * k,
+                  9.80665 + 0.8 * std::sin(0.7 * k), per_mg * 0.5 * std::cos(0.31 * k),
+                  -0.4 * std::sin(0.23 * k), 0.5 * 0.3 * std::sin(1.13 * k));
+    text += row;
+  }
+  EXPECT_TRUE(ReadRecording(Write("mixed.csv", text), per_channel, &info)
+                  .isApprox(reference, 1e-7));
+}
+
+TEST(RecordingUnits, ImpossibleLevelsAndContradictionsAreRefusedByChannel) {
+  // Milli-g numbers read as m/s²: the message names the channel and the likely unit.
+  ExpectRefused("mg_as_si.csv", InUnit(1 / 9.80665e-3, "time,FL,FR,RL,RR"),
+                "channel FL read in m/s2 has an RMS of");
+  ExpectRefused("mg_as_si2.csv", InUnit(1 / 9.80665e-3, "time,FL,FR,RL,RR"),
+                "the numbers look like mg: give the unit (--units mg");
+  RecordingOptions g;
+  g.units = "g";
+  ExpectRefused("mg_as_g.csv", InUnit(1 / 9.80665e-3, "time,FL,FR,RL,RR"),
+                "more than any car body's", g);
+  RecordingOptions mg;
+  mg.units = "mg";
+  ExpectRefused("si_as_mg.csv", InUnit(0.1, "time,FL,FR,RL,RR"),
+                "below any accelerometer's noise", mg);
+  ExpectRefused("contradicts.csv", InUnit(1 / 9.80665, "time,FL [g],FR,RL,RR"),
+                "channel FL is given in mg, but its header says g", mg);
+  ExpectRefused("volts.csv", InUnit(1, "time,FL [V],FR,RL,RR"),
+                "channel FL is in V by the header");
+  RecordingOptions unknown;
+  unknown.units = "ft/s2";
+  EXPECT_FALSE(unknown.IsValid(nullptr));
+}
+
+TEST(RecordingUnits, ColumnsNotInTheLayoutAreNoted) {
+  std::string text = InUnit(1, "time,FL,speed,FR,RL,RR,temperature");
+  // Give the two extra columns values: rewrite each row with them inserted.
+  std::string rows = "time,FL,speed,FR,RL,RR,temperature\n";
+  std::istringstream in(text);
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line)) {
+    const size_t first = line.find(',', line.find(',') + 1);
+    rows += line.substr(0, first) + ",12.5" + line.substr(first) + ",21\n";
+  }
+  const RecordingInfo info = ScanRecording(Write("extra.csv", rows), {});
+  EXPECT_EQ(info.ignored_columns, (std::vector<std::string>{"speed", "temperature"}));
+  EXPECT_NE(info.Report().find("Columns not in the layout, ignored: speed, temperature"),
+            std::string::npos);
 }
 
 }  // namespace
