@@ -55,7 +55,8 @@ suspcal_add_test(monitor_test
   LONG MonitorRideBand.SeesAndLocatesAHalfWornDamper MonitorAtSpeed.*
        Monitor.PointsToTheWornCornerAndEstimatesTheLoss Monitor.MinMaxPointsToTheWornCorner
   STUDY Monitor.HealthyRecordsFollowTheirChiSquareDistribution)
-suspcal_add_test(recording_test)
+suspcal_add_test(recording_test LINK ${SUSPCAL_MATIO_LIBRARY})
+target_include_directories(recording_test SYSTEM PRIVATE ${SUSPCAL_MATIO_INCLUDE})
 suspcal_add_test(road_test)
 suspcal_add_test(simulation_test LONG Simulation.TheEquivalentLinearValuesFollowTheForceCurves)
 suspcal_add_test(ssi_test)

@@ -1,12 +1,14 @@
 #include "suspcal/recording/recording.h"
 
 #include <gtest/gtest.h>
+#include <matio.h>
 
 #include <Eigen/Dense>
 
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <random>
 #include <sstream>
 
@@ -356,6 +358,99 @@ TEST(RecordingUnits, ColumnsNotInTheLayoutAreNoted) {
   EXPECT_EQ(info.ignored_columns, (std::vector<std::string>{"speed", "temperature"}));
   EXPECT_NE(info.Report().find("Columns not in the layout, ignored: speed, temperature"),
             std::string::npos);
+}
+
+
+// The record of InUnit(1, ...) as a MATLAB file of `version`, written by the library.
+std::string WriteMat(const std::string& name, MatVersion version) {
+  const std::string path = ::testing::TempDir() + "/suspcal_rec_" + name;
+  MatRecordingWriter writer(path, {"FL", "FR", "RL", "RR"}, version);
+  for (int k = 0; k < 2000; ++k) {
+    Eigen::Vector4d y(9.80665 + 0.8 * std::sin(0.7 * k), 0.5 * std::cos(0.31 * k),
+                      0.4 * std::sin(0.23 * k), 0.3 * std::sin(1.13 * k));
+    writer.Consume(0.01 * k, y);
+  }
+  writer.Commit();
+  return path;
+}
+
+TEST(RecordingMat, Version5And73ReadAsTheirCsv) {
+  RecordingInfo csv_info;
+  const Eigen::MatrixXd csv =
+      ReadRecording(Write("as_csv.csv", InUnit(1, "time,FL,FR,RL,RR")), {}, &csv_info);
+  for (const auto& [name, version] :
+       {std::pair{"v5.mat", MatVersion::kV5}, std::pair{"v73.mat", MatVersion::kV73}}) {
+    RecordingInfo info;
+    const Eigen::MatrixXd mat = ReadRecording(WriteMat(name, version), {}, &info);
+    EXPECT_NEAR(info.sample_rate_hz, 100.0, 1e-9) << name;
+    EXPECT_TRUE(mat.isApprox(csv, 1e-7)) << name;
+  }
+}
+
+// A MATLAB file with the four channels and `extra` written through libmatio directly.
+std::string WriteRawMat(const std::string& name, int rows,
+                        const std::function<void(mat_t*)>& extra) {
+  const std::string path = ::testing::TempDir() + "/suspcal_rec_" + name;
+  mat_t* mat = Mat_CreateVer(path.c_str(), nullptr, MAT_FT_MAT5);
+  for (const char* channel : {"time", "FL", "FR", "RL", "RR"}) {
+    if (extra && std::string(channel) == "RR") break;
+    std::vector<double> values(rows);
+    for (int k = 0; k < rows; ++k) {
+      values[k] = channel == std::string("time") ? 0.01 * k : std::sin(0.1 * k + channel[1]);
+    }
+    size_t dims[2] = {values.size(), 1};
+    matvar_t* var = Mat_VarCreate(channel, MAT_C_DOUBLE, MAT_T_DOUBLE, 2, dims,
+                                  values.data(), 0);
+    Mat_VarWrite(mat, var, MAT_COMPRESSION_NONE);
+    Mat_VarFree(var);
+  }
+  if (extra) extra(mat);
+  Mat_Close(mat);
+  return path;
+}
+
+void WriteRR(mat_t* mat, size_t rows, size_t columns, double bad_value = 0.5) {
+  std::vector<double> values(rows * columns, 0.25);
+  for (size_t k = 0; k < values.size(); ++k) values[k] = std::cos(0.2 * k);
+  values[values.size() / 2] = bad_value;
+  size_t dims[2] = {rows, columns};
+  matvar_t* var = Mat_VarCreate("RR", MAT_C_DOUBLE, MAT_T_DOUBLE, 2, dims, values.data(), 0);
+  Mat_VarWrite(mat, var, MAT_COMPRESSION_NONE);
+  Mat_VarFree(var);
+}
+
+void ExpectMatRefused(const std::string& path, const std::string& expected) {
+  try {
+    ScanRecording(path, {});
+    ADD_FAILURE() << path << ": accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::kBadInput);
+    EXPECT_NE(std::string(e.what()).find(expected), std::string::npos)
+        << e.what() << "\nexpected: " << expected;
+  }
+}
+
+TEST(RecordingMat, RefusesVariablesThatAreNotTheChannelsVectors) {
+  ExpectMatRefused(WriteRawMat("matrix.mat", 400, [](mat_t* m) { WriteRR(m, 200, 2); }),
+                   "variable RR is not a numeric vector");
+  ExpectMatRefused(WriteRawMat("length.mat", 400, [](mat_t* m) { WriteRR(m, 399, 1); }),
+                   "variable RR has 399 elements, time has 400");
+  ExpectMatRefused(WriteRawMat("nan.mat", 400, [](mat_t* m) { WriteRR(m, 400, 1, NAN); }),
+                   "variable RR, element 201: nan is not a finite number");
+  ExpectMatRefused(WriteRawMat("text.mat", 400,
+                               [](mat_t* m) {
+                                 char text[] = "not a channel";
+                                 size_t dims[2] = {1, sizeof(text) - 1};
+                                 matvar_t* var = Mat_VarCreate("RR", MAT_C_CHAR, MAT_T_UINT8,
+                                                               2, dims, text, 0);
+                                 Mat_VarWrite(m, var, MAT_COMPRESSION_NONE);
+                                 Mat_VarFree(var);
+                               }),
+                   "variable RR is not a numeric vector");
+  ExpectMatRefused(WriteRawMat("missing.mat", 400, [](mat_t*) {}),
+                   "no channel RR in the file's variables");
+  const std::string not_mat = Write("text.mat", "time,FL\n0,1\n");
+  ExpectMatRefused(not_mat, "as a MATLAB file");
 }
 
 }  // namespace
