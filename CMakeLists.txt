@@ -72,6 +72,7 @@ suspcal_add_stage(recording DEPENDS vehicle SOURCES
   src/recording/transients.cc
   src/recording/internal/columns.cc
   src/recording/internal/csv_source.cc
+  src/recording/internal/record_json.cc
   src/recording/internal/resampler.cc)
 # MATLAB files through libmatio (v7.3 through its HDF5 support).
 find_library(SUSPCAL_MATIO_LIBRARY matio REQUIRED)
@@ -79,6 +80,7 @@ find_path(SUSPCAL_MATIO_INCLUDE matio.h REQUIRED)
 target_include_directories(suspcal_recording SYSTEM PRIVATE ${SUSPCAL_MATIO_INCLUDE})
 suspcal_add_stage(simulation DEPENDS recording SOURCES
   src/simulation/comfort.cc
+  src/simulation/logger.cc
   src/simulation/road.cc
   src/simulation/simulated_record.cc
   src/simulation/simulation.cc

@@ -134,8 +134,7 @@ void AddCalibrateCommand(CLI::App& root) {
   cmd->add_option("--layout", args->layout,
                   "sensor layout JSON naming the channels and their body positions (m); "
                   "default: channels FL, FR, RL, RR above the wheels");
-  cmd->add_option("--fs", args->options.identification.recording.sample_rate_hz,
-                  "sampling rate, Hz, for a recording without a time column");
+  AddRecordingOptions(cmd, &args->options.identification.recording);
   cmd->add_option("--method", args->method,
                   "SSI method: data (data-driven) or cov (covariance-driven)")
       ->capture_default_str();
@@ -156,11 +155,6 @@ void AddCalibrateCommand(CLI::App& root) {
                 "from above the Nyquist frequency, as it does by default for records "
                 "sampled at instants, like the simulator's");
   AddInputDelayOptions(cmd, &args->options.speed_m_s, &args->options.identification);
-  cmd->add_flag("!--keep-transients",
-                args->options.identification.recording.transients.enabled,
-                "analyse the whole record: by default stretches far above the record's "
-                "typical level (a pothole, a kerb, a door slam) are left out of the "
-                "correlations and spectra");
   cmd->add_flag("--free-tyres", c.free_tyre_stiffness,
                 "also fit the tyre stiffness of each axle");
   cmd->add_flag("--free-inertias", c.free_inertias,

@@ -31,6 +31,10 @@ void ParsePair(const std::string& text, const std::string& flag, const std::stri
 void ParseRange(const std::string& text, const std::string& flag, double* low,
                 double* high);
 
+// Registers how to read a recording: --fs, --units, --time-unit, --max-gap and
+// --keep-transients.
+void AddRecordingOptions(CLI::App* cmd, RecordingOptions* options);
+
 // Registers --speed and --input-delay (mutually exclusive) on `cmd`: the road input's
 // front-to-rear delay that the identification skips.
 void AddInputDelayOptions(CLI::App* cmd, double* speed, IdentificationOptions* options);

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdint>
 #include <iostream>
+#include <map>
 #include <memory>
 
 #include "apps/commands.h"
@@ -108,6 +109,28 @@ void ParsePair(const std::string& text, const std::string& flag, const std::stri
   }
 }
 
+void AddRecordingOptions(CLI::App* cmd, RecordingOptions* options) {
+  cmd->add_option("--fs", options->sample_rate_hz,
+                  "sampling rate, Hz, for a recording without a time column");
+  cmd->add_option("--units", options->units,
+                  "unit of the acceleration channels that neither the layout nor the "
+                  "header gives one: m/s2 (default), g or mg")
+      ->check(CLI::IsMember({"m/s2", "m/s^2", "g", "mg"}));
+  const std::map<std::string, TimeUnit> time_units = {
+      {"s", TimeUnit::kSeconds}, {"ms", TimeUnit::kMilliseconds},
+      {"us", TimeUnit::kMicroseconds}};
+  cmd->add_option("--time-unit", options->time_unit,
+                  "unit of the time column: s, ms or us (default: the header's, as in "
+                  "time_ms, else s)")
+      ->transform(CLI::CheckedTransformer(time_units));
+  cmd->add_option("--max-gap", options->max_gap_s,
+                  "longest step of the time column that is bridged, s; a longer one "
+                  "splits the record (default 2.5 sample steps)");
+  cmd->add_flag("!--keep-transients", options->transients.enabled,
+                "analyse the whole record: by default stretches far above the record's "
+                "typical level (a pothole, a kerb, a door slam) are left out");
+}
+
 void ParseRange(const std::string& text, const std::string& flag, double* low,
                 double* high) {
   ParsePair(text, flag, "LOW:HIGH in Hz, for example 0.5:20", low, high);
@@ -132,8 +155,7 @@ void AddIdentifyCommand(CLI::App& root) {
   cmd->add_option("--layout", args->layout,
                   "sensor layout JSON naming the channels and their body positions (m); "
                   "default: channels FL, FR, RL, RR above the wheels");
-  cmd->add_option("--fs", o.recording.sample_rate_hz,
-                  "sampling rate, Hz, for a recording without a time column");
+  AddRecordingOptions(cmd, &o.recording);
   cmd->add_option("--method", args->method,
                   "cov (covariance-driven) or data (data-driven)")
       ->capture_default_str();
@@ -164,9 +186,6 @@ void AddIdentifyCommand(CLI::App& root) {
   cmd->add_option("--uncertainty-blocks", o.uncertainty_blocks,
                   "data blocks for the uncertainty of f and zeta; 0 = none")
       ->capture_default_str();
-  cmd->add_flag("!--keep-transients", o.recording.transients.enabled,
-                "analyse the whole record: by default stretches far above the record's "
-                "typical level (a pothole, a kerb, a door slam) are left out");
   cmd->add_flag("--refine,!--no-refine", o.refine,
                 "refine the modes below --refine-below by maximum likelihood on the "
                 "record's cross-spectra (docs/identification.md 6b); on by default, "

@@ -283,8 +283,7 @@ void AddMonitorCommand(CLI::App& root) {
                   "many false alarms on cars with manufacturing spread: docs/monitor.md "
                   "§4)")
       ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--fs", o.recording.sample_rate_hz,
-                  "sampling rate, Hz, for recordings without a time column");
+  AddRecordingOptions(cmd, &o.recording);
   cmd->add_option(
          "--band", args->band,
          "the band tested: body (0.5-5 Hz, the body modes: order 6, 2 null "

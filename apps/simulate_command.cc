@@ -1,7 +1,9 @@
 // suspcal simulate: a ground-truth recording of the vehicle on a road, with faults.
 #include <fmt/format.h>
 
+#include <cmath>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <optional>
 
@@ -29,6 +31,7 @@ struct SimulateArgs {
   std::string truth;
   std::string problem;
   std::string damper_asymmetry, damper_knee, bump_stop;
+  std::string gaps;
 };
 
 // The model's modes of the nominal and of the simulated (faulty) vehicle side by side.
@@ -76,11 +79,20 @@ void Run(SimulateArgs& args) {
     ParsePair(args.bump_stop, "--bump-stop", "CLEARANCE:FACTOR", &shape.bump_clearance_m,
               &shape.bump_stop_factor);
   }
+  if (!args.gaps.empty()) {
+    double count = 0;
+    ParsePair(args.gaps, "--gaps", "COUNT:SECONDS", &count, &options.logger.gap_s);
+    if (count != std::floor(count) || count < 0 || count > 1000) {
+      ThrowBadInput(fmt::format("--gaps COUNT must be a whole number in [0, 1000], got {}",
+                                args.gaps));
+    }
+    options.logger.gaps = static_cast<int>(count);
+  }
   const SensorLayout layout = LayoutOrCorners(args.layout, vehicle);
   std::string error;
   if (!options.IsValid(&error)) ThrowBadInput(error);
   const SimulationSummary summary =
-      SimulateToCsv(vehicle, layout, options, args.output, args.truth);
+      SimulateToFile(vehicle, layout, options, args.output, args.truth);
   std::cout << fmt::format("Simulated {} on {} road for {:g} s at {:g} Hz", vehicle.name,
                            DescribeRoad(options.road), options.duration_s,
                            options.sample_rate_hz);
@@ -159,7 +171,26 @@ void AddSimulateCommand(CLI::App& root) {
   cmd->add_option("--body-flex", o.flex.frequency_hz,
                   "HZ, a twist mode of the body at this frequency (damping ratio 0.05, "
                   "modal mass the sprung mass), which the rigid model lacks");
-  cmd->add_option("-o,--output", args->output, "recording CSV to write")->required();
+  cmd->add_option("--clock-jitter", o.logger.clock_jitter_s,
+                  "S, a logger's clock: each time stamp off its nominal time by up to S "
+                  "s, the sample taken at the stamp");
+  cmd->add_option("--gaps", args->gaps,
+                  "COUNT:SECONDS, stretches the logger lost, at random times");
+  cmd->add_option("--units", o.logger.units, "write the accelerations in m/s2, g or mg")
+      ->check(CLI::IsMember({"m/s2", "g", "mg"}))
+      ->capture_default_str();
+  const std::map<std::string, TimeUnit> time_units = {
+      {"s", TimeUnit::kSeconds}, {"ms", TimeUnit::kMilliseconds},
+      {"us", TimeUnit::kMicroseconds}};
+  cmd->add_option("--time-unit", o.logger.time_unit,
+                  "write integer time stamps in ms or us (column time_ms, time_us), or "
+                  "s (column time)")
+      ->transform(CLI::CheckedTransformer(time_units));
+  cmd->add_flag("--gravity", o.logger.gravity,
+                "add the 1 g that a vertical accelerometer reads at rest");
+  cmd->add_option("-o,--output", args->output,
+                  "recording to write: CSV, or MATLAB v5 for a name ending in .mat")
+      ->required();
   cmd->add_option("--truth", args->truth,
                   "write the true parameters, modes and ride summary as JSON");
   // An instance fixes everything but the layout, the settle time and the outputs.

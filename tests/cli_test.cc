@@ -208,6 +208,46 @@ TEST(Cli, IdentifyPrintsModesAndWritesJson) {
   EXPECT_EQ(RunCli("identify " + csv + " --input-delay 0.1876").status, 0);
 }
 
+TEST(Cli, ReadsALoggersFileAndAMatlabFile) {
+  // Integer ms stamps with jitter, a lost stretch, milli-g with gravity: as loggers write.
+  const std::string logged = Dir() + "/logged.csv", json = Dir() + "/modes.json";
+  std::remove(json.c_str());
+  ASSERT_EQ(RunCli("simulate --duration 120 --noise-snr 30 --clock-jitter 0.0009 --gaps "
+                   "1:0.053 --units mg --time-unit ms --gravity -o " +
+                   logged)
+                .status,
+            0);
+  EXPECT_NE(Slurp(logged).find("time_ms,FL,FR,RL,RR\n0,"), std::string::npos);
+  // Read as m/s², the milli-g numbers are no car body's: the message gives the unit.
+  Result r = RunCli("identify " + logged + " -o " + json);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("channel FL read in m/s2"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--units mg"), std::string::npos) << r.err;
+  EXPECT_FALSE(Exists(json));
+  r = RunCli("identify " + logged + " --units mg -o " + json);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("resampled at 100 Hz"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("Gap of 0.0"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("(1 g: the axis is vertical)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("12000 samples at 100 Hz"), std::string::npos) << r.out;
+  const nlohmann::json doc = nlohmann::json::parse(Slurp(json));
+  EXPECT_TRUE(doc["record"]["clock"]["resampled"].get<bool>());
+  EXPECT_EQ(doc["record"]["clock"]["gaps"].size(), 1u);
+  EXPECT_EQ(doc["record"]["channels"][0]["unit"], "mg");
+  EXPECT_NEAR(doc["record"]["channels"][0]["offset"].get<double>(), 9.80665, 0.01);
+  // The stamps' unit contradicted; an unknown unit.
+  r = RunCli("identify " + logged + " --units mg --time-unit s -o " + json + "x");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("--time-unit s contradicts"), std::string::npos) << r.err;
+  EXPECT_EQ(RunCli("identify " + logged + " --units furlongs").status, 2);
+  // A MATLAB file reads as its CSV does.
+  const std::string mat = Dir() + "/rec.mat";
+  ASSERT_EQ(RunCli("simulate --duration 120 --noise-snr 30 -o " + mat).status, 0);
+  r = RunCli("identify " + mat + " -o " + json);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("12000 samples at 100 Hz"), std::string::npos) << r.out;
+}
+
 TEST(Cli, IdentifyRefusesBadRecordingsByName) {
   const std::string ragged =
       WriteFile("ragged.csv", "time,FL,FR,RL,RR\n0,1,2,3,4\n0.01,1,2\n");

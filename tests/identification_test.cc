@@ -30,7 +30,7 @@ class SimulatedRecording : public ::testing::Test {
     options.seed = 11;
     options.faults = {ParseFault("FL:damper:0.5")};
     const Vehicle v = ReadVehicle("reference");
-    SimulateToCsv(v, CornerLayout(v), options, path_, "");
+    SimulateToFile(v, CornerLayout(v), options, path_, "");
     truth_ = ComputeModes(ApplyFaults(v, options.faults), CornerLayout(v));
   }
   static const Mode& Truth(ModeLabel label) { return truth_[static_cast<int>(label)]; }
@@ -317,7 +317,7 @@ TEST(Identification, RecordTooShortForTheBlockRowsIsBadInput) {
   SimulationOptions options;
   options.duration_s = 20;  // 50 block rows at 50 Hz need 40 x 50 samples = 40 s
   const Vehicle v = ReadVehicle("reference");
-  SimulateToCsv(v, CornerLayout(v), options, path, "");
+  SimulateToFile(v, CornerLayout(v), options, path, "");
   try {
     IdentifyRecording(path, {});
     ADD_FAILURE();
@@ -334,7 +334,7 @@ TEST(Identification, RefusesBandsBeyondNyquistAndBadSplits) {
   options.duration_s = 60;
   options.sample_rate_hz = 30;
   const Vehicle v = ReadVehicle("reference");
-  SimulateToCsv(v, CornerLayout(v), options, path, "");
+  SimulateToFile(v, CornerLayout(v), options, path, "");
   EXPECT_THROW(IdentifyRecording(path, {}), Error);  // 20 Hz > 15 Hz Nyquist
   IdentificationOptions bad;
   bad.split_hz = 30;  // outside the band

@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "internal/json_io.h"
+#include "recording/internal/record_json.h"
 #include "suspcal/error.h"
 #include "suspcal/vehicle/fault.h"
 
@@ -239,22 +240,6 @@ nlohmann::ordered_json StdJson(const ParameterEstimate& e) {
 
 }  // namespace
 
-nlohmann::ordered_json RecordJson(const RecordingInfo& info) {
-  nlohmann::ordered_json transients = nlohmann::ordered_json::array();
-  const TransientScreen& t = info.transients;
-  for (size_t k = 0; k < t.excluded.size(); ++k) {
-    transients.push_back({{"start_s", t.excluded[k].first / info.sample_rate_hz},
-                          {"end_s", t.excluded[k].end / info.sample_rate_hz},
-                          {"channel", t.channels[k]},
-                          {"level_ratio", t.level_ratios[k]}});
-  }
-  return {{"samples", info.samples},
-          {"sample_rate_hz", info.sample_rate_hz},
-          {"duration_s", info.samples / info.sample_rate_hz},
-          {"channels", info.channels},
-          {"transients", transients},
-          {"non_stationary", t.non_stationary}};
-}
 
 void WriteCalibration(const std::string& path, const std::string& recording,
                       const CalibrationSummary& calibration, const HealthAssessment& health,
@@ -265,7 +250,7 @@ void WriteCalibration(const std::string& path, const std::string& recording,
   doc["verdict"] = VerdictName(health.verdict);
   doc["reasons"] = FindingsJson(health.reasons);
   doc["advice"] = health.advice;
-  if (record != nullptr) doc["record"] = RecordJson(*record);
+  if (record != nullptr) doc["record"] = internal::RecordJson(*record);
   for (Corner c : kAllCorners) {
     const ParameterEstimate* k = calibration.Find(ParameterName(c, Part::kSpring));
     const ParameterEstimate* d = calibration.Find(ParameterName(c, Part::kDamper));

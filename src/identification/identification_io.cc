@@ -6,6 +6,7 @@
 #include <utility>
 
 #include "internal/json_io.h"
+#include "recording/internal/record_json.h"
 
 namespace suspcal {
 namespace {
@@ -43,6 +44,7 @@ void WriteIdentification(const std::string& path, const IdentificationResult& re
   doc["sampling_rate_hz"] = result.recording.sample_rate_hz;
   doc["channels"] = result.recording.channels;
   doc["samples"] = result.recording.samples;
+  doc["record"] = internal::RecordJson(result.recording);
   doc["block_rows"] = result.bands.front().ssi.block_rows;
   doc["method"] = SsiMethodName(result.bands.front().ssi.method);
   doc["bands"] = nlohmann::ordered_json::array();

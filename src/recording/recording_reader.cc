@@ -103,24 +103,25 @@ struct Extremes {
   Eigen::VectorXi at_max, at_min;
 };
 
-// The first pass: every row checked, the stamps (s from the first) and their lines kept.
+// The first pass: every row checked, the stamps and their lines kept. The stamps are in
+// the file's unit from the first, so that integer stamps give exact steps.
 struct RawPass {
   std::vector<double> times;
   std::vector<long> lines;
   std::int64_t rows = 0;
 };
 
-RawPass ReadRaw(RowSource* source, const std::string& path, double seconds_per_unit,
-                const Eigen::VectorXd& factors, Extremes* extremes) {
+RawPass ReadRaw(RowSource* source, const std::string& path, const Eigen::VectorXd& factors,
+                Extremes* extremes) {
   RawPass pass;
   Eigen::VectorXd y(factors.size());
   double time = 0, first = 0;
   while (source->Next(&time, y)) {
     if (source->has_time()) {
       if (pass.rows == 0) first = time;
-      const double t = (time - first) * seconds_per_unit;
+      const double t = time - first;
       if (pass.rows > 0 && !(t > pass.times.back())) {
-        ThrowBadInput(fmt::format("{}: time step {:g} s (from {:g} to {:g}): the time "
+        ThrowBadInput(fmt::format("{}: time step {:g} (from {:g} to {:g}): the time "
                                   "must increase",
                                   source->Where(source->position()), t - pass.times.back(),
                                   pass.times.back(), t));
@@ -146,8 +147,11 @@ ClockReport ReadClock(const RawPass& raw, const RowSource& source,
   clock.has_time = true;
   clock.time_unit = TimeUnitName(unit);
   clock.stamps = raw.rows;
+  const double seconds = internal::SecondsPer(unit);
   std::vector<double> steps(raw.times.size() - 1);
-  for (size_t k = 1; k < raw.times.size(); ++k) steps[k - 1] = raw.times[k] - raw.times[k - 1];
+  for (size_t k = 1; k < raw.times.size(); ++k) {
+    steps[k - 1] = (raw.times[k] - raw.times[k - 1]) * seconds;
+  }
   clock.median_step_s = internal::Median(steps);
   clock.step_spread_s = internal::RobustStd(steps, clock.median_step_s);
   clock.min_step_s = *std::min_element(steps.begin(), steps.end());
@@ -162,14 +166,15 @@ ClockReport ReadClock(const RawPass& raw, const RowSource& source,
   for (size_t k = 0; k < steps.size(); ++k) {
     if (steps[k] > clock.bridged_limit_s) {
       clock.gaps.push_back({raw.lines[k + 1], static_cast<std::int64_t>(k + 1),
-                            raw.times[k], raw.times[k + 1], {}});
+                            raw.times[k] * seconds, raw.times[k + 1] * seconds, {}});
     }
   }
   clock.resampled = clock.resampled || !clock.gaps.empty();
   // Each piece between gaps must be long enough to analyse.
   for (size_t g = 0; g <= clock.gaps.size() && !clock.gaps.empty(); ++g) {
     const double from = g == 0 ? 0.0 : clock.gaps[g - 1].to_s;
-    const double to = g == clock.gaps.size() ? raw.times.back() : clock.gaps[g].from_s;
+    const double to =
+        g == clock.gaps.size() ? raw.times.back() * seconds : clock.gaps[g].from_s;
     if (to - from >= options.min_piece_s) continue;
     const ClockGap& gap = clock.gaps[g == clock.gaps.size() ? g - 1 : g];
     ThrowBadInput(fmt::format(
@@ -184,9 +189,10 @@ ClockReport ReadClock(const RawPass& raw, const RowSource& source,
 }
 
 double RateFromClock(const RawPass& raw, const ClockReport& clock, const std::string& path,
-                     const RecordingOptions& options) {
-  const double rate = clock.resampled ? 1.0 / clock.median_step_s
-                                      : (raw.rows - 1) / raw.times.back();
+                     const RecordingOptions& options, double seconds_per_unit) {
+  const double rate = clock.resampled
+                          ? 1.0 / clock.median_step_s
+                          : (raw.rows - 1) / (raw.times.back() * seconds_per_unit);
 
   if (rate < 5 || rate > 1e5) {
     ThrowBadInput(fmt::format("{}: the time column, read in {}, gives {:.4g} Hz: no "
@@ -427,10 +433,10 @@ RecordingInfo ScanRecording(const std::string& path, const RecordingOptions& opt
   const double seconds_per_unit = internal::SecondsPer(time_unit);
   const int n = static_cast<int>(names.size());
   Extremes extremes(n);
-  const RawPass raw = ReadRaw(source.get(), path, seconds_per_unit, factors, &extremes);
+  const RawPass raw = ReadRaw(source.get(), path, factors, &extremes);
   if (source->has_time()) {
     info.clock = ReadClock(raw, *source, options, time_unit);
-    info.sample_rate_hz = RateFromClock(raw, info.clock, path, options);
+    info.sample_rate_hz = RateFromClock(raw, info.clock, path, options, seconds_per_unit);
   } else if (options.sample_rate_hz > 0) {
     info.sample_rate_hz = options.sample_rate_hz;
   } else {

@@ -6,16 +6,21 @@
 #include <memory>
 
 #include "internal/atomic_file.h"
+#include "suspcal/error.h"
 #include "suspcal/simulation/road.h"
 
 namespace suspcal {
 
-SimulationSummary SimulateToCsv(const Vehicle& vehicle, const SensorLayout& layout,
-                                const SimulationOptions& options,
-                                const std::string& csv_path,
-                                const std::string& truth_path) {
+SimulationSummary SimulateToFile(const Vehicle& vehicle, const SensorLayout& layout,
+                                 const SimulationOptions& options,
+                                 const std::string& recording_path,
+                                 const std::string& truth_path) {
+  std::string error;
+  if (!options.IsValid(&error)) ThrowBadInput(error);
+  const LoggerEffects& logger = options.logger;
   std::vector<std::string> comments = {
-      "suspcal simulated recording; accelerations in m/s^2, time in s",
+      "suspcal simulated recording; " +
+          (logger.active() ? logger.Describe() : "accelerations in m/s^2, time in s"),
       fmt::format("vehicle: {}", vehicle.name),
       fmt::format("sampling_rate_hz: {:g}", options.sample_rate_hz),
       fmt::format("road: {}", DescribeRoad(options.road)),
@@ -28,10 +33,30 @@ SimulationSummary SimulateToCsv(const Vehicle& vehicle, const SensorLayout& layo
   }
   std::unique_ptr<internal::AtomicFile> truth;
   if (!truth_path.empty()) truth = std::make_unique<internal::AtomicFile>(truth_path);
-  CsvRecordingWriter writer(csv_path, layout.names(), comments);
-  const SimulationSummary summary = Simulate(vehicle, layout, options, &writer);
+  const bool mat = recording_path.size() > 4 &&
+                   recording_path.compare(recording_path.size() - 4, 4, ".mat") == 0;
+  std::unique_ptr<CsvRecordingWriter> csv;
+  std::unique_ptr<MatRecordingWriter> matlab;
+  SampleSink* writer = nullptr;
+  if (mat) {
+    matlab = std::make_unique<MatRecordingWriter>(recording_path, layout.names(),
+                                                  MatVersion::kV5, logger.time_column());
+    writer = matlab.get();
+  } else {
+    csv = std::make_unique<CsvRecordingWriter>(recording_path, layout.names(), comments,
+                                               logger.time_column());
+    writer = csv.get();
+  }
+  // A logger that changes the clock picks its stamps from a finer run.
+  SimulationOptions run = options;
+  run.sample_rate_hz = LoggerGridRate(logger, options.sample_rate_hz);
+  run.logger = LoggerEffects();
+  LoggerSink logged(logger, options.sample_rate_hz, options.duration_s, options.seed, writer);
+  const SimulationSummary summary =
+      Simulate(vehicle, layout, run, logger.active() ? &logged : writer);
   if (truth) truth->Write(TruthJson(vehicle, layout, options, summary));
-  writer.Commit();
+  if (mat) matlab->Commit();
+  else csv->Commit();
   if (truth) truth->Commit();
   return summary;
 }

@@ -417,6 +417,7 @@ bool SimulationOptions::IsValid(std::string* error) const {
     return fail(fmt::format("duration {} s at {} Hz gives more than 1e10 samples",
                             duration_s, sample_rate_hz));
   }
+  if (!logger.IsValid(sample_rate_hz, duration_s, error)) return false;
   if (noise_snr_db && !std::isfinite(*noise_snr_db)) {
     return fail(fmt::format("noise SNR must be finite dB, got {}", *noise_snr_db));
   }
@@ -509,6 +510,12 @@ std::string TruthJson(const Vehicle& nominal, const SensorLayout& layout,
                             : nlohmann::ordered_json(nullptr);
   sim["seed"] = options.seed;
   sim["samples"] = summary.samples;
+  if (options.logger.active()) {
+    const LoggerEffects& l = options.logger;
+    sim["logger"] = {{"clock_jitter_s", l.clock_jitter_s}, {"gaps", l.gaps},
+                     {"gap_s", l.gap_s},                   {"units", l.units},
+                     {"time_unit", TimeUnitName(l.time_unit)}, {"gravity", l.gravity}};
+  }
   doc["sensors"] = internal::LayoutJson(layout);
   doc["modes"] = internal::ModesJson(layout, ComputeModes(faulty, layout));
   auto& ride = doc["ride"];

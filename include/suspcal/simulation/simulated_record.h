@@ -11,15 +11,16 @@
 
 namespace suspcal {
 
-// Simulates (see Simulate) into the CSV recording `csv_path` and, when `truth_path` is
-// not empty, writes TruthJson there. Both files are written whole or not at all: both
-// temporary files are created before the simulation starts (an unwritable path fails
-// at once) and renamed into place only when both are complete. The CSV comments carry
-// the vehicle, road, faults, noise and seed.
-SimulationSummary SimulateToCsv(const Vehicle& vehicle, const SensorLayout& layout,
-                                const SimulationOptions& options,
-                                const std::string& csv_path,
-                                const std::string& truth_path);
+// Simulates (see Simulate) into the recording `recording_path` (MATLAB v5 for a name
+// ending in .mat, else CSV), through options.logger's effects, and, when `truth_path`
+// is not empty, writes TruthJson there. Both files are written whole or not at all:
+// the temporary files are created before the simulation starts (an unwritable CSV or
+// truth path fails at once) and renamed into place only when both are complete. The
+// CSV comments carry the vehicle, road, faults, noise, seed and logger.
+SimulationSummary SimulateToFile(const Vehicle& vehicle, const SensorLayout& layout,
+                                 const SimulationOptions& options,
+                                 const std::string& recording_path,
+                                 const std::string& truth_path);
 
 // The accelerations (sensors x samples) of Simulate(vehicle, layout, options).
 Eigen::MatrixXd SimulatedRecord(const Vehicle& vehicle, const SensorLayout& layout,

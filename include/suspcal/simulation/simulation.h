@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "suspcal/recording/recording.h"
+#include "suspcal/simulation/logger.h"
 #include "suspcal/simulation/road.h"
 #include "suspcal/vehicle/fault.h"
 #include "suspcal/vehicle/layout.h"
@@ -79,6 +80,8 @@ struct SimulationOptions {
   // fourth-order Runge-Kutta over the input sub-steps.
   SuspensionNonlinearity nonlinearity;
   BodyFlex flex;
+  // What the file's logger does to the record (SimulateToFile only).
+  LoggerEffects logger;
 
   bool IsValid(std::string* error) const;
 };
