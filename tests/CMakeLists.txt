@@ -41,6 +41,7 @@ suspcal_add_test(calibration_test
        Calibration.ReportsTheMirrorAmbiguityWhenShapesCarryNoInformation)
 suspcal_add_test(comfort_test)
 suspcal_add_test(fault_test)
+suspcal_add_test(field_recording_test LONG FieldRecording.ALoggersRecordGivesTheCleanRecordsAnswer)
 suspcal_add_test(identification_test
   LONG SimulatedRecording.*
        Identification.TheVehicleModelStartsTheRefinementWhereSsiFallsShort

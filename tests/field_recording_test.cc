@@ -1,0 +1,60 @@
+// Recordings as real loggers write them, end to end: the answer of the clean record.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "suspcal/calibration/calibrate_recording.h"
+#include "suspcal/simulation/simulated_record.h"
+#include "suspcal/vehicle/vehicle_io.h"
+
+namespace suspcal {
+namespace {
+
+std::string TempPath(const std::string& name) {
+  return ::testing::TempDir() + "/suspcal_field_" + name;
+}
+
+SimulationOptions WornFrontLeftDamper() {
+  SimulationOptions o;
+  o.duration_s = 600;
+  o.noise_snr_db = 30;
+  o.seed = 4;
+  o.faults = {{Corner::kFL, Part::kDamper, 0.25}};
+  return o;
+}
+
+// A jittered ms clock that loses three stretches, milli-g with gravity: the per-corner
+// estimates are the uniform record's within its sigma, and the verdict is the same.
+TEST(FieldRecording, ALoggersRecordGivesTheCleanRecordsAnswer) {
+  const Vehicle vehicle = ReadVehicle("reference_sedan");
+  const SensorLayout layout = CornerLayout(vehicle);
+  SimulationOptions clean = WornFrontLeftDamper();
+  SimulationOptions logged = clean;
+  logged.logger.clock_jitter_s = 0.0009;
+  logged.logger.gaps = 3;
+  logged.logger.gap_s = 0.053;
+  logged.logger.units = "mg";
+  logged.logger.time_unit = TimeUnit::kMilliseconds;
+  logged.logger.gravity = true;
+  SimulateToFile(vehicle, layout, clean, TempPath("clean.csv"), "");
+  SimulateToFile(vehicle, layout, logged, TempPath("logged.csv"), "");
+  RecordingCalibrationOptions options;
+  const RecordingCalibration reference =
+      CalibrateRecording(TempPath("clean.csv"), vehicle, layout, options);
+  options.identification.recording.units = "mg";
+  const RecordingCalibration read =
+      CalibrateRecording(TempPath("logged.csv"), vehicle, layout, options);
+  EXPECT_TRUE(read.identified.recording.clock.resampled);
+  EXPECT_EQ(read.identified.recording.clock.gaps.size(), 3u);
+  const auto& a = reference.summary.parameters;
+  const auto& b = read.summary.parameters;
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t k = 0; k < a.size(); ++k) {
+    EXPECT_LT(std::abs(b[k].value - a[k].value), a[k].std_dev) << a[k].name;
+    EXPECT_NEAR(b[k].std_dev, a[k].std_dev, 0.15 * a[k].std_dev) << a[k].name;
+  }
+}
+
+}  // namespace
+}  // namespace suspcal
