@@ -164,6 +164,9 @@ if(SUSPCAL_BUILD_APPS)
     apps/modes_command.cc
     apps/simulate_command.cc)
   set_target_properties(suspcal_cli PROPERTIES OUTPUT_NAME suspcal)
+  if(SUSPCAL_SANITIZE)
+    target_compile_options(suspcal_cli PRIVATE -O0)  # parse-call-print: as the tests
+  endif()
   target_include_directories(suspcal_cli PRIVATE ${PROJECT_SOURCE_DIR})
   target_link_libraries(suspcal_cli PRIVATE suspcal suspcal_problems CLI11::CLI11 fmt::fmt
                         suspcal_warnings)

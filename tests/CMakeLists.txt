@@ -15,6 +15,11 @@ function(suspcal_add_test name)
   add_executable(${name} ${name}.cc)
   target_link_libraries(${name} PRIVATE suspcal suspcal_problems GTest::gtest_main
                         nlohmann_json::nlohmann_json suspcal_warnings ${arg_LINK})
+  if(SUSPCAL_SANITIZE)
+    # The tests' own code unoptimised (the library stays at its -O1): the sanitized
+    # build of a test file takes half the time, and the library does the work.
+    target_compile_options(${name} PRIVATE -O0)
+  endif()
   if(arg_PRIVATE_CERES)
     # Residuals and fits of the library's private headers, which include Ceres.
     target_link_libraries(${name} PRIVATE Ceres::ceres)
