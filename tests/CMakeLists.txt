@@ -16,9 +16,9 @@ function(suspcal_add_test name)
   target_link_libraries(${name} PRIVATE suspcal suspcal_problems GTest::gtest_main
                         nlohmann_json::nlohmann_json suspcal_warnings ${arg_LINK})
   if(SUSPCAL_SANITIZE)
-    # The tests' own code unoptimised (the library stays at its -O1): the sanitized
-    # build of a test file takes half the time, and the library does the work.
-    target_compile_options(${name} PRIVATE -O0)
+    # The tests' own code under AddressSanitizer alone (the library keeps both): UBSan
+    # doubles the build of an Eigen-heavy test file.
+    target_compile_options(${name} PRIVATE -fno-sanitize=undefined)
   endif()
   if(arg_PRIVATE_CERES)
     # Residuals and fits of the library's private headers, which include Ceres.
@@ -46,7 +46,7 @@ suspcal_add_test(calibration_test
        Calibration.ReportsTheMirrorAmbiguityWhenShapesCarryNoInformation)
 suspcal_add_test(comfort_test)
 suspcal_add_test(fault_test)
-suspcal_add_test(field_recording_test LONG FieldRecording.ALoggersRecordGivesTheCleanRecordsAnswer)
+suspcal_add_test(field_recording_test LONG FieldRecording.*)
 suspcal_add_test(identification_test
   LONG SimulatedRecording.*
        Identification.TheVehicleModelStartsTheRefinementWhereSsiFallsShort
