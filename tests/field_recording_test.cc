@@ -6,6 +6,8 @@
 
 #include "suspcal/calibration/calibrate_recording.h"
 #include "suspcal/simulation/simulated_record.h"
+#include "suspcal/error.h"
+#include "suspcal/vehicle/fault.h"
 #include "suspcal/vehicle/vehicle_io.h"
 
 namespace suspcal {
@@ -54,6 +56,30 @@ TEST(FieldRecording, ALoggersRecordGivesTheCleanRecordsAnswer) {
     EXPECT_LT(std::abs(b[k].value - a[k].value), a[k].std_dev) << a[k].name;
     EXPECT_NEAR(b[k].std_dev, a[k].std_dev, 0.15 * a[k].std_dev) << a[k].name;
   }
+}
+
+// One body IMU off the centre of gravity, as a road test logs it: the per-corner values
+// within 3 sigma of the truth, and the worn damper found.
+TEST(FieldRecording, OneImuCalibratesEachCorner) {
+  const Vehicle vehicle = ReadVehicle("reference_sedan");
+  SensorLayout imu;
+  imu.sensors = {Sensor("az", BodyPoint{0.6, -0.3}), Sensor("gy", SensorKind::kPitchRate),
+                 Sensor("gx", SensorKind::kRollRate)};
+  const SimulationOptions options = WornFrontLeftDamper();
+  SimulateToFile(vehicle, imu, options, TempPath("imu.csv"), "");
+  const Vehicle truth = ApplyFaults(vehicle, options.faults);
+  const RecordingCalibration c = CalibrateRecording(TempPath("imu.csv"), vehicle, imu, {});
+  for (const ParameterEstimate& p : c.summary.parameters) {
+    for (Corner corner : kAllCorners) {
+      const CornerParameters& t = truth.corner(corner);
+      if (p.name == ParameterName(corner, Part::kSpring)) {
+        EXPECT_LT(std::abs(p.value - t.spring_stiffness), 3 * p.std_dev) << p.name;
+      } else if (p.name == ParameterName(corner, Part::kDamper)) {
+        EXPECT_LT(std::abs(p.value - t.damper_coefficient), 3 * p.std_dev) << p.name;
+      }
+    }
+  }
+  EXPECT_TRUE(c.summary.adequacy.adequate());
 }
 
 }  // namespace

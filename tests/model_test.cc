@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <random>
@@ -149,6 +150,48 @@ TEST(FullCarModel, ZeroOrderHoldDiscretisationMatchesFineIntegration) {
   }
   EXPECT_GT(max_output, 0.1);
   EXPECT_LT(max_error, 1e-8 * max_output);
+}
+
+}  // namespace
+}  // namespace suspcal
+
+namespace suspcal {
+namespace {
+
+// One body IMU off the centre of gravity: its vertical accelerometer and its two gyros.
+SensorLayout ImuLayout() {
+  SensorLayout layout;
+  layout.sensors = {Sensor("az", BodyPoint{0.6, -0.3}), Sensor("pitch", SensorKind::kPitchRate),
+                    Sensor("roll", SensorKind::kRollRate)};
+  return layout;
+}
+
+TEST(SensorKinds, RatesReadTheBodysAngularVelocities) {
+  const Vehicle v = ReadVehicle("reference");
+  const StateSpaceModel m = BuildStateSpace(v, ImuLayout());
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(StateSpaceModel::kNumStates);
+  x(kNumDofs + kPitchDof) = 0.02;  // theta' (rad/s)
+  x(kNumDofs + kRollDof) = -0.03;  // phi'
+  EXPECT_DOUBLE_EQ((m.c.row(1) * x)(0), 0.02);
+  EXPECT_DOUBLE_EQ((m.c.row(2) * x)(0), -0.03);
+  // A rate's row has no displacement and no road part.
+  EXPECT_TRUE(m.c.row(1).head(kNumDofs).isZero());
+  EXPECT_TRUE(m.c.row(1).tail(kNumCorners).isZero());
+}
+
+// The modes' readings (ComputeModes) are the state space's output of each eigenvector,
+// up to one factor per mode: the two code paths agree on what a gyro sees.
+TEST(SensorKinds, ModeShapesAreTheStateSpacesReadingsOfTheEigenvectors) {
+  const Vehicle v = ReadVehicle("reference");
+  const SensorLayout layout = ImuLayout();
+  const StateSpaceModel m = BuildStateSpace(v, layout);
+  const Eigen::ComplexEigenSolver<Eigen::MatrixXd> eigen(m.a);
+  for (const Mode& mode : ComputeModes(v, layout)) {
+    Eigen::Index k = 0;
+    (eigen.eigenvalues().array() - mode.eigenvalue).abs().minCoeff(&k);
+    const Eigen::VectorXcd readings = m.c.cast<std::complex<double>>() * eigen.eigenvectors().col(k);
+    EXPECT_NEAR(Mac(readings, mode.shape), 1.0, 1e-9) << ModeLabelName(mode.label);
+  }
 }
 
 }  // namespace

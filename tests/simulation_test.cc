@@ -9,6 +9,7 @@
 #include <string>
 #include <unsupported/Eigen/KroneckerProduct>
 
+#include "simulation/internal/vehicle_spectrum.h"
 #include "suspcal/error.h"
 #include "suspcal/recording/recording.h"
 #include "suspcal/simulation/comfort.h"
@@ -286,6 +287,44 @@ TEST(Recording, UnwritablePathIsBadInput) {
   } catch (const Error& e) {
     EXPECT_EQ(e.kind(), ErrorKind::kBadInput);
     EXPECT_NE(std::string(e.what()).find("/nonexistent/dir/rec.csv"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace suspcal
+
+namespace suspcal {
+namespace {
+
+// A body IMU's three channels: the simulated RMS is the state space's stationary one,
+// and the frequency model's variance (the spectral fit's) is the same.
+TEST(Simulation, AnImusRatesAndAccelerationHaveTheirModelsVariance) {
+  const Vehicle v = ReadVehicle("reference");
+  SensorLayout layout;
+  layout.sensors = {Sensor("az", BodyPoint{0.6, -0.3}),
+                    Sensor("pitch", SensorKind::kPitchRate),
+                    Sensor("roll", SensorKind::kRollRate)};
+  SimulationOptions options;
+  options.duration_s = 1200;
+  const StateSpaceModel m = BuildStateSpace(v, layout, RoadCutoff(options.road));
+  const int n = StateSpaceModel::kNumStates;
+  const Eigen::MatrixXd identity = Eigen::MatrixXd::Identity(n, n);
+  const Eigen::MatrixXd lyapunov =
+      Eigen::kroneckerProduct(identity, m.a) + Eigen::kroneckerProduct(m.a, identity);
+  const Eigen::MatrixXd q = 0.5 * options.road.white_velocity_psd * m.b * m.b.transpose();
+  const Eigen::VectorXd p_vec =
+      lyapunov.fullPivLu().solve(-Eigen::Map<const Eigen::VectorXd>(q.data(), n * n));
+  const Eigen::MatrixXd p = Eigen::Map<const Eigen::MatrixXd>(p_vec.data(), n, n);
+  const Eigen::VectorXd expected = (m.c * p * m.c.transpose()).diagonal().cwiseSqrt();
+  const Eigen::VectorXd spectral =
+      internal::SignalVariance(v, layout, options.road, 0.5 * options.sample_rate_hz)
+          .cwiseSqrt();
+  const SimulationSummary s = Simulate(v, layout, options, nullptr);
+  for (int i = 0; i < layout.size(); ++i) {
+    SCOPED_TRACE(layout.sensors[i].name);
+    EXPECT_NEAR(s.signal_rms[i] / expected(i), 1.0, 0.05);
+    // Up to the variance above 50 Hz, which the accelerometer has and the gyros lack.
+    EXPECT_NEAR(spectral(i) / expected(i), 1.0, i == 0 ? 0.05 : 0.01);
   }
 }
 

@@ -7,6 +7,7 @@
 
 #include "internal/json_io.h"
 #include "recording/internal/record_json.h"
+#include "vehicle/internal/serialize.h"
 #include "suspcal/error.h"
 #include "suspcal/vehicle/fault.h"
 
@@ -77,10 +78,7 @@ SensorLayout ReadSensors(const nlohmann::json& sensors, const std::string& sourc
   SensorLayout layout;
   for (size_t k = 0; k < sensors.size(); ++k) {
     const std::string where = fmt::format("sensors[{}]", k);
-    internal::RequireObject(sensors[k], where, source);
-    layout.sensors.push_back({internal::RequireString(sensors[k], "name", where, source),
-                              {internal::RequireFinite(sensors[k], "x", where, source),
-                               internal::RequireFinite(sensors[k], "y", where, source)}});
+    layout.sensors.push_back(internal::SensorFromJson(sensors[k], where, source));
   }
   std::string error;
   if (!layout.IsValid(&error)) ThrowBadInput(source + ": sensors: " + error);
@@ -263,11 +261,7 @@ void WriteCalibration(const std::string& path, const std::string& recording,
     doc["health"][CornerName(c)] = {{"damper", PartJson(health.corner(c).damper)},
                                     {"spring", PartJson(health.corner(c).spring)}};
   }
-  doc["sensors"] = nlohmann::ordered_json::array();
-  for (const Sensor& s : calibration.layout.sensors) {
-    doc["sensors"].push_back(
-        {{"name", s.name}, {"x", s.position.x}, {"y", s.position.y}});
-  }
+  doc["sensors"] = internal::LayoutJson(calibration.layout);
   doc["modes"] = nlohmann::ordered_json::array();
   for (const ModeFit& m : calibration.modes) doc["modes"].push_back(ModeFitJson(m));
   nlohmann::ordered_json ambiguities = nlohmann::ordered_json::array();

@@ -60,9 +60,12 @@ std::string RecordingInfo::Report() const {
   for (size_t c = 0; c < channels.size(); ++c) {
     const double m = mean(static_cast<Eigen::Index>(c));
     if (!(std::abs(m) > rms(static_cast<Eigen::Index>(c)))) continue;
-    const bool gravity = std::abs(std::abs(m) - kStandardGravity) < 0.1 * kStandardGravity;
-    offsets += fmt::format("{}{} {:+.4g} m/s²{}", offsets.empty() ? "" : ", ", channels[c],
-                           m, gravity ? " (1 g: the axis is vertical)" : "");
+    const bool rate = c < specs.size() && specs[c].quantity == Quantity::kAngularRate;
+    const bool gravity =
+        !rate && std::abs(std::abs(m) - kStandardGravity) < 0.1 * kStandardGravity;
+    offsets += fmt::format("{}{} {:+.4g} {}{}", offsets.empty() ? "" : ", ", channels[c],
+                           m, rate ? "rad/s" : "m/s²",
+                           gravity ? " (1 g: the axis is vertical)" : "");
   }
   if (!offsets.empty()) out += "Offsets removed: " + offsets + ".\n";
   if (!ignored_columns.empty()) {

@@ -38,7 +38,8 @@ std::vector<ChannelSpec> ResolveUnits(const RowSource& source, const std::string
   for (size_t c = 0; c < names.size(); ++c) {
     ChannelSpec spec = c < options.channels.size() ? options.channels[c] : names[c];
     const std::string& header = source.columns().header_units[c];
-    const std::string given = !spec.unit.empty() ? spec.unit : options.units;
+    const bool rate = spec.quantity == Quantity::kAngularRate;
+    const std::string given = !spec.unit.empty() ? spec.unit : rate ? "" : options.units;
     double header_factor = 0, given_factor = 0;
     if (!header.empty() && !internal::UnitFactor(spec.quantity, header, &header_factor)) {
       ThrowBadInput(fmt::format("{}: channel {} is in {} by the header: it must be in {}",
@@ -53,7 +54,7 @@ std::vector<ChannelSpec> ResolveUnits(const RowSource& source, const std::string
       ThrowBadInput(fmt::format("{}: channel {} is given in {}, but its header says {}",
                                 path, spec.name, given, header));
     }
-    spec.unit = !given.empty() ? given : !header.empty() ? header : "m/s2";
+    spec.unit = !given.empty() ? given : !header.empty() ? header : rate ? "rad/s" : "m/s2";
     double factor = 1;
     internal::UnitFactor(spec.quantity, spec.unit, &factor);
     (*factors)(static_cast<Eigen::Index>(c)) = spec.sign * spec.scale * factor;
@@ -297,14 +298,16 @@ void CheckLevels(const std::string& path, const LevelLimits& limits,
   for (size_t c = 0; c < info.channels.size(); ++c) {
     const ChannelSpec& spec = info.specs[c];
     const double rms = info.rms(static_cast<Eigen::Index>(c));
-    const double low = limits.acceleration_min, high = limits.acceleration_max;
+    const bool rate = spec.quantity == Quantity::kAngularRate;
+    const double low = rate ? limits.angular_rate_min : limits.acceleration_min;
+    const double high = rate ? limits.angular_rate_max : limits.acceleration_max;
     if (rms >= low && rms <= high) continue;
     double factor = 1;
     internal::UnitFactor(spec.quantity, spec.unit, &factor);
     const double raw = rms / (factor * spec.scale);
     std::string likely;
     double best = INFINITY;
-    for (const char* unit : {"m/s2", "g", "mg"}) {
+    for (const std::string& unit : internal::UnitNames(spec.quantity)) {
       double f = 1;
       internal::UnitFactor(spec.quantity, unit, &f);
       const double level = raw * f * spec.scale;
@@ -320,11 +323,13 @@ void CheckLevels(const std::string& path, const LevelLimits& limits,
             : fmt::format("the numbers look like {}: give the unit (--units {}, or "
                           "\"unit\": \"{}\" in the layout)",
                           likely, likely, likely);
+    const char* si = internal::SiUnit(spec.quantity);
     ThrowBadInput(fmt::format(
-        "{}: channel {} read in {} has an RMS of {:.3g} m/s², {} ({:g} m/s²): {}", path,
-        spec.name, spec.unit, rms,
-        rms > high ? "more than any car body's" : "below any accelerometer's noise",
-        rms > high ? high : low, advice));
+        "{}: channel {} read in {} has an RMS of {:.3g} {}, {} ({:g} {}): {}", path,
+        spec.name, spec.unit, rms, si,
+        rms > high ? "more than any car body's"
+                   : rate ? "below any gyro's noise" : "below any accelerometer's noise",
+        rms > high ? high : low, si, advice));
   }
 }
 
@@ -334,6 +339,7 @@ std::vector<ChannelSpec> ChannelSpecs(const SensorLayout& layout) {
   std::vector<ChannelSpec> specs;
   for (const Sensor& s : layout.sensors) {
     ChannelSpec spec(s.name);
+    if (IsAngularRate(s.kind)) spec.quantity = Quantity::kAngularRate;
     spec.unit = s.unit;
     spec.scale = s.scale;
     spec.sign = s.sign;
@@ -393,9 +399,12 @@ bool RecordingOptions::IsValid(std::string* error) const {
   if (!(clip_fraction > 0 && clip_fraction < 1)) {
     return fail(fmt::format("clip fraction must be in (0, 1), got {}", clip_fraction));
   }
-  if (!(levels.acceleration_min > 0 && levels.acceleration_max > levels.acceleration_min)) {
-    return fail(fmt::format("level limits must be 0 < min < max, got {} and {} m/s²",
-                            levels.acceleration_min, levels.acceleration_max));
+  if (!(levels.acceleration_min > 0 && levels.acceleration_max > levels.acceleration_min &&
+        levels.angular_rate_min > 0 && levels.angular_rate_max > levels.angular_rate_min)) {
+    return fail(fmt::format("level limits must be 0 < min < max, got {} and {} m/s², {} "
+                            "and {} rad/s",
+                            levels.acceleration_min, levels.acceleration_max,
+                            levels.angular_rate_min, levels.angular_rate_max));
   }
   double factor;
   if (!units.empty() && !internal::UnitFactor(Quantity::kAcceleration, units, &factor)) {

@@ -79,14 +79,22 @@ double LoggerGridRate(const LoggerEffects& logger, double sample_rate_hz) {
 }
 
 LoggerSink::LoggerSink(const LoggerEffects& logger, double sample_rate_hz,
-                       double duration_s, std::uint64_t seed, SampleSink* sink)
+                       double duration_s, std::uint64_t seed,
+                       std::vector<bool> accelerations, SampleSink* sink)
     : logger_(logger),
       sink_(sink),
+      factors_(Eigen::ArrayXd::Ones(static_cast<Eigen::Index>(accelerations.size()))),
+      offsets_(Eigen::ArrayXd::Zero(static_cast<Eigen::Index>(accelerations.size()))),
       value_factor_(1.0 / MetresPerSecondSquaredPer(logger.units)),
       offset_(logger.gravity ? kStandardGravity / MetresPerSecondSquaredPer(logger.units)
                              : 0.0),
       time_factor_(1.0 / SecondsPerUnit(logger.time_unit)),
       grid_step_(1.0 / LoggerGridRate(logger, sample_rate_hz)) {
+  for (size_t c = 0; c < accelerations.size(); ++c) {
+    if (!accelerations[c]) continue;
+    factors_(static_cast<Eigen::Index>(c)) = value_factor_;
+    offsets_(static_cast<Eigen::Index>(c)) = offset_;
+  }
   if (!logger.changes_clock()) return;
   std::mt19937_64 rng(seed ^ 0x9e3779b97f4a7c15ULL);
   std::uniform_real_distribution<double> jitter(-logger.clock_jitter_s,
@@ -125,8 +133,7 @@ void LoggerSink::Consume(double time, const Eigen::Ref<const Eigen::VectorXd>& a
     ++next_;
     time = static_cast<double>(index) * grid_step_;
   }
-  const Eigen::VectorXd values =
-      (accelerations * value_factor_).array() + offset_;
+  const Eigen::VectorXd values = accelerations.array() * factors_ + offsets_;
   // Stamps in ms or µs are integers, as loggers write them.
   const double stamp = time * time_factor_;
   sink_->Consume(logger_.time_unit == TimeUnit::kSeconds ? stamp : std::round(stamp), values);

@@ -51,7 +51,10 @@ SimulationSummary SimulateToFile(const Vehicle& vehicle, const SensorLayout& lay
   SimulationOptions run = options;
   run.sample_rate_hz = LoggerGridRate(logger, options.sample_rate_hz);
   run.logger = LoggerEffects();
-  LoggerSink logged(logger, options.sample_rate_hz, options.duration_s, options.seed, writer);
+  std::vector<bool> accelerations;
+  for (const Sensor& s : layout.sensors) accelerations.push_back(!IsAngularRate(s.kind));
+  LoggerSink logged(logger, options.sample_rate_hz, options.duration_s, options.seed,
+                    accelerations, writer);
   const SimulationSummary summary =
       Simulate(vehicle, layout, run, logger.active() ? &logged : writer);
   if (truth) truth->Write(TruthJson(vehicle, layout, options, summary));

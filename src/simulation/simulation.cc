@@ -138,11 +138,14 @@ LiftedModel BuildLiftedModel(const Vehicle& vehicle, const SensorLayout& layout,
   lifted.e.middleRows(n, n) = force_to_acceleration;
   lifted.e.middleRows(nc, nw) = wk.b * cg_force;
   if (nf > 0) lifted.e.row(nc + nw + 1) = twist_force;
-  lifted.sensors_d.resize(layout.size(), kNumCorners);
+  // A force departure moves accelerations at once, rates only through the state; the
+  // twist is seen by the accelerometers (a gyro's share of it is left out).
+  lifted.sensors_d.setZero(layout.size(), kNumCorners);
   for (int s = 0; s < layout.size(); ++s) {
-    lifted.sensors_d.row(s) =
-        BodyPointRow(layout.sensors[s].position) * force_to_acceleration;
-    if (nf > 0) lifted.sensors_d.row(s) += twist(layout.sensors[s].position) * twist_force;
+    const Sensor& sensor = layout.sensors[s];
+    if (IsAngularRate(sensor.kind)) continue;
+    lifted.sensors_d.row(s) = BodyPointRow(sensor.position) * force_to_acceleration;
+    if (nf > 0) lifted.sensors_d.row(s) += twist(sensor.position) * twist_force;
   }
   lifted.ride_d.setZero(kNumRideRows, kNumCorners);
   lifted.ride_d.row(kCgRow) = cg_force;
@@ -153,8 +156,10 @@ LiftedModel BuildLiftedModel(const Vehicle& vehicle, const SensorLayout& layout,
   }
   lifted.sensors.setZero(layout.size(), ns);
   lifted.sensors.leftCols(nc) = car.c;
-  for (int s = 0; s < layout.size() && nf > 0; ++s)
-    lifted.sensors.row(s) += twist(layout.sensors[s].position) * flex_row;
+  for (int s = 0; s < layout.size() && nf > 0; ++s) {
+    if (!IsAngularRate(layout.sensors[s].kind))
+      lifted.sensors.row(s) += twist(layout.sensors[s].position) * flex_row;
+  }
   lifted.ride.setZero(kNumRideRows, ns);
   lifted.ride.block(kCgRow, 0, 1, nc) = cg;
   lifted.ride.block(kCgWeightedRow, 0, 1, nc) = wk.d * cg;

@@ -9,6 +9,10 @@
 
 namespace suspcal {
 
+bool IsAngularRate(SensorKind kind) {
+  return kind == SensorKind::kPitchRate || kind == SensorKind::kRollRate;
+}
+
 std::vector<std::string> SensorLayout::names() const {
   std::vector<std::string> result;
   for (const auto& sensor : sensors) result.push_back(sensor.name);

@@ -233,12 +233,11 @@ std::vector<Mode> ComputeModes(const Vehicle& vehicle, const SensorLayout& layou
   const internal::ModalDecomposition d =
       internal::DecomposeModes(AssembleMatrices(vehicle));
   std::vector<Mode> modes(d.modes.begin(), d.modes.end());
+  const Eigen::MatrixXcd rows = ModalOutputRows(layout).cast<std::complex<double>>();
   for (Mode& mode : modes) {
-    Eigen::VectorXcd shape(layout.size());
-    for (int s = 0; s < layout.size(); ++s) {
-      shape(s) = BodyPointRow(layout.sensors[s].position).cast<std::complex<double>>() *
-                 mode.dof_shape;
-    }
+    Eigen::Matrix<std::complex<double>, 2 * kNumDofs, 1> state;
+    state << mode.dof_shape, mode.eigenvalue * mode.dof_shape;
+    const Eigen::VectorXcd shape = rows * state;
     Eigen::Index largest = 0;
     shape.cwiseAbs().maxCoeff(&largest);
     const std::complex<double> scale = 1.0 / shape(largest);

@@ -10,15 +10,16 @@
 namespace suspcal {
 namespace {
 
-// Ratio of the mode's body amplitude at the sensor nearest the left wheel of an axle to
-// that nearest the right wheel.
+// Ratio of the mode's body amplitude at the accelerometer nearest the left wheel of an
+// axle to that nearest the right wheel (1 without accelerometers).
 double LeftRightRatio(const Vehicle& vehicle, const SensorLayout& layout,
                       const Eigen::VectorXcd& shape, Corner left, Corner right) {
   auto nearest = [&](Corner c) {
     const BodyPoint w = vehicle.CornerPosition(c);
-    int best = 0;
+    int best = -1;
     double best_d = INFINITY;
     for (int s = 0; s < layout.size(); ++s) {
+      if (IsAngularRate(layout.sensors[s].kind)) continue;
       const double d = std::hypot(layout.sensors[s].position.x - w.x,
                                   layout.sensors[s].position.y - w.y);
       if (d < best_d) {
@@ -28,7 +29,9 @@ double LeftRightRatio(const Vehicle& vehicle, const SensorLayout& layout,
     }
     return best;
   };
-  return std::abs(shape(nearest(left))) / std::abs(shape(nearest(right)));
+  const int l = nearest(left), r = nearest(right);
+  if (l < 0 || r < 0) return 1.0;
+  return std::abs(shape(l)) / std::abs(shape(r));
 }
 
 // An orthonormal basis of the shapes of the axle's two hops, the one of `left` and its

@@ -26,6 +26,35 @@ Eigen::Matrix<double, 1, kNumDofs> BodyPointRow(const BodyPoint& point) {
   return row;
 }
 
+SensorOutput OutputOf(const Sensor& sensor) {
+  SensorOutput out;
+  switch (sensor.kind) {
+    case SensorKind::kPitchRate:
+      out.row.setZero();
+      out.row(kPitchDof) = 1.0;
+      out.derivative = 1;
+      break;
+    case SensorKind::kRollRate:
+      out.row.setZero();
+      out.row(kRollDof) = 1.0;
+      out.derivative = 1;
+      break;
+    default:
+      out.row = BodyPointRow(sensor.position);
+      out.derivative = 2;
+  }
+  return out;
+}
+
+Eigen::MatrixXd ModalOutputRows(const SensorLayout& layout) {
+  Eigen::MatrixXd rows = Eigen::MatrixXd::Zero(layout.size(), 2 * kNumDofs);
+  for (int s = 0; s < layout.size(); ++s) {
+    const SensorOutput out = OutputOf(layout.sensors[s]);
+    rows.block(s, out.derivative == 2 ? kNumDofs : 0, 1, kNumDofs) = out.row;
+  }
+  return rows;
+}
+
 FullCarMatrices AssembleMatrices(const Vehicle& vehicle) {
   FullCarMatrices m;
   m.mass.setZero();
@@ -70,12 +99,16 @@ StateSpaceModel BuildStateSpace(const Vehicle& vehicle, const SensorLayout& layo
   model.b.setZero(StateSpaceModel::kNumStates, kNumCorners);
   model.b.block(n, 0, n, kNumCorners) = inverse_mass.asDiagonal() * m.road_damping;
   model.b.block(2 * n, 0, kNumCorners, kNumCorners).setIdentity();
-  // Body accelerations: the body rows of q'' = rows n..n+2 of A x + B u.
-  model.c.resize(layout.size(), StateSpaceModel::kNumStates);
+  // Accelerations: the body rows of q'' = rows n..n+2 of A x + B u; rates: of q'.
+  model.c.setZero(layout.size(), StateSpaceModel::kNumStates);
   for (int s = 0; s < layout.size(); ++s) {
-    const auto row = BodyPointRow(layout.sensors[s].position);
-    model.c.row(s) = row * model.a.block(n, 0, n, StateSpaceModel::kNumStates);
-    assert((row * model.b.block(n, 0, n, kNumCorners)).isZero());
+    const SensorOutput out = OutputOf(layout.sensors[s]);
+    if (out.derivative == 1) {
+      model.c.block(s, n, 1, n) = out.row;
+    } else {
+      model.c.row(s) = out.row * model.a.block(n, 0, n, StateSpaceModel::kNumStates);
+      assert((out.row * model.b.block(n, 0, n, kNumCorners)).isZero());
+    }
   }
   return model;
 }

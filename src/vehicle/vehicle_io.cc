@@ -121,14 +121,58 @@ nlohmann::ordered_json ModesJson(const SensorLayout& layout,
 nlohmann::ordered_json LayoutJson(const SensorLayout& layout) {
   nlohmann::ordered_json array = nlohmann::ordered_json::array();
   for (const Sensor& s : layout.sensors) {
-    nlohmann::ordered_json entry = {
-        {"name", s.name}, {"x", s.position.x}, {"y", s.position.y}};
+    nlohmann::ordered_json entry = {{"name", s.name}};
+    if (IsAngularRate(s.kind)) {
+      entry["kind"] = "angular_rate";
+      entry["axis"] = s.kind == SensorKind::kPitchRate ? "pitch" : "roll";
+    } else {
+      entry["x"] = s.position.x;
+      entry["y"] = s.position.y;
+    }
     if (!s.unit.empty()) entry["unit"] = s.unit;
     if (s.scale != 1) entry["scale"] = s.scale;
     if (s.sign != 1) entry["sign"] = s.sign;
     array.push_back(entry);
   }
   return array;
+}
+
+Sensor SensorFromJson(const nlohmann::json& entry, const std::string& where,
+                      const std::string& source) {
+  RequireObject(entry, where, source);
+  RejectUnknownKeys(entry, {"name", "kind", "x", "y", "axis", "unit", "scale", "sign"},
+                    where, source);
+  Sensor sensor;
+  sensor.name = RequireString(entry, "name", where, source);
+  const std::string kind =
+      entry.contains("kind") ? RequireString(entry, "kind", where, source) : "acceleration";
+  if (kind == "acceleration") {
+    sensor.position = {RequireFinite(entry, "x", where, source),
+                       RequireFinite(entry, "y", where, source)};
+  } else if (kind == "angular_rate") {
+    const std::string axis = RequireString(entry, "axis", where, source);
+    if (axis != "pitch" && axis != "roll") {
+      ThrowBadInput(fmt::format("{}: {}.axis must be pitch or roll, got {}", source, where,
+                                axis));
+    }
+    sensor.kind = axis == "pitch" ? SensorKind::kPitchRate : SensorKind::kRollRate;
+  } else {
+    ThrowBadInput(fmt::format("{}: {}.kind must be acceleration (a vertical "
+                              "accelerometer at x, y) or angular_rate (with axis pitch "
+                              "or roll), got {}",
+                              source, where, kind));
+  }
+  if (entry.contains("unit")) sensor.unit = RequireString(entry, "unit", where, source);
+  if (entry.contains("scale")) sensor.scale = RequirePositive(entry, "scale", where, source);
+  if (entry.contains("sign")) {
+    sensor.sign = RequireFinite(entry, "sign", where, source);
+    if (sensor.sign != 1 && sensor.sign != -1) {
+      ThrowBadInput(fmt::format("{}: {}.sign must be 1 or -1 (-1: mounted upside down), "
+                                "got {}",
+                                source, where, sensor.sign));
+    }
+  }
+  return sensor;
 }
 
 }  // namespace internal
@@ -154,34 +198,13 @@ SensorLayout ReadLayout(const std::string& path) {
   internal::RejectUnknownKeys(doc, {"sensors", "description"}, "", path);
   const auto sensors = doc.find("sensors");
   if (sensors == doc.end() || !sensors->is_array()) {
-    ThrowBadInput(fmt::format("{}: sensors must be an array of {{name, x, y}}", path));
+    ThrowBadInput(fmt::format("{}: sensors must be an array of {{name, kind, x, y}}", path));
   }
   SensorLayout layout;
   for (size_t i = 0; i < sensors->size(); ++i) {
     const std::string where = fmt::format("sensors[{}]", i);
     const auto& entry = (*sensors)[i];
-    internal::RequireObject(entry, where, path);
-    internal::RejectUnknownKeys(entry, {"name", "x", "y", "unit", "scale", "sign"}, where,
-                                path);
-    Sensor sensor;
-    sensor.name = internal::RequireString(entry, "name", where, path);
-    sensor.position = {internal::RequireFinite(entry, "x", where, path),
-                       internal::RequireFinite(entry, "y", where, path)};
-    if (entry.contains("unit")) {
-      sensor.unit = internal::RequireString(entry, "unit", where, path);
-    }
-    if (entry.contains("scale")) {
-      sensor.scale = internal::RequirePositive(entry, "scale", where, path);
-    }
-    if (entry.contains("sign")) {
-      sensor.sign = internal::RequireFinite(entry, "sign", where, path);
-      if (sensor.sign != 1 && sensor.sign != -1) {
-        ThrowBadInput(fmt::format("{}: {}.sign must be 1 or -1 (-1: mounted upside "
-                                  "down), got {}",
-                                  path, where, sensor.sign));
-      }
-    }
-    layout.sensors.push_back(sensor);
+    layout.sensors.push_back(internal::SensorFromJson(entry, where, path));
   }
   std::string error;
   if (!layout.IsValid(&error)) ThrowBadInput(fmt::format("{}: {}", path, error));

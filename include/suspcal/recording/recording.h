@@ -74,7 +74,7 @@ class MatRecordingWriter : public SampleSink {
 
 // What a channel measures: it sets the units the channel may be in and the levels a
 // car's body can reach.
-enum class Quantity { kAcceleration };
+enum class Quantity { kAcceleration, kAngularRate };
 
 // One channel to read: its column (CSV) or variable (MATLAB) name, and how its numbers
 // become SI: value = sign x scale x (number in `unit`).
@@ -85,8 +85,9 @@ struct ChannelSpec {
 
   std::string name;
   Quantity quantity = Quantity::kAcceleration;
-  // m/s2 (also m/s^2, m/s²), g or mg; "" = the header's unit, else
-  // RecordingOptions::units, else m/s2.
+  // m/s2 (also m/s^2, m/s²), g or mg for an acceleration, rad/s or deg/s for an
+  // angular rate; "" = the header's unit, else (accelerations) RecordingOptions::units,
+  // else m/s2 or rad/s.
   std::string unit;
   double scale = 1;
   double sign = 1;
@@ -107,6 +108,8 @@ bool ParseTimeUnit(const std::string& text, TimeUnit* unit);
 struct LevelLimits {
   double acceleration_min = 1e-3;  // m/s²
   double acceleration_max = 50;    // m/s²
+  double angular_rate_min = 1e-4;  // rad/s: a MEMS gyro's noise over the ride band
+  double angular_rate_max = 1;     // rad/s: 57 °/s RMS, no car body's pitch or roll
 };
 
 // How to read a recording.

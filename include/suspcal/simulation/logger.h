@@ -49,8 +49,10 @@ double LoggerGridRate(const LoggerEffects& logger, double sample_rate_hz);
 // logger's stamps, in the logger's units (time in its unit, from 0).
 class LoggerSink : public SampleSink {
  public:
+  // `accelerations` marks the channels the units and gravity apply to (rates stay in
+  // rad/s).
   LoggerSink(const LoggerEffects& logger, double sample_rate_hz, double duration_s,
-             std::uint64_t seed, SampleSink* sink);
+             std::uint64_t seed, std::vector<bool> accelerations, SampleSink* sink);
 
   void Consume(double time,
                const Eigen::Ref<const Eigen::VectorXd>& accelerations) override;
@@ -58,6 +60,7 @@ class LoggerSink : public SampleSink {
  private:
   LoggerEffects logger_;
   SampleSink* sink_;
+  Eigen::ArrayXd factors_, offsets_;  // per channel: to the logger's unit, its gravity
   double value_factor_;  // from m/s² to the logger's unit
   double offset_;        // gravity in the logger's unit
   double time_factor_;   // from s to the time unit

@@ -1,4 +1,4 @@
-// Where the accelerometers sit on the body.
+// The sensors of a recording: what each measures and where (docs/model.md §8).
 #ifndef SUSPCAL_VEHICLE_LAYOUT_H_
 #define SUSPCAL_VEHICLE_LAYOUT_H_
 
@@ -9,16 +9,31 @@
 
 namespace suspcal {
 
-// One vertical accelerometer on the body (the sprung mass), and how its channel's
-// numbers become m/s²: value = sign x scale x (number in `unit`).
+// What a sensor measures. The angular rates follow ISO 8855 axes (x forward, y left,
+// z up): pitch rate positive nose down, roll rate positive left side up, as the
+// model's pitch and roll angles (docs/model.md §2).
+enum class SensorKind {
+  kBodyAcceleration,  // vertical acceleration of a point of the body, m/s²
+  kPitchRate,         // the body's pitch rate, rad/s (a body IMU's gyro about y)
+  kRollRate,          // the body's roll rate, rad/s (about x)
+};
+
+bool IsAngularRate(SensorKind kind);
+
+// One sensor on the body (the sprung mass), and how its channel's numbers become SI:
+// value = sign x scale x (number in `unit`).
 struct Sensor {
   Sensor() = default;
   Sensor(std::string sensor_name, BodyPoint sensor_position)
       : name(std::move(sensor_name)), position(sensor_position) {}
+  Sensor(std::string sensor_name, SensorKind sensor_kind)
+      : name(std::move(sensor_name)), kind(sensor_kind) {}
 
   std::string name;    // channel name in recordings
-  BodyPoint position;  // m, vehicle frame (x forward of the CG, y left)
-  // The channel's unit (m/s2, g, mg); "" = the recording's (its header, or --units).
+  BodyPoint position;  // m, vehicle frame (x forward of the CG, y left); accelerometers
+  SensorKind kind = SensorKind::kBodyAcceleration;
+  // The channel's unit (m/s2, g, mg for an accelerometer; rad/s, deg/s for a rate);
+  // "" = the recording's (its header, or --units; else m/s2 or rad/s).
   std::string unit;
   double scale = 1;  // > 0: a calibration factor of the sensor
   double sign = 1;   // -1 for a sensor mounted upside down

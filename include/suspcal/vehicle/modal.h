@@ -36,8 +36,9 @@ struct Mode {
   std::complex<double> eigenvalue;
   double frequency_hz = 0;   // undamped natural frequency |lambda| / 2 pi, Hz
   double damping_ratio = 0;  // -Re(lambda) / |lambda|; >= 1 when overdamped
-  // Displacement shape at the sensors (dim layout.size()), scaled so that its entry of
-  // largest modulus is 1 + 0i. The acceleration shape is the same up to lambda².
+  // The sensors' readings in the mode (dim layout.size(), ModalOutputRows): for
+  // accelerometers alone, the displacement shape at the sensors; scaled so that its
+  // entry of largest modulus is 1 + 0i.
   Eigen::VectorXcd shape;
   // The eigenvector's displacement part (dim 7), scaled as `shape`.
   Eigen::Matrix<std::complex<double>, kNumDofs, 1> dof_shape;

@@ -23,6 +23,20 @@ inline int WheelDof(Corner c) { return 3 + Index(c); }  // zu_i, m (up)
 // (eq. 2.1): [1, -x, y, 0, 0, 0, 0].
 Eigen::Matrix<double, 1, kNumDofs> BodyPointRow(const BodyPoint& point);
 
+// A sensor's reading as r q^(d): the row r over the coordinates and the order d of the
+// time derivative (2 for an accelerometer, 1 for a rate gyro).
+struct SensorOutput {
+  Eigen::Matrix<double, 1, kNumDofs> row;
+  int derivative = 2;
+};
+SensorOutput OutputOf(const Sensor& sensor);
+
+// The sensors' readings in a mode, up to one factor common to all: r q for a rate and
+// lambda r q for an accelerometer, as the rows (sensors x 14) over the first-order
+// state [q; q'] of eq. 5.1, since q' = lambda q in the mode. An identified shape (the
+// readings' own, lambda^d r q) is the same up to lambda.
+Eigen::MatrixXd ModalOutputRows(const SensorLayout& layout);
+
 // g_i with g_i' q = zs_i - zu_i, the suspension extension at a corner (eq. 2.2): the
 // corner's spring adds k_i g_i g_i' to K and its damper c_i g_i g_i' to C.
 Eigen::Matrix<double, kNumDofs, 1> SuspensionDeflectionVector(const Vehicle& vehicle,
@@ -43,10 +57,10 @@ FullCarMatrices AssembleMatrices(const Vehicle& vehicle);
 // Continuous state space (eq. 3.1) driven by the road under each wheel:
 //   x' = A x + B u,  y = C x,
 //   x = [q (7); q' (7); zr (4)] (18), zr' = -wc zr + u, u in m/s,
-//   y = vertical body acceleration at each sensor of the layout (m/s²).
+//   y = each sensor's reading (OutputOf): body accelerations (m/s²), rates (rad/s).
 // wc (`road_cutoff`, rad/s, >= 0) is the road's low-frequency cut-off (eq. 6.5): with
-// wc = 0, u is the road velocity itself. The body rows of Ct are zero, so the
-// accelerations have no direct feed-through.
+// wc = 0, u is the road velocity itself. The body rows of Ct are zero, so the body's
+// readings have no direct feed-through.
 struct StateSpaceModel {
   static constexpr int kNumStates = 2 * kNumDofs + kNumCorners;
   Eigen::MatrixXd a;  // 18 x 18, 1/s and 1/s²

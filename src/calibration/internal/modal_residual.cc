@@ -126,12 +126,9 @@ ModalResidual::ModalResidual(const Vehicle& nominal, const SensorLayout& layout,
                              std::vector<FreeParameter> parameters,
                              std::vector<ModeTarget> targets)
     : nominal_(nominal),
-      sensor_rows_(layout.size(), kNumDofs),
+      sensor_rows_(ModalOutputRows(layout)),
       parameters_(std::move(parameters)),
       targets_(std::move(targets)) {
-  for (int s = 0; s < layout.size(); ++s) {
-    sensor_rows_.row(s) = BodyPointRow(layout.sensors[s].position);
-  }
   set_num_residuals(static_cast<int>(targets_.size()) *
                     ResidualsPerTarget(layout.size()));
   mutable_parameter_block_sizes()->push_back(num_parameters());
@@ -158,8 +155,9 @@ bool ModalResidual::Compute(const double* theta, double* residuals,
   }
   const auto& lambda = d.eigenvalues;
   const ComplexStateMatrix& x = d.eigenvectors;
-  // Every eigenvector's displacement at the sensors (sensors x 14).
-  const Eigen::MatrixXcd phi_all = sensor_rows_.cast<Complex>() * x.topRows(kNumDofs);
+  // Every eigenvector's readings at the sensors (sensors x 14), up to a factor per
+  // eigenvector, which the spans do not see.
+  const Eigen::MatrixXcd phi_all = sensor_rows_.cast<Complex>() * x;
   std::vector<ComplexStateMatrix> g;
   if (jacobian != nullptr) {
     const Eigen::PartialPivLU<ComplexStateMatrix> lu(x);

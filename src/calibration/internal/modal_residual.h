@@ -57,7 +57,7 @@ class ModalResidual final : public ceres::CostFunction {
 
  private:
   Vehicle nominal_;
-  Eigen::MatrixXd sensor_rows_;  // sensors x 7: body displacement at each sensor
+  Eigen::MatrixXd sensor_rows_;  // sensors x 14: ModalOutputRows of the layout
   std::vector<FreeParameter> parameters_;
   std::vector<ModeTarget> targets_;
 };

@@ -31,6 +31,8 @@ struct NamedUnit {
 
 constexpr NamedUnit kAccelerationUnits[] = {
     {"m/s2", 1.0}, {"m/s^2", 1.0}, {"m/s²", 1.0}, {"g", 9.80665}, {"mg", 9.80665e-3}};
+constexpr NamedUnit kAngularRateUnits[] = {
+    {"rad/s", 1.0}, {"deg/s", 0.017453292519943295}, {"°/s", 0.017453292519943295}};
 
 bool ParseTime(const std::string& unit, TimeUnit* out) {
   const std::string u = Lower(unit);
@@ -44,20 +46,31 @@ bool ParseTime(const std::string& unit, TimeUnit* out) {
 }  // namespace
 
 bool UnitFactor(Quantity quantity, const std::string& unit, double* factor) {
-  (void)quantity;
   const std::string u = Lower(unit);
-  for (const NamedUnit& known : kAccelerationUnits) {
-    if (u == known.name) {
-      *factor = known.factor;
-      return true;
+  auto find = [&](const auto& table) {
+    for (const NamedUnit& known : table) {
+      if (u == known.name) {
+        *factor = known.factor;
+        return true;
+      }
     }
-  }
-  return false;
+    return false;
+  };
+  return quantity == Quantity::kAngularRate ? find(kAngularRateUnits)
+                                            : find(kAccelerationUnits);
 }
 
 std::string KnownUnits(Quantity quantity) {
-  (void)quantity;
-  return "m/s2, g, mg";
+  return quantity == Quantity::kAngularRate ? "rad/s, deg/s" : "m/s2, g, mg";
+}
+
+std::vector<std::string> UnitNames(Quantity quantity) {
+  if (quantity == Quantity::kAngularRate) return {"rad/s", "deg/s"};
+  return {"m/s2", "g", "mg"};
+}
+
+const char* SiUnit(Quantity quantity) {
+  return quantity == Quantity::kAngularRate ? "rad/s" : "m/s²";
 }
 
 double SecondsPer(TimeUnit unit) {

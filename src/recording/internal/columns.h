@@ -15,6 +15,10 @@ namespace suspcal::internal {
 bool UnitFactor(Quantity quantity, const std::string& unit, double* factor);
 // The units a quantity may be in, for messages: "m/s2, g, mg".
 std::string KnownUnits(Quantity quantity);
+// The same as a list: the candidates of a unit mistake.
+std::vector<std::string> UnitNames(Quantity quantity);
+// "m/s²" or "rad/s".
+const char* SiUnit(Quantity quantity);
 // Seconds per `unit` of a time column.
 double SecondsPer(TimeUnit unit);
 

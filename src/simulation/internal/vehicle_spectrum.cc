@@ -23,7 +23,8 @@ struct FrequencyModel {
   FullCarMatrices matrices;
   Eigen::Matrix<double, kNumDofs, kNumCorners>
       deflection;             // g_i by column (docs/model.md eq. 2.2)
-  Eigen::MatrixXd body_rows;  // P: sensors x 7
+  Eigen::MatrixXd body_rows;  // P: sensors x 7, each sensor's OutputOf row
+  std::vector<bool> rates;     // per sensor: a rate (d = 1), else an acceleration
   std::array<double, kNumCorners> spring{}, damper{};  // k_i, N/m; c_i, N s/m
   double cutoff = 0;                                   // wc, rad/s
   double delay = 0;                                    // s, 0 standing
@@ -41,8 +42,11 @@ FrequencyModel MakeFrequencyModel(const Vehicle& vehicle, const SensorLayout& la
     m.damper[Index(c)] = vehicle.corner(c).damper_coefficient;
   }
   m.body_rows.resize(layout.size(), kNumDofs);
+  m.rates.resize(layout.size());
   for (int s = 0; s < layout.size(); ++s) {
-    m.body_rows.row(s) = BodyPointRow(layout.sensors[s].position);
+    const SensorOutput out = OutputOf(layout.sensors[s]);
+    m.body_rows.row(s) = out.row;
+    m.rates[s] = out.derivative == 1;
   }
   m.cutoff = RoadCutoff(road);
   m.delay = InputDelay(road, vehicle.wheelbase());
@@ -95,17 +99,23 @@ Response Respond(const FrequencyModel& m, double f, bool derivatives, bool masse
   // A force across suspension i pushes body and wheel apart along g_i.
   if (m.suspension_forces) force.rightCols(kNumCorners) = m.deflection.cast<Complex>();
   const Eigen::Matrix<Complex, kNumDofs, Eigen::Dynamic> displacement = lu.solve(force);
+  // Each reading is (i w)^d r q: the accelerometers' rows as they are, a rate's divided
+  // by i w, so that every row of H is -w² times its row of P Z⁻¹ F.
+  Eigen::MatrixXcd rows = m.body_rows.cast<Complex>();
+  for (Eigen::Index s = 0; s < rows.rows(); ++s) {
+    if (m.rates[s] && w != 0) rows.row(s) /= Complex(0, w);  // at w = 0 H is 0 anyway
+  }
   Response r;
-  r.h = -w * w * m.body_rows.cast<Complex>() * displacement;
+  r.h = -w * w * rows * displacement;
   if (derivatives) {
     const Eigen::Matrix<Complex, kNumDofs, kNumCorners> g = m.deflection.cast<Complex>();
     // Z is symmetric, so Gᵀ Z⁻¹ = (Z⁻¹ G)ᵀ.
     const Eigen::Matrix<Complex, kNumDofs, kNumCorners> zg = lu.solve(g);
-    r.a = m.body_rows.cast<Complex>() * zg;
+    r.a = rows * zg;
     r.b = zg.transpose() * force;
   }
   if (derivatives && masses) {
-    r.a_mass = m.body_rows.cast<Complex>() * lu.inverse();
+    r.a_mass = rows * lu.inverse();
     r.b_mass = displacement;
   }
   return r;

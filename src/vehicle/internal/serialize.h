@@ -15,8 +15,13 @@ nlohmann::ordered_json VehicleJson(const Vehicle& vehicle);
 // [{"label", "frequency_hz", "damping_ratio", "shape": {"FL": [re, im], ...}}, ...]
 nlohmann::ordered_json ModesJson(const SensorLayout& layout,
                                  const std::vector<Mode>& modes);
-// [{"name", "x", "y"}, ...]
+// [{"name", "kind", "x", "y", "axis", "unit", "scale", "sign"}, ...], the optional
+// members only when they differ from the defaults.
 nlohmann::ordered_json LayoutJson(const SensorLayout& layout);
+// One entry of a layout's sensors array, checked; `where` ("sensors[2]") and `source`
+// (the file) go into the messages.
+Sensor SensorFromJson(const nlohmann::json& entry, const std::string& where,
+                      const std::string& source);
 
 }  // namespace suspcal::internal
 
