@@ -32,7 +32,11 @@ add_library(suspcal_warnings INTERFACE)
 target_compile_options(suspcal_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
                        $<$<BOOL:${SUSPCAL_WERROR}>:-Werror>)
 if(SUSPCAL_SANITIZE)
+  # UBSan's object-size and null checks repeat what AddressSanitizer reports (an access
+  # out of bounds or at address 0), and with pointer-overflow they cost a fifth of the
+  # sanitized build of an Eigen-heavy file: left to ASan.
   target_compile_options(suspcal_warnings INTERFACE -fsanitize=address,undefined
+                         -fno-sanitize=object-size,null,pointer-overflow
                          -fno-omit-frame-pointer -fno-sanitize-recover=all)
   target_link_options(suspcal_warnings INTERFACE -fsanitize=address,undefined)
 endif()

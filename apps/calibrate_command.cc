@@ -68,7 +68,6 @@ void Run(CalibrateArgs& args) {
                                 baseline->vehicle, vehicle.name));
     }
   }
-  ApplySpeed(options.speed_m_s, &vehicle, &options.identification);
   const SensorLayout layout = LayoutOrCorners(args.layout, vehicle);
   RecordingCalibration result =
       CalibrateRecording(args.recording, vehicle, layout, options);
@@ -79,6 +78,10 @@ void Run(CalibrateArgs& args) {
   }
   if (!result.note.empty()) std::cout << result.note << "\n";
   std::cout << result.identified.recording.Report();
+  if (result.identified.recording.speed.present() && !options.speed_m_s) {
+    std::cout << fmt::format("Fitted at {:.3g} m/s, the speed column's.\n",
+                             result.speed_m_s);
+  }
   const CalibrationSummary& calibration = result.summary;
   const HealthAssessment health =
       baseline ? AssessHealthAgainstBaseline(calibration, *baseline, args.health)

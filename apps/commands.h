@@ -4,6 +4,7 @@
 #define SUSPCAL_APPS_COMMANDS_H_
 
 #include <CLI/CLI.hpp>
+#include <optional>
 
 #include "suspcal/calibration/spectral_calibration.h"
 #include "suspcal/identification/identification.h"
@@ -37,7 +38,8 @@ void AddRecordingOptions(CLI::App* cmd, RecordingOptions* options);
 
 // Registers --speed and --input-delay (mutually exclusive) on `cmd`: the road input's
 // front-to-rear delay that the identification skips.
-void AddInputDelayOptions(CLI::App* cmd, double* speed, IdentificationOptions* options);
+void AddInputDelayOptions(CLI::App* cmd, std::optional<double>* speed,
+                          IdentificationOptions* options);
 // Sets options->input_delay_s = wheelbase / speed for --speed > 0; throws Error (bad
 // input) for a negative speed or a speed without a vehicle (null).
 void ApplySpeed(double speed, const Vehicle* vehicle, IdentificationOptions* options);

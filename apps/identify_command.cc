@@ -6,6 +6,7 @@
 #include <iostream>
 #include <map>
 #include <memory>
+#include <optional>
 
 #include "apps/commands.h"
 #include "suspcal/error.h"
@@ -24,7 +25,7 @@ struct IdentifyArgs {
   std::string band = "0.5:20";
   std::string hop_band;  // "" = the default hop band
   IdentificationOptions options;
-  double speed_m_s = 0;
+  std::optional<double> speed_m_s;
   std::string output;
   std::string stabilization;
 };
@@ -50,7 +51,17 @@ void Run(IdentifyArgs& args) {
     vehicle = ReadVehicle(args.vehicle);
     if (args.layout.empty()) layout = CornerLayout(vehicle);
   }
-  ApplySpeed(args.speed_m_s, args.vehicle.empty() ? nullptr : &vehicle, &options);
+  if (args.speed_m_s) {
+    ApplySpeed(*args.speed_m_s, args.vehicle.empty() ? nullptr : &vehicle, &options);
+  }
+  // Without --input-delay, a speed column gives the speed or is checked against it.
+  if (!args.vehicle.empty() && (args.speed_m_s || options.input_delay_s == 0)) {
+    const RecordingInfo scanned = ScanRecording(args.recording, options.recording);
+    options.input_delay_s = 0;
+    ApplySpeed(RecordSpeed(scanned, options.recording,
+                           args.speed_m_s ? &*args.speed_m_s : nullptr),
+               &vehicle, &options);
+  }
   if (!args.vehicle.empty())
     options.model = IdentificationOptions::Model{vehicle, layout};
   IdentificationResult result = IdentifyRecording(args.recording, options);
@@ -68,12 +79,14 @@ void Run(IdentifyArgs& args) {
 
 }  // namespace
 
-void AddInputDelayOptions(CLI::App* cmd, double* speed, IdentificationOptions* options) {
+void AddInputDelayOptions(CLI::App* cmd, std::optional<double>* speed,
+                          IdentificationOptions* options) {
   CLI::Option* by_speed = cmd->add_option(
       "--speed", *speed,
       "vehicle speed on the road, m/s: the rear wheels' input follows the front ones' "
       "by wheelbase / speed, and the SSI skips the lags that delay affects (needs the "
-      "vehicle); 0 = standing");
+      "vehicle); 0 = standing; default: the recording's speed column when it has one "
+      "(a steady speed), else standing");
   cmd->add_option("--input-delay", options->input_delay_s,
                   "the same delay given directly, s; 0 = standing or independent wheel "
                   "inputs")

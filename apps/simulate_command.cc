@@ -188,6 +188,9 @@ void AddSimulateCommand(CLI::App& root) {
       ->transform(CLI::CheckedTransformer(time_units));
   cmd->add_flag("--gravity", o.logger.gravity,
                 "add the 1 g that a vertical accelerometer reads at rest");
+  cmd->add_flag("--speed-column", o.logger.speed_column,
+                "write the car's speed (m/s, within 0.1 m/s as GPS or CAN give it) as a "
+                "column named speed");
   cmd->add_option("-o,--output", args->output,
                   "recording to write: CSV, or MATLAB v5 for a name ending in .mat")
       ->required();

@@ -48,3 +48,9 @@ target_include_directories(monitor_power PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT
 add_executable(verdict_study verdict_study.cc)
 target_link_libraries(verdict_study PRIVATE suspcal suspcal_problems fmt::fmt Threads::Threads suspcal_warnings)
 target_include_directories(verdict_study PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
+
+# Which sensors a calibration needs: one IMU against four body accelerometers.
+add_executable(sensor_sets sensor_sets.cc)
+target_link_libraries(sensor_sets PRIVATE suspcal suspcal_problems fmt::fmt Threads::Threads
+                      suspcal_warnings)
+target_include_directories(sensor_sets PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)

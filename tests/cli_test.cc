@@ -240,6 +240,21 @@ TEST(Cli, ReadsALoggersFileAndAMatlabFile) {
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("--time-unit s contradicts"), std::string::npos) << r.err;
   EXPECT_EQ(RunCli("identify " + logged + " --units furlongs").status, 2);
+  // A speed column gives identify the wheelbase delay (2.814 / 15 s: from lag 11 at
+  // 50 Hz), and a --speed that contradicts it is refused.
+  const std::string road = Dir() + "/road.csv";
+  ASSERT_EQ(RunCli("simulate --duration 120 --road iso8608:C --speed 15 --speed-column -o " +
+                   road)
+                .status,
+            0);
+  r = RunCli("identify " + road + " --vehicle reference -o " + json);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("Speed column speed: 15 m/s median"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("from lag 11"), std::string::npos) << r.out;
+  r = RunCli("identify " + road + " --vehicle reference --speed 5 -o " + json);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("--speed 5 m/s disagrees with the speed column"), std::string::npos)
+      << r.err;
   // A MATLAB file reads as its CSV does.
   const std::string mat = Dir() + "/rec.mat";
   ASSERT_EQ(RunCli("simulate --duration 120 --noise-snr 30 -o " + mat).status, 0);

@@ -7,6 +7,8 @@
 #include "suspcal/calibration/calibrate_recording.h"
 #include "suspcal/simulation/simulated_record.h"
 #include "suspcal/error.h"
+#include "suspcal/health/health.h"
+#include "suspcal/simulation/road.h"
 #include "suspcal/vehicle/fault.h"
 #include "suspcal/vehicle/vehicle_io.h"
 
@@ -80,6 +82,31 @@ TEST(FieldRecording, OneImuCalibratesEachCorner) {
     }
   }
   EXPECT_TRUE(c.summary.adequacy.adequate());
+}
+
+// On the road with a speed column and no --speed: fitted at the column's speed, the
+// worn damper found and nothing else flagged.
+TEST(FieldRecording, ASpeedColumnGivesTheWheelbaseDelay) {
+  const Vehicle vehicle = ReadVehicle("reference_sedan");
+  const SensorLayout layout = CornerLayout(vehicle);
+  SimulationOptions options = WornFrontLeftDamper();
+  options.road = ParseRoad("iso8608:C", 15.0);
+  options.logger.speed_column = true;
+  SimulateToFile(vehicle, layout, options, TempPath("road.csv"), "");
+  const RecordingCalibration c =
+      CalibrateRecording(TempPath("road.csv"), vehicle, layout, {});
+  EXPECT_NEAR(c.speed_m_s, 15.0, 0.1);
+  EXPECT_TRUE(c.summary.adequacy.adequate());
+  const HealthAssessment health = AssessHealth(c.summary, vehicle, {});
+  EXPECT_EQ(health.verdict, Verdict::kFaults);
+  for (Corner corner : kAllCorners) {
+    for (Part part : {Part::kSpring, Part::kDamper}) {
+      const bool worn = corner == Corner::kFL && part == Part::kDamper;
+      const CornerHealth& h = health.corner(corner);
+      EXPECT_EQ((part == Part::kDamper ? h.damper : h.spring).flagged, worn)
+          << ParameterName(corner, part);
+    }
+  }
 }
 
 }  // namespace

@@ -355,8 +355,10 @@ TEST(RecordingUnits, ColumnsNotInTheLayoutAreNoted) {
     rows += line.substr(0, first) + ",12.5" + line.substr(first) + ",21\n";
   }
   const RecordingInfo info = ScanRecording(Write("extra.csv", rows), {});
-  EXPECT_EQ(info.ignored_columns, (std::vector<std::string>{"speed", "temperature"}));
-  EXPECT_NE(info.Report().find("Columns not in the layout, ignored: speed, temperature"),
+  // The speed column is the speed, not an ignored column.
+  EXPECT_EQ(info.ignored_columns, (std::vector<std::string>{"temperature"}));
+  EXPECT_NEAR(info.speed.median_m_s, 12.5, 1e-12);
+  EXPECT_NE(info.Report().find("Columns not in the layout, ignored: temperature"),
             std::string::npos);
 }
 
@@ -451,6 +453,69 @@ TEST(RecordingMat, RefusesVariablesThatAreNotTheChannelsVectors) {
                    "no channel RR in the file's variables");
   const std::string not_mat = Write("text.mat", "time,FL\n0,1\n");
   ExpectMatRefused(not_mat, "as a MATLAB file");
+}
+
+
+// Four channels and a speed column of `speeds(k)` (in the header's unit).
+std::string WithSpeed(const std::string& speed_header, const std::function<double(int)>& speed) {
+  std::string text = "time,FL,FR,RL,RR," + speed_header + "\n";
+  for (int k = 0; k < 3000; ++k) {
+    char row[200];
+    std::snprintf(row, sizeof(row), "%.4f,%.9g,%.9g,%.9g,%.9g,%.4f\n", 0.01 * k,
+                  0.8 * std::sin(0.7 * k), 0.5 * std::cos(0.31 * k), 0.4 * std::sin(0.23 * k),
+                  0.3 * std::sin(1.13 * k), speed(k));
+    text += row;
+  }
+  return text;
+}
+
+TEST(RecordingSpeed, ASpeedColumnGivesTheRecordsSpeed) {
+  RecordingOptions options;
+  // km/h, steady within 2 %: its median in m/s.
+  RecordingInfo info = ScanRecording(
+      Write("kmh.csv", WithSpeed("speed [km/h]", [](int k) { return 54 + (k % 3 - 1); })),
+      options);
+  ASSERT_TRUE(info.speed.present());
+  EXPECT_TRUE(info.ignored_columns.empty());
+  EXPECT_NEAR(info.speed.median_m_s, 15.0, 1e-9);
+  EXPECT_TRUE(info.speed.steady);
+  EXPECT_NEAR(RecordSpeed(info, options, nullptr), 15.0, 1e-9);
+  EXPECT_NE(info.Report().find("Speed column speed [km/h]: 15 m/s median"), std::string::npos)
+      << info.Report();
+  // A speed given that agrees is kept; one that does not is refused.
+  const double close = 15.5, far = 10;
+  EXPECT_DOUBLE_EQ(RecordSpeed(info, options, &close), 15.5);
+  try {
+    RecordSpeed(info, options, &far);
+    ADD_FAILURE() << "accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("--speed 10 m/s disagrees with the speed column"),
+              std::string::npos)
+        << e.what();
+  }
+  // Standing: below 1 m/s throughout.
+  info = ScanRecording(Write("still.csv", WithSpeed("speed", [](int k) { return 0.1 * (k % 3); })),
+                       options);
+  EXPECT_TRUE(info.speed.standing);
+  EXPECT_EQ(RecordSpeed(info, options, nullptr), 0.0);
+  // A ramp from 5 to 20 m/s is not one speed.
+  info = ScanRecording(Write("ramp.csv", WithSpeed("speed_m_s", [](int k) { return 5 + 0.005 * k; })),
+                       options);
+  EXPECT_FALSE(info.speed.steady);
+  try {
+    RecordSpeed(info, options, nullptr);
+    ADD_FAILURE() << "accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("runs from 5 to 20 m/s"), std::string::npos)
+        << e.what();
+  }
+  // Negative and absurd speeds are refused by line.
+  ExpectRefused("negative.csv", WithSpeed("speed", [](int k) { return k == 100 ? -2.0 : 10.0; }),
+                ":102: speed -2 m/s");
+  ExpectRefused("absurd.csv", WithSpeed("speed", [](int k) { return k == 7 ? 400.0 : 10.0; }),
+                ":9: speed 400 m/s");
+  ExpectRefused("furlongs.csv", WithSpeed("speed [furlong/fortnight]", [](int) { return 1.0; }),
+                "speed column speed [furlong/fortnight] is in furlong/fortnight");
 }
 
 }  // namespace

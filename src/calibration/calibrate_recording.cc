@@ -42,7 +42,7 @@ CrossSpectrum FileSpectrum(const std::string& path, const RecordingOptions& reco
 // How the wheels are driven: independently standing, by two tracks at speed.
 RoadOptions RoadOf(const RecordingCalibrationOptions& options, const Vehicle& vehicle) {
   RoadOptions road;
-  road.speed_m_s = options.speed_m_s;
+  road.speed_m_s = options.speed_m_s.value_or(0);
   if (road.speed_m_s == 0 && options.identification.input_delay_s > 0) {
     road.speed_m_s = vehicle.wheelbase() / options.identification.input_delay_s;
   }
@@ -101,20 +101,27 @@ RecordingCalibration CalibrateRecording(const std::string& path, const Vehicle& 
                                         RecordingCalibrationOptions options) {
   std::string error;
   if (!options.IsValid(&error)) ThrowBadInput(error);
-  if (!(options.speed_m_s >= 0 && std::isfinite(options.speed_m_s))) {
+  if (options.speed_m_s && !(*options.speed_m_s >= 0 && std::isfinite(*options.speed_m_s))) {
     ThrowBadInput(
-        fmt::format("speed must be a finite speed >= 0 m/s, got {}", options.speed_m_s));
+        fmt::format("speed must be a finite speed >= 0 m/s, got {}", *options.speed_m_s));
   }
   options.spectral = SpectralOptionsOf(options);
-  if (options.speed_m_s > 0 && options.identification.input_delay_s == 0) {
-    options.identification.input_delay_s = vehicle.wheelbase() / options.speed_m_s;
+  options.identification.recording.channels = ChannelSpecs(layout);
+  if (options.identification.input_delay_s == 0) {
+    const RecordingInfo scanned = ScanRecording(path, options.identification.recording);
+    options.speed_m_s =
+        RecordSpeed(scanned, options.identification.recording,
+                    options.speed_m_s ? &*options.speed_m_s : nullptr);
+    if (*options.speed_m_s > 0) {
+      options.identification.input_delay_s = vehicle.wheelbase() / *options.speed_m_s;
+    }
   }
   if (options.calibration.identified_shape_std) {
     options.identification.ssi.shape_jackknife_groups =
         SsiOptions().shape_jackknife_groups;
   }
-  options.identification.recording.channels = ChannelSpecs(layout);
   RecordingCalibration out;
+  out.speed_m_s = RoadOf(options, vehicle).speed_m_s;
   out.identified = IdentifyRecording(path, options.identification);
   const SensorLayout ordered = LayoutInChannelOrder(layout, out.identified.recording);
   out.summary =

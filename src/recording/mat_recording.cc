@@ -69,6 +69,7 @@ class MatSource : public RowSource {
     columns_ = MapColumns(names, wanted, path, "variable", "the file's variables");
     std::vector<int> read = columns_.channel_columns;
     if (has_time()) read.insert(read.begin(), columns_.time_column);
+    if (has_speed()) read.push_back(columns_.speed_column);
     for (int column : read) {
       const std::string& name = names[column];
       MatVar var(Mat_VarRead(mat.get(), name.c_str()));
@@ -99,9 +100,12 @@ class MatSource : public RowSource {
     size_t v = 0;
     if (has_time()) *time = data_[v++][row_];
     for (Eigen::Index c = 0; c < values.size(); ++c) values(c) = data_[v++][row_];
+    if (has_speed()) speed_ = data_[v][row_];
     ++row_;
     return true;
   }
+
+  double speed() const override { return speed_; }
 
   long position() const override { return static_cast<long>(row_); }
   std::string Where(long position) const override {
@@ -111,8 +115,10 @@ class MatSource : public RowSource {
 
  private:
   std::string path_;
-  std::vector<std::vector<double>> data_;  // time first when present, then channels
+  // Time first when present, then the channels, then the speed when present.
+  std::vector<std::vector<double>> data_;
   size_t row_ = 0;
+  double speed_ = 0;
 };
 
 }  // namespace

@@ -68,6 +68,11 @@ std::string RecordingInfo::Report() const {
                            gravity ? " (1 g: the axis is vertical)" : "");
   }
   if (!offsets.empty()) out += "Offsets removed: " + offsets + ".\n";
+  if (speed.present()) {
+    out += fmt::format("Speed column {}: {:.3g} m/s median, {:.3g} to {:.3g} m/s{}.\n",
+                       speed.name, speed.median_m_s, speed.min_m_s, speed.max_m_s,
+                       speed.standing ? " (standing)" : speed.steady ? "" : " (not steady)");
+  }
   if (!ignored_columns.empty()) {
     std::string names;
     for (const std::string& n : ignored_columns) names += (names.empty() ? "" : ", ") + n;

@@ -109,8 +109,20 @@ struct Extremes {
 struct RawPass {
   std::vector<double> times;
   std::vector<long> lines;
+  std::vector<double> speeds;  // m/s, when the file has a speed column
   std::int64_t rows = 0;
 };
+
+constexpr double kFastestSpeed = 100;  // m/s: 360 km/h, no road test's
+
+double ReadSpeed(const RowSource& source) {
+  const double v = source.speed() * source.columns().speed_factor;
+  if (v < 0 || v > kFastestSpeed) {
+    ThrowBadInput(fmt::format("{}: speed {:g} m/s: a car's speed must be in [0, {:g}] m/s",
+                              source.Where(source.position()), v, kFastestSpeed));
+  }
+  return v;
+}
 
 RawPass ReadRaw(RowSource* source, const std::string& path, const Eigen::VectorXd& factors,
                 Extremes* extremes) {
@@ -130,6 +142,7 @@ RawPass ReadRaw(RowSource* source, const std::string& path, const Eigen::VectorX
       pass.times.push_back(t);
       pass.lines.push_back(source->position());
     }
+    if (source->has_speed()) pass.speeds.push_back(ReadSpeed(*source));
     extremes->Add(y.cwiseProduct(factors));
     ++pass.rows;
   }
@@ -215,6 +228,24 @@ ClockPlan PlanOf(const ClockReport& clock) {
   plan.step_s = clock.median_step_s;
   for (const ClockGap& g : clock.gaps) plan.piece_starts.push_back(g.row);
   return plan;
+}
+
+SpeedColumn SummariseSpeed(const RawPass& raw, const std::string& name,
+                           const RecordingOptions& options) {
+  SpeedColumn speed;
+  speed.name = name;
+  std::vector<double> v = raw.speeds;
+  speed.min_m_s = *std::min_element(v.begin(), v.end());
+  speed.max_m_s = *std::max_element(v.begin(), v.end());
+  speed.median_m_s = internal::Median(v);
+  const double standing = static_cast<double>(std::count_if(
+      v.begin(), v.end(), [&](double s) { return s < options.standing_speed_m_s; }));
+  speed.standing_fraction = standing / static_cast<double>(v.size());
+  speed.standing = speed.max_m_s < options.standing_speed_m_s;
+  const double band = options.speed_tolerance * speed.median_m_s;
+  speed.steady = speed.standing || (speed.max_m_s - speed.median_m_s <= band &&
+                                    speed.median_m_s - speed.min_m_s <= band);
+  return speed;
 }
 
 // Feeds the uniform record, in SI units, to `emit`: the rows of `source` through the
@@ -335,6 +366,29 @@ void CheckLevels(const std::string& path, const LevelLimits& limits,
 
 }  // namespace
 
+double RecordSpeed(const RecordingInfo& info, const RecordingOptions& options,
+                   const double* given) {
+  const SpeedColumn& s = info.speed;
+  if (!s.present()) return given != nullptr ? *given : 0.0;
+  if (!s.steady) {
+    ThrowBadInput(fmt::format(
+        "{}: the speed column {} runs from {:.3g} to {:.3g} m/s (median {:.3g}), more "
+        "than {:g} % either side: one speed per record is fitted, so cut the record "
+        "into stretches of steady speed, or give --speed",
+        info.path, s.name, s.min_m_s, s.max_m_s, s.median_m_s,
+        100 * options.speed_tolerance));
+  }
+  const double column = s.standing ? 0.0 : s.median_m_s;
+  if (given != nullptr &&
+      std::abs(*given - column) > std::max(options.speed_tolerance * column,
+                                           options.standing_speed_m_s)) {
+    ThrowBadInput(fmt::format("{}: --speed {:g} m/s disagrees with the speed column {} "
+                              "({:.3g} m/s)",
+                              info.path, *given, s.name, column));
+  }
+  return given != nullptr ? *given : column;
+}
+
 std::vector<ChannelSpec> ChannelSpecs(const SensorLayout& layout) {
   std::vector<ChannelSpec> specs;
   for (const Sensor& s : layout.sensors) {
@@ -443,6 +497,9 @@ RecordingInfo ScanRecording(const std::string& path, const RecordingOptions& opt
   const int n = static_cast<int>(names.size());
   Extremes extremes(n);
   const RawPass raw = ReadRaw(source.get(), path, factors, &extremes);
+  if (source->has_speed()) {
+    info.speed = SummariseSpeed(raw, source->columns().speed_name, options);
+  }
   if (source->has_time()) {
     info.clock = ReadClock(raw, *source, options, time_unit);
     info.sample_rate_hz = RateFromClock(raw, info.clock, path, options, seconds_per_unit);

@@ -71,6 +71,7 @@ std::string LoggerEffects::Describe() const {
   if (clock_jitter_s > 0) out += fmt::format(", clock jitter +-{:g} s", clock_jitter_s);
   if (gaps > 0) out += fmt::format(", {} gaps of {:g} s", gaps, gap_s);
   if (gravity) out += ", 1 g offset";
+  if (speed_column) out += ", speed column in m/s";
   return out;
 }
 
@@ -80,7 +81,8 @@ double LoggerGridRate(const LoggerEffects& logger, double sample_rate_hz) {
 
 LoggerSink::LoggerSink(const LoggerEffects& logger, double sample_rate_hz,
                        double duration_s, std::uint64_t seed,
-                       std::vector<bool> accelerations, SampleSink* sink)
+                       std::vector<bool> accelerations, double speed_m_s,
+                       SampleSink* sink)
     : logger_(logger),
       sink_(sink),
       factors_(Eigen::ArrayXd::Ones(static_cast<Eigen::Index>(accelerations.size()))),
@@ -89,7 +91,9 @@ LoggerSink::LoggerSink(const LoggerEffects& logger, double sample_rate_hz,
       offset_(logger.gravity ? kStandardGravity / MetresPerSecondSquaredPer(logger.units)
                              : 0.0),
       time_factor_(1.0 / SecondsPerUnit(logger.time_unit)),
-      grid_step_(1.0 / LoggerGridRate(logger, sample_rate_hz)) {
+      grid_step_(1.0 / LoggerGridRate(logger, sample_rate_hz)),
+      speed_m_s_(speed_m_s),
+      speed_rng_(seed ^ 0x5851f42d4c957f2dULL) {
   for (size_t c = 0; c < accelerations.size(); ++c) {
     if (!accelerations[c]) continue;
     factors_(static_cast<Eigen::Index>(c)) = value_factor_;
@@ -133,7 +137,13 @@ void LoggerSink::Consume(double time, const Eigen::Ref<const Eigen::VectorXd>& a
     ++next_;
     time = static_cast<double>(index) * grid_step_;
   }
-  const Eigen::VectorXd values = accelerations.array() * factors_ + offsets_;
+  Eigen::VectorXd values(accelerations.size() + (logger_.speed_column ? 1 : 0));
+  values.head(accelerations.size()) = accelerations.array() * factors_ + offsets_;
+  if (logger_.speed_column) {
+    std::uniform_real_distribution<double> error(-logger_.speed_error_m_s,
+                                                 logger_.speed_error_m_s);
+    values(values.size() - 1) = std::max(0.0, speed_m_s_ + error(speed_rng_));
+  }
   // Stamps in ms or µs are integers, as loggers write them.
   const double stamp = time * time_factor_;
   sink_->Consume(logger_.time_unit == TimeUnit::kSeconds ? stamp : std::round(stamp), values);

@@ -35,15 +35,17 @@ SimulationSummary SimulateToFile(const Vehicle& vehicle, const SensorLayout& lay
   if (!truth_path.empty()) truth = std::make_unique<internal::AtomicFile>(truth_path);
   const bool mat = recording_path.size() > 4 &&
                    recording_path.compare(recording_path.size() - 4, 4, ".mat") == 0;
+  std::vector<std::string> columns = layout.names();
+  if (logger.speed_column) columns.push_back("speed");
   std::unique_ptr<CsvRecordingWriter> csv;
   std::unique_ptr<MatRecordingWriter> matlab;
   SampleSink* writer = nullptr;
   if (mat) {
-    matlab = std::make_unique<MatRecordingWriter>(recording_path, layout.names(),
+    matlab = std::make_unique<MatRecordingWriter>(recording_path, columns,
                                                   MatVersion::kV5, logger.time_column());
     writer = matlab.get();
   } else {
-    csv = std::make_unique<CsvRecordingWriter>(recording_path, layout.names(), comments,
+    csv = std::make_unique<CsvRecordingWriter>(recording_path, columns, comments,
                                                logger.time_column());
     writer = csv.get();
   }
@@ -54,7 +56,7 @@ SimulationSummary SimulateToFile(const Vehicle& vehicle, const SensorLayout& lay
   std::vector<bool> accelerations;
   for (const Sensor& s : layout.sensors) accelerations.push_back(!IsAngularRate(s.kind));
   LoggerSink logged(logger, options.sample_rate_hz, options.duration_s, options.seed,
-                    accelerations, writer);
+                    accelerations, options.road.speed_m_s, writer);
   const SimulationSummary summary =
       Simulate(vehicle, layout, run, logger.active() ? &logged : writer);
   if (truth) truth->Write(TruthJson(vehicle, layout, options, summary));
@@ -90,6 +92,7 @@ RecordingInfo SimulatedRecordInfo(const SensorLayout& layout,
   RecordingInfo info;
   info.path = name;
   info.channels = layout.names();
+  info.specs = ChannelSpecs(layout);
   info.sample_rate_hz = options.sample_rate_hz;
   info.samples = record.cols();
   return info;

@@ -4,6 +4,7 @@
 #ifndef SUSPCAL_CALIBRATION_CALIBRATE_RECORDING_H_
 #define SUSPCAL_CALIBRATION_CALIBRATE_RECORDING_H_
 
+#include <optional>
 #include <string>
 
 #include "suspcal/calibration/calibration.h"
@@ -32,9 +33,10 @@ struct RecordingCalibrationOptions {
   // fit's bounds; the rest is its own.
   SpectralCalibrationOptions spectral;
   // The car's speed on the road, m/s: the rear wheels repeat the front ones' input
-  // after wheelbase / speed. 0 stands, unless identification.input_delay_s gives the
-  // delay (then speed = wheelbase / delay).
-  double speed_m_s = 0;
+  // after wheelbase / speed. Unset: the recording's speed column's (RecordSpeed), else
+  // standing, unless identification.input_delay_s gives the delay (then speed =
+  // wheelbase / delay); 0 asserts a standing record.
+  std::optional<double> speed_m_s;
 
   // The modal and spectral fits' options and how they go together (the identification's
   // and the speed are checked when the calibration runs).
@@ -43,6 +45,7 @@ struct RecordingCalibrationOptions {
 
 struct RecordingCalibration {
   IdentificationResult identified;  // unlabelled: the fit pairs the modes itself
+  double speed_m_s = 0;             // the speed the fit assumed
   CalibrationSummary summary;
   // Why the spectral fit started where it did, when it had to (else empty).
   std::string note;

@@ -135,6 +135,10 @@ struct RecordingOptions {
   // value is clipped (a healthy sensor reaches its extremes once).
   double clip_fraction = 0.005;
   LevelLimits levels;
+  // A speed column's rows below this, m/s, stand; a record whose speed stays within
+  // `speed_tolerance` (a fraction) of its median is fitted at that speed.
+  double standing_speed_m_s = 1.0;
+  double speed_tolerance = 0.1;
   // Transients found on the first pass are left out of what the second pass streams
   // (set to zero there, and skipped by the spectrum estimator).
   TransientOptions transients;
@@ -171,6 +175,18 @@ struct ClockReport {
   std::string Report() const;
 };
 
+// A speed column (m/s, km/h or mph; from GPS or CAN, as loggers record it): the car's
+// speed over the record.
+struct SpeedColumn {
+  std::string name;  // "" when the file has none
+  double median_m_s = 0, min_m_s = 0, max_m_s = 0;
+  double standing_fraction = 0;  // of the rows below RecordingOptions::standing_speed_m_s
+  bool steady = false;           // within the tolerance of the median throughout
+  bool standing = false;         // every row below the standing speed
+
+  bool present() const { return !name.empty(); }
+};
+
 // What a first pass over a recording found. Means and trends are per channel, SI units.
 struct RecordingInfo {
   std::string path;
@@ -182,6 +198,7 @@ struct RecordingInfo {
   Eigen::VectorXd slope;  // SI per sample, least-squares linear trend per channel
   Eigen::VectorXd rms;    // SI, of the detrended channel
   ClockReport clock;
+  SpeedColumn speed;
   std::vector<std::string> ignored_columns;  // in the file, not in the layout
   TransientScreen transients;  // the stretches StreamRecording leaves out
 
@@ -215,6 +232,14 @@ void StreamRecording(
 void StreamMatrix(
     const Eigen::Ref<const Eigen::MatrixXd>& data, int chunk_samples,
     const std::function<void(const Eigen::Ref<const Eigen::MatrixXd>&)>& consume);
+
+// The speed to fit a record at from its speed column: 0 for a standing record, the
+// median for a steady one. Throws Error (bad input) naming the file for a speed that
+// varies beyond the tolerance (one speed per record is fitted: cut it into steady
+// stretches, or give the speed), or when `given` (a speed the user gave, m/s) disagrees
+// with the column by more than the tolerance. Without a column: `given`, else 0.
+double RecordSpeed(const RecordingInfo& info, const RecordingOptions& options,
+                   const double* given);
 
 // Samples per chunk of the streaming readers of suspcal: small next to any record,
 // large enough that the per-chunk work is amortised.

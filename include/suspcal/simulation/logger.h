@@ -27,13 +27,18 @@ struct LoggerEffects {
   std::string units = "m/s2";  // m/s2, g or mg
   TimeUnit time_unit = TimeUnit::kSeconds;
   bool gravity = false;        // add 1 g to every channel, as a vertical axis reads it
+  // Write a `speed` column (m/s) after the channels, as GPS or CAN give it: the road's
+  // speed plus a uniform reading error of up to speed_error_m_s.
+  bool speed_column = false;
+  double speed_error_m_s = 0.1;
 
   // True when the logger changes the clock (jitter or gaps): the run is then simulated
   // on a finer grid that the stamps pick from.
   bool changes_clock() const { return clock_jitter_s > 0 || gaps > 0; }
   // True when the logger writes anything other than the plain record.
   bool active() const {
-    return changes_clock() || units != "m/s2" || time_unit != TimeUnit::kSeconds || gravity;
+    return changes_clock() || units != "m/s2" || time_unit != TimeUnit::kSeconds || gravity ||
+           speed_column;
   }
   // "time", "time_ms" or "time_us": the time column's name.
   std::string time_column() const;
@@ -50,9 +55,10 @@ double LoggerGridRate(const LoggerEffects& logger, double sample_rate_hz);
 class LoggerSink : public SampleSink {
  public:
   // `accelerations` marks the channels the units and gravity apply to (rates stay in
-  // rad/s).
+  // rad/s); `speed_m_s` is the car's, for the speed column.
   LoggerSink(const LoggerEffects& logger, double sample_rate_hz, double duration_s,
-             std::uint64_t seed, std::vector<bool> accelerations, SampleSink* sink);
+             std::uint64_t seed, std::vector<bool> accelerations, double speed_m_s,
+             SampleSink* sink);
 
   void Consume(double time,
                const Eigen::Ref<const Eigen::VectorXd>& accelerations) override;
@@ -66,6 +72,8 @@ class LoggerSink : public SampleSink {
   double time_factor_;   // from s to the time unit
   double grid_step_;     // s
   std::vector<std::int64_t> stamps_;  // grid indices of the stamps, increasing
+  double speed_m_s_;
+  std::mt19937_64 speed_rng_;
   size_t next_ = 0;
   std::int64_t index_ = 0;
 };

@@ -115,6 +115,33 @@ bool IsTimeColumn(std::string_view header, const std::string& where, TimeUnit* u
   return true;
 }
 
+bool IsSpeedColumn(std::string_view header, const std::string& where, double* factor) {
+  ColumnName column = SplitColumnName(header);
+  std::string name = Lower(column.name);
+  for (const char* suffix : {"_m_s", "_mps", "_kmh", "_km_h", "_mph"}) {
+    const std::string s(suffix);
+    if (column.unit.empty() && name.size() > s.size() &&
+        name.compare(name.size() - s.size(), s.size(), s) == 0) {
+      column.unit = s.substr(1);
+      name.resize(name.size() - s.size());
+    }
+  }
+  if (name != "speed" && name != "vehicle_speed" && name != "velocity") return false;
+  const std::string unit = Lower(column.unit);
+  if (unit.empty() || unit == "m/s" || unit == "m_s" || unit == "mps") {
+    *factor = 1.0;
+  } else if (unit == "km/h" || unit == "kmh" || unit == "km_h") {
+    *factor = 1 / 3.6;
+  } else if (unit == "mph") {
+    *factor = 0.44704;
+  } else {
+    ThrowBadInput(fmt::format("{}: speed column {} is in {}: the speed must be in m/s, "
+                              "km/h or mph",
+                              where, header, column.unit));
+  }
+  return true;
+}
+
 ColumnMap MapColumns(const std::vector<std::string>& names,
                      const std::vector<std::string>& wanted, const std::string& where,
                      const std::string& noun, const std::string& place) {
@@ -132,13 +159,19 @@ ColumnMap MapColumns(const std::vector<std::string>& names,
     }
     split.push_back(SplitColumnName(names[c]));
     TimeUnit unit;
+    double factor;
     if (map.time_column < 0 && IsTimeColumn(names[c], where, &unit)) {
       map.time_column = static_cast<int>(c);
       map.header_time_unit = unit;
+    } else if (map.speed_column < 0 && IsSpeedColumn(names[c], where, &factor)) {
+      map.speed_column = static_cast<int>(c);
+      map.speed_name = names[c];
+      map.speed_factor = factor;
     }
   }
   std::vector<bool> used(names.size(), false);
   if (map.time_column >= 0) used[map.time_column] = true;
+  if (map.speed_column >= 0) used[map.speed_column] = true;
   for (const std::string& channel : wanted) {
     auto at = std::find(names.begin(), names.end(), channel);
     if (at == names.end()) {

@@ -35,10 +35,19 @@ ColumnName SplitColumnName(std::string_view header);
 // column in a unit that is not s, ms or us.
 bool IsTimeColumn(std::string_view header, const std::string& where, TimeUnit* unit);
 
-// Where the wanted channels and the time are among a file's columns.
+// True for a speed column: speed, vehicle_speed or velocity in any case, with an
+// optional unit (speed_kmh, speed [km/h], v(m/s)); `factor` gets the unit's m/s (m/s
+// without one). Throws Error (bad input) naming `where` for a unit that is not m/s,
+// km/h or mph.
+bool IsSpeedColumn(std::string_view header, const std::string& where, double* factor);
+
+// Where the wanted channels, the time and the speed are among a file's columns.
 struct ColumnMap {
   int time_column = -1;
   TimeUnit header_time_unit = TimeUnit::kFromHeader;
+  int speed_column = -1;
+  std::string speed_name;
+  double speed_factor = 1;  // m/s per unit of the speed column
   std::vector<int> channel_columns;        // per wanted channel
   std::vector<std::string> header_units;   // per wanted channel, "" if none
   std::vector<std::string> ignored;        // the columns neither time nor wanted

@@ -52,6 +52,7 @@ class CsvSource : public RowSource {
                         path_, line_number_, names_.size(), fields_.size()));
       }
       if (has_time()) *time = Cell(columns_.time_column);
+      if (has_speed()) speed_ = Cell(columns_.speed_column);
       for (size_t c = 0; c < columns_.channel_columns.size(); ++c) {
         values(c) = Cell(columns_.channel_columns[c]);
       }
@@ -60,6 +61,7 @@ class CsvSource : public RowSource {
     return false;
   }
 
+  double speed() const override { return speed_; }
   long position() const override { return line_number_; }
   std::string Where(long position) const override {
     return fmt::format("{}:{}", path_, position);
@@ -115,6 +117,7 @@ class CsvSource : public RowSource {
   long line_number_ = 0;
   std::vector<std::string> names_;
   std::vector<std::string_view> fields_;
+  double speed_ = 0;
 };
 
 bool EndsWith(const std::string& s, const std::string& suffix) {

@@ -52,6 +52,14 @@ nlohmann::ordered_json RecordJson(const RecordingInfo& info) {
           {"duration_s", info.samples / info.sample_rate_hz},
           {"channels", channels},
           {"clock", ClockJson(info.clock)},
+          {"speed", info.speed.present()
+                        ? nlohmann::ordered_json{{"column", info.speed.name},
+                                                 {"median_m_s", info.speed.median_m_s},
+                                                 {"min_m_s", info.speed.min_m_s},
+                                                 {"max_m_s", info.speed.max_m_s},
+                                                 {"standing", info.speed.standing},
+                                                 {"steady", info.speed.steady}}
+                        : nlohmann::ordered_json()},
           {"ignored_columns", info.ignored_columns},
           {"transients", transients},
           {"non_stationary", t.non_stationary}};

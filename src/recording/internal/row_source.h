@@ -18,9 +18,12 @@ class RowSource {
 
   const ColumnMap& columns() const { return columns_; }
   bool has_time() const { return columns_.time_column >= 0; }
+  bool has_speed() const { return columns_.speed_column >= 0; }
   // Reads the next row; false at the end. Throws Error (bad input) naming the file and
   // the row for a ragged row or a cell that is not a finite number.
   virtual bool Next(double* time, Eigen::Ref<Eigen::VectorXd> values) = 0;
+  // The speed cell of the row last read, in the column's unit (has_speed() only).
+  virtual double speed() const = 0;
   // The line (CSV) or the 1-based index (MATLAB) of the row last read.
   virtual long position() const = 0;
   // "file:line" (CSV) or "file: row N" (MATLAB), for messages.
