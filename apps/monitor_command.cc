@@ -21,8 +21,10 @@ struct MonitorArgs {
   std::string recording;
   std::string layout;
   std::string vehicle;
-  double speed_m_s = 0;             // of the tested record, m/s, for the model
-  double reference_speed_m_s = -1;  // of the reference, m/s; < 0: the record's
+  // Of the tested record and of the reference, m/s, for the model; unset: their speed
+  // columns', else standing and the record's.
+  std::optional<double> speed_m_s;
+  std::optional<double> reference_speed_m_s;
   MonitorOptions options;
   std::string band = "body";
   std::string location_test = "sensitivity";
@@ -184,21 +186,34 @@ void Run(MonitorArgs& args, const CLI::App& cmd) {
   if (!args.options.IsValid(&error)) ThrowBadInput(error);
   const LocationTest test = LocationTestOf(args.location_test);
   const AlarmSide side = AlarmSideOf(args.directional);
-  const double reference_speed =
-      args.reference_speed_m_s < 0 ? args.speed_m_s : args.reference_speed_m_s;
+  if ((args.speed_m_s || args.reference_speed_m_s) && args.vehicle.empty()) {
+    ThrowBadInput("--speed and --reference-speed are the model's: they need --vehicle");
+  }
   // Read before any work, so a bad vehicle file is refused at once.
   std::optional<MonitorModel> model;
+  if (!args.vehicle.empty()) {
+    // The speeds from the records' speed columns when not given (and checked when).
+    const RecordingOptions& reading = args.options.recording;
+    auto speed_of = [&](const std::string& path, const std::optional<double>& given) {
+      if (path.empty() || IsReferenceFile(path)) return given;
+      const RecordingInfo scanned = ScanRecording(path, reading);
+      if (!scanned.speed.present()) return given;
+      return std::optional<double>(
+          RecordSpeed(scanned, reading, given ? &*given : nullptr));
+    };
+    args.speed_m_s = speed_of(args.recording, args.speed_m_s);
+    args.reference_speed_m_s = speed_of(args.reference, args.reference_speed_m_s);
+  }
+  const double speed = args.speed_m_s.value_or(0);
+  const double reference_speed = args.reference_speed_m_s.value_or(speed);
   if (!args.vehicle.empty()) {
     model.emplace();
     model->vehicle = ReadVehicle(args.vehicle);
     model->layout = LayoutOrCorners(args.layout, model->vehicle);
-    model->speed_m_s = args.speed_m_s;
+    model->speed_m_s = speed;
     model->reference_speed_m_s = reference_speed;
     model->test = test;
     model->side = side;
-  }
-  if ((args.speed_m_s != 0 || reference_speed != 0) && !model) {
-    ThrowBadInput("--speed and --reference-speed are the model's: they need --vehicle");
   }
   if (cmd.count("--orders") > 0 && cmd.count("--order") > 0) {
     ThrowBadInput("--order and --orders: give one of them");
@@ -274,10 +289,12 @@ void AddMonitorCommand(CLI::App& root) {
   cmd->add_option("--speed", args->speed_m_s,
                   "the tested record's speed on the road, m/s, for the model (needs "
                   "--vehicle): its rear wheels follow the front ones' tracks by "
-                  "wheelbase / speed; 0 = standing (default)")
+                  "wheelbase / speed; 0 = standing; default: the record's speed "
+                  "column, else standing")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--reference-speed", args->reference_speed_m_s,
-                  "the reference's speed, m/s (default: --speed's); when it differs, "
+                  "the reference's speed, m/s (default: its speed column, else --speed's); "
+                  "when it differs, "
                   "the model's shift of the residual for the speed change is taken out "
                   "before the test (needs --vehicle; the nominal vehicle's shift leaves "
                   "many false alarms on cars with manufacturing spread: docs/monitor.md "

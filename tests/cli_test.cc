@@ -779,4 +779,16 @@ TEST(Cli, MonitorRefusesBadInputByName) {
     EXPECT_EQ(r.status, 2) << args;
     EXPECT_NE(r.err.find(named), std::string::npos) << args << ": " << r.err;
   }
+  // A record with a speed column is tested at its speed: a --speed that contradicts it
+  // is refused.
+  const std::string road = Dir() + "/road.csv";
+  ASSERT_EQ(RunCli("simulate --duration 100 --road iso8608:C --speed 15 --speed-column -o " +
+                   road)
+                .status,
+            0);
+  const Result r = RunCli("monitor --reference " + ref + " " + road +
+                          " --vehicle reference --speed 5 --reference-speed 0");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("--speed 5 m/s disagrees with the speed column"), std::string::npos)
+      << r.err;
 }

@@ -154,6 +154,26 @@ RawPass ReadRaw(RowSource* source, const std::string& path, const Eigen::VectorX
 
 std::string Seconds(double s) { return fmt::format("{:.4g} s", s); }
 
+// Each piece between gaps must be long enough to analyse; `end_s` is the last stamp's
+// time.
+void CheckPieces(const ClockReport& clock, double end_s, const RowSource& source,
+                 const RecordingOptions& options) {
+  for (size_t g = 0; g <= clock.gaps.size() && !clock.gaps.empty(); ++g) {
+    const bool last = g == clock.gaps.size();
+    const double from = g == 0 ? 0.0 : clock.gaps[g - 1].to_s;
+    const double to = last ? end_s : clock.gaps[g].from_s;
+    if (to - from >= options.min_piece_s) continue;
+    const ClockGap& gap = clock.gaps[last ? g - 1 : g];
+    ThrowBadInput(fmt::format(
+        "{}: a gap of {} in the time column (from {} to {}) leaves a piece of {} {} "
+        "it, shorter than the {} each piece must last: bridge the gap with "
+        "--max-gap {:.3g} or cut the record there",
+        source.Where(gap.line), Seconds(gap.to_s - gap.from_s), Seconds(gap.from_s),
+        Seconds(gap.to_s), Seconds(to - from), last ? "after" : "before",
+        Seconds(options.min_piece_s), 1.01 * (gap.to_s - gap.from_s)));
+  }
+}
+
 // The clock of a time column: its steps, whether it is uniform, and where it has gaps.
 ClockReport ReadClock(const RawPass& raw, const RowSource& source,
                       const RecordingOptions& options, TimeUnit unit) {
@@ -173,32 +193,18 @@ ClockReport ReadClock(const RawPass& raw, const RowSource& source,
   clock.bridged_limit_s =
       options.max_gap_s > 0 ? options.max_gap_s : 2.5 * clock.median_step_s;
   const double tolerance = options.time_tolerance * clock.median_step_s;
-  clock.resampled = clock.max_step_s - clock.median_step_s > tolerance ||
-                    clock.median_step_s - clock.min_step_s > tolerance;
-  // Gaps are found among the steps; a record with any is resampled, which leaves the
-  // samples of a uniform clock as they are.
+  const bool jittered = clock.max_step_s - clock.median_step_s > tolerance ||
+                        clock.median_step_s - clock.min_step_s > tolerance;
   for (size_t k = 0; k < steps.size(); ++k) {
     if (steps[k] > clock.bridged_limit_s) {
       clock.gaps.push_back({raw.lines[k + 1], static_cast<std::int64_t>(k + 1),
                             raw.times[k] * seconds, raw.times[k + 1] * seconds, {}});
     }
   }
-  clock.resampled = clock.resampled || !clock.gaps.empty();
-  // Each piece between gaps must be long enough to analyse.
-  for (size_t g = 0; g <= clock.gaps.size() && !clock.gaps.empty(); ++g) {
-    const double from = g == 0 ? 0.0 : clock.gaps[g - 1].to_s;
-    const double to =
-        g == clock.gaps.size() ? raw.times.back() * seconds : clock.gaps[g].from_s;
-    if (to - from >= options.min_piece_s) continue;
-    const ClockGap& gap = clock.gaps[g == clock.gaps.size() ? g - 1 : g];
-    ThrowBadInput(fmt::format(
-        "{}: a gap of {} in the time column (from {} to {}) leaves a piece of {} {} "
-        "it, shorter than the {} each piece must last: bridge the gap with "
-        "--max-gap {:.3g} or cut the record there",
-        source.Where(gap.line), Seconds(gap.to_s - gap.from_s), Seconds(gap.from_s),
-        Seconds(gap.to_s), Seconds(to - from), g == clock.gaps.size() ? "after" : "before",
-        Seconds(options.min_piece_s), 1.01 * (gap.to_s - gap.from_s)));
-  }
+  // A record with gaps is resampled too: at a uniform clock's own stamps the
+  // interpolation returns the samples.
+  clock.resampled = jittered || !clock.gaps.empty();
+  CheckPieces(clock, raw.times.back() * seconds, source, options);
   return clock;
 }
 
