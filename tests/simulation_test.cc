@@ -330,3 +330,51 @@ TEST(Simulation, AnImusRatesAndAccelerationHaveTheirModelsVariance) {
 
 }  // namespace
 }  // namespace suspcal
+
+namespace suspcal {
+namespace {
+
+// The logger picks its stamps from a 1 kHz run: integer ms, never further from their
+// nominal time than the jitter (and the 0.5 ms of rounding), the gaps where they were
+// put; the accelerometer in mg with gravity, the gyro untouched.
+TEST(Logger, StampsJitterGapsAndUnitsAreTheLoggers) {
+  LoggerEffects logger;
+  logger.clock_jitter_s = 0.0009;
+  logger.gaps = 2;
+  logger.gap_s = 0.053;
+  logger.units = "mg";
+  logger.time_unit = TimeUnit::kMilliseconds;
+  logger.gravity = true;
+  ASSERT_TRUE(logger.IsValid(100, 60, nullptr));
+  ASSERT_DOUBLE_EQ(LoggerGridRate(logger, 100), 1000);
+  Collector out;
+  LoggerSink sink(logger, 100, 60, 7, {true, false}, 0.0, &out);
+  for (int k = 0; k < 60000; ++k) {
+    sink.Consume(k * 1e-3, Eigen::Vector2d(1.0, 0.02));
+  }
+  int gaps = 0;
+  for (size_t i = 0; i < out.times.size(); ++i) {
+    EXPECT_EQ(out.times[i], std::round(out.times[i]));
+    EXPECT_NEAR(out.samples[i](0), 1000 + 1.0 / 9.80665e-3, 1e-9);
+    EXPECT_EQ(out.samples[i](1), 0.02);
+    if (i == 0) continue;
+    const double step = out.times[i] - out.times[i - 1];
+    EXPECT_GT(step, 0);
+    EXPECT_LE(step, 10 + 2 * 0.9 + 1 + 60);  // a gap of 53 ms drops 6 samples at most
+    if (step > 25) {
+      ++gaps;
+      continue;
+    }
+    // Two stamps' jitter and their rounding.
+    EXPECT_LE(std::abs(step - 10), 2 * 0.9 + 1) << "at " << out.times[i] << " ms";
+  }
+  EXPECT_EQ(gaps, 2);
+  EXPECT_NEAR(static_cast<double>(out.times.size()), 6000 - 2 * 6, 2);
+  std::string error;
+  logger.clock_jitter_s = 0.006;
+  EXPECT_FALSE(logger.IsValid(100, 60, &error));
+  EXPECT_NE(error.find("--clock-jitter"), std::string::npos) << error;
+}
+
+}  // namespace
+}  // namespace suspcal

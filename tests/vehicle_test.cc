@@ -2,7 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <nlohmann/json.hpp>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "suspcal/error.h"
 #include "suspcal/vehicle/vehicle_io.h"
@@ -166,6 +170,57 @@ TEST(Vehicle, UnknownNameListsTheShippedVehicles) {
     EXPECT_NE(message.find("vehicle midsize_SUV"), std::string::npos) << message;
     for (const char* name : {"reference_sedan", "midsize_suv"})
       EXPECT_NE(message.find(name), std::string::npos) << message;
+  }
+}
+
+}  // namespace
+}  // namespace suspcal
+
+namespace suspcal {
+namespace {
+
+std::string WriteLayout(const std::string& name, const std::string& text) {
+  const std::string path = ::testing::TempDir() + "/suspcal_layout_" + name;
+  std::ofstream(path) << text;
+  return path;
+}
+
+TEST(Layout, ReadsAccelerometersAndGyrosWithTheirUnits) {
+  const SensorLayout layout = ReadLayout(WriteLayout(
+      "imu.json",
+      R"({"sensors": [{"name": "az", "x": 0.6, "y": -0.3, "unit": "mg", "sign": -1},
+                      {"name": "gy", "kind": "angular_rate", "axis": "pitch",
+                       "unit": "deg/s", "scale": 1.02},
+                      {"name": "gx", "kind": "angular_rate", "axis": "roll"}]})"));
+  ASSERT_EQ(layout.size(), 3);
+  EXPECT_EQ(layout.sensors[0].kind, SensorKind::kBodyAcceleration);
+  EXPECT_EQ(layout.sensors[0].sign, -1);
+  EXPECT_EQ(layout.sensors[0].unit, "mg");
+  EXPECT_EQ(layout.sensors[1].kind, SensorKind::kPitchRate);
+  EXPECT_DOUBLE_EQ(layout.sensors[1].scale, 1.02);
+  EXPECT_EQ(layout.sensors[2].kind, SensorKind::kRollRate);
+}
+
+TEST(Layout, RefusesEachBadEntryByName) {
+  const std::vector<std::pair<std::string, std::string>> refused = {
+      {R"({"name": "a", "kind": "strain", "x": 0, "y": 0})", "sensors[0].kind must be"},
+      {R"({"name": "a", "x": 0})", "sensors[0].y is missing"},
+      {R"({"name": "a", "kind": "angular_rate"})", "sensors[0].axis is missing"},
+      {R"({"name": "a", "kind": "angular_rate", "axis": "yaw"})",
+       "sensors[0].axis must be pitch or roll"},
+      {R"({"name": "a", "x": 0, "y": 0, "sign": 2})", "sensors[0].sign must be 1 or -1"},
+      {R"({"name": "a", "x": 0, "y": 0, "scale": -1})", "sensors[0].scale"},
+      {R"({"name": "a", "x": 0, "y": 0, "place": "roof"})", "place"}};
+  for (const auto& [entry, expected] : refused) {
+    const std::string path = WriteLayout("bad.json", R"({"sensors": [)" + entry + "]}");
+    try {
+      ReadLayout(path);
+      ADD_FAILURE() << entry << ": accepted";
+    } catch (const Error& e) {
+      EXPECT_EQ(e.kind(), ErrorKind::kBadInput);
+      EXPECT_NE(std::string(e.what()).find(expected), std::string::npos)
+          << entry << ": " << e.what();
+    }
   }
 }
 
