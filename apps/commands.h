@@ -4,6 +4,7 @@
 #define SUSPCAL_APPS_COMMANDS_H_
 
 #include <CLI/CLI.hpp>
+#include <map>
 #include <optional>
 
 #include "suspcal/calibration/spectral_calibration.h"
@@ -35,6 +36,9 @@ void ParseRange(const std::string& text, const std::string& flag, double* low,
 // Registers how to read a recording: --fs, --units, --time-unit, --max-gap and
 // --keep-transients.
 void AddRecordingOptions(CLI::App* cmd, RecordingOptions* options);
+
+// The names of --time-unit: s, ms, us.
+const std::map<std::string, TimeUnit>& TimeUnitNames();
 
 // Registers --speed and --input-delay (mutually exclusive) on `cmd`: the road input's
 // front-to-rear delay that the identification skips.

@@ -122,6 +122,13 @@ void ParsePair(const std::string& text, const std::string& flag, const std::stri
   }
 }
 
+const std::map<std::string, TimeUnit>& TimeUnitNames() {
+  static const std::map<std::string, TimeUnit> names = {
+      {"s", TimeUnit::kSeconds}, {"ms", TimeUnit::kMilliseconds},
+      {"us", TimeUnit::kMicroseconds}};
+  return names;
+}
+
 void AddRecordingOptions(CLI::App* cmd, RecordingOptions* options) {
   cmd->add_option("--fs", options->sample_rate_hz,
                   "sampling rate, Hz, for a recording without a time column");
@@ -129,13 +136,10 @@ void AddRecordingOptions(CLI::App* cmd, RecordingOptions* options) {
                   "unit of the acceleration channels that neither the layout nor the "
                   "header gives one: m/s2 (default), g or mg")
       ->check(CLI::IsMember({"m/s2", "m/s^2", "g", "mg"}));
-  const std::map<std::string, TimeUnit> time_units = {
-      {"s", TimeUnit::kSeconds}, {"ms", TimeUnit::kMilliseconds},
-      {"us", TimeUnit::kMicroseconds}};
   cmd->add_option("--time-unit", options->time_unit,
                   "unit of the time column: s, ms or us (default: the header's, as in "
                   "time_ms, else s)")
-      ->transform(CLI::CheckedTransformer(time_units));
+      ->transform(CLI::CheckedTransformer(TimeUnitNames()));
   cmd->add_option("--max-gap", options->max_gap_s,
                   "longest step of the time column that is bridged, s; a longer one "
                   "splits the record (default 2.5 sample steps)");

@@ -179,13 +179,10 @@ void AddSimulateCommand(CLI::App& root) {
   cmd->add_option("--units", o.logger.units, "write the accelerations in m/s2, g or mg")
       ->check(CLI::IsMember({"m/s2", "g", "mg"}))
       ->capture_default_str();
-  const std::map<std::string, TimeUnit> time_units = {
-      {"s", TimeUnit::kSeconds}, {"ms", TimeUnit::kMilliseconds},
-      {"us", TimeUnit::kMicroseconds}};
   cmd->add_option("--time-unit", o.logger.time_unit,
                   "write integer time stamps in ms or us (column time_ms, time_us), or "
                   "s (column time)")
-      ->transform(CLI::CheckedTransformer(time_units));
+      ->transform(CLI::CheckedTransformer(TimeUnitNames()));
   cmd->add_flag("--gravity", o.logger.gravity,
                 "add the 1 g that a vertical accelerometer reads at rest");
   cmd->add_flag("--speed-column", o.logger.speed_column,

@@ -152,11 +152,6 @@ TEST(FullCarModel, ZeroOrderHoldDiscretisationMatchesFineIntegration) {
   EXPECT_LT(max_error, 1e-8 * max_output);
 }
 
-}  // namespace
-}  // namespace suspcal
-
-namespace suspcal {
-namespace {
 
 // One body IMU off the centre of gravity: its vertical accelerometer and its two gyros.
 SensorLayout ImuLayout() {

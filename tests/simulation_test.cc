@@ -36,23 +36,29 @@ double Rms(const std::vector<Eigen::VectorXd>& samples, int channel) {
   return std::sqrt(sum / samples.size());
 }
 
-TEST(Simulation, AccelerationRmsMatchesTheStationaryCovariance) {
-  // A P + P A' + B W B' = 0 with W = S/2 I, the two-sided intensity of a white road
-  // velocity of one-sided PSD S: the body-acceleration variance is C P C'.
-  const Vehicle v = ReadVehicle("reference");
-  const SensorLayout layout = CornerLayout(v);
-  SimulationOptions options;
-  options.duration_s = 1200;
-  const StateSpaceModel m = BuildStateSpace(v, layout, RoadCutoff(options.road));
+// The stationary RMS of each sensor on a white road: A P + P A' + B W B' = 0 with
+// W = S/2 I, the two-sided intensity of a white road velocity of one-sided PSD S; the
+// readings' variance is C P C'.
+Eigen::VectorXd StationaryRms(const Vehicle& v, const SensorLayout& layout,
+                              const RoadOptions& road) {
+  const StateSpaceModel m = BuildStateSpace(v, layout, RoadCutoff(road));
   const int n = StateSpaceModel::kNumStates;
   const Eigen::MatrixXd identity = Eigen::MatrixXd::Identity(n, n);
   const Eigen::MatrixXd lyapunov =
       Eigen::kroneckerProduct(identity, m.a) + Eigen::kroneckerProduct(m.a, identity);
-  const Eigen::MatrixXd q = 0.5 * options.road.white_velocity_psd * m.b * m.b.transpose();
+  const Eigen::MatrixXd q = 0.5 * road.white_velocity_psd * m.b * m.b.transpose();
   const Eigen::VectorXd p_vec =
       lyapunov.fullPivLu().solve(-Eigen::Map<const Eigen::VectorXd>(q.data(), n * n));
   const Eigen::MatrixXd p = Eigen::Map<const Eigen::MatrixXd>(p_vec.data(), n, n);
-  const Eigen::VectorXd expected = (m.c * p * m.c.transpose()).diagonal().cwiseSqrt();
+  return (m.c * p * m.c.transpose()).diagonal().cwiseSqrt();
+}
+
+TEST(Simulation, AccelerationRmsMatchesTheStationaryCovariance) {
+  const Vehicle v = ReadVehicle("reference");
+  const SensorLayout layout = CornerLayout(v);
+  SimulationOptions options;
+  options.duration_s = 1200;
+  const Eigen::VectorXd expected = StationaryRms(v, layout, options.road);
   const SimulationSummary s = Simulate(v, layout, options, nullptr);
   for (int i = 0; i < layout.size(); ++i) {
     SCOPED_TRACE(layout.sensors[i].name);
@@ -290,11 +296,6 @@ TEST(Recording, UnwritablePathIsBadInput) {
   }
 }
 
-}  // namespace
-}  // namespace suspcal
-
-namespace suspcal {
-namespace {
 
 // A body IMU's three channels: the simulated RMS is the state space's stationary one,
 // and the frequency model's variance (the spectral fit's) is the same.
@@ -306,16 +307,7 @@ TEST(Simulation, AnImusRatesAndAccelerationHaveTheirModelsVariance) {
                     Sensor("roll", SensorKind::kRollRate)};
   SimulationOptions options;
   options.duration_s = 1200;
-  const StateSpaceModel m = BuildStateSpace(v, layout, RoadCutoff(options.road));
-  const int n = StateSpaceModel::kNumStates;
-  const Eigen::MatrixXd identity = Eigen::MatrixXd::Identity(n, n);
-  const Eigen::MatrixXd lyapunov =
-      Eigen::kroneckerProduct(identity, m.a) + Eigen::kroneckerProduct(m.a, identity);
-  const Eigen::MatrixXd q = 0.5 * options.road.white_velocity_psd * m.b * m.b.transpose();
-  const Eigen::VectorXd p_vec =
-      lyapunov.fullPivLu().solve(-Eigen::Map<const Eigen::VectorXd>(q.data(), n * n));
-  const Eigen::MatrixXd p = Eigen::Map<const Eigen::MatrixXd>(p_vec.data(), n, n);
-  const Eigen::VectorXd expected = (m.c * p * m.c.transpose()).diagonal().cwiseSqrt();
+  const Eigen::VectorXd expected = StationaryRms(v, layout, options.road);
   const Eigen::VectorXd spectral =
       internal::SignalVariance(v, layout, options.road, 0.5 * options.sample_rate_hz)
           .cwiseSqrt();
@@ -328,11 +320,6 @@ TEST(Simulation, AnImusRatesAndAccelerationHaveTheirModelsVariance) {
   }
 }
 
-}  // namespace
-}  // namespace suspcal
-
-namespace suspcal {
-namespace {
 
 // The logger picks its stamps from a 1 kHz run: integer ms, never further from their
 // nominal time than the jitter (and the 0.5 ms of rounding), the gaps where they were

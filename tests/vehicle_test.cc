@@ -173,11 +173,6 @@ TEST(Vehicle, UnknownNameListsTheShippedVehicles) {
   }
 }
 
-}  // namespace
-}  // namespace suspcal
-
-namespace suspcal {
-namespace {
 
 std::string WriteLayout(const std::string& name, const std::string& text) {
   const std::string path = ::testing::TempDir() + "/suspcal_layout_" + name;

@@ -27,6 +27,17 @@ std::vector<std::string> Names(const std::vector<ChannelSpec>& specs) {
   return names;
 }
 
+// Per channel, the factor from the file's numbers to SI: sign x scale x unit.
+Eigen::VectorXd SiFactors(const std::vector<ChannelSpec>& specs) {
+  Eigen::VectorXd factors(static_cast<Eigen::Index>(specs.size()));
+  for (size_t c = 0; c < specs.size(); ++c) {
+    double unit = 1;
+    internal::UnitFactor(specs[c].quantity, specs[c].unit, &unit);
+    factors(static_cast<Eigen::Index>(c)) = specs[c].sign * specs[c].scale * unit;
+  }
+  return factors;
+}
+
 // The channels with their units resolved against the header and the options, and the
 // factors from the file's numbers to SI.
 std::vector<ChannelSpec> ResolveUnits(const RowSource& source, const std::string& path,
@@ -55,11 +66,9 @@ std::vector<ChannelSpec> ResolveUnits(const RowSource& source, const std::string
                                 path, spec.name, given, header));
     }
     spec.unit = !given.empty() ? given : !header.empty() ? header : rate ? "rad/s" : "m/s2";
-    double factor = 1;
-    internal::UnitFactor(spec.quantity, spec.unit, &factor);
-    (*factors)(static_cast<Eigen::Index>(c)) = spec.sign * spec.scale * factor;
     specs.push_back(spec);
   }
+  *factors = SiFactors(specs);
   return specs;
 }
 
@@ -555,12 +564,7 @@ void StreamRecording(
     const RecordingInfo& info, int chunk_samples,
     const std::function<void(const Eigen::Ref<const Eigen::MatrixXd>&)>& consume) {
   std::unique_ptr<RowSource> source = internal::OpenRowSource(info.path, info.channels);
-  Eigen::VectorXd factors(static_cast<Eigen::Index>(info.specs.size()));
-  for (size_t c = 0; c < info.specs.size(); ++c) {
-    double unit = 1;
-    internal::UnitFactor(info.specs[c].quantity, info.specs[c].unit, &unit);
-    factors(static_cast<Eigen::Index>(c)) = info.specs[c].sign * info.specs[c].scale * unit;
-  }
+  const Eigen::VectorXd factors = SiFactors(info.specs);
   TimeUnit time_unit = TimeUnit::kSeconds;
   ParseTimeUnit(info.clock.time_unit, &time_unit);
   const int n = static_cast<int>(info.channels.size());

@@ -5,21 +5,17 @@
 #include <algorithm>
 #include <cmath>
 
+#include "recording/internal/columns.h"
+
 namespace suspcal {
 namespace {
 
 constexpr double kStandardGravity = 9.80665;
 
 double MetresPerSecondSquaredPer(const std::string& unit) {
-  if (unit == "g") return kStandardGravity;
-  if (unit == "mg") return kStandardGravity * 1e-3;
-  return 1.0;
-}
-
-double SecondsPerUnit(TimeUnit unit) {
-  if (unit == TimeUnit::kMilliseconds) return 1e-3;
-  if (unit == TimeUnit::kMicroseconds) return 1e-6;
-  return 1.0;
+  double factor = 1;
+  internal::UnitFactor(Quantity::kAcceleration, unit, &factor);
+  return factor;
 }
 
 // The grid step: a tenth of the nominal step, or the stamps' resolution (1 ms, 1 µs)
@@ -27,7 +23,7 @@ double SecondsPerUnit(TimeUnit unit) {
 double GridStep(const LoggerEffects& logger, double sample_rate_hz) {
   const double tenth = 0.1 / sample_rate_hz;
   if (logger.time_unit == TimeUnit::kSeconds) return tenth;
-  return std::max(SecondsPerUnit(logger.time_unit), tenth);
+  return std::max(internal::SecondsPer(logger.time_unit), tenth);
 }
 
 }  // namespace
@@ -90,7 +86,7 @@ LoggerSink::LoggerSink(const LoggerEffects& logger, double sample_rate_hz,
       value_factor_(1.0 / MetresPerSecondSquaredPer(logger.units)),
       offset_(logger.gravity ? kStandardGravity / MetresPerSecondSquaredPer(logger.units)
                              : 0.0),
-      time_factor_(1.0 / SecondsPerUnit(logger.time_unit)),
+      time_factor_(1.0 / internal::SecondsPer(logger.time_unit)),
       grid_step_(1.0 / LoggerGridRate(logger, sample_rate_hz)),
       speed_m_s_(speed_m_s),
       speed_rng_(seed ^ 0x5851f42d4c957f2dULL) {

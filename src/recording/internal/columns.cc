@@ -34,15 +34,6 @@ constexpr NamedUnit kAccelerationUnits[] = {
 constexpr NamedUnit kAngularRateUnits[] = {
     {"rad/s", 1.0}, {"deg/s", 0.017453292519943295}, {"°/s", 0.017453292519943295}};
 
-bool ParseTime(const std::string& unit, TimeUnit* out) {
-  const std::string u = Lower(unit);
-  if (u == "s") *out = TimeUnit::kSeconds;
-  else if (u == "ms") *out = TimeUnit::kMilliseconds;
-  else if (u == "us" || u == "µs") *out = TimeUnit::kMicroseconds;
-  else return false;
-  return true;
-}
-
 }  // namespace
 
 bool UnitFactor(Quantity quantity, const std::string& unit, double* factor) {
@@ -108,7 +99,7 @@ bool IsTimeColumn(std::string_view header, const std::string& where, TimeUnit* u
   }
   if (name != "time" && name != "t" && name != "timestamp") return false;
   *unit = TimeUnit::kFromHeader;
-  if (!column.unit.empty() && !ParseTime(column.unit, unit)) {
+  if (!column.unit.empty() && !ParseTimeUnit(Lower(column.unit), unit)) {
     ThrowBadInput(fmt::format("{}: time column {} is in {}: the time must be in s, ms or us",
                               where, header, column.unit));
   }
