@@ -343,10 +343,11 @@ IdentificationResult IdentifyData(const Eigen::Ref<const Eigen::MatrixXd>& data,
                                   const RecordingInfo& info,
                                   const IdentificationOptions& options) {
   CheckOptions(options);
-  if (!info.excluded().empty()) {
+  const std::vector<SampleRange> excluded = info.excluded();
+  if (!excluded.empty()) {
     // As StreamRecording does: the gaps and transients set to zero.
     Eigen::MatrixXd gated = data;
-    for (const SampleRange& r : info.excluded())
+    for (const SampleRange& r : excluded)
       gated.middleCols(r.first, r.end - r.first).setZero();
     return Identify(info, options, [&](const auto& consume) {
       StreamMatrix(gated, kStreamChunkSamples, consume);

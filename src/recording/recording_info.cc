@@ -37,15 +37,7 @@ std::vector<SampleRange> RecordingInfo::excluded() const {
   }
   std::sort(all.begin(), all.end(),
             [](const SampleRange& a, const SampleRange& b) { return a.first < b.first; });
-  std::vector<SampleRange> merged;
-  for (const SampleRange& r : all) {
-    if (!merged.empty() && r.first <= merged.back().end) {
-      merged.back().end = std::max(merged.back().end, r.end);
-    } else {
-      merged.push_back(r);
-    }
-  }
-  return merged;
+  return MergeRanges(all);
 }
 
 std::int64_t RecordingInfo::used_samples() const {

@@ -12,8 +12,9 @@ namespace {
 
 constexpr int kBlock = 64;  // samples per accumulated block
 
-// Joins overlapping or touching ranges of a list sorted by start.
-std::vector<SampleRange> Merge(const std::vector<SampleRange>& sorted) {
+}  // namespace
+
+std::vector<SampleRange> MergeRanges(const std::vector<SampleRange>& sorted) {
   std::vector<SampleRange> out;
   for (const SampleRange& r : sorted) {
     if (!out.empty() && r.first <= out.back().end) {
@@ -24,8 +25,6 @@ std::vector<SampleRange> Merge(const std::vector<SampleRange>& sorted) {
   }
   return out;
 }
-
-}  // namespace
 
 bool TransientOptions::IsValid(std::string* error) const {
   if (window_s > 0 && std::isfinite(window_s) && threshold > 0 && guard_s >= 0 &&
@@ -143,7 +142,7 @@ TransientScreen TransientDetector::Finish(double sample_rate_hz,
   }
   screen.transient_fraction = static_cast<double>(flagged) / windows;
   if (ranges.empty()) return screen;
-  const std::vector<SampleRange> merged = Merge(ranges);
+  const std::vector<SampleRange> merged = MergeRanges(ranges);
   std::int64_t excluded = 0;
   for (const SampleRange& r : merged) excluded += r.end - r.first;
   if (excluded > options_.max_fraction * samples_) {

@@ -35,6 +35,9 @@ struct SampleRange {
   std::int64_t end = 0;
 };
 
+// Joins overlapping or touching ranges of a list sorted by start.
+std::vector<SampleRange> MergeRanges(const std::vector<SampleRange>& sorted);
+
 struct TransientScreen {
   std::vector<SampleRange> excluded;  // sorted, disjoint
   std::int64_t samples = 0;           // of the record
