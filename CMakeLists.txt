@@ -104,6 +104,7 @@ suspcal_add_stage(calibration DEPENDS identification simulation SOURCES
   src/calibration/calibrate_recording.cc
   src/calibration/calibration.cc
   src/calibration/information_bound.cc
+  src/calibration/road_delay.cc
   src/calibration/spectral_calibration.cc
   src/calibration/internal/estimates.cc
   src/calibration/internal/modal_residual.cc

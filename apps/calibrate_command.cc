@@ -82,6 +82,10 @@ void Run(CalibrateArgs& args) {
     std::cout << fmt::format("Fitted at {:.3g} m/s, the speed column's.\n",
                              result.speed_m_s);
   }
+  if (result.road_delay) {
+    std::cout << "No speed given: " << result.road_delay->Report(vehicle.wheelbase())
+              << "\n";
+  }
   const CalibrationSummary& calibration = result.summary;
   const HealthAssessment health =
       baseline ? AssessHealthAgainstBaseline(calibration, *baseline, args.health)
@@ -97,7 +101,8 @@ void Run(CalibrateArgs& args) {
   std::cout << health.VerdictReport();
   if (!args.output.empty()) {
     WriteCalibration(args.output, args.recording, calibration, health,
-                     &result.identified.recording);
+                     &result.identified.recording,
+                     result.road_delay ? &*result.road_delay : nullptr);
     std::cout << "wrote " << args.output << "\n";
   }
   if (!args.fitted_vehicle.empty()) {

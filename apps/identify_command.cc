@@ -9,6 +9,7 @@
 #include <optional>
 
 #include "apps/commands.h"
+#include "suspcal/calibration/calibrate_recording.h"
 #include "suspcal/error.h"
 #include "suspcal/identification/identification.h"
 #include "suspcal/identification/identification_io.h"
@@ -54,17 +55,29 @@ void Run(IdentifyArgs& args) {
   if (args.speed_m_s) {
     ApplySpeed(*args.speed_m_s, args.vehicle.empty() ? nullptr : &vehicle, &options);
   }
-  // Without --input-delay, a speed column gives the speed or is checked against it.
+  // Without --input-delay, a speed column gives the speed or is checked against it;
+  // without either, the delay is searched for in the record.
+  std::optional<RoadDelay> searched;
   if (!args.vehicle.empty() && (args.speed_m_s || options.input_delay_s == 0)) {
-    const RecordingInfo scanned = ScanRecording(args.recording, options.recording);
+    RecordingOptions reading = options.recording;
+    reading.channels = ChannelSpecs(layout);
+    const RecordingInfo scanned = ScanRecording(args.recording, reading);
+    SpectralCalibrationOptions spectral;
+    spectral.band_low_hz = options.band_low_hz;
+    spectral.band_high_hz = options.band_high_hz;
+    const RecordRoad road = FindRecordRoad(scanned, reading, vehicle, layout,
+                                           args.speed_m_s, spectral, RoadDelayOptions());
+    searched = road.search;
+    if (searched) {
+      std::cout << "No speed given: " << searched->Report(vehicle.wheelbase()) << "\n";
+    }
     options.input_delay_s = 0;
-    ApplySpeed(RecordSpeed(scanned, options.recording,
-                           args.speed_m_s ? &*args.speed_m_s : nullptr),
-               &vehicle, &options);
+    ApplySpeed(road.speed_m_s, &vehicle, &options);
   }
   if (!args.vehicle.empty())
     options.model = IdentificationOptions::Model{vehicle, layout};
   IdentificationResult result = IdentifyRecording(args.recording, options);
+  if (searched && searched->found) result.input_delay_std_s = searched->std_s;
   if (!args.vehicle.empty()) LabelModes(vehicle, layout, &result);
   std::cout << result.recording.Report() << result.Report();
   if (!args.output.empty()) {
@@ -86,7 +99,8 @@ void AddInputDelayOptions(CLI::App* cmd, std::optional<double>* speed,
       "vehicle speed on the road, m/s: the rear wheels' input follows the front ones' "
       "by wheelbase / speed, and the SSI skips the lags that delay affects (needs the "
       "vehicle); 0 = standing; default: the recording's speed column when it has one "
-      "(a steady speed), else standing");
+      "(a steady speed), else the delay found in the record with the vehicle's model "
+      "(standing when none is found)");
   cmd->add_option("--input-delay", options->input_delay_s,
                   "the same delay given directly, s; 0 = standing or independent wheel "
                   "inputs")

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "apps/commands.h"
+#include "suspcal/calibration/calibrate_recording.h"
 #include "suspcal/error.h"
 #include "suspcal/monitor/monitor.h"
 #include "suspcal/vehicle/vehicle_io.h"
@@ -192,24 +193,30 @@ void Run(MonitorArgs& args, const CLI::App& cmd) {
   // Read before any work, so a bad vehicle file is refused at once.
   std::optional<MonitorModel> model;
   if (!args.vehicle.empty()) {
-    // The speeds from the records' speed columns when not given (and checked when).
-    const RecordingOptions& reading = args.options.recording;
+    model.emplace();
+    model->vehicle = ReadVehicle(args.vehicle);
+    model->layout = LayoutOrCorners(args.layout, model->vehicle);
+    // The speeds from the records' speed columns when not given (and checked when),
+    // else searched for in the records.
+    RecordingOptions reading = args.options.recording;
+    reading.channels = ChannelSpecs(model->layout);
     auto speed_of = [&](const std::string& path, const std::optional<double>& given) {
       if (path.empty() || IsReferenceFile(path)) return given;
-      const RecordingInfo scanned = ScanRecording(path, reading);
-      if (!scanned.speed.present()) return given;
-      return std::optional<double>(
-          RecordSpeed(scanned, reading, given ? &*given : nullptr));
+      const RecordRoad road =
+          FindRecordRoad(ScanRecording(path, reading), reading, model->vehicle,
+                         model->layout, given, SpectralCalibrationOptions(), RoadDelayOptions());
+      if (road.search) {
+        std::cout << fmt::format("No speed given for {}: {}\n", path,
+                                 road.search->Report(model->vehicle.wheelbase()));
+      }
+      return std::optional<double>(road.speed_m_s);
     };
     args.speed_m_s = speed_of(args.recording, args.speed_m_s);
     args.reference_speed_m_s = speed_of(args.reference, args.reference_speed_m_s);
   }
   const double speed = args.speed_m_s.value_or(0);
   const double reference_speed = args.reference_speed_m_s.value_or(speed);
-  if (!args.vehicle.empty()) {
-    model.emplace();
-    model->vehicle = ReadVehicle(args.vehicle);
-    model->layout = LayoutOrCorners(args.layout, model->vehicle);
+  if (model) {
     model->speed_m_s = speed;
     model->reference_speed_m_s = reference_speed;
     model->test = test;
@@ -290,10 +297,12 @@ void AddMonitorCommand(CLI::App& root) {
                   "the tested record's speed on the road, m/s, for the model (needs "
                   "--vehicle): its rear wheels follow the front ones' tracks by "
                   "wheelbase / speed; 0 = standing; default: the record's speed "
-                  "column, else standing")
+                  "column, else the delay found in the record with the model (standing "
+                  "when none is found)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--reference-speed", args->reference_speed_m_s,
-                  "the reference's speed, m/s (default: its speed column, else --speed's); "
+                  "the reference's speed, m/s (default for a recording: its speed column, else "
+                  "the delay found in it; for a saved reference: --speed's); "
                   "when it differs, "
                   "the model's shift of the residual for the speed change is taken out "
                   "before the test (needs --vehicle; the nominal vehicle's shift leaves "

@@ -54,3 +54,8 @@ add_executable(sensor_sets sensor_sets.cc)
 target_link_libraries(sensor_sets PRIVATE suspcal suspcal_problems fmt::fmt Threads::Threads
                       suspcal_warnings)
 target_include_directories(sensor_sets PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
+
+# The road's delay found from the record, against the simulated truth (a plain program).
+add_executable(road_delay road_delay.cc)
+target_link_libraries(road_delay PRIVATE suspcal suspcal_problems fmt::fmt suspcal_warnings)
+target_include_directories(road_delay PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)

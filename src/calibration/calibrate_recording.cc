@@ -11,13 +11,9 @@
 namespace suspcal {
 namespace {
 
-// The record's cross-spectrum, streamed from the file in the order of `channels`.
-CrossSpectrum FileSpectrum(const std::string& path, const RecordingOptions& recording,
-                           const std::vector<ChannelSpec>& channels,
+// The record's cross-spectrum, streamed from the file `info` scanned.
+CrossSpectrum FileSpectrum(const RecordingInfo& info,
                            const SpectralCalibrationOptions& spectral) {
-  RecordingOptions reading = recording;
-  reading.channels = channels;
-  const RecordingInfo info = ScanRecording(path, reading);
   CrossSpectrumEstimator estimator = SpectrumEstimatorFor(
       static_cast<int>(info.channels.size()), info.sample_rate_hz, spectral);
   estimator.Exclude(info.excluded());
@@ -29,7 +25,7 @@ CrossSpectrum FileSpectrum(const std::string& path, const RecordingOptions& reco
         "{}: {} samples{} are too few for the spectral fit, which needs two "
         "half-overlapping segments of {} s; use a longer recording, a shorter "
         "--segment or --fit modal",
-        path, info.samples,
+        info.path, info.samples,
         info.excluded().empty()
             ? ""
             : fmt::format(" (less {} left out as gaps and transients)",
@@ -81,7 +77,8 @@ bool RecordingCalibrationOptions::IsValid(std::string* error) const {
     if (error != nullptr) *error = reason;
     return false;
   };
-  if (!calibration.IsValid(error) || !SpectralOptionsOf(*this).IsValid(error)) {
+  if (!calibration.IsValid(error) || !SpectralOptionsOf(*this).IsValid(error) ||
+      !road_delay.IsValid(error)) {
     return false;
   }
   if (fit == CalibrationFit::kModal && spectral.masses == MassFit::kFree) {
@@ -96,6 +93,23 @@ bool RecordingCalibrationOptions::IsValid(std::string* error) const {
   return true;
 }
 
+RecordRoad FindRecordRoad(const RecordingInfo& scanned, const RecordingOptions& recording,
+                          const Vehicle& vehicle, const SensorLayout& layout,
+                          std::optional<double> given,
+                          const SpectralCalibrationOptions& spectral,
+                          RoadDelayOptions search) {
+  RecordRoad road;
+  road.speed_m_s = RecordSpeed(scanned, recording, given ? &*given : nullptr);
+  if (given || scanned.speed.present()) return road;
+  road.spectrum = FileSpectrum(scanned, spectral);
+  search.band_low_hz = spectral.band_low_hz;
+  search.band_high_hz = spectral.band_high_hz;
+  road.search = FindRoadDelay(vehicle, LayoutInChannelOrder(layout, scanned),
+                              *road.spectrum, search);
+  road.speed_m_s = road.search->SpeedFor(vehicle.wheelbase());
+  return road;
+}
+
 RecordingCalibration CalibrateRecording(const std::string& path, const Vehicle& vehicle,
                                         const SensorLayout& layout,
                                         RecordingCalibrationOptions options) {
@@ -107,11 +121,20 @@ RecordingCalibration CalibrateRecording(const std::string& path, const Vehicle& 
   }
   options.spectral = SpectralOptionsOf(options);
   options.identification.recording.channels = ChannelSpecs(layout);
+  const RecordingInfo scanned = ScanRecording(path, options.identification.recording);
+  const SensorLayout ordered = LayoutInChannelOrder(layout, scanned);
+  std::optional<CrossSpectrum> spectrum;
+  RecordingCalibration out;
   if (options.identification.input_delay_s == 0) {
-    const RecordingInfo scanned = ScanRecording(path, options.identification.recording);
-    options.speed_m_s =
-        RecordSpeed(scanned, options.identification.recording,
-                    options.speed_m_s ? &*options.speed_m_s : nullptr);
+    RoadDelayOptions search = options.road_delay;
+    search.refine = false;  // the spectral fit frees the delay
+    RecordRoad road =
+        FindRecordRoad(scanned, options.identification.recording, vehicle, ordered,
+                       options.speed_m_s, options.spectral, search);
+    options.speed_m_s = road.speed_m_s;
+    out.road_delay = road.search;
+    spectrum = std::move(road.spectrum);
+    options.spectral.free_delay = out.road_delay && out.road_delay->found;
     if (*options.speed_m_s > 0) {
       options.identification.input_delay_s = vehicle.wheelbase() / *options.speed_m_s;
     }
@@ -120,19 +143,16 @@ RecordingCalibration CalibrateRecording(const std::string& path, const Vehicle& 
     options.identification.ssi.shape_jackknife_groups =
         SsiOptions().shape_jackknife_groups;
   }
-  RecordingCalibration out;
   out.speed_m_s = RoadOf(options, vehicle).speed_m_s;
   out.identified = IdentifyRecording(path, options.identification);
-  const SensorLayout ordered = LayoutInChannelOrder(layout, out.identified.recording);
-  out.summary =
-      options.fit == CalibrationFit::kSpectral
-          ? CalibrateModalThenSpectral(
-                vehicle, ordered, out.identified.modes,
-                FileSpectrum(path, options.identification.recording,
-                             out.identified.recording.specs, options.spectral),
-                RoadOf(options, vehicle), options.calibration, options.spectral,
-                &out.note)
-          : Calibrate(vehicle, ordered, out.identified.modes, options.calibration);
+  if (options.fit == CalibrationFit::kModal) {
+    out.summary = Calibrate(vehicle, ordered, out.identified.modes, options.calibration);
+    return out;
+  }
+  if (!spectrum) spectrum = FileSpectrum(scanned, options.spectral);
+  out.summary = CalibrateModalThenSpectral(vehicle, ordered, out.identified.modes,
+                                           *spectrum, RoadOf(options, vehicle),
+                                           options.calibration, options.spectral, &out.note);
   return out;
 }
 

@@ -481,6 +481,15 @@ std::string CalibrationSummary::Report() const {
     out += fmt::format("  {:<22} {:>12.5g} {:<18} {:+.1f} % against nominal\n", p.name,
                        p.value, sigma, 100 * (p.value / p.nominal - 1));
   }
+  if (road_delay) {
+    const ParameterEstimate& d = *road_delay;
+    out += fmt::format("  {:<22} {:>12.5g} {:<18} s, {:.4g} m/s (from {:.5g} s)\n",
+                       "road_delay", d.value,
+                       d.at_bound ? std::string("(at its bound)")
+                       : !d.determined ? std::string("(not determined)")
+                                       : fmt::format("± {:.2g}", d.std_dev),
+                       fitted.wheelbase() / d.value, d.nominal);
+  }
   if (modes.empty()) return out;
   out += fmt::format("  {:<8} {:>8} {:>8} {:>7} {:>7} {:>6} {}\n", "mode", "f [Hz]",
                      "f model", "zeta", "model", "MAC", "used");

@@ -22,6 +22,9 @@ constexpr int kCornerParameters = 2 * kNumCorners;
 // Bounds of the masses when freed (eq. 11.8), factors of nominal.
 constexpr double kMassLower = 0.5;
 constexpr double kMassUpper = 2.0;
+// A free delay stays within this of its start, in ln: the profile of road_delay.h
+// found its minimum, and beyond half a period of the band's top frequency lie others.
+constexpr double kDelayLogBound = 0.02;
 
 // Whether the fit may add the suspension forces (eq. 12.7 of docs/verdict.md) on `road`.
 bool MayAddForces(const SpectralCalibrationOptions& options, const RoadOptions& road) {
@@ -36,6 +39,7 @@ internal::SpectralModelOptions ModelOptions(const SpectralCalibrationOptions& op
   model.masses = FitsMasses(options, road);
   model.aliasing = options.aliasing;
   model.suspension_forces = forces;
+  model.free_delay = options.free_delay;
   // The forces' shape, free at the centres of the adequacy test's bands.
   for (const auto& [low, high] : internal::AdequacyBands(options.band_low_hz,
                                                           options.band_high_hz)) {
@@ -162,8 +166,11 @@ Minimum FitFrom(SpectralResidual* residual, std::vector<double> theta,
                        at < residual->first_force() + residual->forces();
     const bool shape = at >= residual->first_shape() &&
                        at < residual->first_shape() + residual->shapes();
-    problem.SetParameterLowerBound(theta.data(), k, theta[k] - (force ? 8 : shape ? 6 : 20));
-    problem.SetParameterUpperBound(theta.data(), k, theta[k] + (force ? 12 : shape ? 6 : 10));
+    const bool delay = at == residual->delay_index();
+    problem.SetParameterLowerBound(
+        theta.data(), k, theta[k] - (delay ? kDelayLogBound : force ? 8 : shape ? 6 : 20));
+    problem.SetParameterUpperBound(
+        theta.data(), k, theta[k] + (delay ? kDelayLogBound : force ? 12 : shape ? 6 : 10));
   }
   ceres::Solver::Options so;
   so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
@@ -256,8 +263,21 @@ CalibrationSummary SummaryOf(const Vehicle& nominal, const SensorLayout& layout,
   summary.residuals = residual->num_residuals();
   summary.iterations = minimum.iterations;
   summary.termination = minimum.termination;
-  FillEstimates(nominal, minimum, Covariance(information, options),
-                residual->vehicle_parameters(), options, &summary);
+  const Eigen::MatrixXd covariance = Covariance(information, options);
+  FillEstimates(nominal, minimum, covariance, residual->vehicle_parameters(), options,
+                &summary);
+  if (const int d = residual->delay_index(); d >= 0) {
+    ParameterEstimate delay;
+    delay.name = "road_delay";
+    delay.nominal = residual->road_delay();
+    delay.value = std::exp(minimum.theta[d]);
+    delay.log_std = std::sqrt(summary.covariance_scale * covariance(d, d));
+    delay.std_dev = delay.value * delay.log_std;
+    delay.at_bound = std::abs(std::abs(minimum.theta[d] - std::log(delay.nominal)) - kDelayLogBound) <
+                     internal::kAtBound;
+    delay.determined = !delay.at_bound && delay.log_std <= options.max_determined_log_std;
+    summary.road_delay = delay;
+  }
   internal::AddValueFindings(&summary);
   return summary;
 }

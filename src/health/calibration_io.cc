@@ -241,7 +241,7 @@ nlohmann::ordered_json StdJson(const ParameterEstimate& e) {
 
 void WriteCalibration(const std::string& path, const std::string& recording,
                       const CalibrationSummary& calibration, const HealthAssessment& health,
-                      const RecordingInfo* record) {
+                      const RecordingInfo* record, const RoadDelay* road_delay) {
   nlohmann::ordered_json doc;
   doc["vehicle"] = calibration.fitted.name;
   doc["recording"] = recording;
@@ -249,6 +249,17 @@ void WriteCalibration(const std::string& path, const std::string& recording,
   doc["reasons"] = FindingsJson(health.reasons);
   doc["advice"] = health.advice;
   if (record != nullptr) doc["record"] = internal::RecordJson(*record);
+  if (road_delay != nullptr) {
+    doc["road"]["search"] = {{"found", road_delay->found},
+                             {"delay_s", road_delay->delay_s},
+                             {"delay_std_s", Number(road_delay->std_s)},
+                             {"deviance_gain", road_delay->deviance_gain},
+                             {"at_range_end", road_delay->at_range_end}};
+  }
+  if (calibration.road_delay) {
+    doc["road"]["fitted_delay_s"] = calibration.road_delay->value;
+    doc["road"]["fitted_delay_std_s"] = StdJson(*calibration.road_delay);
+  }
   for (Corner c : kAllCorners) {
     const ParameterEstimate* k = calibration.Find(ParameterName(c, Part::kSpring));
     const ParameterEstimate* d = calibration.Find(ParameterName(c, Part::kDamper));

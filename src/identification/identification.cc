@@ -186,6 +186,7 @@ IdentificationResult Identify(
   });
   IdentificationResult result;
   result.recording = info;
+  result.input_delay_s = options.input_delay_s;
   for (size_t b = 0; b < plans.size(); ++b) {
     SsiOptions ssi = options.ssi;
     ssi.block_rows = plans[b].block_rows;

@@ -47,6 +47,8 @@ void WriteIdentification(const std::string& path, const IdentificationResult& re
   doc["record"] = internal::RecordJson(result.recording);
   doc["block_rows"] = result.bands.front().ssi.block_rows;
   doc["method"] = SsiMethodName(result.bands.front().ssi.method);
+  doc["input_delay_s"] = result.input_delay_s;
+  if (result.input_delay_std_s > 0) doc["input_delay_std_s"] = result.input_delay_std_s;
   doc["bands"] = nlohmann::ordered_json::array();
   for (const BandResult& b : result.bands) {
     doc["bands"].push_back({{"low_hz", b.low_hz},

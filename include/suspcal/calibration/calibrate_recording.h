@@ -8,6 +8,7 @@
 #include <string>
 
 #include "suspcal/calibration/calibration.h"
+#include "suspcal/calibration/road_delay.h"
 #include "suspcal/calibration/spectral_calibration.h"
 #include "suspcal/identification/identification.h"
 #include "suspcal/vehicle/layout.h"
@@ -33,10 +34,14 @@ struct RecordingCalibrationOptions {
   // fit's bounds; the rest is its own.
   SpectralCalibrationOptions spectral;
   // The car's speed on the road, m/s: the rear wheels repeat the front ones' input
-  // after wheelbase / speed. Unset: the recording's speed column's (RecordSpeed), else
-  // standing, unless identification.input_delay_s gives the delay (then speed =
-  // wheelbase / delay); 0 asserts a standing record.
+  // after wheelbase / speed; 0 asserts a standing record. Unset: from
+  // identification.input_delay_s when given (speed = wheelbase / delay), else the
+  // recording's speed column's (RecordSpeed), else searched for in the record
+  // (FindRoadDelay): a delay found is fitted with the springs and dampers, none means
+  // standing.
   std::optional<double> speed_m_s;
+  // The search's (the spectral fit refines its delay, so its own refinement is off).
+  RoadDelayOptions road_delay;
 
   // The modal and spectral fits' options and how they go together (the identification's
   // and the speed are checked when the calibration runs).
@@ -45,11 +50,34 @@ struct RecordingCalibrationOptions {
 
 struct RecordingCalibration {
   IdentificationResult identified;  // unlabelled: the fit pairs the modes itself
-  double speed_m_s = 0;             // the speed the fit assumed
+  double speed_m_s = 0;             // the speed the fit started from
+  // The search for the road's delay, when the speed was not known; a delay it found is
+  // the fit's start, and the summary's road_delay the fitted one.
+  std::optional<RoadDelay> road_delay;
   CalibrationSummary summary;
   // Why the spectral fit started where it did, when it had to (else empty).
   std::string note;
 };
+
+// How fast the car drove while a record was made, when no input delay is given.
+struct RecordRoad {
+  double speed_m_s = 0;
+  // The search for the road's delay, when neither a speed nor a speed column gave it.
+  std::optional<RoadDelay> search;
+  // The record's cross-spectrum that the search used (spectral's segment and band).
+  std::optional<CrossSpectrum> spectrum;
+};
+
+// `given` when set (checked against a speed column), else the speed column's
+// (RecordSpeed), else searched for in the record's cross-spectrum (FindRoadDelay with
+// `search`, over spectral's band): wheelbase / delay when a delay is found, else 0.
+// `scanned` is ScanRecording(path, recording) with the channels of `layout`. Throws
+// what those throw.
+RecordRoad FindRecordRoad(const RecordingInfo& scanned, const RecordingOptions& recording,
+                          const Vehicle& vehicle, const SensorLayout& layout,
+                          std::optional<double> given,
+                          const SpectralCalibrationOptions& spectral,
+                          RoadDelayOptions search);
 
 // Calibrates `vehicle`'s per-corner springs and dampers from the recording at `path`,
 // its channels placed by `layout`. Throws Error (bad input) for invalid options, a bad

@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -133,6 +134,9 @@ struct CalibrationSummary {
   // Reweightings of the spectral fit's least squares (eq. 11.4 of docs/spectral_fit.md).
   int reweightings = 0;
   std::vector<Ambiguity> ambiguities;
+  // The rear wheels' delay, s, when the spectral fit estimated it ("road_delay"; its
+  // nominal the fit's start).
+  std::optional<ParameterEstimate> road_delay;
   // Whether the fitted model explains the data; when not, the values carry no verdict.
   Adequacy adequacy;
 

@@ -63,6 +63,10 @@ struct SpectralCalibrationOptions {
   // model adds the spectrum folded from f - fs and f + fs (eq. 11.10). Off for a record
   // low-pass filtered before sampling.
   bool aliasing = true;
+  // At speed, fit the rear wheels' delay too, from the road's wheelbase / speed within
+  // 2 % of it: for a delay found from the record (road_delay.h), whose sigma the fit
+  // then gives with the vehicle's values free (CalibrationSummary::road_delay).
+  bool free_delay = false;
   // Bounds of each spring and damper, as factors of its nominal value.
   double lower_factor = 0.2;
   double upper_factor = 5.0;

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "suspcal/calibration/calibration.h"
+#include "suspcal/calibration/road_delay.h"
 #include "suspcal/health/health.h"
 #include "suspcal/recording/recording.h"
 #include "suspcal/vehicle/layout.h"
@@ -28,9 +29,13 @@ namespace suspcal {
 // A value the data did not determine has a null standard deviation. With `record`,
 // also "record": {"samples", "sample_rate_hz", "duration_s", "transients": [{"start_s",
 // "end_s", "channel", "level_ratio"}], "non_stationary"}.
+// With `road_delay` (the search for the road's delay when the speed was not known) or a
+// fitted delay, also "road": {"search": {"found", "delay_s", "delay_std_s",
+// "deviance_gain", "at_range_end"}, "fitted_delay_s", "fitted_delay_std_s"}.
 void WriteCalibration(const std::string& path, const std::string& recording,
                       const CalibrationSummary& calibration, const HealthAssessment& health,
-                      const RecordingInfo* record = nullptr);
+                      const RecordingInfo* record = nullptr,
+                      const RoadDelay* road_delay = nullptr);
 
 // One calibration as read back from its JSON (WriteCalibration).
 struct CalibrationRecord {

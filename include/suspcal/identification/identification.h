@@ -95,6 +95,10 @@ struct IdentificationResult {
   ModalRefinementSummary refinement;
   // With IdentificationOptions::refine_hops.
   ModalRefinementSummary hop_refinement;
+  // The rear wheels' delay the identification assumed, s (0 standing), and when it was
+  // found from the record its sigma, else 0.
+  double input_delay_s = 0;
+  double input_delay_std_s = 0;
 
   // A readable table of the modes.
   std::string Report() const;

@@ -45,15 +45,16 @@ SpectralResidual::SpectralResidual(const Vehicle& nominal, const SensorLayout& l
       road_(road),
       measured_(std::move(measured)),
       input_model_{options.rear_inputs, false, options.suspension_forces,
-                   options.force_shape_hz},
+                   options.force_shape_hz, options.free_delay},
       masses_(options.masses),
       aliasing_(options.aliasing),
+      free_delay_(internal::HasDelayParameter(road, input_model_)),
       free_(VehicleParameters(options.masses)),
       inputs_(internal::RoadInputs(road, input_model_)),
       shapes_(input_model_.ShapeParameters()),
       cross_kernels_(HannCrossKernels(measured_.segment)) {
   const int m = layout.size();
-  parameters_ = first_nuisance() + inputs_ + shapes_ + m;
+  parameters_ = first_nuisance() + inputs_ + shapes_ + m + (free_delay_ ? 1 : 0);
   set_num_residuals(m * m * static_cast<int>(measured_.frequencies.size()));
   mutable_parameter_block_sizes()->push_back(parameters_);
   whitening_.assign(measured_.frequencies.size(), Eigen::MatrixXcd::Identity(m, m));
@@ -68,11 +69,12 @@ bool SpectralResidual::GridSpectra(const double* theta, bool derivatives) const 
   const int m = layout_.size();
   Eigen::VectorXd input(inputs_), noise(m);
   for (int t = 0; t < inputs_; ++t) input(t) = std::exp(theta[first_nuisance() + t]);
-  for (int j = 0; j < m; ++j) noise(j) = std::exp(theta[first_shape() + shapes_ + j]);
-  if (!input.allFinite() || !noise.allFinite()) return false;
+  for (int j = 0; j < m; ++j) noise(j) = std::exp(theta[first_noise() + j]);
+  const double delay = free_delay_ ? std::exp(theta[delay_index()]) : 0;
+  if (!input.allFinite() || !noise.allFinite() || !std::isfinite(delay)) return false;
   const Eigen::VectorXd shape = Eigen::Map<const Eigen::VectorXd>(theta + first_shape(), shapes_);
   const internal::VehicleSpectrum spectrum = internal::MakeVehicleSpectrum(
-      v, layout_, road_, input, noise, input_model_, masses_, shape);
+      v, layout_, road_, input, noise, input_model_, masses_, shape, delay);
   assert(spectrum.parameters == parameters_);
   // Half-bin points from J half-bins below the first bin to J above the last.
   const int half_width = static_cast<int>(measured_.kernel.size()) / 2;
@@ -100,8 +102,10 @@ void SpectralResidual::AddAliases(const internal::VehicleSpectrum& spectrum,
   const int nodes = (n - 1 + kAliasStride - 1) / kAliasStride + 1;
   const double step = measured_.bin_width() / 2;
   const double fs = measured_.sample_rate_hz;
-  // The noise-free parameters: the vehicle values and the input levels.
-  const int signal_parameters = first_shape() + shapes_;
+  // The noise-free parameters: the vehicle values, the input levels and the forces'
+  // shape, and the delay (the noise's derivatives are not read).
+  const int signal_parameters = first_noise();
+  const auto folds = [&](int a) { return a < signal_parameters || a == delay_index(); };
   std::vector<Eigen::MatrixXcd> folded(nodes);
   std::vector<std::vector<Eigen::MatrixXcd>> folded_derivatives(
       derivatives ? nodes : 0, std::vector<Eigen::MatrixXcd>(parameters_));
@@ -116,8 +120,8 @@ void SpectralResidual::AddAliases(const internal::VehicleSpectrum& spectrum,
     // are not read).
     folded[node] += above;
     folded[node].diagonal() -= 2 * noise.cast<std::complex<double>>();
-    for (int a = 0; a < (derivatives ? signal_parameters : 0); ++a)
-      folded_derivatives[node][a] += above_derivatives[a];
+    for (int a = 0; a < (derivatives ? parameters_ : 0); ++a)
+      if (folds(a)) folded_derivatives[node][a] += above_derivatives[a];
   });
   internal::ParallelFor(n, [&](int k) {
     const int node = std::min(k / kAliasStride, nodes - 2);
@@ -125,7 +129,8 @@ void SpectralResidual::AddAliases(const internal::VehicleSpectrum& spectrum,
     const int right = std::min(left + kAliasStride, n - 1);
     const double t = static_cast<double>(k - left) / (right - left);
     grid_[k] += (1 - t) * folded[node] + t * folded[node + 1];
-    for (int a = 0; a < (derivatives ? signal_parameters : 0); ++a) {
+    for (int a = 0; a < (derivatives ? parameters_ : 0); ++a) {
+      if (!folds(a)) continue;
       grid_derivatives_[k][a] +=
           (1 - t) * folded_derivatives[node][a] + t * folded_derivatives[node + 1][a];
     }
@@ -290,6 +295,7 @@ std::vector<double> SpectralResidual::NominalStart() const {
     for (int k = 0; k < first_nuisance(); ++k) theta[k] = 0;
     for (int t = from; t < to; ++t) theta[first_nuisance() + t] = 0;
     for (int j = 0; j < shapes_; ++j) theta[first_shape() + j] = 0;
+    if (free_delay_) theta[delay_index()] = std::log(InputDelay(road_, nominal_.wheelbase()));
     const bool valid = GridSpectra(theta.data(), false);
     assert(valid);
     (void)valid;
@@ -317,8 +323,8 @@ std::vector<double> SpectralResidual::NominalStart() const {
     for (int t = road; t < inputs_; ++t) theta[first_nuisance() + t] = force_level;
   }
   // The noise starts at a third of each channel's lowest density in the band.
-  for (int j = 0; j < m; ++j)
-    theta[first_shape() + shapes_ + j] = std::log(floor(j) / 3);
+  for (int j = 0; j < m; ++j) theta[first_noise() + j] = std::log(floor(j) / 3);
+  if (free_delay_) theta[delay_index()] = std::log(InputDelay(road_, nominal_.wheelbase()));
   return theta;
 }
 

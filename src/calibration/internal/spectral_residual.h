@@ -35,6 +35,9 @@ struct SpectralModelOptions {
   bool suspension_forces = false;
   // Their common spectral shape's nodes, Hz (InputModel::force_shape_hz).
   std::vector<double> force_shape_hz;
+  // At speed, the rear wheels' delay is an unknown too (its log theta's last entry),
+  // starting from the road's wheelbase / speed.
+  bool free_delay = false;
 };
 
 // Residuals (16 per frequency for 4 channels): the entries of
@@ -45,7 +48,8 @@ struct SpectralModelOptions {
 // sqrt(2) Im. theta = [ln k / k0 (FL..RR), ln c / c0 (FL..RR), with options.masses
 // ln m / m0, ln Iy / Iy0, ln Ix / Ix0, ln mu / mu0 (FL..RR), then ln of each road
 // input's density (and of each suspension force's), the forces' shape values, ln of
-// each channel's noise density]; theta_w is the last Reweight.
+// each channel's noise density, with a free delay at speed ln of the delay (s)];
+// theta_w is the last Reweight.
 // One parameter block: theta.
 class SpectralResidual final : public ceres::CostFunction {
  public:
@@ -90,6 +94,12 @@ class SpectralResidual final : public ceres::CostFunction {
   // The forces' shape values: theta[first_shape() .. first_shape() + shapes()).
   int shapes() const { return shapes_; }
   int first_shape() const { return first_nuisance() + inputs_; }
+  // The channels' log noise densities: theta[first_noise() .. + channels).
+  int first_noise() const { return first_shape() + shapes_; }
+  // The log delay's index when it is free, else -1.
+  int delay_index() const { return free_delay_ ? parameters_ - 1 : -1; }
+  // The road's delay, s: wheelbase / speed at speed (a free delay's start), else 0.
+  double road_delay() const { return InputDelay(road_, nominal_.wheelbase()); }
   // `nominal` with the vehicle values of theta.
   Vehicle VehicleAt(const double* theta) const {
     return ApplyParameters(nominal_, free_, theta);
@@ -117,6 +127,7 @@ class SpectralResidual final : public ceres::CostFunction {
   internal::InputModel input_model_;
   bool masses_ = false;
   bool aliasing_ = true;
+  bool free_delay_ = false;
   std::vector<FreeParameter> free_;
   int inputs_ = 0;
   int shapes_ = 0;

@@ -30,6 +30,7 @@ struct FrequencyModel {
   double delay = 0;                                    // s, 0 standing
   int inputs = 0;           // the road's
   bool suspension_forces = false;
+  bool free_delay = false;  // dH / d ln delay wanted with the derivatives
 };
 
 FrequencyModel MakeFrequencyModel(const Vehicle& vehicle, const SensorLayout& layout,
@@ -54,7 +55,20 @@ FrequencyModel MakeFrequencyModel(const Vehicle& vehicle, const SensorLayout& la
   road_only.suspension_forces = false;
   m.inputs = RoadInputs(road, road_only);
   m.suspension_forces = inputs.suspension_forces;
+  m.free_delay = HasDelayParameter(road, inputs);
   return m;
+}
+
+// dE/d ln delay: the delayed tracks' -i w delay e^{-i w delay} at the rear wheels.
+Eigen::Matrix<Complex, kNumCorners, Eigen::Dynamic> DelayDerivative(int inputs,
+                                                                    double delay, double f) {
+  Eigen::Matrix<Complex, kNumCorners, Eigen::Dynamic> e =
+      Eigen::Matrix<Complex, kNumCorners, Eigen::Dynamic>::Zero(kNumCorners, inputs);
+  const double phase = 2 * kPi * f * delay;
+  const Complex d = Complex(0, -phase) * std::polar(1.0, -phase);
+  e(Index(Corner::kRL), 0) = d;
+  e(Index(Corner::kRR), 1) = d;
+  return e;
 }
 
 // E(f), wheels x inputs: the road's inputs under each wheel (eq. 10.2).
@@ -82,6 +96,7 @@ Eigen::Matrix<Complex, kNumCorners, Eigen::Dynamic> InputToWheel(int inputs, dou
 // dH / d ln M_jj = w² (-w² M_jj) a_mass_j b_mass_j.
 struct Response {
   Eigen::MatrixXcd h, a, b, a_mass, b_mass;
+  Eigen::MatrixXcd h_delay;  // dH / d ln delay, with a free delay
 };
 
 Response Respond(const FrequencyModel& m, double f, bool derivatives, bool masses) {
@@ -107,6 +122,14 @@ Response Respond(const FrequencyModel& m, double f, bool derivatives, bool masse
   }
   Response r;
   r.h = -w * w * rows * displacement;
+  if (derivatives && m.free_delay) {
+    Eigen::Matrix<Complex, kNumDofs, Eigen::Dynamic> moved =
+        Eigen::Matrix<Complex, kNumDofs, Eigen::Dynamic>::Zero(kNumDofs, force.cols());
+    moved.leftCols(m.inputs) = (x.road_stiffness.cast<Complex>() +
+                                Complex(0, w) * x.road_damping.cast<Complex>()) *
+                               DelayDerivative(m.inputs, m.delay, f) / Complex(m.cutoff, w);
+    r.h_delay = -w * w * rows * lu.solve(moved);
+  }
   if (derivatives) {
     const Eigen::Matrix<Complex, kNumDofs, kNumCorners> g = m.deflection.cast<Complex>();
     // Z is symmetric, so Gᵀ Z⁻¹ = (Z⁻¹ G)ᵀ.
@@ -178,12 +201,20 @@ Eigen::VectorXd SignalVariance(const Vehicle& vehicle, const SensorLayout& layou
   return 2 * InputDensity(road) * step * variance;
 }
 
+Eigen::MatrixXcd RoadHeightResponse(const Vehicle& vehicle, const SensorLayout& layout,
+                                    double f) {
+  const FrequencyModel model =
+      MakeFrequencyModel(vehicle, layout, RoadOptions(), InputModel());
+  // Standing, E = I: undo the cut-off's 1 / (i w + wc).
+  return Respond(model, f, false, false).h * Complex(model.cutoff, 2 * kPi * f);
+}
+
 VehicleSpectrum MakeVehicleSpectrum(const Vehicle& vehicle, const SensorLayout& layout,
                                     const RoadOptions& road,
                                     const Eigen::VectorXd& input_density,
                                     const Eigen::VectorXd& noise_density,
                                     const InputModel& inputs, bool masses,
-                                    const Eigen::VectorXd& force_shape) {
+                                    const Eigen::VectorXd& force_shape, double delay_s) {
   const int count = RoadInputs(road, inputs);
   assert(input_density.size() == count);
   assert(noise_density.size() == layout.size());
@@ -191,12 +222,16 @@ VehicleSpectrum MakeVehicleSpectrum(const Vehicle& vehicle, const SensorLayout& 
   assert(force_shape.size() == shape_parameters);
   const int correlations = inputs.unknown_correlation ? count * (count - 1) / 2 : 0;
   VehicleSpectrum spectrum;
-  spectrum.nuisance = count + shape_parameters + correlations + layout.size();
+  const bool free_delay = HasDelayParameter(road, inputs);
+  spectrum.nuisance =
+      count + shape_parameters + correlations + layout.size() + (free_delay ? 1 : 0);
   spectrum.parameters =
       kCornerParameters + (masses ? kMassParameters : 0) + spectrum.nuisance;
   Eigen::VectorXd shape_values = Eigen::VectorXd::Zero(shape_parameters + 1);
   shape_values.tail(shape_parameters) = force_shape;
-  spectrum.model = [m = MakeFrequencyModel(vehicle, layout, road, inputs),
+  FrequencyModel frequency_model = MakeFrequencyModel(vehicle, layout, road, inputs);
+  if (free_delay) frequency_model.delay = delay_s;
+  spectrum.model = [m = std::move(frequency_model),
                     q_flat = input_density, noise = noise_density, count, correlations,
                     masses, nodes = inputs.force_shape_hz, shape_values,
                     shape_parameters](double f, Eigen::MatrixXcd* s,
@@ -255,6 +290,11 @@ VehicleSpectrum MakeVehicleSpectrum(const Vehicle& vehicle, const SensorLayout& 
       Eigen::MatrixXcd& d = (*derivatives)[p++];
       d.setZero(s->rows(), s->cols());
       d(j, j) = noise(j);
+    }
+    if (m.free_delay) {  // log delay
+      Eigen::MatrixXcd& d = (*derivatives)[p++];
+      d.noalias() = r.h_delay * q.cast<Complex>().asDiagonal() * r.h.adjoint();
+      AddAdjointInPlace(&d);
     }
   };
   return spectrum;

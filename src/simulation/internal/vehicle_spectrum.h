@@ -31,6 +31,11 @@ struct InputModel {
   // its values at the others are nuisance parameters. Empty: white forces.
   std::vector<double> force_shape_hz;
 
+  // At speed, the rear wheels' delay is a parameter too: its log is the spectrum's last,
+  // after the noise. The road's cut-off stays the given speed's (it shapes the spectrum
+  // well below any fitted band).
+  bool free_delay = false;
+
   int ShapeParameters() const {
     return suspension_forces && force_shape_hz.size() > 1
                ? static_cast<int>(force_shape_hz.size()) - 1
@@ -62,8 +67,8 @@ struct VehicleSpectrum {
   SpectralModel model;
   // The parameters, in order: log k FL..RR, log c FL..RR, with `masses` the log of the
   // 7 masses (kMassParameters), then the nuisance ones: the log level of each input,
-  // the forces' shape values, the inputs' covariances when asked, and the log noise
-  // density of each channel.
+  // the forces' shape values, the inputs' covariances when asked, the log noise
+  // density of each channel, and with a free delay at speed its log.
   int parameters = 0;
   int nuisance = 0;
 };
@@ -73,15 +78,29 @@ struct VehicleSpectrum {
 Eigen::VectorXd SignalVariance(const Vehicle& vehicle, const SensorLayout& layout,
                                const RoadOptions& road, double nyquist);
 
+// The readings per unit road height under each wheel, sensors x wheels (FL..RR), at
+// frequency f (Hz): -w² P Z⁻¹ (Kt + i w Ct), H(f) of eq. 10.2 before the inputs' E(f)
+// and the road's cut-off.
+Eigen::MatrixXcd RoadHeightResponse(const Vehicle& vehicle, const SensorLayout& layout,
+                                    double f);
+
 // `input_density`: two-sided density of each input, (m/s)²/Hz (RoadInputs entries);
 // `noise_density`: two-sided density of each channel's white noise, (m/s²)²/Hz.
 // `force_shape`: the shape's values at inputs.force_shape_hz[1..] (ShapeParameters()).
+// `delay_s`: the rear wheels' delay with inputs.free_delay at speed (else the road's,
+// wheelbase / speed).
 VehicleSpectrum MakeVehicleSpectrum(const Vehicle& vehicle, const SensorLayout& layout,
                                     const RoadOptions& road,
                                     const Eigen::VectorXd& input_density,
                                     const Eigen::VectorXd& noise_density,
                                     const InputModel& inputs, bool masses = false,
-                                    const Eigen::VectorXd& force_shape = {});
+                                    const Eigen::VectorXd& force_shape = {},
+                                    double delay_s = 0);
+
+// Whether the spectrum on `road` has the delay's parameter.
+inline bool HasDelayParameter(const RoadOptions& road, const InputModel& inputs) {
+  return inputs.free_delay && road.speed_m_s > 0;
+}
 
 }  // namespace suspcal::internal
 
