@@ -6,7 +6,9 @@
 // `flag_seeds` seeds of each case at speed, calibrate's default pipeline at the true
 // speed and at the found delay (free in the spectral fit), and how often the two give
 // the same verdict and flags against the nominal car.
-// Usage: road_delay [seeds=20] [flag_seeds=5] [duration_s=600]
+// Usage: road_delay [seeds=20] [flag_seeds=5] [duration_s=600] [classes=BCD]
+// (a linear car's records on two classes differ by a factor only, noise included, so
+// the classes give the same figures)
 #include <fmt/format.h>
 
 #include <chrono>
@@ -110,13 +112,14 @@ int main(int argc, char** argv) {
   const int seeds = argc > 1 ? std::atoi(argv[1]) : 20;
   const int flag_seeds = argc > 2 ? std::atoi(argv[2]) : 5;
   const double duration = argc > 3 ? std::atof(argv[3]) : 600;
+  const std::string classes = argc > 4 ? argv[4] : "BCD";
   std::vector<Case> cases;
   for (std::vector<Fault> faults :
        {std::vector<Fault>{}, std::vector<Fault>{{Corner::kRL, Part::kDamper, 0.25}}}) {
     Case standing;
     standing.faults = faults;
     cases.push_back(standing);
-    for (char iso : {'B', 'C', 'D'}) {
+    for (char iso : classes) {
       for (double speed : {5.0, 10.0, 15.0, 25.0}) {
         Case c;
         c.road.type = RoadType::kIso8608;

@@ -63,6 +63,9 @@ suspcal_add_test(monitor_test
   STUDY Monitor.HealthyRecordsFollowTheirChiSquareDistribution)
 suspcal_add_test(recording_test LINK ${SUSPCAL_MATIO_LIBRARY})
 target_include_directories(recording_test SYSTEM PRIVATE ${SUSPCAL_MATIO_INCLUDE})
+suspcal_add_test(road_delay_test
+  LONG RoadDelay.IsFoundAtTwoSpeedsWithinItsSigma RoadDelay.IsNotFoundOnAStandingRecord
+       RoadDelay.TheSpectralFitFreesTheDelay)
 suspcal_add_test(road_test)
 suspcal_add_test(simulation_test LONG Simulation.TheEquivalentLinearValuesFollowTheForceCurves)
 suspcal_add_test(ssi_test)
@@ -90,7 +93,7 @@ if(SUSPCAL_BUILD_APPS)
   # The command line end to end: exit statuses, messages, and no half-written files.
   suspcal_add_test(cli_test
     LONG CliMonitor.* Cli.IdentifyPrintsModesAndWritesJson
-         Cli.CalibrateAtSpeedFreesTheMassesByDefault
+         Cli.CalibrateAtSpeedFreesTheMassesByDefault Cli.CalibrateFindsTheRoadDelayWithoutASpeed
          Cli.CalibratePrintsTheCornerTableAndWritesJson
          Cli.FleetBaselineAndCalibrateAgainstIt)
   target_compile_definitions(cli_test PRIVATE SUSPCAL_CLI="$<TARGET_FILE:suspcal_cli>"

@@ -409,6 +409,30 @@ TEST(Cli, CalibrateAtSpeedFreesTheMassesByDefault) {
   EXPECT_NE(both.err.find("--known-masses"), std::string::npos) << both.err;
 }
 
+// Without --speed or a speed column, calibrate finds the road's delay in the record,
+// fits it with the springs and dampers and writes it; --speed 0 asserts standing.
+TEST(Cli, CalibrateFindsTheRoadDelayWithoutASpeed) {
+  const std::string csv = Dir() + "/delay.csv", json = Dir() + "/delay.json";
+  ASSERT_EQ(RunCli("simulate --road iso8608:C --speed 12 --duration 120 --noise-snr 30 "
+                   "--fault FR:spring:0.25 -o " + csv)
+                .status,
+            0);
+  const Result found = RunCli("calibrate " + csv + " --vehicle reference -o " + json);
+  EXPECT_EQ(found.status, 0) << found.out << found.err;
+  EXPECT_NE(found.out.find("No speed given: road delay from the record"), std::string::npos)
+      << found.out;
+  EXPECT_NE(found.out.find("road_delay"), std::string::npos) << found.out;
+  EXPECT_NE(found.out.find("Verdict: faults: FR spring"), std::string::npos) << found.out;
+  const nlohmann::json doc = nlohmann::json::parse(Slurp(json));
+  const double truth = 2.814 / 12;
+  EXPECT_TRUE(doc["road"]["search"]["found"].get<bool>());
+  EXPECT_NEAR(doc["road"]["fitted_delay_s"].get<double>(), truth, 1e-3 * truth);
+  EXPECT_GT(doc["road"]["fitted_delay_std_s"].get<double>(), 0);
+  const Result standing = RunCli("calibrate " + csv + " --vehicle reference --speed 0");
+  EXPECT_EQ(standing.out.find("No speed given"), std::string::npos) << standing.out;
+  EXPECT_EQ(standing.out.find("road_delay"), std::string::npos) << standing.out;
+}
+
 TEST(Cli, CalibrateWithoutBodyModesGivesNoVerdict) {
   // Two pure tones in a little noise: SSI finds no physical mode, so no modal fit can be
   // made.

@@ -29,8 +29,10 @@ constexpr int kGoldenSteps = 30;
 // Newton steps of the levels at one delay, and the fall of the deviance below
 // which they have settled: a level the record does not have sinks towards its floor
 // for ever, at a vanishing gain.
+// The grid's fits only rank the delays; the refinements' give the curvature.
 constexpr int kMaxNewtonSteps = 60;
 constexpr double kSettled = 1e-3;
+constexpr double kGridSettled = 0.1;
 // Log levels are held within these of their start: an input or a channel's noise the
 // record does not have goes to its floor (e^-12 ~ 6e-6 of the start, an input that
 // gives that much of the record's power, a noise 72 dB below a channel's power), not to
@@ -144,7 +146,8 @@ bool Evaluate(const ProfileData& data, double delay, const Eigen::VectorXd& phi,
 // The levels that fit the record best at `delay`, by Newton's method with a
 // Levenberg-Marquardt damping from `start`, each held within [floor, ceiling].
 LevelFit FitLevels(const ProfileData& data, double delay, const Eigen::VectorXd& start,
-                   const Eigen::VectorXd& floor, const Eigen::VectorXd& ceiling) {
+                   const Eigen::VectorXd& floor, const Eigen::VectorXd& ceiling,
+                   double settled) {
   LevelFit fit{start, 0};
   Eigen::VectorXd gradient;
   Eigen::MatrixXd hessian;
@@ -174,7 +177,7 @@ LevelFit FitLevels(const ProfileData& data, double delay, const Eigen::VectorXd&
       gradient = trial_gradient;
       hessian = trial_hessian;
       damping = std::max(damping / 2, 1e-9);
-      if (fall < kSettled) break;
+      if (fall < settled) break;
     } else {
       damping *= 10;
       if (damping > 1e8) break;
@@ -193,14 +196,15 @@ class Profile {
     standing_ceiling_ = standing_start.array() + kLogCeiling;
     delayed_floor_ = delayed_.array() + kLogFloor;
     delayed_ceiling_ = delayed_.array() + kLogCeiling;
-    standing_ = FitLevels(data_, 0, standing_start, standing_floor_, standing_ceiling_);
+    standing_ =
+        FitLevels(data_, 0, standing_start, standing_floor_, standing_ceiling_, kSettled);
   }
 
-  double standing_deviance() const { return standing_.deviance; }
-
-  // The delayed model's deviance at `delay`, less the standing one's.
-  double At(double delay) {
-    const LevelFit fit = FitLevels(data_, delay, delayed_, delayed_floor_, delayed_ceiling_);
+  // The delayed model's deviance at `delay`, less the standing one's, its levels
+  // settled to `settled`.
+  double At(double delay, double settled = kSettled) {
+    const LevelFit fit =
+        FitLevels(data_, delay, delayed_, delayed_floor_, delayed_ceiling_, settled);
     delayed_ = fit.log_levels;
     return fit.deviance - standing_.deviance;
   }
@@ -416,7 +420,7 @@ RoadDelay FindRoadDelay(const Vehicle& vehicle, const SensorLayout& layout,
   for (int i = 0; i < points; ++i) {
     const double delay = shortest + (longest - shortest) * i / (points - 1);
     out.grid_delays_s.push_back(delay);
-    out.grid_deviances.push_back(profile.At(delay));
+    out.grid_deviances.push_back(profile.At(delay, kGridSettled));
   }
   // The grid's local minima, best first.
   std::vector<int> minima;
