@@ -726,8 +726,11 @@ TEST_F(CliMonitor, TestsAtSeveralOrders) {
   const Result from_file =
       RunCli("monitor --reference " + refs_file + " " + worn_ + " --vehicle reference");
   ASSERT_EQ(from_file.status, 0) << from_file.err;
-  // The same text, the reference's name apart.
+  // The same text, the reference's name and the record's speed search apart (the
+  // first run searched both records before writing the reference).
   std::string from_file_out = from_file.out;
+  ASSERT_EQ(from_file_out.rfind("No speed given for " + worn_, 0), 0u) << from_file_out;
+  from_file_out.erase(0, from_file_out.find('\n') + 1);
   for (size_t at; (at = from_file_out.find(refs_file)) != std::string::npos;)
     from_file_out.replace(at, refs_file.size(), ref_);
   EXPECT_EQ(from_file_out, r.out.substr(r.out.find('\n', r.out.find("wrote")) + 1));

@@ -2,7 +2,7 @@
 // repeat the front ones' input (wheelbase / speed), found from the record itself when
 // its speed is not known: the 7-DOF model's Whittle likelihood of the record's
 // cross-spectrum, profiled over the delay with the vehicle's values held, against the
-// standing model's, where each wheel has an input of its own (docs/spectral_fit.md §4).
+// standing model's, where each wheel has an input of its own (docs/spectral_fit.md §3).
 #ifndef SUSPCAL_CALIBRATION_ROAD_DELAY_H_
 #define SUSPCAL_CALIBRATION_ROAD_DELAY_H_
 
