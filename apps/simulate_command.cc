@@ -32,7 +32,30 @@ struct SimulateArgs {
   std::string problem;
   std::string damper_asymmetry, damper_knee, bump_stop;
   std::string gaps;
+  std::string speed_profile, speed_ramp;
 };
+
+// --speed-profile FILE or --speed-ramp FROM:TO on an iso8608 road; its mean speed is
+// the road's speed.
+void ApplySpeedProfile(const SimulateArgs& args, SimulationOptions* options) {
+  if (args.speed_profile.empty() && args.speed_ramp.empty()) return;
+  if (options->road.type != RoadType::kIso8608) {
+    ThrowBadInput("--speed-profile and --speed-ramp need --road iso8608:CLASS");
+  }
+  if (!args.speed_profile.empty()) {
+    options->road.speed_profile = ReadSpeedProfile(args.speed_profile);
+  } else {
+    double from = 0, to = 0;
+    ParsePair(args.speed_ramp, "--speed-ramp", "FROM:TO in m/s", &from, &to);
+    options->road.speed_profile = SpeedRamp(from, to, options->duration_s);
+  }
+  std::string error;
+  if (!options->road.speed_profile.IsValid(&error)) ThrowBadInput(error);
+  options->road.speed_m_s = options->road.speed_profile.Mean(options->duration_s);
+  if (!(options->road.speed_m_s > 0)) {
+    ThrowBadInput("the speed profile's mean speed over the record must be > 0 m/s");
+  }
+}
 
 // The model's modes of the nominal and of the simulated (faulty) vehicle side by side.
 void PrintTrueModes(const Vehicle& nominal, const Vehicle& simulated,
@@ -63,6 +86,7 @@ void Run(SimulateArgs& args) {
     const double psd = options.road.white_velocity_psd;  // --road-psd
     options.road = ParseRoad(args.road, args.speed_m_s);
     options.road.white_velocity_psd = psd;
+    ApplySpeedProfile(args, &options);
     for (const std::string& text : args.faults)
       options.faults.push_back(ParseFault(text));
   }
@@ -142,6 +166,15 @@ void AddSimulateCommand(CLI::App& root) {
       "--speed", args->speed_m_s,
       "vehicle speed, m/s (default: 0 for white, 15 for iso8608, 2.22 = 8 km/h "
       "for bump)");
+  CLI::Option* profile = cmd->add_option(
+      "--speed-profile", args->speed_profile,
+      "CSV of time,speed rows (s, m/s): a speed that changes along the record, linear "
+      "between rows (iso8608 roads; the rear wheels read the road wheelbase behind the "
+      "front ones)");
+  cmd->add_option("--speed-ramp", args->speed_ramp,
+                  "FROM:TO, a speed that changes linearly over the record, m/s (iso8608 "
+                  "roads)")
+      ->excludes(profile);
   cmd->add_option(
          "--road-psd", o.road.white_velocity_psd,
          "one-sided PSD of the white road velocity, (m/s)^2/Hz (default = ISO 8608 "
@@ -194,8 +227,9 @@ void AddSimulateCommand(CLI::App& root) {
   cmd->add_option("--truth", args->truth,
                   "write the true parameters, modes and ride summary as JSON");
   // An instance fixes everything but the layout, the settle time and the outputs.
-  for (const char* name : {"--duration", "--fs", "--road", "--speed", "--road-psd",
-                           "--fault", "--noise-snr", "--seed"}) {
+  for (const char* name : {"--duration", "--fs", "--road", "--speed", "--speed-profile",
+                           "--speed-ramp", "--road-psd", "--fault", "--noise-snr",
+                           "--seed"}) {
     cmd->get_option(name)->excludes(problem);
   }
   cmd->callback([args] { Run(*args); });

@@ -255,6 +255,18 @@ TEST(Cli, ReadsALoggersFileAndAMatlabFile) {
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("--speed 5 m/s disagrees with the speed column"), std::string::npos)
       << r.err;
+  // A speed ramp's column varies too much for one speed; a ramp needs a random road.
+  const std::string ramp = Dir() + "/ramp.csv";
+  r = RunCli("simulate --duration 60 --road iso8608:C --speed-ramp 10:20 --speed-column -o " +
+             ramp);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("iso8608:C @ 10-20 m/s (mean 15)"), std::string::npos) << r.out;
+  r = RunCli("identify " + ramp + " --vehicle reference");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("cut the record into stretches"), std::string::npos) << r.err;
+  r = RunCli("simulate --duration 60 --speed-ramp 10:20 -o " + ramp + "x");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("--road iso8608"), std::string::npos) << r.err;
   // A MATLAB file reads as its CSV does.
   const std::string mat = Dir() + "/rec.mat";
   ASSERT_EQ(RunCli("simulate --duration 120 --noise-snr 30 -o " + mat).status, 0);

@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <fstream>
 
 #include "suspcal/error.h"
 #include "test_util.h"
@@ -162,6 +164,93 @@ TEST(Road, RefusesImpossibleOptions) {
   EXPECT_THROW(ParseRoad("iso8608:C", 0.0), Error);
   EXPECT_THROW(ParseRoad("bump", -1.0), Error);
   EXPECT_THROW(ParseRoad("white", std::nan("")), Error);
+}
+
+}  // namespace
+}  // namespace suspcal
+
+namespace suspcal {
+namespace {
+
+// The integrated velocities (heights without the cut-off) of each wheel.
+Eigen::MatrixXd Heights(const RoadOptions& road, double wheelbase, double step, int steps) {
+  RoadGenerator generator(road, wheelbase, step, 11, 0.0);
+  Eigen::MatrixXd u(kNumCorners, steps);
+  generator.Next(u);
+  Eigen::MatrixXd h(kNumCorners, steps);
+  for (int i = 0; i < kNumCorners; ++i) {
+    double sum = 0;
+    for (int k = 0; k < steps; ++k) h(i, k) = sum += step * u(i, k);
+  }
+  return h;
+}
+
+// With a speed profile the rear wheels drive over the front ones' road: the rear
+// height at each step is the front's where the front wheels were wheelbase behind, and
+// the velocity's density is the constant speed's.
+TEST(SpeedProfile, RearWheelsReadTheFrontRoadWheelbaseBehind) {
+  const double wheelbase = 2.8, step = 1e-3;
+  const int steps = 100000;
+  RoadOptions road = ParseRoad("iso8608:C", 10.0);
+  road.speed_profile = SpeedRamp(8, 12, steps * step);
+  road.speed_m_s = road.speed_profile.Mean(steps * step);
+  EXPECT_NEAR(road.speed_m_s, 10, 1e-12);
+  const Eigen::MatrixXd h = Heights(road, wheelbase, step, steps);
+  // The front wheels' distance at the end of each step.
+  std::vector<double> x(steps);
+  double driven = 0;
+  for (int k = 0; k < steps; ++k) x[k] = driven += road.speed_profile.At((k + 0.5) * step) * step;
+  // h_rear(k) - h_front(where the front was wheelbase behind) is the height between
+  // the rear and front wheels' starts, the same at every step.
+  double offset[2] = {NAN, NAN};
+  int checked = 0;
+  for (int k = 2000; k < steps; k += 997) {
+    const double behind = x[k] - wheelbase;
+    const int j = static_cast<int>(std::lower_bound(x.begin(), x.end(), behind) - x.begin());
+    ASSERT_GT(j, 0);
+    const double t = (behind - x[j - 1]) / (x[j] - x[j - 1]);
+    for (int side = 0; side < 2; ++side) {
+      const int front = side == 0 ? Index(Corner::kFL) : Index(Corner::kFR);
+      const int rear = side == 0 ? Index(Corner::kRL) : Index(Corner::kRR);
+      const double d = h(rear, k) - ((1 - t) * h(front, j - 1) + t * h(front, j));
+      if (std::isnan(offset[side])) offset[side] = d;
+      EXPECT_NEAR(d, offset[side], 1e-9) << "step " << k;
+    }
+    ++checked;
+  }
+  EXPECT_GT(checked, 90);
+  // The front wheels' velocity: the constant speed's density at the mean speed.
+  double power = 0;
+  for (int k = 1; k < steps; ++k) power += std::pow((h(0, k) - h(0, k - 1)) / step, 2);
+  const double expected = Iso8608VelocityPsd('C', road.speed_m_s) / (2 * step);
+  EXPECT_NEAR(power / (steps - 1) / expected, 1.0, 0.03);
+}
+
+TEST(SpeedProfile, IsReadAndCheckedByLine) {
+  const std::string path = ::testing::TempDir() + "/profile.csv";
+  std::ofstream(path) << "time,speed\n0,10\n60,20\n";
+  const SpeedProfile p = ReadSpeedProfile(path);
+  EXPECT_DOUBLE_EQ(p.At(30), 15);
+  EXPECT_DOUBLE_EQ(p.At(-1), 10);
+  EXPECT_DOUBLE_EQ(p.At(100), 20);
+  EXPECT_DOUBLE_EQ(p.Mean(120), (60 * 15 + 60 * 20) / 120.0);
+  for (const auto& [text, words] :
+       {std::pair<std::string, std::string>{"0,10\n0,12\n", ":2: the speed profile's times"},
+        {"0,10\n5,-1\n", ":2: the speed profile's speeds"},
+        {"0,10\n5,x\n", ":2: a speed profile row"}}) {
+    std::ofstream(path) << text;
+    try {
+      ReadSpeedProfile(path);
+      ADD_FAILURE() << text;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+    }
+  }
+  RoadOptions white;
+  white.speed_profile = SpeedRamp(1, 2, 10);
+  std::string error;
+  EXPECT_FALSE(white.IsValid(&error));
+  EXPECT_NE(error.find("iso8608"), std::string::npos) << error;
 }
 
 }  // namespace

@@ -335,7 +335,7 @@ TEST(Logger, StampsJitterGapsAndUnitsAreTheLoggers) {
   ASSERT_TRUE(logger.IsValid(100, 60, nullptr));
   ASSERT_DOUBLE_EQ(LoggerGridRate(logger, 100), 1000);
   Collector out;
-  LoggerSink sink(logger, 100, 60, 7, {true, false}, 0.0, &out);
+  LoggerSink sink(logger, 100, 60, 7, {true, false}, RoadOptions(), &out);
   for (int k = 0; k < 60000; ++k) {
     sink.Consume(k * 1e-3, Eigen::Vector2d(1.0, 0.02));
   }

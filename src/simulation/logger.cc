@@ -77,7 +77,7 @@ double LoggerGridRate(const LoggerEffects& logger, double sample_rate_hz) {
 
 LoggerSink::LoggerSink(const LoggerEffects& logger, double sample_rate_hz,
                        double duration_s, std::uint64_t seed,
-                       std::vector<bool> accelerations, double speed_m_s,
+                       std::vector<bool> accelerations, RoadOptions road,
                        SampleSink* sink)
     : logger_(logger),
       sink_(sink),
@@ -88,7 +88,7 @@ LoggerSink::LoggerSink(const LoggerEffects& logger, double sample_rate_hz,
                              : 0.0),
       time_factor_(1.0 / internal::SecondsPer(logger.time_unit)),
       grid_step_(1.0 / LoggerGridRate(logger, sample_rate_hz)),
-      speed_m_s_(speed_m_s),
+      road_(std::move(road)),
       speed_rng_(seed ^ 0x5851f42d4c957f2dULL) {
   for (size_t c = 0; c < accelerations.size(); ++c) {
     if (!accelerations[c]) continue;
@@ -138,7 +138,7 @@ void LoggerSink::Consume(double time, const Eigen::Ref<const Eigen::VectorXd>& a
   if (logger_.speed_column) {
     std::uniform_real_distribution<double> error(-logger_.speed_error_m_s,
                                                  logger_.speed_error_m_s);
-    values(values.size() - 1) = std::max(0.0, speed_m_s_ + error(speed_rng_));
+    values(values.size() - 1) = std::max(0.0, SpeedAt(road_, time) + error(speed_rng_));
   }
   // Stamps in ms or µs are integers, as loggers write them.
   const double stamp = time * time_factor_;

@@ -2,8 +2,11 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <fstream>
+#include <sstream>
 
 #include "suspcal/error.h"
 
@@ -43,6 +46,85 @@ std::vector<double> FractionalDelayTaps(double fraction) {
 
 }  // namespace
 
+double SpeedProfile::At(double time_s) const {
+  if (time_s <= times_s.front()) return speeds_m_s.front();
+  if (time_s >= times_s.back()) return speeds_m_s.back();
+  const size_t j = static_cast<size_t>(
+      std::upper_bound(times_s.begin(), times_s.end(), time_s) - times_s.begin());
+  const double t = (time_s - times_s[j - 1]) / (times_s[j] - times_s[j - 1]);
+  return (1 - t) * speeds_m_s[j - 1] + t * speeds_m_s[j];
+}
+
+double SpeedProfile::Mean(double duration_s) const {
+  // The piecewise-linear speed integrates exactly by the trapezoid rule over its
+  // corners inside [0, duration].
+  std::vector<double> corners = {0.0, duration_s};
+  for (double t : times_s)
+    if (t > 0 && t < duration_s) corners.push_back(t);
+  std::sort(corners.begin(), corners.end());
+  double distance = 0;
+  for (size_t k = 1; k < corners.size(); ++k) {
+    distance += 0.5 * (At(corners[k - 1]) + At(corners[k])) * (corners[k] - corners[k - 1]);
+  }
+  return duration_s > 0 ? distance / duration_s : At(0);
+}
+
+bool SpeedProfile::IsValid(std::string* error) const {
+  auto fail = [error](const std::string& reason) {
+    if (error != nullptr) *error = reason;
+    return false;
+  };
+  if (times_s.empty() || times_s.size() != speeds_m_s.size()) {
+    return fail("a speed profile needs one speed per time, and at least one");
+  }
+  for (size_t k = 0; k < times_s.size(); ++k) {
+    if (!std::isfinite(times_s[k]) || (k > 0 && !(times_s[k] > times_s[k - 1]))) {
+      return fail(fmt::format("the speed profile's times must increase, got {} after {}",
+                              times_s[k], k > 0 ? times_s[k - 1] : 0.0));
+    }
+    if (!(speeds_m_s[k] >= 0 && std::isfinite(speeds_m_s[k]))) {
+      return fail(fmt::format("the speed profile's speeds must be >= 0 m/s, got {} at {} s",
+                              speeds_m_s[k], times_s[k]));
+    }
+  }
+  return true;
+}
+
+SpeedProfile SpeedRamp(double from, double to, double duration_s) {
+  return SpeedProfile{{0.0, duration_s}, {from, to}};
+}
+
+SpeedProfile ReadSpeedProfile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) ThrowBadInput(fmt::format("cannot open speed profile {}", path));
+  SpeedProfile profile;
+  std::string line;
+  for (int number = 1; std::getline(in, line); ++number) {
+    if (line.empty() || line[0] == '#') continue;
+    std::replace(line.begin(), line.end(), ',', ' ');
+    std::istringstream row(line);
+    double t = 0, v = 0;
+    std::string rest;
+    if (!(row >> t >> v) || (row >> rest)) {
+      // A first line of words is the header.
+      if (number == 1 && profile.empty() && !std::isdigit(static_cast<unsigned char>(line[0])))
+        continue;
+      ThrowBadInput(fmt::format("{}:{}: a speed profile row is 'time,speed' (s, m/s), got '{}'",
+                                path, number, line));
+    }
+    profile.times_s.push_back(t);
+    profile.speeds_m_s.push_back(v);
+    std::string error;
+    if (!profile.IsValid(&error)) ThrowBadInput(fmt::format("{}:{}: {}", path, number, error));
+  }
+  if (profile.empty()) ThrowBadInput(fmt::format("{}: the speed profile has no rows", path));
+  return profile;
+}
+
+double SpeedAt(const RoadOptions& road, double time_s) {
+  return road.speed_profile.empty() ? road.speed_m_s : road.speed_profile.At(time_s);
+}
+
 bool RoadOptions::IsValid(std::string* error) const {
   auto fail = [error](const std::string& reason) {
     if (error != nullptr) *error = reason;
@@ -56,6 +138,10 @@ bool RoadOptions::IsValid(std::string* error) const {
   }
   if (type == RoadType::kIso8608 && (iso_class < 'A' || iso_class > 'H')) {
     return fail(fmt::format("ISO 8608 class must be A..H, got '{}'", iso_class));
+  }
+  if (!speed_profile.empty()) {
+    if (type != RoadType::kIso8608) return fail("a speed profile needs an iso8608 road");
+    if (!speed_profile.IsValid(error)) return false;
   }
   if (!(std::isfinite(white_velocity_psd) && white_velocity_psd > 0)) {
     return fail(
@@ -94,6 +180,12 @@ std::string DescribeRoad(const RoadOptions& road) {
     case RoadType::kWhite:
       return road.speed_m_s > 0 ? fmt::format("white @ {:g} m/s", road.speed_m_s) : "white";
     case RoadType::kIso8608:
+      if (!road.speed_profile.empty()) {
+        const auto [low, high] = std::minmax_element(road.speed_profile.speeds_m_s.begin(),
+                                                     road.speed_profile.speeds_m_s.end());
+        return fmt::format("iso8608:{} @ {:g}-{:g} m/s (mean {:.3g})", road.iso_class, *low,
+                           *high, road.speed_m_s);
+      }
       return fmt::format("iso8608:{} @ {:g} m/s", road.iso_class, road.speed_m_s);
     case RoadType::kBump:
       return fmt::format("bump {:g} x {:g} m @ {:.3g} m/s", road.bump_height,
@@ -146,6 +238,16 @@ RoadGenerator::RoadGenerator(const RoadOptions& options, double wheelbase, doubl
                          : options_.white_velocity_psd;
   // A held sequence of variance s² has one-sided PSD 2 s² h: s = sqrt(psd / (2 h)).
   sigma_ = std::sqrt(psd / (2.0 * step_));
+  if (!options_.speed_profile.empty()) {
+    // The road behind the front wheels back to the rear ones, at the start's speed.
+    slope_psd_ = Iso8608VelocityPsd(options_.iso_class, 1.0);
+    const double start_step = std::max(SpeedAt(options_, time_), 0.1) * step_;
+    distance_ = -wheelbase_ - start_step;
+    for (auto& track : heights_) track.emplace_back(distance_, 0.0);
+    while (distance_ < 0) AdvanceFront(std::min(start_step, -distance_));
+    for (int t = 0; t < 2; ++t) rear_height_[t] = RearHeight(t);
+    return;
+  }
   if (!IsRandom(options_) || options_.speed_m_s == 0) return;
   const double delay = wheelbase_ / options_.speed_m_s / step_;  // steps
   integer_delay_ = static_cast<int>(std::floor(delay));
@@ -179,6 +281,39 @@ double RoadGenerator::NextTrackSample(int track) {
   return front;
 }
 
+void RoadGenerator::AdvanceFront(double distance) {
+  distance_ += distance;
+  for (auto& track : heights_) {
+    // A held velocity of variance psd / (2 h) at v = distance / h: a height step of
+    // variance slope_psd distance / 2.
+    track.emplace_back(distance_, track.back().second +
+                                      std::sqrt(slope_psd_ * distance / 2) * normal_(random_));
+  }
+}
+
+double RoadGenerator::RearHeight(int track) {
+  const double at = distance_ - wheelbase_;
+  auto& h = heights_[track];
+  while (h.size() > 2 && h[1].first <= at) h.pop_front();
+  if (at <= h[0].first) return h[0].second;
+  const double t = (at - h[0].first) / (h[1].first - h[0].first);
+  return (1 - t) * h[0].second + t * h[1].second;
+}
+
+void RoadGenerator::NextProfiledStep(Eigen::Ref<Eigen::VectorXd> u) {
+  const double distance = SpeedAt(options_, time_ + step_ / 2) * step_;
+  const double front[2] = {heights_[0].back().second, heights_[1].back().second};
+  if (distance > 0) AdvanceFront(distance);
+  const int corner[2][2] = {{Index(Corner::kFL), Index(Corner::kRL)},
+                            {Index(Corner::kFR), Index(Corner::kRR)}};
+  for (int t = 0; t < 2; ++t) {
+    u(corner[t][0]) = (heights_[t].back().second - front[t]) / step_;
+    const double rear = RearHeight(t);
+    u(corner[t][1]) = (rear - rear_height_[t]) / step_;
+    rear_height_[t] = rear;
+  }
+}
+
 void RoadGenerator::Next(Eigen::Ref<Eigen::MatrixXd> velocities) {
   assert(velocities.rows() == kNumCorners);
   for (Eigen::Index k = 0; k < velocities.cols(); ++k, time_ += step_) {
@@ -188,6 +323,8 @@ void RoadGenerator::Next(Eigen::Ref<Eigen::MatrixXd> velocities) {
       u(Index(Corner::kFL)) = u(Index(Corner::kFR)) = DeterministicVelocity(s);
       u(Index(Corner::kRL)) = u(Index(Corner::kRR)) =
           DeterministicVelocity(s - wheelbase_);
+    } else if (!options_.speed_profile.empty()) {
+      NextProfiledStep(u);
     } else if (options_.speed_m_s == 0) {
       for (int i = 0; i < kNumCorners; ++i) u(i) = sigma_ * normal_(random_);
     } else {

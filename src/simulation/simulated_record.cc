@@ -56,7 +56,7 @@ SimulationSummary SimulateToFile(const Vehicle& vehicle, const SensorLayout& lay
   std::vector<bool> accelerations;
   for (const Sensor& s : layout.sensors) accelerations.push_back(!IsAngularRate(s.kind));
   LoggerSink logged(logger, options.sample_rate_hz, options.duration_s, options.seed,
-                    accelerations, options.road.speed_m_s, writer);
+                    accelerations, options.road, writer);
   const SimulationSummary summary =
       Simulate(vehicle, layout, run, logger.active() ? &logged : writer);
   if (truth) truth->Write(TruthJson(vehicle, layout, options, summary));

@@ -510,6 +510,10 @@ std::string TruthJson(const Vehicle& nominal, const SensorLayout& layout,
   sim["sampling_rate_hz"] = options.sample_rate_hz;
   sim["road"] = DescribeRoad(options.road);
   sim["speed_m_per_s"] = options.road.speed_m_s;
+  if (!options.road.speed_profile.empty()) {
+    sim["speed_profile"] = {{"times_s", options.road.speed_profile.times_s},
+                            {"speeds_m_s", options.road.speed_profile.speeds_m_s}};
+  }
   sim["noise_snr_db"] = options.noise_snr_db
                             ? nlohmann::ordered_json(*options.noise_snr_db)
                             : nlohmann::ordered_json(nullptr);

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "suspcal/recording/recording.h"
+#include "suspcal/simulation/road.h"
 
 namespace suspcal {
 
@@ -55,9 +56,9 @@ double LoggerGridRate(const LoggerEffects& logger, double sample_rate_hz);
 class LoggerSink : public SampleSink {
  public:
   // `accelerations` marks the channels the units and gravity apply to (rates stay in
-  // rad/s); `speed_m_s` is the car's, for the speed column.
+  // rad/s); `road` gives the car's speed for the speed column (SpeedAt).
   LoggerSink(const LoggerEffects& logger, double sample_rate_hz, double duration_s,
-             std::uint64_t seed, std::vector<bool> accelerations, double speed_m_s,
+             std::uint64_t seed, std::vector<bool> accelerations, RoadOptions road,
              SampleSink* sink);
 
   void Consume(double time,
@@ -72,7 +73,7 @@ class LoggerSink : public SampleSink {
   double time_factor_;   // from s to the time unit
   double grid_step_;     // s
   std::vector<std::int64_t> stamps_;  // grid indices of the stamps, increasing
-  double speed_m_s_;
+  RoadOptions road_;
   std::mt19937_64 speed_rng_;
   size_t next_ = 0;
   std::int64_t index_ = 0;

@@ -21,6 +21,27 @@ enum class RoadType {
   kBump,     // the study's single raised-cosine bump under both front wheels
 };
 
+// A speed that changes along a record: linear between points (time from the
+// recording's start, s, increasing; speed, m/s, >= 0), the end points' beyond them.
+struct SpeedProfile {
+  std::vector<double> times_s;
+  std::vector<double> speeds_m_s;
+
+  bool empty() const { return times_s.empty(); }
+  double At(double time_s) const;
+  // The mean speed over [0, duration_s].
+  double Mean(double duration_s) const;
+  bool IsValid(std::string* error) const;
+};
+
+// A ramp from `from` to `to` m/s over `duration_s`.
+SpeedProfile SpeedRamp(double from, double to, double duration_s);
+
+// Reads a CSV of `time,speed` rows (s, m/s; a header line optional). Throws Error (bad
+// input) naming the file and line on a malformed row, times that do not increase, or a
+// negative or non-finite speed.
+SpeedProfile ReadSpeedProfile(const std::string& path);
+
 struct RoadOptions {
   RoadType type = RoadType::kWhite;
   // ISO 8608 class, 'A'..'H' (kIso8608 only).
@@ -29,6 +50,9 @@ struct RoadOptions {
   // left/right tracks with the rear wheels following the front ones. kIso8608 and kBump
   // need a speed > 0.
   double speed_m_s = 0;
+  // kIso8608: a speed that changes along the record; speed_m_s is then its mean, which
+  // sets the road's cut-off (eq. 6.5). Empty: the constant speed_m_s.
+  SpeedProfile speed_profile;
   // One-sided PSD of the road velocity for kWhite, (m/s)²/Hz. The default equals an
   // ISO 8608 class C road at 15 m/s: (2 pi n0)² Gd(n0) v (eq. 6.2).
   double white_velocity_psd = 1.5159712360073253e-3;
@@ -68,11 +92,16 @@ double Iso8608VelocityPsd(char iso_class, double speed);
 // 0 for the bump, whose profile is exact.
 double RoadCutoff(const RoadOptions& road);
 
+// The car's speed at `time_s` on `road`: its profile's, else speed_m_s.
+double SpeedAt(const RoadOptions& road, double time_s);
+
 // Streams the road input u under each wheel (the road velocity above the cut-off), held
 // constant over steps of `step` seconds (the zero-order hold of the simulator: the road
 // height is then exact at every step boundary). Random roads draw from a generator seeded
 // with `seed`; at speed the rear wheels get the front track delayed by wheelbase / speed
-// through a windowed- sinc fractional-delay filter (eq. 6.3).
+// through a windowed- sinc fractional-delay filter (eq. 6.3). With a speed profile each
+// track's height is kept against the distance driven, and the rear wheels read it
+// wheelbase behind the front ones by linear interpolation (eq. 6.6).
 class RoadGenerator {
  public:
   // `start_time` is the time of the first step, s (negative during settling).
@@ -87,6 +116,10 @@ class RoadGenerator {
   double DeterministicVelocity(double distance_at_start) const;
   double NextTrackSample(int track);
   double DelayedTrackSample(int track) const;
+  // With a speed profile: the next step's front and rear velocities of each track.
+  void NextProfiledStep(Eigen::Ref<Eigen::VectorXd> u);
+  void AdvanceFront(double distance);
+  double RearHeight(int track);  // each track's height wheelbase behind the front
 
   RoadOptions options_;
   double step_;
@@ -99,6 +132,13 @@ class RoadGenerator {
   int integer_delay_ = 0;
   std::vector<double> taps_;
   std::deque<double> tracks_[2];  // left, right: newest sample at the back
+  // With a speed profile: the slope's one-sided density per unit distance, m; the front
+  // wheels' distance driven, m; each track's (distance, height) behind them back to the
+  // rear wheels, and the rear wheels' last height.
+  double slope_psd_ = 0;
+  double distance_ = 0;
+  std::deque<std::pair<double, double>> heights_[2];
+  double rear_height_[2] = {0, 0};
 };
 
 }  // namespace suspcal
