@@ -65,7 +65,7 @@ suspcal_add_test(recording_test LINK ${SUSPCAL_MATIO_LIBRARY})
 target_include_directories(recording_test SYSTEM PRIVATE ${SUSPCAL_MATIO_INCLUDE})
 suspcal_add_test(road_delay_test
   LONG RoadDelay.IsFoundAtTwoSpeedsWithinItsSigma RoadDelay.IsNotFoundOnAStandingRecord
-       RoadDelay.TheSpectralFitFreesTheDelay)
+       RoadDelay.TheSpectralFitFreesTheDelay RoadDelay.TheSpreadOfASpeedNotQuiteSteadyIsFitted)
 suspcal_add_test(road_test)
 suspcal_add_test(simulation_test LONG Simulation.TheEquivalentLinearValuesFollowTheForceCurves)
 suspcal_add_test(ssi_test)

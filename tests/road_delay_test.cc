@@ -124,5 +124,50 @@ TEST(RoadDelay, TheSpectralFitFreesTheDelay) {
   EXPECT_NE(s.Report().find("road_delay"), std::string::npos);
 }
 
+// A speed that ramps from 14 to 16 m/s: the delay spreads over the record by 3.9 %, and
+// the linear model with one delay misses it; the fit again with the spread explains it
+// and finds the spread, the delay's standard deviation over time.
+TEST(RoadDelay, TheSpreadOfASpeedNotQuiteSteadyIsFitted) {
+  const Vehicle v = ReadVehicle("reference_sedan");
+  const double duration = 300;
+  SimulationOptions o;
+  o.duration_s = duration;
+  o.noise_snr_db = 30;
+  o.seed = 6;
+  o.faults = {ParseFault("FL:damper:0.25")};
+  o.road = ParseRoad("iso8608:C", 15.0);
+  o.road.speed_profile = SpeedRamp(14, 16, duration);
+  const CrossSpectrum spectrum = RecordSpectrum(
+      SimulatedRecord(v, CornerLayout(v), o), o.sample_rate_hz, SpectralCalibrationOptions());
+  // The delay's mean and standard deviation over the record.
+  double sum = 0, squares = 0;
+  const int n = 10000;
+  for (int k = 0; k < n; ++k) {
+    const double delay = v.wheelbase() / o.road.speed_profile.At((k + 0.5) * duration / n);
+    sum += delay;
+    squares += delay * delay;
+  }
+  const double mean = sum / n, spread = std::sqrt(squares / n - mean * mean);
+  SpectralCalibrationOptions options;
+  options.free_delay = true;
+  const CalibrationSummary s =
+      CalibrateFromSpectrum(v, CornerLayout(v), spectrum, o.road, v, options);
+  EXPECT_TRUE(s.adequacy.adequate()) << s.Report();
+  ASSERT_TRUE(s.road_delay_spread.has_value());
+  EXPECT_NEAR(s.road_delay_spread->value, spread, 0.1 * spread);
+  EXPECT_NEAR(s.road_delay->value, mean, 0.002 * mean);
+  const Vehicle truth = ApplyFaults(v, o.faults);
+  for (Corner c : kAllCorners) {
+    SCOPED_TRACE(CornerName(c));
+    EXPECT_NEAR(s.Find(ParameterName(c, Part::kDamper))->value /
+                    truth.corner(c).damper_coefficient, 1, 0.05);
+  }
+  // Without the spread the fit misses the record.
+  options.delay_spread = false;
+  options.suspension_forces = MassFit::kKnown;
+  EXPECT_FALSE(CalibrateFromSpectrum(v, CornerLayout(v), spectrum, o.road, v, options)
+                   .adequacy.adequate());
+}
+
 }  // namespace
 }  // namespace suspcal

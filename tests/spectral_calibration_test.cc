@@ -123,14 +123,17 @@ TEST(SpectralResidual, JacobianMatchesFiniteDifferences) {
   SpectralCalibrationOptions options;
   options.band_low_hz = 0.8;
   options.band_high_hz = 2.0;
-  // With the delay free: its derivative is the spectrum's last.
+  // With the delay free and its spread: their derivatives are the spectrum's last.
   internal::SpectralModelOptions model;
   model.free_delay = true;
+  model.delay_spread = true;
   internal::SpectralResidual residual(
       v, layout, road, SpectrumOf(Record(v, {}, "iso8608:C", 120, 1), 100, options), model);
-  ASSERT_EQ(residual.delay_index(), residual.num_parameters() - 1);
+  ASSERT_EQ(residual.delay_index(), residual.num_parameters() - 2);
+  ASSERT_EQ(residual.spread_index(), residual.num_parameters() - 1);
   std::vector<double> theta = residual.NominalStart();
   theta[residual.delay_index()] += 0.01;
+  theta[residual.spread_index()] = 3;
   theta[1] = 0.1;
   theta[6] = -0.2;
   theta[10] += 0.5;

@@ -134,7 +134,6 @@ RecordingCalibration CalibrateRecording(const std::string& path, const Vehicle& 
     options.speed_m_s = road.speed_m_s;
     out.road_delay = road.search;
     spectrum = std::move(road.spectrum);
-    options.spectral.free_delay = out.road_delay && out.road_delay->found;
     if (*options.speed_m_s > 0) {
       options.identification.input_delay_s = vehicle.wheelbase() / *options.speed_m_s;
     }
@@ -144,6 +143,9 @@ RecordingCalibration CalibrateRecording(const std::string& path, const Vehicle& 
         SsiOptions().shape_jackknife_groups;
   }
   out.speed_m_s = RoadOf(options, vehicle).speed_m_s;
+  // At speed the fit refines the delay, whatever gave it: a speed read off a
+  // speedometer, a speed column's median or a search's.
+  options.spectral.free_delay = out.speed_m_s > 0;
   out.identified = IdentifyRecording(path, options.identification);
   if (options.fit == CalibrationFit::kModal) {
     out.summary = Calibrate(vehicle, ordered, out.identified.modes, options.calibration);

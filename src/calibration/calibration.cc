@@ -490,6 +490,14 @@ std::string CalibrationSummary::Report() const {
                                        : fmt::format("± {:.2g}", d.std_dev),
                        fitted.wheelbase() / d.value, d.nominal);
   }
+  if (road_delay_spread) {
+    const ParameterEstimate& d = *road_delay_spread;
+    out += fmt::format("  {:<22} {:>12.5g} {:<18} s, the delay's spread over the record\n",
+                       "road_delay_spread", d.value,
+                       d.at_bound ? std::string("(none)")
+                       : !d.determined ? std::string("(not determined)")
+                                       : fmt::format("± {:.2g}", d.std_dev));
+  }
   if (modes.empty()) return out;
   out += fmt::format("  {:<8} {:>8} {:>8} {:>7} {:>7} {:>6} {}\n", "mode", "f [Hz]",
                      "f model", "zeta", "model", "MAC", "used");

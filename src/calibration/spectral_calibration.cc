@@ -32,14 +32,21 @@ bool MayAddForces(const SpectralCalibrationOptions& options, const RoadOptions& 
          (options.suspension_forces == MassFit::kFreeAtSpeed && road.speed_m_s > 0);
 }
 
+// Whether the fit may model the delay's spread (eq. 11.15) on `road`.
+bool MaySpread(const SpectralCalibrationOptions& options, const RoadOptions& road) {
+  return options.delay_spread && options.rear_inputs && road.speed_m_s > 0;
+}
+
 internal::SpectralModelOptions ModelOptions(const SpectralCalibrationOptions& options,
-                                            const RoadOptions& road, bool forces) {
+                                            const RoadOptions& road, bool forces,
+                                            bool spread) {
   internal::SpectralModelOptions model;
   model.rear_inputs = options.rear_inputs;
   model.masses = FitsMasses(options, road);
   model.aliasing = options.aliasing;
   model.suspension_forces = forces;
   model.free_delay = options.free_delay;
+  model.delay_spread = spread;
   // The forces' shape, free at the centres of the adequacy test's bands.
   for (const auto& [low, high] : internal::AdequacyBands(options.band_low_hz,
                                                           options.band_high_hz)) {
@@ -167,10 +174,17 @@ Minimum FitFrom(SpectralResidual* residual, std::vector<double> theta,
     const bool shape = at >= residual->first_shape() &&
                        at < residual->first_shape() + residual->shapes();
     const bool delay = at == residual->delay_index();
+    if (at == residual->spread_index()) continue;
     problem.SetParameterLowerBound(
         theta.data(), k, theta[k] - (delay ? kDelayLogBound : force ? 8 : shape ? 6 : 20));
     problem.SetParameterUpperBound(
         theta.data(), k, theta[k] + (delay ? kDelayLogBound : force ? 12 : shape ? 6 : 10));
+  }
+  // The spread's variance, ms², from none to a tenth of the delay.
+  if (const int s = residual->spread_index(); s >= 0) {
+    problem.SetParameterLowerBound(theta.data(), s, 0);
+    problem.SetParameterUpperBound(theta.data(), s,
+                                   std::pow(100 * residual->road_delay(), 2));
   }
   ceres::Solver::Options so;
   so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
@@ -278,6 +292,20 @@ CalibrationSummary SummaryOf(const Vehicle& nominal, const SensorLayout& layout,
     delay.determined = !delay.at_bound && delay.log_std <= options.max_determined_log_std;
     summary.road_delay = delay;
   }
+  if (const int d = residual->spread_index(); d >= 0) {
+    // sigma = sqrt(variance) 1e-3 s, its sigma by the first order (none at zero).
+    ParameterEstimate spread;
+    spread.name = "road_delay_spread";
+    const double variance = minimum.theta[d];
+    spread.value = 1e-3 * std::sqrt(variance);
+    const double variance_std = std::sqrt(summary.covariance_scale * covariance(d, d));
+    spread.at_bound = variance < internal::kAtBound;
+    spread.at_lower_bound = spread.at_bound;
+    spread.std_dev = spread.at_bound ? 0 : 1e-3 * variance_std / (2 * std::sqrt(variance));
+    spread.log_std = spread.at_bound ? 0 : variance_std / (2 * variance);
+    spread.determined = !spread.at_bound && spread.log_std <= options.max_determined_log_std;
+    summary.road_delay_spread = spread;
+  }
   internal::AddValueFindings(&summary);
   return summary;
 }
@@ -360,9 +388,10 @@ namespace {
 CalibrationSummary FitFromStarts(const Vehicle& nominal, const SensorLayout& layout,
                                  const CrossSpectrum& spectrum, const RoadOptions& road,
                                  const std::vector<Vehicle>& starts,
-                                 const SpectralCalibrationOptions& options, bool forces) {
+                                 const SpectralCalibrationOptions& options, bool forces,
+                                 bool spread) {
   SpectralResidual residual(nominal, layout, road, spectrum,
-                            ModelOptions(options, road, forces));
+                            ModelOptions(options, road, forces, spread));
   const std::vector<FreeParameter>& free = residual.vehicle_parameters();
   std::vector<Minimum> minima;
   for (const Vehicle& start : starts) {
@@ -391,16 +420,23 @@ CalibrationSummary FitFromStarts(const Vehicle& nominal, const SensorLayout& lay
 }
 
 // The linear model's fit; when the record fails its adequacy test and the options allow,
-// the fit again with the suspension forces (eq. 12.7), from its solution: a car that is
-// not the model leaves what its nonlinear forces add beside their linear part.
+// the fit again from its solution with the delay's spread (eq. 11.15: a speed not quite
+// steady), then with the suspension forces too (eq. 12.7: a car that is not the model
+// leaves what its nonlinear forces add beside their linear part).
 CalibrationSummary FitSpectrum(const Vehicle& nominal, const SensorLayout& layout,
                                const CrossSpectrum& spectrum, const RoadOptions& road,
                                const std::vector<Vehicle>& starts,
                                const SpectralCalibrationOptions& options) {
-  CalibrationSummary linear =
-      FitFromStarts(nominal, layout, spectrum, road, starts, options, false);
-  if (linear.adequacy.adequate() || !MayAddForces(options, road)) return linear;
-  return FitFromStarts(nominal, layout, spectrum, road, {linear.fitted}, options, true);
+  CalibrationSummary fit =
+      FitFromStarts(nominal, layout, spectrum, road, starts, options, false, false);
+  if (fit.adequacy.adequate()) return fit;
+  const bool spread = MaySpread(options, road);
+  if (spread) {
+    fit = FitFromStarts(nominal, layout, spectrum, road, {fit.fitted}, options, false, true);
+    if (fit.adequacy.adequate()) return fit;
+  }
+  if (!MayAddForces(options, road)) return fit;
+  return FitFromStarts(nominal, layout, spectrum, road, {fit.fitted}, options, true, spread);
 }
 
 }  // namespace

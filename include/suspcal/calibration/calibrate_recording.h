@@ -37,8 +37,9 @@ struct RecordingCalibrationOptions {
   // after wheelbase / speed; 0 asserts a standing record. Unset: from
   // identification.input_delay_s when given (speed = wheelbase / delay), else the
   // recording's speed column's (RecordSpeed), else searched for in the record
-  // (FindRoadDelay): a delay found is fitted with the springs and dampers, none means
-  // standing.
+  // (FindRoadDelay), none found meaning standing. At speed the spectral fit refines the
+  // delay within 2 % of the one given or found, and models its spread over the record
+  // when the speed was not steady.
   std::optional<double> speed_m_s;
   // The search's (the spectral fit refines its delay, so its own refinement is off).
   RoadDelayOptions road_delay;

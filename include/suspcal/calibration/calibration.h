@@ -137,6 +137,9 @@ struct CalibrationSummary {
   // The rear wheels' delay, s, when the spectral fit estimated it ("road_delay"; its
   // nominal the fit's start).
   std::optional<ParameterEstimate> road_delay;
+  // The delay's spread over the record, s (its standard deviation), when the spectral
+  // fit modelled it ("road_delay_spread"; eq. 11.15 of docs/spectral_fit.md).
+  std::optional<ParameterEstimate> road_delay_spread;
   // Whether the fitted model explains the data; when not, the values carry no verdict.
   Adequacy adequacy;
 

@@ -67,6 +67,10 @@ struct SpectralCalibrationOptions {
   // 2 % of it: for a delay found from the record (road_delay.h), whose sigma the fit
   // then gives with the vehicle's values free (CalibrationSummary::road_delay).
   bool free_delay = false;
+  // When the linear model misses a record at speed, the fit is made again with the
+  // delay's spread over the record (a speed that is not quite steady, eq. 11.15 of
+  // docs/spectral_fit.md), before the suspension forces are added.
+  bool delay_spread = true;
   // Bounds of each spring and damper, as factors of its nominal value.
   double lower_factor = 0.2;
   double upper_factor = 5.0;

@@ -45,16 +45,18 @@ SpectralResidual::SpectralResidual(const Vehicle& nominal, const SensorLayout& l
       road_(road),
       measured_(std::move(measured)),
       input_model_{options.rear_inputs, false, options.suspension_forces,
-                   options.force_shape_hz, options.free_delay},
+                   options.force_shape_hz, options.free_delay, options.delay_spread},
       masses_(options.masses),
       aliasing_(options.aliasing),
       free_delay_(internal::HasDelayParameter(road, input_model_)),
+      delay_spread_(internal::HasSpreadParameter(road, input_model_)),
       free_(VehicleParameters(options.masses)),
       inputs_(internal::RoadInputs(road, input_model_)),
       shapes_(input_model_.ShapeParameters()),
       cross_kernels_(HannCrossKernels(measured_.segment)) {
   const int m = layout.size();
-  parameters_ = first_nuisance() + inputs_ + shapes_ + m + (free_delay_ ? 1 : 0);
+  parameters_ = first_nuisance() + inputs_ + shapes_ + m + (free_delay_ ? 1 : 0) +
+                (delay_spread_ ? 1 : 0);
   set_num_residuals(m * m * static_cast<int>(measured_.frequencies.size()));
   mutable_parameter_block_sizes()->push_back(parameters_);
   whitening_.assign(measured_.frequencies.size(), Eigen::MatrixXcd::Identity(m, m));
@@ -71,10 +73,13 @@ bool SpectralResidual::GridSpectra(const double* theta, bool derivatives) const 
   for (int t = 0; t < inputs_; ++t) input(t) = std::exp(theta[first_nuisance() + t]);
   for (int j = 0; j < m; ++j) noise(j) = std::exp(theta[first_noise() + j]);
   const double delay = free_delay_ ? std::exp(theta[delay_index()]) : 0;
-  if (!input.allFinite() || !noise.allFinite() || !std::isfinite(delay)) return false;
+  const double spread = delay_spread_ ? theta[spread_index()] : 0;
+  if (!input.allFinite() || !noise.allFinite() || !std::isfinite(delay) ||
+      !(spread >= 0 && std::isfinite(spread)))
+    return false;
   const Eigen::VectorXd shape = Eigen::Map<const Eigen::VectorXd>(theta + first_shape(), shapes_);
   const internal::VehicleSpectrum spectrum = internal::MakeVehicleSpectrum(
-      v, layout_, road_, input, noise, input_model_, masses_, shape, delay);
+      v, layout_, road_, input, noise, input_model_, masses_, shape, delay, spread);
   assert(spectrum.parameters == parameters_);
   // Half-bin points from J half-bins below the first bin to J above the last.
   const int half_width = static_cast<int>(measured_.kernel.size()) / 2;
@@ -105,7 +110,9 @@ void SpectralResidual::AddAliases(const internal::VehicleSpectrum& spectrum,
   // The noise-free parameters: the vehicle values, the input levels and the forces'
   // shape, and the delay (the noise's derivatives are not read).
   const int signal_parameters = first_noise();
-  const auto folds = [&](int a) { return a < signal_parameters || a == delay_index(); };
+  const auto folds = [&](int a) {
+    return a < signal_parameters || a == delay_index() || a == spread_index();
+  };
   std::vector<Eigen::MatrixXcd> folded(nodes);
   std::vector<std::vector<Eigen::MatrixXcd>> folded_derivatives(
       derivatives ? nodes : 0, std::vector<Eigen::MatrixXcd>(parameters_));
@@ -296,6 +303,7 @@ std::vector<double> SpectralResidual::NominalStart() const {
     for (int t = from; t < to; ++t) theta[first_nuisance() + t] = 0;
     for (int j = 0; j < shapes_; ++j) theta[first_shape() + j] = 0;
     if (free_delay_) theta[delay_index()] = std::log(InputDelay(road_, nominal_.wheelbase()));
+    if (delay_spread_) theta[spread_index()] = 0;
     const bool valid = GridSpectra(theta.data(), false);
     assert(valid);
     (void)valid;
@@ -325,6 +333,7 @@ std::vector<double> SpectralResidual::NominalStart() const {
   // The noise starts at a third of each channel's lowest density in the band.
   for (int j = 0; j < m; ++j) theta[first_noise() + j] = std::log(floor(j) / 3);
   if (free_delay_) theta[delay_index()] = std::log(InputDelay(road_, nominal_.wheelbase()));
+  if (delay_spread_) theta[spread_index()] = 0;
   return theta;
 }
 

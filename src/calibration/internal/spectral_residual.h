@@ -38,6 +38,9 @@ struct SpectralModelOptions {
   // At speed, the rear wheels' delay is an unknown too (its log theta's last entry),
   // starting from the road's wheelbase / speed.
   bool free_delay = false;
+  // At speed, the delay spreads over the record (a speed not quite steady): its
+  // variance, ms², is theta's last entry (eq. 11.15).
+  bool delay_spread = false;
 };
 
 // Residuals (16 per frequency for 4 channels): the entries of
@@ -48,7 +51,8 @@ struct SpectralModelOptions {
 // sqrt(2) Im. theta = [ln k / k0 (FL..RR), ln c / c0 (FL..RR), with options.masses
 // ln m / m0, ln Iy / Iy0, ln Ix / Ix0, ln mu / mu0 (FL..RR), then ln of each road
 // input's density (and of each suspension force's), the forces' shape values, ln of
-// each channel's noise density, with a free delay at speed ln of the delay (s)];
+// each channel's noise density, with a free delay at speed ln of the delay (s), with
+// the spread its variance (ms²)];
 // theta_w is the last Reweight.
 // One parameter block: theta.
 class SpectralResidual final : public ceres::CostFunction {
@@ -96,8 +100,11 @@ class SpectralResidual final : public ceres::CostFunction {
   int first_shape() const { return first_nuisance() + inputs_; }
   // The channels' log noise densities: theta[first_noise() .. + channels).
   int first_noise() const { return first_shape() + shapes_; }
-  // The log delay's index when it is free, else -1.
-  int delay_index() const { return free_delay_ ? parameters_ - 1 : -1; }
+  // The log delay's index when it is free, else -1; the spread's, when modelled.
+  int delay_index() const {
+    return free_delay_ ? first_noise() + static_cast<int>(layout_.size()) : -1;
+  }
+  int spread_index() const { return delay_spread_ ? parameters_ - 1 : -1; }
   // The road's delay, s: wheelbase / speed at speed (a free delay's start), else 0.
   double road_delay() const { return InputDelay(road_, nominal_.wheelbase()); }
   // `nominal` with the vehicle values of theta.
@@ -128,6 +135,7 @@ class SpectralResidual final : public ceres::CostFunction {
   bool masses_ = false;
   bool aliasing_ = true;
   bool free_delay_ = false;
+  bool delay_spread_ = false;
   std::vector<FreeParameter> free_;
   int inputs_ = 0;
   int shapes_ = 0;

@@ -31,7 +31,15 @@ struct FrequencyModel {
   int inputs = 0;           // the road's
   bool suspension_forces = false;
   bool free_delay = false;  // dH / d ln delay wanted with the derivatives
+  bool spread_model = false;  // the delay's spread (eq. 11.15)
+  double spread = 0;          // its variance, s²
 };
+
+// The rear wheels' coherence with the front tracks at f under the delay's spread.
+double Coherence(const FrequencyModel& m, double f) {
+  const double w = 2 * kPi * f;
+  return std::exp(-w * w * m.spread / 2);
+}
 
 FrequencyModel MakeFrequencyModel(const Vehicle& vehicle, const SensorLayout& layout,
                                   const RoadOptions& road, const InputModel& inputs) {
@@ -56,28 +64,30 @@ FrequencyModel MakeFrequencyModel(const Vehicle& vehicle, const SensorLayout& la
   m.inputs = RoadInputs(road, road_only);
   m.suspension_forces = inputs.suspension_forces;
   m.free_delay = HasDelayParameter(road, inputs);
+  m.spread_model = HasSpreadParameter(road, inputs);
   return m;
 }
 
-// dE/d ln delay: the delayed tracks' -i w delay e^{-i w delay} at the rear wheels.
-Eigen::Matrix<Complex, kNumCorners, Eigen::Dynamic> DelayDerivative(int inputs,
-                                                                    double delay, double f) {
+// E(f)'s change with a parameter of the tracks' lag at the rear wheels: `factor`
+// there, zero elsewhere.
+Eigen::Matrix<Complex, kNumCorners, Eigen::Dynamic> LagDerivative(int inputs,
+                                                                  Complex factor) {
   Eigen::Matrix<Complex, kNumCorners, Eigen::Dynamic> e =
       Eigen::Matrix<Complex, kNumCorners, Eigen::Dynamic>::Zero(kNumCorners, inputs);
-  const double phase = 2 * kPi * f * delay;
-  const Complex d = Complex(0, -phase) * std::polar(1.0, -phase);
-  e(Index(Corner::kRL), 0) = d;
-  e(Index(Corner::kRR), 1) = d;
+  e(Index(Corner::kRL), 0) = factor;
+  e(Index(Corner::kRR), 1) = factor;
   return e;
 }
 
-// E(f), wheels x inputs: the road's inputs under each wheel (eq. 10.2).
+// E(f), wheels x inputs: the road's inputs under each wheel (eq. 10.2), the rear
+// wheels' lag scaled by their coherence with the front tracks.
 Eigen::Matrix<Complex, kNumCorners, Eigen::Dynamic> InputToWheel(int inputs, double delay,
-                                                                 double f) {
+                                                                 double f,
+                                                                 double coherence = 1) {
   Eigen::Matrix<Complex, kNumCorners, Eigen::Dynamic> e =
       Eigen::Matrix<Complex, kNumCorners, Eigen::Dynamic>::Zero(kNumCorners, inputs);
   if (delay == 0) return e.setIdentity();
-  const Complex lag = std::polar(1.0, -2 * kPi * f * delay);
+  const Complex lag = coherence * std::polar(1.0, -2 * kPi * f * delay);
   e(Index(Corner::kFL), 0) = 1.0;
   e(Index(Corner::kFR), 1) = 1.0;
   e(Index(Corner::kRL), 0) = lag;
@@ -96,7 +106,8 @@ Eigen::Matrix<Complex, kNumCorners, Eigen::Dynamic> InputToWheel(int inputs, dou
 // dH / d ln M_jj = w² (-w² M_jj) a_mass_j b_mass_j.
 struct Response {
   Eigen::MatrixXcd h, a, b, a_mass, b_mass;
-  Eigen::MatrixXcd h_delay;  // dH / d ln delay, with a free delay
+  Eigen::MatrixXcd h_delay;   // dH / d ln delay, with a free delay
+  Eigen::MatrixXcd h_spread;  // dH / d spread (ms²), with the spread
 };
 
 Response Respond(const FrequencyModel& m, double f, bool derivatives, bool masses) {
@@ -108,9 +119,11 @@ Response Respond(const FrequencyModel& m, double f, bool derivatives, bool masse
   // Tyre force per unit road velocity: (Kt + i w Ct) / (i w + wc), times E.
   Eigen::Matrix<Complex, kNumDofs, Eigen::Dynamic> force(
       kNumDofs, m.inputs + (m.suspension_forces ? kNumCorners : 0));
-  force.leftCols(m.inputs) = (x.road_stiffness.cast<Complex>() +
-                              Complex(0, w) * x.road_damping.cast<Complex>()) *
-                             InputToWheel(m.inputs, m.delay, f) / Complex(m.cutoff, w);
+  const double coherence = Coherence(m, f);
+  const Eigen::Matrix<Complex, kNumDofs, kNumCorners> tyre =
+      (x.road_stiffness.cast<Complex>() + Complex(0, w) * x.road_damping.cast<Complex>()) /
+      Complex(m.cutoff, w);
+  force.leftCols(m.inputs) = tyre * InputToWheel(m.inputs, m.delay, f, coherence);
   // A force across suspension i pushes body and wheel apart along g_i.
   if (m.suspension_forces) force.rightCols(kNumCorners) = m.deflection.cast<Complex>();
   const Eigen::Matrix<Complex, kNumDofs, Eigen::Dynamic> displacement = lu.solve(force);
@@ -122,14 +135,17 @@ Response Respond(const FrequencyModel& m, double f, bool derivatives, bool masse
   }
   Response r;
   r.h = -w * w * rows * displacement;
-  if (derivatives && m.free_delay) {
+  // The lag's derivatives: d/d ln delay of c e^{-i w delay} is -i w delay times it, d/d
+  // spread (ms²) -w² 1e-6 / 2 times it.
+  const Complex lag = coherence * std::polar(1.0, -w * m.delay);
+  const auto lag_response = [&](Complex factor) {
     Eigen::Matrix<Complex, kNumDofs, Eigen::Dynamic> moved =
         Eigen::Matrix<Complex, kNumDofs, Eigen::Dynamic>::Zero(kNumDofs, force.cols());
-    moved.leftCols(m.inputs) = (x.road_stiffness.cast<Complex>() +
-                                Complex(0, w) * x.road_damping.cast<Complex>()) *
-                               DelayDerivative(m.inputs, m.delay, f) / Complex(m.cutoff, w);
-    r.h_delay = -w * w * rows * lu.solve(moved);
-  }
+    moved.leftCols(m.inputs) = tyre * LagDerivative(m.inputs, factor * lag);
+    return Eigen::MatrixXcd(-w * w * rows * lu.solve(moved));
+  };
+  if (derivatives && m.free_delay) r.h_delay = lag_response(Complex(0, -w * m.delay));
+  if (derivatives && m.spread_model) r.h_spread = lag_response(-w * w * kSpreadUnit / 2);
   if (derivatives) {
     const Eigen::Matrix<Complex, kNumDofs, kNumCorners> g = m.deflection.cast<Complex>();
     // Z is symmetric, so Gᵀ Z⁻¹ = (Z⁻¹ G)ᵀ.
@@ -214,7 +230,8 @@ VehicleSpectrum MakeVehicleSpectrum(const Vehicle& vehicle, const SensorLayout& 
                                     const Eigen::VectorXd& input_density,
                                     const Eigen::VectorXd& noise_density,
                                     const InputModel& inputs, bool masses,
-                                    const Eigen::VectorXd& force_shape, double delay_s) {
+                                    const Eigen::VectorXd& force_shape, double delay_s,
+                                    double spread) {
   const int count = RoadInputs(road, inputs);
   assert(input_density.size() == count);
   assert(noise_density.size() == layout.size());
@@ -223,14 +240,16 @@ VehicleSpectrum MakeVehicleSpectrum(const Vehicle& vehicle, const SensorLayout& 
   const int correlations = inputs.unknown_correlation ? count * (count - 1) / 2 : 0;
   VehicleSpectrum spectrum;
   const bool free_delay = HasDelayParameter(road, inputs);
-  spectrum.nuisance =
-      count + shape_parameters + correlations + layout.size() + (free_delay ? 1 : 0);
+  const bool spread_model = HasSpreadParameter(road, inputs);
+  spectrum.nuisance = count + shape_parameters + correlations + layout.size() +
+                      (free_delay ? 1 : 0) + (spread_model ? 1 : 0);
   spectrum.parameters =
       kCornerParameters + (masses ? kMassParameters : 0) + spectrum.nuisance;
   Eigen::VectorXd shape_values = Eigen::VectorXd::Zero(shape_parameters + 1);
   shape_values.tail(shape_parameters) = force_shape;
   FrequencyModel frequency_model = MakeFrequencyModel(vehicle, layout, road, inputs);
   if (free_delay) frequency_model.delay = delay_s;
+  if (spread_model) frequency_model.spread = spread * kSpreadUnit;
   spectrum.model = [m = std::move(frequency_model),
                     q_flat = input_density, noise = noise_density, count, correlations,
                     masses, nodes = inputs.force_shape_hz, shape_values,
@@ -244,7 +263,12 @@ VehicleSpectrum MakeVehicleSpectrum(const Vehicle& vehicle, const SensorLayout& 
       weights = ShapeWeights(nodes, f);
       q.tail(kNumCorners) *= std::exp(weights.dot(shape_values));
     }
-    const Eigen::MatrixXcd hq = r.h * q.cast<Complex>().asDiagonal();
+    // The tracks' power the rear wheels lose to the spread is theirs alone (eq. 11.15).
+    const double coherence = Coherence(m, f);
+    const double lost = 1 - coherence * coherence;
+    Eigen::VectorXd q_rear = q;
+    if (m.spread_model) q_rear.segment(2, 2) += lost * q.head(2);
+    const Eigen::MatrixXcd hq = r.h * q_rear.cast<Complex>().asDiagonal();
     *s = hq * r.h.adjoint();
     s->diagonal() += noise.cast<Complex>();
     if (!derivatives) return;
@@ -270,7 +294,11 @@ VehicleSpectrum MakeVehicleSpectrum(const Vehicle& vehicle, const SensorLayout& 
       }
     }
     for (int t = 0; t < count; ++t) {  // log level of input t
-      (*derivatives)[p++].noalias() = (q(t) * r.h.col(t)) * r.h.col(t).adjoint();
+      Eigen::MatrixXcd& d = (*derivatives)[p++];
+      d.noalias() = (q(t) * r.h.col(t)) * r.h.col(t).adjoint();
+      if (m.spread_model && t < 2) {
+        d.noalias() += (lost * q(t) * r.h.col(t + 2)) * r.h.col(t + 2).adjoint();
+      }
     }
     if (shape_parameters > 0) {
       // The forces' part of S, once; each shape value scales it by its weight at f.
@@ -293,8 +321,17 @@ VehicleSpectrum MakeVehicleSpectrum(const Vehicle& vehicle, const SensorLayout& 
     }
     if (m.free_delay) {  // log delay
       Eigen::MatrixXcd& d = (*derivatives)[p++];
-      d.noalias() = r.h_delay * q.cast<Complex>().asDiagonal() * r.h.adjoint();
+      d.noalias() = r.h_delay * q_rear.cast<Complex>().asDiagonal() * r.h.adjoint();
       AddAdjointInPlace(&d);
+    }
+    if (m.spread_model) {  // the spread, ms²: the lag's coherence and the power it loses
+      Eigen::MatrixXcd& d = (*derivatives)[p++];
+      d.noalias() = r.h_spread * q_rear.cast<Complex>().asDiagonal() * r.h.adjoint();
+      AddAdjointInPlace(&d);
+      const double gained = w * w * kSpreadUnit * coherence * coherence;
+      for (int t = 0; t < 2; ++t) {
+        d.noalias() += (gained * q(t) * r.h.col(t + 2)) * r.h.col(t + 2).adjoint();
+      }
     }
   };
   return spectrum;

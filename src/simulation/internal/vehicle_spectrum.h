@@ -35,6 +35,12 @@ struct InputModel {
   // after the noise. The road's cut-off stays the given speed's (it shapes the spectrum
   // well below any fitted band).
   bool free_delay = false;
+  // At speed with the rear wheels' own inputs: the delay spreads over the record (a
+  // speed that is not quite steady), with variance σ² a parameter after the delay's, in
+  // ms² (docs/spectral_fit.md eq. 11.15): the rear wheels get the front tracks times
+  // their coherence exp(-w² σ² / 2), and the rest of the tracks' power as inputs of
+  // their own.
+  bool delay_spread = false;
 
   int ShapeParameters() const {
     return suspension_forces && force_shape_hz.size() > 1
@@ -68,7 +74,8 @@ struct VehicleSpectrum {
   // The parameters, in order: log k FL..RR, log c FL..RR, with `masses` the log of the
   // 7 masses (kMassParameters), then the nuisance ones: the log level of each input,
   // the forces' shape values, the inputs' covariances when asked, the log noise
-  // density of each channel, and with a free delay at speed its log.
+  // density of each channel, with a free delay at speed its log, and with a spread
+  // its variance (ms²).
   int parameters = 0;
   int nuisance = 0;
 };
@@ -88,19 +95,24 @@ Eigen::MatrixXcd RoadHeightResponse(const Vehicle& vehicle, const SensorLayout& 
 // `noise_density`: two-sided density of each channel's white noise, (m/s²)²/Hz.
 // `force_shape`: the shape's values at inputs.force_shape_hz[1..] (ShapeParameters()).
 // `delay_s`: the rear wheels' delay with inputs.free_delay at speed (else the road's,
-// wheelbase / speed).
+// wheelbase / speed); `spread`: its variance with inputs.delay_spread, ms².
 VehicleSpectrum MakeVehicleSpectrum(const Vehicle& vehicle, const SensorLayout& layout,
                                     const RoadOptions& road,
                                     const Eigen::VectorXd& input_density,
                                     const Eigen::VectorXd& noise_density,
                                     const InputModel& inputs, bool masses = false,
                                     const Eigen::VectorXd& force_shape = {},
-                                    double delay_s = 0);
+                                    double delay_s = 0, double spread = 0);
 
-// Whether the spectrum on `road` has the delay's parameter.
+// Whether the spectrum on `road` has the delay's parameter, and the spread's.
 inline bool HasDelayParameter(const RoadOptions& road, const InputModel& inputs) {
   return inputs.free_delay && road.speed_m_s > 0;
 }
+inline bool HasSpreadParameter(const RoadOptions& road, const InputModel& inputs) {
+  return inputs.delay_spread && inputs.independent_rear && road.speed_m_s > 0;
+}
+// The spread parameter's unit, s² (ms²).
+inline constexpr double kSpreadUnit = 1e-6;
 
 }  // namespace suspcal::internal
 
