@@ -5,7 +5,9 @@
 // true delay and over its sigma, the median deviance gain and search time. On the first
 // `flag_seeds` seeds of each case at speed, calibrate's default pipeline at the true
 // speed and at the found delay (free in the spectral fit), and how often the two give
-// the same verdict and flags against the nominal car.
+// the same verdict and flags against the nominal car. Last, a speed ramping from 14 to
+// 16 m/s over the record (its delay spread over the record by 3.9 %), against its mean
+// delay.
 // Usage: road_delay [seeds=20] [flag_seeds=5] [duration_s=600] [classes=BCD]
 // (a linear car's records on two classes differ by a factor only, noise included, so
 // the classes give the same figures)
@@ -64,7 +66,16 @@ Outcome Run(const Vehicle& vehicle, const Case& c, int seeds, int flag_seeds,
             double duration) {
   Outcome out;
   const SensorLayout layout = CornerLayout(vehicle);
-  const double truth = InputDelay(c.road, vehicle.wheelbase());
+  // The delay's mean over the record.
+  double truth = InputDelay(c.road, vehicle.wheelbase());
+  if (!c.road.speed_profile.empty()) {
+    constexpr int kPoints = 10000;
+    truth = 0;
+    for (int k = 0; k < kPoints; ++k) {
+      truth += vehicle.wheelbase() /
+               c.road.speed_profile.At((k + 0.5) * duration / kPoints) / kPoints;
+    }
+  }
   for (int seed = 1; seed <= seeds; ++seed) {
     SimulationOptions simulation;
     simulation.duration_s = duration;
@@ -94,7 +105,8 @@ Outcome Run(const Vehicle& vehicle, const Case& c, int seeds, int flag_seeds,
     SpectralCalibrationOptions free_delay;
     free_delay.free_delay = true;
     ++out.compared;
-    out.same_flags += Flags(vehicle, layout, y, info, c.road, {}) ==
+    // Both as calibrate fits at speed: the delay refined from its start.
+    out.same_flags += Flags(vehicle, layout, y, info, c.road, free_delay) ==
                       Flags(vehicle, layout, y, info, found, free_delay);
   }
   return out;
@@ -129,6 +141,13 @@ int main(int argc, char** argv) {
         cases.push_back(c);
       }
     }
+    // A speed not quite steady: a ramp over the record.
+    Case ramp;
+    ramp.road.type = RoadType::kIso8608;
+    ramp.road.speed_profile = SpeedRamp(14, 16, duration);
+    ramp.road.speed_m_s = ramp.road.speed_profile.Mean(duration);
+    ramp.faults = faults;
+    cases.push_back(ramp);
   }
   for (const char* name : {"reference_sedan", "midsize_suv"}) {
     const Vehicle vehicle = ReadVehicle(name);

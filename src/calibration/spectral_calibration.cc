@@ -421,22 +421,18 @@ CalibrationSummary FitFromStarts(const Vehicle& nominal, const SensorLayout& lay
 
 // The linear model's fit; when the record fails its adequacy test and the options allow,
 // the fit again from its solution with the delay's spread (eq. 11.15: a speed not quite
-// steady), then with the suspension forces too (eq. 12.7: a car that is not the model
-// leaves what its nonlinear forces add beside their linear part).
+// steady) and the suspension forces (eq. 12.7: a car that is not the model leaves what
+// its nonlinear forces add beside their linear part), each free to be nothing.
 CalibrationSummary FitSpectrum(const Vehicle& nominal, const SensorLayout& layout,
                                const CrossSpectrum& spectrum, const RoadOptions& road,
                                const std::vector<Vehicle>& starts,
                                const SpectralCalibrationOptions& options) {
-  CalibrationSummary fit =
+  CalibrationSummary linear =
       FitFromStarts(nominal, layout, spectrum, road, starts, options, false, false);
-  if (fit.adequacy.adequate()) return fit;
-  const bool spread = MaySpread(options, road);
-  if (spread) {
-    fit = FitFromStarts(nominal, layout, spectrum, road, {fit.fitted}, options, false, true);
-    if (fit.adequacy.adequate()) return fit;
-  }
-  if (!MayAddForces(options, road)) return fit;
-  return FitFromStarts(nominal, layout, spectrum, road, {fit.fitted}, options, true, spread);
+  const bool spread = MaySpread(options, road), forces = MayAddForces(options, road);
+  if (linear.adequacy.adequate() || (!spread && !forces)) return linear;
+  return FitFromStarts(nominal, layout, spectrum, road, {linear.fitted}, options, forces,
+                       spread);
 }
 
 }  // namespace

@@ -260,6 +260,10 @@ void WriteCalibration(const std::string& path, const std::string& recording,
     doc["road"]["fitted_delay_s"] = calibration.road_delay->value;
     doc["road"]["fitted_delay_std_s"] = StdJson(*calibration.road_delay);
   }
+  if (calibration.road_delay_spread) {
+    doc["road"]["delay_spread_s"] = calibration.road_delay_spread->value;
+    doc["road"]["delay_spread_std_s"] = StdJson(*calibration.road_delay_spread);
+  }
   for (Corner c : kAllCorners) {
     const ParameterEstimate* k = calibration.Find(ParameterName(c, Part::kSpring));
     const ParameterEstimate* d = calibration.Find(ParameterName(c, Part::kDamper));
