@@ -111,3 +111,49 @@ TEST(FieldRecording, ASpeedColumnGivesTheWheelbaseDelay) {
 
 }  // namespace
 }  // namespace suspcal
+
+namespace suspcal {
+namespace {
+
+// The road test of a user who knows nothing of the speed: one IMU, a jittered ms clock
+// that loses stretches, milli-g with gravity, a car driven at 14-16 m/s on an ISO 8608
+// C road with one spring 25 % weak, no speed column and no --speed. The delay is found
+// in the record, fitted with its spread, and only the weak spring is flagged.
+TEST(FieldRecording, ARoadTestWithoutItsSpeedFlagsTheWeakSpringAlone) {
+  const Vehicle vehicle = ReadVehicle("reference_sedan");
+  SensorLayout imu;
+  imu.sensors = {Sensor("az", BodyPoint{0.6, -0.3}), Sensor("gy", SensorKind::kPitchRate),
+                 Sensor("gx", SensorKind::kRollRate)};
+  SimulationOptions o;
+  o.duration_s = 600;
+  o.noise_snr_db = 30;
+  o.seed = 8;
+  o.faults = {{Corner::kRR, Part::kSpring, 0.25}};
+  o.road = ParseRoad("iso8608:C", 15.0);
+  o.road.speed_profile = SpeedRamp(14, 16, o.duration_s);
+  o.road.speed_m_s = o.road.speed_profile.Mean(o.duration_s);
+  o.logger.clock_jitter_s = 0.0009;
+  o.logger.gaps = 2;
+  o.logger.gap_s = 0.053;
+  o.logger.units = "mg";
+  o.logger.time_unit = TimeUnit::kMilliseconds;
+  o.logger.gravity = true;
+  SimulateToFile(vehicle, imu, o, TempPath("road_test.csv"), "");
+  RecordingCalibrationOptions options;
+  options.identification.recording.units = "mg";
+  const RecordingCalibration c =
+      CalibrateRecording(TempPath("road_test.csv"), vehicle, imu, options);
+  ASSERT_TRUE(c.road_delay.has_value());
+  EXPECT_TRUE(c.road_delay->found) << c.road_delay->Report(vehicle.wheelbase());
+  ASSERT_TRUE(c.summary.road_delay.has_value());
+  EXPECT_NEAR(c.summary.road_delay->value, vehicle.wheelbase() / 15, 0.01 * vehicle.wheelbase() / 15);
+  const HealthAssessment h = AssessHealth(c.summary, vehicle, HealthOptions());
+  EXPECT_EQ(h.verdict, Verdict::kFaults) << h.VerdictReport() << c.summary.Report();
+  for (Corner corner : kAllCorners) {
+    EXPECT_EQ(h.corner(corner).spring.flagged, corner == Corner::kRR) << CornerName(corner);
+    EXPECT_FALSE(h.corner(corner).damper.flagged) << CornerName(corner);
+  }
+}
+
+}  // namespace
+}  // namespace suspcal
