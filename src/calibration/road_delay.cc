@@ -190,14 +190,16 @@ LevelFit FitLevels(const ProfileData& data, double delay, const Eigen::VectorXd&
 // the last one's levels.
 class Profile {
  public:
-  Profile(ProfileData data, Eigen::VectorXd standing_start, Eigen::VectorXd delayed_start)
-      : data_(std::move(data)), delayed_(std::move(delayed_start)) {
-    standing_floor_ = standing_start.array() + kLogFloor;
-    standing_ceiling_ = standing_start.array() + kLogCeiling;
-    delayed_floor_ = delayed_.array() + kLogFloor;
-    delayed_ceiling_ = delayed_.array() + kLogCeiling;
-    standing_ =
-        FitLevels(data_, 0, standing_start, standing_floor_, standing_ceiling_, kSettled);
+  Profile(ProfileData data, const Eigen::VectorXd& standing_start,
+          Eigen::VectorXd delayed_start)
+      : data_(std::move(data)),
+        delayed_(std::move(delayed_start)),
+        delayed_floor_(delayed_.array() + kLogFloor),
+        delayed_ceiling_(delayed_.array() + kLogCeiling) {
+    standing_deviance_ =
+        FitLevels(data_, 0, standing_start, standing_start.array() + kLogFloor,
+                  standing_start.array() + kLogCeiling, kSettled)
+            .deviance;
   }
 
   // The delayed model's deviance at `delay`, less the standing one's, its levels
@@ -206,14 +208,14 @@ class Profile {
     const LevelFit fit =
         FitLevels(data_, delay, delayed_, delayed_floor_, delayed_ceiling_, settled);
     delayed_ = fit.log_levels;
-    return fit.deviance - standing_.deviance;
+    return fit.deviance - standing_deviance_;
   }
 
  private:
   ProfileData data_;
-  LevelFit standing_;
-  Eigen::VectorXd delayed_;
-  Eigen::VectorXd standing_floor_, standing_ceiling_, delayed_floor_, delayed_ceiling_;
+  double standing_deviance_ = 0;
+  Eigen::VectorXd delayed_;  // the last fit's levels, the next one's start
+  Eigen::VectorXd delayed_floor_, delayed_ceiling_;
 };
 
 // The record's bins in the options' band, and the vehicle's responses there.
@@ -280,6 +282,19 @@ Eigen::VectorXd StartLevels(const ProfileData& data, double delay) {
   phi.head(kNumCorners).setConstant(std::log(measured / model));
   phi.tail(m) = (0.01 * power).array().log();
   return phi;
+}
+
+// The indices of `values`' local minima, the lowest first.
+std::vector<int> LocalMinima(const std::vector<double>& values) {
+  const int n = static_cast<int>(values.size());
+  std::vector<int> minima;
+  for (int i = 0; i < n; ++i) {
+    if ((i == 0 || values[i] <= values[i - 1]) && (i == n - 1 || values[i] <= values[i + 1]))
+      minima.push_back(i);
+  }
+  std::sort(minima.begin(), minima.end(),
+            [&](int a, int b) { return values[a] < values[b]; });
+  return minima;
 }
 
 // Golden-section search of the profile in [low, high] around a grid minimum.
@@ -411,9 +426,9 @@ RoadDelay FindRoadDelay(const Vehicle& vehicle, const SensorLayout& layout,
   const double shortest = wheelbase / options.max_speed_m_s;
   const double longest = wheelbase / options.min_speed_m_s;
   const double step = 1 / (kGridPerPeriod * options.band_high_hz);
-  Eigen::VectorXd standing_start = StartLevels(data, 0);
+  const Eigen::VectorXd standing_start = StartLevels(data, 0);
   Eigen::VectorXd delayed_start = StartLevels(data, std::sqrt(shortest * longest));
-  Profile profile(std::move(data), standing_start, delayed_start);
+  Profile profile(std::move(data), standing_start, std::move(delayed_start));
 
   RoadDelay out;
   const int points = std::max(3, static_cast<int>(std::ceil((longest - shortest) / step)) + 1);
@@ -422,17 +437,7 @@ RoadDelay FindRoadDelay(const Vehicle& vehicle, const SensorLayout& layout,
     out.grid_delays_s.push_back(delay);
     out.grid_deviances.push_back(profile.At(delay, kGridSettled));
   }
-  // The grid's local minima, best first.
-  std::vector<int> minima;
-  for (int i = 0; i < points; ++i) {
-    const double d = out.grid_deviances[i];
-    if ((i == 0 || d <= out.grid_deviances[i - 1]) &&
-        (i == points - 1 || d <= out.grid_deviances[i + 1]))
-      minima.push_back(i);
-  }
-  std::sort(minima.begin(), minima.end(), [&](int a, int b) {
-    return out.grid_deviances[a] < out.grid_deviances[b];
-  });
+  const std::vector<int> minima = LocalMinima(out.grid_deviances);
   double best = out.grid_deviances[minima[0]];
   out.delay_s = out.grid_delays_s[minima[0]];
   for (int r = 0; r < std::min<int>(kRefinedMinima, static_cast<int>(minima.size())); ++r) {
