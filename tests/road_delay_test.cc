@@ -148,10 +148,14 @@ TEST(RoadDelay, TheSpreadOfASpeedNotQuiteSteadyIsFitted) {
     squares += delay * delay;
   }
   const double mean = sum / n, spread = std::sqrt(squares / n - mean * mean);
+  // The spread alone, the masses known: what the spread leaves of the dampers.
   SpectralCalibrationOptions options;
   options.free_delay = true;
+  options.suspension_forces = MassFit::kKnown;
+  options.masses = MassFit::kKnown;
   const CalibrationSummary s =
       CalibrateFromSpectrum(v, CornerLayout(v), spectrum, o.road, v, options);
+  EXPECT_FALSE(s.suspension_forces);
   EXPECT_TRUE(s.adequacy.adequate()) << s.Report();
   ASSERT_TRUE(s.road_delay_spread.has_value());
   EXPECT_NEAR(s.road_delay_spread->value, spread, 0.1 * spread);
@@ -159,12 +163,12 @@ TEST(RoadDelay, TheSpreadOfASpeedNotQuiteSteadyIsFitted) {
   const Vehicle truth = ApplyFaults(v, o.faults);
   for (Corner c : kAllCorners) {
     SCOPED_TRACE(CornerName(c));
-    EXPECT_NEAR(s.Find(ParameterName(c, Part::kDamper))->value /
-                    truth.corner(c).damper_coefficient, 1, 0.05);
+    const ParameterEstimate* d = s.Find(ParameterName(c, Part::kDamper));
+    EXPECT_LT(std::abs(d->value - truth.corner(c).damper_coefficient), 3 * d->std_dev)
+        << d->value << " ± " << d->std_dev;
   }
   // Without the spread the fit misses the record.
   options.delay_spread = false;
-  options.suspension_forces = MassFit::kKnown;
   EXPECT_FALSE(CalibrateFromSpectrum(v, CornerLayout(v), spectrum, o.road, v, options)
                    .adequacy.adequate());
 }

@@ -419,20 +419,42 @@ CalibrationSummary FitFromStarts(const Vehicle& nominal, const SensorLayout& lay
   return summary;
 }
 
-// The linear model's fit; when the record fails its adequacy test and the options allow,
-// the fit again from its solution with the delay's spread (eq. 11.15: a speed not quite
-// steady) and the suspension forces (eq. 12.7: a car that is not the model leaves what
-// its nonlinear forces add beside their linear part), each free to be nothing.
+// The linear model's fit; when the record fails its adequacy test at speed and the
+// options allow, the fit again from its solution with the delay's spread (eq. 11.15: a
+// speed not quite steady), and then from the better one's with the suspension forces
+// beside the spread (eq. 12.7: a car that is not the model leaves what its nonlinear
+// forces add beside their linear part). Of the fits made, the one of the lowest
+// chi² + 2 x its extra parameters (Akaike's criterion): the forces also take part of a
+// linear car's damping (a 5 % damper bias on a 5-minute ramp), and fitted together with
+// the spread from a spread of none they can stop far from the record.
 CalibrationSummary FitSpectrum(const Vehicle& nominal, const SensorLayout& layout,
                                const CrossSpectrum& spectrum, const RoadOptions& road,
                                const std::vector<Vehicle>& starts,
                                const SpectralCalibrationOptions& options) {
-  CalibrationSummary linear =
+  CalibrationSummary best =
       FitFromStarts(nominal, layout, spectrum, road, starts, options, false, false);
-  const bool spread = MaySpread(options, road), forces = MayAddForces(options, road);
-  if (linear.adequacy.adequate() || (!spread && !forces)) return linear;
-  return FitFromStarts(nominal, layout, spectrum, road, {linear.fitted}, options, forces,
-                       spread);
+  if (best.adequacy.adequate()) return best;
+  double best_criterion = 2 * best.cost;
+  const auto keep_better = [&](CalibrationSummary fit, int extra_parameters) {
+    const double criterion = 2 * fit.cost + 2 * extra_parameters;
+    if (criterion >= best_criterion) return;
+    best_criterion = criterion;
+    best = std::move(fit);
+  };
+  const bool spread = MaySpread(options, road);
+  if (spread) {
+    keep_better(
+        FitFromStarts(nominal, layout, spectrum, road, {best.fitted}, options, false, true),
+        1);
+  }
+  if (MayAddForces(options, road)) {
+    const int shapes =
+        static_cast<int>(ModelOptions(options, road, true, spread).force_shape_hz.size()) - 1;
+    keep_better(FitFromStarts(nominal, layout, spectrum, road, {best.fitted}, options, true,
+                              spread),
+                kNumCorners + shapes + (spread ? 1 : 0));
+  }
+  return best;
 }
 
 }  // namespace
