@@ -12,8 +12,6 @@
 namespace suspcal {
 namespace {
 
-constexpr double kPi = 3.141592653589793;
-
 // Road heights under each wheel: zr' = -wc zr + u integrated exactly over each held step.
 std::vector<std::vector<double>> RoadHeights(const RoadOptions& road, double wheelbase,
                                              double step, int steps, std::uint64_t seed) {
