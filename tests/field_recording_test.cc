@@ -28,6 +28,17 @@ SimulationOptions WornFrontLeftDamper() {
   return o;
 }
 
+// A logger's clock (jittered ms stamps, `gaps` lost stretches of 53 ms) and its units
+// (milli-g with gravity).
+void AddLoggerEffects(int gaps, SimulationOptions* o) {
+  o->logger.clock_jitter_s = 0.0009;
+  o->logger.gaps = gaps;
+  o->logger.gap_s = 0.053;
+  o->logger.units = "mg";
+  o->logger.time_unit = TimeUnit::kMilliseconds;
+  o->logger.gravity = true;
+}
+
 // A jittered ms clock that loses three stretches, milli-g with gravity: the per-corner
 // estimates are the uniform record's within its sigma, and the verdict is the same.
 TEST(FieldRecording, ALoggersRecordGivesTheCleanRecordsAnswer) {
@@ -35,12 +46,7 @@ TEST(FieldRecording, ALoggersRecordGivesTheCleanRecordsAnswer) {
   const SensorLayout layout = CornerLayout(vehicle);
   SimulationOptions clean = WornFrontLeftDamper();
   SimulationOptions logged = clean;
-  logged.logger.clock_jitter_s = 0.0009;
-  logged.logger.gaps = 3;
-  logged.logger.gap_s = 0.053;
-  logged.logger.units = "mg";
-  logged.logger.time_unit = TimeUnit::kMilliseconds;
-  logged.logger.gravity = true;
+  AddLoggerEffects(3, &logged);
   SimulateToFile(vehicle, layout, clean, TempPath("clean.csv"), "");
   SimulateToFile(vehicle, layout, logged, TempPath("logged.csv"), "");
   RecordingCalibrationOptions options;
@@ -109,12 +115,6 @@ TEST(FieldRecording, ASpeedColumnGivesTheWheelbaseDelay) {
   }
 }
 
-}  // namespace
-}  // namespace suspcal
-
-namespace suspcal {
-namespace {
-
 // The road test of a user who knows nothing of the speed: one IMU, a jittered ms clock
 // that loses stretches, milli-g with gravity, a car driven at 14-16 m/s on an ISO 8608
 // C road with one spring 25 % weak, no speed column and no --speed. The delay is found
@@ -132,12 +132,7 @@ TEST(FieldRecording, ARoadTestWithoutItsSpeedFlagsTheWeakSpringAlone) {
   o.road = ParseRoad("iso8608:C", 15.0);
   o.road.speed_profile = SpeedRamp(14, 16, o.duration_s);
   o.road.speed_m_s = o.road.speed_profile.Mean(o.duration_s);
-  o.logger.clock_jitter_s = 0.0009;
-  o.logger.gaps = 2;
-  o.logger.gap_s = 0.053;
-  o.logger.units = "mg";
-  o.logger.time_unit = TimeUnit::kMilliseconds;
-  o.logger.gravity = true;
+  AddLoggerEffects(2, &o);
   SimulateToFile(vehicle, imu, o, TempPath("road_test.csv"), "");
   RecordingCalibrationOptions options;
   options.identification.recording.units = "mg";

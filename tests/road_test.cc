@@ -164,12 +164,6 @@ TEST(Road, RefusesImpossibleOptions) {
   EXPECT_THROW(ParseRoad("white", std::nan("")), Error);
 }
 
-}  // namespace
-}  // namespace suspcal
-
-namespace suspcal {
-namespace {
-
 // The integrated velocities (heights without the cut-off) of each wheel.
 Eigen::MatrixXd Heights(const RoadOptions& road, double wheelbase, double step, int steps) {
   RoadGenerator generator(road, wheelbase, step, 11, 0.0);

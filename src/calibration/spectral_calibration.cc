@@ -425,8 +425,8 @@ CalibrationSummary FitFromStarts(const Vehicle& nominal, const SensorLayout& lay
 // beside the spread (eq. 12.7: a car that is not the model leaves what its nonlinear
 // forces add beside their linear part). Of the fits made, the one of the lowest
 // chi² + 2 x its extra parameters (Akaike's criterion): the forces also take part of a
-// linear car's damping (a 5 % damper bias on a 5-minute ramp), and fitted together with
-// the spread from a spread of none they can stop far from the record.
+// linear car's damping, and fitted together with the spread from a spread of none they
+// can stop far from the record.
 CalibrationSummary FitSpectrum(const Vehicle& nominal, const SensorLayout& layout,
                                const CrossSpectrum& spectrum, const RoadOptions& road,
                                const std::vector<Vehicle>& starts,
