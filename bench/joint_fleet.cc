@@ -46,12 +46,6 @@ std::vector<FleetMember> ReadFleet(const std::string& dir) {
   return fleet;
 }
 
-double Rms(const std::vector<double>& v) {
-  double s = 0;
-  for (double x : v) s += x * x;
-  return std::sqrt(s / v.size());
-}
-
 double Seconds(const Vehicle& nominal, const std::vector<CalibrationRecord>& records,
                JointLinearSolver solver, int repeats) {
   std::vector<double> times;
@@ -102,9 +96,9 @@ int main(int argc, char** argv) {
     }
     std::printf("| %s | %zu | %.2f | %.2f | %.2f | %.2f | %.2f |\n",
                 joint.fleet[j].name.c_str(), separate.size(),
-                100 * internal::HighMedian(abs_separate), 100 * Rms(separate),
-                100 * internal::HighMedian(abs_together), 100 * Rms(together),
-                Rms(together) / Rms(separate));
+                100 * internal::HighMedian(abs_separate), 100 * internal::Rms(separate),
+                100 * internal::HighMedian(abs_together), 100 * internal::Rms(together),
+                internal::Rms(together) / internal::Rms(separate));
   }
 
   std::printf(

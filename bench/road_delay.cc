@@ -112,12 +112,6 @@ Outcome Run(const Vehicle& vehicle, const Case& c, int seeds, int flag_seeds,
   return out;
 }
 
-double Rms(const std::vector<double>& v) {
-  double s = 0;
-  for (double x : v) s += x * x;
-  return v.empty() ? NAN : std::sqrt(s / static_cast<double>(v.size()));
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -159,8 +153,8 @@ int main(int argc, char** argv) {
       fmt::print("| {} | {} | {}/{} | {} | {} | {:.0f} | {:.2f} | {} |\n",
                  DescribeRoad(c.road), c.faults.empty() ? "none" : "RL damper -25 %",
                  o.found, o.runs,
-                 o.error_percent.empty() ? "-" : fmt::format("{:.4f}", Rms(o.error_percent)),
-                 o.error_over_sigma.empty() ? "-" : fmt::format("{:.2f}", Rms(o.error_over_sigma)),
+                 o.error_percent.empty() ? "-" : fmt::format("{:.4f}", internal::Rms(o.error_percent)),
+                 o.error_over_sigma.empty() ? "-" : fmt::format("{:.2f}", internal::Rms(o.error_over_sigma)),
                  internal::Median(o.gain), internal::Median(o.seconds),
                  o.compared == 0 ? "-" : fmt::format("{}/{}", o.same_flags, o.compared));
       std::fflush(stdout);

@@ -51,6 +51,14 @@ inline double HighMedian(std::vector<double> values) {
   return values[values.size() / 2];
 }
 
+// The root mean square of `values`; NaN for none.
+inline double Rms(const std::vector<double>& values) {
+  if (values.empty()) return NAN;
+  double sum = 0;
+  for (double x : values) sum += x * x;
+  return std::sqrt(sum / static_cast<double>(values.size()));
+}
+
 }  // namespace suspcal::internal
 
 #endif  // SUSPCAL_INTERNAL_STATISTICS_H_
