@@ -204,6 +204,10 @@ void AddSimulateCommand(CLI::App& root) {
   cmd->add_option("--body-flex", o.flex.frequency_hz,
                   "HZ, a twist mode of the body at this frequency (damping ratio 0.05, "
                   "modal mass the sprung mass), which the rigid model lacks");
+  cmd->add_flag("--anti-alias", o.anti_alias,
+                "every channel through a logger's anti-alias filter (6th-order "
+                "Butterworth at 0.4 x the sampling rate) before sampling; always on with "
+                "a wheel accelerometer in the layout");
   cmd->add_option("--clock-jitter", o.logger.clock_jitter_s,
                   "S, a logger's clock: each time stamp off its nominal time by up to S "
                   "s, the sample taken at the stamp");

@@ -497,7 +497,7 @@ TEST(Cli, CalibrateRefusesBadInputByName) {
              json);
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("--fit spectral"), std::string::npos) << r.err;
-  r = RunCli("calibrate " + csv + " --vehicle reference --free-tyres -o " + json);
+  r = RunCli("calibrate " + csv + " --vehicle reference --free-inertias -o " + json);
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("--fit modal"), std::string::npos) << r.err;
   r = RunCli("calibrate " + csv + " --vehicle reference --segment 50 -o " + json);

@@ -12,6 +12,8 @@
 #include "simulation/internal/vehicle_spectrum.h"
 #include "suspcal/error.h"
 #include "suspcal/recording/recording.h"
+#include "suspcal/recording/spectrum.h"
+#include "suspcal/simulation/simulated_record.h"
 #include "suspcal/simulation/comfort.h"
 #include "suspcal/vehicle/model.h"
 #include "suspcal/vehicle/vehicle_io.h"
@@ -320,6 +322,49 @@ TEST(Simulation, AnImusRatesAndAccelerationHaveTheirModelsVariance) {
   }
 }
 
+
+// The logger's anti-alias filter (docs/model.md eq. 3.4), on the same run with and
+// without it: the body's spectrum passes within 0.01 dB up to 0.15 fs, and above 0.45 fs
+// less than a third of it is left. A wheel accelerometer
+// switches it on.
+TEST(Simulation, TheAntiAliasFilterIsFlatInTheBandAndStopsAbove) {
+  const Vehicle v = ReadVehicle("reference");
+  const SensorLayout layout = CornerLayout(v);
+  SimulationOptions options;
+  options.duration_s = 120;
+  const auto spectrum = [&](bool anti_alias) {
+    options.anti_alias = anti_alias;
+    CrossSpectrumEstimator estimator(layout.size(), options.sample_rate_hz, 1024, 0.5, 50);
+    estimator.Consume(SimulatedRecord(v, layout, options));
+    return estimator.Result();
+  };
+  const CrossSpectrum sampled = spectrum(false), filtered = spectrum(true);
+  // The power in 5 Hz bands (the filter's group delay moves each segment's samples a
+  // little, which a single bin shows).
+  const auto band_ratio = [&](double low, double high, int c) {
+    double with = 0, without = 0;
+    for (size_t k = 0; k < sampled.frequencies.size(); ++k) {
+      if (sampled.frequencies[k] < low || sampled.frequencies[k] >= high) continue;
+      with += filtered.matrices[k](c, c).real();
+      without += sampled.matrices[k](c, c).real();
+    }
+    return with / without;
+  };
+  for (int c = 0; c < layout.size(); ++c) {
+    for (double low = 0.5; low < 15; low += 5)
+      EXPECT_NEAR(band_ratio(low, low + 5, c), 1.0, 2.5e-3) << low << " Hz, channel " << c;
+    // Towards 20 Hz the record sampled at instants has the power folded from 80 Hz on
+    // (eq. 11.10 of docs/spectral_fit.md), which the filtered one lacks.
+    EXPECT_NEAR(band_ratio(15.5, 20.5, c), 1.0, 0.01);
+    EXPECT_LT(band_ratio(45, 50, c), 0.33);
+  }
+  // A wheel's reading has the tyre's share of the road's velocity: the filter is on.
+  options.anti_alias = false;
+  const SensorLayout wheels = CornerAndWheelLayout(v);
+  const Eigen::MatrixXd y = SimulatedRecord(v, wheels, options);
+  options.anti_alias = true;
+  EXPECT_TRUE(y.isApprox(SimulatedRecord(v, wheels, options)));
+}
 
 // The logger picks its stamps from a 1 kHz run: integer ms, never further from their
 // nominal time than the jitter (and the 0.5 ms of rounding), the gaps where they were

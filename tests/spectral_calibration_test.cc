@@ -115,7 +115,33 @@ TEST(CrossSpectrum, CrossKernelsMatchTheWindowsInTime) {
     EXPECT_NEAR(same[i].real(), kernel[i], 1e-15);
 }
 
-// The residual's Jacobian against central differences of its residuals.
+// The residual's Jacobian at theta against central differences of its residuals.
+void ExpectJacobianMatchesCentralDifferences(internal::SpectralResidual* residual,
+                                             const std::vector<double>& theta) {
+  ASSERT_TRUE(residual->Reweight(theta.data()));
+  const int nr = residual->num_residuals(), np = residual->num_parameters();
+  std::vector<double> r(nr), jacobian(nr * np), plus(nr), minus(nr);
+  const double* at[] = {theta.data()};
+  double* jac[] = {jacobian.data()};
+  ASSERT_TRUE(residual->Evaluate(at, r.data(), jac));
+  const double h = 1e-5;
+  for (int j = 0; j < np; ++j) {
+    std::vector<double> t = theta;
+    const double* shifted[] = {t.data()};
+    t[j] = theta[j] + h;
+    ASSERT_TRUE(residual->Evaluate(shifted, plus.data(), nullptr));
+    t[j] = theta[j] - h;
+    ASSERT_TRUE(residual->Evaluate(shifted, minus.data(), nullptr));
+    double scale = 1e-12, error = 0;
+    for (int i = 0; i < nr; ++i) {
+      const double numeric = (plus[i] - minus[i]) / (2 * h);
+      scale = std::max(scale, std::abs(numeric));
+      error = std::max(error, std::abs(numeric - jacobian[i * np + j]));
+    }
+    EXPECT_LT(error / scale, 1e-5) << "parameter " << j;
+  }
+}
+
 TEST(SpectralResidual, JacobianMatchesFiniteDifferences) {
   const Vehicle v = ReadVehicle("reference_sedan");
   const SensorLayout layout = CornerLayout(v);
@@ -137,28 +163,35 @@ TEST(SpectralResidual, JacobianMatchesFiniteDifferences) {
   theta[1] = 0.1;
   theta[6] = -0.2;
   theta[10] += 0.5;
-  ASSERT_TRUE(residual.Reweight(theta.data()));
-  const int nr = residual.num_residuals(), np = residual.num_parameters();
-  std::vector<double> r(nr), jacobian(nr * np), plus(nr), minus(nr);
-  const double* at[] = {theta.data()};
-  double* jac[] = {jacobian.data()};
-  ASSERT_TRUE(residual.Evaluate(at, r.data(), jac));
-  const double h = 1e-5;
-  for (int j = 0; j < np; ++j) {
-    std::vector<double> t = theta;
-    const double* shifted[] = {t.data()};
-    t[j] = theta[j] + h;
-    ASSERT_TRUE(residual.Evaluate(shifted, plus.data(), nullptr));
-    t[j] = theta[j] - h;
-    ASSERT_TRUE(residual.Evaluate(shifted, minus.data(), nullptr));
-    double scale = 1e-12, error = 0;
-    for (int i = 0; i < nr; ++i) {
-      const double numeric = (plus[i] - minus[i]) / (2 * h);
-      scale = std::max(scale, std::abs(numeric));
-      error = std::max(error, std::abs(numeric - jacobian[i * np + j]));
-    }
-    EXPECT_LT(error / scale, 1e-5) << "parameter " << j;
-  }
+  ExpectJacobianMatchesCentralDifferences(&residual, theta);
+}
+
+// The tyres' derivatives, with wheel accelerometers, the masses free beside them.
+TEST(SpectralResidual, JacobianWithWheelSensorsAndFreeTyres) {
+  const Vehicle v = ReadVehicle("reference_sedan");
+  const SensorLayout layout = CornerAndWheelLayout(v);
+  SpectralCalibrationOptions options;
+  options.band_low_hz = 8;
+  options.band_high_hz = 12;
+  SimulationOptions simulation;
+  simulation.duration_s = 120;
+  simulation.noise_snr_db = 30;
+  internal::SpectralModelOptions model;
+  model.tyres = true;
+  model.masses = true;
+  model.aliasing = false;
+  internal::SpectralResidual residual(
+      v, layout, RoadOptions(),
+      SpectrumOf(SimulatedRecord(v, layout, simulation), 100, options), model);
+  ASSERT_EQ(residual.vehicle_parameters()[8].kind, ParameterKind::kTyreStiffness);
+  ASSERT_EQ(residual.vehicle_parameters()[9].corner, Corner::kRL);
+  std::vector<double> theta = residual.NominalStart();
+  theta[2] = 0.1;
+  theta[5] = -0.2;
+  theta[8] = 0.15;   // front tyres
+  theta[9] = -0.1;   // rear tyres
+  theta[14] = 0.05;  // an unsprung mass
+  ExpectJacobianMatchesCentralDifferences(&residual, theta);
 }
 
 // From the nominal values the fit finds a worn damper, and its sigmas are those of the
@@ -187,6 +220,48 @@ TEST(SpectralCalibration, FindsAWornDamperAtTheBound) {
   EXPECT_NEAR(
       s.Find("FR.damper_coefficient")->value / v.corner(Corner::kFR).damper_coefficient,
       0.5, 0.04);
+}
+
+// Accelerometers on the wheel hubs as well as on the body: the record is anti-aliased
+// (the simulator filters it), the fit does not fold, the tyres are free and determined,
+// and every corner comes out far inside the body sensors' bound.
+TEST(SpectralCalibration, WheelSensorsDetermineEachCornerAndTheTyres) {
+  const Vehicle v = ReadVehicle("reference_sedan");
+  const SensorLayout layout = CornerAndWheelLayout(v);
+  const std::vector<Fault> faults = {ParseFault("RL:damper:0.25")};
+  const Vehicle truth = ApplyFaults(v, faults);
+  SimulationOptions simulation;
+  simulation.duration_s = 300;
+  simulation.noise_snr_db = 30;
+  simulation.seed = 4;
+  simulation.faults = faults;
+  SpectralCalibrationOptions options;
+  options.free_tyres = true;
+  const CalibrationSummary s = CalibrateFromSpectrum(
+      v, layout, SpectrumOf(SimulatedRecord(v, layout, simulation), 100, options),
+      RoadOptions(), v, options);
+  EXPECT_LT(s.covariance_scale, 1.2);
+  EXPECT_TRUE(s.adequacy.adequate());
+  const InformationBound body = ComputeInformationBound(truth, CornerLayout(v),
+                                                        RoadOptions(), InformationBoundOptions());
+  for (Corner c : kAllCorners) {
+    SCOPED_TRACE(CornerName(c));
+    const ParameterEstimate* k = s.Find(ParameterName(c, Part::kSpring));
+    const ParameterEstimate* d = s.Find(ParameterName(c, Part::kDamper));
+    EXPECT_NEAR(std::log(k->value / truth.corner(c).spring_stiffness), 0, 4 * k->log_std);
+    EXPECT_NEAR(std::log(d->value / truth.corner(c).damper_coefficient), 0, 4 * d->log_std);
+    EXPECT_LT(k->log_std, body.spring_std[Index(c)] / 3);
+    EXPECT_LT(d->log_std, body.damper_std[Index(c)] / 3);
+  }
+  for (const char* axle : {"front.tyre_stiffness", "rear.tyre_stiffness"}) {
+    SCOPED_TRACE(axle);
+    const ParameterEstimate* t = s.Find(axle);
+    ASSERT_NE(t, nullptr);
+    EXPECT_TRUE(t->determined);
+    EXPECT_LT(t->log_std, 0.02);
+    EXPECT_NEAR(std::log(t->value / v.corner(Corner::kFL).tyre_stiffness), 0,
+                4 * t->log_std);
+  }
 }
 
 // At speed the rear wheels repeat the front tracks: the fit models the delay.

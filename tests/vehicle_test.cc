@@ -10,6 +10,7 @@
 
 #include "suspcal/error.h"
 #include "suspcal/vehicle/vehicle_io.h"
+#include "vehicle/internal/serialize.h"
 
 namespace suspcal {
 namespace {
@@ -186,14 +187,26 @@ TEST(Layout, ReadsAccelerometersAndGyrosWithTheirUnits) {
       R"({"sensors": [{"name": "az", "x": 0.6, "y": -0.3, "unit": "mg", "sign": -1},
                       {"name": "gy", "kind": "angular_rate", "axis": "pitch",
                        "unit": "deg/s", "scale": 1.02},
-                      {"name": "gx", "kind": "angular_rate", "axis": "roll"}]})"));
-  ASSERT_EQ(layout.size(), 3);
+                      {"name": "gx", "kind": "angular_rate", "axis": "roll"},
+                      {"name": "hub", "kind": "wheel_acceleration", "corner": "RR",
+                       "unit": "g"}]})"));
+  ASSERT_EQ(layout.size(), 4);
   EXPECT_EQ(layout.sensors[0].kind, SensorKind::kBodyAcceleration);
   EXPECT_EQ(layout.sensors[0].sign, -1);
   EXPECT_EQ(layout.sensors[0].unit, "mg");
   EXPECT_EQ(layout.sensors[1].kind, SensorKind::kPitchRate);
   EXPECT_DOUBLE_EQ(layout.sensors[1].scale, 1.02);
   EXPECT_EQ(layout.sensors[2].kind, SensorKind::kRollRate);
+  EXPECT_EQ(layout.sensors[3].kind, SensorKind::kWheelAcceleration);
+  EXPECT_EQ(layout.sensors[3].corner, Corner::kRR);
+  EXPECT_TRUE(layout.HasWheelSensor());
+  // Written and read back, the layout is the same.
+  const nlohmann::ordered_json written = {{"sensors", internal::LayoutJson(layout)}};
+  const SensorLayout again = ReadLayout(WriteLayout("again.json", written.dump()));
+  ASSERT_EQ(again.size(), 4);
+  EXPECT_EQ(again.sensors[3].kind, SensorKind::kWheelAcceleration);
+  EXPECT_EQ(again.sensors[3].corner, Corner::kRR);
+  EXPECT_EQ(again.sensors[3].unit, "g");
 }
 
 TEST(Layout, RefusesEachBadEntryByName) {
@@ -203,6 +216,9 @@ TEST(Layout, RefusesEachBadEntryByName) {
       {R"({"name": "a", "kind": "angular_rate"})", "sensors[0].axis is missing"},
       {R"({"name": "a", "kind": "angular_rate", "axis": "yaw"})",
        "sensors[0].axis must be pitch or roll"},
+      {R"({"name": "a", "kind": "wheel_acceleration"})", "sensors[0].corner is missing"},
+      {R"({"name": "a", "kind": "wheel_acceleration", "corner": "front"})",
+       "sensors[0].corner must be FL, FR, RL or RR"},
       {R"({"name": "a", "x": 0, "y": 0, "sign": 2})", "sensors[0].sign must be 1 or -1"},
       {R"({"name": "a", "x": 0, "y": 0, "scale": -1})", "sensors[0].scale"},
       {R"({"name": "a", "x": 0, "y": 0, "place": "roof"})", "place"}};

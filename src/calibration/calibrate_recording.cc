@@ -53,6 +53,7 @@ SpectralCalibrationOptions SpectralOptionsOf(const RecordingCalibrationOptions& 
   spectral.band_high_hz = options.identification.band_high_hz;
   spectral.lower_factor = options.calibration.lower_factor;
   spectral.upper_factor = options.calibration.upper_factor;
+  spectral.free_tyres = options.calibration.free_tyre_stiffness;
   return spectral;
 }
 
@@ -84,11 +85,10 @@ bool RecordingCalibrationOptions::IsValid(std::string* error) const {
   if (fit == CalibrationFit::kModal && spectral.masses == MassFit::kFree) {
     return fail("--free-masses needs --fit spectral");
   }
-  if (fit == CalibrationFit::kSpectral &&
-      (calibration.free_tyre_stiffness || calibration.free_inertias)) {
+  if (fit == CalibrationFit::kSpectral && calibration.free_inertias) {
     return fail(
-        "--free-tyres and --free-inertias need --fit modal: the spectral fit frees the "
-        "springs and dampers only");
+        "--free-inertias needs --fit modal: the spectral fit frees the inertias with "
+        "--free-masses");
   }
   return true;
 }
@@ -152,9 +152,12 @@ RecordingCalibration CalibrateRecording(const std::string& path, const Vehicle& 
     return out;
   }
   if (!spectrum) spectrum = FileSpectrum(scanned, options.spectral);
+  // The modal fit starts the spectral one, which frees the tyres when asked.
+  CalibrationOptions modal = options.calibration;
+  modal.free_tyre_stiffness = false;
   out.summary = CalibrateModalThenSpectral(vehicle, ordered, out.identified.modes,
-                                           *spectrum, RoadOf(options, vehicle),
-                                           options.calibration, options.spectral, &out.note);
+                                           *spectrum, RoadOf(options, vehicle), modal,
+                                           options.spectral, &out.note);
   return out;
 }
 

@@ -38,12 +38,14 @@ bool MaySpread(const SpectralCalibrationOptions& options, const RoadOptions& roa
 }
 
 internal::SpectralModelOptions ModelOptions(const SpectralCalibrationOptions& options,
+                                            const SensorLayout& layout,
                                             const RoadOptions& road, bool forces,
                                             bool spread) {
   internal::SpectralModelOptions model;
   model.rear_inputs = options.rear_inputs;
   model.masses = FitsMasses(options, road);
-  model.aliasing = options.aliasing;
+  model.tyres = options.free_tyres;
+  model.aliasing = options.aliasing && !layout.HasWheelSensor();
   model.suspension_forces = forces;
   model.free_delay = options.free_delay;
   model.delay_spread = spread;
@@ -87,12 +89,13 @@ void CheckInputs(const Vehicle& nominal, const SensorLayout& layout,
 }
 
 // ln(lower), ln(upper) of a vehicle value: the options' factors for the springs and
-// dampers, 0.5-2 for the masses (eq. 11.8).
+// dampers, 0.5-2 for the masses (eq. 11.8) and the tyres.
 std::pair<double, double> LogBounds(const FreeParameter& p,
                                     const SpectralCalibrationOptions& options) {
   const bool mass =
       p.kind == ParameterKind::kSprungMass || p.kind == ParameterKind::kPitchInertia ||
-      p.kind == ParameterKind::kRollInertia || p.kind == ParameterKind::kUnsprungMass;
+      p.kind == ParameterKind::kRollInertia || p.kind == ParameterKind::kUnsprungMass ||
+      p.kind == ParameterKind::kTyreStiffness;
   return mass ? std::pair(std::log(kMassLower), std::log(kMassUpper))
               : std::pair(std::log(options.lower_factor), std::log(options.upper_factor));
 }
@@ -391,7 +394,7 @@ CalibrationSummary FitFromStarts(const Vehicle& nominal, const SensorLayout& lay
                                  const SpectralCalibrationOptions& options, bool forces,
                                  bool spread) {
   SpectralResidual residual(nominal, layout, road, spectrum,
-                            ModelOptions(options, road, forces, spread));
+                            ModelOptions(options, layout, road, forces, spread));
   const std::vector<FreeParameter>& free = residual.vehicle_parameters();
   std::vector<Minimum> minima;
   for (const Vehicle& start : starts) {
@@ -449,7 +452,9 @@ CalibrationSummary FitSpectrum(const Vehicle& nominal, const SensorLayout& layou
   }
   if (MayAddForces(options, road)) {
     const int shapes =
-        static_cast<int>(ModelOptions(options, road, true, spread).force_shape_hz.size()) - 1;
+        static_cast<int>(
+            ModelOptions(options, layout, road, true, spread).force_shape_hz.size()) -
+        1;
     keep_better(FitFromStarts(nominal, layout, spectrum, road, {best.fitted}, options, true,
                               spread),
                 kNumCorners + shapes + (spread ? 1 : 0));

@@ -346,7 +346,10 @@ void CheckLevels(const std::string& path, const LevelLimits& limits,
     const double rms = info.rms(static_cast<Eigen::Index>(c));
     const bool rate = spec.quantity == Quantity::kAngularRate;
     const double low = rate ? limits.angular_rate_min : limits.acceleration_min;
-    const double high = rate ? limits.angular_rate_max : limits.acceleration_max;
+    const bool wheel = spec.quantity == Quantity::kWheelAcceleration;
+    const double high = rate    ? limits.angular_rate_max
+                        : wheel ? limits.wheel_acceleration_max
+                                : limits.acceleration_max;
     if (rms >= low && rms <= high) continue;
     double factor = 1;
     internal::UnitFactor(spec.quantity, spec.unit, &factor);
@@ -373,7 +376,7 @@ void CheckLevels(const std::string& path, const LevelLimits& limits,
     ThrowBadInput(fmt::format(
         "{}: channel {} read in {} has an RMS of {:.3g} {}, {} ({:g} {}): {}", path,
         spec.name, spec.unit, rms, si,
-        rms > high ? "more than any car body's"
+        rms > high ? (wheel ? "more than any car wheel's" : "more than any car body's")
                    : rate ? "below any gyro's noise" : "below any accelerometer's noise",
         rms > high ? high : low, si, advice));
   }
@@ -409,6 +412,7 @@ std::vector<ChannelSpec> ChannelSpecs(const SensorLayout& layout) {
   for (const Sensor& s : layout.sensors) {
     ChannelSpec spec(s.name);
     if (IsAngularRate(s.kind)) spec.quantity = Quantity::kAngularRate;
+    if (s.kind == SensorKind::kWheelAcceleration) spec.quantity = Quantity::kWheelAcceleration;
     spec.unit = s.unit;
     spec.scale = s.scale;
     spec.sign = s.sign;
@@ -469,11 +473,13 @@ bool RecordingOptions::IsValid(std::string* error) const {
     return fail(fmt::format("clip fraction must be in (0, 1), got {}", clip_fraction));
   }
   if (!(levels.acceleration_min > 0 && levels.acceleration_max > levels.acceleration_min &&
+        levels.wheel_acceleration_max > levels.acceleration_min &&
         levels.angular_rate_min > 0 && levels.angular_rate_max > levels.angular_rate_min)) {
-    return fail(fmt::format("level limits must be 0 < min < max, got {} and {} m/s², {} "
-                            "and {} rad/s",
+    return fail(fmt::format("level limits must be 0 < min < max, got {} and {} m/s² "
+                            "({} m/s² on a wheel), {} and {} rad/s",
                             levels.acceleration_min, levels.acceleration_max,
-                            levels.angular_rate_min, levels.angular_rate_max));
+                            levels.wheel_acceleration_max, levels.angular_rate_min,
+                            levels.angular_rate_max));
   }
   double factor;
   if (!units.empty() && !internal::UnitFactor(Quantity::kAcceleration, units, &factor)) {

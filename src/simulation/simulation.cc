@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <array>
+#include <cassert>
 #include <cmath>
 #include <random>
 
@@ -50,6 +51,49 @@ struct LiftedModel {
   std::array<double, kNumCorners> spring{}, damper{};
   double step = 0;  // s, one sub-step
 };
+
+// The logger's anti-alias filter (docs/model.md eq. 3.4): a Butterworth low-pass of
+// order 6 at 0.4 fs on every channel, three second-order sections in cascade driven by
+// the reading y = sensors x + feedthrough u + sensors_d d; the channels then read the
+// last section's output, with no feed-through left.
+void AddAntiAliasFilter(double sample_rate_hz, const Eigen::MatrixXd& feedthrough,
+                        StateSpaceModel* model, LiftedModel* lifted) {
+  constexpr int kSections = 3;
+  constexpr double kCutoff = 0.4;  // of the sampling rate
+  const int channels = static_cast<int>(lifted->sensors.rows());
+  const int before = static_cast<int>(model->a.rows());
+  const int states = before + 2 * kSections * channels;
+  const double w = 2 * kPi * kCutoff * sample_rate_hz;
+  const auto grow = [](Eigen::MatrixXd* matrix, int rows, int cols) {
+    Eigen::MatrixXd grown = Eigen::MatrixXd::Zero(rows, cols);
+    grown.topLeftCorner(matrix->rows(), matrix->cols()) = *matrix;
+    matrix->swap(grown);
+  };
+  grow(&model->a, states, states);
+  grow(&model->b, states, kNumCorners);
+  grow(&lifted->e, states, kNumCorners);
+  grow(&lifted->ride, kNumRideRows, states);
+  Eigen::MatrixXd sensors = Eigen::MatrixXd::Zero(channels, states);
+  for (int s = 0; s < channels; ++s) {
+    for (int j = 0; j < kSections; ++j) {
+      const int z = before + 2 * (kSections * s + j);  // [output, its rate]
+      const double zeta = std::sin(kPi * (2 * j + 1) / (4 * kSections));
+      model->a(z, z + 1) = 1;
+      model->a(z + 1, z) = -w * w;
+      model->a(z + 1, z + 1) = -2 * zeta * w;
+      if (j > 0) {
+        model->a(z + 1, z - 2) = w * w;
+        continue;
+      }
+      model->a.row(z + 1).head(before) += w * w * lifted->sensors.row(s);
+      model->b.row(z + 1) += w * w * feedthrough.row(s);
+      lifted->e.row(z + 1) += w * w * lifted->sensors_d.row(s);
+    }
+    sensors(s, before + 2 * (kSections * s + kSections - 1)) = 1;
+  }
+  lifted->sensors = sensors;
+  lifted->sensors_d.setZero();
+}
 
 LiftedModel BuildLiftedModel(const Vehicle& vehicle, const SensorLayout& layout,
                              const SimulationOptions& options) {
@@ -104,20 +148,6 @@ LiftedModel BuildLiftedModel(const Vehicle& vehicle, const SensorLayout& layout,
   const int ns = nc + nw + nf;
 
   LiftedModel lifted;
-  lifted.substeps = std::max(
-      1, static_cast<int>(std::ceil(options.min_input_rate_hz / options.sample_rate_hz)));
-  const int m = lifted.substeps;
-  const DiscreteModel step = Discretize(extended, 1.0 / (options.sample_rate_hz * m));
-  lifted.input.resize(ns, kNumCorners * m);
-  Eigen::MatrixXd power = Eigen::MatrixXd::Identity(ns, ns);
-  for (int j = m - 1; j >= 0; --j) {  // the input of sub-step j sees Ad^(m-1-j)
-    lifted.input.middleCols(kNumCorners * j, kNumCorners) = power * step.bd;
-    power = step.ad * power;
-  }
-  lifted.transition = power;
-  lifted.a = extended.a;
-  lifted.b = extended.b;
-  lifted.step = 1.0 / (options.sample_rate_hz * m);
   // A departure d_i of corner i's force resisting extension accelerates q by M⁻¹ g_i d_i.
   const FullCarMatrices matrices = AssembleMatrices(vehicle);
   Eigen::Matrix<double, n, kNumCorners> force_to_acceleration;
@@ -139,13 +169,17 @@ LiftedModel BuildLiftedModel(const Vehicle& vehicle, const SensorLayout& layout,
   lifted.e.middleRows(nc, nw) = wk.b * cg_force;
   if (nf > 0) lifted.e.row(nc + nw + 1) = twist_force;
   // A force departure moves accelerations at once, rates only through the state; the
-  // twist is seen by the accelerometers (a gyro's share of it is left out).
+  // twist is seen by the body's accelerometers (a gyro's share of it is left out).
   lifted.sensors_d.setZero(layout.size(), kNumCorners);
+  lifted.sensors.setZero(layout.size(), ns);
+  lifted.sensors.leftCols(nc) = car.c;
   for (int s = 0; s < layout.size(); ++s) {
     const Sensor& sensor = layout.sensors[s];
     if (IsAngularRate(sensor.kind)) continue;
-    lifted.sensors_d.row(s) = BodyPointRow(sensor.position) * force_to_acceleration;
-    if (nf > 0) lifted.sensors_d.row(s) += twist(sensor.position) * twist_force;
+    lifted.sensors_d.row(s) = OutputOf(sensor).row * force_to_acceleration;
+    if (nf == 0 || sensor.kind != SensorKind::kBodyAcceleration) continue;
+    lifted.sensors_d.row(s) += twist(sensor.position) * twist_force;
+    lifted.sensors.row(s) += twist(sensor.position) * flex_row;
   }
   lifted.ride_d.setZero(kNumRideRows, kNumCorners);
   lifted.ride_d.row(kCgRow) = cg_force;
@@ -153,12 +187,6 @@ LiftedModel BuildLiftedModel(const Vehicle& vehicle, const SensorLayout& layout,
   for (Corner c : kAllCorners) {
     lifted.ride_d.row(CornerAccelerationRow(c)) =
         BodyPointRow(vehicle.CornerPosition(c)) * force_to_acceleration;
-  }
-  lifted.sensors.setZero(layout.size(), ns);
-  lifted.sensors.leftCols(nc) = car.c;
-  for (int s = 0; s < layout.size() && nf > 0; ++s) {
-    if (!IsAngularRate(layout.sensors[s].kind))
-      lifted.sensors.row(s) += twist(layout.sensors[s].position) * flex_row;
   }
   lifted.ride.setZero(kNumRideRows, ns);
   lifted.ride.block(kCgRow, 0, 1, nc) = cg;
@@ -172,6 +200,27 @@ LiftedModel BuildLiftedModel(const Vehicle& vehicle, const SensorLayout& layout,
     lifted.ride.block(SuspensionTravelRow(c), 0, 1, n) = body;    // zs_i
     lifted.ride(SuspensionTravelRow(c), WheelDof(c)) -= 1.0;      // - zu
   }
+  if (options.anti_alias || layout.HasWheelSensor()) {
+    AddAntiAliasFilter(options.sample_rate_hz, car.d, &extended, &lifted);
+  } else {
+    assert(car.d.isZero());
+  }
+
+  lifted.substeps = std::max(
+      1, static_cast<int>(std::ceil(options.min_input_rate_hz / options.sample_rate_hz)));
+  const int m = lifted.substeps;
+  const DiscreteModel step = Discretize(extended, 1.0 / (options.sample_rate_hz * m));
+  const int states = static_cast<int>(extended.a.rows());
+  lifted.input.resize(states, kNumCorners * m);
+  Eigen::MatrixXd power = Eigen::MatrixXd::Identity(states, states);
+  for (int j = m - 1; j >= 0; --j) {  // the input of sub-step j sees Ad^(m-1-j)
+    lifted.input.middleCols(kNumCorners * j, kNumCorners) = power * step.bd;
+    power = step.ad * power;
+  }
+  lifted.transition = power;
+  lifted.a = extended.a;
+  lifted.b = extended.b;
+  lifted.step = 1.0 / (options.sample_rate_hz * m);
   return lifted;
 }
 
@@ -519,6 +568,7 @@ std::string TruthJson(const Vehicle& nominal, const SensorLayout& layout,
                             : nlohmann::ordered_json(nullptr);
   sim["seed"] = options.seed;
   sim["samples"] = summary.samples;
+  sim["anti_alias"] = options.anti_alias || layout.HasWheelSensor();
   if (options.logger.active()) {
     const LoggerEffects& l = options.logger;
     sim["logger"] = {{"clock_jitter_s", l.clock_jitter_s}, {"gaps", l.gaps},

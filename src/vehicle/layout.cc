@@ -19,6 +19,13 @@ std::vector<std::string> SensorLayout::names() const {
   return result;
 }
 
+bool SensorLayout::HasWheelSensor() const {
+  for (const auto& sensor : sensors) {
+    if (sensor.kind == SensorKind::kWheelAcceleration) return true;
+  }
+  return false;
+}
+
 bool SensorLayout::IsValid(std::string* error) const {
   auto fail = [error](const std::string& reason) {
     if (error != nullptr) *error = reason;
@@ -51,6 +58,13 @@ SensorLayout CornerLayout(const Vehicle& vehicle) {
   for (Corner c : kAllCorners) {
     layout.sensors.push_back({CornerName(c), vehicle.CornerPosition(c)});
   }
+  return layout;
+}
+
+SensorLayout CornerAndWheelLayout(const Vehicle& vehicle) {
+  SensorLayout layout = CornerLayout(vehicle);
+  for (Corner c : kAllCorners)
+    layout.sensors.emplace_back(std::string(CornerName(c)) + "_wheel", c);
   return layout;
 }
 

@@ -10,16 +10,26 @@
 namespace suspcal {
 namespace {
 
-// Ratio of the mode's body amplitude at the accelerometer nearest the left wheel of an
-// axle to that nearest the right wheel (1 without accelerometers).
+// Ratio of the mode's amplitude at the left wheel of an axle to that at the right: of
+// the wheels' own accelerometers when both have one, else of the body's accelerometers
+// nearest them (1 without accelerometers).
 double LeftRightRatio(const Vehicle& vehicle, const SensorLayout& layout,
                       const Eigen::VectorXcd& shape, Corner left, Corner right) {
+  auto on_wheel = [&](Corner c) {
+    for (int s = 0; s < layout.size(); ++s) {
+      const Sensor& sensor = layout.sensors[s];
+      if (sensor.kind == SensorKind::kWheelAcceleration && sensor.corner == c) return s;
+    }
+    return -1;
+  };
+  if (on_wheel(left) >= 0 && on_wheel(right) >= 0)
+    return std::abs(shape(on_wheel(left))) / std::abs(shape(on_wheel(right)));
   auto nearest = [&](Corner c) {
     const BodyPoint w = vehicle.CornerPosition(c);
     int best = -1;
     double best_d = INFINITY;
     for (int s = 0; s < layout.size(); ++s) {
-      if (IsAngularRate(layout.sensors[s].kind)) continue;
+      if (layout.sensors[s].kind != SensorKind::kBodyAcceleration) continue;
       const double d = std::hypot(layout.sensors[s].position.x - w.x,
                                   layout.sensors[s].position.y - w.y);
       if (d < best_d) {

@@ -1,6 +1,5 @@
 #include "suspcal/vehicle/model.h"
 
-#include <cassert>
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "suspcal/error.h"
@@ -38,6 +37,11 @@ SensorOutput OutputOf(const Sensor& sensor) {
       out.row.setZero();
       out.row(kRollDof) = 1.0;
       out.derivative = 1;
+      break;
+    case SensorKind::kWheelAcceleration:
+      out.row.setZero();
+      out.row(WheelDof(sensor.corner)) = 1.0;
+      out.derivative = 2;
       break;
     default:
       out.row = BodyPointRow(sensor.position);
@@ -99,15 +103,16 @@ StateSpaceModel BuildStateSpace(const Vehicle& vehicle, const SensorLayout& layo
   model.b.setZero(StateSpaceModel::kNumStates, kNumCorners);
   model.b.block(n, 0, n, kNumCorners) = inverse_mass.asDiagonal() * m.road_damping;
   model.b.block(2 * n, 0, kNumCorners, kNumCorners).setIdentity();
-  // Accelerations: the body rows of q'' = rows n..n+2 of A x + B u; rates: of q'.
+  // Accelerations: rows of q'' = rows n..2n-1 of A x + B u; rates: of q'.
   model.c.setZero(layout.size(), StateSpaceModel::kNumStates);
+  model.d.setZero(layout.size(), kNumCorners);
   for (int s = 0; s < layout.size(); ++s) {
     const SensorOutput out = OutputOf(layout.sensors[s]);
     if (out.derivative == 1) {
       model.c.block(s, n, 1, n) = out.row;
     } else {
       model.c.row(s) = out.row * model.a.block(n, 0, n, StateSpaceModel::kNumStates);
-      assert((out.row * model.b.block(n, 0, n, kNumCorners)).isZero());
+      model.d.row(s) = out.row * model.b.block(n, 0, n, kNumCorners);
     }
   }
   return model;
@@ -125,6 +130,7 @@ DiscreteModel Discretize(const StateSpaceModel& model, double sample_time) {
   discrete.ad = exponential.topLeftCorner(ns, ns);
   discrete.bd = exponential.topRightCorner(ns, ni);
   discrete.c = model.c;
+  discrete.d = model.d;
   discrete.sample_time = sample_time;
   return discrete;
 }

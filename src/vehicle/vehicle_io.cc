@@ -125,6 +125,9 @@ nlohmann::ordered_json LayoutJson(const SensorLayout& layout) {
     if (IsAngularRate(s.kind)) {
       entry["kind"] = "angular_rate";
       entry["axis"] = s.kind == SensorKind::kPitchRate ? "pitch" : "roll";
+    } else if (s.kind == SensorKind::kWheelAcceleration) {
+      entry["kind"] = "wheel_acceleration";
+      entry["corner"] = CornerName(s.corner);
     } else {
       entry["x"] = s.position.x;
       entry["y"] = s.position.y;
@@ -140,7 +143,7 @@ nlohmann::ordered_json LayoutJson(const SensorLayout& layout) {
 Sensor SensorFromJson(const nlohmann::json& entry, const std::string& where,
                       const std::string& source) {
   RequireObject(entry, where, source);
-  RejectUnknownKeys(entry, {"name", "kind", "x", "y", "axis", "unit", "scale", "sign"},
+  RejectUnknownKeys(entry, {"name", "kind", "x", "y", "axis", "corner", "unit", "scale", "sign"},
                     where, source);
   Sensor sensor;
   sensor.name = RequireString(entry, "name", where, source);
@@ -156,10 +159,18 @@ Sensor SensorFromJson(const nlohmann::json& entry, const std::string& where,
                                 axis));
     }
     sensor.kind = axis == "pitch" ? SensorKind::kPitchRate : SensorKind::kRollRate;
+  } else if (kind == "wheel_acceleration") {
+    const std::string corner = RequireString(entry, "corner", where, source);
+    if (!ParseCorner(corner, &sensor.corner)) {
+      ThrowBadInput(fmt::format("{}: {}.corner must be FL, FR, RL or RR, got {}", source,
+                                where, corner));
+    }
+    sensor.kind = SensorKind::kWheelAcceleration;
   } else {
     ThrowBadInput(fmt::format("{}: {}.kind must be acceleration (a vertical "
-                              "accelerometer at x, y) or angular_rate (with axis pitch "
-                              "or roll), got {}",
+                              "accelerometer at x, y on the body), angular_rate (with "
+                              "axis pitch or roll) or wheel_acceleration (with corner FL, "
+                              "FR, RL or RR), got {}",
                               source, where, kind));
   }
   if (entry.contains("unit")) sensor.unit = RequireString(entry, "unit", where, source);

@@ -59,9 +59,14 @@ struct SpectralCalibrationOptions {
   // Which masses are fitted too (eq. 11.8): by default at speed, where a mass a few
   // percent off biases the springs and dampers (docs/spectral_fit.md §2).
   MassFit masses = MassFit::kFreeAtSpeed;
-  // The record was sampled with no anti-alias filter (as the simulator samples): the
-  // model adds the spectrum folded from f - fs and f + fs (eq. 11.10). Off for a record
-  // low-pass filtered before sampling.
+  // Fit each axle's tyre stiffness too (both tyres of an axle scale together), within
+  // 0.5-2x nominal, reported as "front.tyre_stiffness" and "rear.tyre_stiffness": a
+  // wheel accelerometer makes it identifiable (docs/spectral_fit.md §2).
+  bool free_tyres = false;
+  // The record was sampled with no anti-alias filter (as the simulator samples body
+  // sensors): the model adds the spectrum folded from f - fs and f + fs (eq. 11.10).
+  // Off for a record low-pass filtered before sampling, and for any layout with a wheel
+  // accelerometer (whose reading no logger samples unfiltered, nor the simulator).
   bool aliasing = true;
   // At speed, fit the rear wheels' delay too, from the road's wheelbase / speed within
   // 2 % of it: for a delay found from the record (road_delay.h), whose sigma the fit

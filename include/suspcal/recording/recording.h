@@ -73,8 +73,8 @@ class MatRecordingWriter : public SampleSink {
 };
 
 // What a channel measures: it sets the units the channel may be in and the levels a
-// car's body can reach.
-enum class Quantity { kAcceleration, kAngularRate };
+// car's body or wheel can reach.
+enum class Quantity { kAcceleration, kAngularRate, kWheelAcceleration };
 
 // One channel to read: its column (CSV) or variable (MATLAB) name, and how its numbers
 // become SI: value = sign x scale x (number in `unit`).
@@ -102,12 +102,13 @@ const char* TimeUnitName(TimeUnit unit);  // "s", "ms", "us"; "" for kFromHeader
 // "s", "ms", "us" (or "µs"); false for anything else.
 bool ParseTimeUnit(const std::string& text, TimeUnit* unit);
 
-// The levels a car body's channel can have, SI units, RMS after the offset and trend
-// are removed: above the maximum no car body moves so, below the minimum the channel
-// is under any accelerometer's noise. Either is most often a unit mistake.
+// The levels a car's channel can have, SI units, RMS after the offset and trend are
+// removed: above the maximum no car body (or wheel) moves so, below the minimum the
+// channel is under any accelerometer's noise. Either is most often a unit mistake.
 struct LevelLimits {
   double acceleration_min = 1e-3;  // m/s²
   double acceleration_max = 50;    // m/s²
+  double wheel_acceleration_max = 500;  // m/s²: a wheel hub's on a rough road
   double angular_rate_min = 1e-4;  // rad/s: a MEMS gyro's noise over the ride band
   double angular_rate_max = 1;     // rad/s: 57 °/s RMS, no car body's pitch or roll
 };

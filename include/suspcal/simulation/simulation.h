@@ -80,6 +80,10 @@ struct SimulationOptions {
   // fourth-order Runge-Kutta over the input sub-steps.
   SuspensionNonlinearity nonlinearity;
   BodyFlex flex;
+  // Every channel through the logger's anti-alias filter before sampling (docs/model.md
+  // eq. 3.4). Always on with a wheel accelerometer, whose reading has power far above
+  // the Nyquist frequency (the tyre's damping passes the road's velocity on).
+  bool anti_alias = false;
   // What the file's logger does to the record (SimulateToFile only).
   LoggerEffects logger;
 

@@ -16,22 +16,29 @@ enum class SensorKind {
   kBodyAcceleration,  // vertical acceleration of a point of the body, m/s²
   kPitchRate,         // the body's pitch rate, rad/s (a body IMU's gyro about y)
   kRollRate,          // the body's roll rate, rad/s (about x)
+  kWheelAcceleration, // vertical acceleration of a corner's unsprung mass (a wheel-hub
+                      // accelerometer), m/s²
 };
 
 bool IsAngularRate(SensorKind kind);
 
-// One sensor on the body (the sprung mass), and how its channel's numbers become SI:
-// value = sign x scale x (number in `unit`).
+// One sensor on the body (the sprung mass) or on a wheel, and how its channel's numbers
+// become SI: value = sign x scale x (number in `unit`).
 struct Sensor {
   Sensor() = default;
   Sensor(std::string sensor_name, BodyPoint sensor_position)
       : name(std::move(sensor_name)), position(sensor_position) {}
   Sensor(std::string sensor_name, SensorKind sensor_kind)
       : name(std::move(sensor_name)), kind(sensor_kind) {}
+  Sensor(std::string sensor_name, Corner wheel)
+      : name(std::move(sensor_name)),
+        kind(SensorKind::kWheelAcceleration),
+        corner(wheel) {}
 
   std::string name;    // channel name in recordings
   BodyPoint position;  // m, vehicle frame (x forward of the CG, y left); accelerometers
   SensorKind kind = SensorKind::kBodyAcceleration;
+  Corner corner = Corner::kFL;  // the wheel of a kWheelAcceleration
   // The channel's unit (m/s2, g, mg for an accelerometer; rad/s, deg/s for a rate);
   // "" = the recording's (its header, or --units; else m/s2 or rad/s).
   std::string unit;
@@ -45,6 +52,9 @@ struct SensorLayout {
 
   int size() const { return static_cast<int>(sensors.size()); }
   std::vector<std::string> names() const;
+  // Whether a sensor is on a wheel: then a reading has a direct share of the road's
+  // velocity (the tyre's damping), and the model a feed-through.
+  bool HasWheelSensor() const;
   // True when there is at least one sensor, names are unique and non-empty, positions
   // finite, scales finite and > 0 and signs +1 or -1. Otherwise writes the reason.
   bool IsValid(std::string* error) const;
@@ -52,6 +62,9 @@ struct SensorLayout {
 
 // One sensor above each wheel centre, named FL, FR, RL, RR: the default layout.
 SensorLayout CornerLayout(const Vehicle& vehicle);
+// CornerLayout's sensors and an accelerometer on each wheel's hub, named FL_wheel ..
+// RR_wheel.
+SensorLayout CornerAndWheelLayout(const Vehicle& vehicle);
 
 }  // namespace suspcal
 

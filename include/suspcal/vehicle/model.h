@@ -55,17 +55,19 @@ struct FullCarMatrices {
 FullCarMatrices AssembleMatrices(const Vehicle& vehicle);
 
 // Continuous state space (eq. 3.1) driven by the road under each wheel:
-//   x' = A x + B u,  y = C x,
+//   x' = A x + B u,  y = C x + D u,
 //   x = [q (7); q' (7); zr (4)] (18), zr' = -wc zr + u, u in m/s,
-//   y = each sensor's reading (OutputOf): body accelerations (m/s²), rates (rad/s).
+//   y = each sensor's reading (OutputOf): accelerations (m/s²), rates (rad/s).
 // wc (`road_cutoff`, rad/s, >= 0) is the road's low-frequency cut-off (eq. 6.5): with
 // wc = 0, u is the road velocity itself. The body rows of Ct are zero, so the body's
-// readings have no direct feed-through.
+// readings have no direct feed-through; a wheel's acceleration has ct / mu of its
+// road velocity (D).
 struct StateSpaceModel {
   static constexpr int kNumStates = 2 * kNumDofs + kNumCorners;
   Eigen::MatrixXd a;  // 18 x 18, 1/s and 1/s²
   Eigen::MatrixXd b;  // 18 x 4
   Eigen::MatrixXd c;  // sensors x 18
+  Eigen::MatrixXd d;  // sensors x 4: zero but for wheel accelerometers
 };
 
 StateSpaceModel BuildStateSpace(const Vehicle& vehicle, const SensorLayout& layout,
@@ -78,6 +80,7 @@ struct DiscreteModel {
   Eigen::MatrixXd ad;      // 18 x 18
   Eigen::MatrixXd bd;      // 18 x 4
   Eigen::MatrixXd c;       // sensors x 18
+  Eigen::MatrixXd d;       // sensors x 4
   double sample_time = 0;  // h, s
 };
 

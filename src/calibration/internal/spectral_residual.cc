@@ -22,11 +22,16 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr int kAliasStride = 8;
 
 // The vehicle values in the spectrum's order (internal::MakeVehicleSpectrum): springs,
-// dampers, then with `masses` those of the bounce, pitch, roll and wheel DOFs.
-std::vector<FreeParameter> VehicleParameters(bool masses) {
+// dampers, with `tyres` the axles' tyres, then with `masses` those of the bounce,
+// pitch, roll and wheel DOFs.
+std::vector<FreeParameter> VehicleParameters(bool masses, bool tyres) {
   std::vector<FreeParameter> free;
   for (Corner c : kAllCorners) free.push_back({ParameterKind::kSpringStiffness, c});
   for (Corner c : kAllCorners) free.push_back({ParameterKind::kDamperCoefficient, c});
+  if (tyres) {
+    free.push_back({ParameterKind::kTyreStiffness, Corner::kFL});
+    free.push_back({ParameterKind::kTyreStiffness, Corner::kRL});
+  }
   if (!masses) return free;
   free.push_back({ParameterKind::kSprungMass, Corner::kFL});
   free.push_back({ParameterKind::kPitchInertia, Corner::kFL});
@@ -47,10 +52,11 @@ SpectralResidual::SpectralResidual(const Vehicle& nominal, const SensorLayout& l
       input_model_{options.rear_inputs, false, options.suspension_forces,
                    options.force_shape_hz, options.free_delay, options.delay_spread},
       masses_(options.masses),
+      tyres_(options.tyres),
       aliasing_(options.aliasing),
       free_delay_(internal::HasDelayParameter(road, input_model_)),
       delay_spread_(internal::HasSpreadParameter(road, input_model_)),
-      free_(VehicleParameters(options.masses)),
+      free_(VehicleParameters(options.masses, options.tyres)),
       inputs_(internal::RoadInputs(road, input_model_)),
       shapes_(input_model_.ShapeParameters()),
       cross_kernels_(HannCrossKernels(measured_.segment)) {
@@ -79,7 +85,7 @@ bool SpectralResidual::GridSpectra(const double* theta, bool derivatives) const 
     return false;
   const Eigen::VectorXd shape = Eigen::Map<const Eigen::VectorXd>(theta + first_shape(), shapes_);
   const internal::VehicleSpectrum spectrum = internal::MakeVehicleSpectrum(
-      v, layout_, road_, input, noise, input_model_, masses_, shape, delay, spread);
+      v, layout_, road_, input, noise, input_model_, masses_, shape, delay, spread, tyres_);
   assert(spectrum.parameters == parameters_);
   // Half-bin points from J half-bins below the first bin to J above the last.
   const int half_width = static_cast<int>(measured_.kernel.size()) / 2;

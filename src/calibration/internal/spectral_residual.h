@@ -27,6 +27,9 @@ struct SpectralModelOptions {
   // The 7 masses (sprung mass, pitch and roll inertia, unsprung masses FL..RR) are
   // unknowns too (eq. 11.8).
   bool masses = false;
+  // The two axles' tyre stiffnesses are unknowns too (both tyres of an axle scale
+  // together): a wheel accelerometer makes them identifiable.
+  bool tyres = false;
   // The record was sampled at instants, with no anti-alias filter: the spectrum folded
   // from f - fs and f + fs is added to the model's (eq. 11.10).
   bool aliasing = true;
@@ -48,7 +51,8 @@ struct SpectralModelOptions {
 // (eq. 11.2), S̄ the model spectrum smoothed by the window's kernel (the expected Welch
 // estimate, eq. 11.3), w = samples / segment, the independent spectra each bin is worth
 // (eq. 11.2), diagonal ones as they are, each pair above the diagonal as sqrt(2) Re and
-// sqrt(2) Im. theta = [ln k / k0 (FL..RR), ln c / c0 (FL..RR), with options.masses
+// sqrt(2) Im. theta = [ln k / k0 (FL..RR), ln c / c0 (FL..RR), with options.tyres
+// ln kt / kt0 (front, rear), with options.masses
 // ln m / m0, ln Iy / Iy0, ln Ix / Ix0, ln mu / mu0 (FL..RR), then ln of each road
 // input's density (and of each suspension force's), the forces' shape values, ln of
 // each channel's noise density, with a free delay at speed ln of the delay (s), with
@@ -133,6 +137,7 @@ class SpectralResidual final : public ceres::CostFunction {
   CrossSpectrum measured_;
   internal::InputModel input_model_;
   bool masses_ = false;
+  bool tyres_ = false;
   bool aliasing_ = true;
   bool free_delay_ = false;
   bool delay_spread_ = false;

@@ -26,6 +26,7 @@ struct FrequencyModel {
   Eigen::MatrixXd body_rows;  // P: sensors x 7, each sensor's OutputOf row
   std::vector<bool> rates;     // per sensor: a rate (d = 1), else an acceleration
   std::array<double, kNumCorners> spring{}, damper{};  // k_i, N/m; c_i, N s/m
+  std::array<double, kNumCorners> tyre{};              // kt_i, N/m
   double cutoff = 0;                                   // wc, rad/s
   double delay = 0;                                    // s, 0 standing
   int inputs = 0;           // the road's
@@ -49,6 +50,7 @@ FrequencyModel MakeFrequencyModel(const Vehicle& vehicle, const SensorLayout& la
     m.deflection.col(Index(c)) = SuspensionDeflectionVector(vehicle, c);
     m.spring[Index(c)] = vehicle.corner(c).spring_stiffness;
     m.damper[Index(c)] = vehicle.corner(c).damper_coefficient;
+    m.tyre[Index(c)] = vehicle.corner(c).tyre_stiffness;
   }
   m.body_rows.resize(layout.size(), kNumDofs);
   m.rates.resize(layout.size());
@@ -103,14 +105,17 @@ Eigen::Matrix<Complex, kNumCorners, Eigen::Dynamic> InputToWheel(int inputs, dou
 // a = P Z⁻¹ G (sensors x corners) and b = Gᵀ Z⁻¹ F (corners x inputs), so that
 // dH / d ln k_i = w² k_i a_i b_i and dH / d ln c_i = w² (i w c_i) a_i b_i; for each
 // DOF j, a_mass = P Z⁻¹ e_j and b_mass = e_jᵀ Z⁻¹ F, with
-// dH / d ln M_jj = w² (-w² M_jj) a_mass_j b_mass_j.
+// dH / d ln M_jj = w² (-w² M_jj) a_mass_j b_mass_j; for each wheel i, a_tyre = P Z⁻¹
+// e_wi and b_tyre = e_iᵀ E / (i w + wc) - e_wiᵀ Z⁻¹ F (the tyre's force per unit road,
+// less the wheel's), with dH / d ln kt_i = -w² kt_i a_tyre_i b_tyre_i.
 struct Response {
-  Eigen::MatrixXcd h, a, b, a_mass, b_mass;
+  Eigen::MatrixXcd h, a, b, a_mass, b_mass, a_tyre, b_tyre;
   Eigen::MatrixXcd h_delay;   // dH / d ln delay, with a free delay
   Eigen::MatrixXcd h_spread;  // dH / d spread (ms²), with the spread
 };
 
-Response Respond(const FrequencyModel& m, double f, bool derivatives, bool masses) {
+Response Respond(const FrequencyModel& m, double f, bool derivatives, bool masses,
+                 bool tyres = false) {
   const double w = 2 * kPi * f;
   const FullCarMatrices& x = m.matrices;
   const Matrix7c z = x.stiffness.cast<Complex>() - w * w * x.mass.cast<Complex>() +
@@ -123,7 +128,9 @@ Response Respond(const FrequencyModel& m, double f, bool derivatives, bool masse
   const Eigen::Matrix<Complex, kNumDofs, kNumCorners> tyre =
       (x.road_stiffness.cast<Complex>() + Complex(0, w) * x.road_damping.cast<Complex>()) /
       Complex(m.cutoff, w);
-  force.leftCols(m.inputs) = tyre * InputToWheel(m.inputs, m.delay, f, coherence);
+  const Eigen::Matrix<Complex, kNumCorners, Eigen::Dynamic> under_wheels =
+      InputToWheel(m.inputs, m.delay, f, coherence);
+  force.leftCols(m.inputs) = tyre * under_wheels;
   // A force across suspension i pushes body and wheel apart along g_i.
   if (m.suspension_forces) force.rightCols(kNumCorners) = m.deflection.cast<Complex>();
   const Eigen::Matrix<Complex, kNumDofs, Eigen::Dynamic> displacement = lu.solve(force);
@@ -156,6 +163,14 @@ Response Respond(const FrequencyModel& m, double f, bool derivatives, bool masse
   if (derivatives && masses) {
     r.a_mass = rows * lu.inverse();
     r.b_mass = displacement;
+  }
+  if (derivatives && tyres) {
+    Eigen::Matrix<Complex, kNumDofs, kNumCorners> wheels =
+        Eigen::Matrix<Complex, kNumDofs, kNumCorners>::Zero();
+    for (Corner c : kAllCorners) wheels(WheelDof(c), Index(c)) = 1.0;
+    r.a_tyre = rows * lu.solve(wheels);
+    r.b_tyre = -displacement.middleRows(WheelDof(Corner::kFL), kNumCorners);
+    r.b_tyre.leftCols(m.inputs) += under_wheels / Complex(m.cutoff, w);
   }
   return r;
 }
@@ -231,7 +246,7 @@ VehicleSpectrum MakeVehicleSpectrum(const Vehicle& vehicle, const SensorLayout& 
                                     const Eigen::VectorXd& noise_density,
                                     const InputModel& inputs, bool masses,
                                     const Eigen::VectorXd& force_shape, double delay_s,
-                                    double spread) {
+                                    double spread, bool tyres) {
   const int count = RoadInputs(road, inputs);
   assert(input_density.size() == count);
   assert(noise_density.size() == layout.size());
@@ -244,7 +259,8 @@ VehicleSpectrum MakeVehicleSpectrum(const Vehicle& vehicle, const SensorLayout& 
   spectrum.nuisance = count + shape_parameters + correlations + layout.size() +
                       (free_delay ? 1 : 0) + (spread_model ? 1 : 0);
   spectrum.parameters =
-      kCornerParameters + (masses ? kMassParameters : 0) + spectrum.nuisance;
+      kCornerParameters + (tyres ? kTyreParameters : 0) + (masses ? kMassParameters : 0) +
+      spectrum.nuisance;
   Eigen::VectorXd shape_values = Eigen::VectorXd::Zero(shape_parameters + 1);
   shape_values.tail(shape_parameters) = force_shape;
   FrequencyModel frequency_model = MakeFrequencyModel(vehicle, layout, road, inputs);
@@ -252,10 +268,10 @@ VehicleSpectrum MakeVehicleSpectrum(const Vehicle& vehicle, const SensorLayout& 
   if (spread_model) frequency_model.spread = spread * kSpreadUnit;
   spectrum.model = [m = std::move(frequency_model),
                     q_flat = input_density, noise = noise_density, count, correlations,
-                    masses, nodes = inputs.force_shape_hz, shape_values,
+                    masses, tyres, nodes = inputs.force_shape_hz, shape_values,
                     shape_parameters](double f, Eigen::MatrixXcd* s,
                                       std::vector<Eigen::MatrixXcd>* derivatives) {
-    const Response r = Respond(m, f, derivatives != nullptr, masses);
+    const Response r = Respond(m, f, derivatives != nullptr, masses, tyres);
     // The forces' densities times the shape at f.
     Eigen::VectorXd q = q_flat;
     Eigen::VectorXd weights;
@@ -281,6 +297,16 @@ VehicleSpectrum MakeVehicleSpectrum(const Vehicle& vehicle, const SensorLayout& 
             w * w * (part == 0 ? Complex(m.spring[i]) : Complex(0, w * m.damper[i]));
         Eigen::MatrixXcd& d = (*derivatives)[p++];
         d.noalias() = (scale * r.a.col(i)) * bqh.row(i);
+        AddAdjointInPlace(&d);
+      }
+    }
+    if (tyres) {  // both tyres of an axle together
+      const Eigen::MatrixXcd bqh_tyre = r.b_tyre * hq.adjoint();  // wheels x sensors
+      for (Corner left : {Corner::kFL, Corner::kRL}) {
+        Eigen::MatrixXcd& d = (*derivatives)[p++];
+        d.setZero(s->rows(), s->cols());
+        for (int i : {Index(left), Index(left) + 1})
+          d.noalias() += (-w * w * m.tyre[i] * r.a_tyre.col(i)) * bqh_tyre.row(i);
         AddAdjointInPlace(&d);
       }
     }

@@ -53,6 +53,9 @@ struct InputModel {
 // the ln of each DOF's mass, M_jj: sprung mass, pitch and roll inertia, the unsprung
 // masses FL..RR.
 inline constexpr int kMassParameters = 7;
+// With `tyres`: the ln of each axle's tyre stiffness, front then rear (both tyres of an
+// axle scale together).
+inline constexpr int kTyreParameters = 2;
 
 // Independent inputs of a random road: one per wheel standing; at speed the left and
 // right tracks (the rear wheels follow the front ones after wheelbase / speed), and the
@@ -71,8 +74,9 @@ double InputDensity(const RoadOptions& road);
 struct VehicleSpectrum {
   // `derivatives` may be null when only S is wanted.
   SpectralModel model;
-  // The parameters, in order: log k FL..RR, log c FL..RR, with `masses` the log of the
-  // 7 masses (kMassParameters), then the nuisance ones: the log level of each input,
+  // The parameters, in order: log k FL..RR, log c FL..RR, with `tyres` the log of the
+  // axles' tyre stiffnesses (kTyreParameters), with `masses` the log of the 7 masses
+  // (kMassParameters), then the nuisance ones: the log level of each input,
   // the forces' shape values, the inputs' covariances when asked, the log noise
   // density of each channel, with a free delay at speed its log, and with a spread
   // its variance (ms²).
@@ -95,14 +99,16 @@ Eigen::MatrixXcd RoadHeightResponse(const Vehicle& vehicle, const SensorLayout& 
 // `noise_density`: two-sided density of each channel's white noise, (m/s²)²/Hz.
 // `force_shape`: the shape's values at inputs.force_shape_hz[1..] (ShapeParameters()).
 // `delay_s`: the rear wheels' delay with inputs.free_delay at speed (else the road's,
-// wheelbase / speed); `spread`: its variance with inputs.delay_spread, ms².
+// wheelbase / speed); `spread`: its variance with inputs.delay_spread, ms². `tyres`:
+// the derivatives by the axles' tyre stiffnesses too.
 VehicleSpectrum MakeVehicleSpectrum(const Vehicle& vehicle, const SensorLayout& layout,
                                     const RoadOptions& road,
                                     const Eigen::VectorXd& input_density,
                                     const Eigen::VectorXd& noise_density,
                                     const InputModel& inputs, bool masses = false,
                                     const Eigen::VectorXd& force_shape = {},
-                                    double delay_s = 0, double spread = 0);
+                                    double delay_s = 0, double spread = 0,
+                                    bool tyres = false);
 
 // Whether the spectrum on `road` has the delay's parameter, and the spread's.
 inline bool HasDelayParameter(const RoadOptions& road, const InputModel& inputs) {
