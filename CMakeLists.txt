@@ -106,6 +106,7 @@ suspcal_add_stage(calibration DEPENDS identification simulation SOURCES
   src/calibration/information_bound.cc
   src/calibration/road_delay.cc
   src/calibration/spectral_calibration.cc
+  src/calibration/speed_stretches.cc
   src/calibration/internal/estimates.cc
   src/calibration/internal/modal_residual.cc
   src/calibration/internal/spectral_residual.cc)

@@ -78,7 +78,11 @@ void Run(CalibrateArgs& args) {
   }
   if (!result.note.empty()) std::cout << result.note << "\n";
   std::cout << result.identified.recording.Report();
-  if (result.identified.recording.speed.present() && !options.speed_m_s) {
+  if (!result.summary.speeds.empty()) {
+    std::cout << fmt::format("Fitted at each of its {} speeds with its own delay, the "
+                             "values combined.\n",
+                             result.summary.speeds.size());
+  } else if (result.identified.recording.speed.present() && !options.speed_m_s) {
     std::cout << fmt::format("Fitted at {:.3g} m/s, the speed column's.\n",
                              result.speed_m_s);
   }

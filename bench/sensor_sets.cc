@@ -2,9 +2,12 @@
 // (SSI-data modes, the modal fit, the spectral fit) on simulated standing records of the
 // shipped vehicles, 10 min at 100 Hz, white road, 30 dB, healthy and with a 25 % loss of
 // the FL damper, seen by (a) one body IMU at a point off the centre of gravity (its
-// vertical accelerometer and its pitch and roll gyros) and (b) four body accelerometers
-// above the wheels. Per corner and part: the RMS error and the median sigma, in % of the
-// true value, and the ratio of (a)'s median sigma to (b)'s. Prints Markdown tables.
+// vertical accelerometer and its pitch and roll gyros), (b) four body accelerometers
+// above the wheels and (c) those and one on each wheel's hub, with the axles' tyre
+// stiffnesses free. Per corner and part: the RMS error and the median sigma, in % of
+// the true value, and the ratio of (a)'s median sigma to (b)'s; for (c) the tyres' too;
+// and how many of the four wheel hops the calibration's modal table labels. Prints
+// Markdown tables.
 // Usage: sensor_sets [seeds=20]
 #include <fmt/format.h>
 
@@ -36,9 +39,30 @@ SensorLayout ImuLayout() {
 
 struct Run {
   bool ok = false;
-  // Per parameter (springs FL..RR, then dampers): error and sigma, % of the truth.
+  // Per parameter (springs FL..RR, then dampers, then with free tyres the front and rear
+  // axles'): error and sigma, % of the truth.
   std::vector<double> error, sigma;
+  int hops = 0;  // hop modes labelled in the modal table
 };
+
+// The parameters a run reports, in Run's order.
+std::vector<std::string> ParameterNames(bool tyres) {
+  std::vector<std::string> names;
+  for (Part part : {Part::kSpring, Part::kDamper})
+    for (Corner corner : kAllCorners) names.push_back(ParameterName(corner, part));
+  if (tyres) names.insert(names.end(), {"front.tyre_stiffness", "rear.tyre_stiffness"});
+  return names;
+}
+
+double TrueValue(const Vehicle& truth, const std::string& name) {
+  for (Corner corner : kAllCorners) {
+    if (name == ParameterName(corner, Part::kSpring))
+      return truth.corner(corner).spring_stiffness;
+    if (name == ParameterName(corner, Part::kDamper))
+      return truth.corner(corner).damper_coefficient;
+  }
+  return truth.corner(name[0] == 'f' ? Corner::kFL : Corner::kRL).tyre_stiffness;
+}
 
 Run CalibrateOnce(const Vehicle& vehicle, const SensorLayout& layout,
                   const std::vector<Fault>& faults, std::uint64_t seed) {
@@ -50,22 +74,21 @@ Run CalibrateOnce(const Vehicle& vehicle, const SensorLayout& layout,
   const Eigen::MatrixXd y = SimulatedRecord(vehicle, layout, simulation);
   const RecordingInfo info = SimulatedRecordInfo(layout, simulation, y);
   Run run;
+  SpectralCalibrationOptions spectral;
+  spectral.free_tyres = layout.HasWheelSensor();
   try {
     const CalibrationSummary c =
-        problems::CalibrateRecord(vehicle, layout, y, info, simulation.road);
+        problems::CalibrateRecord(vehicle, layout, y, info, simulation.road, spectral);
     const Vehicle truth = ApplyFaults(vehicle, faults);
-    for (Part part : {Part::kSpring, Part::kDamper}) {
-      for (Corner corner : kAllCorners) {
-        const double t = part == Part::kSpring ? truth.corner(corner).spring_stiffness
-                                               : truth.corner(corner).damper_coefficient;
-        for (const ParameterEstimate& p : c.parameters) {
-          if (p.name != ParameterName(corner, part)) continue;
-          run.error.push_back(100 * (p.value - t) / t);
-          run.sigma.push_back(100 * p.std_dev / t);
-        }
-      }
+    for (const std::string& name : ParameterNames(spectral.free_tyres)) {
+      const ParameterEstimate* p = c.Find(name);
+      if (p == nullptr) return run;
+      const double t = TrueValue(truth, name);
+      run.error.push_back(100 * (p->value - t) / t);
+      run.sigma.push_back(100 * p->std_dev / t);
     }
-    run.ok = run.error.size() == 2 * kNumCorners;
+    for (const ModeFit& mode : c.modes) run.hops += mode.label.rfind("hop_", 0) == 0;
+    run.ok = true;
   } catch (const Error&) {
   }
   return run;
@@ -74,6 +97,7 @@ Run CalibrateOnce(const Vehicle& vehicle, const SensorLayout& layout,
 struct Summary {
   int ok = 0;
   std::vector<double> rms_error, median_sigma;
+  int hops = 0;  // summed over the runs
 };
 
 Summary Study(const Vehicle& vehicle, const SensorLayout& layout,
@@ -83,7 +107,9 @@ Summary Study(const Vehicle& vehicle, const SensorLayout& layout,
     runs[k] = CalibrateOnce(vehicle, layout, faults, 1000 + k);
   });
   Summary s;
-  for (int p = 0; p < 2 * kNumCorners; ++p) {
+  for (const Run& r : runs) s.hops += r.hops;
+  const int parameters = static_cast<int>(ParameterNames(layout.HasWheelSensor()).size());
+  for (int p = 0; p < parameters; ++p) {
     std::vector<double> sigmas;
     double squares = 0;
     for (const Run& r : runs) {
@@ -108,19 +134,26 @@ int main(int argc, char** argv) {
          {std::vector<Fault>{}, std::vector<Fault>{{Corner::kFL, Part::kDamper, 0.25}}}) {
       const Summary imu = Study(vehicle, ImuLayout(), faults, seeds);
       const Summary body = Study(vehicle, CornerLayout(vehicle), faults, seeds);
-      fmt::print("\n### {}, {} ({} and {} of {} records calibrated)\n\n", name,
+      const Summary wheels = Study(vehicle, CornerAndWheelLayout(vehicle), faults, seeds);
+      fmt::print("\n### {}, {} ({}, {} and {} of {} records calibrated)\n\n", name,
                  faults.empty() ? "healthy" : FaultToString(faults[0]), imu.ok, body.ok,
-                 seeds);
+                 wheels.ok, seeds);
       fmt::print("| part | (a) IMU: RMS error | median σ | (b) 4 body: RMS error | median σ "
-                 "| σ (a) / (b) |\n|---|---|---|---|---|---|\n");
-      for (int p = 0; p < 2 * kNumCorners; ++p) {
-        const Part part = p < kNumCorners ? Part::kSpring : Part::kDamper;
-        const Corner corner = kAllCorners[p % kNumCorners];
-        fmt::print("| {} | {:.2f} % | {:.2f} % | {:.2f} % | {:.2f} % | {:.2f} |\n",
-                   ParameterName(corner, part), imu.rms_error[p], imu.median_sigma[p],
-                   body.rms_error[p], body.median_sigma[p],
-                   imu.median_sigma[p] / body.median_sigma[p]);
+                 "| σ (a) / (b) | (c) 4 body + 4 wheel: RMS error | median σ |\n"
+                 "|---|---|---|---|---|---|---|---|\n");
+      const std::vector<std::string> names = ParameterNames(true);
+      for (size_t p = 0; p < names.size(); ++p) {
+        if (p < 2 * kNumCorners) {
+          fmt::print("| {} | {:.2f} % | {:.2f} % | {:.2f} % | {:.2f} % | {:.2f} ", names[p],
+                     imu.rms_error[p], imu.median_sigma[p], body.rms_error[p],
+                     body.median_sigma[p], imu.median_sigma[p] / body.median_sigma[p]);
+        } else {
+          fmt::print("| {} | - | - | - | - | - ", names[p]);
+        }
+        fmt::print("| {:.2f} % | {:.2f} % |\n", wheels.rms_error[p], wheels.median_sigma[p]);
       }
+      fmt::print("\nWheel hops labelled in the modal table: (a) {}, (b) {}, (c) {} of {}.\n",
+                 imu.hops, body.hops, wheels.hops, kNumCorners * seeds);
     }
   }
   return 0;

@@ -263,7 +263,12 @@ TEST(Cli, ReadsALoggersFileAndAMatlabFile) {
   EXPECT_NE(r.out.find("iso8608:C @ 10-20 m/s (mean 15)"), std::string::npos) << r.out;
   r = RunCli("identify " + ramp + " --vehicle reference");
   EXPECT_EQ(r.status, 2);
-  EXPECT_NE(r.err.find("cut the record into stretches"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("calibrate it, which fits each stretch"), std::string::npos) << r.err;
+  // Calibrate cuts it into stretches of steady speed; a minute's are each too short for
+  // two Welch segments.
+  r = RunCli("calibrate " + ramp + " --vehicle reference");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("no stretch of steady speed"), std::string::npos) << r.err;
   r = RunCli("simulate --duration 60 --speed-ramp 10:20 -o " + ramp + "x");
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("--road iso8608"), std::string::npos) << r.err;

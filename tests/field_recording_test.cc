@@ -5,6 +5,7 @@
 #include <string>
 
 #include "suspcal/calibration/calibrate_recording.h"
+#include "suspcal/calibration/speed_stretches.h"
 #include "suspcal/simulation/simulated_record.h"
 #include "suspcal/error.h"
 #include "suspcal/health/health.h"
@@ -113,6 +114,96 @@ TEST(FieldRecording, ASpeedColumnGivesTheWheelbaseDelay) {
           << ParameterName(corner, part);
     }
   }
+}
+
+// A car driven 5 minutes at 10 m/s, then 5 at 20 m/s, with a speed column: each
+// stretch is fitted with its own delay, each within 3 sigma of wheelbase / speed, and the
+// combined values find the worn damper and nothing else.
+TEST(FieldRecording, StretchesAtTwoSpeedsAreFittedWithTheirOwnDelays) {
+  const Vehicle vehicle = ReadVehicle("reference_sedan");
+  const SensorLayout layout = CornerLayout(vehicle);
+  SimulationOptions options = WornFrontLeftDamper();
+  options.road = ParseRoad("iso8608:C", 15.0);
+  options.road.speed_profile.times_s = {0, 300, 305, 600};
+  options.road.speed_profile.speeds_m_s = {10, 10, 20, 20};
+  options.road.speed_m_s = options.road.speed_profile.Mean(options.duration_s);
+  options.logger.speed_column = true;
+  SimulateToFile(vehicle, layout, options, TempPath("steps.csv"), "");
+  const RecordingCalibration c =
+      CalibrateRecording(TempPath("steps.csv"), vehicle, layout, {});
+  ASSERT_EQ(c.summary.speeds.size(), 2u);
+  for (const SpeedFit& fit : c.summary.speeds) {
+    const double speed = fit.speed_m_s < 15 ? 10.0 : 20.0;
+    SCOPED_TRACE(speed);
+    EXPECT_NEAR(fit.speed_m_s, speed, 0.05);
+    EXPECT_GT(fit.duration_s, 290);
+    ASSERT_TRUE(fit.road_delay.has_value());
+    EXPECT_NEAR(fit.road_delay->value, vehicle.wheelbase() / speed,
+                3 * fit.road_delay->std_dev);
+    EXPECT_TRUE(fit.adequate);
+  }
+  EXPECT_TRUE(c.summary.adequacy.adequate());
+  const HealthAssessment health = AssessHealth(c.summary, vehicle, {});
+  EXPECT_EQ(health.verdict, Verdict::kFaults);
+  for (Corner corner : kAllCorners) {
+    for (Part part : {Part::kSpring, Part::kDamper}) {
+      const CornerHealth& h = health.corner(corner);
+      EXPECT_EQ((part == Part::kDamper ? h.damper : h.spring).flagged,
+                corner == Corner::kFL && part == Part::kDamper)
+          << ParameterName(corner, part);
+    }
+  }
+  // The modal fit takes one speed: refused by name.
+  RecordingCalibrationOptions modal;
+  modal.fit = CalibrationFit::kModal;
+  try {
+    CalibrateRecording(TempPath("steps.csv"), vehicle, layout, modal);
+    ADD_FAILURE() << "accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::kBadInput);
+    EXPECT_NE(std::string(e.what()).find("the modal fit takes one speed"), std::string::npos)
+        << e.what();
+  }
+}
+
+// Two fits of one car combine as independent measurements: the mean weighted by their
+// inverse variances, sigma 1/sqrt(2) of theirs when equal; fits 10 sigma apart disagree.
+TEST(FieldRecording, FitsAtEachSpeedCombineAndTheirDisagreementIsFound) {
+  const Vehicle vehicle = ReadVehicle("reference_sedan");
+  const auto fit = [&](double ln_spring) {
+    CalibrationSummary s;
+    s.method = "spectral";
+    for (Part part : {Part::kSpring, Part::kDamper}) {
+      for (Corner c : kAllCorners) {
+        ParameterEstimate p;
+        p.name = ParameterName(c, part);
+        p.nominal = part == Part::kSpring ? vehicle.corner(c).spring_stiffness
+                                          : vehicle.corner(c).damper_coefficient;
+        p.value = p.nominal * std::exp(part == Part::kSpring ? ln_spring : 0.0);
+        p.log_std = 0.01;
+        p.std_dev = p.value * p.log_std;
+        s.parameters.push_back(p);
+      }
+    }
+    s.correlation = Eigen::MatrixXd::Identity(8, 8);
+    return s;
+  };
+  std::vector<SpeedGroup> groups(2);
+  groups[0].speed_m_s = 10;
+  groups[1].speed_m_s = 20;
+  groups[0].duration_s = groups[1].duration_s = 300;
+  CalibrationSummary combined =
+      CombineSpeedFits(vehicle, groups, {fit(0.01), fit(0.03)}, SpectralCalibrationOptions());
+  const ParameterEstimate* k = combined.Find("FL.spring_stiffness");
+  EXPECT_NEAR(std::log(k->value / k->nominal), 0.02, 1e-12);
+  EXPECT_NEAR(k->log_std, 0.01 / std::sqrt(2.0), 1e-12);
+  EXPECT_NEAR(combined.fitted.corner(Corner::kFL).spring_stiffness, k->value, 1e-9);
+  EXPECT_TRUE(combined.adequacy.adequate());
+  ASSERT_EQ(combined.speeds.size(), 2u);
+  combined = CombineSpeedFits(vehicle, groups, {fit(0.0), fit(0.15)},
+                              SpectralCalibrationOptions());
+  ASSERT_FALSE(combined.adequacy.adequate());
+  EXPECT_EQ(combined.adequacy.findings.back().reason, "speed_disagreement");
 }
 
 // The road test of a user who knows nothing of the speed: one IMU, a jittered ms clock

@@ -9,7 +9,9 @@
 #include <random>
 #include <unsupported/Eigen/Polynomials>
 
+#include "suspcal/vehicle/fault.h"
 #include "suspcal/vehicle/modal.h"
+#include "suspcal/vehicle/mode_pairing.h"
 #include "suspcal/vehicle/vehicle_io.h"
 
 namespace suspcal {
@@ -175,17 +177,60 @@ TEST(SensorKinds, RatesReadTheBodysAngularVelocities) {
 }
 
 // The modes' readings (ComputeModes) are the state space's output of each eigenvector,
-// up to one factor per mode: the two code paths agree on what a gyro sees.
+// up to one factor per mode: the two code paths agree on what a gyro and a wheel's
+// accelerometer see.
 TEST(SensorKinds, ModeShapesAreTheStateSpacesReadingsOfTheEigenvectors) {
   const Vehicle v = ReadVehicle("reference");
-  const SensorLayout layout = ImuLayout();
+  for (const SensorLayout& layout : {ImuLayout(), CornerAndWheelLayout(v)}) {
+    const StateSpaceModel m = BuildStateSpace(v, layout);
+    const Eigen::ComplexEigenSolver<Eigen::MatrixXd> eigen(m.a);
+    for (const Mode& mode : ComputeModes(v, layout)) {
+      Eigen::Index k = 0;
+      (eigen.eigenvalues().array() - mode.eigenvalue).abs().minCoeff(&k);
+      const Eigen::VectorXcd readings =
+          m.c.cast<std::complex<double>>() * eigen.eigenvectors().col(k);
+      EXPECT_NEAR(Mac(readings, mode.shape), 1.0, 1e-9) << ModeLabelName(mode.label);
+    }
+  }
+}
+
+// A wheel's accelerometer reads its wheel's acceleration, with the tyre's damping
+// passing ct / mu of the road's velocity straight on; the body's sensors have none.
+TEST(SensorKinds, AWheelsAccelerometerHasTheTyresFeedThrough) {
+  const Vehicle v = ReadVehicle("reference");
+  const SensorLayout layout = CornerAndWheelLayout(v);
   const StateSpaceModel m = BuildStateSpace(v, layout);
-  const Eigen::ComplexEigenSolver<Eigen::MatrixXd> eigen(m.a);
-  for (const Mode& mode : ComputeModes(v, layout)) {
-    Eigen::Index k = 0;
-    (eigen.eigenvalues().array() - mode.eigenvalue).abs().minCoeff(&k);
-    const Eigen::VectorXcd readings = m.c.cast<std::complex<double>>() * eigen.eigenvectors().col(k);
-    EXPECT_NEAR(Mac(readings, mode.shape), 1.0, 1e-9) << ModeLabelName(mode.label);
+  EXPECT_TRUE(m.d.topRows(kNumCorners).isZero());
+  for (Corner c : kAllCorners) {
+    const int s = kNumCorners + Index(c);
+    const CornerParameters& p = v.corner(c);
+    for (Corner road : kAllCorners) {
+      EXPECT_DOUBLE_EQ(m.d(s, Index(road)),
+                       road == c ? p.tyre_damping / p.unsprung_mass : 0.0);
+    }
+    // A wheel displaced alone is pulled back by its spring and tyre.
+    Eigen::VectorXd x = Eigen::VectorXd::Zero(StateSpaceModel::kNumStates);
+    x(WheelDof(c)) = 0.01;
+    EXPECT_NEAR((m.c.row(s) * x)(0),
+                -0.01 * (p.spring_stiffness + p.tyre_stiffness) / p.unsprung_mass, 1e-9);
+  }
+}
+
+// With the wheels' own accelerometers, a worn damper's hop is labelled by the wheel
+// that moves most in it.
+TEST(SensorKinds, HopsArePairedByTheirWheelsAccelerometers) {
+  const Vehicle v = ReadVehicle("reference");
+  const SensorLayout layout = CornerAndWheelLayout(v);
+  for (const char* fault : {"FL:damper:0.5", "FR:damper:0.5", "RL:damper:0.5",
+                            "RR:damper:0.5"}) {
+    SCOPED_TRACE(fault);
+    const std::vector<Mode> modes = ComputeModes(ApplyFaults(v, {ParseFault(fault)}), layout);
+    std::vector<ObservedMode> observed;
+    for (const Mode& mode : modes) observed.push_back({mode.frequency_hz, mode.shape});
+    const std::vector<std::string> labels = PairModes(v, layout, observed);
+    ASSERT_EQ(labels.size(), modes.size());
+    for (size_t k = 0; k < modes.size(); ++k)
+      EXPECT_EQ(labels[k], ModeLabelName(modes[k].label));
   }
 }
 

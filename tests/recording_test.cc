@@ -509,6 +509,19 @@ TEST(RecordingSpeed, ASpeedColumnGivesTheRecordsSpeed) {
     EXPECT_NE(std::string(e.what()).find("runs from 5 to 20 m/s"), std::string::npos)
         << e.what();
   }
+  // Its stretches of steady speed, each within 10 % of its median: a factor 1.1 / 0.9
+  // apiece, so seven from 5 to 20 m/s.
+  options.min_stretch_s = 1;
+  info = ScanRecording(Write("ramp.csv", WithSpeed("speed_m_s", [](int k) { return 5 + 0.005 * k; })),
+                       options);
+  EXPECT_EQ(info.speed.stretches.size(), 7u);
+  for (const SpeedStretch& s : info.speed.stretches) {
+    SCOPED_TRACE(s.samples.first);
+    const double low = 5 + 0.005 * s.samples.first, high = 5 + 0.005 * (s.samples.end - 1);
+    EXPECT_NEAR(s.speed_m_s, (low + high) / 2, 0.01);
+    EXPECT_LE(high - s.speed_m_s, 0.1 * s.speed_m_s + 0.01);
+  }
+  options.min_stretch_s = 30;
   // Negative and absurd speeds are refused by line.
   ExpectRefused("negative.csv", WithSpeed("speed", [](int k) { return k == 100 ? -2.0 : 10.0; }),
                 ":102: speed -2 m/s");
@@ -516,6 +529,30 @@ TEST(RecordingSpeed, ASpeedColumnGivesTheRecordsSpeed) {
                 ":9: speed 400 m/s");
   ExpectRefused("furlongs.csv", WithSpeed("speed [furlong/fortnight]", [](int) { return 1.0; }),
                 "speed column speed [furlong/fortnight] is in furlong/fortnight");
+}
+
+// A car that stands, drives at 10 m/s, then at 20 m/s: three stretches on the grid; the
+// change of speed between the last two, shorter than the shortest stretch, is left out.
+TEST(RecordingSpeed, AVaryingSpeedIsCutIntoSteadyStretches) {
+  RecordingOptions options;
+  options.min_stretch_s = 5;
+  const RecordingInfo info = ScanRecording(
+      Write("steps.csv", WithSpeed("speed", [](int k) {
+              return k < 1000 ? 0.3 : k < 2000 ? 10.0 + 0.01 * (k % 7) : k < 2050 ? 15 : 20.0;
+            })),
+      options);
+  EXPECT_FALSE(info.speed.steady);
+  ASSERT_EQ(info.speed.stretches.size(), 3u);
+  const SpeedStretch& still = info.speed.stretches[0];
+  EXPECT_EQ(still.samples.first, 0);
+  EXPECT_EQ(still.samples.end, 1000);
+  EXPECT_EQ(still.speed_m_s, 0.0);
+  EXPECT_EQ(info.speed.stretches[1].samples.first, 1000);
+  EXPECT_EQ(info.speed.stretches[1].samples.end, 2000);
+  EXPECT_NEAR(info.speed.stretches[1].speed_m_s, 10.03, 1e-9);
+  EXPECT_EQ(info.speed.stretches[2].samples.first, 2050);
+  EXPECT_EQ(info.speed.stretches[2].samples.end, 3000);
+  EXPECT_DOUBLE_EQ(info.speed.stretches[2].speed_m_s, 20.0);
 }
 
 }  // namespace

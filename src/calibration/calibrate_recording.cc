@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "suspcal/calibration/speed_stretches.h"
 #include "suspcal/error.h"
 #include "suspcal/recording/recording.h"
 #include "suspcal/simulation/road.h"
@@ -55,6 +56,95 @@ SpectralCalibrationOptions SpectralOptionsOf(const RecordingCalibrationOptions& 
   spectral.upper_factor = options.calibration.upper_factor;
   spectral.free_tyres = options.calibration.free_tyre_stiffness;
   return spectral;
+}
+
+// The cross-spectrum of each group's stretches, in one pass over the file; a group with
+// fewer than two Welch segments gets none (segments() < 2).
+std::vector<CrossSpectrumEstimator> GroupSpectra(const RecordingInfo& info,
+                                                 const std::vector<SpeedGroup>& groups,
+                                                 const SpectralCalibrationOptions& spectral) {
+  std::vector<CrossSpectrumEstimator> estimators;
+  for (const SpeedGroup& g : groups) {
+    estimators.push_back(SpectrumEstimatorFor(static_cast<int>(info.channels.size()),
+                                              info.sample_rate_hz, spectral));
+    estimators.back().Exclude(g.Outside(info.samples, info.excluded()));
+  }
+  StreamRecording(info, kStreamChunkSamples,
+                  [&](const Eigen::Ref<const Eigen::MatrixXd>& chunk) {
+                    for (CrossSpectrumEstimator& e : estimators) e.Consume(chunk);
+                  });
+  return estimators;
+}
+
+// A record whose speed column varies beyond the tolerance: the stretches at each speed
+// fitted with their own delay from the modal fit's start, and the fits combined
+// (CombineSpeedFits). The identification skips the lags of the longest moving pool's
+// delay.
+void CalibrateAtEachSpeed(const std::string& path, const RecordingInfo& scanned,
+                          const Vehicle& vehicle, const SensorLayout& ordered,
+                          RecordingCalibrationOptions options, RecordingCalibration* out) {
+  const RecordingOptions& recording = options.identification.recording;
+  std::vector<SpeedGroup> groups =
+      GroupBySpeed(scanned.speed, recording.speed_tolerance, scanned.sample_rate_hz);
+  std::vector<CrossSpectrumEstimator> spectra = GroupSpectra(scanned, groups, options.spectral);
+  std::vector<SpeedGroup> kept;
+  std::vector<CrossSpectrum> kept_spectra;
+  std::string left_out;
+  for (size_t g = 0; g < groups.size(); ++g) {
+    if (spectra[g].segments() >= 2) {
+      kept.push_back(groups[g]);
+      kept_spectra.push_back(spectra[g].Result());
+    } else {
+      left_out += fmt::format("{}{:.3g} m/s ({:.0f} s)", left_out.empty() ? "" : ", ",
+                              groups[g].speed_m_s, groups[g].duration_s);
+    }
+  }
+  if (kept.empty()) {
+    ThrowBadInput(fmt::format(
+        "{}: the speed column {} varies from {:.3g} to {:.3g} m/s, and no stretch of "
+        "steady speed (within {:g} %) holds two Welch segments of {} s; give --speed for "
+        "one speed, or use a record with longer steady stretches",
+        path, scanned.speed.name, scanned.speed.min_m_s, scanned.speed.max_m_s,
+        100 * recording.speed_tolerance, options.spectral.segment_s));
+  }
+  if (!left_out.empty()) {
+    out->note = "Stretches too short for two Welch segments left out: " + left_out + ".";
+  }
+  double longest = 0;
+  for (const SpeedGroup& g : kept) {
+    if (g.speed_m_s > 0 && g.duration_s > longest) {
+      longest = g.duration_s;
+      out->speed_m_s = g.speed_m_s;
+    }
+  }
+  options.identification.input_delay_s =
+      out->speed_m_s > 0 ? vehicle.wheelbase() / out->speed_m_s : 0;
+  out->identified = IdentifyRecording(path, options.identification);
+  // Every fit frees the same values: the masses in all when they are freed at speed.
+  SpectralCalibrationOptions spectral = options.spectral;
+  if (spectral.masses == MassFit::kFreeAtSpeed && out->speed_m_s > 0)
+    spectral.masses = MassFit::kFree;
+  CalibrationOptions modal = options.calibration;
+  modal.free_tyre_stiffness = false;
+  std::optional<CalibrationSummary> start;
+  try {
+    start = Calibrate(vehicle, ordered, out->identified.modes, modal);
+  } catch (const Error& e) {
+    if (e.kind() != ErrorKind::kComputation) throw;
+    out->note += fmt::format("{}The modal fit could not be made ({}); the spectral fits "
+                             "start from the nominal values.",
+                             out->note.empty() ? "" : " ", e.what());
+  }
+  std::vector<CalibrationSummary> fits;
+  for (size_t g = 0; g < kept.size(); ++g) {
+    RoadOptions road;
+    road.speed_m_s = kept[g].speed_m_s;
+    spectral.free_delay = road.speed_m_s > 0;
+    fits.push_back(start ? RefineBySpectrum(*start, vehicle, kept_spectra[g], road, spectral)
+                         : CalibrateFromSpectrum(vehicle, ordered, kept_spectra[g], road,
+                                                 vehicle, spectral));
+  }
+  out->summary = CombineSpeedFits(vehicle, kept, fits, spectral);
 }
 
 }  // namespace
@@ -125,6 +215,17 @@ RecordingCalibration CalibrateRecording(const std::string& path, const Vehicle& 
   const SensorLayout ordered = LayoutInChannelOrder(layout, scanned);
   std::optional<CrossSpectrum> spectrum;
   RecordingCalibration out;
+  if (scanned.speed.present() && !scanned.speed.steady && !options.speed_m_s &&
+      options.identification.input_delay_s == 0) {
+    if (options.fit == CalibrationFit::kModal) {
+      ThrowBadInput(fmt::format(
+          "{}: the speed column {} varies from {:.3g} to {:.3g} m/s: the modal fit takes "
+          "one speed, the spectral fit (the default) fits each stretch at its own",
+          path, scanned.speed.name, scanned.speed.min_m_s, scanned.speed.max_m_s));
+    }
+    CalibrateAtEachSpeed(path, scanned, vehicle, ordered, options, &out);
+    return out;
+  }
   if (options.identification.input_delay_s == 0) {
     RoadDelayOptions search = options.road_delay;
     search.refine = false;  // the spectral fit frees the delay

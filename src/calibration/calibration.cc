@@ -490,6 +490,18 @@ std::string CalibrationSummary::Report() const {
                                        : fmt::format("± {:.2g}", d.std_dev),
                        fitted.wheelbase() / d.value, d.nominal);
   }
+  for (const SpeedFit& f : speeds) {
+    out += fmt::format("  at {:<5.3g} m/s: {} stretches, {:.0f} s, misfit {:.2f}{}", f.speed_m_s,
+                       f.stretches, f.duration_s, f.mismatch,
+                       f.adequate ? "" : " (the model misses it)");
+    if (f.road_delay) {
+      out += fmt::format(", road_delay {:.5g} {}", f.road_delay->value,
+                         f.road_delay->determined
+                             ? fmt::format("± {:.2g} s", f.road_delay->std_dev)
+                             : std::string("s (not determined)"));
+    }
+    out += "\n";
+  }
   if (road_delay_spread) {
     const ParameterEstimate& d = *road_delay_spread;
     out += fmt::format("  {:<22} {:>12.5g} {:<18} s, the delay's spread over the record\n",

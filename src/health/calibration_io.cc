@@ -260,6 +260,18 @@ void WriteCalibration(const std::string& path, const std::string& recording,
     doc["road"]["fitted_delay_s"] = calibration.road_delay->value;
     doc["road"]["fitted_delay_std_s"] = StdJson(*calibration.road_delay);
   }
+  for (const SpeedFit& f : calibration.speeds) {
+    nlohmann::ordered_json entry = {{"speed_m_s", f.speed_m_s},
+                                    {"duration_s", f.duration_s},
+                                    {"stretches", f.stretches},
+                                    {"mismatch", f.mismatch},
+                                    {"adequate", f.adequate}};
+    if (f.road_delay) {
+      entry["fitted_delay_s"] = f.road_delay->value;
+      entry["fitted_delay_std_s"] = StdJson(*f.road_delay);
+    }
+    doc["road"]["speeds"].push_back(entry);
+  }
   if (calibration.road_delay_spread) {
     doc["road"]["delay_spread_s"] = calibration.road_delay_spread->value;
     doc["road"]["delay_spread_std_s"] = StdJson(*calibration.road_delay_spread);

@@ -116,6 +116,30 @@ struct BandPipeline {
   Eigen::MatrixXd decimated;
 };
 
+// SSI's weights of a band's channels: 1 / RMS when their RMS differ by more than
+// kLevelRatio (a wheel's accelerometer beside the body's, a gyro beside an
+// accelerometer), so that the loudest do not fill the decomposition alone; else 1, the
+// channels as they are (docs/identification.md §3).
+constexpr double kLevelRatio = 4;
+
+Eigen::VectorXd ChannelWeights(const Correlations& correlations) {
+  const Eigen::VectorXd rms = correlations.Lag(0).diagonal().cwiseMax(0).cwiseSqrt();
+  const Eigen::VectorXd ones = Eigen::VectorXd::Ones(rms.size());
+  if (!(rms.minCoeff() > 0) || rms.maxCoeff() <= kLevelRatio * rms.minCoeff()) return ones;
+  return rms.cwiseInverse();
+}
+
+// The shapes of modes identified on channels weighted by `weight`, at the channels
+// again (largest entry 1 + 0i).
+void Unweight(const Eigen::VectorXd& weight, std::vector<IdentifiedMode>* modes) {
+  for (IdentifiedMode& mode : *modes) {
+    Eigen::VectorXcd shape = mode.shape.cwiseQuotient(weight.cast<std::complex<double>>());
+    Eigen::Index largest = 0;
+    shape.cwiseAbs().maxCoeff(&largest);
+    mode.shape = shape / shape(largest);
+  }
+}
+
 void CheckOptions(const IdentificationOptions& options) {
   std::string error;
   if (!options.IsValid(&error)) ThrowBadInput("identification options: " + error);
@@ -202,7 +226,11 @@ IdentificationResult Identify(
     band.low_hz = plans[b].low;
     band.high_hz = plans[b].high;
     band.decimation = plans[b].factor;
-    band.ssi = IdentifyModes(pipelines[b].correlations.Finish(plans[b].rate), ssi);
+    const Correlations correlations = pipelines[b].correlations.Finish(plans[b].rate);
+    const Eigen::VectorXd weight = ChannelWeights(correlations);
+    band.ssi = IdentifyModes(correlations.Weighted(weight), ssi);
+    Unweight(weight, &band.ssi.modes);
+    Unweight(weight, &band.ssi.candidates);
     result.modes.insert(result.modes.end(), band.ssi.modes.begin(), band.ssi.modes.end());
     result.bands.push_back(std::move(band));
   }

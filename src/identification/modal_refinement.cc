@@ -701,7 +701,10 @@ ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
       fitted = true;
     } else {
       summary.iterations += second.iterations;
-      if (!fitted) summary.message += "; from the model's modes: " + second.message;
+      if (!fitted) {
+        summary.message += (summary.message.empty() ? "" : "; ") +
+                           std::string("from the model's modes: ") + second.message;
+      }
     }
   }
   if (!fitted) return summary;

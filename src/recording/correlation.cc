@@ -99,6 +99,17 @@ Eigen::MatrixXd Correlations::BlockLag(int block, int lag) const {
   return block_sums[block][lag] / static_cast<double>(block_counts[block][lag]);
 }
 
+Correlations Correlations::Weighted(const Eigen::VectorXd& weight) const {
+  assert(weight.size() == channels);
+  Correlations out = *this;
+  for (auto& block : out.block_sums) {
+    for (Eigen::MatrixXd& sum : block) sum = weight.asDiagonal() * sum * weight.asDiagonal();
+  }
+  out.head = weight.asDiagonal() * head;
+  out.tail = weight.asDiagonal() * tail;
+  return out;
+}
+
 CorrelationAccumulator::CorrelationAccumulator(int channels, int max_lag,
                                                std::int64_t total_samples, int num_blocks,
                                                CorrelationMethod method)

@@ -263,6 +263,51 @@ SpeedColumn SummariseSpeed(const RawPass& raw, const std::string& name,
   return speed;
 }
 
+// The stretches of steady speed (SpeedColumn::stretches): a stretch goes on while each
+// row's speed stays within the tolerance of the stretch's mean so far, on the same side
+// of the standing speed. Rows map to grid samples by their time over the grid's step
+// (by their index without a time column).
+std::vector<SpeedStretch> SpeedStretches(const RawPass& raw, const RecordingInfo& info,
+                                         const RecordingOptions& options,
+                                         double seconds_per_unit) {
+  const std::vector<double>& v = raw.speeds;
+  const auto sample = [&](size_t row) -> std::int64_t {
+    if (raw.times.empty() || row == 0) return static_cast<std::int64_t>(row);
+    if (row >= raw.times.size()) return info.samples;
+    return std::min<std::int64_t>(
+        info.samples,
+        std::llround(raw.times[row] * seconds_per_unit * info.sample_rate_hz));
+  };
+  const auto standing = [&](double speed) { return speed < options.standing_speed_m_s; };
+  std::vector<SpeedStretch> stretches;
+  const auto close = [&](size_t first, size_t end, std::vector<double> speeds) {
+    SpeedStretch s;
+    s.samples = {sample(first), sample(end)};
+    s.speed_m_s = standing(speeds.front()) ? 0.0 : internal::Median(speeds);
+    const double length = (s.samples.end - s.samples.first) / info.sample_rate_hz;
+    if (length >= options.min_stretch_s) stretches.push_back(s);
+  };
+  size_t first = 0;
+  double sum = 0;
+  for (size_t row = 0; row < v.size(); ++row) {
+    const double mean = row > first ? sum / static_cast<double>(row - first) : v[row];
+    const bool same = row == first ||
+                      (standing(mean) ? standing(v[row])
+                                      : !standing(v[row]) &&
+                                            std::abs(v[row] - mean) <=
+                                                options.speed_tolerance * mean);
+    if (!same) {
+      close(first, row, {v.begin() + static_cast<std::ptrdiff_t>(first),
+                         v.begin() + static_cast<std::ptrdiff_t>(row)});
+      first = row;
+      sum = 0;
+    }
+    sum += v[row];
+  }
+  close(first, v.size(), {v.begin() + static_cast<std::ptrdiff_t>(first), v.end()});
+  return stretches;
+}
+
 // Feeds the uniform record, in SI units, to `emit`: the rows of `source` through the
 // resampler of `plan`.
 void ReadUniform(RowSource* source, const RecordingInfo& info, const Eigen::VectorXd& factors,
@@ -391,8 +436,8 @@ double RecordSpeed(const RecordingInfo& info, const RecordingOptions& options,
   if (!s.steady) {
     ThrowBadInput(fmt::format(
         "{}: the speed column {} runs from {:.3g} to {:.3g} m/s (median {:.3g}), more "
-        "than {:g} % either side: one speed per record is fitted, so cut the record "
-        "into stretches of steady speed, or give --speed",
+        "than {:g} % either side: this takes one speed per record, so give --speed, or "
+        "calibrate it, which fits each stretch of steady speed at its own",
         info.path, s.name, s.min_m_s, s.max_m_s, s.median_m_s,
         100 * options.speed_tolerance));
   }
@@ -458,6 +503,10 @@ bool RecordingOptions::IsValid(std::string* error) const {
         fmt::format("sampling rate must be > 0 Hz (or 0 = from the time column), "
                     "got {}",
                     sample_rate_hz));
+  }
+  if (!(min_stretch_s >= 0 && std::isfinite(min_stretch_s))) {
+    return fail(fmt::format("the shortest stretch of steady speed must be >= 0 s, got {}",
+                            min_stretch_s));
   }
   if (!(time_tolerance > 0 && time_tolerance < 0.5)) {
     return fail(
@@ -552,6 +601,8 @@ RecordingInfo ScanRecording(const std::string& path, const RecordingOptions& opt
                 ++info.samples;
               });
   stats.Finish(info.samples, &info);
+  if (info.speed.present())
+    info.speed.stretches = SpeedStretches(raw, info, options, seconds_per_unit);
   CheckConstantAndClipped(path, options, extremes, raw.rows, info);
   CheckLevels(path, options.levels, info);
   info.transients = transients.Finish(info.sample_rate_hz, info.channels);

@@ -100,6 +100,17 @@ struct ModeFit {
   bool used = false;
 };
 
+// The spectral fit of a record's stretches at one speed, when the record's speed varies
+// (calibrate_recording.h): the summary's values combine these fits.
+struct SpeedFit {
+  double speed_m_s = 0;   // the stretches' median speeds, weighted by their length; 0 standing
+  double duration_s = 0;  // of the stretches, s
+  int stretches = 0;
+  std::optional<ParameterEstimate> road_delay;  // fitted, at speed
+  double mismatch = 1;                          // the fit's (Adequacy::mismatch)
+  bool adequate = true;
+};
+
 // A second minimum the data cannot tell from the best one.
 struct Ambiguity {
   double cost = 0;
@@ -142,6 +153,9 @@ struct CalibrationSummary {
   std::optional<ParameterEstimate> road_delay_spread;
   // Whether the fitted model explains the data; when not, the values carry no verdict.
   Adequacy adequacy;
+  // A record whose speed varies: the fit at each speed, in increasing speed; the values
+  // above are their combination (docs/spectral_fit.md §3).
+  std::vector<SpeedFit> speeds;
 
   const ParameterEstimate* Find(const std::string& name) const;
   // The per-corner table (k +- sigma, c +- sigma) and the mode fit.

@@ -32,7 +32,9 @@ namespace suspcal {
 // With `road_delay` (the search for the road's delay when the speed was not known) or a
 // fitted delay, also "road": {"search": {"found", "delay_s", "delay_std_s",
 // "deviance_gain", "at_range_end"}, "fitted_delay_s", "fitted_delay_std_s",
-// "delay_spread_s", "delay_spread_std_s"} (the fitted ones when the fit had them).
+// "delay_spread_s", "delay_spread_std_s"} (the fitted ones when the fit had them); for a
+// record whose speed varies "road": {"speeds": [{"speed_m_s", "duration_s", "stretches",
+// "mismatch", "adequate", "fitted_delay_s", "fitted_delay_std_s"}]}.
 void WriteCalibration(const std::string& path, const std::string& recording,
                       const CalibrationSummary& calibration, const HealthAssessment& health,
                       const RecordingInfo* record = nullptr,

@@ -32,6 +32,8 @@ struct Correlations {
   Eigen::MatrixXd Lag(int lag) const;
   // R_k of block b alone.
   Eigen::MatrixXd BlockLag(int block, int lag) const;
+  // The correlations of the channels each multiplied by its `weight`.
+  Correlations Weighted(const Eigen::VectorXd& weight) const;
 };
 
 // How the lagged products of a run of samples are summed (docs/identification.md eq.

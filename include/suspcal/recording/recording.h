@@ -140,6 +140,9 @@ struct RecordingOptions {
   // `speed_tolerance` (a fraction) of its median is fitted at that speed.
   double standing_speed_m_s = 1.0;
   double speed_tolerance = 0.1;
+  // A record whose speed varies is cut into stretches of steady speed; one shorter than
+  // this, s, is left out (the car was changing speed).
+  double min_stretch_s = 30;
   // Transients found on the first pass are left out of what the second pass streams
   // (set to zero there, and skipped by the spectrum estimator).
   TransientOptions transients;
@@ -178,12 +181,22 @@ struct ClockReport {
 
 // A speed column (m/s, km/h or mph; from GPS or CAN, as loggers record it): the car's
 // speed over the record.
+// A stretch of a record at one speed: its grid samples and their median speed.
+struct SpeedStretch {
+  SampleRange samples;
+  double speed_m_s = 0;  // 0 for a standing stretch
+};
+
 struct SpeedColumn {
   std::string name;  // "" when the file has none
   double median_m_s = 0, min_m_s = 0, max_m_s = 0;
   double standing_fraction = 0;  // of the rows below RecordingOptions::standing_speed_m_s
   bool steady = false;           // within the tolerance of the median throughout
   bool standing = false;         // every row below the standing speed
+  // The record cut where the speed leaves the tolerance of the running stretch's mean
+  // (or crosses the standing speed), in order; stretches shorter than
+  // RecordingOptions::min_stretch_s are left out.
+  std::vector<SpeedStretch> stretches;
 
   bool present() const { return !name.empty(); }
 };
@@ -236,8 +249,8 @@ void StreamMatrix(
 
 // The speed to fit a record at from its speed column: 0 for a standing record, the
 // median for a steady one. Throws Error (bad input) naming the file for a speed that
-// varies beyond the tolerance (one speed per record is fitted: cut it into steady
-// stretches, or give the speed), or when `given` (a speed the user gave, m/s) disagrees
+// varies beyond the tolerance (one speed per record: give it, or calibrate, which fits
+// each steady stretch at its own), or when `given` (a speed the user gave, m/s) disagrees
 // with the column by more than the tolerance. Without a column: `given`, else 0.
 double RecordSpeed(const RecordingInfo& info, const RecordingOptions& options,
                    const double* given);
