@@ -144,8 +144,9 @@ void AddCalibrateCommand(CLI::App& root) {
                       VehicleOptionHelp())
       ->required();
   cmd->add_option("--layout", args->layout,
-                  "sensor layout JSON naming the channels and their body positions (m); "
-                  "default: channels FL, FR, RL, RR above the wheels");
+                  "sensor layout JSON naming each channel, its kind and place (body "
+                  "accelerometers at x, y in m, gyros, wheel-hub accelerometers; "
+                  "docs/model.md §8); default: channels FL, FR, RL, RR above the wheels");
   AddRecordingOptions(cmd, &args->options.identification.recording);
   cmd->add_option("--method", args->method,
                   "SSI method: data (data-driven) or cov (covariance-driven)")

@@ -184,8 +184,9 @@ void AddIdentifyCommand(CLI::App& root) {
                   "label the modes by pairing them with this vehicle model's modes: " +
                       VehicleOptionHelp());
   cmd->add_option("--layout", args->layout,
-                  "sensor layout JSON naming the channels and their body positions (m); "
-                  "default: channels FL, FR, RL, RR above the wheels");
+                  "sensor layout JSON naming each channel, its kind and place (body "
+                  "accelerometers at x, y in m, gyros, wheel-hub accelerometers; "
+                  "docs/model.md §8); default: channels FL, FR, RL, RR above the wheels");
   AddRecordingOptions(cmd, &o.recording);
   cmd->add_option("--method", args->method,
                   "cov (covariance-driven) or data (data-driven)")

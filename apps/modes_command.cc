@@ -49,7 +49,9 @@ void AddModesCommand(CLI::App& root) {
   cmd->add_option(
       "--layout", args->layout,
       "sensor layout JSON {\"sensors\": [{\"name\", \"x\", \"y\"}]} (m, x forward "
-      "of the CG, y left); default: one sensor above each wheel");
+      "of the CG, y left), with \"kind\" angular_rate (\"axis\" pitch or roll) or "
+      "wheel_acceleration (\"corner\") for other sensors (docs/model.md §8); default: "
+      "one sensor above each wheel");
   cmd->add_option("-o,--output", args->output, "write the modes as JSON to this file");
   cmd->callback([args] {
     const Vehicle vehicle = ReadVehicle(args->vehicle);

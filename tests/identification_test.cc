@@ -312,6 +312,33 @@ TEST(Identification, TheVehicleModelStartsTheRefinementWhereSsiFallsShort) {
   ExpectBodyModesWithinTheirSigmas(with);
 }
 
+// Four wheel accelerometers beside the body's, ten times as loud: SSI weights the
+// channels to unit RMS, and the three body modes come out, each near the model's, with
+// the shapes at the channels again (the body's largest, the wheels' small).
+TEST(Identification, WheelSensorsBesideTheBodysKeepTheBodyModes) {
+  const Vehicle v = ReadVehicle("reference");
+  const SensorLayout layout = CornerAndWheelLayout(v);
+  SimulationOptions simulation;
+  simulation.duration_s = 600;
+  simulation.noise_snr_db = 30;
+  const Eigen::MatrixXd y = SimulatedRecord(v, layout, simulation);
+  IdentificationOptions options;
+  options.refine = false;
+  IdentificationResult result =
+      IdentifyData(y, SimulatedRecordInfo(layout, simulation, y), options);
+  LabelModes(v, layout, &result);
+  const std::vector<Mode> truth = ComputeModes(v, layout);
+  for (ModeLabel label : {ModeLabel::kBounce, ModeLabel::kPitch, ModeLabel::kRoll}) {
+    SCOPED_TRACE(ModeLabelName(label));
+    const auto found = std::find(result.labels.begin(), result.labels.end(),
+                                 ModeLabelName(label));
+    ASSERT_NE(found, result.labels.end()) << result.Report();
+    const IdentifiedMode& mode = result.modes[found - result.labels.begin()];
+    EXPECT_NEAR(mode.frequency_hz / truth[static_cast<int>(label)].frequency_hz, 1, 0.05);
+    EXPECT_LT(mode.shape.tail(kNumCorners).cwiseAbs().maxCoeff(), 0.5);
+  }
+}
+
 TEST(Identification, RecordTooShortForTheBlockRowsIsBadInput) {
   const std::string path = ::testing::TempDir() + "/suspcal_short.csv";
   SimulationOptions options;

@@ -154,7 +154,7 @@ struct CalibrationSummary {
   // Whether the fitted model explains the data; when not, the values carry no verdict.
   Adequacy adequacy;
   // A record whose speed varies: the fit at each speed, in increasing speed; the values
-  // above are their combination (docs/spectral_fit.md §3).
+  // above are their combination (docs/spectral_fit.md §4).
   std::vector<SpeedFit> speeds;
 
   const ParameterEstimate* Find(const std::string& name) const;
