@@ -262,7 +262,8 @@ void AddIdentifyCommand(CLI::App& root) {
       ->check(CLI::PositiveNumber);
   cmd->add_option("--hop-band", args->hop_band,
                   "the hop band's refined range LOW:HIGH, Hz, clipped to the band above "
-                  "--refine-below (default 5:20)");
+                  "--refine-below (default 5:20; from 7 Hz at the earliest with wheel "
+                  "accelerometers beside the body's)");
   cmd->add_option("-o,--output", args->output, "write the modes as JSON");
   cmd->add_option(
       "--stabilization", args->stabilization,

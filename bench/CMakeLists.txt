@@ -59,3 +59,8 @@ target_include_directories(sensor_sets PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_S
 add_executable(road_delay road_delay.cc)
 target_link_libraries(road_delay PRIVATE suspcal suspcal_problems fmt::fmt suspcal_warnings)
 target_include_directories(road_delay PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
+
+# The wheel hops identify finds with wheel-hub accelerometers (a plain program).
+add_executable(wheel_hops wheel_hops.cc)
+target_link_libraries(wheel_hops PRIVATE suspcal fmt::fmt suspcal_warnings)
+target_include_directories(wheel_hops PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)

@@ -50,7 +50,8 @@ suspcal_add_test(field_recording_test LONG FieldRecording.*)
 suspcal_add_test(identification_test
   LONG SimulatedRecording.*
        Identification.TheVehicleModelStartsTheRefinementWhereSsiFallsShort
-       Identification.TheRefinementStartsFromSsisWeakModes)
+       Identification.TheRefinementStartsFromSsisWeakModes
+       Identification.WheelSensorsSeparateTheFourHops)
 suspcal_add_test(information_bound_test)
 suspcal_add_test(joint_calibration_test
   LONG JointCalibration.LeavesAWornPartUntiedWithItsOwnEstimate

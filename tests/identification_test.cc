@@ -339,6 +339,37 @@ TEST(Identification, WheelSensorsBesideTheBodysKeepTheBodyModes) {
   }
 }
 
+// With an accelerometer on each wheel's hub the four hops have four shapes: the hop
+// band's fit from the model's hops keeps the front axle's nearly repeated pair (11.040
+// and 11.045 Hz) as two modes, and labels all four, each within 5 % in frequency and
+// 25 % in damping.
+TEST(Identification, WheelSensorsSeparateTheFourHops) {
+  const Vehicle v = ReadVehicle("reference");
+  SensorLayout layout;
+  for (Corner c : kAllCorners) layout.sensors.emplace_back(CornerName(c), c);
+  SimulationOptions simulation;
+  simulation.duration_s = 600;
+  simulation.noise_snr_db = 30;
+  const Eigen::MatrixXd y = SimulatedRecord(v, layout, simulation);
+  IdentificationOptions options;
+  options.model = IdentificationOptions::Model{v, layout};
+  IdentificationResult result =
+      IdentifyData(y, SimulatedRecordInfo(layout, simulation, y), options);
+  LabelModes(v, layout, &result);
+  const std::vector<Mode> truth = ComputeModes(v, layout);
+  for (Corner c : kAllCorners) {
+    const ModeLabel label = HopLabel(c);
+    SCOPED_TRACE(ModeLabelName(label));
+    const auto found = std::find(result.labels.begin(), result.labels.end(),
+                                 ModeLabelName(label));
+    ASSERT_NE(found, result.labels.end()) << result.Report();
+    const IdentifiedMode& mode = result.modes[found - result.labels.begin()];
+    const Mode& t = truth[static_cast<int>(label)];
+    EXPECT_NEAR(mode.frequency_hz / t.frequency_hz, 1, 0.05);
+    EXPECT_NEAR(mode.damping_ratio / t.damping_ratio, 1, 0.25);
+  }
+}
+
 TEST(Identification, RecordTooShortForTheBlockRowsIsBadInput) {
   const std::string path = ::testing::TempDir() + "/suspcal_short.csv";
   SimulationOptions options;

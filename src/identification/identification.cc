@@ -167,11 +167,24 @@ double RefinedBandLow(const ModalRefinementOptions& refinement,
   return refinement.band_low_hz > 0 ? refinement.band_low_hz : options.band_low_hz;
 }
 
-// The hop band's refinement, clipped to the analysis band above the refined body band;
-// none when not asked or when nothing is left of it.
-std::optional<ModalRefinementOptions> HopBand(const IdentificationOptions& options) {
+// Whether the record has a channel of `quantity`.
+bool HasChannel(const RecordingInfo& info, Quantity quantity) {
+  return std::any_of(info.specs.begin(), info.specs.end(),
+                     [&](const ChannelSpec& spec) { return spec.quantity == quantity; });
+}
+
+// The hop band's refinement, clipped to the analysis band above the refined body band
+// (with wheel accelerometers beside the body's, from their band on and with their
+// background terms); none when not asked or when nothing is left of it.
+std::optional<ModalRefinementOptions> HopBand(const IdentificationOptions& options,
+                                              const RecordingInfo& info) {
   if (!options.refine || !options.refine_hops) return std::nullopt;
   ModalRefinementOptions hops = options.hop_refinement;
+  if (HasChannel(info, Quantity::kWheelAcceleration) &&
+      HasChannel(info, Quantity::kAcceleration)) {
+    hops.band_low_hz = std::max(hops.band_low_hz, options.wheel_hop_band_low_hz);
+    hops.background_terms = std::max(hops.background_terms, options.wheel_background_terms);
+  }
   hops.band_low_hz = std::max(hops.band_low_hz, options.refinement.band_high_hz);
   hops.band_high_hz = std::min(hops.band_high_hz, options.band_high_hz);
   hops.input_delay_s = options.input_delay_s;
@@ -195,7 +208,7 @@ IdentificationResult Identify(
         channels, info.sample_rate_hz, RefinedBandLow(options.refinement, options),
         options.refinement));
   }
-  const std::optional<ModalRefinementOptions> hops = HopBand(options);
+  const std::optional<ModalRefinementOptions> hops = HopBand(options, info);
   if (hops) {
     hop_spectrum.emplace(RefinementSpectrumEstimator(channels, info.sample_rate_hz,
                                                      hops->band_low_hz, *hops));
@@ -335,6 +348,12 @@ bool IdentificationOptions::IsValid(std::string* error) const {
                     split_hz, band_low_hz, band_high_hz));
   }
   if (refine && !refinement.IsValid(error)) return false;
+  if (!(wheel_hop_band_low_hz >= 0 && std::isfinite(wheel_hop_band_low_hz) &&
+        wheel_background_terms >= 1)) {
+    return fail(fmt::format("the wheel sensors' hop band must start at >= 0 Hz and have "
+                            ">= 1 background terms, got {:g} Hz and {}",
+                            wheel_hop_band_low_hz, wheel_background_terms));
+  }
   if (refine && !(refinement.band_high_hz > band_low_hz &&
                   refinement.band_high_hz <= band_high_hz)) {
     return fail(

@@ -58,6 +58,12 @@ struct IdentificationOptions {
   // (docs/identification.md §6c).
   bool refine_hops = true;
   ModalRefinementOptions hop_refinement = HopRefinementOptions();
+  // A record with wheel-hub accelerometers beside the body's: the hop band's fit starts
+  // at wheel_hop_band_low_hz at the earliest and has at least wheel_background_terms
+  // terms of background, for the body channels' share of the body modes' tails beside
+  // the wheels' hops (docs/identification.md §6c).
+  double wheel_hop_band_low_hz = 7;
+  int wheel_background_terms = 4;
   // The vehicle measured and its sensors' positions (identify --vehicle): its predicted
   // modes inside the refined band are the refinement's second start (eq. 6.18). The
   // likelihood chooses between that fit and the one from SSI's modes, so the start
