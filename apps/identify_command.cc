@@ -40,6 +40,7 @@ void Run(IdentifyArgs& args) {
   if (!args.hop_band.empty()) {
     ParseRange(args.hop_band, "--hop-band", &options.hop_refinement.band_low_hz,
                &options.hop_refinement.band_high_hz);
+    options.wheel_hop_band_high_hz = options.hop_refinement.band_high_hz;
   }
   SensorLayout layout;
   if (!args.layout.empty()) {
@@ -262,8 +263,13 @@ void AddIdentifyCommand(CLI::App& root) {
       ->check(CLI::PositiveNumber);
   cmd->add_option("--hop-band", args->hop_band,
                   "the hop band's refined range LOW:HIGH, Hz, clipped to the band above "
-                  "--refine-below (default 5:20; from 7 Hz at the earliest with wheel "
-                  "accelerometers beside the body's)");
+                  "--refine-below (default 5:20); with wheel accelerometers up to its end "
+                  "at most 0.3 fs, past the band (default 5:30)");
+  cmd->add_flag("!--refine-all-channels", o.fit_by_sensor_kind,
+                "fit every channel in both refinements, also on a standing record with "
+                "wheel accelerometers beside other channels (by default the body band "
+                "fits the others and the hop band the wheels', docs/identification.md "
+                "6c)");
   cmd->add_option("-o,--output", args->output, "write the modes as JSON");
   cmd->add_option(
       "--stabilization", args->stabilization,

@@ -339,14 +339,13 @@ TEST(Identification, WheelSensorsBesideTheBodysKeepTheBodyModes) {
   }
 }
 
-// With an accelerometer on each wheel's hub the four hops have four shapes: the hop
-// band's fit from the model's hops keeps the front axle's nearly repeated pair (11.040
-// and 11.045 Hz) as two modes, and labels all four, each within 5 % in frequency and
-// 25 % in damping.
+// Four body and four wheel-hub accelerometers, standing: the default pipeline fits
+// the body band on the body's channels and the hop band on the hubs' (eq. 6.22), both
+// converge, and each body mode and all four hops (the front axle's nearly repeated pair,
+// 11.040 and 11.045 Hz, as two modes) are labelled, within four sigmas of the truth.
 TEST(Identification, WheelSensorsSeparateTheFourHops) {
   const Vehicle v = ReadVehicle("reference");
-  SensorLayout layout;
-  for (Corner c : kAllCorners) layout.sensors.emplace_back(CornerName(c), c);
+  const SensorLayout layout = CornerAndWheelLayout(v);
   SimulationOptions simulation;
   simulation.duration_s = 600;
   simulation.noise_snr_db = 30;
@@ -356,17 +355,20 @@ TEST(Identification, WheelSensorsSeparateTheFourHops) {
   IdentificationResult result =
       IdentifyData(y, SimulatedRecordInfo(layout, simulation, y), options);
   LabelModes(v, layout, &result);
+  for (const ModalRefinementSummary* band : {&result.refinement, &result.hop_refinement}) {
+    EXPECT_TRUE(band->refined && band->converged) << result.Report();
+    EXPECT_EQ(band->channels, 4);
+  }
   const std::vector<Mode> truth = ComputeModes(v, layout);
-  for (Corner c : kAllCorners) {
-    const ModeLabel label = HopLabel(c);
-    SCOPED_TRACE(ModeLabelName(label));
+  for (const Mode& t : truth) {
+    SCOPED_TRACE(ModeLabelName(t.label));
     const auto found = std::find(result.labels.begin(), result.labels.end(),
-                                 ModeLabelName(label));
+                                 ModeLabelName(t.label));
     ASSERT_NE(found, result.labels.end()) << result.Report();
     const IdentifiedMode& mode = result.modes[found - result.labels.begin()];
-    const Mode& t = truth[static_cast<int>(label)];
-    EXPECT_NEAR(mode.frequency_hz / t.frequency_hz, 1, 0.05);
-    EXPECT_NEAR(mode.damping_ratio / t.damping_ratio, 1, 0.25);
+    EXPECT_NEAR(mode.frequency_hz, t.frequency_hz, 4 * mode.frequency_std);
+    EXPECT_NEAR(mode.damping_ratio, t.damping_ratio, 4 * mode.damping_ratio_std);
+    EXPECT_LT(mode.frequency_std, 0.05 * t.frequency_hz);
   }
 }
 

@@ -262,6 +262,41 @@ TEST(ModalRefinement, RefinesTheBodyModesAndRemovesSpuriousOnes) {
   }
 }
 
+// The likelihood on three of the four channels, the fourth's shape entries by least
+// squares (eq. 6.22): each body mode within four sigmas of the truth, its shape at all
+// four channels that of the fit on all four (MAC > 0.98).
+TEST(ModalRefinement, FitsSomeChannelsAndExtendsTheShapesToTheOthers) {
+  std::vector<IdentifiedMode> all = Record().ssi.modes, some = all;
+  ASSERT_TRUE(RefineModes(Record().spectrum, {}, &all).refined);
+  ModalRefinementOptions options;
+  options.channels = {2, 0, 1};
+  const ModalRefinementSummary summary = RefineModes(Record().spectrum, options, &some);
+  ASSERT_TRUE(summary.refined) << summary.message;
+  EXPECT_EQ(summary.channels, 3);
+  const std::vector<IdentifiedMode> body_all = BodyModes(all), body_some = BodyModes(some);
+  for (int m = 0; m < 3; ++m) {
+    const Mode& t = Record().truth[m];
+    SCOPED_TRACE(ModeLabelName(t.label));
+    const IdentifiedMode& mode = body_some[m];
+    ASSERT_EQ(mode.shape.size(), 4);
+    EXPECT_NEAR(mode.frequency_hz, t.frequency_hz, 4 * mode.frequency_std);
+    EXPECT_NEAR(mode.damping_ratio, t.damping_ratio, 4 * mode.damping_ratio_std);
+    EXPECT_GT(Mac(mode.shape, body_all[m].shape), 0.98);
+    EXPECT_GT(mode.shape_std, 0);
+    EXPECT_GT(mode.mpc, 0.8);
+  }
+  for (const std::vector<int>& bad : {std::vector<int>{0, 0}, std::vector<int>{-1}}) {
+    options.channels = bad;
+    EXPECT_FALSE(options.IsValid(nullptr));
+  }
+  options.channels = {0, 4};  // the spectrum has four channels
+  std::vector<IdentifiedMode> modes = Record().ssi.modes;
+  EXPECT_THROW(RefineModes(Record().spectrum, options, &modes), Error);
+  options.channels = {0, 1};
+  options.input_delay_s = 0.2;
+  EXPECT_FALSE(options.IsValid(nullptr));
+}
+
 TEST(ModalRefinement, RefusesBadOptionsAndSpectraOfOtherChannels) {
   ModalRefinementOptions options;
   std::string error;

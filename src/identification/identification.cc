@@ -24,6 +24,9 @@ constexpr int kSamplesPerBlockRow = 40;  // a band needs at least 40 i samples
 constexpr int kBlockSamplesPerRow = 20;  // an uncertainty block at least 20 i
 constexpr int kMinUncertaintyBlocks = 10;
 constexpr int kFilterOrder = 8;
+// The share of the sampling rate up to which a hop band with wheel accelerometers may
+// reach: a logger's anti-alias filter starts near 0.4 fs.
+constexpr double kWheelHopBandNyquistShare = 0.3;
 
 struct BandPlan {
   double low = 0, high = 0;
@@ -173,21 +176,42 @@ bool HasChannel(const RecordingInfo& info, Quantity quantity) {
                      [&](const ChannelSpec& spec) { return spec.quantity == quantity; });
 }
 
+// The channels of `info` that are wheel accelerometers (`wheels`) or not.
+std::vector<int> ChannelsOfKind(const RecordingInfo& info, bool wheels) {
+  std::vector<int> out;
+  for (size_t c = 0; c < info.specs.size(); ++c) {
+    if ((info.specs[c].quantity == Quantity::kWheelAcceleration) == wheels)
+      out.push_back(static_cast<int>(c));
+  }
+  return out;
+}
+
+// The channels a band's likelihood fits (IdentificationOptions::fit_by_sensor_kind):
+// empty (all) unless the record is standing and has both wheel and other channels.
+std::vector<int> FittedChannels(const IdentificationOptions& options,
+                                const RecordingInfo& info, bool hop_band) {
+  if (!options.fit_by_sensor_kind || options.input_delay_s > 0 ||
+      !HasChannel(info, Quantity::kWheelAcceleration) ||
+      ChannelsOfKind(info, false).empty()) {
+    return {};
+  }
+  return ChannelsOfKind(info, hop_band);
+}
+
 // The hop band's refinement, clipped to the analysis band above the refined body band
-// (with wheel accelerometers beside the body's, from their band on and with their
-// background terms); none when not asked or when nothing is left of it.
+// (with wheel accelerometers, up to their end); none when not asked or when nothing is
+// left of it.
 std::optional<ModalRefinementOptions> HopBand(const IdentificationOptions& options,
                                               const RecordingInfo& info) {
   if (!options.refine || !options.refine_hops) return std::nullopt;
   ModalRefinementOptions hops = options.hop_refinement;
-  if (HasChannel(info, Quantity::kWheelAcceleration) &&
-      HasChannel(info, Quantity::kAcceleration)) {
-    hops.band_low_hz = std::max(hops.band_low_hz, options.wheel_hop_band_low_hz);
-    hops.background_terms = std::max(hops.background_terms, options.wheel_background_terms);
-  }
   hops.band_low_hz = std::max(hops.band_low_hz, options.refinement.band_high_hz);
-  hops.band_high_hz = std::min(hops.band_high_hz, options.band_high_hz);
+  hops.band_high_hz =
+      HasChannel(info, Quantity::kWheelAcceleration)
+          ? std::min(options.wheel_hop_band_high_hz, kWheelHopBandNyquistShare * info.sample_rate_hz)
+          : std::min(hops.band_high_hz, options.band_high_hz);
   hops.input_delay_s = options.input_delay_s;
+  hops.channels = FittedChannels(options, info, true);
   if (!(hops.band_high_hz > hops.band_low_hz)) return std::nullopt;
   return hops;
 }
@@ -263,6 +287,7 @@ IdentificationResult Identify(
     ModalRefinementOptions refinement = options.refinement;
     refinement.band_low_hz = RefinedBandLow(refinement, options);
     refinement.input_delay_s = options.input_delay_s;
+    refinement.channels = FittedChannels(options, info, false);
     result.refinement =
         RefineModes(spectrum->Result(), refinement, &result.modes, starts);
     if (hop_spectrum) {
@@ -286,7 +311,7 @@ std::string NotConvergedText(bool projected) {
 }
 
 // One line on a refinement, or "" when none ran.
-std::string RefinementText(const ModalRefinementSummary& summary) {
+std::string RefinementText(const ModalRefinementSummary& summary, int channels) {
   if (!summary.refined) {
     return summary.message.empty()
                ? ""
@@ -294,12 +319,16 @@ std::string RefinementText(const ModalRefinementSummary& summary) {
                              summary.band_high_hz, summary.message);
   }
   return fmt::format(
-      "  refined {:g}-{:g} Hz by maximum likelihood{} from {}: {} modes ({} spurious "
+      "  refined {:g}-{:g} Hz by maximum likelihood{}{} from {}: {} modes ({} spurious "
       "removed, {} weak SSI modes and {} others added), chi2 per residual {:.2f}{}\n",
       summary.band_low_hz, summary.band_high_hz,
       summary.projected    ? " (variable projection)"
       : summary.two_tracks ? " (two tracks' inputs)"
                            : "",
+      summary.channels < channels
+          ? fmt::format(" on {} of the {} channels (the others' shapes by least squares)",
+                        summary.channels, channels)
+          : "",
       summary.model_start ? "the vehicle model's modes" : "SSI's modes", summary.modes,
       summary.dropped, summary.candidates, summary.added, summary.chi2_per_residual,
       summary.converged ? "" : NotConvergedText(summary.projected));
@@ -348,11 +377,9 @@ bool IdentificationOptions::IsValid(std::string* error) const {
                     split_hz, band_low_hz, band_high_hz));
   }
   if (refine && !refinement.IsValid(error)) return false;
-  if (!(wheel_hop_band_low_hz >= 0 && std::isfinite(wheel_hop_band_low_hz) &&
-        wheel_background_terms >= 1)) {
-    return fail(fmt::format("the wheel sensors' hop band must start at >= 0 Hz and have "
-                            ">= 1 background terms, got {:g} Hz and {}",
-                            wheel_hop_band_low_hz, wheel_background_terms));
+  if (!(wheel_hop_band_high_hz > 0 && std::isfinite(wheel_hop_band_high_hz))) {
+    return fail(fmt::format("the wheel accelerometers' hop band must end above 0 Hz, got {:g}",
+                            wheel_hop_band_high_hz));
   }
   if (refine && !(refinement.band_high_hz > band_low_hz &&
                   refinement.band_high_hz <= band_high_hz)) {
@@ -440,8 +467,9 @@ std::string IdentificationResult::Report() const {
         b.ssi.first_lag, b.ssi.min_order, b.ssi.max_order, b.ssi.modes.size(),
         b.ssi.uncertainty_blocks);
   }
-  out += RefinementText(refinement);
-  out += RefinementText(hop_refinement);
+  const int channels = static_cast<int>(recording.channels.size());
+  out += RefinementText(refinement, channels);
+  out += RefinementText(hop_refinement, channels);
   return out;
 }
 

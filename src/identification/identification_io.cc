@@ -29,6 +29,7 @@ nlohmann::ordered_json RefinementJson(const ModalRefinementSummary& r) {
           {"weak_ssi_modes_added", r.candidates},
           {"added", r.added},
           {"bins", r.bins},
+          {"channels", r.channels},
           {"parameters", r.parameters},
           {"iterations", r.iterations},
           {"converged", r.converged},

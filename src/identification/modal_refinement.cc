@@ -593,6 +593,206 @@ bool Preferred(const Fit& b, size_t modes_b, const Fit& a, size_t modes_a,
   return b_larger == larger_significant;
 }
 
+
+// The channels the likelihood fits, ascending: ModalRefinementOptions::channels, or all
+// `l` when none are given.
+std::vector<int> FittedChannels(const ModalRefinementOptions& options, int l) {
+  std::vector<int> channels = options.channels;
+  if (channels.empty()) {
+    for (int c = 0; c < l; ++c) channels.push_back(c);
+  }
+  std::sort(channels.begin(), channels.end());
+  return channels;
+}
+
+CrossSpectrum Restricted(const CrossSpectrum& spectrum, const std::vector<int>& channels) {
+  CrossSpectrum out = spectrum;
+  for (Eigen::MatrixXcd& s : out.matrices) s = s(channels, channels).eval();
+  return out;
+}
+
+std::vector<IdentifiedMode> Restricted(std::vector<IdentifiedMode> modes,
+                                       const std::vector<int>& channels) {
+  for (IdentifiedMode& m : modes) m.shape = m.shape(channels).eval();
+  return modes;
+}
+
+// Index of the pair i < j (strictly, or i <= j with `diagonal`) among the entries above
+// the diagonal of an l x l matrix, row by row.
+int PackedIndex(int i, int j, int l, bool diagonal) {
+  if (i > j) std::swap(i, j);
+  const int n = diagonal ? l : l - 1;
+  return i * n - i * (i - 1) / 2 + (j - i) - (diagonal ? 0 : 1);
+}
+
+// θ of the standing model of all l channels holding `fit` of the model `sub` on
+// `channels`: the other channels' unknowns zero.
+std::vector<double> Embedded(const internal::ModalSpectrumModel& sub,
+                             const std::vector<double>& theta,
+                             const std::vector<int>& sub_references,
+                             const std::vector<int>& channels,
+                             const internal::ModalSpectrumModel& full,
+                             int background_terms) {
+  const int ls = sub.channels(), l = full.channels();
+  std::vector<double> out(full.num_parameters(), 0.0);
+  for (int r = 0; r < sub.modes(); ++r) {
+    const double* p = theta.data() + sub.ModeOffset(r);
+    double* q = out.data() + full.ModeOffset(r);
+    q[0] = p[0];
+    q[1] = p[1];
+    const Eigen::VectorXcd phi = sub.Shape(theta.data(), r);
+    const int full_reference = channels[sub_references[r]];
+    for (int i = 0; i < ls; ++i) {
+      const int c = channels[i];
+      if (c != full_reference) {
+        const int j = c - (c > full_reference ? 1 : 0);
+        q[2 + 2 * j] = phi(i).real();
+        q[3 + 2 * j] = phi(i).imag();
+      }
+      q[2 * l + 2 * c] = p[2 * ls + 2 * i];
+      q[2 * l + 2 * c + 1] = p[2 * ls + 2 * i + 1];
+    }
+  }
+  for (int a = 0; a < ls; ++a) {
+    for (int b = a; b < ls; ++b) {
+      for (int m = 0; m < background_terms; ++m) {
+        out[full.BackgroundOffset() + m * l * (l + 1) / 2 +
+            PackedIndex(channels[a], channels[b], l, true)] =
+            theta[sub.BackgroundOffset() + m * ls * (ls + 1) / 2 + PackedIndex(a, b, ls, true)];
+      }
+    }
+  }
+  return out;
+}
+
+// The unknowns of the standing model of all l channels that channel `o` (not fitted)
+// owns in its cross-spectra with the fitted `channels`: each mode's shape entry and
+// participation at o, and the backgrounds' entries (o, s).
+std::vector<int> UnknownsOf(int o, const internal::ModalSpectrumModel& full,
+                            const std::vector<int>& channels,
+                            const std::vector<int>& references, int background_terms) {
+  const int l = full.channels();
+  std::vector<int> unknowns;
+  for (int r = 0; r < full.modes(); ++r) {
+    const int j = o - (o > references[r] ? 1 : 0);
+    for (int a : {2 + 2 * j, 3 + 2 * j, 2 * l + 2 * o, 2 * l + 2 * o + 1})
+      unknowns.push_back(full.ModeOffset(r) + a);
+  }
+  for (int s : channels) {
+    for (int m = 0; m < background_terms; ++m) {
+      unknowns.push_back(full.BackgroundOffset() + m * l * (l + 1) / 2 +
+                         PackedIndex(o, s, l, true));
+    }
+  }
+  return unknowns;
+}
+
+// The shapes of `modes` (fitted on `channels` as `fit` with the covariance of Covariance,
+// mode r's f at row `stride` r) at every channel of `spectrum` (eq. 6.22): the poles, the
+// fitted channels' shapes and participations held, S_os is linear in the other channels'
+// unknowns, solved by least squares on the cross-spectra Ŝ_os, each entry weighted by
+// 1 / sqrt(Ŝ_oo Ŝ_ss), their covariance the residuals' variance times (JᵀJ)⁻¹. Each
+// shape's σ then counts both parts (their correlation left out).
+void ExtendShapes(const CrossSpectrum& spectrum, const std::vector<int>& channels,
+                  const ModalRefinementOptions& options,
+                  const internal::ModalSpectrumModel& sub, const Fit& fit,
+                  const Eigen::MatrixXd& covariance, int stride,
+                  std::vector<IdentifiedMode>* modes) {
+  const int l = static_cast<int>(spectrum.matrices[0].rows()), ls = sub.channels();
+  std::vector<int> references;
+  for (int r : fit.references) references.push_back(channels[r]);
+  const internal::ModalSpectrumResidual residual(
+      internal::ModalSpectrumModel(l, spectrum.sample_rate_hz, references,
+                                   options.background_terms, spectrum.frequencies.back(),
+                                   0, false),
+      spectrum);
+  const internal::ModalSpectrumModel& full = residual.model();
+  std::vector<double> theta = Embedded(sub, fit.theta, fit.references, channels, full,
+                                       options.background_terms);
+  const int bins = residual.bins();
+  std::vector<Eigen::MatrixXcd> expected(bins), derivatives(bins);
+  for (int k = 0; k < bins; ++k)
+    residual.Expected(theta.data(), k, &expected[k], &derivatives[k]);
+  // q_m(f_k) = Σ_j κ_j (f_kj / f_high)^(2m + 1) over bin k's kernel points.
+  std::vector<std::vector<double>> odd_powers(bins,
+                                              std::vector<double>(options.background_terms));
+  const int half_width = static_cast<int>(spectrum.kernel.size()) / 2;
+  for (int k = 0; k < bins; ++k) {
+    for (size_t i = 0; i < spectrum.kernel.size(); ++i) {
+      const double x = (spectrum.frequencies[k] +
+                        (static_cast<int>(i) - half_width) * 0.5 * spectrum.bin_width()) /
+                       spectrum.frequencies.back();
+      for (int m = 0; m < options.background_terms; ++m)
+        odd_powers[k][m] += spectrum.kernel[i] * std::pow(x, 2 * m + 1);
+    }
+  }
+  // Covariance of the 2(l - 1) free shape entries of each mode, by the full model's index.
+  std::vector<Eigen::MatrixXd> shape_covariance(sub.modes(),
+                                                Eigen::MatrixXd::Zero(2 * l - 2, 2 * l - 2));
+  auto free_index = [](int c, int reference) { return c - (c > reference ? 1 : 0); };
+  for (int r = 0; r < sub.modes(); ++r) {
+    for (int a = 0; a < ls; ++a) {
+      for (int b = 0; b < ls; ++b) {
+        if (a == fit.references[r] || b == fit.references[r]) continue;
+        const int sa = free_index(a, fit.references[r]), sb = free_index(b, fit.references[r]);
+        const int fa = free_index(channels[a], references[r]);
+        const int fb = free_index(channels[b], references[r]);
+        shape_covariance[r].block<2, 2>(2 * fa, 2 * fb) =
+            covariance.block<2, 2>(stride * r + 2 + 2 * sa, stride * r + 2 + 2 * sb);
+      }
+    }
+  }
+  for (int o = 0; o < l; ++o) {
+    if (std::binary_search(channels.begin(), channels.end(), o)) continue;
+    const std::vector<int> unknowns = UnknownsOf(o, full, channels, references,
+                                                 options.background_terms);
+    // Beside the model's own unknowns, odd terms i q_m(f) c_(o,s,m): the quadrature part
+    // of the tails between channels of different kinds, which Λ_m cannot hold.
+    const int terms = options.background_terms;
+    const int p = static_cast<int>(unknowns.size()), n = 2 * ls * bins;
+    Eigen::MatrixXd j = Eigen::MatrixXd::Zero(n, p + ls * terms);
+    Eigen::VectorXd y(n);
+    for (int k = 0, row = 0; k < bins; ++k) {
+      const Eigen::MatrixXcd& measured = spectrum.matrices[k];
+      for (int si = 0; si < ls; ++si, row += 2) {
+        const int s = channels[si];
+        const double weight =
+            1 / std::sqrt(std::max(measured(o, o).real() * measured(s, s).real(), 1e-300));
+        const std::complex<double> misfit = weight * (measured(o, s) - expected[k](o, s));
+        y(row) = misfit.real();
+        y(row + 1) = misfit.imag();
+        for (int a = 0; a < p; ++a) {
+          const std::complex<double> d = weight * derivatives[k](o, unknowns[a] * l + s);
+          j(row, a) = d.real();
+          j(row + 1, a) = d.imag();
+        }
+        for (int m = 0; m < terms; ++m)
+          j(row + 1, p + si * terms + m) = weight * odd_powers[k][m];
+      }
+    }
+    const Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> solver(j);
+    const Eigen::VectorXd x = solver.solve(y);
+    for (int a = 0; a < p; ++a) theta[unknowns[a]] += x(a);
+    const double variance = (y - j * x).squaredNorm() / std::max(1, n - p);
+    const Eigen::MatrixXd inverse =
+        solver.pseudoInverse() * solver.pseudoInverse().transpose() * variance;
+    for (int r = 0; r < sub.modes(); ++r) {
+      const int f = free_index(o, references[r]);
+      shape_covariance[r].block<2, 2>(2 * f, 2 * f) = inverse.block<2, 2>(4 * r, 4 * r);
+    }
+  }
+  for (int r = 0; r < sub.modes(); ++r) {
+    IdentifiedMode& m = (*modes)[r];
+    const Eigen::VectorXcd phi = full.Shape(theta.data(), r);
+    m.shape_std = ShapeStd(phi, references[r], shape_covariance[r]);
+    Eigen::Index largest = 0;
+    phi.cwiseAbs().maxCoeff(&largest);
+    m.shape = phi / phi(largest);
+    m.mpc = ModalPhaseCollinearity(m.shape);
+    m.mpd = MeanPhaseDeviation(m.shape);
+  }
+}
+
 }  // namespace
 
 bool ModalRefinementOptions::IsValid(std::string* error) const {
@@ -601,6 +801,16 @@ bool ModalRefinementOptions::IsValid(std::string* error) const {
       *error =
           "the two tracks' inputs (eq. 6.21) are not linear unknowns: not with variable "
           "projection";
+    }
+    return false;
+  }
+  std::vector<int> sorted = channels;
+  std::sort(sorted.begin(), sorted.end());
+  if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end() ||
+      (!sorted.empty() && sorted.front() < 0) || (!sorted.empty() && input_delay_s > 0)) {
+    if (error != nullptr) {
+      *error = "the fitted channels must be distinct indices, and standing (no input "
+               "delay)";
     }
     return false;
   }
@@ -664,6 +874,19 @@ ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
       }
     }
   }
+  const std::vector<int> fitted_channels = FittedChannels(options, l);
+  if (!fitted_channels.empty() && fitted_channels.back() >= l) {
+    ThrowBadInput(fmt::format("the refinement's fitted channel {} is not one of the {}",
+                              fitted_channels.back(), l));
+  }
+  const int ls = static_cast<int>(fitted_channels.size());
+  const bool subset = ls < l;
+  const CrossSpectrum restricted =
+      subset ? Restricted(spectrum, fitted_channels) : CrossSpectrum{};
+  const CrossSpectrum& fitted_spectrum = subset ? restricted : spectrum;
+  auto on_fitted = [&](const std::vector<IdentifiedMode>& list) {
+    return subset ? Restricted(list, fitted_channels) : list;
+  };
   if (spectrum.segments < kMinSegments) {
     summary.message = fmt::format(
         "the record holds {} Welch segments, fewer than the {} the refinement needs",
@@ -680,8 +903,12 @@ ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
                std::back_inserter(proposed), in_band);
   std::copy_if(starts.predicted.begin(), starts.predicted.end(),
                std::back_inserter(predicted), in_band);
+  inside = on_fitted(inside);
+  proposed = on_fitted(proposed);
+  predicted = on_fitted(predicted);
   Fit fit;
-  bool fitted = RefineFrom(spectrum, options, inside, proposed, &inside, &fit, &summary);
+  bool fitted =
+      RefineFrom(fitted_spectrum, options, inside, proposed, &inside, &fit, &summary);
   // A second start from the model's modes (eq. 6.18): Whittle's deviance has local
   // minima, and the likelihood chooses between the two fits.
   if (!predicted.empty()) {
@@ -690,9 +917,9 @@ ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
     second.band_high_hz = summary.band_high_hz;
     std::vector<IdentifiedMode> refined;
     Fit other;
-    if (RefineFrom(spectrum, options, predicted, {}, &refined, &other, &second) &&
+    if (RefineFrom(fitted_spectrum, options, predicted, {}, &refined, &other, &second) &&
         (!fitted || Preferred(other, refined.size(), fit, inside.size(),
-                              UnknownsPerMode(options, l)))) {
+                              UnknownsPerMode(options, ls)))) {
       second.iterations += summary.iterations;
       second.model_start = true;
       summary = std::move(second);
@@ -710,12 +937,17 @@ ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
   if (!fitted) return summary;
   // The covariance of the kept fit only; the tests' refits need their deviance alone.
   internal::ModalSpectrumResidual residual =
-      ResidualFor(spectrum, options, fit.references);
+      ResidualFor(fitted_spectrum, options, fit.references);
   const bool project = options.project_linear_unknowns;
-  Report(residual.model(), fit.theta, Covariance(&residual, fit.theta, project),
-         project ? 2 * l : residual.model().parameters_per_mode(), fit.references,
-         &inside);
+  const Eigen::MatrixXd covariance = Covariance(&residual, fit.theta, project);
+  const int stride = project ? 2 * ls : residual.model().parameters_per_mode();
+  Report(residual.model(), fit.theta, covariance, stride, fit.references, &inside);
+  if (subset) {
+    ExtendShapes(spectrum, fitted_channels, options, residual.model(), fit, covariance,
+                 stride, &inside);
+  }
   summary.modes = static_cast<int>(inside.size());
+  summary.channels = ls;
   summary.converged = fit.converged;
   summary.deviance = fit.deviance;
   *modes = std::move(outside);

@@ -58,12 +58,17 @@ struct IdentificationOptions {
   // (docs/identification.md §6c).
   bool refine_hops = true;
   ModalRefinementOptions hop_refinement = HopRefinementOptions();
-  // A record with wheel-hub accelerometers beside the body's: the hop band's fit starts
-  // at wheel_hop_band_low_hz at the earliest and has at least wheel_background_terms
-  // terms of background, for the body channels' share of the body modes' tails beside
-  // the wheels' hops (docs/identification.md §6c).
-  double wheel_hop_band_low_hz = 7;
-  int wheel_background_terms = 4;
+  // A standing record with wheel-hub accelerometers beside other channels: the body
+  // band's likelihood fits the other channels and the hop band's the hubs' alone, the
+  // rest of each shape following by least squares (ModalRefinementOptions::channels,
+  // docs/identification.md §6c): under the body modes a hub mostly follows the road,
+  // above them the body mostly feels its dampers, and neither has modes in the band.
+  bool fit_by_sensor_kind = true;
+  // With wheel-hub accelerometers the hop band reaches up to here, Hz, past the analysis
+  // band but at most 0.3 fs (below a logger's anti-alias filter): heavily damped hops
+  // (ζ 0.45-0.5, half-power bandwidths near 11 Hz) have much of their upper skirt above
+  // 20 Hz, and the hubs see it (docs/identification.md §6c).
+  double wheel_hop_band_high_hz = 30;
   // The vehicle measured and its sensors' positions (identify --vehicle): its predicted
   // modes inside the refined band are the refinement's second start (eq. 6.18). The
   // likelihood chooses between that fit and the one from SSI's modes, so the start

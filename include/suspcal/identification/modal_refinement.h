@@ -52,6 +52,14 @@ struct ModalRefinementOptions {
   // `project_linear_unknowns`.
   bool two_track_inputs = false;
 
+  // The channels the likelihood fits (indices, each once; empty: all). The others'
+  // shape entries then follow from their cross-spectra with those, the poles held, by
+  // linear least squares (eq. 6.22): for bands where some channels carry the modes and
+  // the others mostly what the model has no modes for (a wheel hub's road-following
+  // response under the body modes, a body's response to its dampers above them).
+  // Standing only (input_delay_s 0).
+  std::vector<int> channels;
+
   bool IsValid(std::string* error) const;
 };
 
@@ -62,6 +70,7 @@ struct ModalRefinementSummary {
   double band_low_hz = 0;
   double band_high_hz = 0;
   int bins = 0;              // frequencies fitted
+  int channels = 0;          // fitted by the likelihood (ModalRefinementOptions::channels)
   int modes = 0;             // refined (those inside the band, after `dropped`)
   int dropped = 0;           // start modes inside the band the likelihood found
                              // spurious, or the fit moved out of it or to a damping

@@ -148,15 +148,16 @@ class ModalSpectrumResidual final : public ceres::CostFunction {
   // Ŝ_k - S̄_k(θ) at every bin.
   std::vector<Eigen::MatrixXcd> Misfit(const double* theta) const;
 
+  // The smoothed model spectrum S̄ at bin k and, when `derivatives` is not null, its
+  // derivatives (as ModalSpectrumModel's).
+  void Expected(const double* theta, int k, Eigen::MatrixXcd* s,
+                Eigen::MatrixXcd* derivatives) const;
+
   const ModalSpectrumModel& model() const { return model_; }
   const CrossSpectrum& measured() const { return measured_; }
   int bins() const { return static_cast<int>(measured_.frequencies.size()); }
 
  private:
-  // The smoothed model spectrum S̄ at bin k and, when `derivatives` is not null, its
-  // derivatives (as ModalSpectrumModel's).
-  void Expected(const double* theta, int k, Eigen::MatrixXcd* s,
-                Eigen::MatrixXcd* derivatives) const;
   // S̄ at every bin, the bins spread over the cores.
   std::vector<Eigen::MatrixXcd> ExpectedAll(const double* theta) const;
 
