@@ -5,7 +5,7 @@
 // the FL damper. Per case: the records with all four hops labelled, and per hop the
 // runs it was labelled in, the RMS of its frequency's and damping's errors (% of the
 // truth) and of the errors over their sigmas. Prints Markdown tables.
-// Usage: wheel_hops [seeds=20]
+// Usage: wheel_hops [seeds=20] [hop band's end, Hz = identify's default]
 #include <fmt/format.h>
 
 #include <cmath>
@@ -37,7 +37,8 @@ struct Case {
   HopErrors hops[4];
 };
 
-Case Study(const Vehicle& vehicle, const std::vector<Fault>& faults, int seeds) {
+Case Study(const Vehicle& vehicle, const std::vector<Fault>& faults, int seeds,
+           double hop_band_high_hz) {
   const SensorLayout layout = CornerAndWheelLayout(vehicle);
   const std::vector<Mode> truth = ComputeModes(ApplyFaults(vehicle, faults), layout);
   Case out;
@@ -50,6 +51,7 @@ Case Study(const Vehicle& vehicle, const std::vector<Fault>& faults, int seeds) 
     const Eigen::MatrixXd y = SimulatedRecord(vehicle, layout, simulation);
     IdentificationOptions options;
     options.model = IdentificationOptions::Model{vehicle, layout};
+    if (hop_band_high_hz > 0) options.wheel_hop_band_high_hz = hop_band_high_hz;
     ++out.records;
     try {
       IdentificationResult r =
@@ -82,11 +84,12 @@ Case Study(const Vehicle& vehicle, const std::vector<Fault>& faults, int seeds) 
 
 int main(int argc, char** argv) {
   const int seeds = argc > 1 ? std::atoi(argv[1]) : 20;
+  const double hop_band_high_hz = argc > 2 ? std::atof(argv[2]) : 0;
   for (const char* name : {"reference_sedan", "midsize_suv"}) {
     const Vehicle vehicle = ReadVehicle(name);
     for (const std::vector<Fault>& faults :
          {std::vector<Fault>{}, std::vector<Fault>{{Corner::kFL, Part::kDamper, 0.25}}}) {
-      const Case c = Study(vehicle, faults, seeds);
+      const Case c = Study(vehicle, faults, seeds, hop_band_high_hz);
       fmt::print("\n### {}, {}: all four hops labelled in {} of {} records\n\n", name,
                  faults.empty() ? "healthy" : FaultToString(faults[0]), c.all_four,
                  c.records);

@@ -51,7 +51,7 @@ suspcal_add_test(identification_test
   LONG SimulatedRecording.*
        Identification.TheVehicleModelStartsTheRefinementWhereSsiFallsShort
        Identification.TheRefinementStartsFromSsisWeakModes
-       Identification.WheelSensorsSeparateTheFourHops)
+       Identification.WheelSensorsSeparateTheFourHops*)
 suspcal_add_test(information_bound_test)
 suspcal_add_test(joint_calibration_test
   LONG JointCalibration.LeavesAWornPartUntiedWithItsOwnEstimate

@@ -372,6 +372,39 @@ TEST(Identification, WheelSensorsSeparateTheFourHops) {
   }
 }
 
+// The same sensors on an ISO 8608 C road at 15 m/s: each band still fits four channels
+// (with the delay terms, eq. 6.19), and all four hops are labelled within four sigmas.
+TEST(Identification, WheelSensorsSeparateTheFourHopsAtSpeed) {
+  const Vehicle v = ReadVehicle("reference");
+  const SensorLayout layout = CornerAndWheelLayout(v);
+  SimulationOptions simulation;
+  simulation.duration_s = 600;
+  simulation.noise_snr_db = 30;
+  simulation.road = ParseRoad("iso8608:C", 15.0);
+  const Eigen::MatrixXd y = SimulatedRecord(v, layout, simulation);
+  IdentificationOptions options;
+  options.model = IdentificationOptions::Model{v, layout};
+  options.input_delay_s = v.wheelbase() / 15.0;
+  IdentificationResult result =
+      IdentifyData(y, SimulatedRecordInfo(layout, simulation, y), options);
+  LabelModes(v, layout, &result);
+  for (const ModalRefinementSummary* band : {&result.refinement, &result.hop_refinement}) {
+    EXPECT_TRUE(band->refined) << result.Report();
+    EXPECT_EQ(band->channels, 4);
+  }
+  const std::vector<Mode> truth = ComputeModes(v, layout);
+  for (Corner c : kAllCorners) {
+    const Mode& t = truth[static_cast<int>(HopLabel(c))];
+    SCOPED_TRACE(ModeLabelName(t.label));
+    const auto found = std::find(result.labels.begin(), result.labels.end(),
+                                 ModeLabelName(t.label));
+    ASSERT_NE(found, result.labels.end()) << result.Report();
+    const IdentifiedMode& mode = result.modes[found - result.labels.begin()];
+    EXPECT_NEAR(mode.frequency_hz, t.frequency_hz, 4 * mode.frequency_std);
+    EXPECT_NEAR(mode.damping_ratio, t.damping_ratio, 4 * mode.damping_ratio_std);
+  }
+}
+
 TEST(Identification, RecordTooShortForTheBlockRowsIsBadInput) {
   const std::string path = ::testing::TempDir() + "/suspcal_short.csv";
   SimulationOptions options;

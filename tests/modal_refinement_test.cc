@@ -294,6 +294,8 @@ TEST(ModalRefinement, FitsSomeChannelsAndExtendsTheShapesToTheOthers) {
   EXPECT_THROW(RefineModes(Record().spectrum, options, &modes), Error);
   options.channels = {0, 1};
   options.input_delay_s = 0.2;
+  EXPECT_TRUE(options.IsValid(nullptr));
+  options.two_track_inputs = true;  // eq. 6.21: not on some channels
   EXPECT_FALSE(options.IsValid(nullptr));
 }
 

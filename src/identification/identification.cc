@@ -187,10 +187,11 @@ std::vector<int> ChannelsOfKind(const RecordingInfo& info, bool wheels) {
 }
 
 // The channels a band's likelihood fits (IdentificationOptions::fit_by_sensor_kind):
-// empty (all) unless the record is standing and has both wheel and other channels.
+// empty (all) unless the record has both wheel and other channels.
 std::vector<int> FittedChannels(const IdentificationOptions& options,
                                 const RecordingInfo& info, bool hop_band) {
-  if (!options.fit_by_sensor_kind || options.input_delay_s > 0 ||
+  const ModalRefinementOptions& band = hop_band ? options.hop_refinement : options.refinement;
+  if (!options.fit_by_sensor_kind || band.two_track_inputs ||
       !HasChannel(info, Quantity::kWheelAcceleration) ||
       ChannelsOfKind(info, false).empty()) {
     return {};

@@ -625,8 +625,8 @@ int PackedIndex(int i, int j, int l, bool diagonal) {
   return i * n - i * (i - 1) / 2 + (j - i) - (diagonal ? 0 : 1);
 }
 
-// θ of the standing model of all l channels holding `fit` of the model `sub` on
-// `channels`: the other channels' unknowns zero.
+// θ of the model of all l channels (eq. 6.12, with eq. 6.19's delay terms when `sub` has
+// them) holding θ of the model `sub` on `channels`: the other channels' unknowns zero.
 std::vector<double> Embedded(const internal::ModalSpectrumModel& sub,
                              const std::vector<double>& theta,
                              const std::vector<int>& sub_references,
@@ -649,8 +649,20 @@ std::vector<double> Embedded(const internal::ModalSpectrumModel& sub,
         q[2 + 2 * j] = phi(i).real();
         q[3 + 2 * j] = phi(i).imag();
       }
-      q[2 * l + 2 * c] = p[2 * ls + 2 * i];
-      q[2 * l + 2 * c + 1] = p[2 * ls + 2 * i + 1];
+      // γ, and with the delay c and d (eq. 6.19), per channel.
+      for (int block = 2; block < sub.parameters_per_mode() / ls; block += 2) {
+        q[block * l + 2 * c] = p[block * ls + 2 * i];
+        q[block * l + 2 * c + 1] = p[block * ls + 2 * i + 1];
+      }
+    }
+  }
+  const bool delayed = full.DelayedBackgroundOffset() < full.num_parameters();
+  for (int m = 0; m < background_terms && delayed; ++m) {
+    for (int a = 0; a < ls; ++a) {
+      for (int b = 0; b < ls; ++b) {
+        out[full.DelayedBackgroundOffset() + m * l * l + channels[a] * l + channels[b]] =
+            theta[sub.DelayedBackgroundOffset() + m * ls * ls + a * ls + b];
+      }
     }
   }
   for (int a = 0; a < ls; ++a) {
@@ -665,9 +677,10 @@ std::vector<double> Embedded(const internal::ModalSpectrumModel& sub,
   return out;
 }
 
-// The unknowns of the standing model of all l channels that channel `o` (not fitted)
-// owns in its cross-spectra with the fitted `channels`: each mode's shape entry and
-// participation at o, and the backgrounds' entries (o, s).
+// The unknowns of the model of all l channels that channel `o` (not fitted) owns in its
+// cross-spectra with the fitted `channels`: each mode's shape entry and participation
+// at o (and its delay terms' entries, eq. 6.19), mode by mode first, then the
+// backgrounds' entries (o, s) (and the delayed ones' (o, s) and (s, o)).
 std::vector<int> UnknownsOf(int o, const internal::ModalSpectrumModel& full,
                             const std::vector<int>& channels,
                             const std::vector<int>& references, int background_terms) {
@@ -675,13 +688,21 @@ std::vector<int> UnknownsOf(int o, const internal::ModalSpectrumModel& full,
   std::vector<int> unknowns;
   for (int r = 0; r < full.modes(); ++r) {
     const int j = o - (o > references[r] ? 1 : 0);
-    for (int a : {2 + 2 * j, 3 + 2 * j, 2 * l + 2 * o, 2 * l + 2 * o + 1})
-      unknowns.push_back(full.ModeOffset(r) + a);
+    unknowns.push_back(full.ModeOffset(r) + 2 + 2 * j);
+    unknowns.push_back(full.ModeOffset(r) + 3 + 2 * j);
+    for (int block = 2; block < full.parameters_per_mode() / l; block += 2) {
+      unknowns.push_back(full.ModeOffset(r) + block * l + 2 * o);
+      unknowns.push_back(full.ModeOffset(r) + block * l + 2 * o + 1);
+    }
   }
+  const bool delayed = full.DelayedBackgroundOffset() < full.num_parameters();
   for (int s : channels) {
     for (int m = 0; m < background_terms; ++m) {
       unknowns.push_back(full.BackgroundOffset() + m * l * (l + 1) / 2 +
                          PackedIndex(o, s, l, true));
+      if (!delayed) continue;
+      unknowns.push_back(full.DelayedBackgroundOffset() + m * l * l + o * l + s);
+      unknowns.push_back(full.DelayedBackgroundOffset() + m * l * l + s * l + o);
     }
   }
   return unknowns;
@@ -704,7 +725,7 @@ void ExtendShapes(const CrossSpectrum& spectrum, const std::vector<int>& channel
   const internal::ModalSpectrumResidual residual(
       internal::ModalSpectrumModel(l, spectrum.sample_rate_hz, references,
                                    options.background_terms, spectrum.frequencies.back(),
-                                   0, false),
+                                   options.input_delay_s, false),
       spectrum);
   const internal::ModalSpectrumModel& full = residual.model();
   std::vector<double> theta = Embedded(sub, fit.theta, fit.references, channels, full,
@@ -778,7 +799,9 @@ void ExtendShapes(const CrossSpectrum& spectrum, const std::vector<int>& channel
         solver.pseudoInverse() * solver.pseudoInverse().transpose() * variance;
     for (int r = 0; r < sub.modes(); ++r) {
       const int f = free_index(o, references[r]);
-      shape_covariance[r].block<2, 2>(2 * f, 2 * f) = inverse.block<2, 2>(4 * r, 4 * r);
+      const int per_mode = full.parameters_per_mode() / l;  // 4, or 8 with the delay
+      shape_covariance[r].block<2, 2>(2 * f, 2 * f) =
+          inverse.block<2, 2>(per_mode * r, per_mode * r);
     }
   }
   for (int r = 0; r < sub.modes(); ++r) {
@@ -807,10 +830,10 @@ bool ModalRefinementOptions::IsValid(std::string* error) const {
   std::vector<int> sorted = channels;
   std::sort(sorted.begin(), sorted.end());
   if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end() ||
-      (!sorted.empty() && sorted.front() < 0) || (!sorted.empty() && input_delay_s > 0)) {
+      (!sorted.empty() && sorted.front() < 0) || (!sorted.empty() && two_track_inputs)) {
     if (error != nullptr) {
-      *error = "the fitted channels must be distinct indices, and standing (no input "
-               "delay)";
+      *error = "the fitted channels must be distinct indices, and not with the two tracks' "
+               "inputs (eq. 6.21)";
     }
     return false;
   }

@@ -58,7 +58,7 @@ struct IdentificationOptions {
   // (docs/identification.md §6c).
   bool refine_hops = true;
   ModalRefinementOptions hop_refinement = HopRefinementOptions();
-  // A standing record with wheel-hub accelerometers beside other channels: the body
+  // A record with wheel-hub accelerometers beside other channels: the body
   // band's likelihood fits the other channels and the hop band's the hubs' alone, the
   // rest of each shape following by least squares (ModalRefinementOptions::channels,
   // docs/identification.md §6c): under the body modes a hub mostly follows the road,

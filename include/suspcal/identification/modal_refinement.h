@@ -57,7 +57,7 @@ struct ModalRefinementOptions {
   // linear least squares (eq. 6.22): for bands where some channels carry the modes and
   // the others mostly what the model has no modes for (a wheel hub's road-following
   // response under the body modes, a body's response to its dampers above them).
-  // Standing only (input_delay_s 0).
+  // Not with two_track_inputs.
   std::vector<int> channels;
 
   bool IsValid(std::string* error) const;
