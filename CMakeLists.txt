@@ -12,6 +12,7 @@ option(SUSPCAL_BUILD_BENCHMARKS "Build the Google Benchmark programs" ${SUSPCAL_
 option(SUSPCAL_BUILD_APPS "Build the suspcal command-line tool" ON)
 option(SUSPCAL_WERROR "Treat compiler warnings as errors" OFF)
 option(SUSPCAL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(SUSPCAL_PRECOMPILED_HEADERS "Precompile the library stages' common headers (Eigen, fmt, nlohmann-json)" ON)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -163,6 +164,7 @@ if(SUSPCAL_BUILD_APPS)
   find_package(CLI11 2.1 REQUIRED)
   add_executable(suspcal_cli
     apps/calibrate_command.cc
+    apps/files.cc
     apps/fleet_commands.cc
     apps/monitor_command.cc
     apps/identify_command.cc

@@ -47,6 +47,8 @@ std::string CorrelationText(const CalibrationSummary& s) {
 }
 
 void Run(CalibrateArgs& args) {
+  CheckFiles({args.recording, args.vehicle, args.layout, args.baseline},
+             {{"-o", args.output}, {"--write-vehicle", args.fitted_vehicle}});
   RecordingCalibrationOptions& options = args.options;
   if (!ParseSsiMethod(args.method, &options.identification.ssi.method)) {
     ThrowBadInput(fmt::format("--method must be cov or data, got '{}'", args.method));
@@ -192,7 +194,8 @@ void AddCalibrateCommand(CLI::App& root) {
          "--global-runs", c.global_runs,
          "global search runs (NLopt CRS2) before the local fit; 0 = nominal start")
       ->capture_default_str();
-  cmd->add_option("--seed", c.seed, "seed of the global search")->capture_default_str();
+  cmd->add_option("--seed", c.seed, "seed of the global search")
+      ->check(SeedValidator())->capture_default_str();
   cmd->add_option("--significance", args->health.significance,
                   "flag a part when its loss exceeds this many standard deviations")
       ->capture_default_str();

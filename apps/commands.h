@@ -6,6 +6,8 @@
 #include <CLI/CLI.hpp>
 #include <map>
 #include <optional>
+#include <string>
+#include <vector>
 
 #include "suspcal/calibration/spectral_calibration.h"
 #include "suspcal/identification/identification.h"
@@ -32,6 +34,21 @@ void ParsePair(const std::string& text, const std::string& flag, const std::stri
 // "LOW:HIGH" in Hz into *low, *high; bad input naming `flag` otherwise.
 void ParseRange(const std::string& text, const std::string& flag, double* low,
                 double* high);
+
+// An output file and the option that names it.
+struct NamedPath {
+  std::string flag;  // "-o", "--truth"
+  std::string path;  // "" when not asked for
+};
+// Before a command computes: throws Error (bad input) when an output is a directory,
+// goes into a directory that does not exist or cannot be written, is one of `inputs`
+// (the same file by device and inode, whatever its name) or is another output.
+void CheckFiles(const std::vector<std::string>& inputs,
+                const std::vector<NamedPath>& outputs);
+
+// The check of a --seed: a whole number 0 .. 2^64 - 1 in digits (CLI11 would wrap -1
+// and larger numbers silently).
+CLI::Validator SeedValidator();
 
 // Registers how to read a recording: --fs, --units, --time-unit, --max-gap and
 // --keep-transients.

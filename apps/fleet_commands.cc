@@ -28,6 +28,7 @@ struct BaselineArgs {
 };
 
 void RunBaseline(const BaselineArgs& args) {
+  CheckFiles(args.calibrations, {{"-o", args.output}});
   std::vector<CalibrationRecord> records;
   for (const std::string& path : args.calibrations)
     records.push_back(ReadCalibration(path));
@@ -173,6 +174,7 @@ void AddFleetCommand(CLI::App& root) {
   cmd->add_option("--noise-snr", o.simulation.noise_snr_db,
                   "white sensor noise at this signal-to-noise ratio, dB (default: none)");
   cmd->add_option("--seed", o.seed, "seed of the spread, faults and roads")
+      ->check(SeedValidator())
       ->capture_default_str();
   cmd->add_option("--faulty", o.faulty_fraction,
                   "fraction of vehicles given a random fault (the baseline should leave "

@@ -1,6 +1,7 @@
 // suspcal identify: the modes of a recording by output-only SSI.
 #include <fmt/format.h>
 
+#include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <iostream>
@@ -32,6 +33,8 @@ struct IdentifyArgs {
 };
 
 void Run(IdentifyArgs& args) {
+  CheckFiles({args.recording, args.vehicle, args.layout},
+             {{"-o", args.output}, {"--stabilization", args.stabilization}});
   IdentificationOptions& options = args.options;
   if (!ParseSsiMethod(args.method, &options.ssi.method)) {
     ThrowBadInput(fmt::format("--method must be cov or data, got '{}'", args.method));
@@ -166,6 +169,20 @@ void AddRecordingOptions(CLI::App* cmd, RecordingOptions* options) {
 void ParseRange(const std::string& text, const std::string& flag, double* low,
                 double* high) {
   ParsePair(text, flag, "LOW:HIGH in Hz, for example 0.5:20", low, high);
+}
+
+CLI::Validator SeedValidator() {
+  return CLI::Validator(
+      [](const std::string& text) -> std::string {
+        std::uint64_t value = 0;
+        const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+        if (text.empty() || ec != std::errc() || end != text.data() + text.size()) {
+          return fmt::format("a seed is a whole number 0-18446744073709551615, got '{}'",
+                             text.substr(0, 40));
+        }
+        return "";
+      },
+      "SEED");
 }
 
 void ParseBand(const std::string& text, IdentificationOptions* options) {

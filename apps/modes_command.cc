@@ -54,6 +54,7 @@ void AddModesCommand(CLI::App& root) {
       "one sensor above each wheel");
   cmd->add_option("-o,--output", args->output, "write the modes as JSON to this file");
   cmd->callback([args] {
+    CheckFiles({args->vehicle, args->layout}, {{"-o", args->output}});
     const Vehicle vehicle = ReadVehicle(args->vehicle);
     const SensorLayout layout = LayoutOrCorners(args->layout, vehicle);
     const std::vector<Mode> modes = ComputeModes(vehicle, layout);

@@ -180,6 +180,8 @@ void PrintJoint(const MonitorArgs& args, const MonitorSummary& summary) {
 }
 
 void Run(MonitorArgs& args, const CLI::App& cmd) {
+  CheckFiles({args.reference, args.recording, args.layout, args.vehicle},
+             {{"-o", args.output}, {"--save-reference", args.save_reference}});
   args.options = OptionsOf(args, cmd);
   if (!args.layout.empty())
     args.options.recording.channels = ChannelSpecs(ReadLayout(args.layout));

@@ -75,6 +75,8 @@ void PrintTrueModes(const Vehicle& nominal, const Vehicle& simulated,
 }
 
 void Run(SimulateArgs& args) {
+  CheckFiles({args.vehicle, args.layout, args.speed_profile},
+             {{"-o", args.output}, {"--truth", args.truth}});
   SimulationOptions& options = args.options;
   Vehicle vehicle;
   if (!args.problem.empty()) {
@@ -186,6 +188,7 @@ void AddSimulateCommand(CLI::App& root) {
   cmd->add_option("--noise-snr", o.noise_snr_db,
                   "white sensor noise at this signal-to-noise ratio, dB (default: none)");
   cmd->add_option("--seed", o.seed, "seed of the road and noise generators")
+      ->check(SeedValidator())
       ->capture_default_str();
   cmd->add_option("--settle", o.settle_time_s,
                   "time simulated and discarded before recording, s")

@@ -53,4 +53,8 @@ function(suspcal_add_stage stage)
                         ${NLOPT_LIBRARIES} nlohmann_json::nlohmann_json fmt::fmt
                         suspcal_warnings)
   set_target_properties(suspcal_${stage} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  if(SUSPCAL_PRECOMPILED_HEADERS)
+    target_precompile_headers(suspcal_${stage} PRIVATE <Eigen/Dense> <fmt/format.h>
+                              <nlohmann/json.hpp> <string> <vector> <algorithm>)
+  endif()
 endfunction()

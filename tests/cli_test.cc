@@ -1,5 +1,6 @@
 // The suspcal command line end to end: exit statuses, messages and outputs.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 
 #include <algorithm>
@@ -835,4 +836,151 @@ TEST(Cli, MonitorRefusesBadInputByName) {
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("--speed 5 m/s disagrees with the speed column"), std::string::npos)
       << r.err;
+}
+
+// Hardening: inputs no file should crash, hang or pass with. Each expects exit 2 and a
+// message naming the cause, short.
+class CliHardening : public ::testing::Test {
+ protected:
+  // A short simulated record, made once per test.
+  std::string Record() {
+    const std::string csv = Dir() + "/rec.csv";
+    if (!Exists(csv)) {
+      EXPECT_EQ(RunCli("simulate --vehicle reference --duration 60 -o " + csv).status, 0);
+    }
+    return csv;
+  }
+  static void ExpectBadInput(const Result& r, const std::string& says) {
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_NE(r.err.find(says), std::string::npos) << r.err;
+    EXPECT_LT(r.err.size(), 1000u);
+  }
+};
+
+TEST_F(CliHardening, RefusesJsonTooDeepWithKeysTwiceOrHugeValuesBriefly) {
+  ExpectBadInput(RunCli("modes --vehicle " +
+                        WriteFile("deep.json", std::string(200000, '[') +
+                                                   std::string(200000, ']'))),
+                 "nested deeper than 32");
+  std::string car = Slurp(std::string(SUSPCAL_DATA) + "/vehicles/reference_sedan.json");
+  car.insert(car.find('{') + 1, "\"sprung_mass\": 1, ");
+  ExpectBadInput(RunCli("modes --vehicle " + WriteFile("twice.json", car)),
+                 "the key \"sprung_mass\" given twice");
+  car = Slurp(std::string(SUSPCAL_DATA) + "/vehicles/reference_sedan.json");
+  car.replace(car.find("1460"), 4, "\"" + std::string(1 << 22, 'x') + "\"");
+  ExpectBadInput(RunCli("modes --vehicle " + WriteFile("huge.json", car)),
+                 "sprung_mass must be a number, got \"xxxx");
+}
+
+TEST_F(CliHardening, RefusesAbsurdVehicleValuesByField) {
+  std::string car = Slurp(std::string(SUSPCAL_DATA) + "/vehicles/reference_sedan.json");
+  car.replace(car.find("19960"), 5, "1e20");
+  ExpectBadInput(RunCli("modes --vehicle " + WriteFile("stiff.json", car)),
+                 "corners.FL.spring_stiffness must be 100-1e+08 N/m, got 1e+20");
+}
+
+TEST_F(CliHardening, RefusesSimulationsThatWouldNotEnd) {
+  const std::string out = Dir() + "/x.csv";
+  ExpectBadInput(RunCli("simulate --duration 10 --road iso8608:C --speed 1e-6 -o " + out),
+                 "speed must be 0 (standing) or 0.5-100 m/s");
+  ExpectBadInput(RunCli("simulate --duration 1 --settle 1e7 -o " + out),
+                 "settle time must be 0-3600 s");
+  for (const char* seed : {"-1", "99999999999999999999", "1.5"})
+    ExpectBadInput(RunCli(std::string("simulate --duration 1 --seed ") + seed + " -o " + out),
+                   "a seed is a whole number");
+  EXPECT_FALSE(Exists(out));
+}
+
+TEST_F(CliHardening, RefusesRecordingsThatAreNotFilesOrNotCsv) {
+  const std::string fifo = Dir() + "/fifo.csv";
+  std::system(("rm -f " + fifo + " && mkfifo " + fifo).c_str());
+  ExpectBadInput(RunCli("identify " + fifo), "is not a regular file (a pipe or a device)");
+  ExpectBadInput(RunCli("identify /dev/zero"), "is not a regular file");
+  ExpectBadInput(RunCli("identify " + Dir()), "is a directory");
+  ExpectBadInput(RunCli("identify " + WriteFile("long.csv", std::string(2 << 20, 'a'))),
+                 "a line longer than 1048576 bytes");
+  ExpectBadInput(RunCli("identify " + WriteFile("cr.csv", "time,FL,FR,RL,RR\r0,1,2,3,4\r")),
+                 "carriage return alone");
+}
+
+TEST_F(CliHardening, ReadsAByteOrderMarkAndRefusesACorruptCell) {
+  std::string text = Slurp(Record());
+  const std::string marked = WriteFile("bom.csv", "\xEF\xBB\xBF" + text);
+  EXPECT_EQ(RunCli("identify " + marked + " --no-refine").status, 0);
+  // The 20th sample's FL cell replaced by 1e30.
+  size_t line = text.find("\n0.19");
+  ASSERT_NE(line, std::string::npos);
+  const size_t first = text.find(',', line + 1), second = text.find(',', first + 1);
+  text.replace(first + 1, second - first - 1, "1e30");
+  const Result r = RunCli("identify " + WriteFile("spike.csv", text));
+  ExpectBadInput(r, "channel FL reads 1e+30 m/s²");
+  EXPECT_NE(r.err.find("spike.csv:"), std::string::npos) << r.err;
+}
+
+TEST_F(CliHardening, RefusesLayoutNamesARecordingCannotHold) {
+  for (const char* name : {"A,B", "time", " FL", "speed_kmh"}) {
+    const std::string layout = WriteFile(
+        "names.json",
+        std::string("{\"sensors\": [{\"name\": \"") + name + "\", \"x\": 1, \"y\": 0}]}");
+    ExpectBadInput(RunCli("simulate --duration 1 --layout " + layout + " -o " + Dir() + "/n.csv"),
+                   "a recording's header could not hold it");
+  }
+}
+
+TEST_F(CliHardening, RefusesOutputsThatAreInputsOrCannotBeWritten) {
+  const std::string rec = Record();
+  const std::string before = Slurp(rec);
+  ExpectBadInput(RunCli("identify " + rec + " -o " + rec), "is one of the command's inputs");
+  std::system(("ln -sf " + rec + " " + Dir() + "/alias.csv").c_str());
+  ExpectBadInput(RunCli("identify " + rec + " -o " + Dir() + "/alias.csv"),
+                 "is one of the command's inputs");
+  EXPECT_EQ(Slurp(rec), before);
+  const std::string x = Dir() + "/x.csv";
+  ExpectBadInput(RunCli("simulate --duration 1 -o " + x + " --truth " + x),
+                 "name the same file");
+  ExpectBadInput(RunCli("simulate --duration 1 -o " + Dir()), "is a directory");
+  ExpectBadInput(RunCli("simulate --duration 1 -o ''"), "empty");
+  const std::string calibration = Dir() + "/c.json";
+  ExpectBadInput(RunCli("calibrate " + rec + " --vehicle reference -o " + calibration +
+                        " --write-vehicle " + Dir() + "/nodir/car.json"),
+                 "does not exist");
+  EXPECT_FALSE(Exists(calibration));
+}
+
+TEST_F(CliHardening, WritesThroughLinksAndToDevicesWithTheUmasksMode) {
+  const std::string target = Dir() + "/target.json", link = Dir() + "/link.json";
+  std::system(("rm -f " + target + " " + link + " && touch " + target + " && ln -s " +
+               target + " " + link).c_str());
+  ASSERT_EQ(RunCli("modes --vehicle reference -o " + link).status, 0);
+  struct stat s;
+  ASSERT_EQ(::lstat(link.c_str(), &s), 0);
+  EXPECT_TRUE(S_ISLNK(s.st_mode));
+  EXPECT_NE(Slurp(target).find("bounce"), std::string::npos);
+  const std::string fresh = Dir() + "/fresh.json";
+  std::remove(fresh.c_str());
+  const mode_t mask = ::umask(022);
+  ASSERT_EQ(RunCli("modes --vehicle reference -o " + fresh).status, 0);
+  ::umask(mask);
+  ASSERT_EQ(::stat(fresh.c_str(), &s), 0);
+  EXPECT_EQ(s.st_mode & 0777, 0644u);
+  ASSERT_EQ(RunCli("modes --vehicle reference -o /dev/null").status, 0);
+  ASSERT_EQ(::stat("/dev/null", &s), 0);
+  EXPECT_TRUE(S_ISCHR(s.st_mode));
+}
+
+TEST_F(CliHardening, LeavesNoTemporaryFileOnSigint) {
+  const std::string out = Dir() + "/long.csv";
+  std::system(("rm -f " + Dir() + "/long.csv*").c_str());
+  // With job control, as from a terminal: a background job of a plain script ignores
+  // SIGINT.
+  for (const char* signal : {"INT", "TERM"}) {
+    const std::string command = "bash -c 'set -m; " + std::string(SUSPCAL_CLI) +
+                                " simulate --duration 36000 -o " + out +
+                                " >/dev/null 2>&1 & pid=$!; sleep 1; kill -" + signal +
+                                " $pid; wait $pid'";
+    std::system(command.c_str());
+  }
+  const std::string left = Dir() + "/left.txt";
+  std::system(("ls " + Dir() + " | grep -c 'long.csv.tmp' >" + left).c_str());
+  EXPECT_EQ(Slurp(left), "0\n");
 }

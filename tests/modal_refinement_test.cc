@@ -262,43 +262,6 @@ TEST(ModalRefinement, RefinesTheBodyModesAndRemovesSpuriousOnes) {
   }
 }
 
-// The likelihood on three of the four channels, the fourth's shape entries by least
-// squares (eq. 6.22): each body mode within four sigmas of the truth, its shape at all
-// four channels that of the fit on all four (MAC > 0.98).
-TEST(ModalRefinement, FitsSomeChannelsAndExtendsTheShapesToTheOthers) {
-  std::vector<IdentifiedMode> all = Record().ssi.modes, some = all;
-  ASSERT_TRUE(RefineModes(Record().spectrum, {}, &all).refined);
-  ModalRefinementOptions options;
-  options.channels = {2, 0, 1};
-  const ModalRefinementSummary summary = RefineModes(Record().spectrum, options, &some);
-  ASSERT_TRUE(summary.refined) << summary.message;
-  EXPECT_EQ(summary.channels, 3);
-  const std::vector<IdentifiedMode> body_all = BodyModes(all), body_some = BodyModes(some);
-  for (int m = 0; m < 3; ++m) {
-    const Mode& t = Record().truth[m];
-    SCOPED_TRACE(ModeLabelName(t.label));
-    const IdentifiedMode& mode = body_some[m];
-    ASSERT_EQ(mode.shape.size(), 4);
-    EXPECT_NEAR(mode.frequency_hz, t.frequency_hz, 4 * mode.frequency_std);
-    EXPECT_NEAR(mode.damping_ratio, t.damping_ratio, 4 * mode.damping_ratio_std);
-    EXPECT_GT(Mac(mode.shape, body_all[m].shape), 0.98);
-    EXPECT_GT(mode.shape_std, 0);
-    EXPECT_GT(mode.mpc, 0.8);
-  }
-  for (const std::vector<int>& bad : {std::vector<int>{0, 0}, std::vector<int>{-1}}) {
-    options.channels = bad;
-    EXPECT_FALSE(options.IsValid(nullptr));
-  }
-  options.channels = {0, 4};  // the spectrum has four channels
-  std::vector<IdentifiedMode> modes = Record().ssi.modes;
-  EXPECT_THROW(RefineModes(Record().spectrum, options, &modes), Error);
-  options.channels = {0, 1};
-  options.input_delay_s = 0.2;
-  EXPECT_TRUE(options.IsValid(nullptr));
-  options.two_track_inputs = true;  // eq. 6.21: not on some channels
-  EXPECT_FALSE(options.IsValid(nullptr));
-}
-
 TEST(ModalRefinement, RefusesBadOptionsAndSpectraOfOtherChannels) {
   ModalRefinementOptions options;
   std::string error;
@@ -432,6 +395,48 @@ ModalRefinementOptions HopBandOptions() {
   options.band_high_hz = 20;
   return options;
 }
+
+// The likelihood on two of three channels, the third's shape entry by least squares
+// (eq. 6.22), without and with the delay terms of eq. 6.19: the mode within four sigmas
+// of the truth, the third entry that of the truth (0.2 of the first) and its shape that
+// of the fit on all three.
+TEST(ModalRefinement, FitsSomeChannelsAndExtendsTheShapesToTheOthers) {
+  for (double delay : {0.0, 0.1}) {
+    SCOPED_TRACE(delay);
+    ModalRefinementOptions options = HopBandOptions();
+    options.input_delay_s = delay;
+    std::vector<IdentifiedMode> all = {NearTheMode()}, some = all;
+    ASSERT_TRUE(RefineModes(OneModeSpectrum(), options, &all).refined);
+    options.channels = {1, 0};
+    const ModalRefinementSummary summary = RefineModes(OneModeSpectrum(), options, &some);
+    ASSERT_TRUE(summary.refined) << summary.message;
+    EXPECT_EQ(summary.channels, 2);
+    ASSERT_EQ(some.size(), 1u);
+    const IdentifiedMode& mode = some[0];
+    ASSERT_EQ(mode.shape.size(), 3);
+    EXPECT_NEAR(mode.frequency_hz, 11.0, 4 * mode.frequency_std);
+    EXPECT_NEAR(mode.damping_ratio, 0.25, 4 * mode.damping_ratio_std);
+    const std::complex<double> third = mode.shape(2) / mode.shape(0);
+    EXPECT_NEAR(third.real(), 0.2, 0.02);
+    EXPECT_NEAR(third.imag(), 0, 0.02);
+    EXPECT_GT(Mac(mode.shape, all[0].shape), 0.999);
+    EXPECT_GT(mode.shape_std, 0);
+  }
+  ModalRefinementOptions options;
+  for (const std::vector<int>& bad : {std::vector<int>{0, 0}, std::vector<int>{-1}}) {
+    options.channels = bad;
+    EXPECT_FALSE(options.IsValid(nullptr));
+  }
+  options.channels = {0, 3};  // the spectrum has three channels
+  std::vector<IdentifiedMode> modes = {NearTheMode()};
+  EXPECT_THROW(RefineModes(OneModeSpectrum(), options, &modes), Error);
+  options.channels = {0, 1};
+  options.input_delay_s = 0.2;
+  EXPECT_TRUE(options.IsValid(nullptr));
+  options.two_track_inputs = true;  // eq. 6.21: not on some channels
+  EXPECT_FALSE(options.IsValid(nullptr));
+}
+
 
 // A start mode that is not in the record, near the band's top, is moved out of the band
 // by the fit: it is dropped and the true mode refined, rather than the whole fit lost.

@@ -137,7 +137,12 @@ TEST(Vehicle, RefusesMissingCornerUnknownFieldAndBadName) {
 TEST(Vehicle, RefusesMixedUnits) {
   nlohmann::json doc = ReferenceDoc();
   doc["sprung_mass"] = 1.46;  // tonnes
+  ExpectRefused(doc, "sprung_mass must be 10-100000 kg, got 1.46");
+  doc["sprung_mass"] = 150;  // in range, but lighter than the wheels (4 x 35.5-40 kg)
   ExpectRefused(doc, "must be lighter than sprung_mass");
+  doc = ReferenceDoc();
+  doc["corners"]["RR"]["tyre_stiffness"] = 1e12;
+  ExpectRefused(doc, "corners.RR.tyre_stiffness must be 1000-1e+09 N/m, got 1e+12");
 }
 
 TEST(Vehicle, SyntaxErrorNamesTheLine) {

@@ -37,7 +37,7 @@ ManufacturingSpread ReadSpread(const std::string& path) {
       s.distribution = SpreadDistribution::kNormal;
     } else {
       ThrowBadInput(fmt::format(
-          "{}: distribution must be \"uniform\" or \"normal\", got {}", path, d.dump()));
+          "{}: distribution must be \"uniform\" or \"normal\", got {}", path, internal::Quote(d)));
     }
   }
   std::string error;

@@ -9,24 +9,35 @@
 namespace suspcal::internal {
 
 // Writes to a temporary file beside `path`; Commit() flushes it and renames it onto
-// `path`. If the object is destroyed without Commit() (an error, an exception), the
-// temporary file is removed and `path` is left untouched.
+// `path`. If the object is destroyed without Commit() (an error, an exception, SIGINT,
+// SIGTERM or SIGHUP), the temporary file is removed and `path` is left untouched. A
+// symbolic link is written through to its target; an existing pipe or device is
+// written directly. The file keeps the mode of the one it replaces, or gets 0666 less
+// the umask (hard links to a replaced file keep the old content).
 class AtomicFile {
  public:
-  // Throws Error (bad input) naming `path` if the temporary file cannot be created.
+  // Throws Error (bad input) naming `path` if it is empty or a directory, or the
+  // temporary file cannot be created.
   explicit AtomicFile(std::string path);
   ~AtomicFile();
   AtomicFile(const AtomicFile&) = delete;
   AtomicFile& operator=(const AtomicFile&) = delete;
 
   void Write(std::string_view text);
+  // Puts what was written on the disk, so that Commit() has only the rename left: with
+  // several outputs, flush each before committing any. Throws Error (computation) when
+  // the data cannot be written (a full disk), removing the temporary file.
+  void Flush();
   // Throws Error (computation) if the data cannot be flushed or the rename fails.
   void Commit();
   const std::string& path() const { return path_; }
 
  private:
+  void Discard();  // removes the temporary file
+
   std::string path_;
-  std::string temp_path_;
+  std::string write_path_;  // path_, or the file its symbolic link names
+  std::string temp_path_;   // empty when writing directly or once committed
   std::FILE* file_ = nullptr;
   bool failed_ = false;
 };

@@ -2,9 +2,14 @@
 
 #include <fmt/format.h>
 
+#include <sys/stat.h>
+
 #include <cmath>
 #include <fstream>
+#include <set>
 #include <sstream>
+#include <stdexcept>
+#include <vector>
 
 #include "internal/atomic_file.h"
 #include "suspcal/error.h"
@@ -18,7 +23,18 @@ std::string FieldName(const std::string& where, const std::string& key) {
 
 }  // namespace
 
-std::string ReadTextFile(const std::string& path) {
+std::string ReadTextFile(const std::string& path, std::size_t max_bytes) {
+  struct stat status;
+  if (::stat(path.c_str(), &status) != 0) ThrowBadInput(fmt::format("cannot open {}", path));
+  if (S_ISDIR(status.st_mode)) ThrowBadInput(fmt::format("{} is a directory, not a file", path));
+  if (!S_ISREG(status.st_mode)) {
+    ThrowBadInput(fmt::format("{} is not a regular file (a pipe or a device): save it to a "
+                              "file first", path));
+  }
+  if (static_cast<std::size_t>(status.st_size) > max_bytes) {
+    ThrowBadInput(fmt::format("{} holds {} bytes, more than the {} read", path,
+                              status.st_size, max_bytes));
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) ThrowBadInput(fmt::format("cannot open {}", path));
   std::ostringstream text;
@@ -28,8 +44,29 @@ std::string ReadTextFile(const std::string& path) {
 }
 
 nlohmann::json ParseJson(const std::string& text, const std::string& source) {
+  // Per open array or object, the keys seen (empty for an array).
+  std::vector<std::set<std::string>> open;
+  std::string refused;
+  const nlohmann::json::parser_callback_t check =
+      [&](int /*depth*/, nlohmann::json::parse_event_t event, nlohmann::json& parsed) {
+        using Event = nlohmann::json::parse_event_t;
+        if (event == Event::object_start || event == Event::array_start) {
+          open.emplace_back();
+          if (open.size() > static_cast<std::size_t>(kMaxJsonDepth)) {
+            refused = fmt::format("nested deeper than {} arrays and objects", kMaxJsonDepth);
+            throw std::runtime_error(refused);
+          }
+        } else if (event == Event::object_end || event == Event::array_end) {
+          if (!open.empty()) open.pop_back();
+        } else if (event == Event::key && !open.empty() &&
+                   !open.back().insert(parsed.get<std::string>()).second) {
+          refused = fmt::format("the key {} given twice in one object", Quote(parsed));
+          throw std::runtime_error(refused);
+        }
+        return true;
+      };
   try {
-    return nlohmann::json::parse(text);
+    return nlohmann::json::parse(text, check);
   } catch (const nlohmann::json::parse_error& e) {
     // e.byte is the 1-based offset of the error; turn it into a line number.
     const size_t end = std::min<size_t>(e.byte, text.size());
@@ -37,14 +74,32 @@ nlohmann::json ParseJson(const std::string& text, const std::string& source) {
     ThrowBadInput(fmt::format("{}:{}: not valid JSON ({})", source, line, e.what()));
   } catch (const nlohmann::json::exception& e) {  // for example a number overflow
     ThrowBadInput(fmt::format("{}: not valid JSON ({})", source, e.what()));
+  } catch (const std::runtime_error&) {
+    ThrowBadInput(fmt::format("{}: not accepted: {}", source, refused));
   }
+}
+
+std::string Quote(const nlohmann::json& value) {
+  constexpr std::size_t kLongest = 40;
+  // A string cut inside a UTF-8 sequence, or one that was never UTF-8, is quoted with
+  // U+FFFD in place of what is not.
+  constexpr auto kReplace = nlohmann::json::error_handler_t::replace;
+  if (value.is_string()) {
+    const std::string& s = value.get_ref<const std::string&>();
+    if (s.size() <= kLongest) return nlohmann::json(s).dump(-1, ' ', false, kReplace);
+    return nlohmann::json(s.substr(0, kLongest)).dump(-1, ' ', false, kReplace) +
+           fmt::format(" (a string of {} bytes)", s.size());
+  }
+  if (value.is_array()) return fmt::format("an array of {} elements", value.size());
+  if (value.is_object()) return fmt::format("an object of {} members", value.size());
+  return value.dump(-1, ' ', false, kReplace);
 }
 
 void RequireObject(const nlohmann::json& object, const std::string& where,
                    const std::string& source) {
   if (!object.is_object()) {
     ThrowBadInput(fmt::format("{}: {} must be a JSON object, got {}", source,
-                              where.empty() ? "the document" : where, object.dump()));
+                              where.empty() ? "the document" : where, Quote(object)));
   }
 }
 
@@ -55,7 +110,7 @@ std::string RequireString(const nlohmann::json& object, const std::string& key,
   if (it == object.end()) ThrowBadInput(fmt::format("{}: {} is missing", source, field));
   if (!it->is_string()) {
     ThrowBadInput(
-        fmt::format("{}: {} must be a string, got {}", source, field, it->dump()));
+        fmt::format("{}: {} must be a string, got {}", source, field, Quote(*it)));
   }
   return it->get<std::string>();
 }
@@ -67,7 +122,7 @@ double RequireFinite(const nlohmann::json& object, const std::string& key,
   if (it == object.end()) ThrowBadInput(fmt::format("{}: {} is missing", source, field));
   if (!it->is_number()) {
     ThrowBadInput(
-        fmt::format("{}: {} must be a number, got {}", source, field, it->dump()));
+        fmt::format("{}: {} must be a number, got {}", source, field, Quote(*it)));
   }
   const double value = it->get<double>();
   if (!std::isfinite(value)) {

@@ -9,12 +9,22 @@
 
 namespace suspcal::internal {
 
-// The whole content of a file; throws Error (bad input) naming it when it cannot be read.
-std::string ReadTextFile(const std::string& path);
+// The largest JSON file read, bytes, and the deepest nesting of arrays and objects
+// parsed: suspcal's own files are a few kB deep 4.
+inline constexpr std::size_t kMaxJsonBytes = 16u << 20;
+inline constexpr int kMaxJsonDepth = 32;
 
-// Parses JSON text; throws Error (bad input) with `source`, line and column on a syntax
-// error.
+// The whole content of a regular file of at most `max_bytes`; throws Error (bad input)
+// naming it when it cannot be read, is a directory, a pipe or a device, or is larger.
+std::string ReadTextFile(const std::string& path, std::size_t max_bytes = kMaxJsonBytes);
+
+// Parses JSON text; throws Error (bad input) with `source` and line on a syntax error,
+// on nesting deeper than kMaxJsonDepth, and on a key given twice in one object.
 nlohmann::json ParseJson(const std::string& text, const std::string& source);
+
+// A JSON value as a message quotes it: numbers, booleans and null as they are, strings
+// up to 40 characters, arrays and objects by kind and size.
+std::string Quote(const nlohmann::json& value);
 
 // Reads member `key` of `object` as a finite number > 0. `where` is the dotted field path
 // used in messages ("corners.FL"), `source` the file. Throws Error (bad input) if the

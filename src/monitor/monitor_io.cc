@@ -79,7 +79,7 @@ std::vector<std::string> RequireChannels(const nlohmann::json& doc,
     if (!name.is_string() || name.get<std::string>().empty() ||
         !seen.insert(name.get<std::string>()).second) {
       ThrowBadInput(fmt::format("{}: channels must be distinct non-empty names, got {}",
-                                source, name.dump()));
+                                source, internal::Quote(name)));
     }
     channels.push_back(name.get<std::string>());
   }
@@ -118,7 +118,7 @@ MonitorReference ReferenceOf(const nlohmann::json& doc, const std::string& path)
       "", path);
   if (RequireInt(doc, kFormatKey, 1, path) != kFormatVersion) {
     ThrowBadInput(fmt::format("{}: {} {} is not this version's ({})", path, kFormatKey,
-                              doc[kFormatKey].dump(), kFormatVersion));
+                              internal::Quote(doc[kFormatKey]), kFormatVersion));
   }
   MonitorReference r;
   r.source = internal::RequireString(doc, "source", "", path);
@@ -196,7 +196,7 @@ std::vector<MonitorReference> ReadMonitorReferences(const std::string& path) {
   internal::RejectUnknownKeys(doc, {kReferencesKey, "references"}, "", path);
   if (RequireInt(doc, kReferencesKey, 1, path) != kFormatVersion) {
     ThrowBadInput(fmt::format("{}: {} {} is not this version's ({})", path,
-                              kReferencesKey, doc[kReferencesKey].dump(),
+                              kReferencesKey, internal::Quote(doc[kReferencesKey]),
                               kFormatVersion));
   }
   const auto it = doc.find("references");

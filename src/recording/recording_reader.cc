@@ -133,9 +133,41 @@ double ReadSpeed(const RowSource& source) {
   return v;
 }
 
+// The largest value one sample may read, SI, per channel: 1000 times the largest RMS
+// the level check accepts, beyond what a unit mistake of milli-g read as g gives (which
+// the level check names). Beyond it a cell is corrupt: a logger's overflow, a stray
+// digit.
+constexpr double kGrossFactor = 1000;
+
+Eigen::VectorXd GrossLimits(const std::vector<ChannelSpec>& specs,
+                            const LevelLimits& limits) {
+  Eigen::VectorXd out(specs.size());
+  for (size_t c = 0; c < specs.size(); ++c) {
+    const Quantity q = specs[c].quantity;
+    out(c) = kGrossFactor * (q == Quantity::kAngularRate         ? limits.angular_rate_max
+                             : q == Quantity::kWheelAcceleration ? limits.wheel_acceleration_max
+                                                                 : limits.acceleration_max);
+  }
+  return out;
+}
+
+void CheckGross(const RowSource& source, const std::vector<ChannelSpec>& specs,
+                const Eigen::VectorXd& gross, const Eigen::VectorXd& y) {
+  for (Eigen::Index c = 0; c < y.size(); ++c) {
+    if (std::abs(y(c)) <= gross(c)) continue;
+    const char* si = internal::SiUnit(specs[c].quantity);
+    ThrowBadInput(fmt::format("{}: channel {} reads {:.4g} {}, beyond any car's ({:g} {}, "
+                              "1000 times the largest RMS accepted): a corrupt cell",
+                              source.Where(source.position()), specs[c].name, y(c), si,
+                              gross(c), si));
+  }
+}
+
 RawPass ReadRaw(RowSource* source, const std::string& path, const Eigen::VectorXd& factors,
+                const std::vector<ChannelSpec>& specs, const LevelLimits& limits,
                 Extremes* extremes) {
   RawPass pass;
+  const Eigen::VectorXd gross = GrossLimits(specs, limits);
   Eigen::VectorXd y(factors.size());
   double time = 0, first = 0;
   while (source->Next(&time, y)) {
@@ -152,7 +184,9 @@ RawPass ReadRaw(RowSource* source, const std::string& path, const Eigen::VectorX
       pass.lines.push_back(source->position());
     }
     if (source->has_speed()) pass.speeds.push_back(ReadSpeed(*source));
-    extremes->Add(y.cwiseProduct(factors));
+    const Eigen::VectorXd si = y.cwiseProduct(factors);
+    CheckGross(*source, specs, gross, si);
+    extremes->Add(si);
     ++pass.rows;
   }
   if (pass.rows < 2) {
@@ -566,7 +600,8 @@ RecordingInfo ScanRecording(const std::string& path, const RecordingOptions& opt
   const double seconds_per_unit = internal::SecondsPer(time_unit);
   const int n = static_cast<int>(names.size());
   Extremes extremes(n);
-  const RawPass raw = ReadRaw(source.get(), path, factors, &extremes);
+  const RawPass raw =
+      ReadRaw(source.get(), path, factors, info.specs, options.levels, &extremes);
   if (source->has_speed()) {
     info.speed = SummariseSpeed(raw, source->columns().speed_name, options);
   }

@@ -17,6 +17,8 @@ constexpr double kPi = 3.141592653589793;
 constexpr double kIsoReferenceFrequency = 0.1;   // n0, cycles/m
 constexpr double kDefaultIsoSpeed = 15.0;        // m/s
 constexpr double kDefaultBumpSpeed = 8.0 / 3.6;  // m/s, the study's 8 km/h
+// Speeds a road simulation accepts, m/s (0 is standing, on the white road).
+constexpr double kMinRoadSpeed = 0.5, kMaxRoadSpeed = 100;
 constexpr int kHalfTaps = 16;  // J: the fractional-delay filter has 2 J taps
 
 // Raised-cosine bump height (eq. 6.4) at distance s (m) past its start.
@@ -135,6 +137,12 @@ bool RoadOptions::IsValid(std::string* error) const {
   }
   if (type != RoadType::kWhite && !(speed_m_s > 0)) {
     return fail("an iso8608 or bump road needs a speed > 0 m/s");
+  }
+  // Slower, the rear wheels' delay (wheelbase / speed) reaches beyond some seconds and
+  // the road's spectrum below the body modes; a car at rest is the white road's.
+  if (speed_m_s > 0 && !(speed_m_s >= kMinRoadSpeed && speed_m_s <= kMaxRoadSpeed)) {
+    return fail(fmt::format("speed must be 0 (standing) or {:g}-{:g} m/s, got {:g}",
+                            kMinRoadSpeed, kMaxRoadSpeed, speed_m_s));
   }
   if (type == RoadType::kIso8608 && (iso_class < 'A' || iso_class > 'H')) {
     return fail(fmt::format("ISO 8608 class must be A..H, got '{}'", iso_class));

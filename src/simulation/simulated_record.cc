@@ -59,7 +59,10 @@ SimulationSummary SimulateToFile(const Vehicle& vehicle, const SensorLayout& lay
                     accelerations, options.road, writer);
   const SimulationSummary summary =
       Simulate(vehicle, layout, run, logger.active() ? &logged : writer);
-  if (truth) truth->Write(TruthJson(vehicle, layout, options, summary));
+  if (truth) {
+    truth->Write(TruthJson(vehicle, layout, options, summary));
+    truth->Flush();  // a full disk fails here, before the recording is committed
+  }
   if (mat) matlab->Commit();
   else csv->Commit();
   if (truth) truth->Commit();

@@ -479,8 +479,8 @@ bool SimulationOptions::IsValid(std::string* error) const {
     return fail(
         fmt::format("min input rate must be in (0, 1e5] Hz, got {}", min_input_rate_hz));
   }
-  if (!(std::isfinite(settle_time_s) && settle_time_s >= 0)) {
-    return fail(fmt::format("settle time must be >= 0 s, got {}", settle_time_s));
+  if (!(std::isfinite(settle_time_s) && settle_time_s >= 0 && settle_time_s <= 3600)) {
+    return fail(fmt::format("settle time must be 0-3600 s, got {:g}", settle_time_s));
   }
   for (const Fault& fault : faults) {
     if (!(fault.reduction >= 0 && fault.reduction < 1)) {

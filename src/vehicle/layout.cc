@@ -2,12 +2,41 @@
 
 #include <fmt/format.h>
 
+#include <cctype>
 #include <cmath>
 #include <set>
 
 #include "suspcal/error.h"
 
 namespace suspcal {
+
+namespace {
+
+// Why `name` cannot be a CSV header's column name that reads back as a channel, or ""
+// (docs/model.md §8): a comma, quote, bracket or control character, a leading '#' or
+// blank, a trailing blank, or the name of a time or speed column.
+std::string NameProblem(const std::string& name) {
+  if (name.find_first_of(",\"[]") != std::string::npos)
+    return "holds a comma, a quote or a bracket";
+  for (unsigned char c : name) {
+    if (c < 0x20 || c == 0x7f) return "holds a control character";
+  }
+  if (name.front() == '#') return "starts with '#', a comment";
+  if (name.front() == ' ' || name.back() == ' ') return "starts or ends with a blank";
+  std::string lower;
+  for (unsigned char c : name) lower += static_cast<char>(std::tolower(c));
+  for (const char* reserved : {"time", "t", "timestamp"}) {
+    const std::string r(reserved);
+    if (lower == r || lower.rfind(r + "_", 0) == 0) return "is read as a time column";
+  }
+  for (const char* reserved : {"speed", "vehicle_speed", "velocity"}) {
+    const std::string r(reserved);
+    if (lower == r || lower.rfind(r + "_", 0) == 0) return "is read as a speed column";
+  }
+  return "";
+}
+
+}  // namespace
 
 bool IsAngularRate(SensorKind kind) {
   return kind == SensorKind::kPitchRate || kind == SensorKind::kRollRate;
@@ -35,6 +64,11 @@ bool SensorLayout::IsValid(std::string* error) const {
   std::set<std::string> seen;
   for (const auto& sensor : sensors) {
     if (sensor.name.empty()) return fail("a sensor has an empty name");
+    if (const std::string why = NameProblem(sensor.name); !why.empty()) {
+      return fail(fmt::format("sensor name '{}' {}: a recording's header could not hold "
+                              "it",
+                              sensor.name.substr(0, 40), why));
+    }
     if (!seen.insert(sensor.name).second) {
       return fail(fmt::format("sensor name {} appears twice", sensor.name));
     }

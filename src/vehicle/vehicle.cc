@@ -10,10 +10,14 @@
 namespace suspcal {
 namespace {
 
-bool CheckPositive(double value, const std::string& field, std::string* error) {
-  if (std::isfinite(value) && value > 0) return true;
-  if (error != nullptr)
-    *error = fmt::format("{} must be > 0 and finite, got {}", field, value);
+template <typename Field>
+bool CheckRange(double value, const Field& field, const std::string& name,
+                std::string* error) {
+  if (value >= field.min && value <= field.max) return true;
+  if (error != nullptr) {
+    *error = fmt::format("{} must be {:g}-{:g} {}, got {:g}", name, field.min, field.max,
+                         field.unit, value);
+  }
   return false;
 }
 
@@ -44,14 +48,14 @@ bool Vehicle::IsValid(std::string* error) const {
   using internal::kBodyFields;
   using internal::kCornerFields;
   for (const auto& field : kBodyFields) {
-    if (!CheckPositive(this->*field.member, field.key, error)) return false;
+    if (!CheckRange(this->*field.member, field, field.key, error)) return false;
   }
   double unsprung_total = 0;
   for (Corner c : kAllCorners) {
     for (const auto& field : kCornerFields) {
       const std::string field_name =
           fmt::format("corners.{}.{}", CornerName(c), field.key);
-      if (!CheckPositive(corner(c).*field.member, field_name, error)) return false;
+      if (!CheckRange(corner(c).*field.member, field, field_name, error)) return false;
     }
     unsprung_total += corner(c).unsprung_mass;
   }

@@ -1,9 +1,12 @@
 // CSV recordings: "# ..." comment lines, a header, one comma-separated row per sample.
 #include <fmt/format.h>
 
+#include <sys/stat.h>
+
 #include <charconv>
 #include <cmath>
 #include <fstream>
+#include <string>
 
 #include "recording/internal/row_source.h"
 #include "suspcal/error.h"
@@ -17,6 +20,31 @@ std::string_view Trim(std::string_view s) {
     s.remove_suffix(1);
   }
   return s;
+}
+
+// The longest line read: a recording's rows are some hundred bytes.
+constexpr std::size_t kMaxLineBytes = 1u << 20;
+// The longest cell a message quotes.
+constexpr std::size_t kQuotedCell = 40;
+
+std::string_view Excerpt(std::string_view s) {
+  return s.size() <= kQuotedCell ? s : s.substr(0, kQuotedCell);
+}
+
+// The next line of `in` without its '\n' into `line`; false at the end of the file.
+// Throws Error (bad input) for a line longer than kMaxLineBytes.
+bool ReadLine(std::istream& in, std::string* line, const std::string& path, long number) {
+  line->clear();
+  std::streambuf* buffer = in.rdbuf();
+  for (int c = buffer->sbumpc(); c != std::char_traits<char>::eof(); c = buffer->sbumpc()) {
+    if (c == '\n') return true;
+    if (line->size() == kMaxLineBytes) {
+      ThrowBadInput(fmt::format("{}:{}: a line longer than {} bytes: not a recording's",
+                                path, number, kMaxLineBytes));
+    }
+    line->push_back(static_cast<char>(c));
+  }
+  return !line->empty();
 }
 
 void SplitFields(std::string_view line, std::vector<std::string_view>* fields) {
@@ -40,7 +68,7 @@ class CsvSource : public RowSource {
   }
 
   bool Next(double* time, Eigen::Ref<Eigen::VectorXd> values) override {
-    while (std::getline(in_, line_)) {
+    while (ReadLine(in_, &line_, path_, line_number_ + 1)) {
       ++line_number_;
       const std::string_view text = Trim(line_);
       if (text.empty() || text.front() == '#') continue;
@@ -72,13 +100,20 @@ class CsvSource : public RowSource {
   void ReadHeader(const std::vector<std::string>& wanted) {
     std::string_view text;
     bool found = false;
-    while (!found && std::getline(in_, line_)) {
+    while (!found && ReadLine(in_, &line_, path_, line_number_ + 1)) {
       ++line_number_;
+      // A byte order mark (some editors write one) before the first line.
+      if (line_number_ == 1 && line_.rfind("\xEF\xBB\xBF", 0) == 0) line_.erase(0, 3);
       text = Trim(line_);
       found = !text.empty() && text.front() != '#';
     }
     if (!found) {
       ThrowBadInput(fmt::format("{}: empty recording: no header line", path_));
+    }
+    if (text.find('\r') != std::string_view::npos) {
+      ThrowBadInput(fmt::format("{}: its lines end in a carriage return alone; convert "
+                                "them to LF or CR LF line ends",
+                                path_));
     }
     SplitFields(text, &fields_);
     for (size_t c = 0; c < fields_.size(); ++c) {
@@ -101,8 +136,9 @@ class CsvSource : public RowSource {
     double value = 0;
     const auto [end, ec] = std::from_chars(cell.data(), cell.data() + cell.size(), value);
     if (cell.empty() || ec != std::errc() || end != cell.data() + cell.size()) {
-      ThrowBadInput(fmt::format("{}:{}: column {} ({}): '{}' is not a number", path_,
-                                line_number_, column + 1, names_[column], cell));
+      ThrowBadInput(fmt::format("{}:{}: column {} ({}): '{}'{} is not a number", path_,
+                                line_number_, column + 1, Excerpt(names_[column]),
+                                Excerpt(cell), cell.size() > kQuotedCell ? "..." : ""));
     }
     if (!std::isfinite(value)) {
       ThrowBadInput(fmt::format("{}:{}: column {} ({}): {} is not a finite number", path_,
@@ -134,6 +170,17 @@ std::unique_ptr<RowSource> OpenCsvSource(const std::string& path,
 
 std::unique_ptr<RowSource> OpenRowSource(const std::string& path,
                                          const std::vector<std::string>& wanted) {
+  // The reader scans a recording, then streams it: it must be a file it can read twice.
+  struct stat status;
+  if (::stat(path.c_str(), &status) != 0)
+    ThrowBadInput(fmt::format("cannot open recording {}", path));
+  if (S_ISDIR(status.st_mode))
+    ThrowBadInput(fmt::format("recording {} is a directory, not a file", path));
+  if (!S_ISREG(status.st_mode)) {
+    ThrowBadInput(fmt::format("recording {} is not a regular file (a pipe or a device): "
+                              "it is read twice, so save it to a file first",
+                              path));
+  }
   if (EndsWith(path, ".mat") || EndsWith(path, ".MAT")) return OpenMatSource(path, wanted);
   return OpenCsvSource(path, wanted);
 }

@@ -7,31 +7,37 @@
 
 namespace suspcal::internal {
 
-// The body-level fields.
+// The body-level fields. Their ranges take in any road vehicle from a small car to a
+// heavy truck, five times beyond either way, so that a calibration's bounds stay
+// inside; outside, a value is a unit mistake or a typing error (docs/model.md §1).
 struct BodyField {
   const char* key;
   double Vehicle::*member;
+  const char* unit;
+  double min, max;  // the range Vehicle::IsValid accepts
 };
 inline constexpr BodyField kBodyFields[] = {
-    {"sprung_mass", &Vehicle::sprung_mass},
-    {"pitch_inertia", &Vehicle::pitch_inertia},
-    {"roll_inertia", &Vehicle::roll_inertia},
-    {"cg_to_front_axle", &Vehicle::cg_to_front_axle},
-    {"cg_to_rear_axle", &Vehicle::cg_to_rear_axle},
-    {"front_track", &Vehicle::front_track},
-    {"rear_track", &Vehicle::rear_track},
+    {"sprung_mass", &Vehicle::sprung_mass, "kg", 10, 1e5},
+    {"pitch_inertia", &Vehicle::pitch_inertia, "kg m^2", 1, 1e7},
+    {"roll_inertia", &Vehicle::roll_inertia, "kg m^2", 1, 1e7},
+    {"cg_to_front_axle", &Vehicle::cg_to_front_axle, "m", 0.05, 20},
+    {"cg_to_rear_axle", &Vehicle::cg_to_rear_axle, "m", 0.05, 20},
+    {"front_track", &Vehicle::front_track, "m", 0.2, 5},
+    {"rear_track", &Vehicle::rear_track, "m", 0.2, 5},
 };
 
 struct CornerField {
   const char* key;
   double CornerParameters::*member;
+  const char* unit;
+  double min, max;  // the range Vehicle::IsValid accepts
 };
 inline constexpr CornerField kCornerFields[] = {
-    {"unsprung_mass", &CornerParameters::unsprung_mass},
-    {"spring_stiffness", &CornerParameters::spring_stiffness},
-    {"damper_coefficient", &CornerParameters::damper_coefficient},
-    {"tyre_stiffness", &CornerParameters::tyre_stiffness},
-    {"tyre_damping", &CornerParameters::tyre_damping},
+    {"unsprung_mass", &CornerParameters::unsprung_mass, "kg", 0.5, 5000},
+    {"spring_stiffness", &CornerParameters::spring_stiffness, "N/m", 100, 1e8},
+    {"damper_coefficient", &CornerParameters::damper_coefficient, "N s/m", 1e-9, 1e7},
+    {"tyre_stiffness", &CornerParameters::tyre_stiffness, "N/m", 1e3, 1e9},
+    {"tyre_damping", &CornerParameters::tyre_damping, "N s/m", 1e-9, 1e6},
 };
 
 }  // namespace suspcal::internal
