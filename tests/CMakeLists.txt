@@ -81,6 +81,8 @@ suspcal_add_test(verdict_test LONG Verdict.ARoadRecordWithoutItsSpeedGetsNoVerdi
 suspcal_add_test(modal_residual_test PRIVATE_CERES)
 suspcal_add_test(spectral_calibration_test PRIVATE_CERES
   LONG SpectralCalibration.ModelsTheWheelbaseDelayAtSpeed
+       SpectralCalibration.FreesTheMassesOfACarWhoseLoadIsNotKnown
+       SpectralCalibration.WheelSensorsDetermineEachCornerAndTheTyres
   STUDY SpectralCalibration.SigmaAtSpeedIsTheScatterOverRecords)
 suspcal_add_test(modal_refinement_test PRIVATE_CERES
   LONG ModalRefinement.StartsFromTheModelsModesWhenSsiHasNone
