@@ -277,7 +277,7 @@ void AddIdentifyCommand(CLI::App& root) {
          },
          "Ceres iterations per reweighting of both refinements (default 50); more lets "
          "a fit at speed that stops at its limit go on towards convergence")
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::Range(1, 100000));
   cmd->add_option("--hop-band", args->hop_band,
                   "the hop band's refined range LOW:HIGH, Hz, clipped to the band above "
                   "--refine-below (default 5:20); with wheel accelerometers up to its end "

@@ -301,7 +301,7 @@ void AddMonitorCommand(CLI::App& root) {
                   "wheelbase / speed; 0 = standing; default: the record's speed "
                   "column, else the delay found in the record with the model (standing "
                   "when none is found)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0.0, 100.0));
   cmd->add_option("--reference-speed", args->reference_speed_m_s,
                   "the reference's speed, m/s (default for a recording: its speed column, else "
                   "the delay found in it; for a saved reference: --speed's); "
@@ -310,7 +310,7 @@ void AddMonitorCommand(CLI::App& root) {
                   "before the test (needs --vehicle; the nominal vehicle's shift leaves "
                   "many false alarms on cars with manufacturing spread: docs/monitor.md "
                   "§4)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0.0, 100.0));
   AddRecordingOptions(cmd, &o.recording);
   cmd->add_option(
          "--band", args->band,
@@ -335,7 +335,7 @@ void AddMonitorCommand(CLI::App& root) {
                   "--save-reference keeps them all): each test at the rate 1 - (1 - "
                   "false-alarm)^(1 / tests), the alarms joint; docs/monitor.md eq. 9.16")
       ->delimiter(',')
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::Range(1, 1000));
   cmd->add_option("--null-vectors", o.null_vectors,
                   "left singular vectors beyond the order used by the test (default: "
                   "the band's)");

@@ -984,3 +984,12 @@ TEST_F(CliHardening, LeavesNoTemporaryFileOnSigint) {
   std::system(("ls " + Dir() + " | grep -c 'long.csv.tmp' >" + left).c_str());
   EXPECT_EQ(Slurp(left), "0\n");
 }
+
+TEST_F(CliHardening, RefusesOutOfRangeOptionsBriefly) {
+  const std::string rec = Record();
+  ExpectBadInput(RunCli("identify " + rec + " --fs 1e300"),
+                 "sampling rate must be 5 Hz - 100 kHz");
+  const Result r = RunCli("identify " + rec + " --refine-iterations 0");
+  ExpectBadInput(r, "--refine-iterations");
+  EXPECT_LT(r.err.size(), 200u) << r.err;
+}

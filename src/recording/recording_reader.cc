@@ -532,10 +532,12 @@ bool RecordingOptions::IsValid(std::string* error) const {
     if (error != nullptr) *error = reason;
     return false;
   };
-  if (!std::isfinite(sample_rate_hz) || sample_rate_hz < 0) {
+  // The rates a time column may give (RateFromClock): no vibration logger samples
+  // outside them.
+  if (!(sample_rate_hz == 0 || (sample_rate_hz >= 5 && sample_rate_hz <= 1e5))) {
     return fail(
-        fmt::format("sampling rate must be > 0 Hz (or 0 = from the time column), "
-                    "got {}",
+        fmt::format("sampling rate must be 5 Hz - 100 kHz (or 0 = from the time column), "
+                    "got {:g}",
                     sample_rate_hz));
   }
   if (!(min_stretch_s >= 0 && std::isfinite(min_stretch_s))) {
