@@ -312,30 +312,50 @@ TEST(Identification, TheVehicleModelStartsTheRefinementWhereSsiFallsShort) {
   ExpectBodyModesWithinTheirSigmas(with);
 }
 
-// Four wheel accelerometers beside the body's, ten times as loud: SSI weights the
-// channels to unit RMS, and the three body modes come out, each near the model's, with
-// the shapes at the channels again (the body's largest, the wheels' small).
-TEST(Identification, WheelSensorsBesideTheBodysKeepTheBodyModes) {
+// The reference sedan seen by four body and four wheel-hub accelerometers, 10 minutes
+// at 30 dB on `road` (`speed` m/s, 0 standing), identified with `options` and labelled.
+IdentificationResult WheelSensorRecord(IdentificationOptions options,
+                                       const std::string& road = "white",
+                                       double speed = 0) {
   const Vehicle v = ReadVehicle("reference");
   const SensorLayout layout = CornerAndWheelLayout(v);
   SimulationOptions simulation;
   simulation.duration_s = 600;
   simulation.noise_snr_db = 30;
+  if (speed > 0) {
+    simulation.road = ParseRoad(road, speed);
+    options.input_delay_s = v.wheelbase() / speed;
+  }
   const Eigen::MatrixXd y = SimulatedRecord(v, layout, simulation);
-  IdentificationOptions options;
-  options.refine = false;
   IdentificationResult result =
       IdentifyData(y, SimulatedRecordInfo(layout, simulation, y), options);
   LabelModes(v, layout, &result);
-  const std::vector<Mode> truth = ComputeModes(v, layout);
+  return result;
+}
+
+// The mode of `result` labelled `label`, or null.
+const IdentifiedMode* Labelled(const IdentificationResult& result, ModeLabel label) {
+  const auto found =
+      std::find(result.labels.begin(), result.labels.end(), ModeLabelName(label));
+  return found == result.labels.end() ? nullptr
+                                      : &result.modes[found - result.labels.begin()];
+}
+
+// Four wheel accelerometers beside the body's, ten times as loud: SSI weights the
+// channels to unit RMS, and the three body modes come out, each near the model's, with
+// the shapes at the channels again (the body's largest, the wheels' small).
+TEST(Identification, WheelSensorsBesideTheBodysKeepTheBodyModes) {
+  IdentificationOptions options;
+  options.refine = false;
+  const IdentificationResult result = WheelSensorRecord(options);
+  const Vehicle v = ReadVehicle("reference");
+  const std::vector<Mode> truth = ComputeModes(v, CornerAndWheelLayout(v));
   for (ModeLabel label : {ModeLabel::kBounce, ModeLabel::kPitch, ModeLabel::kRoll}) {
     SCOPED_TRACE(ModeLabelName(label));
-    const auto found = std::find(result.labels.begin(), result.labels.end(),
-                                 ModeLabelName(label));
-    ASSERT_NE(found, result.labels.end()) << result.Report();
-    const IdentifiedMode& mode = result.modes[found - result.labels.begin()];
-    EXPECT_NEAR(mode.frequency_hz / truth[static_cast<int>(label)].frequency_hz, 1, 0.05);
-    EXPECT_LT(mode.shape.tail(kNumCorners).cwiseAbs().maxCoeff(), 0.5);
+    const IdentifiedMode* mode = Labelled(result, label);
+    ASSERT_NE(mode, nullptr) << result.Report();
+    EXPECT_NEAR(mode->frequency_hz / truth[static_cast<int>(label)].frequency_hz, 1, 0.05);
+    EXPECT_LT(mode->shape.tail(kNumCorners).cwiseAbs().maxCoeff(), 0.5);
   }
 }
 
@@ -346,29 +366,20 @@ TEST(Identification, WheelSensorsBesideTheBodysKeepTheBodyModes) {
 TEST(Identification, WheelSensorsSeparateTheFourHops) {
   const Vehicle v = ReadVehicle("reference");
   const SensorLayout layout = CornerAndWheelLayout(v);
-  SimulationOptions simulation;
-  simulation.duration_s = 600;
-  simulation.noise_snr_db = 30;
-  const Eigen::MatrixXd y = SimulatedRecord(v, layout, simulation);
   IdentificationOptions options;
   options.model = IdentificationOptions::Model{v, layout};
-  IdentificationResult result =
-      IdentifyData(y, SimulatedRecordInfo(layout, simulation, y), options);
-  LabelModes(v, layout, &result);
+  const IdentificationResult result = WheelSensorRecord(options);
   for (const ModalRefinementSummary* band : {&result.refinement, &result.hop_refinement}) {
     EXPECT_TRUE(band->refined && band->converged) << result.Report();
     EXPECT_EQ(band->channels, 4);
   }
-  const std::vector<Mode> truth = ComputeModes(v, layout);
-  for (const Mode& t : truth) {
+  for (const Mode& t : ComputeModes(v, layout)) {
     SCOPED_TRACE(ModeLabelName(t.label));
-    const auto found = std::find(result.labels.begin(), result.labels.end(),
-                                 ModeLabelName(t.label));
-    ASSERT_NE(found, result.labels.end()) << result.Report();
-    const IdentifiedMode& mode = result.modes[found - result.labels.begin()];
-    EXPECT_NEAR(mode.frequency_hz, t.frequency_hz, 4 * mode.frequency_std);
-    EXPECT_NEAR(mode.damping_ratio, t.damping_ratio, 4 * mode.damping_ratio_std);
-    EXPECT_LT(mode.frequency_std, 0.05 * t.frequency_hz);
+    const IdentifiedMode* mode = Labelled(result, t.label);
+    ASSERT_NE(mode, nullptr) << result.Report();
+    EXPECT_NEAR(mode->frequency_hz, t.frequency_hz, 4 * mode->frequency_std);
+    EXPECT_NEAR(mode->damping_ratio, t.damping_ratio, 4 * mode->damping_ratio_std);
+    EXPECT_LT(mode->frequency_std, 0.05 * t.frequency_hz);
   }
 }
 
@@ -377,17 +388,9 @@ TEST(Identification, WheelSensorsSeparateTheFourHops) {
 TEST(Identification, WheelSensorsSeparateTheFourHopsAtSpeed) {
   const Vehicle v = ReadVehicle("reference");
   const SensorLayout layout = CornerAndWheelLayout(v);
-  SimulationOptions simulation;
-  simulation.duration_s = 600;
-  simulation.noise_snr_db = 30;
-  simulation.road = ParseRoad("iso8608:C", 15.0);
-  const Eigen::MatrixXd y = SimulatedRecord(v, layout, simulation);
   IdentificationOptions options;
   options.model = IdentificationOptions::Model{v, layout};
-  options.input_delay_s = v.wheelbase() / 15.0;
-  IdentificationResult result =
-      IdentifyData(y, SimulatedRecordInfo(layout, simulation, y), options);
-  LabelModes(v, layout, &result);
+  const IdentificationResult result = WheelSensorRecord(options, "iso8608:C", 15.0);
   for (const ModalRefinementSummary* band : {&result.refinement, &result.hop_refinement}) {
     EXPECT_TRUE(band->refined) << result.Report();
     EXPECT_EQ(band->channels, 4);
@@ -396,12 +399,10 @@ TEST(Identification, WheelSensorsSeparateTheFourHopsAtSpeed) {
   for (Corner c : kAllCorners) {
     const Mode& t = truth[static_cast<int>(HopLabel(c))];
     SCOPED_TRACE(ModeLabelName(t.label));
-    const auto found = std::find(result.labels.begin(), result.labels.end(),
-                                 ModeLabelName(t.label));
-    ASSERT_NE(found, result.labels.end()) << result.Report();
-    const IdentifiedMode& mode = result.modes[found - result.labels.begin()];
-    EXPECT_NEAR(mode.frequency_hz, t.frequency_hz, 4 * mode.frequency_std);
-    EXPECT_NEAR(mode.damping_ratio, t.damping_ratio, 4 * mode.damping_ratio_std);
+    const IdentifiedMode* mode = Labelled(result, t.label);
+    ASSERT_NE(mode, nullptr) << result.Report();
+    EXPECT_NEAR(mode->frequency_hz, t.frequency_hz, 4 * mode->frequency_std);
+    EXPECT_NEAR(mode->damping_ratio, t.damping_ratio, 4 * mode->damping_ratio_std);
   }
 }
 
