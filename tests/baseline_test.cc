@@ -319,5 +319,44 @@ TEST(Fleet, GeneratesCalibrationsAndABaselineAndResumes) {
   EXPECT_EQ(before, after);
 }
 
+TEST(Fleet, ATooSmallCountIsRefusedBeforeAnyVehicleIsCalibrated) {
+  const std::string dir = ::testing::TempDir() + "/suspcal_fleet_small";
+  std::filesystem::remove_all(dir);
+  FleetOptions options;
+  options.count = 9;
+  options.baseline.false_alarm = 0.1;
+  std::string reason;
+  EXPECT_FALSE(options.IsValid(&reason));
+  EXPECT_NE(reason.find("at least 10"), std::string::npos) << reason;
+  EXPECT_THROW(GenerateFleet(ReadVehicle("reference"), options, dir), Error);
+  EXPECT_FALSE(std::filesystem::exists(dir));
+}
+
+// A calibration that cannot be written (here onto a full device) is the fleet's
+// failure, reported with its cause, not one vehicle's; no further vehicle is started.
+TEST(Fleet, AFileThatCannotBeWrittenStopsTheFleet) {
+  const std::string dir = ::testing::TempDir() + "/suspcal_fleet_full";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  std::filesystem::create_symlink("/dev/full", dir + "/vehicle_0001.calibration.json");
+  FleetOptions options;
+  options.count = 10;
+  options.simulation.duration_s = 60;
+  options.spectral = false;
+  options.baseline.false_alarm = 0.1;
+  try {
+    GenerateFleet(ReadVehicle("reference"), options, dir);
+    ADD_FAILURE() << "the fleet did not stop";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::kComputation);
+    EXPECT_NE(std::string(e.what()).find("vehicle_0001.calibration.json"),
+              std::string::npos)
+        << e.what();
+    EXPECT_NE(std::string(e.what()).find("No space left"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir + "/vehicle_0010.truth.json"));
+  EXPECT_FALSE(std::filesystem::exists(dir + "/baseline.json"));
+}
+
 }  // namespace
 }  // namespace suspcal

@@ -966,6 +966,15 @@ TEST_F(CliHardening, WritesThroughLinksAndToDevicesWithTheUmasksMode) {
   ASSERT_EQ(RunCli("modes --vehicle reference -o /dev/null").status, 0);
   ASSERT_EQ(::stat("/dev/null", &s), 0);
   EXPECT_TRUE(S_ISCHR(s.st_mode));
+  // A hard-linked file is rewritten in place: both names see the new content.
+  const std::string other = Dir() + "/other_name.json";
+  std::system(("rm -f " + other + " && ln " + target + " " + other).c_str());
+  ASSERT_EQ(RunCli("modes --vehicle midsize_suv -o " + target).status, 0);
+  EXPECT_NE(Slurp(other).find("midsize_suv"), std::string::npos);
+  ASSERT_EQ(::stat(other.c_str(), &s), 0);
+  EXPECT_EQ(s.st_nlink, 2u);
+  std::system(("ls " + Dir() + " | grep -c 'target.json.tmp' >" + Dir() + "/left.txt").c_str());
+  EXPECT_EQ(Slurp(Dir() + "/left.txt"), "0\n");
 }
 
 TEST_F(CliHardening, LeavesNoTemporaryFileOnSigint) {

@@ -85,7 +85,9 @@ void WriteTruth(const std::string& path, const Vehicle& truth,
   internal::WriteTextFileAtomically(path, doc.dump(2) + "\n");
 }
 
-// Simulates, identifies and calibrates one vehicle; writes its two files.
+// Simulates, identifies and calibrates one vehicle and writes its two files. A
+// computation that fails is recorded as the vehicle's error; a file that cannot be
+// written throws, which stops the fleet (a full disk would fail every vehicle after it).
 void CalibrateVehicle(const Vehicle& nominal, const FleetOptions& options,
                       const std::string& dir, FleetVehicle* v) {
   v->faults = DrawFaults(options.faulty_fraction, options.seed, v->index);
@@ -96,19 +98,28 @@ void CalibrateVehicle(const Vehicle& nominal, const FleetOptions& options,
   simulation.seed = Mix(options.seed, v->index, kRoadStream);
   WriteTruth(VehiclePath(dir, v->index, "truth"), ApplyFaults(built, v->faults),
              v->faults);
-  const Eigen::MatrixXd y = SimulatedRecord(built, layout, simulation);
-  const RecordingInfo info =
-      SimulatedRecordInfo(layout, simulation, y, fmt::format("vehicle {}", v->index));
-  const IdentificationResult id = IdentifyData(y, info, options.identification);
-  const CalibrationSummary calibration =
-      options.spectral
-          ? CalibrateModalThenSpectral(
-                nominal, layout, id.modes,
-                RecordSpectrum(y, simulation.sample_rate_hz, options.spectral_fit),
-                simulation.road, options.calibration, options.spectral_fit)
-          : Calibrate(nominal, layout, id.modes, options.calibration);
+  std::string source;
+  CalibrationSummary calibration;
+  try {
+    const Eigen::MatrixXd y = SimulatedRecord(built, layout, simulation);
+    const RecordingInfo info =
+        SimulatedRecordInfo(layout, simulation, y, fmt::format("vehicle {}", v->index));
+    source = info.path;
+    const IdentificationResult id = IdentifyData(y, info, options.identification);
+    calibration =
+        options.spectral
+            ? CalibrateModalThenSpectral(
+                  nominal, layout, id.modes,
+                  RecordSpectrum(y, simulation.sample_rate_hz, options.spectral_fit),
+                  simulation.road, options.calibration, options.spectral_fit)
+            : Calibrate(nominal, layout, id.modes, options.calibration);
+  } catch (const Error& e) {
+    if (e.kind() == ErrorKind::kBadInput) throw;
+    v->error = e.what();
+    return;
+  }
   const HealthAssessment health = AssessHealth(calibration, nominal, HealthOptions());
-  WriteCalibration(v->calibration_path, info.path, calibration, health);
+  WriteCalibration(v->calibration_path, source, calibration, health);
 }
 
 bool AlreadyCalibrated(const std::string& path) {
@@ -172,7 +183,6 @@ bool FleetOptions::IsValid(std::string* error) const {
     if (error != nullptr) *error = reason;
     return false;
   };
-  if (count < 1) return fail(fmt::format("count must be >= 1, got {}", count));
   if (!(faulty_fraction >= 0 && faulty_fraction <= 1)) {
     return fail(
         fmt::format("faulty fraction must be in [0, 1], got {:g}", faulty_fraction));
@@ -190,6 +200,12 @@ bool FleetOptions::IsValid(std::string* error) const {
       !spectral_fit.IsValid(&reason) || !baseline.IsValid(&reason) ||
       !joint_fit.IsValid(&reason)) {
     return fail(reason);
+  }
+  if (count < baseline.MinimumVehicles()) {
+    return fail(fmt::format(
+        "count {} is too small for the baseline: a false-alarm rate of {:g} needs at least "
+        "{} healthy vehicles",
+        count, baseline.false_alarm, baseline.MinimumVehicles()));
   }
   return true;
 }
@@ -217,12 +233,7 @@ FleetSummary GenerateFleet(const Vehicle& nominal, const FleetOptions& options,
     if (v.reused) {
       v.faults = DrawFaults(options.faulty_fraction, options.seed, v.index);
     } else {
-      try {
-        CalibrateVehicle(nominal, options, dir, &v);
-      } catch (const Error& e) {
-        if (e.kind() == ErrorKind::kBadInput) throw;  // an unwritable file, say
-        v.error = e.what();
-      }
+      CalibrateVehicle(nominal, options, dir, &v);
     }
     std::lock_guard<std::mutex> lock(progress_mutex);
     ++done;

@@ -118,6 +118,11 @@ double FleetQuantileThreshold(const std::vector<const CalibrationRecord*>& used,
 
 }  // namespace
 
+int BaselineOptions::MinimumVehicles() const {
+  if (!(false_alarm >= 1e-6)) return std::numeric_limits<int>::max();
+  return std::max(min_vehicles, static_cast<int>(std::ceil(1 / false_alarm - 1e-9)));
+}
+
 bool BaselineOptions::IsValid(std::string* error) const {
   if (false_alarm > 0 && false_alarm < 0.5 && outlier_z > 0 && min_vehicles >= 3)
     return true;
@@ -179,8 +184,7 @@ Baseline BuildBaseline(const std::vector<CalibrationRecord>& calibrations,
     }
   }
   b.vehicles = static_cast<int>(b.sources.size());
-  const int needed = std::max(
-      options.min_vehicles, static_cast<int>(std::ceil(1 / options.false_alarm - 1e-9)));
+  const int needed = options.MinimumVehicles();
   if (b.vehicles < needed) {
     ThrowBadInput(fmt::format(
         "{} healthy vehicles remain ({} given, {} left out as outliers or without a "

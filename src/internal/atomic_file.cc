@@ -84,6 +84,7 @@ AtomicFile::AtomicFile(std::string path) : path_(std::move(path)) {
     if (file_ == nullptr) ThrowBadInput("cannot write " + path_ + ": " + std::strerror(errno));
     return;
   }
+  hard_linked_ = exists && target.st_nlink > 1;
   std::string pattern = write_path_ + ".tmp.XXXXXX";
   const int fd = mkstemp(pattern.data());
   if (fd < 0) ThrowBadInput("cannot write " + path_ + ": " + std::strerror(errno));
@@ -135,6 +136,7 @@ void AtomicFile::Flush() {
 
 void AtomicFile::Commit() {
   Flush();
+  if (hard_linked_ && !temp_path_.empty()) return CopyIntoTarget();
   const bool direct = temp_path_.empty();
   if (!direct && std::rename(temp_path_.c_str(), write_path_.c_str()) != 0) {
     const std::string reason = std::strerror(errno);
@@ -145,6 +147,35 @@ void AtomicFile::Commit() {
     Unregister(temp_path_.c_str());
     temp_path_.clear();
   }
+}
+
+void AtomicFile::CopyIntoTarget() {
+  // Kept on a failure or a signal from here on: it holds the whole new content.
+  Unregister(temp_path_.c_str());
+  const std::string temp = temp_path_;
+  temp_path_.clear();
+  const int in = ::open(temp.c_str(), O_RDONLY);
+  const int out = ::open(write_path_.c_str(), O_WRONLY | O_TRUNC);
+  bool ok = in >= 0 && out >= 0;
+  std::array<char, 1 << 16> buffer;
+  for (ssize_t n = 1; ok && n > 0;) {
+    n = ::read(in, buffer.data(), buffer.size());
+    ok = n >= 0;
+    for (ssize_t done = 0; ok && done < n;) {
+      const ssize_t w = ::write(out, buffer.data() + done, n - done);
+      ok = w > 0;
+      done += w;
+    }
+  }
+  ok = ok && ::fsync(out) == 0;
+  const std::string reason = std::strerror(errno);
+  if (in >= 0) ::close(in);
+  if (out >= 0 && ::close(out) != 0) ok = false;
+  if (!ok) {
+    ThrowComputation("could not write " + path_ + ": " + reason +
+                     "; its new content is in " + temp);
+  }
+  std::remove(temp.c_str());
 }
 
 }  // namespace suspcal::internal

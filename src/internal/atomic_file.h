@@ -13,7 +13,9 @@ namespace suspcal::internal {
 // SIGTERM or SIGHUP), the temporary file is removed and `path` is left untouched. A
 // symbolic link is written through to its target; an existing pipe or device is
 // written directly. The file keeps the mode of the one it replaces, or gets 0666 less
-// the umask (hard links to a replaced file keep the old content).
+// the umask. A file with further hard links is not replaced but rewritten in place
+// from the finished temporary file, so that every link sees the new content; should
+// that copy fail, the message names the temporary file, which is kept.
 class AtomicFile {
  public:
   // Throws Error (bad input) naming `path` if it is empty or a directory, or the
@@ -34,12 +36,14 @@ class AtomicFile {
 
  private:
   void Discard();  // removes the temporary file
+  void CopyIntoTarget();  // the hard-linked case of Commit()
 
   std::string path_;
   std::string write_path_;  // path_, or the file its symbolic link names
   std::string temp_path_;   // empty when writing directly or once committed
   std::FILE* file_ = nullptr;
   bool failed_ = false;
+  bool hard_linked_ = false;  // the target has other hard links
 };
 
 }  // namespace suspcal::internal

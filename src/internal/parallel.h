@@ -11,8 +11,9 @@
 
 namespace suspcal::internal {
 
-// Calls body(k) for k = 0 .. n-1, spread over the hardware threads; the first exception
-// thrown by a body is rethrown here after all threads have stopped.
+// Calls body(k) for k = 0 .. n-1, spread over the hardware threads. The first exception
+// thrown by a body stops the loop (no further k is started) and is rethrown here after
+// all threads have stopped.
 template <typename Body>
 void ParallelFor(int n, const Body& body) {
   const int workers = std::max(
@@ -27,6 +28,7 @@ void ParallelFor(int n, const Body& body) {
       } catch (...) {
         std::lock_guard<std::mutex> lock(failure_mutex);
         if (!failure) failure = std::current_exception();
+        next = n;
       }
     }
   };

@@ -31,6 +31,8 @@ struct BaselineOptions {
   bool fleet_quantile = true;
 
   bool IsValid(std::string* error) const;
+  // max(min_vehicles, ceil(1 / false_alarm)): the fewest vehicles a baseline is built on.
+  int MinimumVehicles() const;
 };
 
 // The fleet statistics of one part.
