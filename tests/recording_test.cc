@@ -1,5 +1,6 @@
 #include "suspcal/recording/recording.h"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <matio.h>
 
@@ -63,8 +64,12 @@ TEST(Recording, ReadsTimeColumnAndChannels) {
 }
 
 TEST(Recording, ChannelsByNameInAnyOrderAndExtraColumnsIgnored) {
-  const std::string path = Write(
-      "order.csv", "RR,extra,FL,RL,FR\n1,5,2,3,4\n2,5,1,4,3\n0,5,3,2,1\n4,5,2,1,0\n");
+  std::string text = "RR,extra,FL,RL,FR\n";
+  for (int k = 0; k < 20; ++k) {
+    text += fmt::format("{:.6f},5,{:.6f},{:.6f},{:.6f}\n", std::cos(k), 2 + std::sin(k),
+                        std::sin(2 * k + 1), std::sin(3 * k) + 0.5);
+  }
+  const std::string path = Write("order.csv", text);
   RecordingOptions options;
   options.sample_rate_hz = 50;
   RecordingInfo info;
@@ -72,14 +77,16 @@ TEST(Recording, ChannelsByNameInAnyOrderAndExtraColumnsIgnored) {
   EXPECT_EQ(info.channels, (std::vector<std::string>{"FL", "FR", "RL", "RR"}));
   EXPECT_DOUBLE_EQ(info.sample_rate_hz, 50);
   // First FL value back from the detrended one: y = mean + slope (k - (n - 1) / 2).
-  EXPECT_NEAR(data(0, 0) + info.mean(0) + info.slope(0) * (0 - 1.5), 2.0, 1e-12);
+  EXPECT_NEAR(data(0, 0) + info.mean(0) + info.slope(0) * (0 - 9.5), 2.0, 1e-12);
 }
 
 TEST(Recording, RefusesEachBadInputByName) {
   ExpectRefused("empty.csv", "", "no header");
   ExpectRefused("comments.csv", "# only\n# comments\n", "no header");
   ExpectRefused("noheader.csv", "0,1,2,3,4\n0.01,1,2,3,4\n", "expected a header");
-  ExpectRefused("short.csv", "time,FL,FR,RL,RR\n0,1,2,3,4\n", "1 samples");
+  ExpectRefused("short.csv", "time,FL,FR,RL,RR\n0,1,2,3,4\n", "1 samples: too short");
+  ExpectRefused("two_rows.csv", "time,FL,FR,RL,RR\n0,1,2,3,4\n0.01,2,1,4,3\n",
+                "2 samples: too short");
   ExpectRefused("ragged.csv", Valid(10) + "0.1,1,2,3\n", ":13: expected 5");
   std::string bad = Valid(20);
   bad.insert(bad.find("\n0.050000,") + 1, "0.045,1,x,3,4\n");
@@ -90,11 +97,12 @@ TEST(Recording, RefusesEachBadInputByName) {
                 "column 5 (RR): inf is not a finite");
   ExpectRefused("duplicate.csv", "time,FL,FR,FL,RR\n0,1,2,3,4\n", "FL appears twice");
   ExpectRefused("missing.csv", "time,FL,FR,RL\n0,1,2,3\n", "no channel RR");
-  ExpectRefused("gap.csv", Valid(5) + "0.0700,1,2,3,4\n",
-                ":8: a gap of 0.03 s in the time column");
+  ExpectRefused("gap.csv", Valid(20) + "0.2200,1,2,3,4\n",
+                ":23: a gap of 0.03 s in the time column");
   ExpectRefused("backwards.csv", Valid(5) + "0.01,1,2,3,4\n", ":8: time step");
-  ExpectRefused("notime.csv", "FL,FR,RL,RR\n1,2,3,4\n2,3,4,5\n",
-                "give the sampling rate");
+  std::string no_time = "FL,FR,RL,RR\n";
+  for (int k = 0; k < 20; ++k) no_time += fmt::format("{},2,{},4\n", k % 3, k % 5);
+  ExpectRefused("notime.csv", no_time, "give the sampling rate");
   RecordingOptions fs;
   fs.sample_rate_hz = 200;
   ExpectRefused("disagree.csv", Valid(50), "disagrees with the time column", fs);
@@ -116,6 +124,20 @@ TEST(Recording, RefusesConstantAndClippedChannels) {
                std::to_string(std::sin(k * 0.7)) + "\n";
   }
   ExpectRefused("clipped.csv", clipped, "channel RL is clipped");
+  // A small vibration on a large offset is not constant: its variance is not cancelled
+  // away by the offset's square.
+  std::string offset = "time,FL,FR,RL,RR\n";
+  for (int k = 0; k < 2000; ++k) {
+    offset += fmt::format("{:.2f},{:.17g},{:.17g},{:.17g},{:.17g}\n", k * 0.01,
+                          1e4 + 1e-5 * std::sin(k * 0.3), std::cos(k * 0.1),
+                          std::sin(k * 0.05), std::sin(k * 0.7));
+  }
+  RecordingOptions quiet;
+  quiet.levels.acceleration_min = 1e-9;
+  RecordingInfo info;
+  ReadRecording(Write("offset.csv", offset), quiet, &info);
+  EXPECT_NEAR(info.rms(0), 1e-5 / std::sqrt(2.0), 1e-7);
+  EXPECT_NEAR(info.mean(0), 1e4, 1e-6);
 }
 
 TEST(Recording, MissingFileIsBadInput) {

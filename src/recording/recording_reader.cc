@@ -139,6 +139,10 @@ double ReadSpeed(const RowSource& source) {
 // digit.
 constexpr double kGrossFactor = 1000;
 
+// Fewer rows than this are refused as too short before a channel's level is judged: a
+// trend through two samples leaves no variance to call a channel constant by.
+constexpr std::int64_t kFewestRows = 16;
+
 Eigen::VectorXd GrossLimits(const std::vector<ChannelSpec>& specs,
                             const LevelLimits& limits) {
   Eigen::VectorXd out(specs.size());
@@ -189,8 +193,10 @@ RawPass ReadRaw(RowSource* source, const std::string& path, const Eigen::VectorX
     extremes->Add(si);
     ++pass.rows;
   }
-  if (pass.rows < 2) {
-    ThrowBadInput(fmt::format("{}: {} samples: a recording needs many more", path, pass.rows));
+  if (pass.rows < kFewestRows) {
+    ThrowBadInput(fmt::format("{}: {} samples: too short for any analysis (the analyses "
+                              "need tens of seconds of record)",
+                              path, pass.rows));
   }
   return pass;
 }
@@ -357,21 +363,26 @@ void ReadUniform(RowSource* source, const RecordingInfo& info, const Eigen::Vect
   resampler.Finish(emit);
 }
 
-// Least-squares mean and trend of the grid samples outside the gaps.
+// Least-squares mean and trend of the grid samples outside the gaps. The sums are of
+// each sample less the channel's first (shifted data), so that a channel's offset does
+// not cancel its variance away.
 struct ChannelStats {
   explicit ChannelStats(int n)
-      : sum(Eigen::VectorXd::Zero(n)),
+      : shift(Eigen::VectorXd::Zero(n)),
+        sum(Eigen::VectorXd::Zero(n)),
         index_sum(Eigen::VectorXd::Zero(n)),
         square_sum(Eigen::VectorXd::Zero(n)) {}
 
   void Add(const Eigen::VectorXd& y, std::int64_t k) {
+    if (count == 0) shift = y;
+    const Eigen::VectorXd d = y - shift;
     const double kd = static_cast<double>(k);
     ++count;
     k_sum += kd;
     k_square_sum += kd * kd;
-    sum += y;
-    index_sum += kd * y;
-    square_sum += y.cwiseAbs2();
+    sum += d;
+    index_sum += kd * d;
+    square_sum += d.cwiseAbs2();
   }
 
   // Mean at the record's centre (n - 1) / 2, slope per sample, RMS about the trend.
@@ -379,18 +390,18 @@ struct ChannelStats {
     const double n = static_cast<double>(count);
     const double k_mean = k_sum / n;
     const double k_spread = k_square_sum - n * k_mean * k_mean;
-    const Eigen::VectorXd y_mean = sum / n;
+    const Eigen::VectorXd d_mean = sum / n;
     info->slope = (index_sum - k_mean * sum) / k_spread;
-    info->mean = y_mean + info->slope * (0.5 * (samples - 1) - k_mean);
+    info->mean = shift + d_mean + info->slope * (0.5 * (samples - 1) - k_mean);
     const Eigen::VectorXd variance =
-        ((square_sum - n * y_mean.cwiseAbs2() - info->slope.cwiseAbs2() * k_spread) / n)
+        ((square_sum - n * d_mean.cwiseAbs2() - info->slope.cwiseAbs2() * k_spread) / n)
             .cwiseMax(0.0);
     info->rms = variance.cwiseSqrt();
   }
 
   std::int64_t count = 0;
   double k_sum = 0, k_square_sum = 0;
-  Eigen::VectorXd sum, index_sum, square_sum;
+  Eigen::VectorXd shift, sum, index_sum, square_sum;
 };
 
 void CheckConstantAndClipped(const std::string& path, const RecordingOptions& options,
