@@ -879,6 +879,26 @@ TEST_F(CliHardening, RefusesAbsurdVehicleValuesByField) {
                  "corners.FL.spring_stiffness must be 100-1e+08 N/m, got 1e+20");
 }
 
+// Values each in range whose car the nonlinear integration cannot follow: exit 1 with
+// the cause, and no file of NaN rows.
+TEST_F(CliHardening, ADivergingSimulationWritesNothing) {
+  std::string car = Slurp(std::string(SUSPCAL_DATA) + "/vehicles/reference_sedan.json");
+  for (std::size_t at = car.find("\"damper_coefficient\": "); at != std::string::npos;
+       at = car.find("\"damper_coefficient\": ", at + 1)) {
+    const std::size_t value = at + 22;
+    car.replace(value, car.find(',', value) - value, "1e7");
+  }
+  const std::string out = Dir() + "/diverged.csv", truth = Dir() + "/diverged.json";
+  std::remove(out.c_str());
+  const Result r = RunCli("simulate --vehicle " + WriteFile("locked.json", car) +
+                          " --duration 5 --bump-stop 0.01:10 -o " + out + " --truth " + truth);
+  EXPECT_EQ(r.status, 1) << r.err;
+  EXPECT_NE(r.err.find("diverged at t = 0 s: a sample is not finite"), std::string::npos)
+      << r.err;
+  EXPECT_FALSE(Exists(out));
+  EXPECT_FALSE(Exists(truth));
+}
+
 TEST_F(CliHardening, RefusesSimulationsThatWouldNotEnd) {
   const std::string out = Dir() + "/x.csv";
   ExpectBadInput(RunCli("simulate --duration 10 --road iso8608:C --speed 1e-6 -o " + out),

@@ -2,12 +2,14 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "internal/json_io.h"
 #include "suspcal/error.h"
 #include "suspcal/vehicle/vehicle_io.h"
 #include "vehicle/internal/serialize.h"
@@ -238,6 +240,24 @@ TEST(Layout, RefusesEachBadEntryByName) {
           << entry << ": " << e.what();
     }
   }
+}
+
+// Every JSON output goes through DumpFinite: a NaN that a computation left is refused
+// by its place in the file, never written as a silent null.
+TEST(JsonOutput, ANumberThatIsNotFiniteIsRefusedByItsPlace) {
+  nlohmann::ordered_json doc = {{"modes", {{{"f", 1.0}}, {{"f", std::nan("")}}}}};
+  try {
+    internal::DumpFinite(doc, 2, "modes.json");
+    ADD_FAILURE() << "a NaN was written";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::kComputation);
+    EXPECT_NE(std::string(e.what()).find("modes.json: its value at /modes/1/f is not finite"),
+              std::string::npos)
+        << e.what();
+  }
+  doc["modes"][1]["f"] = nullptr;  // "not known", said on purpose
+  EXPECT_EQ(internal::DumpFinite(doc, -1, "modes.json"),
+            "{\"modes\":[{\"f\":1.0},{\"f\":null}]}\n");
 }
 
 }  // namespace

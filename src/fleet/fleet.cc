@@ -82,7 +82,7 @@ void WriteTruth(const std::string& path, const Vehicle& truth,
   doc["vehicle"] = nlohmann::ordered_json::parse(VehicleToJson(truth));
   doc["faults"] = nlohmann::ordered_json::array();
   for (const Fault& f : faults) doc["faults"].push_back(FaultToString(f));
-  internal::WriteTextFileAtomically(path, doc.dump(2) + "\n");
+  internal::WriteJsonAtomically(path, doc, 2);
 }
 
 // Simulates, identifies and calibrates one vehicle and writes its two files. A

@@ -65,7 +65,7 @@ void WriteJointCalibration(const std::string& path,
   for (const JointCalibrationSummary::Untied& u : summary.untied) {
     doc["untied"].push_back({{"source", u.source}, {"part", u.part}, {"z", u.z}});
   }
-  internal::WriteTextFileAtomically(path, doc.dump(2) + "\n");
+  internal::WriteJsonAtomically(path, doc, 2);
 }
 
 void WriteJointFit(const std::string& dir, const std::vector<std::string>& names,

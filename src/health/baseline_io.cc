@@ -37,7 +37,7 @@ void WriteBaseline(const std::string& path, const Baseline& b) {
   for (const Baseline::Excluded& e : b.excluded) {
     doc["excluded"].push_back({{"source", e.source}, {"reason", e.reason}});
   }
-  internal::WriteTextFileAtomically(path, doc.dump(2) + "\n");
+  internal::WriteJsonAtomically(path, doc, 2);
 }
 
 Baseline ReadBaseline(const std::string& path) {

@@ -331,7 +331,7 @@ void WriteCalibration(const std::string& path, const std::string& recording,
     correlation.push_back(row);
   }
   doc["correlation"] = correlation;
-  internal::WriteTextFileAtomically(path, doc.dump(2) + "\n");
+  internal::WriteJsonAtomically(path, doc, 2);
 }
 
 CalibrationRecord ReadCalibration(const std::string& path) {

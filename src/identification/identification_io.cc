@@ -88,7 +88,7 @@ void WriteIdentification(const std::string& path, const IdentificationResult& re
     entry["damping_spread"] = m.damping_spread;
     doc["modes"].push_back(entry);
   }
-  internal::WriteTextFileAtomically(path, doc.dump(2) + "\n");
+  internal::WriteJsonAtomically(path, doc, 2);
 }
 
 void WriteStabilization(const std::string& path, const IdentificationResult& result) {

@@ -21,6 +21,36 @@ std::string FieldName(const std::string& where, const std::string& key) {
   return where.empty() ? key : where + "." + key;
 }
 
+// Whether a number in `j` is not finite; `where` gets the first one's JSON pointer.
+template <typename Json>
+bool FindNonFinite(const Json& j, const std::string& at, std::string* where) {
+  if (j.is_number_float() && !std::isfinite(j.template get<double>())) {
+    *where = at.empty() ? "/" : at;
+    return true;
+  }
+  if (j.is_object()) {
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      if (FindNonFinite(it.value(), at + "/" + it.key(), where)) return true;
+    }
+  } else if (j.is_array()) {
+    for (std::size_t k = 0; k < j.size(); ++k) {
+      if (FindNonFinite(j[k], at + "/" + std::to_string(k), where)) return true;
+    }
+  }
+  return false;
+}
+
+template <typename Json>
+std::string DumpFiniteOf(const Json& doc, int indent, const std::string& what) {
+  std::string where;
+  if (FindNonFinite(doc, "", &where)) {
+    ThrowComputation(fmt::format("could not write {}: its value at {} is not finite (a "
+                                 "computation failed)",
+                                 what, where));
+  }
+  return doc.dump(indent) + "\n";
+}
+
 }  // namespace
 
 std::string ReadTextFile(const std::string& path, std::size_t max_bytes) {
@@ -162,6 +192,24 @@ void WriteTextFileAtomically(const std::string& path, const std::string& text) {
   AtomicFile file(path);
   file.Write(text);
   file.Commit();
+}
+
+std::string DumpFinite(const nlohmann::json& doc, int indent, const std::string& what) {
+  return DumpFiniteOf(doc, indent, what);
+}
+
+std::string DumpFinite(const nlohmann::ordered_json& doc, int indent,
+                       const std::string& what) {
+  return DumpFiniteOf(doc, indent, what);
+}
+
+void WriteJsonAtomically(const std::string& path, const nlohmann::json& doc, int indent) {
+  WriteTextFileAtomically(path, DumpFinite(doc, indent, path));
+}
+
+void WriteJsonAtomically(const std::string& path, const nlohmann::ordered_json& doc,
+                         int indent) {
+  WriteTextFileAtomically(path, DumpFinite(doc, indent, path));
 }
 
 }  // namespace suspcal::internal

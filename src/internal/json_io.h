@@ -55,6 +55,20 @@ nlohmann::json ComplexToJson(std::complex<double> value);
 // Writes `text` to `path` whole or not at all (temporary file, then rename).
 void WriteTextFileAtomically(const std::string& path, const std::string& text);
 
+// `doc` as text (nlohmann's dump with `indent`) and a newline. Throws Error
+// (computation) naming `what` and the member when a number in it is not finite: a
+// writer that means "not known" writes null itself, and a NaN that reaches here is a
+// computation that failed, which the dump would write as null unnoticed.
+std::string DumpFinite(const nlohmann::json& doc, int indent, const std::string& what);
+std::string DumpFinite(const nlohmann::ordered_json& doc, int indent,
+                       const std::string& what);
+
+// Writes DumpFinite(doc, indent, path) to `path` whole or not at all.
+void WriteJsonAtomically(const std::string& path, const nlohmann::json& doc,
+                         int indent = 2);
+void WriteJsonAtomically(const std::string& path, const nlohmann::ordered_json& doc,
+                         int indent = 2);
+
 }  // namespace suspcal::internal
 
 #endif  // SUSPCAL_INTERNAL_JSON_IO_H_

@@ -173,7 +173,7 @@ MonitorReference ReferenceOf(const nlohmann::json& doc, const std::string& path)
 }  // namespace
 
 void WriteMonitorReference(const std::string& path, const MonitorReference& reference) {
-  internal::WriteTextFileAtomically(path, ReferenceJson(reference).dump(1) + "\n");
+  internal::WriteJsonAtomically(path, ReferenceJson(reference), 1);
 }
 
 MonitorReference ReadMonitorReference(const std::string& path) {
@@ -186,7 +186,7 @@ void WriteMonitorReferences(const std::string& path,
                                 {"references", nlohmann::ordered_json::array()}};
   for (const MonitorReference& r : references)
     doc["references"].push_back(ReferenceJson(r));
-  internal::WriteTextFileAtomically(path, doc.dump(1) + "\n");
+  internal::WriteJsonAtomically(path, doc, 1);
 }
 
 std::vector<MonitorReference> ReadMonitorReferences(const std::string& path) {
@@ -255,7 +255,7 @@ nlohmann::ordered_json MonitorJson(const MonitorResult& result,
 
 void WriteMonitorResult(const std::string& path, const MonitorResult& result,
                         const ChangeLocation* location) {
-  internal::WriteTextFileAtomically(path, MonitorJson(result, location).dump(2) + "\n");
+  internal::WriteJsonAtomically(path, MonitorJson(result, location), 2);
 }
 
 void WriteJointMonitorResult(const std::string& path, const JointMonitorResult& joint) {
@@ -272,7 +272,7 @@ void WriteJointMonitorResult(const std::string& path, const JointMonitorResult& 
                             joint.locations.empty() ? nullptr : &joint.locations[t]));
     doc["tests"].push_back(test);
   }
-  internal::WriteTextFileAtomically(path, doc.dump(2) + "\n");
+  internal::WriteJsonAtomically(path, doc, 2);
 }
 
 }  // namespace suspcal

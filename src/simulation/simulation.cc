@@ -7,6 +7,7 @@
 #include <cmath>
 #include <random>
 
+#include "internal/json_io.h"
 #include "suspcal/error.h"
 #include "suspcal/simulation/comfort.h"
 #include "suspcal/vehicle/modal.h"
@@ -366,6 +367,16 @@ SimulationSummary Run(const LiftedModel& model, const Vehicle& vehicle,
         for (Eigen::Index s = 0; s < y.size(); ++s)
           y(s) += noise_sigma(s) * normal(noise_random);
       }
+      if (!y.allFinite()) {
+        ThrowComputation(fmt::format(
+            "the simulation of {} diverged at t = {:g} s: a sample is not finite ({})",
+            vehicle.name, static_cast<double>(k) / fs,
+            linear ? "the vehicle's values give a model that cannot be discretised"
+                   : fmt::format("the vehicle's values make its nonlinear equations of "
+                                 "motion too stiff to integrate in steps of 1/{:g} s; a "
+                                 "higher --fs shortens them",
+                                 fs * m)));
+      }
       if (sink != nullptr) sink->Consume(static_cast<double>(k) / fs, y);
     }
     road.Next(u);
@@ -604,7 +615,7 @@ std::string TruthJson(const Vehicle& nominal, const SensorLayout& layout,
         {"spring_stiffness", summary.equivalent_spring_stiffness[Index(c)]},
         {"damper_coefficient", summary.equivalent_damper_coefficient[Index(c)]}};
   }
-  return doc.dump(2) + "\n";
+  return internal::DumpFinite(doc, 2, "the truth file");
 }
 
 }  // namespace suspcal

@@ -243,6 +243,12 @@ std::vector<Mode> ComputeModes(const Vehicle& vehicle, const SensorLayout& layou
     const std::complex<double> scale = 1.0 / shape(largest);
     mode.shape = shape * scale;
     mode.dof_shape *= scale;
+    if (!std::isfinite(mode.frequency_hz) || !std::isfinite(mode.damping_ratio) ||
+        !mode.shape.allFinite()) {
+      ThrowComputation(fmt::format("the modes of {} could not be computed: its {} mode is "
+                                   "not finite",
+                                   vehicle.name, ModeLabelName(mode.label)));
+    }
   }
   return modes;
 }

@@ -193,7 +193,7 @@ std::string VehicleToJson(const Vehicle& vehicle) {
 }
 
 void WriteVehicle(const std::string& path, const Vehicle& vehicle) {
-  internal::WriteTextFileAtomically(path, VehicleToJson(vehicle) + "\n");
+  internal::WriteJsonAtomically(path, internal::VehicleJson(vehicle));
 }
 
 std::vector<std::string> ShippedVehicleNames() {
@@ -228,7 +228,7 @@ void WriteModes(const std::string& path, const std::string& vehicle_name,
   doc["vehicle"] = vehicle_name;
   doc["sensors"] = internal::LayoutJson(layout);
   doc["modes"] = internal::ModesJson(layout, modes);
-  internal::WriteTextFileAtomically(path, doc.dump(2) + "\n");
+  internal::WriteJsonAtomically(path, doc, 2);
 }
 
 }  // namespace suspcal
