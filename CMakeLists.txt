@@ -12,6 +12,7 @@ option(SUSPCAL_BUILD_BENCHMARKS "Build the Google Benchmark programs" ${SUSPCAL_
 option(SUSPCAL_BUILD_APPS "Build the suspcal command-line tool" ON)
 option(SUSPCAL_WERROR "Treat compiler warnings as errors" OFF)
 option(SUSPCAL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(SUSPCAL_FUZZ "Build the libFuzzer targets of the readers (clang, with SUSPCAL_SANITIZE)" OFF)
 option(SUSPCAL_PRECOMPILED_HEADERS "Precompile the library stages' common headers (Eigen, fmt, nlohmann-json)" ON)
 
 set(CMAKE_CXX_STANDARD 17)
@@ -134,6 +135,21 @@ suspcal_add_stage(monitor DEPENDS simulation SOURCES
   src/monitor/internal/model_correlations.cc
   src/monitor/internal/model_hankel.cc)
 
+if(SUSPCAL_FUZZ)
+  if(NOT SUSPCAL_SANITIZE OR NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "SUSPCAL_FUZZ needs clang and SUSPCAL_SANITIZE")
+  endif()
+  # Coverage feedback from the code that parses input files (fuzz/CMakeLists.txt).
+  set_source_files_properties(
+    src/internal/json_io.cc src/vehicle/layout.cc src/vehicle/vehicle.cc
+    src/vehicle/vehicle_io.cc src/recording/mat_recording.cc
+    src/recording/recording_info.cc src/recording/recording_reader.cc
+    src/recording/internal/columns.cc src/recording/internal/csv_source.cc
+    src/recording/internal/resampler.cc src/recording/transients.cc
+    src/health/baseline_io.cc src/health/calibration_io.cc src/monitor/monitor_io.cc
+    PROPERTIES COMPILE_OPTIONS -fsanitize=fuzzer-no-link SKIP_PRECOMPILE_HEADERS ON)
+endif()
+
 get_property(stages GLOBAL PROPERTY SUSPCAL_STAGES)
 set(stage_objects)
 foreach(stage IN LISTS stages)
@@ -187,6 +203,10 @@ endif()
 
 if(SUSPCAL_BUILD_BENCHMARKS)
   add_subdirectory(bench)
+endif()
+
+if(SUSPCAL_FUZZ)
+  add_subdirectory(fuzz)
 endif()
 
 include(GNUInstallDirs)

@@ -98,11 +98,27 @@ if(SUSPCAL_BUILD_APPS)
     LONG CliMonitor.* Cli.IdentifyPrintsModesAndWritesJson
          Cli.CalibrateAtSpeedFreesTheMassesByDefault Cli.CalibrateFindsTheRoadDelayWithoutASpeed
          Cli.CalibratePrintsTheCornerTableAndWritesJson
-         Cli.FleetBaselineAndCalibrateAgainstIt)
+         Cli.FleetBaselineAndCalibrateAgainstIt Cli.CalibrateWithoutBodyModesGivesNoVerdict)
   target_compile_definitions(cli_test PRIVATE SUSPCAL_CLI="$<TARGET_FILE:suspcal_cli>"
                              SUSPCAL_DATA="${PROJECT_SOURCE_DIR}/data")
   add_dependencies(cli_test suspcal_cli)
 endif()
+
+# ctest starts the tests by decreasing COST, so that a long one is not left running
+# alone at the end: seconds on 2 cores, of the sanitized build for the unit tests and
+# of the Release build for the long ones.
+foreach(cost IN ITEMS cli_test:50 monitor_test:35 spectral_calibration_test:26
+                      modal_refinement_test:20 identification_test:10 calibration_test:10
+                      cli_test.long:49 identification_test.long:32 monitor_test.long:26
+                      verdict_test.long:25 field_recording_test.long:23
+                      modal_refinement_test.long:16 road_delay_test.long:10)
+  string(REPLACE ":" ";" cost ${cost})
+  list(GET cost 0 test)
+  list(GET cost 1 seconds)
+  if(TEST ${test})
+    set_tests_properties(${test} PROPERTIES COST ${seconds})
+  endif()
+endforeach()
 
 # The installed package works with find_package(suspcal). (Not under the sanitizers: the
 # consumer does not link their run-time.)

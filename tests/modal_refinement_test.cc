@@ -398,16 +398,15 @@ ModalRefinementOptions HopBandOptions() {
 
 // The likelihood on two of three channels, the third's shape entry by least squares
 // (eq. 6.22), without and with the delay terms of eq. 6.19: the mode within four sigmas
-// of the truth, the third entry that of the truth (0.2 of the first) and its shape that
-// of the fit on all three.
+// of the truth, and the shape the truth's, its third entry (0.2 of the first) too.
 TEST(ModalRefinement, FitsSomeChannelsAndExtendsTheShapesToTheOthers) {
+  const Eigen::Vector3cd truth(1.0, 0.5, 0.2);
   for (double delay : {0.0, 0.1}) {
     SCOPED_TRACE(delay);
     ModalRefinementOptions options = HopBandOptions();
     options.input_delay_s = delay;
-    std::vector<IdentifiedMode> all = {NearTheMode()}, some = all;
-    ASSERT_TRUE(RefineModes(OneModeSpectrum(), options, &all).refined);
     options.channels = {1, 0};
+    std::vector<IdentifiedMode> some = {NearTheMode()};
     const ModalRefinementSummary summary = RefineModes(OneModeSpectrum(), options, &some);
     ASSERT_TRUE(summary.refined) << summary.message;
     EXPECT_EQ(summary.channels, 2);
@@ -419,7 +418,7 @@ TEST(ModalRefinement, FitsSomeChannelsAndExtendsTheShapesToTheOthers) {
     const std::complex<double> third = mode.shape(2) / mode.shape(0);
     EXPECT_NEAR(third.real(), 0.2, 0.02);
     EXPECT_NEAR(third.imag(), 0, 0.02);
-    EXPECT_GT(Mac(mode.shape, all[0].shape), 0.999);
+    EXPECT_GT(Mac(mode.shape, truth), 0.999);
     EXPECT_GT(mode.shape_std, 0);
   }
   ModalRefinementOptions options;
