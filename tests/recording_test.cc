@@ -100,6 +100,16 @@ TEST(Recording, RefusesEachBadInputByName) {
   ExpectRefused("gap.csv", Valid(20) + "0.2200,1,2,3,4\n",
                 ":23: a gap of 0.03 s in the time column");
   ExpectRefused("backwards.csv", Valid(5) + "0.01,1,2,3,4\n", ":8: time step");
+  std::string decreasing = "time,FL,FR,RL,RR\n", tiny = decreasing;
+  for (int k = 0; k < 40; ++k) {
+    const std::string values = fmt::format(",{:.4f},{:.4f},{:.4f},{:.4f}\n", std::sin(k),
+                                           std::cos(k), std::sin(2 * k), std::cos(3 * k));
+    decreasing += fmt::format("{:.2f}", -0.01 * k) + values;
+    tiny += fmt::format("{:.17g}", 1e-300 * k) + values;
+  }
+  ExpectRefused("decreasing.csv", decreasing,
+                ":3: time step -0.01 (from 0 to -0.01): the time must increase");
+  ExpectRefused("tiny_step.csv", tiny, "gives 1e+300 Hz: no vibration logger samples so");
   std::string no_time = "FL,FR,RL,RR\n";
   for (int k = 0; k < 20; ++k) no_time += fmt::format("{},2,{},4\n", k % 3, k % 5);
   ExpectRefused("notime.csv", no_time, "give the sampling rate");
