@@ -236,6 +236,18 @@ TEST(Baseline, JsonRoundTripsAndBadFilesAreRefusedByName) {
   EXPECT_EQ(back.vehicle, b.vehicle);
   EXPECT_DOUBLE_EQ(back.z_threshold, b.z_threshold);
   EXPECT_DOUBLE_EQ(back.springs[3].part_spread, b.springs[3].part_spread);
+  // A count beyond any int is refused before it is converted (found by fuzzing).
+  std::ofstream(dir + "/many.json")
+      << R"({"vehicle": "reference_sedan", "vehicles": 12633998487, "false_alarm": 0.01})";
+  try {
+    ReadBaseline(dir + "/many.json");
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("many.json: vehicles must be a whole number in "
+                                         "[1, 1000000], got 12633998487"),
+              std::string::npos)
+        << e.what();
+  }
   std::ofstream(dir + "/calib.json")
       << R"({"vehicle": "reference_sedan", "corners": {"FL": {}}})";
   try {

@@ -45,7 +45,7 @@ Baseline ReadBaseline(const std::string& path) {
   internal::RequireObject(doc, "", path);
   Baseline b;
   b.vehicle = internal::RequireString(doc, "vehicle", "", path);
-  b.vehicles = static_cast<int>(internal::RequirePositive(doc, "vehicles", "", path));
+  b.vehicles = internal::RequireWholeNumber(doc, "vehicles", "", path, 1);
   b.false_alarm = internal::RequirePositive(doc, "false_alarm", "", path);
   b.part_false_alarm = internal::RequirePositive(doc, "part_false_alarm", "", path);
   b.z_threshold = internal::RequirePositive(doc, "z_threshold", "", path);

@@ -171,6 +171,17 @@ double RequirePositive(const nlohmann::json& object, const std::string& key,
   return value;
 }
 
+int RequireWholeNumber(const nlohmann::json& object, const std::string& key,
+                       const std::string& where, const std::string& source, int minimum,
+                       int maximum) {
+  const double value = RequireFinite(object, key, where, source);
+  if (value != std::floor(value) || value < minimum || value > maximum) {
+    ThrowBadInput(fmt::format("{}: {} must be a whole number in [{}, {}], got {}", source,
+                              FieldName(where, key), minimum, maximum, value));
+  }
+  return static_cast<int>(value);
+}
+
 void RejectUnknownKeys(const nlohmann::json& object,
                        std::initializer_list<const char*> allowed,
                        const std::string& where, const std::string& source) {

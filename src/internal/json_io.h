@@ -32,6 +32,12 @@ std::string Quote(const nlohmann::json& value);
 double RequirePositive(const nlohmann::json& object, const std::string& key,
                        const std::string& where, const std::string& source);
 
+// Reads member `key` as a whole number in [minimum, maximum]; throws Error (bad input)
+// otherwise, before any conversion to int can overflow.
+int RequireWholeNumber(const nlohmann::json& object, const std::string& key,
+                       const std::string& where, const std::string& source, int minimum,
+                       int maximum = 1000000);
+
 // Reads member `key` as a finite number (any sign).
 double RequireFinite(const nlohmann::json& object, const std::string& key,
                      const std::string& where, const std::string& source);

@@ -27,17 +27,6 @@ nlohmann::ordered_json MatrixJson(const Eigen::MatrixXd& m) {
   return rows;
 }
 
-// Member `key` as an int >= `minimum`.
-int RequireInt(const nlohmann::json& doc, const std::string& key, int minimum,
-               const std::string& source) {
-  const double value = internal::RequireFinite(doc, key, "", source);
-  if (value != std::floor(value) || value < minimum || value > 1e6) {
-    ThrowBadInput(fmt::format("{}: {} must be a whole number >= {}, got {}", source, key,
-                              minimum, value));
-  }
-  return static_cast<int>(value);
-}
-
 // Member `key` as a rows x cols matrix of finite numbers (an array of rows).
 Eigen::MatrixXd RequireMatrix(const nlohmann::json& doc, const std::string& key,
                               Eigen::Index rows, Eigen::Index cols,
@@ -116,7 +105,7 @@ MonitorReference ReferenceOf(const nlohmann::json& doc, const std::string& path)
        "bootstrap_replicates", "order", "null_vectors", "subspace", "null_space",
        "covariance"},
       "", path);
-  if (RequireInt(doc, kFormatKey, 1, path) != kFormatVersion) {
+  if (internal::RequireWholeNumber(doc, kFormatKey, "", path, 1) != kFormatVersion) {
     ThrowBadInput(fmt::format("{}: {} {} is not this version's ({})", path, kFormatKey,
                               internal::Quote(doc[kFormatKey]), kFormatVersion));
   }
@@ -135,9 +124,9 @@ MonitorReference ReferenceOf(const nlohmann::json& doc, const std::string& path)
     ThrowBadInput(fmt::format("{}: recording_rate_hz {} is below sample_rate_hz {}", path,
                               r.recording_rate_hz, r.sample_rate_hz));
   }
-  r.block_rows = RequireInt(doc, "block_rows", 1, path);
-  r.first_lag = RequireInt(doc, "first_lag", 1, path);
-  r.blocks = RequireInt(doc, "blocks", 10, path);
+  r.block_rows = internal::RequireWholeNumber(doc, "block_rows", "", path, 1);
+  r.first_lag = internal::RequireWholeNumber(doc, "first_lag", "", path, 1);
+  r.blocks = internal::RequireWholeNumber(doc, "blocks", "", path, 10);
   // Files written before the bootstrap (eq. 9.4b) hold first-order covariances.
   if (doc.contains("covariance_method")) {
     const std::string method =
@@ -149,14 +138,16 @@ MonitorReference ReferenceOf(const nlohmann::json& doc, const std::string& path)
     }
   }
   if (r.covariance_method == CovarianceMethod::kBootstrap) {
-    r.bootstrap_replicates = RequireInt(doc, "bootstrap_replicates", 100, path);
+    r.bootstrap_replicates =
+        internal::RequireWholeNumber(doc, "bootstrap_replicates", "", path, 100);
     if (r.bootstrap_replicates > 100000) {
       ThrowBadInput(fmt::format("{}: bootstrap_replicates must be at most 100000, got {}",
                                 path, r.bootstrap_replicates));
     }
   }
-  const int order = RequireInt(doc, "order", 1, path);
-  const int null_vectors = RequireInt(doc, "null_vectors", 1, path);
+  const int order = internal::RequireWholeNumber(doc, "order", "", path, 1);
+  const int null_vectors =
+      internal::RequireWholeNumber(doc, "null_vectors", "", path, 1);
   const Eigen::Index rows = static_cast<Eigen::Index>(r.block_rows) *
                             static_cast<Eigen::Index>(r.channels.size());
   if (order + null_vectors > rows) {
@@ -194,7 +185,7 @@ std::vector<MonitorReference> ReadMonitorReferences(const std::string& path) {
   internal::RequireObject(doc, "", path);
   if (!doc.contains(kReferencesKey)) return {ReferenceOf(doc, path)};
   internal::RejectUnknownKeys(doc, {kReferencesKey, "references"}, "", path);
-  if (RequireInt(doc, kReferencesKey, 1, path) != kFormatVersion) {
+  if (internal::RequireWholeNumber(doc, kReferencesKey, "", path, 1) != kFormatVersion) {
     ThrowBadInput(fmt::format("{}: {} {} is not this version's ({})", path,
                               kReferencesKey, internal::Quote(doc[kReferencesKey]),
                               kFormatVersion));
