@@ -107,9 +107,9 @@ endif()
 # ctest starts the tests by decreasing COST, so that a long one is not left running
 # alone at the end: seconds on 2 cores, of the sanitized build for the unit tests and
 # of the Release build for the long ones.
-foreach(cost IN ITEMS cli_test:50 monitor_test:35 spectral_calibration_test:26
+foreach(cost IN ITEMS cli_test:30 monitor_test:35 spectral_calibration_test:26
                       modal_refinement_test:20 identification_test:10 calibration_test:10
-                      cli_test.long:49 identification_test.long:32 monitor_test.long:26
+                      cli_test.long:55 identification_test.long:32 monitor_test.long:26
                       verdict_test.long:25 field_recording_test.long:23
                       modal_refinement_test.long:16 road_delay_test.long:10)
   string(REPLACE ":" ";" cost ${cost})
