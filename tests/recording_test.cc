@@ -1,4 +1,5 @@
 #include "suspcal/recording/recording.h"
+#include "suspcal/recording/spectrum.h"
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
@@ -585,6 +586,16 @@ TEST(RecordingSpeed, AVaryingSpeedIsCutIntoSteadyStretches) {
   EXPECT_EQ(info.speed.stretches[2].samples.first, 2050);
   EXPECT_EQ(info.speed.stretches[2].samples.end, 3000);
   EXPECT_DOUBLE_EQ(info.speed.stretches[2].speed_m_s, 20.0);
+}
+
+// The spectral estimators' segments are the 5-smooth lengths nearest the asked
+// duration, so that no rate makes their FFT cost its length squared.
+TEST(Spectrum, SegmentsHaveOnlySmallPrimeFactors) {
+  EXPECT_EQ(FastSegment(20.48, 100), 2048);
+  EXPECT_EQ(FastSegment(20.48, 128), 2592);  // 2621 is prime
+  EXPECT_EQ(FastSegment(5.12, 128), 648);    // 655 = 5 x 131
+  EXPECT_EQ(FastSegment(20.48, 400), 8192);
+  EXPECT_EQ(FastSegment(0.01, 100), 8);
 }
 
 }  // namespace

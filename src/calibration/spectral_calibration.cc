@@ -364,12 +364,13 @@ CrossSpectrumEstimator SpectrumEstimatorFor(int channels, double sample_rate_hz,
                               options.band_low_hz, options.band_high_hz,
                               sample_rate_hz / 2));
   }
-  const long segment = std::lround(options.segment_s * sample_rate_hz);
-  if (segment < 8 || segment > 1 << 24) {
+  const double samples = options.segment_s * sample_rate_hz;
+  if (!(samples >= 8 && samples <= 1 << 24)) {
     ThrowBadInput(fmt::format("a segment of {} s at {} Hz has {} samples (8 .. 2^24)",
-                              options.segment_s, sample_rate_hz, segment));
+                              options.segment_s, sample_rate_hz, samples));
   }
-  return CrossSpectrumEstimator(channels, sample_rate_hz, static_cast<int>(segment),
+  return CrossSpectrumEstimator(channels, sample_rate_hz,
+                                FastSegment(options.segment_s, sample_rate_hz),
                                 options.band_low_hz, options.band_high_hz);
 }
 

@@ -863,8 +863,7 @@ CrossSpectrumEstimator RefinementSpectrumEstimator(
         "{:g} Hz",
         low, options.band_high_hz, 0.5 * sample_rate_hz));
   }
-  const int segment =
-      std::max(8, static_cast<int>(std::lround(options.segment_s * sample_rate_hz)));
+  const int segment = FastSegment(options.segment_s, sample_rate_hz);
   return CrossSpectrumEstimator(channels, sample_rate_hz, segment, low,
                                 options.band_high_hz);
 }

@@ -49,6 +49,20 @@ std::vector<double> WindowKernel(const std::vector<double>& window) {
 
 }  // namespace
 
+int FastSegment(double seconds, double sample_rate_hz) {
+  const auto smooth = [](long n) {
+    for (long p : {2, 3, 5}) {
+      while (n % p == 0) n /= p;
+    }
+    return n == 1;
+  };
+  const long target = std::max(8L, std::lround(seconds * sample_rate_hz));
+  for (long d = 0;; ++d) {
+    if (smooth(target + d)) return static_cast<int>(target + d);
+    if (smooth(target - d)) return static_cast<int>(target - d);
+  }
+}
+
 CrossKernels HannCrossKernels(int segment) {
   assert(segment >= 8);
   const std::vector<double> window = HannWindow(segment);

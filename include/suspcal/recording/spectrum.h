@@ -47,6 +47,12 @@ using CrossKernels =
                2>;
 CrossKernels HannCrossKernels(int segment);
 
+// The number of samples nearest `seconds` x `sample_rate_hz` whose only prime factors
+// are 2, 3 and 5 (the larger of two as near), at least 8: the segment the spectral
+// estimators use, since an FFT of a length with a large prime factor costs up to its
+// square (20.48 s at 128 Hz: 2621 samples, a prime, against 2592 = 2^5 3^4, 20.25 s).
+int FastSegment(double seconds, double sample_rate_hz);
+
 // Accumulates Hann-windowed, mean-removed segments of `segment` samples with 50 %
 // overlap; keeps one segment of samples, whatever the record's length.
 class CrossSpectrumEstimator {
