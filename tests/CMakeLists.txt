@@ -51,7 +51,8 @@ suspcal_add_test(identification_test
   LONG SimulatedRecording.*
        Identification.TheVehicleModelStartsTheRefinementWhereSsiFallsShort
        Identification.TheRefinementStartsFromSsisWeakModes
-       Identification.WheelSensorsSeparateTheFourHops*)
+       Identification.WheelSensorsSeparateTheFourHops*
+       Identification.HigherRatesGiveTheBodyModesOf100Hz)
 suspcal_add_test(information_bound_test)
 suspcal_add_test(joint_calibration_test
   LONG JointCalibration.LeavesAWornPartUntiedWithItsOwnEstimate

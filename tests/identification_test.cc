@@ -406,6 +406,43 @@ TEST(Identification, WheelSensorsSeparateTheFourHopsAtSpeed) {
   }
 }
 
+// A logger's rate does not change the answer: the sedan standing, 10 minutes at 30 dB,
+// recorded at 100, 200 and 400 Hz. Each body mode is labelled at every rate, and its
+// frequency and damping at 200 and 400 Hz lie within three of the difference's sigmas
+// of the 100 Hz values (the body band: the hop band would double the test's time).
+TEST(Identification, HigherRatesGiveTheBodyModesOf100Hz) {
+  const Vehicle v = ReadVehicle("reference");
+  const SensorLayout layout = CornerLayout(v);
+  IdentificationOptions options;
+  options.refine_hops = false;
+  std::vector<IdentificationResult> results;
+  for (double fs : {100.0, 200.0, 400.0}) {
+    SimulationOptions simulation;
+    simulation.noise_snr_db = 30;
+    simulation.seed = 3;
+    simulation.sample_rate_hz = fs;
+    const Eigen::MatrixXd y = SimulatedRecord(v, layout, simulation);
+    results.push_back(
+        IdentifyData(y, SimulatedRecordInfo(layout, simulation, y, "sedan"), options));
+    LabelModes(v, layout, &results.back());
+  }
+  for (ModeLabel label : {ModeLabel::kBounce, ModeLabel::kPitch, ModeLabel::kRoll}) {
+    SCOPED_TRACE(ModeLabelName(label));
+    const int base = Find(results[0], ModeLabelName(label));
+    ASSERT_GE(base, 0) << results[0].Report();
+    const IdentifiedMode& m100 = results[0].modes[base];
+    for (size_t r = 1; r < results.size(); ++r) {
+      const int k = Find(results[r], ModeLabelName(label));
+      ASSERT_GE(k, 0) << results[r].Report();
+      const IdentifiedMode& m = results[r].modes[k];
+      EXPECT_NEAR(m.frequency_hz, m100.frequency_hz,
+                  3 * std::hypot(m.frequency_std, m100.frequency_std));
+      EXPECT_NEAR(m.damping_ratio, m100.damping_ratio,
+                  3 * std::hypot(m.damping_ratio_std, m100.damping_ratio_std));
+    }
+  }
+}
+
 TEST(Identification, RecordTooShortForTheBlockRowsIsBadInput) {
   const std::string path = ::testing::TempDir() + "/suspcal_short.csv";
   SimulationOptions options;
