@@ -12,6 +12,8 @@
 #include <cstdlib>
 #include <string>
 
+#include "suspcal/error.h"
+
 namespace suspcal::fuzz {
 
 // Writes `size` bytes to one file per process under $TMPDIR (or /tmp), named with
@@ -34,6 +36,16 @@ inline void Require(bool condition, const char* promise) {
   if (!condition) {
     std::fprintf(stderr, "broken promise: %s\n", promise);
     std::abort();
+  }
+}
+
+// Calls `read(path)`: a suspcal::Error is the reader's refusal; anything else escapes
+// to the fuzzer as a finding.
+template <typename Read>
+void ReadOrRefuse(const std::string& path, const Read& read) {
+  try {
+    read(path);
+  } catch (const suspcal::Error&) {
   }
 }
 

@@ -7,7 +7,6 @@
 #include <cmath>
 
 #include "fuzz/fuzz_input.h"
-#include "suspcal/error.h"
 #include "suspcal/recording/recording.h"
 
 namespace {
@@ -32,18 +31,17 @@ suspcal::RecordingOptions Options(bool second) {
 }
 
 void Read(const std::string& path, const suspcal::RecordingOptions& options) {
-  using suspcal::fuzz::Require;
-  suspcal::RecordingInfo info;
-  try {
-    const Eigen::MatrixXd data = suspcal::ReadRecording(path, options, &info);
+  suspcal::fuzz::ReadOrRefuse(path, [&options](const std::string& file) {
+    using suspcal::fuzz::Require;
+    suspcal::RecordingInfo info;
+    const Eigen::MatrixXd data = suspcal::ReadRecording(file, options, &info);
     Require(data.rows() == static_cast<Eigen::Index>(info.channels.size()),
             "one row of data per channel");
     Require(data.cols() == info.samples, "one column per sample");
     Require(data.allFinite(), "every sample finite");
     Require(info.sample_rate_hz > 0 && std::isfinite(info.sample_rate_hz),
             "a positive, finite rate");
-  } catch (const suspcal::Error&) {
-  }
+  });
 }
 
 }  // namespace
