@@ -29,6 +29,7 @@ find_package(NLopt 2.7 REQUIRED)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(fmt 9 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)
 
 add_library(suspcal_warnings INTERFACE)
 target_compile_options(suspcal_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
@@ -78,6 +79,7 @@ suspcal_add_stage(recording DEPENDS vehicle SOURCES
   src/recording/transients.cc
   src/recording/internal/columns.cc
   src/recording/internal/csv_source.cc
+  src/recording/internal/mat_structure.cc
   src/recording/internal/record_json.cc
   src/recording/internal/resampler.cc)
 # MATLAB files through libmatio (v7.3 through its HDF5 support).
@@ -145,6 +147,7 @@ if(SUSPCAL_FUZZ)
     src/vehicle/vehicle_io.cc src/recording/mat_recording.cc
     src/recording/recording_info.cc src/recording/recording_reader.cc
     src/recording/internal/columns.cc src/recording/internal/csv_source.cc
+    src/recording/internal/mat_structure.cc
     src/recording/internal/resampler.cc src/recording/transients.cc
     src/health/baseline_io.cc src/health/calibration_io.cc src/monitor/monitor_io.cc
     PROPERTIES COMPILE_OPTIONS -fsanitize=fuzzer-no-link SKIP_PRECOMPILE_HEADERS ON)
@@ -162,7 +165,7 @@ target_include_directories(suspcal
 target_link_libraries(suspcal
   PUBLIC Eigen3::Eigen
   PRIVATE Ceres::ceres ${NLOPT_LIBRARIES} nlohmann_json::nlohmann_json fmt::fmt
-          ${SUSPCAL_MATIO_LIBRARY} Threads::Threads)
+          ${SUSPCAL_MATIO_LIBRARY} ZLIB::ZLIB Threads::Threads)
 set_target_properties(suspcal PROPERTIES POSITION_INDEPENDENT_CODE ON LINKER_LANGUAGE CXX)
 
 # The named calibration problems above the library: the problem instances (compiled in,

@@ -7,7 +7,7 @@ cd "$(dirname "$0")/.."
 
 packages=(cmake g++ make libeigen3-dev libceres-dev libsuitesparse-dev libnlopt-cxx-dev
           libgtest-dev libbenchmark-dev libcli11-dev nlohmann-json3-dev libfmt-dev
-          libmatio-dev
+          libmatio-dev zlib1g-dev
           ${SUSPCAL_SETUP_PACKAGES:-})
 missing=()
 for p in "${packages[@]}"; do

@@ -63,7 +63,7 @@ suspcal_add_test(monitor_test
   LONG MonitorRideBand.SeesAndLocatesAHalfWornDamper MonitorAtSpeed.*
        Monitor.PointsToTheWornCornerAndEstimatesTheLoss Monitor.MinMaxPointsToTheWornCorner
   STUDY Monitor.HealthyRecordsFollowTheirChiSquareDistribution)
-suspcal_add_test(recording_test LINK ${SUSPCAL_MATIO_LIBRARY})
+suspcal_add_test(recording_test LINK ${SUSPCAL_MATIO_LIBRARY} ZLIB::ZLIB)
 target_include_directories(recording_test SYSTEM PRIVATE ${SUSPCAL_MATIO_INCLUDE})
 suspcal_add_test(road_delay_test
   LONG RoadDelay.IsFoundAtTwoSpeedsWithinItsSigma RoadDelay.IsNotFoundOnAStandingRecord

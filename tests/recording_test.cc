@@ -4,11 +4,13 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <matio.h>
+#include <zlib.h>
 
 #include <Eigen/Dense>
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <functional>
 #include <random>
@@ -463,6 +465,66 @@ void ExpectMatRefused(const std::string& path, const std::string& expected) {
     EXPECT_NE(std::string(e.what()).find(expected), std::string::npos)
         << e.what() << "\nexpected: " << expected;
   }
+}
+
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+void PutWord(std::string* bytes, std::size_t at, std::uint32_t word) {
+  std::memcpy(bytes->data() + at, &word, 4);
+}
+
+// Tags that claim more than their file or array holds are refused before libmatio
+// allocates what they claim (found by fuzzing: 1.7 GB and 4 s from a 2.8 KB file), in
+// plain and in compressed elements; undamaged compressed files read as plain ones.
+TEST(RecordingMat, DamagedTagsAreRefusedBeforeLibmatioReadsThem) {
+  // The first variable, time (400 x 1 doubles): its tag at byte 128, the dimensions'
+  // data at 160, the name as a small element at 168, the data's tag at 176.
+  const std::string plain = Slurp(WriteRawMat("plain.mat", 400, {}));
+  std::string dims = plain, data = plain;
+  PutWord(&dims, 164, 1 << 24);
+  PutWord(&data, 180, 0x7fffffff);
+  ExpectMatRefused(Write("dims.mat", dims),
+                   "at byte 152: an array of 6710886400 elements with 3200 bytes of data");
+  ExpectMatRefused(Write("data.mat", data), "at byte 176: an element of 2147483647 bytes");
+  // The same variable deflated: a compressed element.
+  std::uint32_t size;
+  std::memcpy(&size, plain.data() + 132, 4);
+  std::string element = plain.substr(128, 8 + size);
+  PutWord(&element, 36, 1 << 24);  // the dimensions, as above
+  std::string deflated(compressBound(element.size()), '\0');
+  uLongf length = deflated.size();
+  ASSERT_EQ(compress2(reinterpret_cast<Bytef*>(deflated.data()), &length,
+                      reinterpret_cast<const Bytef*>(element.data()), element.size(), 6),
+            Z_OK);
+  std::string compressed = plain.substr(0, 128) + std::string(8, '\0') +
+                           deflated.substr(0, length);
+  PutWord(&compressed, 128, 15);
+  PutWord(&compressed, 132, static_cast<std::uint32_t>(length));
+  ExpectMatRefused(Write("compressed.mat", compressed),
+                   "in the compressed element at byte 128, at byte 24: an array of "
+                   "6710886400 elements");
+  const std::string zlib = ::testing::TempDir() + "/suspcal_rec_zlib.mat";
+  mat_t* mat = Mat_CreateVer(zlib.c_str(), nullptr, MAT_FT_MAT5);
+  for (const char* channel : {"time", "FL", "FR", "RL", "RR"}) {
+    std::vector<double> values(400);
+    for (int k = 0; k < 400; ++k) {
+      values[k] = channel == std::string("time") ? 0.01 * k : std::sin(0.1 * k + channel[1]);
+    }
+    size_t shape[2] = {values.size(), 1};
+    matvar_t* var = Mat_VarCreate(channel, MAT_C_DOUBLE, MAT_T_DOUBLE, 2, shape,
+                                  values.data(), 0);
+    Mat_VarWrite(mat, var, MAT_COMPRESSION_ZLIB);
+    Mat_VarFree(var);
+  }
+  Mat_Close(mat);
+  RecordingOptions short_pieces;
+  short_pieces.min_piece_s = 1;
+  RecordingInfo a, b;
+  EXPECT_TRUE(ReadRecording(zlib, short_pieces, &a)
+                  .isApprox(ReadRecording(Write("plain_again.mat", plain), short_pieces, &b)));
 }
 
 TEST(RecordingMat, RefusesVariablesThatAreNotTheChannelsVectors) {

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <memory>
 
+#include "recording/internal/mat_structure.h"
 #include "recording/internal/row_source.h"
 #include "suspcal/error.h"
 
@@ -57,6 +58,7 @@ class MatSource : public RowSource {
  public:
   MatSource(const std::string& path, const std::vector<std::string>& wanted)
       : path_(path) {
+    CheckMatStructure(path);
     MatFile mat(Mat_Open(path.c_str(), MAT_ACC_RDONLY));
     if (!mat) {
       ThrowBadInput(fmt::format("cannot open recording {} as a MATLAB file", path));
