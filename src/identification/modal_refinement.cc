@@ -593,7 +593,6 @@ bool Preferred(const Fit& b, size_t modes_b, const Fit& a, size_t modes_a,
   return b_larger == larger_significant;
 }
 
-
 // The channels the likelihood fits, ascending: ModalRefinementOptions::channels, or all
 // `l` when none are given.
 std::vector<int> FittedChannels(const ModalRefinementOptions& options, int l) {
@@ -605,7 +604,8 @@ std::vector<int> FittedChannels(const ModalRefinementOptions& options, int l) {
   return channels;
 }
 
-CrossSpectrum Restricted(const CrossSpectrum& spectrum, const std::vector<int>& channels) {
+CrossSpectrum Restricted(const CrossSpectrum& spectrum,
+                         const std::vector<int>& channels) {
   CrossSpectrum out = spectrum;
   for (Eigen::MatrixXcd& s : out.matrices) s = s(channels, channels).eval();
   return out;
@@ -670,7 +670,8 @@ std::vector<double> Embedded(const internal::ModalSpectrumModel& sub,
       for (int m = 0; m < background_terms; ++m) {
         out[full.BackgroundOffset() + m * l * (l + 1) / 2 +
             PackedIndex(channels[a], channels[b], l, true)] =
-            theta[sub.BackgroundOffset() + m * ls * (ls + 1) / 2 + PackedIndex(a, b, ls, true)];
+            theta[sub.BackgroundOffset() + m * ls * (ls + 1) / 2 +
+                  PackedIndex(a, b, ls, true)];
       }
     }
   }
@@ -708,113 +709,170 @@ std::vector<int> UnknownsOf(int o, const internal::ModalSpectrumModel& full,
   return unknowns;
 }
 
-// The shapes of `modes` (fitted on `channels` as `fit` with the covariance of Covariance,
-// mode r's f at row `stride` r) at every channel of `spectrum` (eq. 6.22): the poles, the
-// fitted channels' shapes and participations held, S_os is linear in the other channels'
-// unknowns, solved by least squares on the cross-spectra Ŝ_os, each entry weighted by
-// 1 / sqrt(Ŝ_oo Ŝ_ss), their covariance the residuals' variance times (JᵀJ)⁻¹. Each
-// shape's σ then counts both parts (their correlation left out).
-void ExtendShapes(const CrossSpectrum& spectrum, const std::vector<int>& channels,
-                  const ModalRefinementOptions& options,
-                  const internal::ModalSpectrumModel& sub, const Fit& fit,
-                  const Eigen::MatrixXd& covariance, int stride,
-                  std::vector<IdentifiedMode>* modes) {
-  const int l = static_cast<int>(spectrum.matrices[0].rows()), ls = sub.channels();
-  std::vector<int> references;
-  for (int r : fit.references) references.push_back(channels[r]);
-  const internal::ModalSpectrumResidual residual(
-      internal::ModalSpectrumModel(l, spectrum.sample_rate_hz, references,
-                                   options.background_terms, spectrum.frequencies.back(),
-                                   options.input_delay_s, false),
-      spectrum);
-  const internal::ModalSpectrumModel& full = residual.model();
-  std::vector<double> theta = Embedded(sub, fit.theta, fit.references, channels, full,
-                                       options.background_terms);
-  const int bins = residual.bins();
-  std::vector<Eigen::MatrixXcd> expected(bins), derivatives(bins);
-  for (int k = 0; k < bins; ++k)
-    residual.Expected(theta.data(), k, &expected[k], &derivatives[k]);
-  // q_m(f_k) = Σ_j κ_j (f_kj / f_high)^(2m + 1) over bin k's kernel points.
-  std::vector<std::vector<double>> odd_powers(bins,
-                                              std::vector<double>(options.background_terms));
+// Index of channel c among a shape's free entries (all but the reference's).
+int FreeIndex(int c, int reference) { return c - (c > reference ? 1 : 0); }
+
+// q_m(f_k) = Σ_j κ_j (f_kj / f_high)^(2m + 1) over bin k's kernel points: the odd
+// background terms of eq. 6.22.
+std::vector<std::vector<double>> OddPowers(const CrossSpectrum& spectrum, int terms) {
+  const int bins = static_cast<int>(spectrum.frequencies.size());
   const int half_width = static_cast<int>(spectrum.kernel.size()) / 2;
+  std::vector<std::vector<double>> powers(bins, std::vector<double>(terms));
   for (int k = 0; k < bins; ++k) {
     for (size_t i = 0; i < spectrum.kernel.size(); ++i) {
       const double x = (spectrum.frequencies[k] +
                         (static_cast<int>(i) - half_width) * 0.5 * spectrum.bin_width()) /
                        spectrum.frequencies.back();
-      for (int m = 0; m < options.background_terms; ++m)
-        odd_powers[k][m] += spectrum.kernel[i] * std::pow(x, 2 * m + 1);
+      for (int m = 0; m < terms; ++m)
+        powers[k][m] += spectrum.kernel[i] * std::pow(x, 2 * m + 1);
     }
   }
-  // Covariance of the 2(l - 1) free shape entries of each mode, by the full model's index.
-  std::vector<Eigen::MatrixXd> shape_covariance(sub.modes(),
-                                                Eigen::MatrixXd::Zero(2 * l - 2, 2 * l - 2));
-  auto free_index = [](int c, int reference) { return c - (c > reference ? 1 : 0); };
-  for (int r = 0; r < sub.modes(); ++r) {
-    for (int a = 0; a < ls; ++a) {
-      for (int b = 0; b < ls; ++b) {
-        if (a == fit.references[r] || b == fit.references[r]) continue;
-        const int sa = free_index(a, fit.references[r]), sb = free_index(b, fit.references[r]);
-        const int fa = free_index(channels[a], references[r]);
-        const int fb = free_index(channels[b], references[r]);
-        shape_covariance[r].block<2, 2>(2 * fa, 2 * fb) =
-            covariance.block<2, 2>(stride * r + 2 + 2 * sa, stride * r + 2 + 2 * sb);
+  return powers;
+}
+
+// The shapes of modes fitted on some channels at every channel of the spectrum
+// (eq. 6.22): the poles, the fitted channels' shapes and participations held, S_os is
+// linear in another channel o's unknowns, solved by least squares on the cross-spectra
+// Ŝ_os, each entry weighted by 1 / sqrt(Ŝ_oo Ŝ_ss), their covariance the residuals'
+// variance times (JᵀJ)⁻¹. Each shape's σ then counts both parts (their correlation left
+// out).
+class ShapeExtension {
+ public:
+  // `fit` of the model `sub` on `channels`.
+  ShapeExtension(const CrossSpectrum& spectrum, const std::vector<int>& channels,
+                 const ModalRefinementOptions& options,
+                 const internal::ModalSpectrumModel& sub, const Fit& fit)
+      : spectrum_(spectrum),
+        channels_(channels),
+        sub_(sub),
+        fit_(fit),
+        terms_(options.background_terms),
+        references_(FullReferences(fit, channels)),
+        residual_(internal::ModalSpectrumModel(
+                      static_cast<int>(spectrum.matrices[0].rows()),
+                      spectrum.sample_rate_hz, references_, terms_,
+                      spectrum.frequencies.back(), options.input_delay_s, false),
+                  spectrum),
+        theta_(Embedded(sub, fit.theta, fit.references, channels, residual_.model(),
+                        terms_)),
+        expected_(residual_.bins()),
+        derivatives_(residual_.bins()),
+        odd_powers_(OddPowers(spectrum, terms_)) {
+    for (int k = 0; k < residual_.bins(); ++k)
+      residual_.Expected(theta_.data(), k, &expected_[k], &derivatives_[k]);
+  }
+
+  // Sets each of `modes`' shape at every channel and its σ, given the fit's covariance
+  // from Covariance (mode r's f at row `stride` r).
+  void Apply(const Eigen::MatrixXd& covariance, int stride,
+             std::vector<IdentifiedMode>* modes) {
+    shape_covariance_ = FittedShapeCovariance(covariance, stride);
+    for (int o = 0; o < l(); ++o) {
+      if (!std::binary_search(channels_.begin(), channels_.end(), o)) ExtendChannel(o);
+    }
+    for (int r = 0; r < sub_.modes(); ++r) {
+      IdentifiedMode& m = (*modes)[r];
+      const Eigen::VectorXcd phi = full().Shape(theta_.data(), r);
+      m.shape_std = ShapeStd(phi, references_[r], shape_covariance_[r]);
+      Eigen::Index largest = 0;
+      phi.cwiseAbs().maxCoeff(&largest);
+      m.shape = phi / phi(largest);
+      m.mpc = ModalPhaseCollinearity(m.shape);
+      m.mpd = MeanPhaseDeviation(m.shape);
+    }
+  }
+
+ private:
+  static std::vector<int> FullReferences(const Fit& fit,
+                                         const std::vector<int>& channels) {
+    std::vector<int> references;
+    for (int r : fit.references) references.push_back(channels[r]);
+    return references;
+  }
+
+  int l() const { return full().channels(); }
+  const internal::ModalSpectrumModel& full() const { return residual_.model(); }
+
+  // The covariance of each mode's 2(l - 1) free shape entries by the full model's
+  // index, the fitted channels' blocks filled from the fit's.
+  std::vector<Eigen::MatrixXd> FittedShapeCovariance(const Eigen::MatrixXd& covariance,
+                                                     int stride) const {
+    std::vector<Eigen::MatrixXd> out(sub_.modes(),
+                                     Eigen::MatrixXd::Zero(2 * l() - 2, 2 * l() - 2));
+    const int ls = sub_.channels();
+    for (int r = 0; r < sub_.modes(); ++r) {
+      const int own = fit_.references[r];
+      for (int a = 0; a < ls; ++a) {
+        for (int b = 0; b < ls; ++b) {
+          if (a == own || b == own) continue;
+          const int fa = FreeIndex(channels_[a], references_[r]);
+          const int fb = FreeIndex(channels_[b], references_[r]);
+          out[r].block<2, 2>(2 * fa, 2 * fb) =
+              covariance.block<2, 2>(stride * r + 2 + 2 * FreeIndex(a, own),
+                                     stride * r + 2 + 2 * FreeIndex(b, own));
+        }
       }
     }
+    return out;
   }
-  for (int o = 0; o < l; ++o) {
-    if (std::binary_search(channels.begin(), channels.end(), o)) continue;
-    const std::vector<int> unknowns = UnknownsOf(o, full, channels, references,
-                                                 options.background_terms);
-    // Beside the model's own unknowns, odd terms i q_m(f) c_(o,s,m): the quadrature part
-    // of the tails between channels of different kinds, which Λ_m cannot hold.
-    const int terms = options.background_terms;
+
+  // Channel o's unknowns (the model's own, and odd terms i q_m(f) c_(o,s,m): the
+  // quadrature part of the tails between channels of different kinds, which Λ_m cannot
+  // hold) from its cross-spectra with the fitted channels, into θ and the covariance.
+  void ExtendChannel(int o) {
+    const std::vector<int> unknowns =
+        UnknownsOf(o, full(), channels_, references_, terms_);
+    const int ls = static_cast<int>(channels_.size()), bins = residual_.bins();
     const int p = static_cast<int>(unknowns.size()), n = 2 * ls * bins;
-    Eigen::MatrixXd j = Eigen::MatrixXd::Zero(n, p + ls * terms);
+    Eigen::MatrixXd j = Eigen::MatrixXd::Zero(n, p + ls * terms_);
     Eigen::VectorXd y(n);
     for (int k = 0, row = 0; k < bins; ++k) {
-      const Eigen::MatrixXcd& measured = spectrum.matrices[k];
+      const Eigen::MatrixXcd& measured = spectrum_.matrices[k];
       for (int si = 0; si < ls; ++si, row += 2) {
-        const int s = channels[si];
+        const int s = channels_[si];
         const double weight =
-            1 / std::sqrt(std::max(measured(o, o).real() * measured(s, s).real(), 1e-300));
-        const std::complex<double> misfit = weight * (measured(o, s) - expected[k](o, s));
+            1 /
+            std::sqrt(std::max(measured(o, o).real() * measured(s, s).real(), 1e-300));
+        const std::complex<double> misfit =
+            weight * (measured(o, s) - expected_[k](o, s));
         y(row) = misfit.real();
         y(row + 1) = misfit.imag();
         for (int a = 0; a < p; ++a) {
-          const std::complex<double> d = weight * derivatives[k](o, unknowns[a] * l + s);
+          const std::complex<double> d =
+              weight * derivatives_[k](o, unknowns[a] * l() + s);
           j(row, a) = d.real();
           j(row + 1, a) = d.imag();
         }
-        for (int m = 0; m < terms; ++m)
-          j(row + 1, p + si * terms + m) = weight * odd_powers[k][m];
+        for (int m = 0; m < terms_; ++m)
+          j(row + 1, p + si * terms_ + m) = weight * odd_powers_[k][m];
       }
     }
     const Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd> solver(j);
     const Eigen::VectorXd x = solver.solve(y);
-    for (int a = 0; a < p; ++a) theta[unknowns[a]] += x(a);
+    for (int a = 0; a < p; ++a) theta_[unknowns[a]] += x(a);
     const double variance = (y - j * x).squaredNorm() / std::max(1, n - p);
     const Eigen::MatrixXd inverse =
         solver.pseudoInverse() * solver.pseudoInverse().transpose() * variance;
-    for (int r = 0; r < sub.modes(); ++r) {
-      const int f = free_index(o, references[r]);
-      const int per_mode = full.parameters_per_mode() / l;  // 4, or 8 with the delay
-      shape_covariance[r].block<2, 2>(2 * f, 2 * f) =
+    const int per_mode = full().parameters_per_mode() / l();  // 4, or 8 with the delay
+    for (size_t r = 0; r < shape_covariance_.size(); ++r) {
+      const int f = FreeIndex(o, references_[r]);
+      shape_covariance_[r].block<2, 2>(2 * f, 2 * f) =
           inverse.block<2, 2>(per_mode * r, per_mode * r);
     }
   }
-  for (int r = 0; r < sub.modes(); ++r) {
-    IdentifiedMode& m = (*modes)[r];
-    const Eigen::VectorXcd phi = full.Shape(theta.data(), r);
-    m.shape_std = ShapeStd(phi, references[r], shape_covariance[r]);
-    Eigen::Index largest = 0;
-    phi.cwiseAbs().maxCoeff(&largest);
-    m.shape = phi / phi(largest);
-    m.mpc = ModalPhaseCollinearity(m.shape);
-    m.mpd = MeanPhaseDeviation(m.shape);
-  }
-}
+
+  const CrossSpectrum& spectrum_;
+  const std::vector<int>& channels_;
+  const internal::ModalSpectrumModel& sub_;  // the fitted channels' model
+  const Fit& fit_;
+  const int terms_;
+  const std::vector<int> references_;  // of each mode, among all channels
+  const internal::ModalSpectrumResidual residual_;
+  std::vector<double> theta_;  // of the full model
+  std::vector<Eigen::MatrixXcd> expected_, derivatives_;
+  const std::vector<std::vector<double>> odd_powers_;
+  std::vector<Eigen::MatrixXd> shape_covariance_;
+};
 
 }  // namespace
 
@@ -832,8 +890,9 @@ bool ModalRefinementOptions::IsValid(std::string* error) const {
   if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end() ||
       (!sorted.empty() && sorted.front() < 0) || (!sorted.empty() && two_track_inputs)) {
     if (error != nullptr) {
-      *error = "the fitted channels must be distinct indices, and not with the two tracks' "
-               "inputs (eq. 6.21)";
+      *error =
+          "the fitted channels must be distinct indices, and not with the two tracks' "
+          "inputs (eq. 6.21)";
     }
     return false;
   }
@@ -854,7 +913,8 @@ bool ModalRefinementOptions::IsValid(std::string* error) const {
 }
 
 CrossSpectrumEstimator RefinementSpectrumEstimator(
-    int channels, double sample_rate_hz, double low, const ModalRefinementOptions& options) {
+    int channels, double sample_rate_hz, double low,
+    const ModalRefinementOptions& options) {
   std::string error;
   if (!options.IsValid(&error)) ThrowBadInput("modal refinement options: " + error);
   if (!(options.band_high_hz > low && options.band_high_hz < 0.5 * sample_rate_hz)) {
@@ -965,8 +1025,8 @@ ModalRefinementSummary RefineModes(const CrossSpectrum& spectrum,
   const int stride = project ? 2 * ls : residual.model().parameters_per_mode();
   Report(residual.model(), fit.theta, covariance, stride, fit.references, &inside);
   if (subset) {
-    ExtendShapes(spectrum, fitted_channels, options, residual.model(), fit, covariance,
-                 stride, &inside);
+    ShapeExtension(spectrum, fitted_channels, options, residual.model(), fit)
+        .Apply(covariance, stride, &inside);
   }
   summary.modes = static_cast<int>(inside.size());
   summary.channels = ls;
