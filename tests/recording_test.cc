@@ -426,7 +426,8 @@ TEST(RecordingMat, Version5And73ReadAsTheirCsv) {
 
 // A MATLAB file with the four channels and `extra` written through libmatio directly.
 std::string WriteRawMat(const std::string& name, int rows,
-                        const std::function<void(mat_t*)>& extra) {
+                        const std::function<void(mat_t*)>& extra,
+                        matio_compression compression = MAT_COMPRESSION_NONE) {
   const std::string path = ::testing::TempDir() + "/suspcal_rec_" + name;
   mat_t* mat = Mat_CreateVer(path.c_str(), nullptr, MAT_FT_MAT5);
   for (const char* channel : {"time", "FL", "FR", "RL", "RR"}) {
@@ -438,7 +439,7 @@ std::string WriteRawMat(const std::string& name, int rows,
     size_t dims[2] = {values.size(), 1};
     matvar_t* var = Mat_VarCreate(channel, MAT_C_DOUBLE, MAT_T_DOUBLE, 2, dims,
                                   values.data(), 0);
-    Mat_VarWrite(mat, var, MAT_COMPRESSION_NONE);
+    Mat_VarWrite(mat, var, compression);
     Mat_VarFree(var);
   }
   if (extra) extra(mat);
@@ -506,20 +507,7 @@ TEST(RecordingMat, DamagedTagsAreRefusedBeforeLibmatioReadsThem) {
   ExpectMatRefused(Write("compressed.mat", compressed),
                    "in the compressed element at byte 128, at byte 24: an array of "
                    "6710886400 elements");
-  const std::string zlib = ::testing::TempDir() + "/suspcal_rec_zlib.mat";
-  mat_t* mat = Mat_CreateVer(zlib.c_str(), nullptr, MAT_FT_MAT5);
-  for (const char* channel : {"time", "FL", "FR", "RL", "RR"}) {
-    std::vector<double> values(400);
-    for (int k = 0; k < 400; ++k) {
-      values[k] = channel == std::string("time") ? 0.01 * k : std::sin(0.1 * k + channel[1]);
-    }
-    size_t shape[2] = {values.size(), 1};
-    matvar_t* var = Mat_VarCreate(channel, MAT_C_DOUBLE, MAT_T_DOUBLE, 2, shape,
-                                  values.data(), 0);
-    Mat_VarWrite(mat, var, MAT_COMPRESSION_ZLIB);
-    Mat_VarFree(var);
-  }
-  Mat_Close(mat);
+  const std::string zlib = WriteRawMat("zlib.mat", 400, {}, MAT_COMPRESSION_ZLIB);
   RecordingOptions short_pieces;
   short_pieces.min_piece_s = 1;
   RecordingInfo a, b;
