@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <random>
 
 #include "suspcal/error.h"
@@ -227,6 +228,17 @@ TEST(Baseline, FlagsAgainstTheFleetThreshold) {
   EXPECT_THROW(AssessHealthAgainstBaseline(s, b, HealthOptions()), Error);
 }
 
+// `read` throws Error with each of `parts` in its message.
+void ExpectRefused(const std::function<void()>& read, const std::vector<std::string>& parts) {
+  try {
+    read();
+    ADD_FAILURE() << "expected an error";
+  } catch (const Error& e) {
+    for (const std::string& part : parts)
+      EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
+  }
+}
+
 TEST(Baseline, JsonRoundTripsAndBadFilesAreRefusedByName) {
   const std::string dir = ::testing::TempDir() + "/suspcal_baseline_test";
   std::filesystem::create_directories(dir);
@@ -239,26 +251,13 @@ TEST(Baseline, JsonRoundTripsAndBadFilesAreRefusedByName) {
   // A count beyond any int is refused before it is converted (found by fuzzing).
   std::ofstream(dir + "/many.json")
       << R"({"vehicle": "reference_sedan", "vehicles": 12633998487, "false_alarm": 0.01})";
-  try {
-    ReadBaseline(dir + "/many.json");
-    FAIL() << "expected an error";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("many.json: vehicles must be a whole number in "
-                                         "[1, 1000000], got 12633998487"),
-              std::string::npos)
-        << e.what();
-  }
+  ExpectRefused([&] { ReadBaseline(dir + "/many.json"); },
+                {"many.json: vehicles must be a whole number in [1, 1000000], got "
+                 "12633998487"});
   std::ofstream(dir + "/calib.json")
       << R"({"vehicle": "reference_sedan", "corners": {"FL": {}}})";
-  try {
-    ReadCalibration(dir + "/calib.json");
-    FAIL() << "expected an error";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("calib.json"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("corners.FL.spring_stiffness"),
-              std::string::npos)
-        << e.what();
-  }
+  ExpectRefused([&] { ReadCalibration(dir + "/calib.json"); },
+                {"calib.json", "corners.FL.spring_stiffness"});
   // A correlation (read for the joint fit of spectral calibrations) of the wrong shape.
   const std::string part = R"({"spring_stiffness": 2e4, "spring_stiffness_std": 400, )"
                            R"("damper_coefficient": 1300, "damper_coefficient_std": 30})";
@@ -267,13 +266,8 @@ TEST(Baseline, JsonRoundTripsAndBadFilesAreRefusedByName) {
       << part << R"(, "RL": )" << part << R"(, "RR": )" << part
       << R"(}, "parameters": [{"name": "FL.spring_stiffness"}, )"
       << R"({"name": "FL.damper_coefficient"}], "correlation": [[1, 0.2], [0.2]]})";
-  try {
-    ReadCalibration(dir + "/corr.json");
-    FAIL() << "expected an error";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("corr.json: correlation[1]"), std::string::npos)
-        << e.what();
-  }
+  ExpectRefused([&] { ReadCalibration(dir + "/corr.json"); },
+                {"corr.json: correlation[1]"});
 }
 
 TEST(Fleet, SampledVehiclesStayWithinTheSpreadAndAreDeterministic) {
